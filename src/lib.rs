@@ -1,0 +1,12 @@
+//! TapMo engine: load a mesh, rig it with control handles, drive it with a handle motion, export glTF.
+//! See `ARCHITECTURE.md` for the map of parts. No GUI or GPU-surface types live here.
+
+pub mod bake;
+pub mod error;
+pub mod export;
+pub mod math;
+pub mod mesh;
+pub mod motion;
+pub mod rig;
+
+pub use error::{Error, Result};

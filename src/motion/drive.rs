@@ -1,0 +1,326 @@
+//! `drive` (the paper's Eq. 4) and its inverse `fit`: from rest vertices, weights and posed vertices per
+//! frame to the handle motion with the least error (the paper's skeletal-to-handle conversion).
+//!
+//! `fit` starts from each handle's weighted best rigid fit (what the paper does) and then lowers the true
+//! blended error by block-coordinate descent (as in SSDR, Le & Deng 2012): all handle centres in closed form
+//! with the rotations fixed, then each rotation in closed form with everything else fixed.
+
+use glam::{DMat3, DVec3, Mat3, Vec3};
+
+use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
+use super::rotation::{best_fit_rigid, outer, rotation_maximising_trace};
+use crate::math::Rigid;
+
+/// Posed vertices of one frame: `v' = Σ_k s_k W_k(v)` with `W_k = G ∘ L_k`.
+pub fn drive(rest: &[Vec3], rig: &HandleRig, frame: &HandleFrame) -> Vec<Vec3> {
+    let w = frame.world_rigids(&rig.handles);
+    blend(rest, rig, &w)
+}
+
+/// Posed vertices of every frame.
+pub fn drive_motion(rest: &[Vec3], rig: &HandleRig, motion: &HandleMotion) -> Vec<Vec<Vec3>> {
+    (0..motion.frame_count()).map(|f| drive(rest, rig, &motion.frame(f))).collect()
+}
+
+/// Linear blend of world rigid transforms.
+pub fn blend(rest: &[Vec3], rig: &HandleRig, world: &[Rigid]) -> Vec<Vec3> {
+    let k = rig.handle_count();
+    rest.iter()
+        .enumerate()
+        .map(|(v, p)| {
+            let row = &rig.weights[v * k..(v + 1) * k];
+            let mut a = Mat3::ZERO;
+            let mut b = Vec3::ZERO;
+            for (h, &s) in row.iter().enumerate() {
+                if s != 0.0 {
+                    a += world[h].rotation * s;
+                    b += world[h].translation * s;
+                }
+            }
+            a * *p + b
+        })
+        .collect()
+}
+
+/// Options of [`fit`].
+#[derive(Clone, Copy, Debug)]
+pub struct FitOptions {
+    /// Block-coordinate descent rounds after the per-handle rigid fit (0 = the paper's conversion only).
+    pub refine_iterations: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self { refine_iterations: 6 }
+    }
+}
+
+/// Precomputed per-rig data for fitting many frames.
+pub struct Fitter<'a> {
+    rest: &'a [Vec3],
+    rig: &'a HandleRig,
+    columns: Vec<Vec<(u32, f32)>>,
+    /// `SᵀS` for the centre solve, with a small ridge so unused handles stay put.
+    gram: Vec<f64>,
+    options: FitOptions,
+}
+
+impl<'a> Fitter<'a> {
+    pub fn new(rest: &'a [Vec3], rig: &'a HandleRig, options: FitOptions) -> Self {
+        let k = rig.handle_count();
+        let columns = rig.columns(1e-6);
+        let mut gram = vec![0.0f64; k * k];
+        for v in 0..rest.len() {
+            let row = rig.row(v);
+            for a in 0..k {
+                if row[a] == 0.0 {
+                    continue;
+                }
+                for b in 0..k {
+                    gram[a * k + b] += row[a] as f64 * row[b] as f64;
+                }
+            }
+        }
+        let trace: f64 = (0..k).map(|a| gram[a * k + a]).sum();
+        let ridge = 1e-8 * trace.max(1e-12) / k as f64;
+        for a in 0..k {
+            gram[a * k + a] += ridge;
+        }
+        Self { rest, rig, columns, gram, options }
+    }
+
+    /// World rigid transforms of the handles that best reproduce `posed`.
+    pub fn fit_world(&self, posed: &[Vec3], previous: Option<&[Rigid]>) -> Vec<Rigid> {
+        let k = self.rig.handle_count();
+        let h = &self.rig.handles;
+        // 1. Per-handle weighted rigid fit.
+        let global_guess = {
+            let w: Vec<f32> = vec![1.0; self.rest.len()];
+            best_fit_rigid(self.rest, posed, &w, None).rotation
+        };
+        let mut rot: Vec<Mat3> = Vec::with_capacity(k);
+        let mut centre: Vec<Vec3> = Vec::with_capacity(k);
+        for hk in 0..k {
+            let col = &self.columns[hk];
+            let prior = previous.map(|p| p[hk].rotation).unwrap_or(global_guess);
+            if col.is_empty() {
+                let r = previous.map(|p| p[hk]).unwrap_or(Rigid { rotation: prior, translation: Vec3::ZERO });
+                rot.push(r.rotation);
+                centre.push(r.apply(h[hk]));
+                continue;
+            }
+            let p: Vec<Vec3> = col.iter().map(|(v, _)| self.rest[*v as usize]).collect();
+            let q: Vec<Vec3> = col.iter().map(|(v, _)| posed[*v as usize]).collect();
+            let w: Vec<f32> = col.iter().map(|(_, s)| *s).collect();
+            let r = best_fit_rigid(&p, &q, &w, Some((prior, 1e-4)));
+            rot.push(r.rotation);
+            centre.push(r.apply(h[hk]));
+        }
+        // 2. Refine the blended error: W_k(x) = R_k (x − h_k) + c_k.
+        for _ in 0..self.options.refine_iterations {
+            self.solve_centres(posed, &rot, &mut centre);
+            self.solve_rotations(posed, &mut rot, &centre);
+        }
+        if self.options.refine_iterations > 0 {
+            self.solve_centres(posed, &rot, &mut centre);
+        }
+        (0..k).map(|i| Rigid { rotation: rot[i], translation: centre[i] - rot[i] * h[i] }).collect()
+    }
+
+    fn solve_centres(&self, posed: &[Vec3], rot: &[Mat3], centre: &mut [Vec3]) {
+        let k = self.rig.handle_count();
+        let h = &self.rig.handles;
+        // Right-hand side Sᵀ U with u_i = v'_i − Σ_k s_ik R_k (v_i − h_k), plus the ridge pulling to the old centre.
+        let mut rhs = vec![DVec3::ZERO; k];
+        for (v, p) in self.rest.iter().enumerate() {
+            let row = self.rig.row(v);
+            let mut u = posed[v].as_dvec3();
+            for a in 0..k {
+                if row[a] != 0.0 {
+                    u -= (rot[a] * (*p - h[a])).as_dvec3() * row[a] as f64;
+                }
+            }
+            for a in 0..k {
+                if row[a] != 0.0 {
+                    rhs[a] += u * row[a] as f64;
+                }
+            }
+        }
+        let trace: f64 = (0..k).map(|a| self.gram[a * k + a]).sum();
+        let ridge = 1e-8 * trace.max(1e-12) / k as f64;
+        for a in 0..k {
+            rhs[a] += centre[a].as_dvec3() * ridge;
+        }
+        if let Some(sol) = solve_spd(&self.gram, k, &rhs) {
+            for a in 0..k {
+                centre[a] = sol[a].as_vec3();
+            }
+        }
+    }
+
+    fn solve_rotations(&self, posed: &[Vec3], rot: &mut [Mat3], centre: &[Vec3]) {
+        let k = self.rig.handle_count();
+        let h = &self.rig.handles;
+        let mut pred: Vec<Vec3> = self
+            .rest
+            .iter()
+            .enumerate()
+            .map(|(v, p)| {
+                let row = self.rig.row(v);
+                (0..k).filter(|&a| row[a] != 0.0).map(|a| (rot[a] * (*p - h[a]) + centre[a]) * row[a]).sum()
+            })
+            .collect();
+        for a in 0..k {
+            let col = &self.columns[a];
+            if col.is_empty() {
+                continue;
+            }
+            // Residual target of s_a R_a (v − h_a): v' − pred + s_a R_a^old (v − h_a).
+            let mut s = DMat3::ZERO;
+            for &(v, w) in col {
+                let d = self.rest[v as usize] - h[a];
+                let own = rot[a] * d * w;
+                let r = posed[v as usize] - pred[v as usize] + own;
+                s += outer(d.as_dvec3(), r.as_dvec3() * w as f64);
+            }
+            let new = rotation_maximising_trace(&s).as_mat3();
+            for &(v, w) in col {
+                let d = self.rest[v as usize] - h[a];
+                pred[v as usize] += (new * d - rot[a] * d) * w;
+            }
+            rot[a] = new;
+        }
+    }
+
+    /// The handle motion of one frame, split into the global motion (handle 0's) and local motions.
+    pub fn frame_from_world(&self, world: &[Rigid]) -> HandleFrame {
+        let h = &self.rig.handles;
+        let rg = world[0].rotation;
+        let c0 = world[0].apply(h[0]);
+        let rgt = rg.transpose();
+        HandleFrame {
+            local_rotation: world.iter().map(|w| rgt * w.rotation).collect(),
+            local_translation: world.iter().zip(h).map(|(w, hk)| rgt * (w.apply(*hk) - c0) + h[0] - *hk).collect(),
+            root_translation: c0 - h[0],
+            root_rotation: rg,
+        }
+    }
+}
+
+/// Fits a motion to posed frames; each frame starts from the previous frame's rotations.
+pub fn fit(rest: &[Vec3], rig: &HandleRig, posed_frames: &[Vec<Vec3>], fps: f32, options: FitOptions) -> HandleMotion {
+    let fitter = Fitter::new(rest, rig, options);
+    let mut motion = HandleMotion::new(rig.handle_count(), fps);
+    let mut prev: Option<Vec<Rigid>> = None;
+    for posed in posed_frames {
+        let w = fitter.fit_world(posed, prev.as_deref());
+        motion.push_frame(&fitter.frame_from_world(&w));
+        prev = Some(w);
+    }
+    motion
+}
+
+/// Cholesky solve of a K×K symmetric positive definite system with 3 right-hand sides.
+fn solve_spd(a: &[f64], k: usize, b: &[DVec3]) -> Option<Vec<DVec3>> {
+    let mut l = vec![0.0f64; k * k];
+    for i in 0..k {
+        for j in 0..=i {
+            let mut s = a[i * k + j];
+            for p in 0..j {
+                s -= l[i * k + p] * l[j * k + p];
+            }
+            if i == j {
+                if s <= 0.0 {
+                    return None;
+                }
+                l[i * k + i] = s.sqrt();
+            } else {
+                l[i * k + j] = s / l[j * k + j];
+            }
+        }
+    }
+    let mut y = vec![DVec3::ZERO; k];
+    for i in 0..k {
+        let mut s = b[i];
+        for p in 0..i {
+            s -= y[p] * l[i * k + p];
+        }
+        y[i] = s / l[i * k + i];
+    }
+    let mut x = vec![DVec3::ZERO; k];
+    for i in (0..k).rev() {
+        let mut s = y[i];
+        for p in i + 1..k {
+            s -= x[p] * l[p * k + i];
+        }
+        x[i] = s / l[i * k + i];
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Quat;
+
+    /// A bar of 41 vertices along +Y with two handles blending smoothly across the middle.
+    fn bar() -> (Vec<Vec3>, HandleRig) {
+        let rest: Vec<Vec3> = (0..41).flat_map(|i| {
+            let y = i as f32 / 40.0;
+            [Vec3::new(-0.05, y, 0.0), Vec3::new(0.05, y, 0.02)]
+        }).collect();
+        let mut weights = Vec::new();
+        for p in &rest {
+            let s = ((p.y - 0.3) / 0.4).clamp(0.0, 1.0);
+            weights.extend([1.0 - s, s]);
+        }
+        let handles = HandleRig::centroids(&rest, &weights, 2);
+        (rest, HandleRig { names: vec!["root".into(), "top".into()], handles, weights })
+    }
+
+    fn bent_frame(k: usize) -> HandleFrame {
+        let mut f = HandleFrame::rest(k);
+        f.local_rotation[1] = Mat3::from_quat(Quat::from_rotation_z(0.6));
+        f.local_translation[1] = Vec3::new(0.05, -0.02, 0.0);
+        f.root_rotation = Mat3::from_quat(Quat::from_rotation_y(1.2));
+        f.root_translation = Vec3::new(1.0, 0.1, -2.0);
+        f
+    }
+
+    #[test]
+    fn drive_rest_is_identity() {
+        let (rest, rig) = bar();
+        let out = drive(&rest, &rig, &HandleFrame::rest(2));
+        for (a, b) in rest.iter().zip(&out) {
+            assert!((*a - *b).length() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn fit_inverts_drive() {
+        let (rest, rig) = bar();
+        let frame = bent_frame(2);
+        let posed = drive(&rest, &rig, &frame);
+        let m = fit(&rest, &rig, &[posed.clone()], 20.0, FitOptions { refine_iterations: 30 });
+        let again = drive(&rest, &rig, &m.frame(0));
+        let err: f32 = posed.iter().zip(&again).map(|(a, b)| (*a - *b).length()).fold(0.0, f32::max);
+        assert!(err < 1e-4, "max error {err}");
+        // The global part is handle 0's motion, so its local part is the identity.
+        let f = m.frame(0);
+        assert!(f.local_translation[0].length() < 1e-5);
+        assert!((f.root_rotation - frame.root_rotation).abs_diff_eq(Mat3::ZERO, 1e-4));
+    }
+
+    #[test]
+    fn refinement_lowers_the_paper_conversion_error() {
+        let (rest, rig) = bar();
+        let posed = drive(&rest, &rig, &bent_frame(2));
+        let err = |it| {
+            let m = fit(&rest, &rig, &[posed.clone()], 20.0, FitOptions { refine_iterations: it });
+            let again = drive(&rest, &rig, &m.frame(0));
+            posed.iter().zip(&again).map(|(a, b)| (*a - *b).length()).sum::<f32>()
+        };
+        let (plain, refined) = (err(0), err(6));
+        assert!(refined < plain * 0.5, "refined {refined} vs plain {plain}");
+    }
+}

@@ -1,0 +1,231 @@
+//! `HandleRig` (handles + skinning weights) and `HandleMotion` (the per-frame handle transforms).
+//!
+//! # Tensor layout
+//! A motion of `N` frames over `K` handles is one flat `f32` array of `N × (9K + 9)` values, frame-major.
+//! Frame `n` holds, in order:
+//! - `τ` — `K × 3`: local translation of each handle (displacement of the handle's centre, root frame);
+//! - `r` — `K × 6`: local rotation of each handle in 6D (first two matrix columns, root frame);
+//! - `t_g` — `3`: the root's global translation (displacement of handle 0's centre, world);
+//! - `r_g` — `6`: the root's global rotation in 6D.
+//!
+//! With handle rest centres `h_k` the handle transforms are (the paper's Eq. 4)
+//! `L_k(x) = R_k (x − h_k) + h_k + τ_k` and `G(x) = R_g (x − h_0) + h_0 + t_g`, and a vertex moves to
+//! `v' = G(Σ_k s_k L_k(v))`. All zeros with identity rotations is the rest pose. K = 30 gives 279 values.
+
+use glam::{Mat3, Vec3};
+use serde::{Deserialize, Serialize};
+
+use super::rotation::{ROT6_IDENTITY, Rot6, mat3_from_rot6, rot6_from_mat3};
+use crate::error::{Error, Result};
+use crate::math::Rigid;
+
+/// Control handles of a mesh: names, rest centres and dense per-vertex weights (rows sum to 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HandleRig {
+    pub names: Vec<String>,
+    /// Rest centre of each handle, in the mesh's space; handle 0 is the root.
+    pub handles: Vec<Vec3>,
+    /// `V × K`, row-major.
+    pub weights: Vec<f32>,
+}
+
+impl HandleRig {
+    pub fn handle_count(&self) -> usize {
+        self.handles.len()
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.weights.len() / self.handles.len().max(1)
+    }
+
+    pub fn row(&self, v: usize) -> &[f32] {
+        let k = self.handle_count();
+        &self.weights[v * k..(v + 1) * k]
+    }
+
+    /// Weight-normalised centroids of `rest` (the paper's handle positions).
+    pub fn centroids(rest: &[Vec3], weights: &[f32], k: usize) -> Vec<Vec3> {
+        let mut sum = vec![Vec3::ZERO; k];
+        let mut mass = vec![0.0f32; k];
+        for (v, p) in rest.iter().enumerate() {
+            for h in 0..k {
+                let w = weights[v * k + h];
+                sum[h] += *p * w;
+                mass[h] += w;
+            }
+        }
+        sum.iter().zip(&mass).map(|(s, m)| if *m > 0.0 { *s / *m } else { Vec3::ZERO }).collect()
+    }
+
+    /// Per handle, the vertices it moves and their weights (sparse columns).
+    pub fn columns(&self, min_weight: f32) -> Vec<Vec<(u32, f32)>> {
+        let k = self.handle_count();
+        let mut cols = vec![Vec::new(); k];
+        for v in 0..self.vertex_count() {
+            for (h, &w) in self.row(v).iter().enumerate() {
+                if w > min_weight {
+                    cols[h].push((v as u32, w));
+                }
+            }
+        }
+        cols
+    }
+
+    pub fn validate(&self, context: &str, vertex_count: usize) -> Result<()> {
+        let k = self.handle_count();
+        if k == 0 || self.names.len() != k || self.weights.len() != vertex_count * k {
+            return Err(Error::invalid(context, format!("handle rig of {k} handles does not match {vertex_count} vertices")));
+        }
+        for v in 0..vertex_count {
+            let s: f32 = self.row(v).iter().sum();
+            if (s - 1.0).abs() > 1e-3 || self.row(v).iter().any(|w| !w.is_finite() || *w < 0.0) {
+                return Err(Error::invalid(context, format!("vertex {v}: weights sum to {s}: expected non-negative weights summing to 1")));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HandleMotion {
+    pub handle_count: usize,
+    pub fps: f32,
+    /// `frames × stride(handle_count)`, see the module documentation.
+    pub data: Vec<f32>,
+}
+
+/// One frame's transforms, unpacked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandleFrame {
+    pub local_translation: Vec<Vec3>,
+    pub local_rotation: Vec<Mat3>,
+    pub root_translation: Vec3,
+    pub root_rotation: Mat3,
+}
+
+impl HandleFrame {
+    pub fn rest(k: usize) -> Self {
+        Self {
+            local_translation: vec![Vec3::ZERO; k],
+            local_rotation: vec![Mat3::IDENTITY; k],
+            root_translation: Vec3::ZERO,
+            root_rotation: Mat3::IDENTITY,
+        }
+    }
+
+    /// The world transform of every handle: `W_k = G ∘ L_k` as `x ↦ A x + b`.
+    pub fn world_rigids(&self, handles: &[Vec3]) -> Vec<Rigid> {
+        let g = self.global(handles[0]);
+        handles
+            .iter()
+            .zip(&self.local_translation)
+            .zip(&self.local_rotation)
+            .map(|((h, t), r)| {
+                let local = Rigid { rotation: *r, translation: *h + *t - *r * *h };
+                g.then_after(&local)
+            })
+            .collect()
+    }
+
+    /// `G(x) = R_g (x − h_0) + h_0 + t_g`.
+    pub fn global(&self, h0: Vec3) -> Rigid {
+        Rigid {
+            rotation: self.root_rotation,
+            translation: h0 + self.root_translation - self.root_rotation * h0,
+        }
+    }
+}
+
+impl HandleMotion {
+    pub fn stride(handle_count: usize) -> usize {
+        9 * handle_count + 9
+    }
+
+    pub fn new(handle_count: usize, fps: f32) -> Self {
+        Self { handle_count, fps, data: Vec::new() }
+    }
+
+    pub fn frame_count(&self) -> usize {
+        self.data.len() / Self::stride(self.handle_count)
+    }
+
+    pub fn duration(&self) -> f32 {
+        self.frame_count().saturating_sub(1) as f32 / self.fps
+    }
+
+    pub fn frame_slice(&self, f: usize) -> &[f32] {
+        let s = Self::stride(self.handle_count);
+        &self.data[f * s..(f + 1) * s]
+    }
+
+    pub fn frame(&self, f: usize) -> HandleFrame {
+        let k = self.handle_count;
+        let d = self.frame_slice(f);
+        let v3 = |o: usize| Vec3::new(d[o], d[o + 1], d[o + 2]);
+        let r6 = |o: usize| -> Rot6 { [d[o], d[o + 1], d[o + 2], d[o + 3], d[o + 4], d[o + 5]] };
+        HandleFrame {
+            local_translation: (0..k).map(|h| v3(3 * h)).collect(),
+            local_rotation: (0..k).map(|h| mat3_from_rot6(&r6(3 * k + 6 * h))).collect(),
+            root_translation: v3(9 * k),
+            root_rotation: mat3_from_rot6(&r6(9 * k + 3)),
+        }
+    }
+
+    pub fn push_frame(&mut self, frame: &HandleFrame) {
+        assert_eq!(frame.local_translation.len(), self.handle_count, "frame has the wrong handle count");
+        for t in &frame.local_translation {
+            self.data.extend(t.to_array());
+        }
+        for r in &frame.local_rotation {
+            self.data.extend(rot6_from_mat3(*r));
+        }
+        self.data.extend(frame.root_translation.to_array());
+        self.data.extend(rot6_from_mat3(frame.root_rotation));
+    }
+
+    /// A motion that holds the rest pose for `frames` frames.
+    pub fn rest(handle_count: usize, frames: usize, fps: f32) -> Self {
+        let mut m = Self::new(handle_count, fps);
+        let mut one = Vec::with_capacity(Self::stride(handle_count));
+        one.extend(std::iter::repeat_n(0.0, 3 * handle_count));
+        for _ in 0..handle_count {
+            one.extend(ROT6_IDENTITY);
+        }
+        one.extend([0.0; 3]);
+        one.extend(ROT6_IDENTITY);
+        for _ in 0..frames {
+            m.data.extend_from_slice(&one);
+        }
+        m
+    }
+
+    /// World position of every handle centre at frame `f`.
+    pub fn handle_positions(&self, f: usize, handles: &[Vec3]) -> Vec<Vec3> {
+        self.frame(f).world_rigids(handles).iter().zip(handles).map(|(w, h)| w.apply(*h)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Quat;
+
+    #[test]
+    fn layout_round_trips() {
+        let k = 3;
+        let mut frame = HandleFrame::rest(k);
+        frame.local_translation[2] = Vec3::new(1.0, 2.0, 3.0);
+        frame.local_rotation[1] = Mat3::from_quat(Quat::from_rotation_x(0.4));
+        frame.root_translation = Vec3::new(0.0, 0.0, 5.0);
+        frame.root_rotation = Mat3::from_quat(Quat::from_rotation_y(1.0));
+        let mut m = HandleMotion::new(k, 20.0);
+        m.push_frame(&frame);
+        m.push_frame(&HandleFrame::rest(k));
+        assert_eq!(m.data.len(), 2 * 36);
+        assert_eq!(&m.data[6..9], &[1.0, 2.0, 3.0]);
+        let back = m.frame(0);
+        assert!((back.local_rotation[1] - frame.local_rotation[1]).abs_diff_eq(Mat3::ZERO, 1e-6));
+        assert_eq!(back.root_translation, frame.root_translation);
+        assert_eq!(m.frame(1), HandleMotion::rest(k, 1, 20.0).frame(0));
+    }
+}
