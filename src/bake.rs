@@ -20,7 +20,10 @@ pub struct BakeOptions {
 
 impl Default for BakeOptions {
     fn default() -> Self {
-        Self { max_handles: 30, fit: FitOptions::default() }
+        Self {
+            max_handles: 30,
+            fit: FitOptions::default(),
+        }
     }
 }
 
@@ -50,7 +53,10 @@ pub fn group_joints(skeleton: &Skeleton, totals: &[f64], max_handles: usize) -> 
         s
     };
     // Root: the heaviest top-level subtree, then down through weightless single-child joints.
-    let mut root = (0..n).filter(|&j| skeleton.parents[j].is_none()).max_by(|&a, &b| subtree[a].total_cmp(&subtree[b])).unwrap_or(0);
+    let mut root = (0..n)
+        .filter(|&j| skeleton.parents[j].is_none())
+        .max_by(|&a, &b| subtree[a].total_cmp(&subtree[b]))
+        .unwrap_or(0);
     let total: f64 = totals.iter().sum();
     while totals[root] <= 1e-9 * total.max(1e-12) && children[root].len() == 1 {
         root = children[root][0];
@@ -86,11 +92,11 @@ pub fn group_joints(skeleton: &Skeleton, totals: &[f64], max_handles: usize) -> 
     while alive.len() > max_handles {
         // The lightest group other than the root merges into its parent's group (ties: the deepest first).
         let depth = skeleton.depths();
-        let Some(&light) = alive
-            .iter()
-            .filter(|&&j| j != root)
-            .min_by(|&&a, &&b| weight[a].total_cmp(&weight[b]).then(depth[b].cmp(&depth[a])))
-        else {
+        let Some(&light) = alive.iter().filter(|&&j| j != root).min_by(|&&a, &&b| {
+            weight[a]
+                .total_cmp(&weight[b])
+                .then(depth[b].cmp(&depth[a]))
+        }) else {
             break;
         };
         let target = match skeleton.parents[light] {
@@ -104,13 +110,23 @@ pub fn group_joints(skeleton: &Skeleton, totals: &[f64], max_handles: usize) -> 
     let mut reps: Vec<usize> = alive.into_iter().filter(|&j| j != root).collect();
     reps.sort_unstable();
     reps.insert(0, root);
-    let handle_of_rep: std::collections::HashMap<usize, usize> = reps.iter().enumerate().map(|(h, &j)| (j, h)).collect();
-    let handle_of_joint = (0..n).map(|j| handle_of_rep[&find(&mut owner, j)]).collect();
-    JointGroups { handle_of_joint, joint_of_handle: reps }
+    let handle_of_rep: std::collections::HashMap<usize, usize> =
+        reps.iter().enumerate().map(|(h, &j)| (j, h)).collect();
+    let handle_of_joint = (0..n)
+        .map(|j| handle_of_rep[&find(&mut owner, j)])
+        .collect();
+    JointGroups {
+        handle_of_joint,
+        joint_of_handle: reps,
+    }
 }
 
 /// Handles made from a skeleton's skinning (dense V×K weights and centroids).
-pub fn handles_from_skin(rest: &[Vec3], rig: &SkeletalRig, max_handles: usize) -> (HandleRig, JointGroups) {
+pub fn handles_from_skin(
+    rest: &[Vec3],
+    rig: &SkeletalRig,
+    max_handles: usize,
+) -> (HandleRig, JointGroups) {
     let totals = rig.skin.joint_totals(rig.skeleton.len());
     let groups = group_joints(&rig.skeleton, &totals, max_handles);
     let k = groups.joint_of_handle.len();
@@ -121,8 +137,19 @@ pub fn handles_from_skin(rest: &[Vec3], rig: &SkeletalRig, max_handles: usize) -
         }
     }
     let handles = HandleRig::centroids(rest, &weights, k);
-    let names = groups.joint_of_handle.iter().map(|&j| rig.skeleton.names[j].clone()).collect();
-    (HandleRig { names, handles, weights }, groups)
+    let names = groups
+        .joint_of_handle
+        .iter()
+        .map(|&j| rig.skeleton.names[j].clone())
+        .collect();
+    (
+        HandleRig {
+            names,
+            handles,
+            weights,
+        },
+        groups,
+    )
 }
 
 /// The result of baking one clip.
@@ -142,15 +169,29 @@ pub struct Baked {
 pub fn pose_clip(rest: &[Vec3], rig: &SkeletalRig, clip: &Clip) -> Vec<Vec<Vec3>> {
     let ib: Vec<Mat4> = rig.skeleton.inverse_bind();
     (0..clip.frame_count())
-        .map(|f| linear_blend_skinning(rest, &rig.skin, &rig.skeleton.skinning_matrices(&clip.frames[f], &ib)))
+        .map(|f| {
+            linear_blend_skinning(
+                rest,
+                &rig.skin,
+                &rig.skeleton.skinning_matrices(&clip.frames[f], &ib),
+            )
+        })
         .collect()
 }
 
 pub fn bake(character: &Character, clip_name: &str, options: &BakeOptions) -> Result<Baked> {
-    let rig = character.rig.as_ref().ok_or_else(|| Error::invalid("bake", "the file has no skeleton: bake needs a rigged, animated character"))?;
+    let rig = character.rig.as_ref().ok_or_else(|| {
+        Error::invalid(
+            "bake",
+            "the file has no skeleton: bake needs a rigged, animated character",
+        )
+    })?;
     let clip = rig.clip(clip_name)?;
     if clip.frame_count() == 0 {
-        return Err(Error::invalid(format!("clip '{clip_name}'"), "has no frames"));
+        return Err(Error::invalid(
+            format!("clip '{clip_name}'"),
+            "has no frames",
+        ));
     }
     let rest = &character.mesh.positions;
     let (hrig, groups) = handles_from_skin(rest, rig, options.max_handles);
@@ -165,7 +206,14 @@ pub fn bake(character: &Character, clip_name: &str, options: &BakeOptions) -> Re
         .map(|(a, b)| mean_vertex_distance(std::slice::from_ref(a), std::slice::from_ref(b)))
         .fold(0.0, f32::max)
         / height;
-    Ok(Baked { rig: hrig, groups, motion, reference, mean_error, worst_frame_error })
+    Ok(Baked {
+        rig: hrig,
+        groups,
+        motion,
+        reference,
+        mean_error,
+        worst_frame_error,
+    })
 }
 
 #[cfg(test)]
@@ -176,7 +224,9 @@ mod tests {
     #[test]
     fn groups_skip_empty_root_chain_and_merge_light_joints() {
         // armature → root → hips → {spine → head, leg_l, leg_r}; armature and root carry no weight.
-        let names = ["armature", "root", "hips", "spine", "head", "leg_l", "leg_r"];
+        let names = [
+            "armature", "root", "hips", "spine", "head", "leg_l", "leg_r",
+        ];
         let parents = [None, Some(0), Some(1), Some(2), Some(3), Some(2), Some(2)];
         let s = Skeleton {
             names: names.iter().map(|s| s.to_string()).collect(),
@@ -187,7 +237,10 @@ mod tests {
         let g = group_joints(&s, &totals, 4);
         assert_eq!(g.joint_of_handle[0], 2, "hips is the root handle");
         assert_eq!(g.joint_of_handle.len(), 4);
-        assert_eq!(g.handle_of_joint[4], g.handle_of_joint[3], "the head (lightest) merged into the spine");
+        assert_eq!(
+            g.handle_of_joint[4], g.handle_of_joint[3],
+            "the head (lightest) merged into the spine"
+        );
         assert_eq!(g.handle_of_joint[0], 0);
         assert_eq!(g.handle_of_joint[1], 0);
     }

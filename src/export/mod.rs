@@ -14,7 +14,7 @@ use std::path::Path;
 
 use crate::error::{Result, write_atomic};
 use crate::mesh::{Mesh, unit_or_up};
-use crate::motion::{HandleMotion, HandleRig, blend};
+use crate::motion::{HandleMotion, HandleRig};
 use glb::BinWriter;
 
 /// How many joint influences each vertex keeps.
@@ -46,7 +46,13 @@ pub struct ExportReport {
 }
 
 /// Writes a GLB atomically (a temporary file, then a rename).
-pub fn export_glb(path: &Path, mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &ExportOptions) -> Result<ExportReport> {
+pub fn export_glb(
+    path: &Path,
+    mesh: &Mesh,
+    rig: &HandleRig,
+    motion: &HandleMotion,
+    options: &ExportOptions,
+) -> Result<ExportReport> {
     let (bytes, report) = glb_bytes(mesh, rig, motion, options);
     write_atomic(path, &bytes)?;
     Ok(report)
@@ -56,7 +62,11 @@ pub fn export_glb(path: &Path, mesh: &Mesh, rig: &HandleRig, motion: &HandleMoti
 pub fn top_weights(row: &[f32], n: usize) -> Vec<(usize, f32)> {
     let mut idx: Vec<usize> = (0..row.len()).collect();
     idx.sort_by(|&a, &b| row[b].total_cmp(&row[a]).then(a.cmp(&b)));
-    let mut top: Vec<(usize, f32)> = idx.into_iter().take(n).map(|h| (h, row[h].max(0.0))).collect();
+    let mut top: Vec<(usize, f32)> = idx
+        .into_iter()
+        .take(n)
+        .map(|h| (h, row[h].max(0.0)))
+        .collect();
     let sum: f32 = top.iter().map(|x| x.1).sum();
     if sum > 0.0 {
         top.iter_mut().for_each(|x| x.1 /= sum);
@@ -75,32 +85,63 @@ pub fn truncate_rig(rig: &HandleRig, n: usize) -> HandleRig {
             weights[v * k + h] = w;
         }
     }
-    HandleRig { weights, ..rig.clone() }
+    HandleRig {
+        weights,
+        ..rig.clone()
+    }
 }
 
 /// Mean and max distance (relative to `height`) between driving with all weights and with the top `n`.
-pub fn truncation_error(rest: &[Vec3], rig: &HandleRig, motion: &HandleMotion, n: usize, height: f32) -> (f32, f32) {
-    if n >= rig.handle_count() {
+/// The gap at a vertex is `|Σ_k (s_k − s'_k) W_k(v)|`, so only the weights that change are blended.
+pub fn truncation_error(
+    rest: &[Vec3],
+    rig: &HandleRig,
+    motion: &HandleMotion,
+    n: usize,
+    height: f32,
+) -> (f32, f32) {
+    let k = rig.handle_count();
+    if n >= k {
         return (0.0, 0.0);
     }
-    let cut = truncate_rig(rig, n);
-    let (mut sum, mut max, mut count) = (0.0f64, 0.0f32, 0usize);
-    for f in 0..motion.frame_count() {
-        let w = motion.frame(f).world_rigids(&rig.handles);
-        let a = blend(rest, rig, &w);
-        let b = blend(rest, &cut, &w);
-        for (p, q) in a.iter().zip(&b) {
-            let d = (*p - *q).length();
-            sum += d as f64;
-            max = max.max(d);
-            count += 1;
+    // Per vertex, the non-zero weight differences.
+    let mut diffs: Vec<(u32, Vec<(usize, f32)>)> = Vec::new();
+    for v in 0..rig.vertex_count() {
+        let row = rig.row(v);
+        let mut cut = vec![0.0f32; k];
+        for (h, w) in top_weights(row, n) {
+            cut[h] = w;
+        }
+        let d: Vec<(usize, f32)> = (0..k)
+            .map(|h| (h, row[h] - cut[h]))
+            .filter(|x| x.1.abs() > 1e-9)
+            .collect();
+        if !d.is_empty() {
+            diffs.push((v as u32, d));
         }
     }
+    let (mut sum, mut max) = (0.0f64, 0.0f32);
+    for f in 0..motion.frame_count() {
+        let w = motion.frame(f).world_rigids(&rig.handles);
+        for (v, d) in &diffs {
+            let p = rest[*v as usize];
+            let gap: Vec3 = d.iter().map(|(h, s)| w[*h].apply(p) * *s).sum();
+            let g = gap.length();
+            sum += g as f64;
+            max = max.max(g);
+        }
+    }
+    let count = (motion.frame_count() * rig.vertex_count()).max(1);
     let h = height.max(1e-12);
-    ((sum / count.max(1) as f64) as f32 / h, max / h)
+    ((sum / count as f64) as f32 / h, max / h)
 }
 
-pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &ExportOptions) -> (Vec<u8>, ExportReport) {
+pub fn glb_bytes(
+    mesh: &Mesh,
+    rig: &HandleRig,
+    motion: &HandleMotion,
+    options: &ExportOptions,
+) -> (Vec<u8>, ExportReport) {
     let k = rig.handle_count();
     let height = mesh.height();
     let (top4_mean, top4_max) = truncation_error(&mesh.positions, rig, motion, 4, height);
@@ -116,11 +157,38 @@ pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &
 
     // Vertex attributes, shared by every primitive.
     let positions = mesh.positions.clone();
-    let (lo, hi) = positions.iter().fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
-    let pos = bin.accessor_f32(&mut accessors, bytemuck::cast_slice(&positions), "VEC3", Some((lo.to_array().to_vec(), hi.to_array().to_vec())), Some(34962));
+    let (lo, hi) = positions
+        .iter()
+        .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
+    let pos = bin.accessor_f32(
+        &mut accessors,
+        bytemuck::cast_slice(&positions),
+        "VEC3",
+        Some((lo.to_array().to_vec(), hi.to_array().to_vec())),
+        Some(34962),
+    );
     let normals: Vec<Vec3> = mesh.normals.iter().map(|n| unit_or_up(*n)).collect();
-    let nrm = bin.accessor_f32(&mut accessors, bytemuck::cast_slice(&normals), "VEC3", None, Some(34962));
-    let uv = (!mesh.uvs.is_empty()).then(|| bin.accessor_f32(&mut accessors, bytemuck::cast_slice(&mesh.uvs), "VEC2", None, Some(34962)));
+    let nrm = bin.accessor_f32(
+        &mut accessors,
+        bytemuck::cast_slice(&normals),
+        "VEC3",
+        None,
+        Some(34962),
+    );
+    // UVs only matter to a texture; without one they are dead weight (and a validator notice).
+    let textured = mesh
+        .materials
+        .iter()
+        .any(|m| m.base_color_texture.is_some());
+    let uv = (textured && !mesh.uvs.is_empty()).then(|| {
+        bin.accessor_f32(
+            &mut accessors,
+            bytemuck::cast_slice(&mesh.uvs),
+            "VEC2",
+            None,
+            Some(34962),
+        )
+    });
     let mut attributes = json!({ "POSITION": pos, "NORMAL": nrm });
     if let Some(uv) = uv {
         attributes["TEXCOORD_0"] = json!(uv);
@@ -143,13 +211,33 @@ pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &
         }
     }
     for s in 0..sets {
-        let j = if k + 1 <= 256 {
+        let j = if k < 256 {
             let bytes: Vec<u8> = joints[s].iter().map(|&j| j as u8).collect();
-            bin.accessor_raw(&mut accessors, &bytes, 5121, "VEC4", mesh.vertex_count(), Some(34962))
+            bin.accessor_raw(
+                &mut accessors,
+                &bytes,
+                5121,
+                "VEC4",
+                mesh.vertex_count(),
+                Some(34962),
+            )
         } else {
-            bin.accessor_raw(&mut accessors, bytemuck::cast_slice(&joints[s]), 5123, "VEC4", mesh.vertex_count(), Some(34962))
+            bin.accessor_raw(
+                &mut accessors,
+                bytemuck::cast_slice(&joints[s]),
+                5123,
+                "VEC4",
+                mesh.vertex_count(),
+                Some(34962),
+            )
         };
-        let w = bin.accessor_f32(&mut accessors, bytemuck::cast_slice(&weights[s]), "VEC4", None, Some(34962));
+        let w = bin.accessor_f32(
+            &mut accessors,
+            bytemuck::cast_slice(&weights[s]),
+            "VEC4",
+            None,
+            Some(34962),
+        );
         attributes[format!("JOINTS_{s}")] = json!(j);
         attributes[format!("WEIGHTS_{s}")] = json!(w);
     }
@@ -173,7 +261,11 @@ pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &
         .collect();
     let mut primitives = Vec::new();
     let groups = if mesh.groups.is_empty() {
-        vec![crate::mesh::Group { name: "mesh".into(), triangles: 0..mesh.triangles.len(), material: 0 }]
+        vec![crate::mesh::Group {
+            name: "mesh".into(),
+            triangles: 0..mesh.triangles.len(),
+            material: 0,
+        }]
     } else {
         mesh.groups.clone()
     };
@@ -185,9 +277,23 @@ pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &
         let idx: Vec<u32> = tris.iter().flatten().copied().collect();
         let indices = if mesh.vertex_count() <= 65535 {
             let short: Vec<u16> = idx.iter().map(|&i| i as u16).collect();
-            bin.accessor_raw(&mut accessors, bytemuck::cast_slice(&short), 5123, "SCALAR", idx.len(), Some(34963))
+            bin.accessor_raw(
+                &mut accessors,
+                bytemuck::cast_slice(&short),
+                5123,
+                "SCALAR",
+                idx.len(),
+                Some(34963),
+            )
         } else {
-            bin.accessor_raw(&mut accessors, bytemuck::cast_slice(&idx), 5125, "SCALAR", idx.len(), Some(34963))
+            bin.accessor_raw(
+                &mut accessors,
+                bytemuck::cast_slice(&idx),
+                5125,
+                "SCALAR",
+                idx.len(),
+                Some(34963),
+            )
         };
         let mut p = json!({ "attributes": attributes.clone(), "indices": indices, "mode": 4 });
         if g.material < materials.len() {
@@ -214,7 +320,13 @@ pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &
     let n = motion.frame_count();
     let times: Vec<f32> = (0..n).map(|f| f as f32 / motion.fps).collect();
     let t_max = times.last().copied().unwrap_or(0.0);
-    let input = bin.accessor_f32(&mut accessors, &times, "SCALAR", Some((vec![0.0], vec![t_max])), None);
+    let input = bin.accessor_f32(
+        &mut accessors,
+        &times,
+        "SCALAR",
+        Some((vec![0.0], vec![t_max])),
+        None,
+    );
     let mut root_t = Vec::with_capacity(n * 3);
     let mut root_r = Vec::with_capacity(n * 4);
     let mut loc_t = vec![Vec::with_capacity(n * 3); k];
@@ -240,17 +352,38 @@ pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &
     }
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
-    let mut add = |node: usize, path: &str, data: &[f32], ty: &str, bin: &mut BinWriter, accessors: &mut Vec<Value>| {
+    let mut add = |node: usize,
+                   path: &str,
+                   data: &[f32],
+                   ty: &str,
+                   bin: &mut BinWriter,
+                   accessors: &mut Vec<Value>| {
         let out = bin.accessor_f32(accessors, data, ty, None, None);
         samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
-        channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": node, "path": path } }));
+        channels.push(
+            json!({ "sampler": samplers.len() - 1, "target": { "node": node, "path": path } }),
+        );
     };
     if n > 0 {
         add(1, "translation", &root_t, "VEC3", &mut bin, &mut accessors);
         add(1, "rotation", &root_r, "VEC4", &mut bin, &mut accessors);
         for i in 0..k {
-            add(i + 2, "translation", &loc_t[i], "VEC3", &mut bin, &mut accessors);
-            add(i + 2, "rotation", &loc_r[i], "VEC4", &mut bin, &mut accessors);
+            add(
+                i + 2,
+                "translation",
+                &loc_t[i],
+                "VEC3",
+                &mut bin,
+                &mut accessors,
+            );
+            add(
+                i + 2,
+                "rotation",
+                &loc_r[i],
+                "VEC4",
+                &mut bin,
+                &mut accessors,
+            );
         }
     }
 
@@ -269,14 +402,26 @@ pub fn glb_bytes(mesh: &Mesh, rig: &HandleRig, motion: &HandleMotion, options: &
     if !images.is_empty() {
         root["images"] = json!(images);
         root["textures"] = json!(textures);
-        root["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
+        root["samplers"] =
+            json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
     }
     if n > 0 {
-        let name = if options.animation_name.is_empty() { "motion" } else { &options.animation_name };
+        let name = if options.animation_name.is_empty() {
+            "motion"
+        } else {
+            &options.animation_name
+        };
         root["animations"] = json!([{ "name": name, "samplers": samplers, "channels": channels }]);
     }
     let bytes = bin.finish(root);
-    let report = ExportReport { influences, top4_mean, top4_max, top8_mean, top8_max, bytes: bytes.len() };
+    let report = ExportReport {
+        influences,
+        top4_mean,
+        top4_max,
+        top8_mean,
+        top8_max,
+        bytes: bytes.len(),
+    };
     (bytes, report)
 }
 
@@ -288,7 +433,11 @@ fn unique_names(names: &[String]) -> Vec<String> {
         .iter()
         .enumerate()
         .map(|(i, n)| {
-            let base = if n.is_empty() { format!("handle{i}") } else { n.clone() };
+            let base = if n.is_empty() {
+                format!("handle{i}")
+            } else {
+                n.clone()
+            };
             let mut name = base.clone();
             let mut c = 1;
             while !seen.insert(name.clone()) {

@@ -3,6 +3,7 @@
 mod gltf_load;
 mod normalize;
 mod obj;
+pub mod shapes;
 mod topology;
 
 pub use gltf_load::{load_gltf, load_gltf_bytes};
@@ -166,15 +167,23 @@ impl Mesh {
 
     /// Appends another mesh (its groups and materials follow).
     pub fn append(&mut self, other: Mesh) {
+        let m0 = self.materials.len();
+        let mut other = other;
+        other.groups.iter_mut().for_each(|g| g.material += m0);
+        self.append_sharing_materials(other);
+    }
+
+    /// Appends another mesh whose groups already index this mesh's materials (its own list is appended too).
+    pub fn append_sharing_materials(&mut self, other: Mesh) {
         let v0 = self.positions.len() as u32;
         let t0 = self.triangles.len();
-        let m0 = self.materials.len();
         let had_uvs = !self.uvs.is_empty() || self.positions.is_empty();
         if !other.uvs.is_empty() && !had_uvs {
             self.uvs.resize(self.positions.len(), Vec2::ZERO);
         }
         if other.uvs.is_empty() && !self.uvs.is_empty() {
-            self.uvs.extend(std::iter::repeat_n(Vec2::ZERO, other.positions.len()));
+            self.uvs
+                .extend(std::iter::repeat_n(Vec2::ZERO, other.positions.len()));
         } else {
             self.uvs.extend(other.uvs);
         }
@@ -186,7 +195,7 @@ impl Mesh {
         self.groups.extend(other.groups.into_iter().map(|g| Group {
             name: g.name,
             triangles: g.triangles.start + t0..g.triangles.end + t0,
-            material: g.material + m0,
+            material: g.material,
         }));
     }
 }

@@ -19,7 +19,9 @@ pub fn drive(rest: &[Vec3], rig: &HandleRig, frame: &HandleFrame) -> Vec<Vec3> {
 
 /// Posed vertices of every frame.
 pub fn drive_motion(rest: &[Vec3], rig: &HandleRig, motion: &HandleMotion) -> Vec<Vec<Vec3>> {
-    (0..motion.frame_count()).map(|f| drive(rest, rig, &motion.frame(f))).collect()
+    (0..motion.frame_count())
+        .map(|f| drive(rest, rig, &motion.frame(f)))
+        .collect()
 }
 
 /// Linear blend of world rigid transforms.
@@ -51,7 +53,9 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        Self { refine_iterations: 6 }
+        Self {
+            refine_iterations: 6,
+        }
     }
 }
 
@@ -86,7 +90,13 @@ impl<'a> Fitter<'a> {
         for a in 0..k {
             gram[a * k + a] += ridge;
         }
-        Self { rest, rig, columns, gram, options }
+        Self {
+            rest,
+            rig,
+            columns,
+            gram,
+            options,
+        }
     }
 
     /// World rigid transforms of the handles that best reproduce `posed`.
@@ -104,7 +114,10 @@ impl<'a> Fitter<'a> {
             let col = &self.columns[hk];
             let prior = previous.map(|p| p[hk].rotation).unwrap_or(global_guess);
             if col.is_empty() {
-                let r = previous.map(|p| p[hk]).unwrap_or(Rigid { rotation: prior, translation: Vec3::ZERO });
+                let r = previous.map(|p| p[hk]).unwrap_or(Rigid {
+                    rotation: prior,
+                    translation: Vec3::ZERO,
+                });
                 rot.push(r.rotation);
                 centre.push(r.apply(h[hk]));
                 continue;
@@ -124,7 +137,12 @@ impl<'a> Fitter<'a> {
         if self.options.refine_iterations > 0 {
             self.solve_centres(posed, &rot, &mut centre);
         }
-        (0..k).map(|i| Rigid { rotation: rot[i], translation: centre[i] - rot[i] * h[i] }).collect()
+        (0..k)
+            .map(|i| Rigid {
+                rotation: rot[i],
+                translation: centre[i] - rot[i] * h[i],
+            })
+            .collect()
     }
 
     fn solve_centres(&self, posed: &[Vec3], rot: &[Mat3], centre: &mut [Vec3]) {
@@ -167,7 +185,10 @@ impl<'a> Fitter<'a> {
             .enumerate()
             .map(|(v, p)| {
                 let row = self.rig.row(v);
-                (0..k).filter(|&a| row[a] != 0.0).map(|a| (rot[a] * (*p - h[a]) + centre[a]) * row[a]).sum()
+                (0..k)
+                    .filter(|&a| row[a] != 0.0)
+                    .map(|a| (rot[a] * (*p - h[a]) + centre[a]) * row[a])
+                    .sum()
             })
             .collect();
         for a in 0..k {
@@ -200,7 +221,11 @@ impl<'a> Fitter<'a> {
         let rgt = rg.transpose();
         HandleFrame {
             local_rotation: world.iter().map(|w| rgt * w.rotation).collect(),
-            local_translation: world.iter().zip(h).map(|(w, hk)| rgt * (w.apply(*hk) - c0) + h[0] - *hk).collect(),
+            local_translation: world
+                .iter()
+                .zip(h)
+                .map(|(w, hk)| rgt * (w.apply(*hk) - c0) + h[0] - *hk)
+                .collect(),
             root_translation: c0 - h[0],
             root_rotation: rg,
         }
@@ -208,7 +233,13 @@ impl<'a> Fitter<'a> {
 }
 
 /// Fits a motion to posed frames; each frame starts from the previous frame's rotations.
-pub fn fit(rest: &[Vec3], rig: &HandleRig, posed_frames: &[Vec<Vec3>], fps: f32, options: FitOptions) -> HandleMotion {
+pub fn fit(
+    rest: &[Vec3],
+    rig: &HandleRig,
+    posed_frames: &[Vec<Vec3>],
+    fps: f32,
+    options: FitOptions,
+) -> HandleMotion {
     let fitter = Fitter::new(rest, rig, options);
     let mut motion = HandleMotion::new(rig.handle_count(), fps);
     let mut prev: Option<Vec<Rigid>> = None;
@@ -265,17 +296,26 @@ mod tests {
 
     /// A bar of 41 vertices along +Y with two handles blending smoothly across the middle.
     fn bar() -> (Vec<Vec3>, HandleRig) {
-        let rest: Vec<Vec3> = (0..41).flat_map(|i| {
-            let y = i as f32 / 40.0;
-            [Vec3::new(-0.05, y, 0.0), Vec3::new(0.05, y, 0.02)]
-        }).collect();
+        let rest: Vec<Vec3> = (0..41)
+            .flat_map(|i| {
+                let y = i as f32 / 40.0;
+                [Vec3::new(-0.05, y, 0.0), Vec3::new(0.05, y, 0.02)]
+            })
+            .collect();
         let mut weights = Vec::new();
         for p in &rest {
             let s = ((p.y - 0.3) / 0.4).clamp(0.0, 1.0);
             weights.extend([1.0 - s, s]);
         }
         let handles = HandleRig::centroids(&rest, &weights, 2);
-        (rest, HandleRig { names: vec!["root".into(), "top".into()], handles, weights })
+        (
+            rest,
+            HandleRig {
+                names: vec!["root".into(), "top".into()],
+                handles,
+                weights,
+            },
+        )
     }
 
     fn bent_frame(k: usize) -> HandleFrame {
@@ -301,9 +341,21 @@ mod tests {
         let (rest, rig) = bar();
         let frame = bent_frame(2);
         let posed = drive(&rest, &rig, &frame);
-        let m = fit(&rest, &rig, &[posed.clone()], 20.0, FitOptions { refine_iterations: 30 });
+        let m = fit(
+            &rest,
+            &rig,
+            std::slice::from_ref(&posed),
+            20.0,
+            FitOptions {
+                refine_iterations: 30,
+            },
+        );
         let again = drive(&rest, &rig, &m.frame(0));
-        let err: f32 = posed.iter().zip(&again).map(|(a, b)| (*a - *b).length()).fold(0.0, f32::max);
+        let err: f32 = posed
+            .iter()
+            .zip(&again)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f32::max);
         assert!(err < 1e-4, "max error {err}");
         // The global part is handle 0's motion, so its local part is the identity.
         let f = m.frame(0);
@@ -316,9 +368,21 @@ mod tests {
         let (rest, rig) = bar();
         let posed = drive(&rest, &rig, &bent_frame(2));
         let err = |it| {
-            let m = fit(&rest, &rig, &[posed.clone()], 20.0, FitOptions { refine_iterations: it });
+            let m = fit(
+                &rest,
+                &rig,
+                std::slice::from_ref(&posed),
+                20.0,
+                FitOptions {
+                    refine_iterations: it,
+                },
+            );
             let again = drive(&rest, &rig, &m.frame(0));
-            posed.iter().zip(&again).map(|(a, b)| (*a - *b).length()).sum::<f32>()
+            posed
+                .iter()
+                .zip(&again)
+                .map(|(a, b)| (*a - *b).length())
+                .sum::<f32>()
         };
         let (plain, refined) = (err(0), err(6));
         assert!(refined < plain * 0.5, "refined {refined} vs plain {plain}");

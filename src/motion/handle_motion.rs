@@ -54,7 +54,10 @@ impl HandleRig {
                 mass[h] += w;
             }
         }
-        sum.iter().zip(&mass).map(|(s, m)| if *m > 0.0 { *s / *m } else { Vec3::ZERO }).collect()
+        sum.iter()
+            .zip(&mass)
+            .map(|(s, m)| if *m > 0.0 { *s / *m } else { Vec3::ZERO })
+            .collect()
     }
 
     /// Per handle, the vertices it moves and their weights (sparse columns).
@@ -74,12 +77,20 @@ impl HandleRig {
     pub fn validate(&self, context: &str, vertex_count: usize) -> Result<()> {
         let k = self.handle_count();
         if k == 0 || self.names.len() != k || self.weights.len() != vertex_count * k {
-            return Err(Error::invalid(context, format!("handle rig of {k} handles does not match {vertex_count} vertices")));
+            return Err(Error::invalid(
+                context,
+                format!("handle rig of {k} handles does not match {vertex_count} vertices"),
+            ));
         }
         for v in 0..vertex_count {
             let s: f32 = self.row(v).iter().sum();
             if (s - 1.0).abs() > 1e-3 || self.row(v).iter().any(|w| !w.is_finite() || *w < 0.0) {
-                return Err(Error::invalid(context, format!("vertex {v}: weights sum to {s}: expected non-negative weights summing to 1")));
+                return Err(Error::invalid(
+                    context,
+                    format!(
+                        "vertex {v}: weights sum to {s}: expected non-negative weights summing to 1"
+                    ),
+                ));
             }
         }
         Ok(())
@@ -121,7 +132,10 @@ impl HandleFrame {
             .zip(&self.local_translation)
             .zip(&self.local_rotation)
             .map(|((h, t), r)| {
-                let local = Rigid { rotation: *r, translation: *h + *t - *r * *h };
+                let local = Rigid {
+                    rotation: *r,
+                    translation: *h + *t - *r * *h,
+                };
                 g.then_after(&local)
             })
             .collect()
@@ -142,7 +156,11 @@ impl HandleMotion {
     }
 
     pub fn new(handle_count: usize, fps: f32) -> Self {
-        Self { handle_count, fps, data: Vec::new() }
+        Self {
+            handle_count,
+            fps,
+            data: Vec::new(),
+        }
     }
 
     pub fn frame_count(&self) -> usize {
@@ -172,7 +190,11 @@ impl HandleMotion {
     }
 
     pub fn push_frame(&mut self, frame: &HandleFrame) {
-        assert_eq!(frame.local_translation.len(), self.handle_count, "frame has the wrong handle count");
+        assert_eq!(
+            frame.local_translation.len(),
+            self.handle_count,
+            "frame has the wrong handle count"
+        );
         for t in &frame.local_translation {
             self.data.extend(t.to_array());
         }
@@ -201,7 +223,12 @@ impl HandleMotion {
 
     /// World position of every handle centre at frame `f`.
     pub fn handle_positions(&self, f: usize, handles: &[Vec3]) -> Vec<Vec3> {
-        self.frame(f).world_rigids(handles).iter().zip(handles).map(|(w, h)| w.apply(*h)).collect()
+        self.frame(f)
+            .world_rigids(handles)
+            .iter()
+            .zip(handles)
+            .map(|(w, h)| w.apply(*h))
+            .collect()
     }
 }
 

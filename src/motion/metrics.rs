@@ -11,7 +11,13 @@ pub fn arap_loss(edges: &[[u32; 2]], rest: &[Vec3], frames: &[Vec<Vec3>]) -> f32
     let rest_len: Vec<f32> = edges.iter().map(|e| len(rest, e)).collect();
     let total: f64 = frames
         .iter()
-        .map(|f| edges.iter().zip(&rest_len).map(|(e, r)| ((len(f, e) - r) as f64).powi(2)).sum::<f64>())
+        .map(|f| {
+            edges
+                .iter()
+                .zip(&rest_len)
+                .map(|(e, r)| ((len(f, e) - r) as f64).powi(2))
+                .sum::<f64>()
+        })
         .sum();
     (total / frames.len() as f64) as f32
 }
@@ -22,14 +28,27 @@ pub fn vertex_speeds(frames: &[Vec<Vec3>], fps: f32) -> Vec<f32> {
         .windows(2)
         .map(|w| {
             let n = w[0].len().max(1) as f32;
-            w[0].iter().zip(&w[1]).map(|(a, b)| (*b - *a).length()).sum::<f32>() / n * fps
+            w[0].iter()
+                .zip(&w[1])
+                .map(|(a, b)| (*b - *a).length())
+                .sum::<f32>()
+                / n
+                * fps
         })
         .collect()
 }
 
 /// Speed of each of a set of tracked points (handle centres, say): `speeds[f][k]`, one row per frame gap.
 pub fn point_speeds(tracks: &[Vec<Vec3>], fps: f32) -> Vec<Vec<f32>> {
-    tracks.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (*b - *a).length() * fps).collect()).collect()
+    tracks
+        .windows(2)
+        .map(|w| {
+            w[0].iter()
+                .zip(&w[1])
+                .map(|(a, b)| (*b - *a).length() * fps)
+                .collect()
+        })
+        .collect()
 }
 
 /// Mean vertex distance between two sequences of posed frames.
@@ -55,7 +74,9 @@ mod tests {
         let rest = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
         let edges = [[0, 1], [1, 2], [0, 2]];
         let r = Mat3::from_quat(Quat::from_rotation_y(0.8));
-        let frames: Vec<Vec<Vec3>> = (0..5).map(|i| rest.iter().map(|p| r * *p + Vec3::Z * i as f32).collect()).collect();
+        let frames: Vec<Vec<Vec3>> = (0..5)
+            .map(|i| rest.iter().map(|p| r * *p + Vec3::Z * i as f32).collect())
+            .collect();
         assert!(arap_loss(&edges, &rest, &frames) < 1e-10);
         let stretched = vec![vec![Vec3::ZERO, Vec3::X * 2.0, Vec3::Y]];
         // Edge 0–1 grows by 1, edge 1–2 from √2 to √5.

@@ -8,4 +8,6 @@ pub mod rotation;
 pub use drive::{FitOptions, Fitter, blend, drive, drive_motion, fit};
 pub use handle_motion::{HandleFrame, HandleMotion, HandleRig};
 pub use metrics::{arap_loss, mean_vertex_distance, point_speeds, vertex_speeds};
-pub use rotation::{Rot6, best_fit_rigid, mat3_from_rot6, quat_from_rot6, rot6_from_mat3, rot6_from_quat};
+pub use rotation::{
+    Rot6, best_fit_rigid, mat3_from_rot6, quat_from_rot6, rot6_from_mat3, rot6_from_quat,
+};

@@ -11,7 +11,9 @@ pub type Rot6 = [f32; 6];
 pub const ROT6_IDENTITY: Rot6 = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
 
 pub fn rot6_from_mat3(m: Mat3) -> Rot6 {
-    [m.x_axis.x, m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.y, m.y_axis.z]
+    [
+        m.x_axis.x, m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.y, m.y_axis.z,
+    ]
 }
 
 /// Gram–Schmidt on the two columns; any 6 numbers give a rotation (a degenerate input gives the identity).
@@ -19,7 +21,9 @@ pub fn mat3_from_rot6(r: &Rot6) -> Mat3 {
     let a1 = Vec3::new(r[0], r[1], r[2]);
     let a2 = Vec3::new(r[3], r[4], r[5]);
     let b1 = a1.try_normalize().unwrap_or(Vec3::X);
-    let b2 = (a2 - b1 * b1.dot(a2)).try_normalize().unwrap_or_else(|| b1.any_orthonormal_vector());
+    let b2 = (a2 - b1 * b1.dot(a2))
+        .try_normalize()
+        .unwrap_or_else(|| b1.any_orthonormal_vector());
     Mat3::from_cols(b1, b2, b1.cross(b2))
 }
 
@@ -55,7 +59,10 @@ pub fn best_fit_rigid(p: &[Vec3], q: &[Vec3], w: &[f32], prior: Option<(Mat3, f3
     }
     let r = rotation_maximising_trace(&s);
     let t = qc - r * pc;
-    Rigid { rotation: r.as_mat3(), translation: t.as_vec3() }
+    Rigid {
+        rotation: r.as_mat3(),
+        translation: t.as_vec3(),
+    }
 }
 
 /// `p qᵀ` (columns are `p · q_j`).
@@ -95,7 +102,10 @@ fn jacobi4(mut a: [[f64; 4]; 4]) -> ([f64; 4], [[f64; 4]; 4]) {
         row[i] = 1.0;
     }
     for _sweep in 0..50 {
-        let off: f64 = (0..4).flat_map(|i| (0..4).filter(move |&j| j != i).map(move |j| (i, j))).map(|(i, j)| a[i][j] * a[i][j]).sum();
+        let off: f64 = (0..4)
+            .flat_map(|i| (0..4).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i][j] * a[i][j])
+            .sum();
         let scale: f64 = (0..4).map(|i| a[i][i] * a[i][i]).sum::<f64>() + off;
         if off <= 1e-30 * scale.max(1e-300) {
             break;
@@ -153,7 +163,15 @@ mod tests {
     fn best_fit_recovers_a_rigid_motion() {
         let r = Mat3::from_quat(Quat::from_euler(glam::EulerRot::XYZ, 2.9, 0.3, -1.0));
         let t = Vec3::new(0.5, -2.0, 3.0);
-        let p: Vec<Vec3> = (0..20).map(|i| Vec3::new((i as f32 * 0.37).sin(), (i as f32 * 0.91).cos(), i as f32 * 0.1)).collect();
+        let p: Vec<Vec3> = (0..20)
+            .map(|i| {
+                Vec3::new(
+                    (i as f32 * 0.37).sin(),
+                    (i as f32 * 0.91).cos(),
+                    i as f32 * 0.1,
+                )
+            })
+            .collect();
         let q: Vec<Vec3> = p.iter().map(|x| r * *x + t).collect();
         let w: Vec<f32> = (0..20).map(|i| 0.1 + i as f32).collect();
         let fit = best_fit_rigid(&p, &q, &w, None);

@@ -57,7 +57,8 @@ pub struct Bvh {
 /// Reads a BVH file and resamples its clip to 20 fps.
 pub fn load_bvh(path: &Path, units: BvhUnits) -> Result<(Skeleton, Clip)> {
     let bytes = read_file(path)?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| Error::format(path, "text", format!("not UTF-8: {e}")))?;
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|e| Error::format(path, "text", format!("not UTF-8: {e}")))?;
     let bvh = parse_bvh(path, text, units)?;
     Ok((bvh.skeleton, bvh.clip.resample(FPS)))
 }
@@ -75,11 +76,18 @@ impl<'a> Tokens<'a> {
             .enumerate()
             .flat_map(|(l, line)| line.split_whitespace().map(move |t| (l + 1, t)))
             .collect();
-        Self { path, items, pos: 0 }
+        Self {
+            path,
+            items,
+            pos: 0,
+        }
     }
 
     fn line(&self) -> usize {
-        self.items.get(self.pos.min(self.items.len().saturating_sub(1))).map(|t| t.0).unwrap_or(0)
+        self.items
+            .get(self.pos.min(self.items.len().saturating_sub(1)))
+            .map(|t| t.0)
+            .unwrap_or(0)
     }
 
     fn err(&self, message: impl Into<String>) -> Error {
@@ -88,7 +96,11 @@ impl<'a> Tokens<'a> {
 
     fn next(&mut self, what: &str) -> Result<&'a str> {
         let t = self.items.get(self.pos).map(|t| t.1).ok_or_else(|| {
-            Error::format(self.path, "end of file", format!("file ends early: expected {what}"))
+            Error::format(
+                self.path,
+                "end of file",
+                format!("file ends early: expected {what}"),
+            )
         })?;
         self.pos += 1;
         Ok(t)
@@ -132,8 +144,7 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
     let mut channels: Vec<Vec<ChannelKind>> = Vec::new();
     // Stack of open joints (None = an End Site).
     let mut stack: Vec<Option<usize>> = Vec::new();
-    loop {
-        let Some(word) = tk.peek() else { break };
+    while let Some(word) = tk.peek() {
         match word.to_ascii_uppercase().as_str() {
             "ROOT" | "JOINT" => {
                 let is_root = word.eq_ignore_ascii_case("ROOT");
@@ -147,11 +158,17 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
                 };
                 tk.expect("{")?;
                 tk.expect("OFFSET")?;
-                let o = Vec3::new(tk.number("OFFSET x")?, tk.number("OFFSET y")?, tk.number("OFFSET z")?);
+                let o = Vec3::new(
+                    tk.number("OFFSET x")?,
+                    tk.number("OFFSET y")?,
+                    tk.number("OFFSET z")?,
+                );
                 tk.expect("CHANNELS")?;
                 let n = tk.number("a channel count")?;
                 if !(n == 0.0 || n == 3.0 || n == 6.0) {
-                    return Err(tk.err(format!("joint '{name}' has {n} channels: expected 0, 3 or 6")));
+                    return Err(tk.err(format!(
+                        "joint '{name}' has {n} channels: expected 0, 3 or 6"
+                    )));
                 }
                 let mut ch = Vec::new();
                 for _ in 0..n as usize {
@@ -186,14 +203,22 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
                 }
             }
             "MOTION" => break,
-            _ => return Err(tk.err(format!("found '{word}': expected ROOT, JOINT, End Site, '}}' or MOTION"))),
+            _ => {
+                return Err(tk.err(format!(
+                    "found '{word}': expected ROOT, JOINT, End Site, '}}' or MOTION"
+                )));
+            }
         }
     }
     if !stack.is_empty() {
         return Err(tk.err("hierarchy not closed: a '}' is missing before MOTION"));
     }
     if names.is_empty() {
-        return Err(Error::format(path, "HIERARCHY", "no joints: expected a ROOT"));
+        return Err(Error::format(
+            path,
+            "HIERARCHY",
+            "no joints: expected a ROOT",
+        ));
     }
     tk.expect("MOTION")?;
     tk.expect("Frames:")?;
@@ -206,7 +231,9 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
     tk.expect("Time:")?;
     let frame_time = tk.number("the frame time")?;
     if frame_time <= 0.0 {
-        return Err(tk.err(format!("Frame Time {frame_time}: expected a positive number of seconds")));
+        return Err(tk.err(format!(
+            "Frame Time {frame_time}: expected a positive number of seconds"
+        )));
     }
     let per_frame: usize = channels.iter().map(Vec::len).sum();
     let values_left = tk.items.len() - tk.pos;
@@ -230,7 +257,10 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
     };
     let rest_local: Vec<Transform> = offsets
         .iter()
-        .map(|o| Transform { translation: *o * scale, ..Default::default() })
+        .map(|o| Transform {
+            translation: *o * scale,
+            ..Default::default()
+        })
         .collect();
 
     let mut clip_frames = Vec::with_capacity(frames);
@@ -250,14 +280,29 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
                     ChannelKind::Zrotation => r *= Quat::from_rotation_z(v.to_radians()),
                 }
             }
-            pose.push(Transform { translation: t * scale, rotation: r.normalize(), scale: Vec3::ONE });
+            pose.push(Transform {
+                translation: t * scale,
+                rotation: r.normalize(),
+                scale: Vec3::ONE,
+            });
         }
         clip_frames.push(pose);
     }
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "bvh".into());
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "bvh".into());
     Ok(Bvh {
-        skeleton: Skeleton { names, parents, rest_local },
-        clip: Clip { name, fps: 1.0 / frame_time, frames: clip_frames },
+        skeleton: Skeleton {
+            names,
+            parents,
+            rest_local,
+        },
+        clip: Clip {
+            name,
+            fps: 1.0 / frame_time,
+            frames: clip_frames,
+        },
         channels,
         scale,
     })
@@ -268,7 +313,9 @@ fn rest_heights(parents: &[Option<usize>], offsets: &[Vec3]) -> f32 {
     for j in 0..offsets.len() {
         world[j] = offsets[j] + parents[j].map(|p| world[p]).unwrap_or(Vec3::ZERO);
     }
-    let (lo, hi) = world.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) = world.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+        (lo.min(p.y), hi.max(p.y))
+    });
     (hi - lo).max(0.0)
 }
 
@@ -278,23 +325,39 @@ pub fn write_bvh(skeleton: &Skeleton, clip: &Clip, units_per_metre: f32) -> Stri
     let moves: Vec<bool> = (0..skeleton.len())
         .map(|j| {
             skeleton.parents[j].is_none()
-                || clip.frames.iter().any(|f| (f[j].translation - skeleton.rest_local[j].translation).length() > 1e-6)
+                || clip.frames.iter().any(|f| {
+                    (f[j].translation - skeleton.rest_local[j].translation).length() > 1e-6
+                })
         })
         .collect();
     let mut s = String::from("HIERARCHY\n");
     fn joint(s: &mut String, sk: &Skeleton, moves: &[bool], j: usize, depth: usize, u: f32) {
         let ind = "  ".repeat(depth);
-        let kw = if sk.parents[j].is_none() { "ROOT" } else { "JOINT" };
+        let kw = if sk.parents[j].is_none() {
+            "ROOT"
+        } else {
+            "JOINT"
+        };
         let o = sk.rest_local[j].translation * u;
-        let _ = writeln!(s, "{ind}{kw} {}\n{ind}{{\n{ind}  OFFSET {} {} {}", sk.names[j], o.x, o.y, o.z);
+        let _ = writeln!(
+            s,
+            "{ind}{kw} {}\n{ind}{{\n{ind}  OFFSET {} {} {}",
+            sk.names[j], o.x, o.y, o.z
+        );
         if moves[j] {
-            let _ = writeln!(s, "{ind}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation");
+            let _ = writeln!(
+                s,
+                "{ind}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+            );
         } else {
             let _ = writeln!(s, "{ind}  CHANNELS 3 Zrotation Xrotation Yrotation");
         }
         let children: Vec<usize> = sk.children(j).collect();
         if children.is_empty() {
-            let _ = writeln!(s, "{ind}  End Site\n{ind}  {{\n{ind}    OFFSET 0 0 0\n{ind}  }}");
+            let _ = writeln!(
+                s,
+                "{ind}  End Site\n{ind}  {{\n{ind}    OFFSET 0 0 0\n{ind}  }}"
+            );
         }
         for c in children {
             joint(s, sk, moves, c, depth + 1, u);
@@ -304,7 +367,12 @@ pub fn write_bvh(skeleton: &Skeleton, clip: &Clip, units_per_metre: f32) -> Stri
     for r in (0..skeleton.len()).filter(|&j| skeleton.parents[j].is_none()) {
         joint(&mut s, skeleton, &moves, r, 0, units_per_metre);
     }
-    let _ = writeln!(s, "MOTION\nFrames: {}\nFrame Time: {}", clip.frames.len(), 1.0 / clip.fps);
+    let _ = writeln!(
+        s,
+        "MOTION\nFrames: {}\nFrame Time: {}",
+        clip.frames.len(),
+        1.0 / clip.fps
+    );
     // Channel values must follow the hierarchy's depth-first order, which `joint` wrote.
     let mut order = Vec::new();
     fn dfs(sk: &Skeleton, j: usize, order: &mut Vec<usize>) {
@@ -366,11 +434,19 @@ Frame Time: 0.5
         assert_eq!(b.clip.fps, 2.0);
         let f1 = &b.clip.frames[1];
         assert!((f1[0].translation - Vec3::new(0.1, 0.9, 0.0)).length() < 1e-6);
-        assert!(f1[0].rotation.angle_between(Quat::from_rotation_y(std::f32::consts::FRAC_PI_2)) < 1e-5);
+        assert!(
+            f1[0]
+                .rotation
+                .angle_between(Quat::from_rotation_y(std::f32::consts::FRAC_PI_2))
+                < 1e-5
+        );
         // The leg turns 90° about X (its tip goes to −Z), then the hips' 90° yaw carries −Z to −X.
         let w = b.skeleton.world_from_joint(f1);
         let tip = w[1].transform_point3(Vec3::new(0.0, -0.45, 0.0));
-        assert!((tip - Vec3::new(0.1 - 0.45, 0.45, 0.0)).length() < 1e-4, "{tip}");
+        assert!(
+            (tip - Vec3::new(0.1 - 0.45, 0.45, 0.0)).length() < 1e-4,
+            "{tip}"
+        );
     }
 
     #[test]

@@ -54,7 +54,10 @@ impl Skeleton {
             {
                 return Err(Error::invalid(
                     context,
-                    format!("joint {j} ('{}') has parent {p}: expected a parent listed before it", self.names[j]),
+                    format!(
+                        "joint {j} ('{}') has parent {p}: expected a parent listed before it",
+                        self.names[j]
+                    ),
                 ));
             }
         }
@@ -80,7 +83,10 @@ impl Skeleton {
 
     /// `joint_from_world` at rest: the inverse bind matrices of a skin bound in the rest pose.
     pub fn inverse_bind(&self) -> Vec<Mat4> {
-        self.rest_world_from_joint().iter().map(|m| m.inverse()).collect()
+        self.rest_world_from_joint()
+            .iter()
+            .map(|m| m.inverse())
+            .collect()
     }
 
     /// Skinning matrices `world_from_joint(pose) · joint_from_world(rest)` for a pose.
@@ -160,7 +166,11 @@ impl SkinWeights {
     }
 
     pub fn max_influences(&self) -> usize {
-        self.offsets.windows(2).map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0)
+        self.offsets
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as usize)
+            .max()
+            .unwrap_or(0)
     }
 
     /// Total weight per joint over all vertices.
@@ -178,7 +188,11 @@ impl SkinWeights {
     pub fn remap(&self, group_of: &[usize]) -> SkinWeights {
         let mut out = SkinWeights::new();
         for v in 0..self.vertex_count() {
-            out.push(self.influences(v).map(|(j, w)| (group_of[j as usize] as u32, w)), 0);
+            out.push(
+                self.influences(v)
+                    .map(|(j, w)| (group_of[j as usize] as u32, w)),
+                0,
+            );
         }
         out
     }
@@ -212,7 +226,10 @@ impl Clip {
     /// Resamples to `fps` by interpolating between neighbouring frames.
     pub fn resample(&self, fps: f32) -> Clip {
         if self.frames.len() < 2 || (fps - self.fps).abs() < 1e-6 {
-            return Clip { fps, ..self.clone() };
+            return Clip {
+                fps,
+                ..self.clone()
+            };
         }
         let n = (self.duration() * fps + 1e-3).floor() as usize + 1;
         let frames = (0..n)
@@ -221,7 +238,11 @@ impl Clip {
                 let a = (x.floor() as usize).min(self.frames.len() - 1);
                 let b = (a + 1).min(self.frames.len() - 1);
                 let t = x - a as f32;
-                self.frames[a].iter().zip(&self.frames[b]).map(|(p, q)| p.lerp(q, t)).collect()
+                self.frames[a]
+                    .iter()
+                    .zip(&self.frames[b])
+                    .map(|(p, q)| p.lerp(q, t))
+                    .collect()
             })
             .collect();
         Clip {
@@ -245,19 +266,32 @@ impl SkeletalRig {
         self.clips
             .iter()
             .find(|c| c.name == name)
-            .or_else(|| self.clips.iter().find(|c| c.name.rsplit('|').next() == Some(name)))
+            .or_else(|| {
+                self.clips
+                    .iter()
+                    .find(|c| c.name.rsplit('|').next() == Some(name))
+            })
             .ok_or_else(|| {
                 let names: Vec<_> = self.clips.iter().map(|c| c.name.as_str()).collect();
                 Error::invalid(
                     format!("clip '{name}'"),
-                    format!("not found; the file has: {}", if names.is_empty() { "no clips".into() } else { names.join(", ") }),
+                    format!(
+                        "not found; the file has: {}",
+                        if names.is_empty() {
+                            "no clips".into()
+                        } else {
+                            names.join(", ")
+                        }
+                    ),
                 )
             })
     }
 
     /// Vertices posed by frame `f` of `clip` (linear blend skinning).
     pub fn pose(&self, rest: &[Vec3], clip: &Clip, f: usize, inverse_bind: &[Mat4]) -> Vec<Vec3> {
-        let m = self.skeleton.skinning_matrices(&clip.frames[f], inverse_bind);
+        let m = self
+            .skeleton
+            .skinning_matrices(&clip.frames[f], inverse_bind);
         linear_blend_skinning(rest, &self.skin, &m)
     }
 }
@@ -285,8 +319,14 @@ mod tests {
             parents: vec![None, Some(0), Some(1)],
             rest_local: vec![
                 Transform::IDENTITY,
-                Transform { translation: Vec3::Y, ..Default::default() },
-                Transform { translation: Vec3::Y, ..Default::default() },
+                Transform {
+                    translation: Vec3::Y,
+                    ..Default::default()
+                },
+                Transform {
+                    translation: Vec3::Y,
+                    ..Default::default()
+                },
             ],
         }
     }
@@ -304,7 +344,11 @@ mod tests {
         let mut skin = SkinWeights::new();
         skin.push([(2, 1.0)], 0);
         skin.push([(1, 0.5), (0, 0.5)], 0);
-        let out = linear_blend_skinning(&[Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 1.5, 0.0)], &skin, &s.skinning_matrices(&pose, &ib));
+        let out = linear_blend_skinning(
+            &[Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 1.5, 0.0)],
+            &skin,
+            &s.skinning_matrices(&pose, &ib),
+        );
         assert!((out[0] - Vec3::new(-1.0, 1.0, 0.0)).length() < 1e-5);
         // Half rigid with root (0,1.5,0), half with the rotated mid joint (−0.5,1,0).
         assert!((out[1] - Vec3::new(-0.25, 1.25, 0.0)).length() < 1e-5);
@@ -323,9 +367,19 @@ mod tests {
     #[test]
     fn resample_30_to_20() {
         let frames = (0..31)
-            .map(|i| vec![Transform { translation: Vec3::X * i as f32, ..Default::default() }])
+            .map(|i| {
+                vec![Transform {
+                    translation: Vec3::X * i as f32,
+                    ..Default::default()
+                }]
+            })
             .collect();
-        let c = Clip { name: "x".into(), fps: 30.0, frames }.resample(20.0);
+        let c = Clip {
+            name: "x".into(),
+            fps: 30.0,
+            frames,
+        }
+        .resample(20.0);
         assert_eq!(c.frame_count(), 21);
         assert!((c.frames[1][0].translation.x - 1.5).abs() < 1e-5);
         assert!((c.frames[20][0].translation.x - 30.0).abs() < 1e-4);

@@ -57,9 +57,17 @@ impl Channel {
         } else if t >= self.times[n - 1] {
             (n - 1, 0.0, 0.0)
         } else {
-            let k = self.times.partition_point(|&x| x <= t).saturating_sub(1).min(n - 2);
+            let k = self
+                .times
+                .partition_point(|&x| x <= t)
+                .saturating_sub(1)
+                .min(n - 2);
             let dt = self.times[k + 1] - self.times[k];
-            let u = if dt > 0.0 { (t - self.times[k]) / dt } else { 0.0 };
+            let u = if dt > 0.0 {
+                (t - self.times[k]) / dt
+            } else {
+                0.0
+            };
             (k, u, dt)
         };
         let last = k + 1 >= n || u == 0.0;
@@ -73,13 +81,22 @@ impl Channel {
                         let r = if last {
                             at(3 * k + 1)
                         } else {
-                            hermite(at(3 * k + 1), at(3 * k + 2), at(3 * (k + 1)), at(3 * (k + 1) + 1), u, dt)
+                            hermite(
+                                at(3 * k + 1),
+                                at(3 * k + 2),
+                                at(3 * (k + 1)),
+                                at(3 * (k + 1) + 1),
+                                u,
+                                dt,
+                            )
                         };
                         Quat::from_vec4(r).normalize()
                     }
                     Interpolation::Step => q[k].normalize(),
                     Interpolation::Linear if last => q[k].normalize(),
-                    Interpolation::Linear => slerp_shortest(q[k].normalize(), q[k + 1].normalize(), u),
+                    Interpolation::Linear => {
+                        slerp_shortest(q[k].normalize(), q[k + 1].normalize(), u)
+                    }
                 };
             }
         }
@@ -93,7 +110,15 @@ impl Channel {
             Interpolation::CubicSpline if last => v[3 * k + 1],
             Interpolation::CubicSpline => {
                 let at = |i: usize| v[i].extend(0.0);
-                hermite(at(3 * k + 1), at(3 * k + 2), at(3 * (k + 1)), at(3 * (k + 1) + 1), u, dt).truncate()
+                hermite(
+                    at(3 * k + 1),
+                    at(3 * k + 2),
+                    at(3 * (k + 1)),
+                    at(3 * (k + 1) + 1),
+                    u,
+                    dt,
+                )
+                .truncate()
             }
         }
     }
@@ -102,14 +127,29 @@ impl Channel {
 /// glTF's cubic Hermite spline between keys: value p0, out-tangent m0, in-tangent m1, value p1.
 fn hermite(p0: Vec4, m0: Vec4, m1: Vec4, p1: Vec4, u: f32, dt: f32) -> Vec4 {
     let (u2, u3) = (u * u, u * u * u);
-    p0 * (2.0 * u3 - 3.0 * u2 + 1.0) + m0 * dt * (u3 - 2.0 * u2 + u) + p1 * (-2.0 * u3 + 3.0 * u2) + m1 * dt * (u3 - u2)
+    p0 * (2.0 * u3 - 3.0 * u2 + 1.0)
+        + m0 * dt * (u3 - 2.0 * u2 + u)
+        + p1 * (-2.0 * u3 + 3.0 * u2)
+        + m1 * dt * (u3 - u2)
 }
 
 /// Samples channels at `fps` from the earliest to the latest key; joints without channels keep their rest pose.
 pub fn sample_clip(name: &str, skeleton: &Skeleton, channels: &[Channel], fps: f32) -> Clip {
-    let start = channels.iter().filter_map(|c| c.times.first()).copied().fold(f32::INFINITY, f32::min);
-    let end = channels.iter().filter_map(|c| c.times.last()).copied().fold(f32::NEG_INFINITY, f32::max);
-    let (start, end) = if start.is_finite() && end.is_finite() && end >= start { (start, end) } else { (0.0, 0.0) };
+    let start = channels
+        .iter()
+        .filter_map(|c| c.times.first())
+        .copied()
+        .fold(f32::INFINITY, f32::min);
+    let end = channels
+        .iter()
+        .filter_map(|c| c.times.last())
+        .copied()
+        .fold(f32::NEG_INFINITY, f32::max);
+    let (start, end) = if start.is_finite() && end.is_finite() && end >= start {
+        (start, end)
+    } else {
+        (0.0, 0.0)
+    };
     let n = ((end - start) * fps + 1e-3).floor() as usize + 1;
     let frames = (0..n)
         .map(|i| {
@@ -123,7 +163,11 @@ pub fn sample_clip(name: &str, skeleton: &Skeleton, channels: &[Channel], fps: f
             pose
         })
         .collect();
-    Clip { name: name.to_string(), fps, frames }
+    Clip {
+        name: name.to_string(),
+        fps,
+        frames,
+    }
 }
 
 #[cfg(test)]
@@ -131,7 +175,12 @@ mod tests {
     use super::*;
 
     fn ch(interpolation: Interpolation, values: Vec<Vec3>) -> Channel {
-        Channel { joint: 0, times: vec![0.0, 1.0], values: ChannelValues::Translation(values), interpolation }
+        Channel {
+            joint: 0,
+            times: vec![0.0, 1.0],
+            values: ChannelValues::Translation(values),
+            interpolation,
+        }
     }
 
     #[test]
@@ -142,13 +191,26 @@ mod tests {
         ch(Interpolation::Linear, vec![Vec3::ZERO, Vec3::X]).apply(0.25, &mut t);
         assert!((t.translation.x - 0.25).abs() < 1e-6);
         // Zero tangents: smoothstep, 0.5 at the middle, 0.15625 at a quarter.
-        let c = ch(Interpolation::CubicSpline, vec![Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, Vec3::X, Vec3::ZERO]);
+        let c = ch(
+            Interpolation::CubicSpline,
+            vec![
+                Vec3::ZERO,
+                Vec3::ZERO,
+                Vec3::ZERO,
+                Vec3::ZERO,
+                Vec3::X,
+                Vec3::ZERO,
+            ],
+        );
         c.apply(0.5, &mut t);
         assert!((t.translation.x - 0.5).abs() < 1e-6);
         c.apply(0.25, &mut t);
         assert!((t.translation.x - 0.15625).abs() < 1e-6);
         // Tangent 1 everywhere on a unit ramp reproduces the line.
-        let c = ch(Interpolation::CubicSpline, vec![Vec3::X, Vec3::ZERO, Vec3::X, Vec3::X, Vec3::X, Vec3::X]);
+        let c = ch(
+            Interpolation::CubicSpline,
+            vec![Vec3::X, Vec3::ZERO, Vec3::X, Vec3::X, Vec3::X, Vec3::X],
+        );
         c.apply(0.3, &mut t);
         assert!((t.translation.x - 0.3).abs() < 1e-6);
         c.apply(7.0, &mut t);

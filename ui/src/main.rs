@@ -1,1 +1,21 @@
-fn main() {}
+//! `tapmo`: with no subcommand, the desktop app; with one, the engine headless (like `blender -b`).
+
+mod app;
+mod bench;
+mod cli;
+
+use clap::Parser;
+
+fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let args = cli::Args::parse();
+    match args.command {
+        None => app::run(),
+        Some(cmd) => cli::run(cmd),
+    }
+}

@@ -1,0 +1,74 @@
+//! Procedural meshes for tests and benchmarks.
+
+use glam::{Vec2, Vec3};
+
+use super::{Group, Material, Mesh};
+
+/// A capsule-like body of `rings × segments` vertices, 1 unit tall along +Y, standing on y = 0.
+pub fn capsule(rings: usize, segments: usize) -> Mesh {
+    let rings = rings.max(3);
+    let segments = segments.max(3);
+    let mut positions = Vec::with_capacity(rings * segments);
+    let mut uvs = Vec::with_capacity(rings * segments);
+    for r in 0..rings {
+        let v = r as f32 / (rings - 1) as f32;
+        let theta = v * std::f32::consts::PI;
+        let radius = 0.05 + 0.2 * theta.sin();
+        for s in 0..segments {
+            let u = s as f32 / segments as f32;
+            let phi = u * std::f32::consts::TAU;
+            positions.push(Vec3::new(radius * phi.cos(), 1.0 - v, radius * phi.sin()));
+            uvs.push(Vec2::new(u, v));
+        }
+    }
+    let mut triangles = Vec::with_capacity((rings - 1) * segments * 2);
+    for r in 0..rings - 1 {
+        for s in 0..segments {
+            let a = (r * segments + s) as u32;
+            let b = (r * segments + (s + 1) % segments) as u32;
+            let c = a + segments as u32;
+            let d = b + segments as u32;
+            triangles.push([a, b, c]);
+            triangles.push([b, d, c]);
+        }
+    }
+    let normals = Mesh::compute_normals(&positions, &triangles);
+    let n = triangles.len();
+    Mesh {
+        positions,
+        normals,
+        uvs,
+        triangles,
+        groups: vec![Group {
+            name: "body".into(),
+            triangles: 0..n,
+            material: 0,
+        }],
+        materials: vec![Material::default()],
+    }
+}
+
+/// Writes a mesh as OBJ text (positions, UVs, normals, faces).
+pub fn to_obj(mesh: &Mesh) -> String {
+    use std::fmt::Write;
+    let mut s = String::with_capacity(mesh.positions.len() * 80);
+    for p in &mesh.positions {
+        let _ = writeln!(s, "v {} {} {}", p.x, p.y, p.z);
+    }
+    for t in &mesh.uvs {
+        let _ = writeln!(s, "vt {} {}", t.x, 1.0 - t.y);
+    }
+    for n in &mesh.normals {
+        let _ = writeln!(s, "vn {} {} {}", n.x, n.y, n.z);
+    }
+    let uv = !mesh.uvs.is_empty();
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| i + 1);
+        if uv {
+            let _ = writeln!(s, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}");
+        } else {
+            let _ = writeln!(s, "f {a}//{a} {b}//{b} {c}//{c}");
+        }
+    }
+    s
+}

@@ -1,0 +1,137 @@
+//! Export → import round trips: what we write, we read back and it moves the same.
+
+mod common;
+
+use glam::{Mat3, Vec3};
+use tapmo::bake::{BakeOptions, bake};
+use tapmo::export::{ExportOptions, Influences, glb_bytes};
+use tapmo::mesh::{load_gltf_bytes, load_obj_bytes, shapes};
+use tapmo::motion::{HandleFrame, HandleMotion, HandleRig, drive};
+use tapmo::rig::SkeletalRig;
+
+fn synthetic() -> (tapmo::mesh::Mesh, HandleRig, HandleMotion) {
+    let mesh = shapes::capsule(40, 24);
+    let k = 6;
+    let mut weights = vec![0.0f32; mesh.vertex_count() * k];
+    for (v, p) in mesh.positions.iter().enumerate() {
+        let mut row: Vec<f32> = (0..k)
+            .map(|h| (-((p.y - h as f32 / (k - 1) as f32) * 6.0).powi(2)).exp())
+            .collect();
+        let s: f32 = row.iter().sum();
+        row.iter_mut().for_each(|w| *w /= s);
+        weights[v * k..(v + 1) * k].copy_from_slice(&row);
+    }
+    let handles = HandleRig::centroids(&mesh.positions, &weights, k);
+    let rig = HandleRig {
+        names: (0..k).map(|i| format!("h{i}")).collect(),
+        handles,
+        weights,
+    };
+    let mut motion = HandleMotion::new(k, 20.0);
+    for f in 0..15 {
+        let mut fr = HandleFrame::rest(k);
+        for h in 1..k {
+            fr.local_rotation[h] = Mat3::from_rotation_z(0.1 * f as f32 * h as f32 / k as f32);
+            fr.local_translation[h] = Vec3::new(0.0, 0.01 * f as f32, 0.0);
+        }
+        fr.root_rotation = Mat3::from_rotation_y(0.2 * f as f32);
+        fr.root_translation = Vec3::new(0.0, 0.0, 0.1 * f as f32);
+        motion.push_frame(&fr);
+    }
+    (mesh, rig, motion)
+}
+
+/// Drives the reloaded file with its own skeleton and compares with `drive` on the original.
+fn assert_reload_moves_the_same(
+    mesh: &tapmo::mesh::Mesh,
+    rig: &HandleRig,
+    motion: &HandleMotion,
+    bytes: &[u8],
+    tolerance: f32,
+) {
+    let back = load_gltf_bytes(std::path::Path::new("roundtrip.glb"), bytes).expect("reload");
+    assert_eq!(back.mesh.vertex_count(), mesh.vertex_count());
+    assert_eq!(back.mesh.triangles.len(), mesh.triangles.len());
+    for (a, b) in mesh.positions.iter().zip(&back.mesh.positions) {
+        assert!((*a - *b).length() < 1e-5);
+    }
+    let srig: &SkeletalRig = back.rig.as_ref().expect("skinned");
+    assert_eq!(srig.skeleton.len(), rig.handle_count() + 1);
+    assert_eq!(srig.clips.len(), 1);
+    let clip = &srig.clips[0];
+    assert_eq!(clip.frame_count(), motion.frame_count());
+    let ib = srig.skeleton.inverse_bind();
+    let height = mesh.height();
+    for f in 0..motion.frame_count() {
+        let ours = drive(&mesh.positions, rig, &motion.frame(f));
+        let theirs = srig.pose(&back.mesh.positions, clip, f, &ib);
+        let worst = ours
+            .iter()
+            .zip(&theirs)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0f32, f32::max);
+        assert!(worst <= tolerance * height, "frame {f}: {worst}");
+    }
+}
+
+#[test]
+fn synthetic_export_reloads_and_moves_the_same() {
+    let (mesh, rig, motion) = synthetic();
+    // 6 handles with smooth weights: 8 influences keep all of them, so the round trip is exact.
+    let (bytes, report) = glb_bytes(
+        &mesh,
+        &rig,
+        &motion,
+        &ExportOptions {
+            influences: Influences::Eight,
+            ..Default::default()
+        },
+    );
+    assert_eq!(report.influences, 8);
+    assert_reload_moves_the_same(&mesh, &rig, &motion, &bytes, 1e-5);
+    // With 4 the error is what the report says.
+    let (bytes, report) = glb_bytes(
+        &mesh,
+        &rig,
+        &motion,
+        &ExportOptions {
+            influences: Influences::Four,
+            ..Default::default()
+        },
+    );
+    assert!(report.top4_max > 0.0);
+    assert_reload_moves_the_same(
+        &mesh,
+        &tapmo::export::truncate_rig(&rig, 4),
+        &motion,
+        &bytes,
+        1e-5,
+    );
+}
+
+#[test]
+fn obj_round_trip() {
+    let mesh = shapes::capsule(10, 8);
+    let text = shapes::to_obj(&mesh);
+    let back = load_obj_bytes(std::path::Path::new("capsule.obj"), text.as_bytes()).expect("load");
+    // tobj renumbers vertices in order of first use: compare the faces' corners.
+    assert_eq!(back.triangles.len(), mesh.triangles.len());
+    for (ta, tb) in mesh.triangles.iter().zip(&back.triangles) {
+        for (a, b) in ta.iter().zip(tb) {
+            assert_eq!(mesh.positions[*a as usize], back.positions[*b as usize]);
+            assert!((mesh.uvs[*a as usize] - back.uvs[*b as usize]).length() < 1e-6);
+            assert!((mesh.normals[*a as usize] - back.normals[*b as usize]).length() < 1e-5);
+        }
+    }
+}
+
+#[test]
+fn quaternius_bake_reloads_and_moves_the_same() {
+    let Some(data) = common::data_or_skip("quaternius_bake_reloads_and_moves_the_same") else {
+        return;
+    };
+    let c = tapmo::mesh::load(&data.join("quaternius/dinosaurs_pack/Trex.glb")).expect("load");
+    let b = bake(&c, "TRex_Run", &BakeOptions::default()).expect("bake");
+    let (bytes, _) = glb_bytes(&c.mesh, &b.rig, &b.motion, &ExportOptions::default());
+    assert_reload_moves_the_same(&c.mesh, &b.rig, &b.motion, &bytes, 1e-5);
+}

@@ -1,0 +1,120 @@
+//! `tapmo bench`: medians of the engine's costly steps on synthetic inputs of fixed size.
+
+use clap::ValueEnum;
+use std::time::{Duration, Instant};
+
+use tapmo::export::{ExportOptions, glb_bytes};
+use tapmo::mesh::{Normalization, Topology, shapes};
+use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Which {
+    All,
+    /// Load + normalise + topology of a 200k-vertex OBJ.
+    Io,
+    /// Export of 120 frames × 30 handles.
+    Export,
+}
+
+fn median(mut v: Vec<Duration>) -> Duration {
+    v.sort();
+    v[v.len() / 2]
+}
+
+fn time(repeats: usize, mut f: impl FnMut()) -> Duration {
+    median(
+        (0..repeats.max(1))
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed()
+            })
+            .collect(),
+    )
+}
+
+pub fn run(which: Which, repeats: usize) -> anyhow::Result<()> {
+    if matches!(which, Which::All | Which::Io) {
+        let mesh = shapes::capsule(448, 448);
+        let dir = tempfile_dir()?;
+        let path = dir.join("bench-200k.obj");
+        std::fs::write(&path, shapes::to_obj(&mesh))?;
+        let mut stats = (0, 0);
+        let d = time(repeats, || {
+            let m = tapmo::mesh::load_obj(&path).expect("bench mesh loads");
+            let n = Normalization::from_points(&m.positions);
+            let _p = n.apply(&m.positions);
+            let t = Topology::build(&m);
+            stats = (m.vertex_count(), t.edges.len());
+        });
+        let load = time(repeats, || {
+            tapmo::mesh::load_obj(&path).expect("bench mesh loads");
+        });
+        let m = tapmo::mesh::load_obj(&path)?;
+        let topo = time(repeats, || {
+            Topology::build(&m);
+        });
+        println!(
+            "io: load + normalise + topology of {} vertices ({} edges): median {:.1} ms (load {:.1} ms, topology {:.1} ms), {repeats} runs",
+            stats.0,
+            stats.1,
+            ms(d),
+            ms(load),
+            ms(topo)
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    if matches!(which, Which::All | Which::Export) {
+        let mesh = shapes::capsule(100, 100);
+        let k = 30;
+        let mut weights = vec![0.0f32; mesh.vertex_count() * k];
+        for (v, p) in mesh.positions.iter().enumerate() {
+            // Smooth bands along the height, two or three handles per vertex.
+            for h in 0..k {
+                let c = h as f32 / (k - 1) as f32;
+                weights[v * k + h] = (-((p.y - c) * 20.0).powi(2)).exp();
+            }
+            let s: f32 = weights[v * k..(v + 1) * k].iter().sum();
+            weights[v * k..(v + 1) * k].iter_mut().for_each(|w| *w /= s);
+        }
+        let handles = HandleRig::centroids(&mesh.positions, &weights, k);
+        let rig = HandleRig {
+            names: (0..k).map(|i| format!("h{i}")).collect(),
+            handles,
+            weights,
+        };
+        let mut motion = HandleMotion::new(k, 20.0);
+        for f in 0..120 {
+            let mut fr = HandleFrame::rest(k);
+            for h in 0..k {
+                fr.local_rotation[h] =
+                    glam::Mat3::from_rotation_z((f as f32 * 0.05 + h as f32).sin() * 0.3);
+            }
+            fr.root_translation = glam::Vec3::Z * f as f32 * 0.05;
+            motion.push_frame(&fr);
+        }
+        let mut size = 0;
+        let d = time(repeats, || {
+            size = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default())
+                .0
+                .len();
+        });
+        println!(
+            "export: 120 frames × 30 handles, {} vertices: median {:.1} ms ({} bytes, including the top-4/top-8 error measurement), {repeats} runs",
+            mesh.vertex_count(),
+            ms(d),
+            size
+        );
+    }
+    Ok(())
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn tempfile_dir() -> anyhow::Result<std::path::PathBuf> {
+    let d = std::env::temp_dir().join(format!("tapmo-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&d)?;
+    Ok(d)
+}

@@ -1,0 +1,220 @@
+//! Headless subcommands: the same engine as the app.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use tapmo::bake::{BakeOptions, bake};
+use tapmo::export::{ExportOptions, Influences, export_glb};
+use tapmo::mesh::{Character, Topology};
+
+#[derive(Parser)]
+#[command(
+    name = "tapmo",
+    version,
+    about = "Animate rigless 3D characters from text. With no subcommand, opens the app."
+)]
+pub struct Args {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Print what a mesh file holds: vertices, faces, components, bounds, skeleton and clips.
+    Inspect {
+        /// An .obj, .gltf or .glb file.
+        file: PathBuf,
+    },
+    /// Convert a rigged character's clip to handles + a handle motion and export it as a skinned GLB.
+    Bake {
+        /// A rigged, animated .glb or .gltf.
+        input: PathBuf,
+        /// The clip to bake (as `tapmo inspect` lists it; the part after '|' is enough).
+        #[arg(long)]
+        clip: String,
+        /// Where to write the GLB (written atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// At most this many handles (joints merge into their parents until they fit).
+        #[arg(long, default_value_t = 30)]
+        handles: usize,
+        /// Joint influences per vertex in the file.
+        #[arg(long, value_enum, default_value_t = InfluencesArg::Auto)]
+        influences: InfluencesArg,
+    },
+    /// Measure the engine's speed and print medians.
+    Bench {
+        #[arg(value_enum, default_value_t = crate::bench::Which::All)]
+        which: crate::bench::Which,
+        /// Repetitions per measurement.
+        #[arg(long, default_value_t = 7)]
+        repeats: usize,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum InfluencesArg {
+    /// 4, or 8 where 4 would move a vertex by more than 0.1 % of the height.
+    Auto,
+    #[value(name = "4")]
+    Four,
+    #[value(name = "8")]
+    Eight,
+}
+
+pub fn run(cmd: Command) -> anyhow::Result<()> {
+    match cmd {
+        Command::Inspect { file } => {
+            let c = tapmo::mesh::load(&file)?;
+            print!("{}", describe(&file, &c));
+            Ok(())
+        }
+        Command::Bake {
+            input,
+            clip,
+            out,
+            handles,
+            influences,
+        } => bake_cmd(&input, &clip, &out, handles, influences),
+        Command::Bench { which, repeats } => crate::bench::run(which, repeats),
+    }
+}
+
+fn bake_cmd(
+    input: &Path,
+    clip: &str,
+    out: &Path,
+    handles: usize,
+    influences: InfluencesArg,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(handles >= 1, "--handles must be at least 1");
+    let c = tapmo::mesh::load(input)?;
+    let t0 = std::time::Instant::now();
+    let baked = bake(
+        &c,
+        clip,
+        &BakeOptions {
+            max_handles: handles,
+            ..Default::default()
+        },
+    )
+    .with_context(|| format!("baking {}", input.display()))?;
+    let influences = match influences {
+        InfluencesArg::Auto => Influences::Auto,
+        InfluencesArg::Four => Influences::Four,
+        InfluencesArg::Eight => Influences::Eight,
+    };
+    let name = clip.rsplit('|').next().unwrap_or(clip).to_string();
+    let report = export_glb(
+        out,
+        &c.mesh,
+        &baked.rig,
+        &baked.motion,
+        &ExportOptions {
+            influences,
+            animation_name: name,
+        },
+    )?;
+    println!(
+        "baked '{clip}' of {}: {} frames, {} handles ({} joints), {:.1} s",
+        input.display(),
+        baked.motion.frame_count(),
+        baked.rig.handle_count(),
+        baked.groups.handle_of_joint.len(),
+        t0.elapsed().as_secs_f32()
+    );
+    println!(
+        "fit error vs the skeleton: mean {:.3} % of height, worst frame {:.3} %",
+        baked.mean_error * 100.0,
+        baked.worst_frame_error * 100.0
+    );
+    println!(
+        "weights: {} per vertex; top-4 vs all: mean {:.4} % max {:.4} %; top-8: mean {:.4} % max {:.4} %",
+        report.influences,
+        report.top4_mean * 100.0,
+        report.top4_max * 100.0,
+        report.top8_mean * 100.0,
+        report.top8_max * 100.0
+    );
+    println!("wrote {} ({} bytes)", out.display(), report.bytes);
+    Ok(())
+}
+
+/// The text `tapmo inspect` prints (also shown by the app).
+pub fn describe(path: &Path, c: &Character) -> String {
+    let m = &c.mesh;
+    let topo = Topology::build(m);
+    let mut s = String::new();
+    let _ = writeln!(s, "{}", path.display());
+    let _ = writeln!(
+        s,
+        "vertices   {} ({} welded)",
+        m.vertex_count(),
+        topo.vertex_count()
+    );
+    let _ = writeln!(s, "faces      {}", m.triangles.len());
+    let _ = writeln!(s, "edges      {}", topo.edges.len());
+    let _ = writeln!(s, "components {}", topo.component_count);
+    if let Some(b) = m.bounds() {
+        let _ = writeln!(
+            s,
+            "bounds     min {:.3?} max {:.3?} (height {:.3})",
+            b.min.to_array(),
+            b.max.to_array(),
+            b.size().y
+        );
+    }
+    let _ = writeln!(
+        s,
+        "uvs        {}",
+        if m.uvs.is_empty() { "no" } else { "yes" }
+    );
+    let _ = writeln!(s, "materials  {}", m.materials.len());
+    for (i, mat) in m.materials.iter().enumerate() {
+        let tex = mat
+            .base_color_texture
+            .as_ref()
+            .map(|t| format!(", texture {} ({} bytes)", t.mime_type, t.bytes.len()))
+            .unwrap_or_default();
+        let _ = writeln!(s, "  {i}: {} colour {:.2?}{tex}", mat.name, mat.base_color);
+    }
+    match &c.rig {
+        None => {
+            let _ = writeln!(s, "skeleton   none");
+        }
+        Some(rig) => {
+            let sk = &rig.skeleton;
+            let _ = writeln!(
+                s,
+                "skeleton   {} joints, up to {} influences per vertex",
+                sk.len(),
+                rig.skin.max_influences()
+            );
+            let depth = sk.depths();
+            let totals = rig.skin.joint_totals(sk.len());
+            for j in 0..sk.len() {
+                let _ = writeln!(
+                    s,
+                    "  {:indent$}{} (weight {:.1})",
+                    "",
+                    sk.names[j],
+                    totals[j],
+                    indent = depth[j] * 2
+                );
+            }
+            let _ = writeln!(s, "clips      {}", rig.clips.len());
+            for clip in &rig.clips {
+                let _ = writeln!(
+                    s,
+                    "  {} — {} frames, {:.2} s",
+                    clip.name,
+                    clip.frame_count(),
+                    clip.duration()
+                );
+            }
+        }
+    }
+    s
+}
