@@ -25,6 +25,9 @@ pub enum Error {
         element: String,
         message: String,
     },
+    /// A shipped asset (model weights, tokenizer) is missing or corrupt.
+    #[error("{}: {problem}; {rebuild}", path.display())]
+    Asset { path: PathBuf, problem: String, rebuild: String },
     /// A request that cannot be met with the given data (a clip that does not exist, a mesh without a skin…).
     #[error("{context}: {message}")]
     Invalid { context: String, message: String },

@@ -1,12 +1,18 @@
 //! TapMo engine: load a mesh, rig it with control handles, drive it with a handle motion, export glTF.
 //! See `ARCHITECTURE.md` for the map of parts. No GUI or GPU-surface types live here.
 
+pub mod assets;
 pub mod bake;
 pub mod error;
 pub mod export;
+#[cfg(feature = "ml")]
+pub mod handles;
 pub mod math;
 pub mod mesh;
 pub mod motion;
+pub mod render;
 pub mod rig;
+#[cfg(feature = "ml")]
+pub mod text;
 
 pub use error::{Error, Result};

@@ -135,3 +135,50 @@ fn quaternius_bake_reloads_and_moves_the_same() {
     let (bytes, _) = glb_bytes(&c.mesh, &b.rig, &b.motion, &ExportOptions::default());
     assert_reload_moves_the_same(&c.mesh, &b.rig, &b.motion, &bytes, 1e-5);
 }
+
+#[test]
+fn textures_and_materials_survive_export() {
+    let Some(data) = common::data_or_skip("textures_and_materials_survive_export") else {
+        return;
+    };
+    for rel in ["mech_pack/George.glb", "animals_pack/Horse.glb"] {
+        let c = tapmo::mesh::load(&data.join("quaternius").join(rel)).expect("load");
+        let clip = c.rig.as_ref().expect("rigged").clips[0].name.clone();
+        let b = bake(&c, &clip, &BakeOptions::default()).expect("bake");
+        let (bytes, _) = glb_bytes(&c.mesh, &b.rig, &b.motion, &ExportOptions::default());
+        let back = load_gltf_bytes(std::path::Path::new(rel), &bytes).expect("reload");
+        assert_eq!(back.mesh.materials.len(), c.mesh.materials.len(), "{rel}");
+        for (a, m) in c.mesh.materials.iter().zip(&back.mesh.materials) {
+            assert_eq!(a.base_color, m.base_color, "{rel}");
+            assert_eq!(a.base_color_texture, m.base_color_texture, "{rel}");
+        }
+        assert_eq!(back.mesh.groups.len(), c.mesh.groups.len());
+        if !c.mesh.uvs.is_empty()
+            && c.mesh
+                .materials
+                .iter()
+                .any(|m| m.base_color_texture.is_some())
+        {
+            assert_eq!(back.mesh.uvs, c.mesh.uvs, "{rel}: UVs");
+        }
+    }
+}
+
+#[test]
+fn truncation_error_is_reported_for_dense_weights() {
+    let (mesh, rig, motion) = synthetic();
+    let (_, report) = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default());
+    println!(
+        "6 smooth handles: top-4 vs all mean {:.4} % max {:.4} % of height; top-8 {:.4} % → {} influences",
+        report.top4_mean * 100.0,
+        report.top4_max * 100.0,
+        report.top8_max * 100.0,
+        report.influences
+    );
+    assert!(report.top4_max > report.top8_max);
+    assert_eq!(report.top8_max, 0.0, "6 handles fit in 8 slots");
+    assert_eq!(
+        report.influences,
+        if report.top4_max > 1e-3 { 8 } else { 4 }
+    );
+}

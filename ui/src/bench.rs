@@ -14,6 +14,8 @@ pub enum Which {
     Io,
     /// Export of 120 frames × 30 handles.
     Export,
+    /// Text encoder: weight load and one prompt.
+    Text,
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -105,6 +107,22 @@ pub fn run(which: Which, repeats: usize) -> anyhow::Result<()> {
             ms(d),
             size
         );
+    }
+    if matches!(which, Which::All | Which::Text) {
+        use tapmo::text::{MiniLm, TextEncoder};
+        let device = burn::prelude::Device::flex();
+        let load = time(repeats, || {
+            MiniLm::load_default(&device).expect("text encoder loads");
+        });
+        let enc = MiniLm::load_default(&device)?;
+        let prompts = ["a person walks slowly", "an old man waves with his left hand", "the horse gallops across the field"];
+        enc.encode(prompts[0])?;
+        let mut i = 0;
+        let one = time(repeats.max(20), || {
+            enc.encode(prompts[i % prompts.len()]).expect("encodes");
+            i += 1;
+        });
+        println!("text: weight load median {:.1} ms; one prompt encoded median {:.1} ms ({} threads)", ms(load), ms(one), std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     }
     Ok(())
 }

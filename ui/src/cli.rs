@@ -44,6 +44,33 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = InfluencesArg::Auto)]
         influences: InfluencesArg,
     },
+    /// Predict control handles and skinning weights for any mesh (no rig needed).
+    Rig {
+        /// An .obj, .gltf or .glb file.
+        mesh: PathBuf,
+        /// Write handles, weights and the shape feature as JSON.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Write a picture of the mesh coloured by handle, with handle dots (root in red).
+        #[arg(long)]
+        png: Option<PathBuf>,
+        /// The mesh's up axis (glTF is Y-up; many OBJ exports are Z-up).
+        #[arg(long, value_enum, default_value_t = UpArg::Y)]
+        up: UpArg,
+        /// Network weights (default: the shipped assets/models/handles.bpk).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+    },
+    /// Train a network.
+    Train {
+        #[command(subcommand)]
+        what: TrainWhat,
+    },
+    /// Rebuild a shipped asset from its upstream files (see README: Rebuilding assets).
+    Convert {
+        #[command(subcommand)]
+        what: ConvertWhat,
+    },
     /// Measure the engine's speed and print medians.
     Bench {
         #[arg(value_enum, default_value_t = crate::bench::Which::All)]
@@ -51,6 +78,48 @@ pub enum Command {
         /// Repetitions per measurement.
         #[arg(long, default_value_t = 7)]
         repeats: usize,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum UpArg {
+    Y,
+    Z,
+}
+
+#[derive(Subcommand)]
+pub enum TrainWhat {
+    /// The Mesh Handle Predictor, on the rigged Quaternius characters (resumes from `<out>.ckpt/`).
+    Handles {
+        /// The data folder (holding quaternius/).
+        #[arg(long, env = "TAPMO_DATA")]
+        data: PathBuf,
+        #[arg(long, default_value = "assets/models/handles.bpk")]
+        out: PathBuf,
+        /// Total steps of the run (a resumed run continues to this count).
+        #[arg(long, default_value_t = 6000)]
+        steps: usize,
+        /// Stop (with a checkpoint) after this many minutes of this invocation.
+        #[arg(long)]
+        minutes: Option<f64>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Train without the semantic-consistency term (for the ablation).
+        #[arg(long)]
+        no_semantic: bool,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum ConvertWhat {
+    /// all-MiniLM-L6-v2 from its Hugging Face folder (model.safetensors, tokenizer.json) to an f16 burnpack.
+    TextEncoder {
+        /// The folder holding model.safetensors and tokenizer.json.
+        #[arg(long)]
+        from: PathBuf,
+        /// Where to write minilm-l6-v2.f16.bpk and tokenizer.json.
+        #[arg(long, default_value = "assets/models/text")]
+        out: PathBuf,
     },
 }
 
@@ -78,6 +147,21 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             handles,
             influences,
         } => bake_cmd(&input, &clip, &out, handles, influences),
+        Command::Rig { mesh, out, png, up, weights } => {
+            let up = match up {
+                UpArg::Y => tapmo::handles::UpAxis::Y,
+                UpArg::Z => tapmo::handles::UpAxis::Z,
+            };
+            crate::handles_cmd::rig(&mesh, out.as_deref(), png.as_deref(), up, weights.as_deref())
+        }
+        Command::Train { what: TrainWhat::Handles { data, out, steps, minutes, seed, no_semantic } } => {
+            crate::handles_cmd::train_handles(crate::handles_cmd::TrainArgs { data, out, steps, minutes, seed, no_semantic })
+        }
+        Command::Convert { what: ConvertWhat::TextEncoder { from, out } } => {
+            tapmo::text::MiniLm::convert(&from, &out)?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
         Command::Bench { which, repeats } => crate::bench::run(which, repeats),
     }
 }

@@ -3,6 +3,7 @@
 mod app;
 mod bench;
 mod cli;
+mod handles_cmd;
 
 use clap::Parser;
 

@@ -1,0 +1,177 @@
+//! Training and validation characters for the handle predictor: rigged Quaternius characters, welded and
+//! normalised, with their ground-truth parts, root joint, canonical slots and a way to pose them.
+
+use glam::{Mat4, Quat, Vec3};
+use std::path::Path;
+
+use super::graph::MeshGraph;
+use super::semantics;
+use crate::bake::group_joints;
+use crate::error::Result;
+use crate::math::Transform;
+use crate::mesh::{Normalization, Topology};
+use crate::rig::{SkeletalRig, SkinWeights, linear_blend_skinning};
+
+/// Packs held out for validation (a split by pack: no character of these is ever trained on).
+pub const VALIDATION_PACKS: &[&str] = &["dinosaurs_pack", "mech_pack", "single_knight_pack", "cyberpunk_pack"];
+/// The cute fish are near-identical recolours: only these are used.
+const FISH_KEPT: &[&str] = &["cute_fish_pack/Clownfish.glb", "cute_fish_pack/Shark.glb"];
+
+pub struct Character {
+    pub name: String,
+    pub pack: String,
+    pub humanoid: bool,
+    pub topo: Topology,
+    pub norm: Normalization,
+    pub graph: MeshGraph,
+    /// Ground-truth part (joint group, ≤ 30) of every graph vertex.
+    pub parts: Vec<u32>,
+    pub part_count: usize,
+    /// Canonical slot of every graph vertex, where its part has one (mapped skeletons only).
+    pub slots: Option<Vec<Option<u8>>>,
+    /// The root joint in normalised space.
+    pub root: Vec3,
+    pub rig: SkeletalRig,
+    /// Skin over welded vertices.
+    pub skin: SkinWeights,
+    pub inverse_bind: Vec<Mat4>,
+}
+
+impl Character {
+    /// Welded vertices posed by a local pose, normalised.
+    pub fn pose(&self, local: &[Transform]) -> Vec<Vec3> {
+        let m = self.rig.skeleton.skinning_matrices(local, &self.inverse_bind);
+        let posed = linear_blend_skinning(&self.topo.positions, &self.skin, &m);
+        self.norm.apply(&posed)
+    }
+
+    /// A random pose: a clip frame, or the rest pose, with random rotations of some joints.
+    pub fn random_pose(&self, rng: &mut Rng) -> Vec<Transform> {
+        let sk = &self.rig.skeleton;
+        let mut pose = if !self.rig.clips.is_empty() && rng.f32() < 0.7 {
+            let clip = &self.rig.clips[rng.below(self.rig.clips.len())];
+            clip.frames[rng.below(clip.frame_count())].clone()
+        } else {
+            sk.rest_local.clone()
+        };
+        for t in pose.iter_mut() {
+            if rng.f32() < 0.3 {
+                let axis = Vec3::new(rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5).normalize_or(Vec3::X);
+                t.rotation = (t.rotation * Quat::from_axis_angle(axis, (rng.f32() - 0.5) * 1.0)).normalize();
+            }
+        }
+        pose
+    }
+}
+
+/// Small deterministic generator (SplitMix64) so training and sampling are reproducible.
+#[derive(Clone, Debug)]
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    pub fn f32(&mut self) -> f32 {
+        (self.u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.u64() % n.max(1) as u64) as usize
+    }
+}
+
+/// Loads one rigged character for training; `None` when it has no skeleton.
+pub fn load_character(path: &Path, rel: &str, humanoid: bool, max_neighbors: usize) -> Result<Option<Character>> {
+    let c = crate::mesh::load(path)?;
+    let Some(rig) = c.rig else { return Ok(None) };
+    let topo = Topology::build(&c.mesh);
+    // Welded skin: a welded vertex takes the weights of its first source vertex.
+    let mut first = vec![usize::MAX; topo.vertex_count()];
+    for (v, &w) in topo.welded_from_vertex.iter().enumerate() {
+        if first[w as usize] == usize::MAX {
+            first[w as usize] = v;
+        }
+    }
+    let mut skin = SkinWeights::new();
+    for &v in &first {
+        skin.push(rig.skin.influences(v).collect::<Vec<_>>(), 0);
+    }
+    let norm = Normalization::from_points(&topo.positions);
+    let graph = MeshGraph::build(&topo, &norm, usize::MAX, max_neighbors);
+    let totals = skin.joint_totals(rig.skeleton.len());
+    let groups = group_joints(&rig.skeleton, &totals, 30);
+    let parts: Vec<u32> = (0..topo.vertex_count())
+        .map(|v| {
+            let mut best = (0u32, -1.0f32);
+            let mut acc = vec![0.0f32; groups.joint_of_handle.len()];
+            for (j, w) in skin.influences(v) {
+                let g = groups.handle_of_joint[j as usize];
+                acc[g] += w;
+                if acc[g] > best.1 {
+                    best = (g as u32, acc[g]);
+                }
+            }
+            best.0
+        })
+        .collect();
+    // Slots: a vertex takes the slot of its heaviest joint, if that joint names a canonical part.
+    let slots = semantics::skeleton_slots(&rig.skeleton.names).map(|joint_slots| {
+        (0..topo.vertex_count())
+            .map(|v| skin.influences(v).max_by(|a, b| a.1.total_cmp(&b.1)).and_then(|(j, _)| joint_slots[j as usize]).map(|s| s as u8))
+            .collect()
+    });
+    let rest_world = rig.skeleton.rest_world_from_joint();
+    let root = norm.normalized_from_world(rest_world[groups.joint_of_handle[0]].w_axis.truncate());
+    let inverse_bind = rig.skeleton.inverse_bind();
+    let pack = rel.split('/').next().unwrap_or("").to_string();
+    Ok(Some(Character {
+        name: rel.to_string(),
+        pack,
+        humanoid,
+        topo,
+        norm,
+        graph,
+        parts,
+        part_count: groups.joint_of_handle.len(),
+        slots,
+        root,
+        rig,
+        skin,
+        inverse_bind,
+    }))
+}
+
+/// The Quaternius characters with a skeleton, split by pack: `(train, validation)`. Unreadable files
+/// (Draco-compressed) are reported and skipped.
+pub fn load_quaternius(data: &Path, max_neighbors: usize) -> Result<(Vec<Character>, Vec<Character>)> {
+    let q = data.join("quaternius");
+    let manifest = crate::error::read_file(&q.join("manifest.tsv"))?;
+    let text = String::from_utf8_lossy(&manifest);
+    let (mut train, mut val) = (Vec::new(), Vec::new());
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split('\t').collect();
+        if f.len() < 2 {
+            continue;
+        }
+        let rel = f[0];
+        if rel.starts_with("cute_fish_pack/") && !FISH_KEPT.contains(&rel) {
+            continue;
+        }
+        match load_character(&q.join(rel), rel, f[1] == "humanoid", max_neighbors) {
+            Ok(Some(c)) => {
+                if VALIDATION_PACKS.contains(&c.pack.as_str()) {
+                    val.push(c);
+                } else {
+                    train.push(c);
+                }
+            }
+            Ok(None) => {}
+            Err(e) => tracing::warn!("skipped: {e}"),
+        }
+    }
+    Ok((train, val))
+}

@@ -1,0 +1,153 @@
+//! The Mesh Handle Predictor (paper §3.1): any mesh → K handles, skinning weights and a shape feature.
+//!
+//! `model.rs` is the network, `graph.rs` the mesh graph (with a clustered proxy for large meshes),
+//! `semantics.rs` the canonical body parts, `data.rs` the training characters, `train.rs` the losses and
+//! the training loop, `eval.rs` the validation metrics.
+
+pub mod data;
+pub mod eval;
+pub mod graph;
+pub mod model;
+pub mod semantics;
+pub mod train;
+
+use burn::prelude::*;
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use glam::{Mat3, Vec3};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::mesh::{Mesh, Normalization, Topology};
+use crate::motion::HandleRig;
+use graph::{MAX_PROXY_VERTICES, MeshGraph, weights_to_mesh, weights_to_welded};
+use model::{HandleNet, HandleNetConfig};
+
+pub const WEIGHTS_FILE: &str = "handles.bpk";
+const REBUILD: &str = "retrain it with `tapmo train handles --data ../shared/data --out assets/models/handles.bpk` (assets/models/MANIFEST.md)";
+
+/// Which axis is up in the input mesh.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum UpAxis {
+    #[default]
+    Y,
+    Z,
+}
+
+impl UpAxis {
+    /// Rotation taking the mesh into our +Y-up frame.
+    pub fn to_y_up(self) -> Mat3 {
+        match self {
+            UpAxis::Y => Mat3::IDENTITY,
+            // Z-up, −Y forward (Blender) → Y-up, +Z forward.
+            UpAxis::Z => Mat3::from_rotation_x(-std::f32::consts::FRAC_PI_2),
+        }
+    }
+}
+
+/// A prediction for one mesh.
+#[derive(Clone, Debug)]
+pub struct Prediction {
+    /// Handles in the mesh's own space, weights per source vertex.
+    pub rig: HandleRig,
+    pub shape_feature: Vec<f32>,
+    /// Vertices the network ran on (the proxy's, for a large mesh).
+    pub graph_vertices: usize,
+}
+
+pub struct HandlePredictor {
+    pub net: HandleNet,
+    pub config: HandleNetConfig,
+    device: Device,
+}
+
+pub fn default_weights() -> PathBuf {
+    crate::assets::models_dir().join(WEIGHTS_FILE)
+}
+
+fn asset_error(path: &Path, problem: impl std::fmt::Display) -> Error {
+    Error::Asset { path: path.to_path_buf(), problem: problem.to_string(), rebuild: REBUILD.into() }
+}
+
+impl HandlePredictor {
+    pub fn new(config: HandleNetConfig, device: &Device) -> Self {
+        Self { net: config.init(device), config, device: device.clone() }
+    }
+
+    pub fn load_default(device: &Device) -> Result<Self> {
+        Self::load(&default_weights(), device)
+    }
+
+    /// Loads weights written by [`HandlePredictor::save`]; the config sits beside them as `<file>.json`.
+    pub fn load(path: &Path, device: &Device) -> Result<Self> {
+        let cfg_path = path.with_extension("json");
+        let cfg_text = std::fs::read_to_string(&cfg_path).map_err(|e| asset_error(&cfg_path, format!("cannot read: {e}")))?;
+        let config: HandleNetConfig = serde_json::from_str(&cfg_text).map_err(|e| asset_error(&cfg_path, format!("not a network config: {e}")))?;
+        let bytes = std::fs::read(path).map_err(|e| asset_error(path, format!("cannot read: {e}")))?;
+        let mut p = Self::new(config, device);
+        let mut store = BurnpackStore::from_bytes(Some(burn::tensor::Bytes::from_bytes_vec(bytes)));
+        let applied = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| p.net.load_from(&mut store)))
+            .map_err(|_| asset_error(path, "the weights file is corrupt"))?
+            .map_err(|e| asset_error(path, format!("not a valid weights file: {e}")))?;
+        if !applied.missing.is_empty() || !applied.errors.is_empty() {
+            return Err(asset_error(path, format!("{} tensors missing, {} errors", applied.missing.len(), applied.errors.len())));
+        }
+        Ok(p)
+    }
+
+    /// Writes the weights (burnpack) and the config (`<file>.json`), each atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let mut store = BurnpackStore::from_bytes(None);
+        self.net.save_into(&mut store).map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
+        let bytes = store.get_bytes().map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
+        crate::error::write_atomic(path, &bytes)?;
+        let cfg = serde_json::to_vec_pretty(&self.config).map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
+        crate::error::write_atomic(&path.with_extension("json"), &cfg)
+    }
+
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Runs the network on a graph: `(V × K weights, shape feature)`.
+    pub fn run_graph(&self, graph: &MeshGraph) -> (Vec<f32>, Vec<f32>) {
+        let v = graph.vertex_count();
+        let feats = Tensor::<2>::from_data(TensorData::new(graph.features(), [v, 6]), &self.device);
+        let nb: Vec<i64> = graph.neighbors.iter().map(|&i| i as i64).collect();
+        let nb = Tensor::<1, Int>::from_data(TensorData::new(nb, [v * graph.max_neighbors]), &self.device);
+        let out = self.net.forward(feats, nb, graph.max_neighbors);
+        let w = out.weights.into_data().try_to_vec::<f32>().unwrap_or_default();
+        let f = out.shape_feature.into_data().try_to_vec::<f32>().unwrap_or_default();
+        (w, f)
+    }
+
+    /// Handles, weights and shape feature for any mesh.
+    pub fn predict(&self, mesh: &Mesh, up: UpAxis) -> Result<Prediction> {
+        if mesh.vertex_count() == 0 {
+            return Err(Error::invalid("rig", "the mesh has no vertices"));
+        }
+        let k = self.config.handles;
+        let rot = up.to_y_up();
+        let mut topo = Topology::build(mesh);
+        topo.positions.iter_mut().for_each(|p| *p = rot * *p);
+        topo.normals.iter_mut().for_each(|n| *n = rot * *n);
+        let norm = Normalization::from_points(&topo.positions);
+        let graph = MeshGraph::build(&topo, &norm, MAX_PROXY_VERTICES, self.config.max_neighbors);
+        let (gw, shape_feature) = self.run_graph(&graph);
+        if gw.len() != graph.vertex_count() * k || gw.iter().any(|x| !x.is_finite()) {
+            return Err(Error::invalid("rig", "the network produced invalid weights"));
+        }
+        let welded = weights_to_welded(&topo, &graph, &gw, k, 2);
+        let weights = weights_to_mesh(mesh, &topo, &welded, k);
+        let handles: Vec<Vec3> = HandleRig::centroids(&mesh.positions, &weights, k);
+        // Slots are trained to mean canonical parts; the name says which, as a hint.
+        let names: Vec<String> = (0..k)
+            .map(|h| match (h, semantics::SLOT_NAMES.get(h)) {
+                (0, _) => "h00.root".to_string(),
+                (_, Some(s)) => format!("h{h:02}.{s}"),
+                _ => format!("h{h:02}"),
+            })
+            .collect();
+        Ok(Prediction { rig: HandleRig { names, handles, weights }, shape_feature, graph_vertices: graph.vertex_count() })
+    }
+}

@@ -1,0 +1,278 @@
+//! Weakly supervised training of the handle predictor (paper §3.1 + semantic consistency).
+//!
+//! Losses per step (one character, `poses` random poses):
+//! - `L_s` (weight 1): symmetric KL between the skinning rows of random vertex pairs; pairs in one
+//!   ground-truth part are pulled together, pairs in different parts pushed past a margin.
+//! - `L_p` (weight 1): the mesh posed by its own skeleton; each handle's rigid motion is fitted to the
+//!   current weights in closed form (treated as constant, an EM-like step), the mesh is driven by Eq. 4
+//!   without the global terms, and the squared distance to the skeleton-posed mesh is the loss, in units
+//!   of (0.1 × height)².
+//! - `L_r` (weight 0.1): handle 0's centroid near the root joint, same units.
+//! - `L_sem` (weight 0.5, our addition): on characters whose bones name canonical parts, cross-entropy
+//!   pulling each vertex to the handle of its part's slot, so handle k is the same part on every body.
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use super::HandlePredictor;
+use super::data::{Character, Rng};
+use super::model::{HandleNet, HandleNetConfig};
+use crate::error::{Error, Result};
+use crate::motion::best_fit_rigid;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LossWeights {
+    pub skinning: f32,
+    pub pose: f32,
+    pub root: f32,
+    pub semantic: f32,
+}
+
+impl Default for LossWeights {
+    fn default() -> Self {
+        Self { skinning: 1.0, pose: 1.0, root: 0.1, semantic: 0.5 }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainOptions {
+    pub steps: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+    pub poses_per_step: usize,
+    pub pairs_per_step: usize,
+    pub kl_margin: f32,
+    pub checkpoint_every: usize,
+    pub weights: LossWeights,
+}
+
+impl Default for TrainOptions {
+    fn default() -> Self {
+        Self { steps: 6000, learning_rate: 1e-3, seed: 1, poses_per_step: 2, pairs_per_step: 2048, kl_margin: 2.0, checkpoint_every: 200, weights: LossWeights::default() }
+    }
+}
+
+/// The parts of one step's loss (weighted as they enter the total).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct StepLosses {
+    pub total: f32,
+    pub skinning: f32,
+    pub pose: f32,
+    pub root: f32,
+    pub semantic: f32,
+}
+
+impl std::ops::AddAssign for StepLosses {
+    fn add_assign(&mut self, o: Self) {
+        self.total += o.total;
+        self.skinning += o.skinning;
+        self.pose += o.pose;
+        self.root += o.root;
+        self.semantic += o.semantic;
+    }
+}
+
+impl StepLosses {
+    pub fn scaled(self, s: f32) -> Self {
+        Self { total: self.total * s, skinning: self.skinning * s, pose: self.pose * s, root: self.root * s, semantic: self.semantic * s }
+    }
+}
+
+fn scalar(t: &Tensor<1>) -> f32 {
+    t.clone().into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN)
+}
+
+/// The loss of the network on one character (a scalar tensor that can be differentiated).
+pub fn character_loss(net: &HandleNet, config: &HandleNetConfig, c: &Character, rng: &mut Rng, options: &TrainOptions, device: &Device) -> (Tensor<1>, StepLosses) {
+    let g = &c.graph;
+    let v = g.vertex_count();
+    let k = config.handles;
+    let feats = Tensor::<2>::from_data(TensorData::new(g.features(), [v, 6]), device);
+    let nb: Vec<i64> = g.neighbors.iter().map(|&i| i as i64).collect();
+    let nb = Tensor::<1, Int>::from_data(TensorData::new(nb, [v * g.max_neighbors]), device);
+    let w = net.forward(feats, nb, g.max_neighbors).weights;
+    let lw = &options.weights;
+    let eps = 1e-6;
+    let log_w = w.clone().clamp_min(eps).log();
+
+    // L_s over random pairs.
+    let p = options.pairs_per_step;
+    let (mut ia, mut ib, mut same) = (Vec::with_capacity(p), Vec::with_capacity(p), Vec::with_capacity(p));
+    for _ in 0..p {
+        let a = rng.below(v);
+        // Half the pairs are mesh neighbours, which are mostly in one part: both kinds of pair stay common.
+        let b = if rng.f32() < 0.5 { g.neighbors[a * g.max_neighbors + 1 + rng.below(g.max_neighbors - 1)] as usize } else { rng.below(v) };
+        ia.push(a as i64);
+        ib.push(b as i64);
+        same.push(if c.parts[a] == c.parts[b] { 1.0f32 } else { 0.0 });
+    }
+    let ia = Tensor::<1, Int>::from_data(TensorData::new(ia, [p]), device);
+    let ib = Tensor::<1, Int>::from_data(TensorData::new(ib, [p]), device);
+    let same = Tensor::<1>::from_data(TensorData::new(same, [p]), device);
+    let (wa, wb) = (w.clone().select(0, ia.clone()), w.clone().select(0, ib.clone()));
+    let (la, lb) = (log_w.clone().select(0, ia), log_w.clone().select(0, ib));
+    let kl = ((wa - wb) * (la - lb)).sum_dim(1).reshape([p]);
+    let diff = same.clone().neg() + 1.0;
+    let pull = (kl.clone() * same.clone()).sum() / (same.sum() + 1.0);
+    let push = ((kl.neg() + options.kl_margin as f64).clamp_min(0.0) * diff.clone()).sum() / (diff.sum() + 1.0);
+    let l_s = (pull + push) * lw.skinning as f64;
+
+    // L_p: closed-form rigid fits to the current weights, blended.
+    let w_host: Vec<f32> = w.clone().into_data().try_to_vec().unwrap_or_default();
+    let mut l_p = Tensor::<1>::zeros([1], device);
+    let rest = &g.positions;
+    for _ in 0..options.poses_per_step {
+        let posed = c.pose(&c.random_pose(rng));
+        let mut t = vec![0.0f32; v * k * 3];
+        for h in 0..k {
+            let col: Vec<f32> = (0..v).map(|i| w_host[i * k + h]).collect();
+            let r = best_fit_rigid(rest, &posed, &col, None);
+            for i in 0..v {
+                let q = r.apply(rest[i]);
+                t[(i * k + h) * 3..(i * k + h) * 3 + 3].copy_from_slice(&q.to_array());
+            }
+        }
+        let t = Tensor::<3>::from_data(TensorData::new(t, [v, k, 3]), device);
+        let target: Vec<f32> = posed.iter().flat_map(|p| p.to_array()).collect();
+        let target = Tensor::<2>::from_data(TensorData::new(target, [v, 3]), device);
+        let pred = (w.clone().unsqueeze_dim::<3>(2) * t).sum_dim(1).reshape([v, 3]);
+        let d = (pred - target).powi_scalar(2).sum_dim(1).mean() * 100.0;
+        l_p = l_p + d;
+    }
+    let l_p = l_p / options.poses_per_step.max(1) as f64 * lw.pose as f64;
+
+    // L_r: root handle centroid.
+    let pos: Vec<f32> = rest.iter().flat_map(|p| p.to_array()).collect();
+    let pos = Tensor::<2>::from_data(TensorData::new(pos, [v, 3]), device);
+    let w0 = w.clone().narrow(1, 0, 1);
+    let h0 = (w0.clone() * pos).sum_dim(0) / (w0.sum().reshape([1, 1]) + eps);
+    let root = Tensor::<2>::from_data(TensorData::new(c.root.to_array().to_vec(), [1, 3]), device);
+    let l_r = (h0 - root).powi_scalar(2).sum() * 100.0 * lw.root as f64;
+
+    // L_sem: cross-entropy to canonical slots.
+    let l_sem = match &c.slots {
+        Some(slots) if lw.semantic > 0.0 => {
+            let mut onehot = vec![0.0f32; v * k];
+            let mut n = 0;
+            for (i, s) in slots.iter().enumerate() {
+                if let Some(s) = s
+                    && (*s as usize) < k
+                {
+                    onehot[i * k + *s as usize] = 1.0;
+                    n += 1;
+                }
+            }
+            let onehot = Tensor::<2>::from_data(TensorData::new(onehot, [v, k]), device);
+            (log_w * onehot).sum().neg() / (n.max(1) as f64) * lw.semantic as f64
+        }
+        _ => Tensor::<1>::zeros([1], device),
+    };
+    let total = l_s.clone() + l_p.clone() + l_r.clone() + l_sem.clone();
+    let parts = StepLosses { total: scalar(&total), skinning: scalar(&l_s), pose: scalar(&l_p), root: scalar(&l_r), semantic: scalar(&l_sem) };
+    (total, parts)
+}
+
+/// Where a run keeps its checkpoint: `<out>.ckpt/`.
+pub fn checkpoint_dir(out: &Path) -> PathBuf {
+    let mut p = out.as_os_str().to_owned();
+    p.push(".ckpt");
+    PathBuf::from(p)
+}
+
+#[derive(Serialize, Deserialize)]
+struct CheckpointState {
+    step: usize,
+    rng: u64,
+    options: TrainOptions,
+    config: HandleNetConfig,
+    history: Vec<(usize, StepLosses)>,
+}
+
+/// Progress of a run, handed to a callback every step.
+pub struct Progress<'a> {
+    pub step: usize,
+    pub steps: usize,
+    pub losses: StepLosses,
+    pub history: &'a [(usize, StepLosses)],
+}
+
+/// Trains (resuming from `<out>.ckpt/` when it exists) until `options.steps` or `deadline`, writing a
+/// checkpoint every `checkpoint_every` steps and at the end.
+pub fn train(
+    characters: &[Character],
+    config: HandleNetConfig,
+    options: TrainOptions,
+    out: &Path,
+    deadline: Option<std::time::Instant>,
+    mut progress: impl FnMut(Progress<'_>),
+) -> Result<TrainResult> {
+    if characters.is_empty() {
+        return Err(Error::invalid("train handles", "no training characters"));
+    }
+    let device = Device::flex().autodiff();
+    let ckpt = checkpoint_dir(out);
+    let state_path = ckpt.join("state.json");
+    let mut predictor = HandlePredictor::new(config.clone(), &device);
+    let mut optim: ModuleOptimizer = AdamConfig::new().init();
+    let (mut step, mut rng, mut history) = (0, Rng(options.seed), Vec::new());
+    if state_path.is_file() {
+        let st: CheckpointState = serde_json::from_slice(&crate::error::read_file(&state_path)?)
+            .map_err(|e| Error::format(&state_path, "checkpoint", e.to_string()))?;
+        predictor = HandlePredictor::load(&ckpt.join("model.bpk"), &device)?;
+        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| Error::format(&ckpt.join("optim.bpk"), "optimizer state", e.to_string()))?;
+        step = st.step;
+        rng = Rng(st.rng);
+        history = st.history;
+        tracing::info!("resumed from {} at step {step}", ckpt.display());
+    }
+    let save = |predictor: &HandlePredictor, optim: &ModuleOptimizer, step: usize, rng: &Rng, history: &[(usize, StepLosses)]| -> Result<()> {
+        std::fs::create_dir_all(&ckpt).map_err(|e| Error::Write { path: ckpt.clone(), source: e })?;
+        predictor.save(&ckpt.join("model.bpk"))?;
+        let tmp = ckpt.join("optim.bpk.tmp");
+        optim.save(&tmp).map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
+        std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write { path: ckpt.join("optim.bpk"), source: e })?;
+        let st = CheckpointState { step, rng: rng.0, options: options.clone(), config: predictor.config.clone(), history: history.to_vec() };
+        crate::error::write_atomic(&state_path, &serde_json::to_vec(&st).unwrap_or_default())
+    };
+    let mut window = StepLosses::default();
+    let mut window_n = 0;
+    while step < options.steps {
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            break;
+        }
+        let c = &characters[rng.below(characters.len())];
+        let (loss, parts) = character_loss(&predictor.net, &predictor.config, c, &mut rng, &options, &device);
+        let grads = GradientsParams::from_grads(loss.backward(), &predictor.net);
+        // Cosine decay to 10 % of the base rate.
+        let frac = step as f64 / options.steps.max(1) as f64;
+        let lr = options.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
+        predictor.net = optim.step(lr, predictor.net, grads);
+        step += 1;
+        window += parts;
+        window_n += 1;
+        if step % 50 == 0 {
+            history.push((step, window.scaled(1.0 / window_n as f32)));
+            window = StepLosses::default();
+            window_n = 0;
+        }
+        progress(Progress { step, steps: options.steps, losses: parts, history: &history });
+        if step % options.checkpoint_every.max(1) == 0 {
+            save(&predictor, &optim, step, &rng, &history)?;
+        }
+    }
+    save(&predictor, &optim, step, &rng, &history)?;
+    predictor.save(out)?;
+    let cpu = Device::flex();
+    let predictor = HandlePredictor::load(out, &cpu)?;
+    Ok(TrainResult { predictor, history, steps_done: step })
+}
+
+pub struct TrainResult {
+    /// The trained network, on the CPU device.
+    pub predictor: HandlePredictor,
+    /// Mean losses of every 50 steps, over all runs of this checkpoint.
+    pub history: Vec<(usize, StepLosses)>,
+    pub steps_done: usize,
+}
