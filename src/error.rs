@@ -27,7 +27,11 @@ pub enum Error {
     },
     /// A shipped asset (model weights, tokenizer) is missing or corrupt.
     #[error("{}: {problem}; {rebuild}", path.display())]
-    Asset { path: PathBuf, problem: String, rebuild: String },
+    Asset {
+        path: PathBuf,
+        problem: String,
+        rebuild: String,
+    },
     /// A request that cannot be met with the given data (a clip that does not exist, a mesh without a skin…).
     #[error("{context}: {message}")]
     Invalid { context: String, message: String },

@@ -3,6 +3,7 @@
 
 pub mod assets;
 pub mod bake;
+pub mod data;
 pub mod error;
 pub mod export;
 #[cfg(feature = "ml")]

@@ -22,7 +22,11 @@ pub struct Image {
 
 impl Image {
     pub fn new(width: usize, height: usize, background: [u8; 3]) -> Self {
-        Self { width, height, pixels: vec![background; width * height] }
+        Self {
+            width,
+            height,
+            pixels: vec![background; width * height],
+        }
     }
 
     /// Copies `other` with its top-left corner at `(x, y)`.
@@ -40,9 +44,12 @@ impl Image {
             let mut enc = png::Encoder::new(&mut bytes, self.width as u32, self.height as u32);
             enc.set_color(png::ColorType::Rgb);
             enc.set_depth(png::BitDepth::Eight);
-            let mut w = enc.write_header().map_err(|e| Error::invalid("PNG", e.to_string()))?;
+            let mut w = enc
+                .write_header()
+                .map_err(|e| Error::invalid("PNG", e.to_string()))?;
             let flat: Vec<u8> = self.pixels.iter().flatten().copied().collect();
-            w.write_image_data(&flat).map_err(|e| Error::invalid("PNG", e.to_string()))?;
+            w.write_image_data(&flat)
+                .map_err(|e| Error::invalid("PNG", e.to_string()))?;
         }
         write_atomic(path, &bytes)
     }
@@ -58,21 +65,40 @@ pub enum View {
 }
 
 /// Frames `bounds_points` and renders the mesh (orthographic).
-pub fn render(positions: &[Vec3], triangles: &[[u32; 3]], colors: &[[f32; 3]], markers: &[Marker], view: View, size: usize, frame_points: &[Vec3]) -> Image {
+pub fn render(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    colors: &[[f32; 3]],
+    markers: &[Marker],
+    view: View,
+    size: usize,
+    frame_points: &[Vec3],
+) -> Image {
     let project = |p: Vec3| -> Vec3 {
         match view {
             View::Front => Vec3::new(p.x, p.y, p.z),
             View::Side => Vec3::new(-p.z, p.y, p.x),
         }
     };
-    let frame: Vec<Vec3> = if frame_points.is_empty() { positions.to_vec() } else { frame_points.to_vec() };
-    let (lo, hi) = frame.iter().map(|p| project(*p)).fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(p), b.max(p)));
+    let frame: Vec<Vec3> = if frame_points.is_empty() {
+        positions.to_vec()
+    } else {
+        frame_points.to_vec()
+    };
+    let (lo, hi) = frame
+        .iter()
+        .map(|p| project(*p))
+        .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(p), b.max(p)));
     let extent = (hi - lo).truncate().max_element().max(1e-9) * 1.1;
     let centre = (lo + hi) * 0.5;
     let s = size as f32;
     let to_px = |p: Vec3| -> Vec3 {
         let q = project(p);
-        Vec3::new((q.x - centre.x) / extent * s + s * 0.5, s * 0.5 - (q.y - centre.y) / extent * s, q.z)
+        Vec3::new(
+            (q.x - centre.x) / extent * s + s * 0.5,
+            s * 0.5 - (q.y - centre.y) / extent * s,
+            q.z,
+        )
     };
     let mut img = Image::new(size, size, [40, 42, 48]);
     let mut depth = vec![f32::NEG_INFINITY; size * size];
@@ -82,7 +108,8 @@ pub fn render(positions: &[Vec3], triangles: &[[u32; 3]], colors: &[[f32; 3]], m
     for t in triangles {
         let [a, b, c] = t.map(|i| i as usize);
         let (pa, pb, pc) = (px[a], px[b], px[c]);
-        let n = (project(positions[b]) - project(positions[a])).cross(project(positions[c]) - project(positions[a]));
+        let n = (project(positions[b]) - project(positions[a]))
+            .cross(project(positions[c]) - project(positions[a]));
         let shade = 0.35 + 0.65 * (n.normalize_or_zero().dot(light)).abs();
         let min = pa.min(pb).min(pc);
         let max = pa.max(pb).max(pc);
@@ -90,12 +117,22 @@ pub fn render(positions: &[Vec3], triangles: &[[u32; 3]], colors: &[[f32; 3]], m
         if area.abs() < 1e-12 {
             continue;
         }
-        let (x0, x1) = (min.x.floor().max(0.0) as usize, (max.x.ceil() as usize).min(size - 1));
-        let (y0, y1) = (min.y.floor().max(0.0) as usize, (max.y.ceil() as usize).min(size - 1));
+        let (x0, x1) = (
+            min.x.floor().max(0.0) as usize,
+            (max.x.ceil() as usize).min(size - 1),
+        );
+        let (y0, y1) = (
+            min.y.floor().max(0.0) as usize,
+            (max.y.ceil() as usize).min(size - 1),
+        );
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-                let (w0, w1, w2) = (edge(pb.truncate(), pc.truncate(), p) / area, edge(pc.truncate(), pa.truncate(), p) / area, edge(pa.truncate(), pb.truncate(), p) / area);
+                let (w0, w1, w2) = (
+                    edge(pb.truncate(), pc.truncate(), p) / area,
+                    edge(pc.truncate(), pa.truncate(), p) / area,
+                    edge(pa.truncate(), pb.truncate(), p) / area,
+                );
                 if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
                     continue;
                 }
@@ -103,7 +140,9 @@ pub fn render(positions: &[Vec3], triangles: &[[u32; 3]], colors: &[[f32; 3]], m
                 let i = y * size + x;
                 if z > depth[i] {
                     depth[i] = z;
-                    let col: [f32; 3] = std::array::from_fn(|ch| (w0 * colors[a][ch] + w1 * colors[b][ch] + w2 * colors[c][ch]) * shade);
+                    let col: [f32; 3] = std::array::from_fn(|ch| {
+                        (w0 * colors[a][ch] + w1 * colors[b][ch] + w2 * colors[c][ch]) * shade
+                    });
                     img.pixels[i] = col.map(|v| (v.clamp(0.0, 1.0) * 255.0) as u8);
                 }
             }
@@ -112,8 +151,14 @@ pub fn render(positions: &[Vec3], triangles: &[[u32; 3]], colors: &[[f32; 3]], m
     for m in markers {
         let c = to_px(m.position);
         let r = m.radius;
-        let (x0, x1) = ((c.x - r - 1.0).max(0.0) as usize, ((c.x + r + 1.0) as usize).min(size - 1));
-        let (y0, y1) = ((c.y - r - 1.0).max(0.0) as usize, ((c.y + r + 1.0) as usize).min(size - 1));
+        let (x0, x1) = (
+            (c.x - r - 1.0).max(0.0) as usize,
+            ((c.x + r + 1.0) as usize).min(size - 1),
+        );
+        let (y0, y1) = (
+            (c.y - r - 1.0).max(0.0) as usize,
+            ((c.y + r + 1.0) as usize).min(size - 1),
+        );
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let d = Vec2::new(x as f32 + 0.5 - c.x, y as f32 + 0.5 - c.y).length();
@@ -156,7 +201,13 @@ fn hsv(h: f32, s: f32, v: f32) -> [f32; 3] {
 }
 
 /// Front and side views of a mesh coloured by its handle weights, with a dot per handle (root in red).
-pub fn rig_picture(positions: &[Vec3], triangles: &[[u32; 3]], weights: &[f32], handles: &[Vec3], size: usize) -> Image {
+pub fn rig_picture(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    weights: &[f32],
+    handles: &[Vec3],
+    size: usize,
+) -> Image {
     let k = handles.len();
     let palette: Vec<[f32; 3]> = (0..k).map(handle_color).collect();
     let colors: Vec<[f32; 3]> = (0..positions.len())
@@ -174,10 +225,34 @@ pub fn rig_picture(positions: &[Vec3], triangles: &[[u32; 3]], weights: &[f32], 
     let markers: Vec<Marker> = handles
         .iter()
         .enumerate()
-        .map(|(h, p)| Marker { position: *p, color: if h == 0 { [230, 20, 20] } else { [245, 245, 245] }, radius: if h == 0 { 7.0 } else { 4.0 } })
+        .map(|(h, p)| Marker {
+            position: *p,
+            color: if h == 0 {
+                [230, 20, 20]
+            } else {
+                [245, 245, 245]
+            },
+            radius: if h == 0 { 7.0 } else { 4.0 },
+        })
         .collect();
-    let front = render(positions, triangles, &colors, &markers, View::Front, size, positions);
-    let side = render(positions, triangles, &colors, &markers, View::Side, size, positions);
+    let front = render(
+        positions,
+        triangles,
+        &colors,
+        &markers,
+        View::Front,
+        size,
+        positions,
+    );
+    let side = render(
+        positions,
+        triangles,
+        &colors,
+        &markers,
+        View::Side,
+        size,
+        positions,
+    );
     let mut out = Image::new(size * 2, size, [40, 42, 48]);
     out.blit(&front, 0, 0);
     out.blit(&side, size, 0);

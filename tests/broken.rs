@@ -48,6 +48,10 @@ const EXPECTED: &[(&str, &str)] = &[
     ("unclosed.bvh", "'}'"),
     ("wrong_magic.glb", "not a glTF file"),
     ("zero_frame_time.bvh", "Frame Time"),
+    // Found by cargo-fuzz: an indices accessor of type f32 made the gltf crate hit `unreachable!`.
+    ("fuzz_indices_type.glb", "does not allow"),
+    // Found by cargo-fuzz: an animation target path the gltf crate unwraps unchecked.
+    ("fuzz_animation_path.glb", "target path"),
 ];
 
 #[test]

@@ -13,7 +13,11 @@ use tapmo::mesh::shapes;
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
 
 fn tiny_config() -> HandleNetConfig {
-    HandleNetConfig::new().with_handles(4).with_widths(vec![8, 8, 16]).with_head(vec![16]).with_max_neighbors(6)
+    HandleNetConfig::new()
+        .with_handles(4)
+        .with_widths(vec![8, 8, 16])
+        .with_head(vec![16])
+        .with_max_neighbors(6)
 }
 
 /// A bending capsule with a 3-segment skin, exported by us and loaded back as a rigged character.
@@ -26,7 +30,11 @@ fn bending_character(dir: &std::path::Path) -> Character {
         weights[v * k + h] = 1.0;
     }
     let handles = HandleRig::centroids(&mesh.positions, &weights, k);
-    let rig = HandleRig { names: vec!["Hips".into(), "Spine".into(), "Head".into()], handles, weights };
+    let rig = HandleRig {
+        names: vec!["Hips".into(), "Spine".into(), "Head".into()],
+        handles,
+        weights,
+    };
     let mut motion = HandleMotion::new(k, 20.0);
     for f in 0..10 {
         let mut fr = HandleFrame::rest(k);
@@ -37,7 +45,9 @@ fn bending_character(dir: &std::path::Path) -> Character {
     let (bytes, _) = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default());
     let path = dir.join("bend.glb");
     std::fs::write(&path, bytes).expect("write");
-    load_character(&path, "synthetic/bend.glb", false, 6).expect("load").expect("rigged")
+    load_character(&path, "synthetic/bend.glb", false, 6)
+        .expect("load")
+        .expect("rigged")
 }
 
 #[test]
@@ -46,13 +56,27 @@ fn training_lowers_the_loss_and_finds_the_root() {
     let chars = vec![bending_character(dir.path())];
     let c = &chars[0];
     let device = Device::flex();
-    let options = TrainOptions { steps: 80, pairs_per_step: 256, poses_per_step: 1, checkpoint_every: 40, learning_rate: 3e-3, ..Default::default() };
+    let options = TrainOptions {
+        steps: 80,
+        pairs_per_step: 256,
+        poses_per_step: 1,
+        checkpoint_every: 40,
+        learning_rate: 3e-3,
+        ..Default::default()
+    };
     let untrained = HandlePredictor::new(tiny_config(), &device);
     let before = evaluate(&untrained, c, 4);
     // The loss of a fixed set of draws, before and after.
     let loss_of = |p: &HandlePredictor| -> f32 {
         let mut rng = Rng(99);
-        (0..5).map(|_| character_loss(&p.net, &p.config, c, &mut rng, &options, &device).1.total).sum::<f32>() / 5.0
+        (0..5)
+            .map(|_| {
+                character_loss(&p.net, &p.config, c, &mut rng, &options, &device)
+                    .1
+                    .total
+            })
+            .sum::<f32>()
+            / 5.0
     };
     let l0 = loss_of(&untrained);
     let out = dir.path().join("tiny.bpk");
@@ -60,17 +84,37 @@ fn training_lowers_the_loss_and_finds_the_root() {
     let (trained, history) = (r.predictor, r.history);
     assert_eq!(r.steps_done, 80);
     let l1 = loss_of(&trained);
-    println!("loss {l0:.4} → {l1:.4}; history {:?}", history.iter().map(|h| h.1.total).collect::<Vec<_>>());
+    println!(
+        "loss {l0:.4} → {l1:.4}; history {:?}",
+        history.iter().map(|h| h.1.total).collect::<Vec<_>>()
+    );
     assert!(l1 < l0 * 0.8, "loss {l0} → {l1}");
     let after = evaluate(&trained, c, 4);
-    println!("root distance {:.2} → {:.2} % of height", before.root_distance, after.root_distance);
-    assert!(after.root_distance < before.root_distance, "handle 0 moves toward the root joint");
+    println!(
+        "root distance {:.2} → {:.2} % of height",
+        before.root_distance, after.root_distance
+    );
+    assert!(
+        after.root_distance < before.root_distance,
+        "handle 0 moves toward the root joint"
+    );
     // The checkpoint resumes: asking for more steps continues from step 80.
-    let more = TrainOptions { steps: 90, ..options };
+    let more = TrainOptions {
+        steps: 90,
+        ..options
+    };
     let r2 = train(&chars, tiny_config(), more, &out, None, |_| {}).expect("resume");
     assert_eq!(r2.steps_done, 90);
-    assert_eq!(r2.history.last().map(|h| h.0), Some(50), "the first run's history is kept");
-    let state: serde_json::Value = serde_json::from_slice(&std::fs::read(tapmo::handles::train::checkpoint_dir(&out).join("state.json")).expect("state")).expect("json");
+    assert_eq!(
+        r2.history.last().map(|h| h.0),
+        Some(50),
+        "the first run's history is kept"
+    );
+    let state: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(tapmo::handles::train::checkpoint_dir(&out).join("state.json"))
+            .expect("state"),
+    )
+    .expect("json");
     assert_eq!(state["step"], 90);
 }
 
@@ -90,7 +134,10 @@ fn predictions_are_normalised_deterministic_and_work_on_any_mesh() {
     // A large mesh runs on a clustered proxy; tiny and huge scales and a Z-up mesh work too.
     let mut big = shapes::capsule(300, 100);
     let pb = p.predict(&big, UpAxis::Y).expect("predict big");
-    assert!(pb.graph_vertices <= tapmo::handles::graph::MAX_PROXY_VERTICES && pb.rig.vertex_count() == 30000);
+    assert!(
+        pb.graph_vertices <= tapmo::handles::graph::MAX_PROXY_VERTICES
+            && pb.rig.vertex_count() == 30000
+    );
     for s in [1e-4f32, 1e4] {
         big.positions.iter_mut().for_each(|q| *q *= s);
         let r = p.predict(&big, UpAxis::Z).expect("scaled");

@@ -12,21 +12,7 @@ use tapmo::rig::SkeletalRig;
 fn synthetic() -> (tapmo::mesh::Mesh, HandleRig, HandleMotion) {
     let mesh = shapes::capsule(40, 24);
     let k = 6;
-    let mut weights = vec![0.0f32; mesh.vertex_count() * k];
-    for (v, p) in mesh.positions.iter().enumerate() {
-        let mut row: Vec<f32> = (0..k)
-            .map(|h| (-((p.y - h as f32 / (k - 1) as f32) * 6.0).powi(2)).exp())
-            .collect();
-        let s: f32 = row.iter().sum();
-        row.iter_mut().for_each(|w| *w /= s);
-        weights[v * k..(v + 1) * k].copy_from_slice(&row);
-    }
-    let handles = HandleRig::centroids(&mesh.positions, &weights, k);
-    let rig = HandleRig {
-        names: (0..k).map(|i| format!("h{i}")).collect(),
-        handles,
-        weights,
-    };
+    let rig = HandleRig::banded(&mesh.positions, k, 6.0);
     let mut motion = HandleMotion::new(k, 20.0);
     for f in 0..15 {
         let mut fr = HandleFrame::rest(k);

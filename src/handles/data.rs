@@ -13,7 +13,12 @@ use crate::mesh::{Normalization, Topology};
 use crate::rig::{SkeletalRig, SkinWeights, linear_blend_skinning};
 
 /// Packs held out for validation (a split by pack: no character of these is ever trained on).
-pub const VALIDATION_PACKS: &[&str] = &["dinosaurs_pack", "mech_pack", "single_knight_pack", "cyberpunk_pack"];
+pub const VALIDATION_PACKS: &[&str] = &[
+    "dinosaurs_pack",
+    "mech_pack",
+    "single_knight_pack",
+    "cyberpunk_pack",
+];
 /// The cute fish are near-identical recolours: only these are used.
 const FISH_KEPT: &[&str] = &["cute_fish_pack/Clownfish.glb", "cute_fish_pack/Shark.glb"];
 
@@ -40,7 +45,10 @@ pub struct Character {
 impl Character {
     /// Welded vertices posed by a local pose, normalised.
     pub fn pose(&self, local: &[Transform]) -> Vec<Vec3> {
-        let m = self.rig.skeleton.skinning_matrices(local, &self.inverse_bind);
+        let m = self
+            .rig
+            .skeleton
+            .skinning_matrices(local, &self.inverse_bind);
         let posed = linear_blend_skinning(&self.topo.positions, &self.skin, &m);
         self.norm.apply(&posed)
     }
@@ -56,8 +64,10 @@ impl Character {
         };
         for t in pose.iter_mut() {
             if rng.f32() < 0.3 {
-                let axis = Vec3::new(rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5).normalize_or(Vec3::X);
-                t.rotation = (t.rotation * Quat::from_axis_angle(axis, (rng.f32() - 0.5) * 1.0)).normalize();
+                let axis = Vec3::new(rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5)
+                    .normalize_or(Vec3::X);
+                t.rotation =
+                    (t.rotation * Quat::from_axis_angle(axis, (rng.f32() - 0.5) * 1.0)).normalize();
             }
         }
         pose
@@ -85,7 +95,12 @@ impl Rng {
 }
 
 /// Loads one rigged character for training; `None` when it has no skeleton.
-pub fn load_character(path: &Path, rel: &str, humanoid: bool, max_neighbors: usize) -> Result<Option<Character>> {
+pub fn load_character(
+    path: &Path,
+    rel: &str,
+    humanoid: bool,
+    max_neighbors: usize,
+) -> Result<Option<Character>> {
     let c = crate::mesh::load(path)?;
     let Some(rig) = c.rig else { return Ok(None) };
     let topo = Topology::build(&c.mesh);
@@ -121,7 +136,12 @@ pub fn load_character(path: &Path, rel: &str, humanoid: bool, max_neighbors: usi
     // Slots: a vertex takes the slot of its heaviest joint, if that joint names a canonical part.
     let slots = semantics::skeleton_slots(&rig.skeleton.names).map(|joint_slots| {
         (0..topo.vertex_count())
-            .map(|v| skin.influences(v).max_by(|a, b| a.1.total_cmp(&b.1)).and_then(|(j, _)| joint_slots[j as usize]).map(|s| s as u8))
+            .map(|v| {
+                skin.influences(v)
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .and_then(|(j, _)| joint_slots[j as usize])
+                    .map(|s| s as u8)
+            })
             .collect()
     });
     let rest_world = rig.skeleton.rest_world_from_joint();
@@ -147,7 +167,10 @@ pub fn load_character(path: &Path, rel: &str, humanoid: bool, max_neighbors: usi
 
 /// The Quaternius characters with a skeleton, split by pack: `(train, validation)`. Unreadable files
 /// (Draco-compressed) are reported and skipped.
-pub fn load_quaternius(data: &Path, max_neighbors: usize) -> Result<(Vec<Character>, Vec<Character>)> {
+pub fn load_quaternius(
+    data: &Path,
+    max_neighbors: usize,
+) -> Result<(Vec<Character>, Vec<Character>)> {
     let q = data.join("quaternius");
     let manifest = crate::error::read_file(&q.join("manifest.tsv"))?;
     let text = String::from_utf8_lossy(&manifest);

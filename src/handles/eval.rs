@@ -4,7 +4,7 @@ use glam::Vec3;
 
 use super::HandlePredictor;
 use super::data::Character;
-use super::graph::{weights_to_welded};
+use super::graph::weights_to_welded;
 use crate::bake::handles_from_skin;
 use crate::motion::{FitOptions, HandleRig, drive_motion, fit, mean_vertex_distance};
 
@@ -34,7 +34,13 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
     let w = weights_to_welded(&c.topo, &c.graph, &gw, k, 2);
     let rest = c.norm.apply(&c.topo.positions);
     let v = rest.len();
-    let argmax: Vec<usize> = (0..v).map(|i| (0..k).max_by(|&a, &b| w[i * k + a].total_cmp(&w[i * k + b])).unwrap_or(0)).collect();
+    let argmax: Vec<usize> = (0..v)
+        .map(|i| {
+            (0..k)
+                .max_by(|&a, &b| w[i * k + a].total_cmp(&w[i * k + b]))
+                .unwrap_or(0)
+        })
+        .collect();
 
     let handles = HandleRig::centroids(&rest, &w, k);
     let root_distance = (handles[0] - c.root).length() * 100.0;
@@ -62,7 +68,11 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         mean_vertex_distance(&drive_motion(&rest, rig, &m), &frames) * 100.0
     };
     let names = (0..k).map(|h| format!("h{h}")).collect();
-    let pose_fit = fit_error(&HandleRig { names, handles, weights: w.clone() });
+    let pose_fit = fit_error(&HandleRig {
+        names,
+        handles,
+        weights: w.clone(),
+    });
     let (mut gt, _) = handles_from_skin(&rest, &welded_rig(c), 30);
     gt.handles = HandleRig::centroids(&rest, &gt.weights, gt.handle_count());
     let pose_fit_gt = fit_error(&gt);
@@ -73,7 +83,10 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
     for i in 0..v {
         joint[argmax[i] * parts + c.parts[i] as usize] += 1;
     }
-    let purity = (0..k).map(|h| (0..parts).map(|q| joint[h * parts + q]).max().unwrap_or(0)).sum::<usize>() as f32 / v.max(1) as f32;
+    let purity = (0..k)
+        .map(|h| (0..parts).map(|q| joint[h * parts + q]).max().unwrap_or(0))
+        .sum::<usize>() as f32
+        / v.max(1) as f32;
     let nmi = nmi(&joint, k, parts, v);
     let slot_agreement = c.slots.as_ref().map(|slots| {
         let (mut hit, mut n) = (0, 0);
@@ -91,20 +104,46 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
     for &a in &argmax {
         count[a] += 1;
     }
-    let handles_used = count.iter().filter(|&&n| n as f32 >= 0.005 * v as f32).count();
-    CharacterMetrics { name: c.name.clone(), humanoid: c.humanoid, root_distance, pose_fit, pose_fit_gt, purity, nmi, slot_agreement, handles_used }
+    let handles_used = count
+        .iter()
+        .filter(|&&n| n as f32 >= 0.005 * v as f32)
+        .count();
+    CharacterMetrics {
+        name: c.name.clone(),
+        humanoid: c.humanoid,
+        root_distance,
+        pose_fit,
+        pose_fit_gt,
+        purity,
+        nmi,
+        slot_agreement,
+        handles_used,
+    }
 }
 
 /// The character's skeletal rig with its skin over welded vertices (what `handles_from_skin` expects).
 fn welded_rig(c: &Character) -> crate::rig::SkeletalRig {
-    crate::rig::SkeletalRig { skeleton: c.rig.skeleton.clone(), skin: c.skin.clone(), clips: Vec::new() }
+    crate::rig::SkeletalRig {
+        skeleton: c.rig.skeleton.clone(),
+        skin: c.skin.clone(),
+        clips: Vec::new(),
+    }
 }
 
 fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
     let n = n.max(1) as f64;
-    let pa: Vec<f64> = (0..a).map(|i| (0..b).map(|j| joint[i * b + j]).sum::<usize>() as f64 / n).collect();
-    let pb: Vec<f64> = (0..b).map(|j| (0..a).map(|i| joint[i * b + j]).sum::<usize>() as f64 / n).collect();
-    let h = |p: &[f64]| -p.iter().filter(|&&x| x > 0.0).map(|x| x * x.ln()).sum::<f64>();
+    let pa: Vec<f64> = (0..a)
+        .map(|i| (0..b).map(|j| joint[i * b + j]).sum::<usize>() as f64 / n)
+        .collect();
+    let pb: Vec<f64> = (0..b)
+        .map(|j| (0..a).map(|i| joint[i * b + j]).sum::<usize>() as f64 / n)
+        .collect();
+    let h = |p: &[f64]| {
+        -p.iter()
+            .filter(|&&x| x > 0.0)
+            .map(|x| x * x.ln())
+            .sum::<f64>()
+    };
     let mut mi = 0.0;
     for i in 0..a {
         for j in 0..b {
@@ -120,20 +159,41 @@ fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
 
 /// Markdown table of metrics, with means over humanoid and other characters.
 pub fn table(rows: &[CharacterMetrics]) -> String {
-    let mut s = String::from("| character | root dist (% h) | pose fit pred (% h) | pose fit GT (% h) | purity | NMI | slot agreement | handles used |\n|---|---|---|---|---|---|---|---|\n");
+    let mut s = String::from(
+        "| character | root dist (% h) | pose fit pred (% h) | pose fit GT (% h) | purity | NMI | slot agreement | handles used |\n|---|---|---|---|---|---|---|---|\n",
+    );
     for r in rows {
         s += &format!(
             "| {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
-            r.name, r.root_distance, r.pose_fit, r.pose_fit_gt, r.purity, r.nmi,
-            r.slot_agreement.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into()), r.handles_used
+            r.name,
+            r.root_distance,
+            r.pose_fit,
+            r.pose_fit_gt,
+            r.purity,
+            r.nmi,
+            r.slot_agreement
+                .map(|x| format!("{x:.3}"))
+                .unwrap_or_else(|| "—".into()),
+            r.handles_used
         );
     }
-    let mean = |f: &dyn Fn(&CharacterMetrics) -> f32| rows.iter().map(f).sum::<f32>() / rows.len().max(1) as f32;
+    let mean = |f: &dyn Fn(&CharacterMetrics) -> f32| {
+        rows.iter().map(f).sum::<f32>() / rows.len().max(1) as f32
+    };
     let slot: Vec<f32> = rows.iter().filter_map(|r| r.slot_agreement).collect();
     s += &format!(
         "| **mean ({} characters)** | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.1} |\n",
-        rows.len(), mean(&|r| r.root_distance), mean(&|r| r.pose_fit), mean(&|r| r.pose_fit_gt), mean(&|r| r.purity), mean(&|r| r.nmi),
-        if slot.is_empty() { "—".into() } else { format!("{:.3}", slot.iter().sum::<f32>() / slot.len() as f32) },
+        rows.len(),
+        mean(&|r| r.root_distance),
+        mean(&|r| r.pose_fit),
+        mean(&|r| r.pose_fit_gt),
+        mean(&|r| r.purity),
+        mean(&|r| r.nmi),
+        if slot.is_empty() {
+            "—".into()
+        } else {
+            format!("{:.3}", slot.iter().sum::<f32>() / slot.len() as f32)
+        },
         mean(&|r| r.handles_used as f32)
     );
     s

@@ -27,15 +27,32 @@ impl MeshGraph {
 
     /// Per-vertex input features `[x, y, z, nx, ny, nz]`, row-major.
     pub fn features(&self) -> Vec<f32> {
-        self.positions.iter().zip(&self.normals).flat_map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z]).collect()
+        self.positions
+            .iter()
+            .zip(&self.normals)
+            .flat_map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z])
+            .collect()
     }
 
     /// Builds the graph of a welded mesh, clustering it first when it has more than `max_vertices`.
-    pub fn build(topo: &Topology, norm: &Normalization, max_vertices: usize, max_neighbors: usize) -> Self {
+    pub fn build(
+        topo: &Topology,
+        norm: &Normalization,
+        max_vertices: usize,
+        max_neighbors: usize,
+    ) -> Self {
         let positions: Vec<Vec3> = norm.apply(&topo.positions);
         if topo.vertex_count() <= max_vertices {
-            let adjacency: Vec<Vec<u32>> = (0..topo.vertex_count()).map(|v| topo.neighbors(v).to_vec()).collect();
-            return Self::from_parts(positions, topo.normals.clone(), &adjacency, max_neighbors, (0..topo.vertex_count() as u32).collect());
+            let adjacency: Vec<Vec<u32>> = (0..topo.vertex_count())
+                .map(|v| topo.neighbors(v).to_vec())
+                .collect();
+            return Self::from_parts(
+                positions,
+                topo.normals.clone(),
+                &adjacency,
+                max_neighbors,
+                (0..topo.vertex_count() as u32).collect(),
+            );
         }
         let (cluster, count) = cluster_vertices(&positions, max_vertices);
         let mut sum = vec![Vec3::ZERO; count];
@@ -46,7 +63,11 @@ impl MeshGraph {
             nsum[c as usize] += topo.normals[v];
             n[c as usize] += 1;
         }
-        let centres: Vec<Vec3> = sum.iter().zip(&n).map(|(s, &k)| *s / k.max(1) as f32).collect();
+        let centres: Vec<Vec3> = sum
+            .iter()
+            .zip(&n)
+            .map(|(s, &k)| *s / k.max(1) as f32)
+            .collect();
         let normals: Vec<Vec3> = nsum.into_iter().map(unit_or_up).collect();
         let mut adjacency: Vec<Vec<u32>> = vec![Vec::new(); count];
         for e in &topo.edges {
@@ -63,7 +84,13 @@ impl MeshGraph {
         Self::from_parts(centres, normals, &adjacency, max_neighbors, cluster)
     }
 
-    fn from_parts(positions: Vec<Vec3>, normals: Vec<Vec3>, adjacency: &[Vec<u32>], max_neighbors: usize, graph_from_welded: Vec<u32>) -> Self {
+    fn from_parts(
+        positions: Vec<Vec3>,
+        normals: Vec<Vec3>,
+        adjacency: &[Vec<u32>],
+        max_neighbors: usize,
+        graph_from_welded: Vec<u32>,
+    ) -> Self {
         let m = max_neighbors.max(1);
         let mut neighbors = Vec::with_capacity(positions.len() * m);
         for (v, adj) in adjacency.iter().enumerate() {
@@ -84,13 +111,21 @@ impl MeshGraph {
                 neighbors.push(v as u32);
             }
         }
-        Self { positions, normals, neighbors, max_neighbors: m, graph_from_welded }
+        Self {
+            positions,
+            normals,
+            neighbors,
+            max_neighbors: m,
+            graph_from_welded,
+        }
     }
 }
 
 /// Clusters points on a uniform grid whose cell is grown until at most `target` cells are occupied.
 fn cluster_vertices(points: &[Vec3], target: usize) -> (Vec<u32>, usize) {
-    let (lo, hi) = points.iter().fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
+    let (lo, hi) = points
+        .iter()
+        .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
     let extent = (hi - lo).max_element().max(1e-9);
     let mut cell = extent / (target as f32).cbrt();
     loop {
@@ -113,7 +148,13 @@ fn cluster_vertices(points: &[Vec3], target: usize) -> (Vec<u32>, usize) {
 
 /// Carries graph weights (`G × K`) to every welded vertex, then smooths twice over the mesh's adjacency
 /// (the public release's post-processing), keeping rows summing to 1.
-pub fn weights_to_welded(topo: &Topology, graph: &MeshGraph, graph_weights: &[f32], k: usize, smoothing_rounds: usize) -> Vec<f32> {
+pub fn weights_to_welded(
+    topo: &Topology,
+    graph: &MeshGraph,
+    graph_weights: &[f32],
+    k: usize,
+    smoothing_rounds: usize,
+) -> Vec<f32> {
     let n = topo.vertex_count();
     let mut w = vec![0.0f32; n * k];
     for v in 0..n {

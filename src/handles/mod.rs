@@ -66,12 +66,20 @@ pub fn default_weights() -> PathBuf {
 }
 
 fn asset_error(path: &Path, problem: impl std::fmt::Display) -> Error {
-    Error::Asset { path: path.to_path_buf(), problem: problem.to_string(), rebuild: REBUILD.into() }
+    Error::Asset {
+        path: path.to_path_buf(),
+        problem: problem.to_string(),
+        rebuild: REBUILD.into(),
+    }
 }
 
 impl HandlePredictor {
     pub fn new(config: HandleNetConfig, device: &Device) -> Self {
-        Self { net: config.init(device), config, device: device.clone() }
+        Self {
+            net: config.init(device),
+            config,
+            device: device.clone(),
+        }
     }
 
     pub fn load_default(device: &Device) -> Result<Self> {
@@ -81,16 +89,27 @@ impl HandlePredictor {
     /// Loads weights written by [`HandlePredictor::save`]; the config sits beside them as `<file>.json`.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
         let cfg_path = path.with_extension("json");
-        let cfg_text = std::fs::read_to_string(&cfg_path).map_err(|e| asset_error(&cfg_path, format!("cannot read: {e}")))?;
-        let config: HandleNetConfig = serde_json::from_str(&cfg_text).map_err(|e| asset_error(&cfg_path, format!("not a network config: {e}")))?;
-        let bytes = std::fs::read(path).map_err(|e| asset_error(path, format!("cannot read: {e}")))?;
+        let cfg_text = std::fs::read_to_string(&cfg_path)
+            .map_err(|e| asset_error(&cfg_path, format!("cannot read: {e}")))?;
+        let config: HandleNetConfig = serde_json::from_str(&cfg_text)
+            .map_err(|e| asset_error(&cfg_path, format!("not a network config: {e}")))?;
+        let bytes =
+            std::fs::read(path).map_err(|e| asset_error(path, format!("cannot read: {e}")))?;
         let mut p = Self::new(config, device);
         let mut store = BurnpackStore::from_bytes(Some(burn::tensor::Bytes::from_bytes_vec(bytes)));
-        let applied = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| p.net.load_from(&mut store)))
-            .map_err(|_| asset_error(path, "the weights file is corrupt"))?
-            .map_err(|e| asset_error(path, format!("not a valid weights file: {e}")))?;
+        let applied =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| p.net.load_from(&mut store)))
+                .map_err(|_| asset_error(path, "the weights file is corrupt"))?
+                .map_err(|e| asset_error(path, format!("not a valid weights file: {e}")))?;
         if !applied.missing.is_empty() || !applied.errors.is_empty() {
-            return Err(asset_error(path, format!("{} tensors missing, {} errors", applied.missing.len(), applied.errors.len())));
+            return Err(asset_error(
+                path,
+                format!(
+                    "{} tensors missing, {} errors",
+                    applied.missing.len(),
+                    applied.errors.len()
+                ),
+            ));
         }
         Ok(p)
     }
@@ -98,10 +117,15 @@ impl HandlePredictor {
     /// Writes the weights (burnpack) and the config (`<file>.json`), each atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
         let mut store = BurnpackStore::from_bytes(None);
-        self.net.save_into(&mut store).map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
-        let bytes = store.get_bytes().map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
+        self.net
+            .save_into(&mut store)
+            .map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
+        let bytes = store
+            .get_bytes()
+            .map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
         crate::error::write_atomic(path, &bytes)?;
-        let cfg = serde_json::to_vec_pretty(&self.config).map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
+        let cfg = serde_json::to_vec_pretty(&self.config)
+            .map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
         crate::error::write_atomic(&path.with_extension("json"), &cfg)
     }
 
@@ -114,10 +138,21 @@ impl HandlePredictor {
         let v = graph.vertex_count();
         let feats = Tensor::<2>::from_data(TensorData::new(graph.features(), [v, 6]), &self.device);
         let nb: Vec<i64> = graph.neighbors.iter().map(|&i| i as i64).collect();
-        let nb = Tensor::<1, Int>::from_data(TensorData::new(nb, [v * graph.max_neighbors]), &self.device);
+        let nb = Tensor::<1, Int>::from_data(
+            TensorData::new(nb, [v * graph.max_neighbors]),
+            &self.device,
+        );
         let out = self.net.forward(feats, nb, graph.max_neighbors);
-        let w = out.weights.into_data().try_to_vec::<f32>().unwrap_or_default();
-        let f = out.shape_feature.into_data().try_to_vec::<f32>().unwrap_or_default();
+        let w = out
+            .weights
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default();
+        let f = out
+            .shape_feature
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default();
         (w, f)
     }
 
@@ -135,7 +170,10 @@ impl HandlePredictor {
         let graph = MeshGraph::build(&topo, &norm, MAX_PROXY_VERTICES, self.config.max_neighbors);
         let (gw, shape_feature) = self.run_graph(&graph);
         if gw.len() != graph.vertex_count() * k || gw.iter().any(|x| !x.is_finite()) {
-            return Err(Error::invalid("rig", "the network produced invalid weights"));
+            return Err(Error::invalid(
+                "rig",
+                "the network produced invalid weights",
+            ));
         }
         let welded = weights_to_welded(&topo, &graph, &gw, k, 2);
         let weights = weights_to_mesh(mesh, &topo, &welded, k);
@@ -148,6 +186,14 @@ impl HandlePredictor {
                 _ => format!("h{h:02}"),
             })
             .collect();
-        Ok(Prediction { rig: HandleRig { names, handles, weights }, shape_feature, graph_vertices: graph.vertex_count() })
+        Ok(Prediction {
+            rig: HandleRig {
+                names,
+                handles,
+                weights,
+            },
+            shape_feature,
+            graph_vertices: graph.vertex_count(),
+        })
     }
 }

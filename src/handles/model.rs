@@ -77,7 +77,11 @@ impl HandleNetConfig {
             head.push(LinearConfig::new(d, w).init(device));
             d = w;
         }
-        HandleNet { convs, head, out: LinearConfig::new(d, self.handles).init(device) }
+        HandleNet {
+            convs,
+            head,
+            out: LinearConfig::new(d, self.handles).init(device),
+        }
     }
 
     pub fn shape_feature_dim(&self) -> usize {
@@ -87,7 +91,12 @@ impl HandleNetConfig {
 
 impl HandleNet {
     /// `features`: `[V, 6]` normalised positions and normals; `neighbors`: `[V·M]`.
-    pub fn forward(&self, features: Tensor<2>, neighbors: Tensor<1, Int>, m: usize) -> HandleNetOutput {
+    pub fn forward(
+        &self,
+        features: Tensor<2>,
+        neighbors: Tensor<1, Int>,
+        m: usize,
+    ) -> HandleNetOutput {
         let mut x = features;
         let mut levels = Vec::new();
         for conv in &self.convs {
@@ -100,6 +109,9 @@ impl HandleNet {
         for lin in &self.head {
             h = relu(lin.forward(h));
         }
-        HandleNetOutput { weights: softmax(self.out.forward(h), 1), shape_feature }
+        HandleNetOutput {
+            weights: softmax(self.out.forward(h), 1),
+            shape_feature,
+        }
     }
 }

@@ -18,8 +18,24 @@
 //! Slots 18…K−1 are free for parts without a canonical name.
 
 pub const SLOT_NAMES: [&str; 18] = [
-    "hips", "spine", "chest", "neck", "head", "upper_arm.L", "forearm.L", "hand.L", "upper_arm.R", "forearm.R", "hand.R",
-    "thigh.L", "shin.L", "foot.L", "thigh.R", "shin.R", "foot.R", "tail",
+    "hips",
+    "spine",
+    "chest",
+    "neck",
+    "head",
+    "upper_arm.L",
+    "forearm.L",
+    "hand.L",
+    "upper_arm.R",
+    "forearm.R",
+    "hand.R",
+    "thigh.L",
+    "shin.L",
+    "foot.L",
+    "thigh.R",
+    "shin.R",
+    "foot.R",
+    "tail",
 ];
 
 pub const HIPS: usize = 0;
@@ -27,8 +43,20 @@ pub const HIPS: usize = 0;
 /// Which side a bone name is on, if any.
 fn side(name: &str) -> Option<bool> {
     let n = name.to_ascii_lowercase();
-    let left = n.ends_with(".l") || n.ends_with("_l") || n.ends_with(" l") || n.contains("left") || n.starts_with("l_") || n.contains(".l.") || n.contains("_l_");
-    let right = n.ends_with(".r") || n.ends_with("_r") || n.ends_with(" r") || n.contains("right") || n.starts_with("r_") || n.contains(".r.") || n.contains("_r_");
+    let left = n.ends_with(".l")
+        || n.ends_with("_l")
+        || n.ends_with(" l")
+        || n.contains("left")
+        || n.starts_with("l_")
+        || n.contains(".l.")
+        || n.contains("_l_");
+    let right = n.ends_with(".r")
+        || n.ends_with("_r")
+        || n.ends_with(" r")
+        || n.contains("right")
+        || n.starts_with("r_")
+        || n.contains(".r.")
+        || n.contains("_r_");
     match (left, right) {
         (true, false) => Some(true),
         (false, true) => Some(false),
@@ -47,7 +75,9 @@ pub fn slot_of(name: &str) -> Option<usize> {
         return Some(0);
     }
     let sided = |left: usize, right: usize| side(&n).map(|l| if l { left } else { right });
-    if has(&["hand", "wrist", "palm", "finger", "thumb", "index", "middle", "ring", "pinky"]) {
+    if has(&[
+        "hand", "wrist", "palm", "finger", "thumb", "index", "middle", "ring", "pinky",
+    ]) {
         return sided(7, 10);
     }
     if has(&["forearm", "lowerarm", "lower_arm", "elbow"]) {
@@ -71,7 +101,15 @@ pub fn slot_of(name: &str) -> Option<usize> {
     if has(&["head", "jaw", "eye", "ear", "skull", "hat"]) {
         return Some(4);
     }
-    if has(&["chest", "upperchest", "torso", "spine2", "spine3", "spine.002", "spine.003"]) {
+    if has(&[
+        "chest",
+        "upperchest",
+        "torso",
+        "spine2",
+        "spine3",
+        "spine.002",
+        "spine.003",
+    ]) {
         return Some(2);
     }
     if has(&["spine", "abdomen", "waist", "belly"]) {
@@ -88,7 +126,9 @@ pub fn skeleton_slots(names: &[String]) -> Option<Vec<Option<usize>>> {
         seen[*s] = true;
     }
     // A humanoid-like body: head, both arms or both legs, and a spine or hips.
-    let body = seen[4] && ((seen[5] && seen[8]) || (seen[11] && seen[14]) || (seen[12] && seen[15])) && (seen[0] || seen[1] || seen[2]);
+    let body = seen[4]
+        && ((seen[5] && seen[8]) || (seen[11] && seen[14]) || (seen[12] && seen[15]))
+        && (seen[0] || seen[1] || seen[2]);
     body.then_some(slots)
 }
 

@@ -32,7 +32,12 @@ pub struct LossWeights {
 
 impl Default for LossWeights {
     fn default() -> Self {
-        Self { skinning: 1.0, pose: 1.0, root: 0.1, semantic: 0.5 }
+        Self {
+            skinning: 1.0,
+            pose: 1.0,
+            root: 0.1,
+            semantic: 0.5,
+        }
     }
 }
 
@@ -50,7 +55,16 @@ pub struct TrainOptions {
 
 impl Default for TrainOptions {
     fn default() -> Self {
-        Self { steps: 6000, learning_rate: 1e-3, seed: 1, poses_per_step: 2, pairs_per_step: 2048, kl_margin: 2.0, checkpoint_every: 200, weights: LossWeights::default() }
+        Self {
+            steps: 6000,
+            learning_rate: 1e-3,
+            seed: 1,
+            poses_per_step: 2,
+            pairs_per_step: 2048,
+            kl_margin: 2.0,
+            checkpoint_every: 200,
+            weights: LossWeights::default(),
+        }
     }
 }
 
@@ -76,16 +90,34 @@ impl std::ops::AddAssign for StepLosses {
 
 impl StepLosses {
     pub fn scaled(self, s: f32) -> Self {
-        Self { total: self.total * s, skinning: self.skinning * s, pose: self.pose * s, root: self.root * s, semantic: self.semantic * s }
+        Self {
+            total: self.total * s,
+            skinning: self.skinning * s,
+            pose: self.pose * s,
+            root: self.root * s,
+            semantic: self.semantic * s,
+        }
     }
 }
 
 fn scalar(t: &Tensor<1>) -> f32 {
-    t.clone().into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN)
+    t.clone()
+        .into_data()
+        .try_to_vec::<f32>()
+        .ok()
+        .and_then(|v| v.first().copied())
+        .unwrap_or(f32::NAN)
 }
 
 /// The loss of the network on one character (a scalar tensor that can be differentiated).
-pub fn character_loss(net: &HandleNet, config: &HandleNetConfig, c: &Character, rng: &mut Rng, options: &TrainOptions, device: &Device) -> (Tensor<1>, StepLosses) {
+pub fn character_loss(
+    net: &HandleNet,
+    config: &HandleNetConfig,
+    c: &Character,
+    rng: &mut Rng,
+    options: &TrainOptions,
+    device: &Device,
+) -> (Tensor<1>, StepLosses) {
     let g = &c.graph;
     let v = g.vertex_count();
     let k = config.handles;
@@ -99,24 +131,40 @@ pub fn character_loss(net: &HandleNet, config: &HandleNetConfig, c: &Character, 
 
     // L_s over random pairs.
     let p = options.pairs_per_step;
-    let (mut ia, mut ib, mut same) = (Vec::with_capacity(p), Vec::with_capacity(p), Vec::with_capacity(p));
+    let (mut ia, mut ib, mut same) = (
+        Vec::with_capacity(p),
+        Vec::with_capacity(p),
+        Vec::with_capacity(p),
+    );
     for _ in 0..p {
         let a = rng.below(v);
         // Half the pairs are mesh neighbours, which are mostly in one part: both kinds of pair stay common.
-        let b = if rng.f32() < 0.5 { g.neighbors[a * g.max_neighbors + 1 + rng.below(g.max_neighbors - 1)] as usize } else { rng.below(v) };
+        let b = if rng.f32() < 0.5 {
+            g.neighbors[a * g.max_neighbors + 1 + rng.below(g.max_neighbors - 1)] as usize
+        } else {
+            rng.below(v)
+        };
         ia.push(a as i64);
         ib.push(b as i64);
-        same.push(if c.parts[a] == c.parts[b] { 1.0f32 } else { 0.0 });
+        same.push(if c.parts[a] == c.parts[b] {
+            1.0f32
+        } else {
+            0.0
+        });
     }
     let ia = Tensor::<1, Int>::from_data(TensorData::new(ia, [p]), device);
     let ib = Tensor::<1, Int>::from_data(TensorData::new(ib, [p]), device);
     let same = Tensor::<1>::from_data(TensorData::new(same, [p]), device);
-    let (wa, wb) = (w.clone().select(0, ia.clone()), w.clone().select(0, ib.clone()));
+    let (wa, wb) = (
+        w.clone().select(0, ia.clone()),
+        w.clone().select(0, ib.clone()),
+    );
     let (la, lb) = (log_w.clone().select(0, ia), log_w.clone().select(0, ib));
     let kl = ((wa - wb) * (la - lb)).sum_dim(1).reshape([p]);
     let diff = same.clone().neg() + 1.0;
     let pull = (kl.clone() * same.clone()).sum() / (same.sum() + 1.0);
-    let push = ((kl.neg() + options.kl_margin as f64).clamp_min(0.0) * diff.clone()).sum() / (diff.sum() + 1.0);
+    let push = ((kl.neg() + options.kl_margin as f64).clamp_min(0.0) * diff.clone()).sum()
+        / (diff.sum() + 1.0);
     let l_s = (pull + push) * lw.skinning as f64;
 
     // L_p: closed-form rigid fits to the current weights, blended.
@@ -137,7 +185,9 @@ pub fn character_loss(net: &HandleNet, config: &HandleNetConfig, c: &Character, 
         let t = Tensor::<3>::from_data(TensorData::new(t, [v, k, 3]), device);
         let target: Vec<f32> = posed.iter().flat_map(|p| p.to_array()).collect();
         let target = Tensor::<2>::from_data(TensorData::new(target, [v, 3]), device);
-        let pred = (w.clone().unsqueeze_dim::<3>(2) * t).sum_dim(1).reshape([v, 3]);
+        let pred = (w.clone().unsqueeze_dim::<3>(2) * t)
+            .sum_dim(1)
+            .reshape([v, 3]);
         let d = (pred - target).powi_scalar(2).sum_dim(1).mean() * 100.0;
         l_p = l_p + d;
     }
@@ -170,7 +220,13 @@ pub fn character_loss(net: &HandleNet, config: &HandleNetConfig, c: &Character, 
         _ => Tensor::<1>::zeros([1], device),
     };
     let total = l_s.clone() + l_p.clone() + l_r.clone() + l_sem.clone();
-    let parts = StepLosses { total: scalar(&total), skinning: scalar(&l_s), pose: scalar(&l_p), root: scalar(&l_r), semantic: scalar(&l_sem) };
+    let parts = StepLosses {
+        total: scalar(&total),
+        skinning: scalar(&l_s),
+        pose: scalar(&l_p),
+        root: scalar(&l_r),
+        semantic: scalar(&l_sem),
+    };
     (total, parts)
 }
 
@@ -221,19 +277,40 @@ pub fn train(
         let st: CheckpointState = serde_json::from_slice(&crate::error::read_file(&state_path)?)
             .map_err(|e| Error::format(&state_path, "checkpoint", e.to_string()))?;
         predictor = HandlePredictor::load(&ckpt.join("model.bpk"), &device)?;
-        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| Error::format(&ckpt.join("optim.bpk"), "optimizer state", e.to_string()))?;
+        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| {
+            Error::format(&ckpt.join("optim.bpk"), "optimizer state", e.to_string())
+        })?;
         step = st.step;
         rng = Rng(st.rng);
         history = st.history;
         tracing::info!("resumed from {} at step {step}", ckpt.display());
     }
-    let save = |predictor: &HandlePredictor, optim: &ModuleOptimizer, step: usize, rng: &Rng, history: &[(usize, StepLosses)]| -> Result<()> {
-        std::fs::create_dir_all(&ckpt).map_err(|e| Error::Write { path: ckpt.clone(), source: e })?;
+    let save = |predictor: &HandlePredictor,
+                optim: &ModuleOptimizer,
+                step: usize,
+                rng: &Rng,
+                history: &[(usize, StepLosses)]|
+     -> Result<()> {
+        std::fs::create_dir_all(&ckpt).map_err(|e| Error::Write {
+            path: ckpt.clone(),
+            source: e,
+        })?;
         predictor.save(&ckpt.join("model.bpk"))?;
         let tmp = ckpt.join("optim.bpk.tmp");
-        optim.save(&tmp).map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
-        std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write { path: ckpt.join("optim.bpk"), source: e })?;
-        let st = CheckpointState { step, rng: rng.0, options: options.clone(), config: predictor.config.clone(), history: history.to_vec() };
+        optim
+            .save(&tmp)
+            .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
+        std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
+            path: ckpt.join("optim.bpk"),
+            source: e,
+        })?;
+        let st = CheckpointState {
+            step,
+            rng: rng.0,
+            options: options.clone(),
+            config: predictor.config.clone(),
+            history: history.to_vec(),
+        };
         crate::error::write_atomic(&state_path, &serde_json::to_vec(&st).unwrap_or_default())
     };
     let mut window = StepLosses::default();
@@ -243,11 +320,19 @@ pub fn train(
             break;
         }
         let c = &characters[rng.below(characters.len())];
-        let (loss, parts) = character_loss(&predictor.net, &predictor.config, c, &mut rng, &options, &device);
+        let (loss, parts) = character_loss(
+            &predictor.net,
+            &predictor.config,
+            c,
+            &mut rng,
+            &options,
+            &device,
+        );
         let grads = GradientsParams::from_grads(loss.backward(), &predictor.net);
         // Cosine decay to 10 % of the base rate.
         let frac = step as f64 / options.steps.max(1) as f64;
-        let lr = options.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
+        let lr =
+            options.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
         predictor.net = optim.step(lr, predictor.net, grads);
         step += 1;
         window += parts;
@@ -257,7 +342,12 @@ pub fn train(
             window = StepLosses::default();
             window_n = 0;
         }
-        progress(Progress { step, steps: options.steps, losses: parts, history: &history });
+        progress(Progress {
+            step,
+            steps: options.steps,
+            losses: parts,
+            history: &history,
+        });
         if step % options.checkpoint_every.max(1) == 0 {
             save(&predictor, &optim, step, &rng, &history)?;
         }
@@ -266,7 +356,11 @@ pub fn train(
     predictor.save(out)?;
     let cpu = Device::flex();
     let predictor = HandlePredictor::load(out, &cpu)?;
-    Ok(TrainResult { predictor, history, steps_done: step })
+    Ok(TrainResult {
+        predictor,
+        history,
+        steps_done: step,
+    })
 }
 
 pub struct TrainResult {

@@ -21,12 +21,24 @@ use crate::rig::{
 pub fn load_gltf(path: &Path) -> Result<Character> {
     let bytes = read_file(path)?;
     let dir = path.parent().map(Path::to_path_buf);
-    load_gltf_impl(path, &bytes, dir.as_deref())
+    guarded(path, || load_gltf_impl(path, &bytes, dir.as_deref()))
 }
 
 /// Parses a GLB or self-contained glTF; `path` only names the source in errors. External files are refused.
 pub fn load_gltf_bytes(path: &Path, bytes: &[u8]) -> Result<Character> {
-    load_gltf_impl(path, bytes, None)
+    guarded(path, || load_gltf_impl(path, bytes, None))
+}
+
+/// The gltf crate unwraps some values its validation does not check (fuzzing found an animation path);
+/// we check those we know of, and turn any other panic inside the reader into an error.
+fn guarded(path: &Path, load: impl FnOnce() -> Result<Character>) -> Result<Character> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(load)).unwrap_or_else(|_| {
+        Err(fmt_err(
+            path,
+            "glTF",
+            "malformed: the glTF reader rejected the file",
+        ))
+    })
 }
 
 fn fmt_err(path: &Path, element: impl Into<String>, message: impl Into<String>) -> Error {
@@ -133,6 +145,7 @@ fn load_gltf_impl(path: &Path, bytes: &[u8], dir: Option<&Path>) -> Result<Chara
         buffers.push(data);
     }
     check_accessors(path, doc, &buffers)?;
+    check_accessor_types(path, doc)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| d.as_slice());
 
     // Scene graph: world transforms and parents of every node reachable from the scene.
@@ -586,6 +599,94 @@ fn check_accessors(path: &Path, doc: &gltf::Document, buffers: &[Vec<u8>]) -> Re
                     view.length()
                 ),
             ));
+        }
+    }
+    Ok(())
+}
+
+/// The reader assumes each semantic has a legal type (and panics otherwise): check them first.
+fn check_accessor_types(path: &Path, doc: &gltf::Document) -> Result<()> {
+    use gltf::accessor::{DataType as D, Dimensions as T};
+    use gltf::mesh::Semantic as S;
+    let check = |a: &gltf::Accessor, what: &str, dims: &[T], types: &[D]| -> Result<()> {
+        if dims.contains(&a.dimensions()) && types.contains(&a.data_type()) {
+            Ok(())
+        } else {
+            Err(fmt_err(
+                path,
+                format!("accessor {} ({what})", a.index()),
+                format!(
+                    "has type {:?} {:?}, which glTF does not allow there",
+                    a.dimensions(),
+                    a.data_type()
+                ),
+            ))
+        }
+    };
+    for mesh in doc.meshes() {
+        for prim in mesh.primitives() {
+            if let Some(ix) = prim.indices() {
+                check(&ix, "indices", &[T::Scalar], &[D::U8, D::U16, D::U32])?;
+            }
+            for (sem, a) in prim.attributes() {
+                match sem {
+                    S::Positions | S::Normals => {
+                        check(&a, "POSITION/NORMAL", &[T::Vec3], &[D::F32])?
+                    }
+                    S::TexCoords(_) => check(&a, "TEXCOORD", &[T::Vec2], &[D::F32, D::U8, D::U16])?,
+                    S::Joints(_) => check(&a, "JOINTS", &[T::Vec4], &[D::U8, D::U16])?,
+                    S::Weights(_) => check(&a, "WEIGHTS", &[T::Vec4], &[D::F32, D::U8, D::U16])?,
+                    S::Colors(_) => {
+                        check(&a, "COLOR", &[T::Vec3, T::Vec4], &[D::F32, D::U8, D::U16])?
+                    }
+                    S::Tangents => check(&a, "TANGENT", &[T::Vec4], &[D::F32])?,
+                }
+            }
+        }
+    }
+    for skin in doc.skins() {
+        if let Some(a) = skin.inverse_bind_matrices() {
+            check(&a, "inverseBindMatrices", &[T::Mat4], &[D::F32])?;
+        }
+    }
+    use gltf::json::validation::Checked;
+    for (ai, anim) in doc.as_json().animations.iter().enumerate() {
+        for (ci, ch) in anim.channels.iter().enumerate() {
+            if !matches!(ch.target.path, Checked::Valid(_)) {
+                return Err(fmt_err(
+                    path,
+                    format!("animation {ai} channel {ci}"),
+                    "target path is not translation, rotation, scale or weights",
+                ));
+            }
+        }
+        for (si, s) in anim.samplers.iter().enumerate() {
+            if !matches!(s.interpolation, Checked::Valid(_)) {
+                return Err(fmt_err(
+                    path,
+                    format!("animation {ai} sampler {si}"),
+                    "interpolation is not LINEAR, STEP or CUBICSPLINE",
+                ));
+            }
+        }
+    }
+    for anim in doc.animations() {
+        for ch in anim.channels() {
+            let s = ch.sampler();
+            check(&s.input(), "animation input", &[T::Scalar], &[D::F32])?;
+            let out = s.output();
+            match ch.target().property() {
+                gltf::animation::Property::Translation | gltf::animation::Property::Scale => {
+                    check(&out, "animation output", &[T::Vec3], &[D::F32])?
+                }
+                gltf::animation::Property::Rotation => check(
+                    &out,
+                    "animation output",
+                    &[T::Vec4],
+                    &[D::F32, D::I8, D::U8, D::I16, D::U16],
+                )?,
+                gltf::animation::Property::MorphTargetWeights => {}
+            }
         }
     }
     Ok(())

@@ -43,6 +43,32 @@ impl HandleRig {
         &self.weights[v * k..(v + 1) * k]
     }
 
+    /// Smooth horizontal bands along +Y, `k` handles from the top (`y = max`) down: a stand-in rig for
+    /// tests and benchmarks. `sharpness` is the inverse band width in units of the height.
+    pub fn banded(rest: &[Vec3], k: usize, sharpness: f32) -> Self {
+        let (lo, hi) = rest
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
+        let span = (hi - lo).max(1e-9);
+        let mut weights = vec![0.0f32; rest.len() * k];
+        for (v, p) in rest.iter().enumerate() {
+            let t = (hi - p.y) / span;
+            let row = &mut weights[v * k..(v + 1) * k];
+            for (h, w) in row.iter_mut().enumerate() {
+                let c = h as f32 / (k - 1).max(1) as f32;
+                *w = (-((t - c) * sharpness).powi(2)).exp().max(1e-12);
+            }
+            let s: f32 = row.iter().sum();
+            row.iter_mut().for_each(|w| *w /= s);
+        }
+        let handles = Self::centroids(rest, &weights, k);
+        Self {
+            names: (0..k).map(|i| format!("h{i}")).collect(),
+            handles,
+            weights,
+        }
+    }
+
     /// Weight-normalised centroids of `rest` (the paper's handle positions).
     pub fn centroids(rest: &[Vec3], weights: &[f32], k: usize) -> Vec<Vec3> {
         let mut sum = vec![Vec3::ZERO; k];

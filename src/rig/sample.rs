@@ -77,19 +77,7 @@ impl Channel {
             ChannelValues::Rotation(q) => {
                 target.rotation = match self.interpolation {
                     Interpolation::CubicSpline => {
-                        let at = |i: usize| Vec4::from(q[i]);
-                        let r = if last {
-                            at(3 * k + 1)
-                        } else {
-                            hermite(
-                                at(3 * k + 1),
-                                at(3 * k + 2),
-                                at(3 * (k + 1)),
-                                at(3 * (k + 1) + 1),
-                                u,
-                                dt,
-                            )
-                        };
+                        let r = cubic_key(|i| Vec4::from(q[i]), k, u, dt, last);
                         Quat::from_vec4(r).normalize()
                     }
                     Interpolation::Step => q[k].normalize(),
@@ -107,20 +95,26 @@ impl Channel {
             Interpolation::Step => v[k],
             Interpolation::Linear if last => v[k],
             Interpolation::Linear => v[k].lerp(v[k + 1], u),
-            Interpolation::CubicSpline if last => v[3 * k + 1],
             Interpolation::CubicSpline => {
-                let at = |i: usize| v[i].extend(0.0);
-                hermite(
-                    at(3 * k + 1),
-                    at(3 * k + 2),
-                    at(3 * (k + 1)),
-                    at(3 * (k + 1) + 1),
-                    u,
-                    dt,
-                )
-                .truncate()
+                cubic_key(|i| v[i].extend(0.0), k, u, dt, last).truncate()
             }
         }
+    }
+}
+
+/// The CUBICSPLINE value between key `k` and `k + 1` (values come as in-tangent, value, out-tangent).
+fn cubic_key(at: impl Fn(usize) -> Vec4, k: usize, u: f32, dt: f32, last: bool) -> Vec4 {
+    if last {
+        at(3 * k + 1)
+    } else {
+        hermite(
+            at(3 * k + 1),
+            at(3 * k + 2),
+            at(3 * (k + 1)),
+            at(3 * (k + 1) + 1),
+            u,
+            dt,
+        )
     }
 }
 

@@ -81,13 +81,18 @@ pub struct Bert {
 
 impl BertConfig {
     pub fn init(&self, device: &Device) -> Bert {
-        let ln = || LayerNormConfig::new(self.hidden_size).with_epsilon(self.layer_norm_eps).init(device);
+        let ln = || {
+            LayerNormConfig::new(self.hidden_size)
+                .with_epsilon(self.layer_norm_eps)
+                .init(device)
+        };
         let lin = |i, o| LinearConfig::new(i, o).init(device);
         let h = self.hidden_size;
         Bert {
             embeddings: Embeddings {
                 word_embeddings: EmbeddingConfig::new(self.vocab_size, h).init(device),
-                position_embeddings: EmbeddingConfig::new(self.max_position_embeddings, h).init(device),
+                position_embeddings: EmbeddingConfig::new(self.max_position_embeddings, h)
+                    .init(device),
                 token_type_embeddings: EmbeddingConfig::new(self.type_vocab_size, h).init(device),
                 layer_norm: ln(),
             },
@@ -95,11 +100,23 @@ impl BertConfig {
                 layer: (0..self.num_hidden_layers)
                     .map(|_| Layer {
                         attention: Attention {
-                            self_attn: SelfAttention { query: lin(h, h), key: lin(h, h), value: lin(h, h) },
-                            output: DenseNorm { dense: lin(h, h), layer_norm: ln() },
+                            self_attn: SelfAttention {
+                                query: lin(h, h),
+                                key: lin(h, h),
+                                value: lin(h, h),
+                            },
+                            output: DenseNorm {
+                                dense: lin(h, h),
+                                layer_norm: ln(),
+                            },
                         },
-                        intermediate: Dense { dense: lin(h, self.intermediate_size) },
-                        output: DenseNorm { dense: lin(self.intermediate_size, h), layer_norm: ln() },
+                        intermediate: Dense {
+                            dense: lin(h, self.intermediate_size),
+                        },
+                        output: DenseNorm {
+                            dense: lin(self.intermediate_size, h),
+                            layer_norm: ln(),
+                        },
                     })
                     .collect(),
             },
@@ -114,13 +131,19 @@ impl Bert {
     pub fn forward(&self, ids: Tensor<2, Int>, mask: Tensor<2, Bool>) -> Tensor<3> {
         let [b, l] = ids.dims();
         let device = ids.device();
-        let positions = Tensor::<1, Int>::arange(0..l as i64, &device).unsqueeze_dim::<2>(0).repeat_dim(0, b);
+        let positions = Tensor::<1, Int>::arange(0..l as i64, &device)
+            .unsqueeze_dim::<2>(0)
+            .repeat_dim(0, b);
         let types = Tensor::<2, Int>::zeros([b, l], &device);
         let e = &self.embeddings;
-        let x = e.word_embeddings.forward(ids) + e.position_embeddings.forward(positions) + e.token_type_embeddings.forward(types);
+        let x = e.word_embeddings.forward(ids)
+            + e.position_embeddings.forward(positions)
+            + e.token_type_embeddings.forward(types);
         let mut x = e.layer_norm.forward(x);
         // Padding keys get a large negative score (Hugging Face uses the dtype's minimum).
-        let key_bias = Tensor::<2>::zeros([b, l], &device).mask_fill(mask, -1e9).reshape([b, 1, 1, l]);
+        let key_bias = Tensor::<2>::zeros([b, l], &device)
+            .mask_fill(mask, -1e9)
+            .reshape([b, 1, 1, l]);
         for layer in &self.encoder.layer {
             x = layer.forward(x, key_bias.clone(), self.heads);
         }
@@ -138,10 +161,15 @@ impl Layer {
         let k = split(a.key.forward(x.clone()));
         let v = split(a.value.forward(x.clone()));
         let scores = q.matmul(k.swap_dims(2, 3)) / (dh as f64).sqrt() + key_bias;
-        let ctx = softmax(scores, 3).matmul(v).swap_dims(1, 2).reshape([b, l, d]);
+        let ctx = softmax(scores, 3)
+            .matmul(v)
+            .swap_dims(1, 2)
+            .reshape([b, l, d]);
         let o = &self.attention.output;
         let x = o.layer_norm.forward(o.dense.forward(ctx) + x);
         let h = gelu(self.intermediate.dense.forward(x.clone()));
-        self.output.layer_norm.forward(self.output.dense.forward(h) + x)
+        self.output
+            .layer_norm
+            .forward(self.output.dense.forward(h) + x)
     }
 }

@@ -54,7 +54,11 @@ pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
     let dot: f64 = a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum();
     let na: f64 = a.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
     let nb: f64 = b.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
-    if na == 0.0 || nb == 0.0 { 0.0 } else { (dot / (na * nb)) as f32 }
+    if na == 0.0 || nb == 0.0 {
+        0.0
+    } else {
+        (dot / (na * nb)) as f32
+    }
 }
 
 /// Wraps an encoder with a small least-recently-used cache keyed by the exact prompt.
@@ -66,7 +70,11 @@ pub struct CachedEncoder<E> {
 
 impl<E: TextEncoder> CachedEncoder<E> {
     pub fn new(inner: E, capacity: usize) -> Self {
-        Self { inner, capacity: capacity.max(1), cache: Mutex::new(VecDeque::new()) }
+        Self {
+            inner,
+            capacity: capacity.max(1),
+            cache: Mutex::new(VecDeque::new()),
+        }
     }
 
     pub fn inner(&self) -> &E {
@@ -91,7 +99,10 @@ impl<E: TextEncoder> TextEncoder for CachedEncoder<E> {
         let mut found: Vec<Option<TextFeatures>> = Vec::with_capacity(prompts.len());
         if let Ok(mut cache) = self.cache.lock() {
             for p in prompts {
-                let hit = cache.iter().position(|(k, _)| k == p).and_then(|i| cache.remove(i));
+                let hit = cache
+                    .iter()
+                    .position(|(k, _)| k == p)
+                    .and_then(|i| cache.remove(i));
                 found.push(hit.as_ref().map(|(_, f)| f.clone()));
                 if let Some(entry) = hit {
                     cache.push_back(entry);
@@ -100,9 +111,23 @@ impl<E: TextEncoder> TextEncoder for CachedEncoder<E> {
         } else {
             found.resize(prompts.len(), None);
         }
-        let missing: Vec<&str> = prompts.iter().zip(&found).filter(|(_, f)| f.is_none()).map(|(p, _)| *p).collect();
-        let mut fresh = if missing.is_empty() { Vec::new() } else { self.inner.encode_batch(&missing)? }.into_iter();
-        let out: Vec<TextFeatures> = found.into_iter().map(|f| f.or_else(|| fresh.next())).collect::<Option<_>>().unwrap_or_default();
+        let missing: Vec<&str> = prompts
+            .iter()
+            .zip(&found)
+            .filter(|(_, f)| f.is_none())
+            .map(|(p, _)| *p)
+            .collect();
+        let mut fresh = if missing.is_empty() {
+            Vec::new()
+        } else {
+            self.inner.encode_batch(&missing)?
+        }
+        .into_iter();
+        let out: Vec<TextFeatures> = found
+            .into_iter()
+            .map(|f| f.or_else(|| fresh.next()))
+            .collect::<Option<_>>()
+            .unwrap_or_default();
         if let Ok(mut cache) = self.cache.lock() {
             for (p, f) in prompts.iter().zip(&out) {
                 if !cache.iter().any(|(k, _)| k == p) {

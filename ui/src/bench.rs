@@ -16,6 +16,8 @@ pub enum Which {
     Export,
     /// Text encoder: weight load and one prompt.
     Text,
+    /// Handle prediction at 5k, 20k and 200k vertices.
+    Rig,
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -69,22 +71,8 @@ pub fn run(which: Which, repeats: usize) -> anyhow::Result<()> {
     if matches!(which, Which::All | Which::Export) {
         let mesh = shapes::capsule(100, 100);
         let k = 30;
-        let mut weights = vec![0.0f32; mesh.vertex_count() * k];
-        for (v, p) in mesh.positions.iter().enumerate() {
-            // Smooth bands along the height, two or three handles per vertex.
-            for h in 0..k {
-                let c = h as f32 / (k - 1) as f32;
-                weights[v * k + h] = (-((p.y - c) * 20.0).powi(2)).exp();
-            }
-            let s: f32 = weights[v * k..(v + 1) * k].iter().sum();
-            weights[v * k..(v + 1) * k].iter_mut().for_each(|w| *w /= s);
-        }
-        let handles = HandleRig::centroids(&mesh.positions, &weights, k);
-        let rig = HandleRig {
-            names: (0..k).map(|i| format!("h{i}")).collect(),
-            handles,
-            weights,
-        };
+        // Smooth bands along the height, two or three handles per vertex.
+        let rig = HandleRig::banded(&mesh.positions, k, 20.0);
         let mut motion = HandleMotion::new(k, 20.0);
         for f in 0..120 {
             let mut fr = HandleFrame::rest(k);
@@ -115,14 +103,55 @@ pub fn run(which: Which, repeats: usize) -> anyhow::Result<()> {
             MiniLm::load_default(&device).expect("text encoder loads");
         });
         let enc = MiniLm::load_default(&device)?;
-        let prompts = ["a person walks slowly", "an old man waves with his left hand", "the horse gallops across the field"];
+        let prompts = [
+            "a person walks slowly",
+            "an old man waves with his left hand",
+            "the horse gallops across the field",
+        ];
         enc.encode(prompts[0])?;
         let mut i = 0;
         let one = time(repeats.max(20), || {
             enc.encode(prompts[i % prompts.len()]).expect("encodes");
             i += 1;
         });
-        println!("text: weight load median {:.1} ms; one prompt encoded median {:.1} ms ({} threads)", ms(load), ms(one), std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+        println!(
+            "text: weight load median {:.1} ms; one prompt encoded median {:.1} ms ({} threads)",
+            ms(load),
+            ms(one),
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        );
+    }
+    if matches!(which, Which::All | Which::Rig) {
+        use tapmo::handles::{HandlePredictor, UpAxis};
+        let device = burn::prelude::Device::flex();
+        let p = match HandlePredictor::load_default(&device) {
+            Ok(p) => p,
+            Err(e) => {
+                println!(
+                    "rig: shipped weights not loadable ({e}); timing an untrained network of the same size"
+                );
+                HandlePredictor::new(tapmo::handles::model::HandleNetConfig::new(), &device)
+            }
+        };
+        for (rings, segs) in [(100, 50), (200, 100), (448, 448)] {
+            let mesh = shapes::capsule(rings, segs);
+            p.predict(&mesh, UpAxis::Y)?;
+            let mut g = 0;
+            let d = time(repeats, || {
+                g = p
+                    .predict(&mesh, UpAxis::Y)
+                    .expect("predicts")
+                    .graph_vertices;
+            });
+            println!(
+                "rig: {} vertices ({} in the graph): median {:.1} ms, {repeats} runs",
+                mesh.vertex_count(),
+                g,
+                ms(d)
+            );
+        }
     }
     Ok(())
 }

@@ -147,17 +147,46 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             handles,
             influences,
         } => bake_cmd(&input, &clip, &out, handles, influences),
-        Command::Rig { mesh, out, png, up, weights } => {
+        Command::Rig {
+            mesh,
+            out,
+            png,
+            up,
+            weights,
+        } => {
             let up = match up {
                 UpArg::Y => tapmo::handles::UpAxis::Y,
                 UpArg::Z => tapmo::handles::UpAxis::Z,
             };
-            crate::handles_cmd::rig(&mesh, out.as_deref(), png.as_deref(), up, weights.as_deref())
+            crate::handles_cmd::rig(
+                &mesh,
+                out.as_deref(),
+                png.as_deref(),
+                up,
+                weights.as_deref(),
+            )
         }
-        Command::Train { what: TrainWhat::Handles { data, out, steps, minutes, seed, no_semantic } } => {
-            crate::handles_cmd::train_handles(crate::handles_cmd::TrainArgs { data, out, steps, minutes, seed, no_semantic })
-        }
-        Command::Convert { what: ConvertWhat::TextEncoder { from, out } } => {
+        Command::Train {
+            what:
+                TrainWhat::Handles {
+                    data,
+                    out,
+                    steps,
+                    minutes,
+                    seed,
+                    no_semantic,
+                },
+        } => crate::handles_cmd::train_handles(crate::handles_cmd::TrainArgs {
+            data,
+            out,
+            steps,
+            minutes,
+            seed,
+            no_semantic,
+        }),
+        Command::Convert {
+            what: ConvertWhat::TextEncoder { from, out },
+        } => {
             tapmo::text::MiniLm::convert(&from, &out)?;
             println!("wrote {}", out.display());
             Ok(())

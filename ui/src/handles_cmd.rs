@@ -11,7 +11,13 @@ use tapmo::handles::model::HandleNetConfig;
 use tapmo::handles::train::{TrainOptions, train};
 use tapmo::handles::{HandlePredictor, UpAxis};
 
-pub fn rig(mesh_path: &Path, out: Option<&Path>, png: Option<&Path>, up: UpAxis, weights: Option<&Path>) -> anyhow::Result<()> {
+pub fn rig(
+    mesh_path: &Path,
+    out: Option<&Path>,
+    png: Option<&Path>,
+    up: UpAxis,
+    weights: Option<&Path>,
+) -> anyhow::Result<()> {
     let device = Device::flex();
     let p = match weights {
         Some(w) => HandlePredictor::load(w, &device)?,
@@ -19,7 +25,9 @@ pub fn rig(mesh_path: &Path, out: Option<&Path>, png: Option<&Path>, up: UpAxis,
     };
     let c = tapmo::mesh::load(mesh_path)?;
     let t = Instant::now();
-    let pred = p.predict(&c.mesh, up).with_context(|| format!("rigging {}", mesh_path.display()))?;
+    let pred = p
+        .predict(&c.mesh, up)
+        .with_context(|| format!("rigging {}", mesh_path.display()))?;
     let dt = t.elapsed();
     let rig = &pred.rig;
     let k = rig.handle_count();
@@ -27,16 +35,46 @@ pub fn rig(mesh_path: &Path, out: Option<&Path>, png: Option<&Path>, up: UpAxis,
     let mut count = vec![0usize; k];
     for i in 0..v {
         let row = rig.row(i);
-        let a = (0..k).max_by(|&x, &y| row[x].total_cmp(&row[y])).unwrap_or(0);
+        let a = (0..k)
+            .max_by(|&x, &y| row[x].total_cmp(&row[y]))
+            .unwrap_or(0);
         count[a] += 1;
     }
-    println!("{}: {} vertices ({} in the network's graph), {} handles, {:.0} ms", mesh_path.display(), v, pred.graph_vertices, k, dt.as_secs_f64() * 1e3);
-    println!("handles used (argmax of ≥ 0.5 % of vertices): {}", count.iter().filter(|&&n| n as f32 >= 0.005 * v as f32).count());
+    println!(
+        "{}: {} vertices ({} in the network's graph), {} handles, {:.0} ms",
+        mesh_path.display(),
+        v,
+        pred.graph_vertices,
+        k,
+        dt.as_secs_f64() * 1e3
+    );
+    println!(
+        "handles used (argmax of ≥ 0.5 % of vertices): {}",
+        count
+            .iter()
+            .filter(|&&n| n as f32 >= 0.005 * v as f32)
+            .count()
+    );
     for (h, (name, pos)) in rig.names.iter().zip(&rig.handles).enumerate() {
-        println!("  {name:<16} at [{:7.3} {:7.3} {:7.3}], {:5.1} % of vertices", pos.x, pos.y, pos.z, count[h] as f32 * 100.0 / v.max(1) as f32);
+        println!(
+            "  {name:<16} at [{:7.3} {:7.3} {:7.3}], {:5.1} % of vertices",
+            pos.x,
+            pos.y,
+            pos.z,
+            count[h] as f32 * 100.0 / v.max(1) as f32
+        );
     }
     if let Some(out) = out {
-        let sparse: Vec<Vec<(usize, f32)>> = (0..v).map(|i| rig.row(i).iter().copied().enumerate().filter(|(_, w)| *w >= 1e-4).collect()).collect();
+        let sparse: Vec<Vec<(usize, f32)>> = (0..v)
+            .map(|i| {
+                rig.row(i)
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(_, w)| *w >= 1e-4)
+                    .collect()
+            })
+            .collect();
         let json = serde_json::json!({
             "mesh": mesh_path.display().to_string(),
             "names": rig.names,
@@ -49,7 +87,13 @@ pub fn rig(mesh_path: &Path, out: Option<&Path>, png: Option<&Path>, up: UpAxis,
         println!("wrote {}", out.display());
     }
     if let Some(png) = png {
-        let img = tapmo::render::rig_picture(&c.mesh.positions, &c.mesh.triangles, &rig.weights, &rig.handles, 512);
+        let img = tapmo::render::rig_picture(
+            &c.mesh.positions,
+            &c.mesh.triangles,
+            &rig.weights,
+            &rig.handles,
+            512,
+        );
         img.save_png(png)?;
         println!("wrote {}", png.display());
     }
@@ -68,32 +112,67 @@ pub struct TrainArgs {
 pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let config = HandleNetConfig::new();
-    let (train_set, val_set) = load_quaternius(&a.data, config.max_neighbors).with_context(|| format!("loading {}", a.data.display()))?;
-    anyhow::ensure!(!train_set.is_empty(), "no rigged characters found under {}", a.data.display());
-    eprintln!("{} training characters, {} validation characters (loaded in {:.1} s)", train_set.len(), val_set.len(), t0.elapsed().as_secs_f32());
-    let mut options = TrainOptions { steps: a.steps, seed: a.seed, ..Default::default() };
+    let (train_set, val_set) = load_quaternius(&a.data, config.max_neighbors)
+        .with_context(|| format!("loading {}", a.data.display()))?;
+    anyhow::ensure!(
+        !train_set.is_empty(),
+        "no rigged characters found under {}",
+        a.data.display()
+    );
+    eprintln!(
+        "{} training characters, {} validation characters (loaded in {:.1} s)",
+        train_set.len(),
+        val_set.len(),
+        t0.elapsed().as_secs_f32()
+    );
+    let mut options = TrainOptions {
+        steps: a.steps,
+        seed: a.seed,
+        ..Default::default()
+    };
     if a.no_semantic {
         options.weights.semantic = 0.0;
     }
-    let deadline = a.minutes.map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
+    let deadline = a
+        .minutes
+        .map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
     let bar = indicatif::ProgressBar::new(a.steps as u64);
-    bar.set_style(indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed} < {eta}] {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed} < {eta}] {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     let t_train = Instant::now();
     let result = train(&train_set, config, options, &a.out, deadline, |p| {
         bar.set_position(p.step as u64);
         if let Some((_, l)) = p.history.last() {
-            bar.set_message(format!("loss {:.3} (s {:.3} p {:.3} r {:.3} sem {:.3})", l.total, l.skinning, l.pose, l.root, l.semantic));
+            bar.set_message(format!(
+                "loss {:.3} (s {:.3} p {:.3} r {:.3} sem {:.3})",
+                l.total, l.skinning, l.pose, l.root, l.semantic
+            ));
         }
     })?;
     bar.finish();
     let (predictor, history, steps_done) = (result.predictor, result.history, result.steps_done);
-    eprintln!("trained to step {steps_done} in {:.1} min this run; weights in {}", t_train.elapsed().as_secs_f64() / 60.0, a.out.display());
-    let rows: Vec<_> = val_set.iter().map(|c| evaluate(&predictor, c, 24)).collect();
+    eprintln!(
+        "trained to step {steps_done} in {:.1} min this run; weights in {}",
+        t_train.elapsed().as_secs_f64() / 60.0,
+        a.out.display()
+    );
+    let rows: Vec<_> = val_set
+        .iter()
+        .map(|c| evaluate(&predictor, c, 24))
+        .collect();
     let t = table(&rows);
     println!("{t}");
-    let mut report = format!("# Handle predictor validation ({} validation characters, step {steps_done})\n\n{t}\nLoss history (mean of each 50 steps):\n\n| step | total | L_s | L_p | L_r | L_sem |\n|---|---|---|---|---|---|\n", rows.len());
+    let mut report = format!(
+        "# Handle predictor validation ({} validation characters, step {steps_done})\n\n{t}\nLoss history (mean of each 50 steps):\n\n| step | total | L_s | L_p | L_r | L_sem |\n|---|---|---|---|---|---|\n",
+        rows.len()
+    );
     for (s, l) in history.iter().step_by((history.len() / 20).max(1)) {
-        report += &format!("| {s} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |\n", l.total, l.skinning, l.pose, l.root, l.semantic);
+        report += &format!(
+            "| {s} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |\n",
+            l.total, l.skinning, l.pose, l.root, l.semantic
+        );
     }
     let path = a.out.with_extension("metrics.md");
     tapmo::error::write_atomic(&path, report.as_bytes())?;

@@ -1,0 +1,649 @@
+//! Natural-language captions for clips that only have labels: Bandai Namco content × style labels, and
+//! Quaternius clip names with the character's kind. Phrasing is varied but deterministic (seeded by the
+//! take id), so a dataset build is reproducible.
+
+/// Phrasings of a content label as a predicate after a subject ("{s} walks forward").
+fn content_phrases(content: &str) -> Option<&'static [&'static str]> {
+    Some(match content {
+        "walk" => &[
+            "walks forward",
+            "walks straight ahead",
+            "takes a walk forward",
+            "strolls forward",
+            "walks ahead at a steady pace",
+            "moves forward on foot",
+            "is walking forward",
+            "paces forward",
+        ],
+        "walk-back" => &[
+            "walks backwards",
+            "steps backwards",
+            "walks back",
+            "moves backwards on foot",
+            "backs up step by step",
+            "retreats walking backwards",
+            "walks in reverse",
+            "takes steps backwards",
+        ],
+        "walk-left" => &[
+            "walks to the left",
+            "walks sideways to the left",
+            "steps to the left",
+            "moves left on foot",
+            "sidesteps to the left",
+            "walks leftwards",
+            "shuffles to the left",
+            "walks off to the left side",
+        ],
+        "walk-right" => &[
+            "walks to the right",
+            "walks sideways to the right",
+            "steps to the right",
+            "moves right on foot",
+            "sidesteps to the right",
+            "walks rightwards",
+            "shuffles to the right",
+            "walks off to the right side",
+        ],
+        "walk-turn-left" => &[
+            "walks and turns left",
+            "walks forward then turns to the left",
+            "turns left while walking",
+            "walks and makes a left turn",
+            "walks in a curve to the left",
+            "heads forward and turns left",
+            "walks, turning to the left",
+            "walks around to the left",
+        ],
+        "walk-turn-right" => &[
+            "walks and turns right",
+            "walks forward then turns to the right",
+            "turns right while walking",
+            "walks and makes a right turn",
+            "walks in a curve to the right",
+            "heads forward and turns right",
+            "walks, turning to the right",
+            "walks around to the right",
+        ],
+        "run" => &[
+            "runs forward",
+            "runs",
+            "jogs forward",
+            "runs straight ahead",
+            "is running",
+            "runs at a good pace",
+            "breaks into a run",
+            "runs ahead",
+        ],
+        "dash" => &[
+            "sprints forward",
+            "dashes ahead",
+            "runs very fast",
+            "sprints",
+            "dashes forward at full speed",
+            "races ahead",
+            "bolts forward",
+            "runs as fast as possible",
+        ],
+        "bow" => &[
+            "bows",
+            "bows politely",
+            "takes a bow",
+            "bends forward in a bow",
+            "makes a respectful bow",
+            "bows from the waist",
+            "gives a deep bow",
+            "bows down",
+        ],
+        "bye" => &[
+            "waves goodbye",
+            "says goodbye with a wave",
+            "waves a hand to say bye",
+            "gives a farewell wave",
+            "waves bye",
+            "waves farewell",
+            "raises a hand and waves goodbye",
+            "bids farewell with a wave",
+        ],
+        "byebye" => &[
+            "waves goodbye with both hands",
+            "waves both hands to say bye",
+            "waves both arms goodbye",
+            "gives a big two-handed wave",
+            "waves farewell with both hands",
+            "says bye bye waving both hands",
+            "waves both hands in farewell",
+            "waves goodbye enthusiastically",
+        ],
+        "call" => &[
+            "calls someone over",
+            "beckons someone to come",
+            "waves someone over",
+            "gestures for someone to come closer",
+            "calls out and beckons",
+            "signals someone to approach",
+            "beckons with a hand",
+            "calls someone with a gesture",
+        ],
+        "guide" => &[
+            "points the way",
+            "guides someone with a gesture",
+            "shows the way with an arm",
+            "gestures in a direction",
+            "points to guide someone",
+            "directs someone with a hand",
+            "indicates the way",
+            "gives directions with a gesture",
+        ],
+        "respond" => &[
+            "responds with a gesture",
+            "answers with a nod and a gesture",
+            "reacts and responds",
+            "replies with a gesture",
+            "acknowledges someone",
+            "responds to a call",
+            "gives a reply with the hands",
+            "nods in response",
+        ],
+        "punch" => &[
+            "punches",
+            "throws a punch",
+            "punches forward",
+            "strikes with a fist",
+            "throws a jab",
+            "punches the air",
+            "hits out with a punch",
+            "delivers a punch",
+        ],
+        "kick" => &[
+            "kicks",
+            "kicks forward",
+            "throws a kick",
+            "kicks with one leg",
+            "does a kick",
+            "kicks the air",
+            "delivers a kick",
+            "strikes with a kick",
+        ],
+        "slash" => &[
+            "slashes with a sword",
+            "swings a sword",
+            "makes a slashing attack",
+            "cuts with a blade",
+            "slashes forward",
+            "swings a blade in a slash",
+            "strikes with a sword",
+            "performs a sword slash",
+        ],
+        "dance-short" | "dance-long" => &[
+            "dances",
+            "does a short dance",
+            "dances happily",
+            "moves to a rhythm",
+            "performs a dance",
+            "dances in place",
+            "grooves to music",
+            "breaks into a dance",
+        ],
+        "wave-both-hands" => &[
+            "waves both hands",
+            "waves with both hands",
+            "waves both arms",
+            "raises both hands and waves",
+            "waves both hands above the head",
+            "gives a two-handed wave",
+            "waves hello with both hands",
+            "waves both arms in the air",
+        ],
+        "wave-left-hand" => &[
+            "waves the left hand",
+            "waves with the left hand",
+            "raises the left hand and waves",
+            "gives a wave with the left hand",
+            "waves hello with the left hand",
+            "waves the left arm",
+            "waves using the left hand",
+            "lifts the left hand to wave",
+        ],
+        "wave-right-hand" => &[
+            "waves the right hand",
+            "waves with the right hand",
+            "raises the right hand and waves",
+            "gives a wave with the right hand",
+            "waves hello with the right hand",
+            "waves the right arm",
+            "waves using the right hand",
+            "lifts the right hand to wave",
+        ],
+        "raise-up-both-hands" => &[
+            "raises both hands",
+            "raises both arms up",
+            "lifts both hands above the head",
+            "puts both hands up",
+            "raises both hands high",
+            "lifts both arms into the air",
+            "holds both hands up",
+            "reaches up with both hands",
+        ],
+        "raise-up-left-hand" => &[
+            "raises the left hand",
+            "raises the left arm",
+            "lifts the left hand up",
+            "puts the left hand up",
+            "raises the left hand high",
+            "lifts the left arm into the air",
+            "holds the left hand up",
+            "reaches up with the left hand",
+        ],
+        "raise-up-right-hand" => &[
+            "raises the right hand",
+            "raises the right arm",
+            "lifts the right hand up",
+            "puts the right hand up",
+            "raises the right hand high",
+            "lifts the right arm into the air",
+            "holds the right hand up",
+            "reaches up with the right hand",
+        ],
+        _ => return None,
+    })
+}
+
+/// How a style shows in a caption: as the subject, or as a manner after the predicate.
+struct Style {
+    subjects: &'static [&'static str],
+    manners: &'static [&'static str],
+}
+
+fn style(style: &str) -> Option<Style> {
+    let s = |subjects, manners| Some(Style { subjects, manners });
+    match style {
+        "normal" => s(
+            &["a person", "someone", "a man", "a woman"],
+            &[
+                "normally",
+                "in a normal way",
+                "casually",
+                "in an ordinary manner",
+            ],
+        ),
+        "happy" => s(
+            &[
+                "a happy person",
+                "a cheerful person",
+                "someone in a good mood",
+                "a joyful person",
+            ],
+            &["happily", "cheerfully", "joyfully", "with a bounce"],
+        ),
+        "sad" => s(
+            &[
+                "a sad person",
+                "an unhappy person",
+                "someone feeling down",
+                "a gloomy person",
+            ],
+            &["sadly", "gloomily", "with drooping shoulders", "dejectedly"],
+        ),
+        "angry" => s(
+            &[
+                "an angry person",
+                "a furious person",
+                "someone in a rage",
+                "an irritated person",
+            ],
+            &["angrily", "furiously", "aggressively", "in a rage"],
+        ),
+        "proud" => s(
+            &[
+                "a proud person",
+                "a confident person",
+                "someone full of pride",
+                "a self-assured person",
+            ],
+            &["proudly", "confidently", "with the chest out", "with pride"],
+        ),
+        "not-confident" => s(
+            &[
+                "a shy person",
+                "an unsure person",
+                "a timid person",
+                "a nervous person",
+            ],
+            &["shyly", "timidly", "hesitantly", "without confidence"],
+        ),
+        "masculinity" | "masculine" => s(
+            &["a man", "a masculine person", "a burly man", "a strong man"],
+            &[
+                "in a masculine way",
+                "with a manly gait",
+                "boldly",
+                "in a macho manner",
+            ],
+        ),
+        "feminine" => s(
+            &["a woman", "a feminine person", "a graceful woman", "a lady"],
+            &["in a feminine way", "gracefully", "elegantly", "daintily"],
+        ),
+        "childish" | "youthful" => s(
+            &["a child", "a young person", "a kid", "a youthful person"],
+            &[
+                "playfully",
+                "like a child",
+                "youthfully",
+                "with youthful energy",
+            ],
+        ),
+        "old" | "elderly" => s(
+            &[
+                "an elderly person",
+                "an old person",
+                "an old man",
+                "a senior",
+            ],
+            &[
+                "slowly like an old person",
+                "with an elderly gait",
+                "stiffly",
+                "like an old man",
+            ],
+        ),
+        "tired" | "exhausted" => s(
+            &[
+                "a tired person",
+                "an exhausted person",
+                "a weary person",
+                "someone worn out",
+            ],
+            &["wearily", "tiredly", "with exhaustion", "sluggishly"],
+        ),
+        "active" => s(
+            &[
+                "an energetic person",
+                "an active person",
+                "a lively person",
+                "someone full of energy",
+            ],
+            &["energetically", "actively", "briskly", "with energy"],
+        ),
+        "musical" => s(
+            &[
+                "a performer",
+                "a musical performer",
+                "a dancer",
+                "a showman",
+            ],
+            &[
+                "theatrically",
+                "like in a musical",
+                "with flair",
+                "rhythmically",
+            ],
+        ),
+        "giant" => s(
+            &[
+                "a giant",
+                "a huge person",
+                "a heavy giant",
+                "a big lumbering person",
+            ],
+            &[
+                "heavily like a giant",
+                "with big heavy steps",
+                "ponderously",
+                "like a giant",
+            ],
+        ),
+        "chimpira" => s(
+            &["a thug", "a punk", "a delinquent", "a street thug"],
+            &[
+                "like a thug",
+                "with a swagger",
+                "in a tough-guy manner",
+                "menacingly",
+            ],
+        ),
+        _ => None,
+    }
+}
+
+/// A small, seedable choice (SplitMix64 step).
+fn pick(seed: &mut u64, n: usize) -> usize {
+    *seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *seed;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) % n.max(1) as u64) as usize
+}
+
+fn hash(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// `count` distinct captions for a Bandai take, e.g. content "walk-turn-left", style "elderly".
+pub fn bandai_captions(
+    content: &str,
+    style_label: &str,
+    take_id: &str,
+    count: usize,
+) -> Option<Vec<String>> {
+    let phrases = content_phrases(content)?;
+    let st = style(style_label)?;
+    let mut seed = hash(take_id);
+    let mut out: Vec<String> = Vec::new();
+    let mut tries = 0;
+    while out.len() < count && tries < count * 20 {
+        tries += 1;
+        let p = phrases[pick(&mut seed, phrases.len())];
+        // Half the captions carry the style in the subject, half as a manner ("someone … wearily").
+        let c = if style_label == "normal" || pick(&mut seed, 2) == 0 {
+            format!("{} {p}", st.subjects[pick(&mut seed, st.subjects.len())])
+        } else {
+            let subject = ["a person", "someone", "a character"][pick(&mut seed, 3)];
+            format!(
+                "{subject} {p} {}",
+                st.manners[pick(&mut seed, st.manners.len())]
+            )
+        };
+        if !out.contains(&c) {
+            out.push(c);
+        }
+    }
+    Some(out)
+}
+
+/// Clip names that are not motions (poses, prop handling) are dropped.
+pub fn is_motion_clip(name: &str) -> bool {
+    let n = name.rsplit('|').next().unwrap_or(name).to_ascii_lowercase();
+    ![
+        "tpose", "t-pose", "t_pose", "pose", "weapon", "gun", "holding", "pickup", "shoot",
+    ]
+    .iter()
+    .any(|k| n.contains(k))
+}
+
+/// A caption for a Quaternius clip of a character of `kind` ("horse", "fish", "robot", "knight" …), or
+/// `None` when the clip is not a motion or its name is unknown.
+pub fn quaternius_caption(kind: &str, clip: &str) -> Option<String> {
+    if !is_motion_clip(clip) {
+        return None;
+    }
+    let n = clip.rsplit('|').next().unwrap_or(clip).to_ascii_lowercase();
+    let has = |k: &str| n.contains(k);
+    let verb = if has("swimming_fast") || has("swim_fast") {
+        "swims fast"
+    } else if has("swim") {
+        "swims"
+    } else if has("gallop_jump") {
+        "gallops and jumps"
+    } else if has("gallop") {
+        "gallops"
+    } else if has("run") || has("sprint") {
+        "runs"
+    } else if has("walk") {
+        "walks"
+    } else if has("jump") {
+        "jumps"
+    } else if has("idle") {
+        "stands idle"
+    } else if has("death") || has("die") {
+        "dies and falls down"
+    } else if has("hitre") || has("hit_re") || has("hit") {
+        "reacts to being hit"
+    } else if has("headbutt") {
+        "attacks with a headbutt"
+    } else if has("kick") {
+        "kicks"
+    } else if has("punch") {
+        "punches"
+    } else if has("bite") {
+        "bites"
+    } else if has("slash") || has("sword") {
+        "slashes"
+    } else if has("attack") {
+        "attacks"
+    } else if has("dance") {
+        "dances"
+    } else if has("wave") || has("hello") {
+        "waves hello"
+    } else if has("yes") {
+        "nods yes"
+    } else if has("no") {
+        "shakes its head no"
+    } else if has("eat") {
+        "eats"
+    } else if has("fly") {
+        "flies"
+    } else if has("duck") {
+        "ducks down"
+    } else if has("roll") {
+        "rolls"
+    } else {
+        return None;
+    };
+    let article = if kind.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    };
+    Some(format!("{article} {kind} {verb}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bandai_captions_are_varied_and_deterministic() {
+        let a = bandai_captions(
+            "walk-turn-left",
+            "elderly",
+            "dataset-2_walk-turn-left_elderly_003",
+            6,
+        )
+        .unwrap();
+        let b = bandai_captions(
+            "walk-turn-left",
+            "elderly",
+            "dataset-2_walk-turn-left_elderly_003",
+            6,
+        )
+        .unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.len(), 6);
+        assert!(a.iter().all(|c| c.contains("left")), "{a:?}");
+        let other = bandai_captions(
+            "walk-turn-left",
+            "elderly",
+            "dataset-2_walk-turn-left_elderly_004",
+            6,
+        )
+        .unwrap();
+        assert_ne!(a, other, "another take gets other phrasings");
+        assert!(bandai_captions("fly", "normal", "x", 3).is_none());
+    }
+
+    #[test]
+    fn every_content_and_style_has_enough_phrasings() {
+        for c in [
+            "walk",
+            "walk-back",
+            "walk-left",
+            "walk-right",
+            "walk-turn-left",
+            "walk-turn-right",
+            "run",
+            "dash",
+            "bow",
+            "bye",
+            "byebye",
+            "call",
+            "guide",
+            "respond",
+            "punch",
+            "kick",
+            "slash",
+            "dance-short",
+            "wave-both-hands",
+            "wave-left-hand",
+            "wave-right-hand",
+            "raise-up-both-hands",
+            "raise-up-left-hand",
+            "raise-up-right-hand",
+        ] {
+            assert!(content_phrases(c).is_some_and(|p| p.len() >= 8), "{c}");
+        }
+        for s in [
+            "normal",
+            "happy",
+            "sad",
+            "angry",
+            "proud",
+            "not-confident",
+            "masculinity",
+            "feminine",
+            "childish",
+            "old",
+            "tired",
+            "active",
+            "musical",
+            "giant",
+            "chimpira",
+            "elderly",
+            "exhausted",
+            "masculine",
+            "youthful",
+        ] {
+            let st = style(s).unwrap_or_else(|| panic!("{s}"));
+            assert!(st.subjects.len() >= 4 && st.manners.len() >= 4, "{s}");
+        }
+    }
+
+    #[test]
+    fn quaternius_clip_captions() {
+        assert_eq!(
+            quaternius_caption("horse", "AnimalArmature|Gallop").as_deref(),
+            Some("a horse gallops")
+        );
+        assert_eq!(
+            quaternius_caption("fish", "Fish_Armature|Swimming_Fast").as_deref(),
+            Some("a fish swims fast")
+        );
+        assert_eq!(
+            quaternius_caption("robot", "Wave").as_deref(),
+            Some("a robot waves hello")
+        );
+        assert_eq!(
+            quaternius_caption("astronaut", "Walk").as_deref(),
+            Some("an astronaut walks")
+        );
+        assert_eq!(
+            quaternius_caption("person", "Run_Gun"),
+            None,
+            "prop clips are dropped"
+        );
+        assert_eq!(quaternius_caption("person", "T-Pose"), None);
+    }
+}
