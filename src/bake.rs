@@ -45,7 +45,6 @@ pub fn group_joints(skeleton: &Skeleton, totals: &[f64], max_handles: usize) -> 
         let mut s = totals.to_vec();
         for j in (0..n).rev() {
             if let Some(p) = skeleton.parents[j] {
-                s[j.max(p)] += 0.0;
                 let add = s[j];
                 s[p] += add;
             }

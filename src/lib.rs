@@ -3,6 +3,8 @@
 
 pub mod assets;
 pub mod bake;
+#[cfg(feature = "ml")]
+pub mod compute;
 pub mod data;
 pub mod error;
 pub mod export;

@@ -52,6 +52,8 @@ const EXPECTED: &[(&str, &str)] = &[
     ("fuzz_indices_type.glb", "does not allow"),
     // Found by cargo-fuzz: an animation target path the gltf crate unwraps unchecked.
     ("fuzz_animation_path.glb", "target path"),
+    // Found by cargo-fuzz: gltf-json's validation indexes POSITION before checking it.
+    ("fuzz_position_accessor.glb", "refers to accessor"),
 ];
 
 #[test]

@@ -80,7 +80,16 @@ fn training_lowers_the_loss_and_finds_the_root() {
     };
     let l0 = loss_of(&untrained);
     let out = dir.path().join("tiny.bpk");
-    let r = train(&chars, tiny_config(), options.clone(), &out, None, |_| {}).expect("train");
+    let r = train(
+        &chars,
+        tiny_config(),
+        options.clone(),
+        &out,
+        None,
+        &device,
+        |_| {},
+    )
+    .expect("train");
     let (trained, history) = (r.predictor, r.history);
     assert_eq!(r.steps_done, 80);
     let l1 = loss_of(&trained);
@@ -103,7 +112,7 @@ fn training_lowers_the_loss_and_finds_the_root() {
         steps: 90,
         ..options
     };
-    let r2 = train(&chars, tiny_config(), more, &out, None, |_| {}).expect("resume");
+    let r2 = train(&chars, tiny_config(), more, &out, None, &device, |_| {}).expect("resume");
     assert_eq!(r2.steps_done, 90);
     assert_eq!(
         r2.history.last().map(|h| h.0),

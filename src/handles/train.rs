@@ -262,12 +262,13 @@ pub fn train(
     options: TrainOptions,
     out: &Path,
     deadline: Option<std::time::Instant>,
+    device: &Device,
     mut progress: impl FnMut(Progress<'_>),
 ) -> Result<TrainResult> {
     if characters.is_empty() {
         return Err(Error::invalid("train handles", "no training characters"));
     }
-    let device = Device::flex().autodiff();
+    let device = device.clone().autodiff();
     let ckpt = checkpoint_dir(out);
     let state_path = ckpt.join("state.json");
     let mut predictor = HandlePredictor::new(config.clone(), &device);

@@ -108,14 +108,46 @@ fn load_gltf_impl(path: &Path, bytes: &[u8], dir: Option<&Path>) -> Result<Chara
             "not a glTF file: expected the 'glTF' magic (GLB) or a JSON object",
         ));
     }
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| {
+    let invalid = |e: gltf::Error| {
         let text = e.to_string();
         if text.contains("KHR_draco_mesh_compression") {
-            fmt_err(path, "extensionsRequired", "the meshes are Draco-compressed (KHR_draco_mesh_compression), which TapMo cannot decode: re-export without compression (in Blender: glTF export → Data → Compression off)")
+            fmt_err(
+                path,
+                "extensionsRequired",
+                "the meshes are Draco-compressed (KHR_draco_mesh_compression), which TapMo cannot decode: re-export without compression (in Blender: glTF export → Data → Compression off)",
+            )
         } else {
             fmt_err(path, "glTF", format!("invalid: {text}"))
         }
-    })?;
+    };
+    // gltf-json's validation indexes the POSITION accessor before checking the index (found by fuzzing):
+    // check attribute indices ourselves, then validate.
+    let raw = gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
+    let json = raw.document.into_json();
+    for (mi, m) in json.meshes.iter().enumerate() {
+        for (pi, p) in m.primitives.iter().enumerate() {
+            let bad = p
+                .attributes
+                .values()
+                .chain(p.indices.iter())
+                .find(|a| a.value() >= json.accessors.len());
+            if let Some(a) = bad {
+                return Err(fmt_err(
+                    path,
+                    format!("mesh {mi} primitive {pi}"),
+                    format!(
+                        "refers to accessor {} of {}",
+                        a.value(),
+                        json.accessors.len()
+                    ),
+                ));
+            }
+        }
+    }
+    let gltf = gltf::Gltf {
+        document: gltf::Document::from_json(json).map_err(invalid)?,
+        blob: raw.blob,
+    };
     let doc = &gltf.document;
 
     let mut buffers = Vec::new();

@@ -127,7 +127,9 @@ impl<E: TextEncoder> TextEncoder for CachedEncoder<E> {
             .into_iter()
             .map(|f| f.or_else(|| fresh.next()))
             .collect::<Option<_>>()
-            .unwrap_or_default();
+            .ok_or_else(|| {
+                crate::Error::invalid("text encoder", "returned fewer features than prompts")
+            })?;
         if let Ok(mut cache) = self.cache.lock() {
             for (p, f) in prompts.iter().zip(&out) {
                 if !cache.iter().any(|(k, _)| k == p) {

@@ -82,6 +82,12 @@ pub enum Command {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+pub enum DeviceArg {
+    Cpu,
+    Wgpu,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 pub enum UpArg {
     Y,
     Z,
@@ -107,6 +113,9 @@ pub enum TrainWhat {
         /// Train without the semantic-consistency term (for the ablation).
         #[arg(long)]
         no_semantic: bool,
+        /// Where the network trains: `cpu` (flex), or `wgpu` (GPU; needs a build with `--features wgpu`).
+        #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
+        device: DeviceArg,
     },
 }
 
@@ -175,15 +184,23 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     minutes,
                     seed,
                     no_semantic,
+                    device,
                 },
-        } => crate::handles_cmd::train_handles(crate::handles_cmd::TrainArgs {
-            data,
-            out,
-            steps,
-            minutes,
-            seed,
-            no_semantic,
-        }),
+        } => {
+            let backend = match device {
+                DeviceArg::Cpu => tapmo::compute::Backend::Cpu,
+                DeviceArg::Wgpu => tapmo::compute::Backend::Wgpu,
+            };
+            crate::handles_cmd::train_handles(crate::handles_cmd::TrainArgs {
+                data,
+                out,
+                steps,
+                minutes,
+                seed,
+                no_semantic,
+                backend,
+            })
+        }
         Command::Convert {
             what: ConvertWhat::TextEncoder { from, out },
         } => {

@@ -107,6 +107,7 @@ pub struct TrainArgs {
     pub minutes: Option<f64>,
     pub seed: u64,
     pub no_semantic: bool,
+    pub backend: tapmo::compute::Backend,
 }
 
 pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
@@ -141,16 +142,25 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed} < {eta}] {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let device = tapmo::compute::device(a.backend)?;
     let t_train = Instant::now();
-    let result = train(&train_set, config, options, &a.out, deadline, |p| {
-        bar.set_position(p.step as u64);
-        if let Some((_, l)) = p.history.last() {
-            bar.set_message(format!(
-                "loss {:.3} (s {:.3} p {:.3} r {:.3} sem {:.3})",
-                l.total, l.skinning, l.pose, l.root, l.semantic
-            ));
-        }
-    })?;
+    let result = train(
+        &train_set,
+        config,
+        options,
+        &a.out,
+        deadline,
+        &device,
+        |p| {
+            bar.set_position(p.step as u64);
+            if let Some((_, l)) = p.history.last() {
+                bar.set_message(format!(
+                    "loss {:.3} (s {:.3} p {:.3} r {:.3} sem {:.3})",
+                    l.total, l.skinning, l.pose, l.root, l.semantic
+                ));
+            }
+        },
+    )?;
     bar.finish();
     let (predictor, history, steps_done) = (result.predictor, result.history, result.steps_done);
     eprintln!(
