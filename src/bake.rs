@@ -51,28 +51,24 @@ pub fn group_joints(skeleton: &Skeleton, totals: &[f64], max_handles: usize) -> 
         }
         s
     };
-    // Root: the heaviest top-level subtree, then down through weightless single-child joints.
-    let mut root = (0..n)
-        .filter(|&j| skeleton.parents[j].is_none())
-        .max_by(|&a, &b| subtree[a].total_cmp(&subtree[b]))
-        .unwrap_or(0);
+    // Root: the hips when a joint is named so (handle 0 should sit at the pelvis, not at a floor-level
+    // "Root" bone that IK targets hang from); else the heaviest top-level subtree, then down through
+    // weightless single-child joints.
     let total: f64 = totals.iter().sum();
-    while totals[root] <= 1e-9 * total.max(1e-12) && children[root].len() == 1 {
-        root = children[root][0];
-    }
-    // Union into groups: `owner[j]` is the representative of j's group.
-    let mut owner: Vec<usize> = (0..n).collect();
-    let mut weight = totals.to_vec();
-    // Everything above the root, and other top-level trees, belongs to the root.
-    let mut in_root_subtree = vec![false; n];
-    in_root_subtree[root] = true;
-    for j in 0..n {
-        if let Some(p) = skeleton.parents[j]
-            && in_root_subtree[p]
-        {
-            in_root_subtree[j] = true;
+    let named_hips = (0..n).find(|&j| {
+        crate::rig::semantics::slot_of(&skeleton.names[j]) == Some(crate::rig::semantics::HIPS)
+            && subtree[j] > 0.0
+    });
+    let root = named_hips.unwrap_or_else(|| {
+        let mut r = (0..n)
+            .filter(|&j| skeleton.parents[j].is_none())
+            .max_by(|&a, &b| subtree[a].total_cmp(&subtree[b]))
+            .unwrap_or(0);
+        while totals[r] <= 1e-9 * total.max(1e-12) && children[r].len() == 1 {
+            r = children[r][0];
         }
-    }
+        r
+    });
     fn find(owner: &mut [usize], mut j: usize) -> usize {
         while owner[j] != j {
             owner[j] = owner[owner[j]];
@@ -80,12 +76,16 @@ pub fn group_joints(skeleton: &Skeleton, totals: &[f64], max_handles: usize) -> 
         }
         j
     }
-    for j in 0..n {
-        if !in_root_subtree[j] {
-            owner[j] = root;
-            weight[root] += weight[j];
-            weight[j] = 0.0;
-        }
+    // The root's ancestors join its group; every other joint starts as its own group, and one whose parent
+    // chain reaches only ancestors of the root merges into the root.
+    let mut owner: Vec<usize> = (0..n).collect();
+    let mut weight = totals.to_vec();
+    let mut a = skeleton.parents[root];
+    while let Some(p) = a {
+        owner[p] = root;
+        weight[root] += weight[p];
+        weight[p] = 0.0;
+        a = skeleton.parents[p];
     }
     let mut alive: Vec<usize> = (0..n).filter(|&j| owner[j] == j).collect();
     while alive.len() > max_handles {

@@ -8,8 +8,9 @@ pub mod data;
 pub mod eval;
 pub mod graph;
 pub mod model;
-pub mod semantics;
 pub mod train;
+
+pub use crate::rig::semantics;
 
 use burn::prelude::*;
 use burn::store::{BurnpackStore, ModuleSnapshot};

@@ -7,7 +7,8 @@
 //!   current weights in closed form (treated as constant, an EM-like step), the mesh is driven by Eq. 4
 //!   without the global terms, and the squared distance to the skeleton-posed mesh is the loss, in units
 //!   of (0.1 × height)².
-//! - `L_r` (weight 0.1): handle 0's centroid near the root joint, same units.
+//! - `L_r` (weight 0.5; the paper uses 0.1, our units differ): handle 0's centroid near the root joint
+//!   (the hips where a bone is named so), same units.
 //! - `L_sem` (weight 0.5, our addition): on characters whose bones name canonical parts, cross-entropy
 //!   pulling each vertex to the handle of its part's slot, so handle k is the same part on every body.
 
@@ -35,7 +36,7 @@ impl Default for LossWeights {
         Self {
             skinning: 1.0,
             pose: 1.0,
-            root: 0.1,
+            root: 0.5,
             semantic: 0.5,
         }
     }

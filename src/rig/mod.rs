@@ -2,6 +2,7 @@
 
 pub mod bvh;
 mod sample;
+pub mod semantics;
 
 pub use sample::{Channel, ChannelValues, Interpolation, sample_clip};
 

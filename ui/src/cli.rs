@@ -116,6 +116,9 @@ pub enum TrainWhat {
         /// Where the network trains: `cpu` (flex), or `wgpu` (GPU; needs a build with `--features wgpu`).
         #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
         device: DeviceArg,
+        /// Do not train: evaluate these weights on the validation characters and print the table.
+        #[arg(long)]
+        eval_only: Option<PathBuf>,
     },
 }
 
@@ -185,6 +188,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     seed,
                     no_semantic,
                     device,
+                    eval_only,
                 },
         } => {
             let backend = match device {
@@ -199,6 +203,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 seed,
                 no_semantic,
                 backend,
+                eval_only,
             })
         }
         Command::Convert {

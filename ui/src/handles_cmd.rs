@@ -108,6 +108,8 @@ pub struct TrainArgs {
     pub seed: u64,
     pub no_semantic: bool,
     pub backend: tapmo::compute::Backend,
+    /// Only evaluate these weights on the validation characters.
+    pub eval_only: Option<PathBuf>,
 }
 
 pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
@@ -126,6 +128,12 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
         val_set.len(),
         t0.elapsed().as_secs_f32()
     );
+    if let Some(weights) = &a.eval_only {
+        let p = HandlePredictor::load(weights, &Device::flex())?;
+        let rows: Vec<_> = val_set.iter().map(|c| evaluate(&p, c, 24)).collect();
+        println!("{}", table(&rows));
+        return Ok(());
+    }
     let mut options = TrainOptions {
         steps: a.steps,
         seed: a.seed,
