@@ -64,8 +64,17 @@ pub fn group_joints(skeleton: &Skeleton, totals: &[f64], max_handles: usize) -> 
             .filter(|&j| skeleton.parents[j].is_none())
             .max_by(|&a, &b| subtree[a].total_cmp(&subtree[b]))
             .unwrap_or(0);
-        while totals[r] <= 1e-9 * total.max(1e-12) && children[r].len() == 1 {
-            r = children[r][0];
+        // Down from an (almost) weightless joint to the child that carries most of its subtree: this skips
+        // "Armature" nodes and floor-level roots whose other children are weightless IK targets.
+        while totals[r] <= 1e-3 * total.max(1e-12) {
+            match children[r]
+                .iter()
+                .copied()
+                .max_by(|&a, &b| subtree[a].total_cmp(&subtree[b]))
+            {
+                Some(c) if subtree[c] >= 0.5 * subtree[r] => r = c,
+                _ => break,
+            }
         }
         r
     });

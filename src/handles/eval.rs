@@ -14,6 +14,8 @@ pub struct CharacterMetrics {
     pub humanoid: bool,
     /// Root handle to root joint, % of height.
     pub root_distance: f32,
+    /// The same, % of the largest extent (fairer for long animals: an Apatosaurus is 4.5 heights long).
+    pub root_distance_extent: f32,
     /// Mean vertex error after fitting clip poses with the predicted weights, % of height.
     pub pose_fit: f32,
     /// The same with the ground-truth skinning's handles.
@@ -44,6 +46,10 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
 
     let handles = HandleRig::centroids(&rest, &w, k);
     let root_distance = (handles[0] - c.root).length() * 100.0;
+    let (lo, hi) = rest
+        .iter()
+        .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
+    let root_distance_extent = root_distance / (hi - lo).max_element().max(1e-9);
 
     // Poses from the clips, normalised.
     let mut frames: Vec<Vec<Vec3>> = Vec::new();
@@ -112,6 +118,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         name: c.name.clone(),
         humanoid: c.humanoid,
         root_distance,
+        root_distance_extent,
         pose_fit,
         pose_fit_gt,
         purity,
@@ -157,44 +164,51 @@ fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
     (mi / denom) as f32
 }
 
-/// Markdown table of metrics, with means over humanoid and other characters.
+/// Markdown table of metrics, with means over all, humanoid and other characters.
 pub fn table(rows: &[CharacterMetrics]) -> String {
     let mut s = String::from(
-        "| character | root dist (% h) | pose fit pred (% h) | pose fit GT (% h) | purity | NMI | slot agreement | handles used |\n|---|---|---|---|---|---|---|---|\n",
+        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit GT (% h) | purity | NMI | slot agreement | handles used |\n|---|---|---|---|---|---|---|---|---|\n",
     );
+    let slot = |x: Option<f32>| x.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
     for r in rows {
         s += &format!(
-            "| {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
+            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
             r.name,
             r.root_distance,
+            r.root_distance_extent,
             r.pose_fit,
             r.pose_fit_gt,
             r.purity,
             r.nmi,
-            r.slot_agreement
-                .map(|x| format!("{x:.3}"))
-                .unwrap_or_else(|| "—".into()),
+            slot(r.slot_agreement),
             r.handles_used
         );
     }
-    let mean = |f: &dyn Fn(&CharacterMetrics) -> f32| {
-        rows.iter().map(f).sum::<f32>() / rows.len().max(1) as f32
-    };
-    let slot: Vec<f32> = rows.iter().filter_map(|r| r.slot_agreement).collect();
-    s += &format!(
-        "| **mean ({} characters)** | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.1} |\n",
-        rows.len(),
-        mean(&|r| r.root_distance),
-        mean(&|r| r.pose_fit),
-        mean(&|r| r.pose_fit_gt),
-        mean(&|r| r.purity),
-        mean(&|r| r.nmi),
-        if slot.is_empty() {
-            "—".into()
-        } else {
-            format!("{:.3}", slot.iter().sum::<f32>() / slot.len() as f32)
-        },
-        mean(&|r| r.handles_used as f32)
-    );
+    let groups: [(&str, Vec<&CharacterMetrics>); 3] = [
+        ("all", rows.iter().collect()),
+        ("humanoid", rows.iter().filter(|r| r.humanoid).collect()),
+        ("other", rows.iter().filter(|r| !r.humanoid).collect()),
+    ];
+    for (label, g) in groups {
+        if g.is_empty() {
+            continue;
+        }
+        let n = g.len() as f32;
+        let mean = |f: &dyn Fn(&CharacterMetrics) -> f32| g.iter().map(|r| f(r)).sum::<f32>() / n;
+        let slots: Vec<f32> = g.iter().filter_map(|r| r.slot_agreement).collect();
+        let slot_mean = (!slots.is_empty()).then(|| slots.iter().sum::<f32>() / slots.len() as f32);
+        s += &format!(
+            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.1} |\n",
+            g.len(),
+            mean(&|r| r.root_distance),
+            mean(&|r| r.root_distance_extent),
+            mean(&|r| r.pose_fit),
+            mean(&|r| r.pose_fit_gt),
+            mean(&|r| r.purity),
+            mean(&|r| r.nmi),
+            slot(slot_mean),
+            mean(&|r| r.handles_used as f32)
+        );
+    }
     s
 }
