@@ -6,7 +6,7 @@ use glam::Vec3;
 use crate::mesh::{Mesh, Normalization, Topology, unit_or_up};
 
 /// Most vertices the network sees; larger meshes run on a vertex-clustered proxy.
-pub const MAX_PROXY_VERTICES: usize = 8000;
+pub const MAX_PROXY_VERTICES: usize = 5000;
 
 #[derive(Clone, Debug)]
 pub struct MeshGraph {
@@ -127,7 +127,9 @@ fn cluster_vertices(points: &[Vec3], target: usize) -> (Vec<u32>, usize) {
         .iter()
         .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
     let extent = (hi - lo).max_element().max(1e-9);
-    let mut cell = extent / (target as f32).cbrt();
+    // Start fine and coarsen: a surface fills far fewer cells than a volume, so a cube-root guess
+    // would give a proxy much smaller than the target.
+    let mut cell = extent / (target as f32).sqrt();
     loop {
         let mut map = std::collections::HashMap::new();
         let ids: Vec<u32> = points
