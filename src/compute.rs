@@ -2,7 +2,9 @@
 //! burn-wgpu when the binary is built with `--features wgpu` and a real adapter exists.
 
 use burn::prelude::Device;
+use burn::store::{BurnpackStore, ModuleAdapter, ModuleSnapshot};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 use crate::error::{Error, Result};
 
@@ -25,4 +27,53 @@ pub fn device(backend: Backend) -> Result<Device> {
             "this build has no GPU support: build with `cargo build --release --features wgpu`",
         )),
     }
+}
+
+/// Reads the burnpack at `path` into `module` (through `adapter`, e.g. f16 → f32). A missing, corrupt or
+/// incomplete file is `Error::Asset` naming the file and `rebuild`; burn's reader runs under
+/// `catch_unwind` so a corrupt file cannot crash the app.
+pub fn load_burnpack<M: ModuleSnapshot>(
+    module: &mut M,
+    path: &Path,
+    adapter: Option<Box<dyn Fn(BurnpackStore) -> BurnpackStore>>,
+    rebuild: &str,
+) -> Result<()> {
+    let err = |problem: String| Error::Asset {
+        path: path.to_path_buf(),
+        problem,
+        rebuild: rebuild.to_string(),
+    };
+    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    let mut store = BurnpackStore::from_bytes(Some(burn::tensor::Bytes::from_bytes_vec(bytes)));
+    if let Some(with) = adapter {
+        store = with(store);
+    }
+    let applied = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        module.load_from(&mut store)
+    }))
+    .map_err(|_| err("the weights file is corrupt".into()))?
+    .map_err(|e| err(format!("not a valid weights file: {e}")))?;
+    if !applied.missing.is_empty() || !applied.errors.is_empty() {
+        let missing: Vec<&str> = applied
+            .missing
+            .iter()
+            .map(|m| m.0.as_str())
+            .take(3)
+            .collect();
+        return Err(err(format!(
+            "{} tensors missing (e.g. {missing:?}), {} errors",
+            applied.missing.len(),
+            applied.errors.len()
+        )));
+    }
+    Ok(())
+}
+
+/// An adapter applied to a store before loading (boxed so callers without one pass `None`).
+pub fn with_adapter(
+    adapter: impl ModuleAdapter + Clone + 'static,
+) -> Option<Box<dyn Fn(BurnpackStore) -> BurnpackStore>> {
+    Some(Box::new(move |s: BurnpackStore| {
+        s.with_from_adapter(adapter.clone())
+    }))
 }

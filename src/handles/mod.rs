@@ -94,24 +94,8 @@ impl HandlePredictor {
             .map_err(|e| asset_error(&cfg_path, format!("cannot read: {e}")))?;
         let config: HandleNetConfig = serde_json::from_str(&cfg_text)
             .map_err(|e| asset_error(&cfg_path, format!("not a network config: {e}")))?;
-        let bytes =
-            std::fs::read(path).map_err(|e| asset_error(path, format!("cannot read: {e}")))?;
         let mut p = Self::new(config, device);
-        let mut store = BurnpackStore::from_bytes(Some(burn::tensor::Bytes::from_bytes_vec(bytes)));
-        let applied =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| p.net.load_from(&mut store)))
-                .map_err(|_| asset_error(path, "the weights file is corrupt"))?
-                .map_err(|e| asset_error(path, format!("not a valid weights file: {e}")))?;
-        if !applied.missing.is_empty() || !applied.errors.is_empty() {
-            return Err(asset_error(
-                path,
-                format!(
-                    "{} tensors missing, {} errors",
-                    applied.missing.len(),
-                    applied.errors.len()
-                ),
-            ));
-        }
+        crate::compute::load_burnpack(&mut p.net, path, None, REBUILD)?;
         Ok(p)
     }
 

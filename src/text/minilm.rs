@@ -48,32 +48,13 @@ impl MiniLm {
 
     pub fn load(weights: &Path, tokenizer: &Path, device: &Device) -> Result<Self> {
         let tokenizer = load_tokenizer(tokenizer)?;
-        let bytes = std::fs::read(weights)
-            .map_err(|e| asset_error(weights, format!("cannot read: {e}")))?;
         let mut model = BertConfig::new().init(device);
-        let mut store = BurnpackStore::from_bytes(Some(burn::tensor::Bytes::from_bytes_vec(bytes)))
-            .with_from_adapter(HalfPrecisionAdapter::new());
-        // A corrupt file must be an error, not a crash inside the reader.
-        let applied =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| model.load_from(&mut store)))
-                .map_err(|_| asset_error(weights, "the weights file is corrupt"))?
-                .map_err(|e| asset_error(weights, format!("not a valid weights file: {e}")))?;
-        if !applied.missing.is_empty() || !applied.errors.is_empty() {
-            let missing: Vec<&str> = applied
-                .missing
-                .iter()
-                .map(|m| m.0.as_str())
-                .take(3)
-                .collect();
-            return Err(asset_error(
-                weights,
-                format!(
-                    "{} tensors missing (e.g. {missing:?}), {} errors",
-                    applied.missing.len(),
-                    applied.errors.len()
-                ),
-            ));
-        }
+        crate::compute::load_burnpack(
+            &mut model,
+            weights,
+            crate::compute::with_adapter(HalfPrecisionAdapter::new()),
+            REBUILD,
+        )?;
         Ok(Self {
             model,
             tokenizer,
