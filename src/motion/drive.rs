@@ -66,6 +66,7 @@ pub struct Fitter<'a> {
     columns: Vec<Vec<(u32, f32)>>,
     /// `SᵀS` for the centre solve, with a small ridge so unused handles stay put.
     gram: Vec<f64>,
+    ridge: f64,
     options: FitOptions,
 }
 
@@ -95,6 +96,7 @@ impl<'a> Fitter<'a> {
             rig,
             columns,
             gram,
+            ridge,
             options,
         }
     }
@@ -104,9 +106,13 @@ impl<'a> Fitter<'a> {
         let k = self.rig.handle_count();
         let h = &self.rig.handles;
         // 1. Per-handle weighted rigid fit.
-        let global_guess = {
-            let w: Vec<f32> = vec![1.0; self.rest.len()];
-            best_fit_rigid(self.rest, posed, &w, None).rotation
+        // The whole mesh's rotation is the prior only for a first frame; later frames start from the last.
+        let global_guess = match previous {
+            Some(_) => Mat3::IDENTITY,
+            None => {
+                let w: Vec<f32> = vec![1.0; self.rest.len()];
+                best_fit_rigid(self.rest, posed, &w, None).rotation
+            }
         };
         let mut rot: Vec<Mat3> = Vec::with_capacity(k);
         let mut centre: Vec<Vec3> = Vec::with_capacity(k);
@@ -164,10 +170,9 @@ impl<'a> Fitter<'a> {
                 }
             }
         }
-        let trace: f64 = (0..k).map(|a| self.gram[a * k + a]).sum();
-        let ridge = 1e-8 * trace.max(1e-12) / k as f64;
+        // The same ridge as on the diagonal of `gram`, so it pulls exactly towards the old centres.
         for a in 0..k {
-            rhs[a] += centre[a].as_dvec3() * ridge;
+            rhs[a] += centre[a].as_dvec3() * self.ridge;
         }
         if let Some(sol) = solve_spd(&self.gram, k, &rhs) {
             for a in 0..k {
