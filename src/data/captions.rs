@@ -531,6 +531,64 @@ pub fn quaternius_caption(kind: &str, clip: &str) -> Option<String> {
     Some(format!("{article} {kind} {verb}"))
 }
 
+/// What a Quaternius character is, for its captions, from its path in the pack ("animals_pack/ShibaInu.glb"
+/// → "dog"); an unknown name falls back to its pack's kind.
+pub fn character_kind(rel: &str) -> String {
+    let file = rel.rsplit('/').next().unwrap_or(rel);
+    let n = file.trim_end_matches(".glb").to_ascii_lowercase();
+    let pack = rel.split('/').next().unwrap_or("");
+    let table: &[(&str, &str)] = &[
+        ("horse", "horse"),
+        ("husky", "dog"),
+        ("shibainu", "dog"),
+        ("wolf", "wolf"),
+        ("fox", "fox"),
+        ("stag", "stag"),
+        ("deer", "deer"),
+        ("alpaca", "alpaca"),
+        ("bull", "bull"),
+        ("cow", "cow"),
+        ("donkey", "donkey"),
+        ("apatosaurus", "dinosaur"),
+        ("parasaurolophus", "dinosaur"),
+        ("stegosaurus", "dinosaur"),
+        ("trex", "dinosaur"),
+        ("triceratops", "dinosaur"),
+        ("velociraptor", "dinosaur"),
+        ("frog", "frog"),
+        ("rat", "rat"),
+        ("snake", "snake"),
+        ("spider", "spider"),
+        ("wasp", "wasp"),
+        ("bee", "bee"),
+        ("crab", "crab"),
+        ("skull", "skull monster"),
+        ("dolphin", "dolphin"),
+        ("shark", "shark"),
+        ("whale", "whale"),
+        ("manta", "manta ray"),
+        ("clownfish", "fish"),
+        ("fish", "fish"),
+        ("mech_", "robot"),
+        ("astronaut", "astronaut"),
+        ("enemy_flying", "flying robot"),
+        ("enemy", "monster"),
+        ("knight", "knight"),
+    ];
+    if let Some((_, kind)) = table.iter().find(|(k, _)| n.contains(k)) {
+        return (*kind).to_string();
+    }
+    match pack {
+        "modular_men" => "man",
+        "modular_women" => "woman",
+        "mech_pack" => "robot",
+        "fish_pack" | "cute_fish_pack" => "fish",
+        "animals_pack" => "animal",
+        _ => "character",
+    }
+    .to_string()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

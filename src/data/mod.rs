@@ -1,6 +1,11 @@
-//! Datasets from the public sources in `../shared/data` (Motion data issue). So far: captions, clip
-//! normalisation (facing +Z, on the ground) and windows. Still to come: the Bandai archive reader, template
-//! bodies, the handle-motion cache and `tapmo data build`.
+//! Datasets from the public sources in `../shared/data` (Motion data issue): the Bandai Namco archives,
+//! captions, clip normalisation and windows, template bodies, and the handle-motion cache built by
+//! `tapmo data build`.
 
+pub mod bandai;
+pub mod body;
+#[cfg(feature = "ml")]
+pub mod build;
+pub mod cache;
 pub mod captions;
 pub mod clips;

@@ -20,7 +20,7 @@ pub const VALIDATION_PACKS: &[&str] = &[
     "cyberpunk_pack",
 ];
 /// The cute fish are near-identical recolours: only these are used.
-const FISH_KEPT: &[&str] = &["cute_fish_pack/Clownfish.glb", "cute_fish_pack/Shark.glb"];
+pub const FISH_KEPT: &[&str] = &["cute_fish_pack/Clownfish.glb", "cute_fish_pack/Shark.glb"];
 
 pub struct Character {
     pub name: String,

@@ -66,6 +66,11 @@ pub enum Command {
         #[command(subcommand)]
         what: TrainWhat,
     },
+    /// Build and inspect the handle-motion datasets.
+    Data {
+        #[command(subcommand)]
+        what: DataWhat,
+    },
     /// Rebuild a shipped asset from its upstream files (see README: Rebuilding assets).
     Convert {
         #[command(subcommand)]
@@ -120,6 +125,57 @@ pub enum TrainWhat {
         #[arg(long)]
         eval_only: Option<PathBuf>,
     },
+}
+
+#[derive(Subcommand)]
+pub enum DataWhat {
+    /// Turn every Bandai take (on the slim and heavy template bodies) and every Quaternius clip into handle
+    /// motions with the shipped Handle Predictor, and write the cache (index.json, motions.f32, bodies/).
+    Build {
+        /// The data folder (holding bandai/ and quaternius/).
+        #[arg(long, env = "TAPMO_DATA")]
+        data: PathBuf,
+        /// The cache folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Keep every n-th Bandai take only (1 = all), for a quick build.
+        #[arg(long, default_value_t = 1)]
+        take_every: usize,
+        /// Leave out the Quaternius characters.
+        #[arg(long)]
+        no_quaternius: bool,
+        /// Worker threads for fitting.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Handle predictor weights (default: the shipped assets/models/handles.bpk).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Block-coordinate refinement rounds of the fit after the per-handle rigid fit.
+        #[arg(long, default_value_t = 2)]
+        refine: usize,
+    },
+    /// Print the report of a built cache: clips and hours per source and split, captions, fit error.
+    Report { cache: PathBuf },
+    /// Build a template body: print its figures, write a picture of its skin, or a GLB of it playing a take.
+    Body {
+        #[arg(long, env = "TAPMO_DATA")]
+        data: PathBuf,
+        #[arg(long, value_enum, default_value_t = ShapeArg::Slim)]
+        shape: ShapeArg,
+        /// The Bandai take the GLB plays.
+        #[arg(long, default_value = "dataset-2_walk_normal_001")]
+        take: String,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ShapeArg {
+    Slim,
+    Heavy,
 }
 
 #[derive(Subcommand)]
@@ -206,6 +262,39 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 eval_only,
             })
         }
+        Command::Data { what } => match what {
+            DataWhat::Build {
+                data,
+                out,
+                take_every,
+                no_quaternius,
+                threads,
+                weights,
+                refine,
+            } => crate::data_cmd::build_cmd(crate::data_cmd::BuildArgs {
+                data,
+                out,
+                take_every,
+                no_quaternius,
+                threads,
+                weights,
+                refine,
+            }),
+            DataWhat::Report { cache } => crate::data_cmd::report_cmd(&cache),
+            DataWhat::Body {
+                data,
+                shape,
+                take,
+                out,
+                png,
+            } => {
+                let shape = match shape {
+                    ShapeArg::Slim => tapmo::data::body::BodyShape::Slim,
+                    ShapeArg::Heavy => tapmo::data::body::BodyShape::Heavy,
+                };
+                crate::data_cmd::body_cmd(&data, shape, &take, out.as_deref(), png.as_deref())
+            }
+        },
         Command::Convert {
             what: ConvertWhat::TextEncoder { from, out },
         } => {

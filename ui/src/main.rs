@@ -3,6 +3,7 @@
 mod app;
 mod bench;
 mod cli;
+mod data_cmd;
 mod handles_cmd;
 
 use clap::Parser;
