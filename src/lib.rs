@@ -6,6 +6,8 @@ pub mod bake;
 #[cfg(feature = "ml")]
 pub mod compute;
 pub mod data;
+#[cfg(feature = "ml")]
+pub mod diffusion;
 pub mod error;
 pub mod export;
 #[cfg(feature = "ml")]

@@ -125,6 +125,32 @@ pub enum TrainWhat {
         #[arg(long)]
         eval_only: Option<PathBuf>,
     },
+    /// The shape-aware motion diffusion model, on a cache from `tapmo data build` (resumes from `<out>.ckpt/`).
+    Diffusion {
+        #[arg(long)]
+        cache: PathBuf,
+        #[arg(long, default_value = "assets/models/diffusion.bpk")]
+        out: PathBuf,
+        /// Total steps of the run (a resumed run continues to this count; the learning rate follows it).
+        #[arg(long, default_value_t = 20000)]
+        steps: usize,
+        /// Stop (with a checkpoint) after this many minutes of this invocation.
+        #[arg(long)]
+        minutes: Option<f64>,
+        #[arg(long, default_value_t = 32)]
+        batch: usize,
+        #[arg(long, default_value_t = 128)]
+        d_model: usize,
+        #[arg(long, default_value_t = 4)]
+        layers: usize,
+        /// Frames per transformer token.
+        #[arg(long, default_value_t = 4)]
+        patch: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
+        device: DeviceArg,
+    },
 }
 
 #[derive(Subcommand)]
@@ -262,6 +288,35 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 eval_only,
             })
         }
+        Command::Train {
+            what:
+                TrainWhat::Diffusion {
+                    cache,
+                    out,
+                    steps,
+                    minutes,
+                    batch,
+                    d_model,
+                    layers,
+                    patch,
+                    seed,
+                    device,
+                },
+        } => crate::diffusion_cmd::train_diffusion(crate::diffusion_cmd::TrainArgs {
+            cache,
+            out,
+            steps,
+            minutes,
+            batch,
+            d_model,
+            layers,
+            patch,
+            seed,
+            backend: match device {
+                DeviceArg::Cpu => tapmo::compute::Backend::Cpu,
+                DeviceArg::Wgpu => tapmo::compute::Backend::Wgpu,
+            },
+        }),
         Command::Data { what } => match what {
             DataWhat::Build {
                 data,

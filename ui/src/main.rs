@@ -4,6 +4,7 @@ mod app;
 mod bench;
 mod cli;
 mod data_cmd;
+mod diffusion_cmd;
 mod handles_cmd;
 
 use clap::Parser;

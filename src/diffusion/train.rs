@@ -1,0 +1,482 @@
+//! Training the denoiser on the handle-motion cache: `L_m`, the masked MSE of x̂₀ in normalised feature
+//! space, with text and shape dropped together 10 % of the time (classifier-free guidance). Resumable from
+//! `<out>.ckpt/`; a validation loss at fixed noise levels is recorded at every checkpoint.
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::Path;
+
+use super::model::{DenoiserConfig, DenoiserInput};
+use super::schedule::{Normal, Schedule, TRAIN_STEPS};
+use super::{DiffusionMeta, MotionDiffusion};
+use crate::data::cache::{Cache, Split};
+use crate::error::{Error, Result};
+use crate::text::{TextEncoder, TextFeatures};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainOptions {
+    pub steps: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    /// Probability of dropping text and shape together.
+    pub cond_drop: f32,
+    pub checkpoint_every: usize,
+    pub seed: u64,
+}
+
+impl Default for TrainOptions {
+    fn default() -> Self {
+        Self {
+            steps: 20_000,
+            batch: 32,
+            learning_rate: 2e-4,
+            cond_drop: 0.1,
+            checkpoint_every: 250,
+            seed: 1,
+        }
+    }
+}
+
+/// One training example in memory: normalised frames, captions (indices into the text table), shape.
+struct Example {
+    x0: Vec<f32>,
+    frames: usize,
+    captions: Vec<usize>,
+    shape: Vec<f32>,
+}
+
+pub struct TrainData {
+    train: Vec<Example>,
+    validation: Vec<Example>,
+    text: Vec<TextFeatures>,
+    text_dim: usize,
+    max_tokens: usize,
+    features: usize,
+    pub mean: Vec<f32>,
+    pub std: Vec<f32>,
+}
+
+impl TrainData {
+    /// Reads the training and validation items and encodes every caption once.
+    pub fn load(
+        cache: &Cache,
+        encoder: &dyn TextEncoder,
+        mut progress: impl FnMut(&str),
+    ) -> Result<Self> {
+        let ix = &cache.index;
+        let shapes: HashMap<&str, &Vec<f32>> = ix
+            .bodies
+            .iter()
+            .map(|b| (b.id.as_str(), &b.shape_feature))
+            .collect();
+        let mut caption_ids: HashMap<String, usize> = HashMap::new();
+        let mut captions: Vec<String> = Vec::new();
+        let f = ix.stride;
+        let mut make = |split: Split| -> Result<Vec<Example>> {
+            cache
+                .items(split)
+                .map(|it| {
+                    let m = cache.motion(it);
+                    let x0 = m
+                        .data
+                        .iter()
+                        .enumerate()
+                        .map(|(i, x)| (x - ix.mean[i % f]) / ix.std[i % f])
+                        .collect();
+                    let caps = it
+                        .captions
+                        .iter()
+                        .map(|c| {
+                            *caption_ids.entry(c.clone()).or_insert_with(|| {
+                                captions.push(c.clone());
+                                captions.len() - 1
+                            })
+                        })
+                        .collect();
+                    let shape = shapes
+                        .get(it.body.as_str())
+                        .map(|s| (*s).clone())
+                        .ok_or_else(|| {
+                            Error::invalid(
+                                "dataset cache",
+                                format!("item {} names no known body", it.id),
+                            )
+                        })?;
+                    Ok(Example {
+                        x0,
+                        frames: it.frames,
+                        captions: caps,
+                        shape,
+                    })
+                })
+                .collect()
+        };
+        let train = make(Split::Train)?;
+        let validation = make(Split::Validation)?;
+        if train.is_empty() {
+            return Err(Error::invalid(
+                "train diffusion",
+                "the cache has no training items",
+            ));
+        }
+        let mut text = Vec::with_capacity(captions.len());
+        for (i, chunk) in captions.chunks(64).enumerate() {
+            progress(&format!("encoding captions {}/{}", i * 64, captions.len()));
+            let refs: Vec<&str> = chunk.iter().map(String::as_str).collect();
+            text.extend(encoder.encode_batch(&refs)?);
+        }
+        Ok(Self {
+            train,
+            validation,
+            text,
+            text_dim: encoder.dim(),
+            max_tokens: encoder.max_tokens(),
+            features: f,
+            mean: ix.mean.clone(),
+            std: ix.std.clone(),
+        })
+    }
+
+    pub fn train_len(&self) -> usize {
+        self.train.len()
+    }
+}
+
+/// A batch on the host.
+struct Batch {
+    x0: Vec<f32>,
+    mask: Vec<f32>,
+    token_pad: Vec<bool>,
+    text: Vec<f32>,
+    text_pad: Vec<bool>,
+    shape: Vec<f32>,
+    n: usize,
+    l: usize,
+}
+
+fn make_batch(
+    data: &TrainData,
+    examples: &[&Example],
+    captions: &[usize],
+    dropped: &[bool],
+    patch: usize,
+) -> Batch {
+    let b = examples.len();
+    let f = data.features;
+    let n = examples
+        .iter()
+        .map(|e| e.frames)
+        .max()
+        .unwrap_or(patch)
+        .div_ceil(patch)
+        * patch;
+    let l = captions
+        .iter()
+        .map(|&c| data.text[c].len.min(data.max_tokens))
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let mut batch = Batch {
+        x0: vec![0.0; b * n * f],
+        mask: vec![0.0; b * n],
+        token_pad: vec![true; b * (n / patch)],
+        text: vec![0.0; b * l * data.text_dim],
+        text_pad: vec![true; b * l],
+        shape: vec![0.0; b * examples.first().map(|e| e.shape.len()).unwrap_or(0)],
+        n,
+        l,
+    };
+    let sd = batch.shape.len() / b.max(1);
+    for (i, e) in examples.iter().enumerate() {
+        batch.x0[i * n * f..i * n * f + e.frames * f].copy_from_slice(&e.x0);
+        for fr in 0..e.frames {
+            batch.mask[i * n + fr] = 1.0;
+            batch.token_pad[i * (n / patch) + fr / patch] = false;
+        }
+        if !dropped[i] {
+            let (tok, pad) = data.text[captions[i]].padded(l);
+            batch.text[i * l * data.text_dim..(i + 1) * l * data.text_dim].copy_from_slice(&tok);
+            batch.text_pad[i * l..(i + 1) * l].copy_from_slice(&pad);
+            batch.shape[i * sd..(i + 1) * sd].copy_from_slice(&e.shape);
+        }
+    }
+    batch
+}
+
+/// Masked x₀ MSE of one batch at diffusion steps `t` with `noise`.
+fn batch_loss(
+    net: &super::Denoiser,
+    schedule: &Schedule,
+    batch: &Batch,
+    t: &[usize],
+    noise: &[f32],
+    device: &Device,
+) -> Tensor<1> {
+    let b = t.len();
+    let (n, f, l) = (batch.n, batch.x0.len() / (b * batch.n), batch.l);
+    let mut x_t = vec![0.0f32; batch.x0.len()];
+    for i in 0..b {
+        let r = i * n * f..(i + 1) * n * f;
+        schedule.add_noise(t[i], &batch.x0[r.clone()], &noise[r.clone()], &mut x_t[r]);
+    }
+    let td = batch.text.len() / (b * l);
+    let sd = batch.shape.len() / b;
+    let out = net.forward(DenoiserInput {
+        x_t: Tensor::from_data(TensorData::new(x_t, [b, n, f]), device),
+        t: t.iter().map(|&t| t as f32).collect(),
+        text: Tensor::from_data(TensorData::new(batch.text.clone(), [b, l, td]), device),
+        text_pad: Tensor::from_data(TensorData::new(batch.text_pad.clone(), [b, l]), device),
+        shape: Tensor::from_data(TensorData::new(batch.shape.clone(), [b, sd]), device),
+        frame_pad: Tensor::from_data(
+            TensorData::new(batch.token_pad.clone(), [b, n / net.patch()]),
+            device,
+        ),
+    });
+    let x0 = Tensor::<3>::from_data(TensorData::new(batch.x0.clone(), [b, n, f]), device);
+    let mask = Tensor::<2>::from_data(TensorData::new(batch.mask.clone(), [b, n]), device);
+    let frames: f32 = batch.mask.iter().sum();
+    let err = (out.x0 - x0).powi_scalar(2).sum_dim(2).reshape([b, n]) * mask;
+    err.sum() / (frames.max(1.0) * f as f32)
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct HistoryPoint {
+    pub step: usize,
+    /// Mean training L_m over the steps since the last point.
+    pub train: f32,
+    /// Validation L_m at t ∈ {50, 250, 500, 750}, fixed noise.
+    pub validation: Option<f32>,
+    pub seconds: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct CheckpointState {
+    step: usize,
+    seed_state: u64,
+    options: TrainOptions,
+    history: Vec<HistoryPoint>,
+    seconds: f64,
+}
+
+/// Validation L_m at fixed noise levels on up to 64 validation items (CPU, no dropout).
+pub fn validation_loss(model: &MotionDiffusion, data: &TrainData) -> Option<f32> {
+    if data.validation.is_empty() {
+        return None;
+    }
+    let schedule = Schedule::cosine(TRAIN_STEPS);
+    let ex: Vec<&Example> = data
+        .validation
+        .iter()
+        .step_by((data.validation.len() / 64).max(1))
+        .take(64)
+        .collect();
+    let mut total = 0.0;
+    let ts = [50usize, 250, 500, 750];
+    for &t in &ts {
+        let mut sum = 0.0;
+        for chunk in ex.chunks(16) {
+            let caps: Vec<usize> = chunk.iter().map(|e| e.captions[0]).collect();
+            let batch = make_batch(
+                data,
+                chunk,
+                &caps,
+                &vec![false; chunk.len()],
+                model.net.patch(),
+            );
+            let mut noise = vec![0.0; batch.x0.len()];
+            Normal::new(t as u64).fill(&mut noise);
+            let l = batch_loss(
+                &model.net,
+                &schedule,
+                &batch,
+                &vec![t; chunk.len()],
+                &noise,
+                model.device(),
+            );
+            sum += l.into_data().try_to_vec::<f32>().ok()?.first().copied()? * chunk.len() as f32;
+        }
+        total += sum / ex.len() as f32;
+    }
+    Some(total / ts.len() as f32)
+}
+
+pub struct Progress<'a> {
+    pub step: usize,
+    pub steps: usize,
+    pub loss: f32,
+    pub history: &'a [HistoryPoint],
+}
+
+/// Trains until `options.steps` or `deadline`, resuming from `<out>.ckpt/`; writes `out` at the end.
+pub fn train(
+    data: &TrainData,
+    config: DenoiserConfig,
+    options: TrainOptions,
+    out: &Path,
+    deadline: Option<std::time::Instant>,
+    device: &Device,
+    mut progress: impl FnMut(Progress<'_>),
+) -> Result<Vec<HistoryPoint>> {
+    let meta = DiffusionMeta {
+        config: config.clone(),
+        mean: data.mean.clone(),
+        std: data.std.clone(),
+        text_encoder: "all-MiniLM-L6-v2".into(),
+        max_text_tokens: data.max_tokens,
+    };
+    let ad = device.clone().autodiff();
+    let ckpt = crate::handles::train::checkpoint_dir(out);
+    let state_path = ckpt.join("state.json");
+    let mut model = MotionDiffusion::new(meta.clone(), &ad)?;
+    let mut optim: ModuleOptimizer = AdamConfig::new().init();
+    let mut rng = Normal::new(options.seed);
+    let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
+    if state_path.is_file() {
+        let st: CheckpointState = serde_json::from_slice(&crate::error::read_file(&state_path)?)
+            .map_err(|e| Error::format(&state_path, "checkpoint", e.to_string()))?;
+        model = MotionDiffusion::load(&ckpt.join("model.bpk"), &ad)?;
+        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| {
+            Error::format(&ckpt.join("optim.bpk"), "optimizer state", e.to_string())
+        })?;
+        step = st.step;
+        history = st.history;
+        seconds = st.seconds;
+        rng = Normal::new(st.seed_state);
+        tracing::info!("resumed from {} at step {step}", ckpt.display());
+    }
+    let schedule = Schedule::cosine(TRAIN_STEPS);
+    let started = std::time::Instant::now();
+    let base_seconds = seconds;
+    let save = |model: &MotionDiffusion,
+                optim: &ModuleOptimizer,
+                step: usize,
+                seed: u64,
+                history: &[HistoryPoint],
+                seconds: f64|
+     -> Result<()> {
+        std::fs::create_dir_all(&ckpt).map_err(|e| Error::Write {
+            path: ckpt.clone(),
+            source: e,
+        })?;
+        model.save(&ckpt.join("model.bpk"))?;
+        let tmp = ckpt.join("optim.bpk.tmp");
+        optim
+            .save(&tmp)
+            .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
+        std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
+            path: ckpt.join("optim.bpk"),
+            source: e,
+        })?;
+        let st = CheckpointState {
+            step,
+            seed_state: seed,
+            options: options.clone(),
+            history: history.to_vec(),
+            seconds,
+        };
+        crate::error::write_atomic(&state_path, &serde_json::to_vec(&st).unwrap_or_default())
+    };
+    let (mut window, mut window_n) = (0.0f32, 0usize);
+    let cpu = Device::flex();
+    while step < options.steps {
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            break;
+        }
+        let b = options.batch.max(1);
+        let ex: Vec<&Example> = (0..b)
+            .map(|_| {
+                &data.train[(rng.uniform() * data.train.len() as f64) as usize % data.train.len()]
+            })
+            .collect();
+        let caps: Vec<usize> = ex
+            .iter()
+            .map(|e| {
+                e.captions[(rng.uniform() * e.captions.len() as f64) as usize % e.captions.len()]
+            })
+            .collect();
+        let dropped: Vec<bool> = (0..b)
+            .map(|_| rng.uniform() < options.cond_drop as f64)
+            .collect();
+        let t: Vec<usize> = (0..b)
+            .map(|_| ((rng.uniform() * TRAIN_STEPS as f64) as usize).min(TRAIN_STEPS - 1))
+            .collect();
+        let batch = make_batch(data, &ex, &caps, &dropped, model.net.patch());
+        let mut noise = vec![0.0; batch.x0.len()];
+        rng.fill(&mut noise);
+        let loss = batch_loss(&model.net, &schedule, &batch, &t, &noise, &ad);
+        let value = loss
+            .clone()
+            .into_data()
+            .try_to_vec::<f32>()
+            .ok()
+            .and_then(|v| v.first().copied())
+            .unwrap_or(f32::NAN);
+        let grads = GradientsParams::from_grads(loss.backward(), &model.net);
+        let frac = step as f64 / options.steps.max(1) as f64;
+        // Short warm-up, then cosine decay to 10 %.
+        let warm = ((step + 1) as f64 / 200.0).min(1.0);
+        let lr = options.learning_rate
+            * warm
+            * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
+        model.net = optim.step(lr, model.net, grads);
+        step += 1;
+        window += value;
+        window_n += 1;
+        let every = options.checkpoint_every.max(1);
+        if step % every == 0 || step == options.steps {
+            seconds = base_seconds + started.elapsed().as_secs_f64();
+            save(
+                &model,
+                &optim,
+                step,
+                rng.uniform().to_bits(),
+                &history,
+                seconds,
+            )?;
+            let eval = MotionDiffusion {
+                net: model.net.valid(),
+                meta: model.meta.clone(),
+                device: cpu.clone(),
+            };
+            history.push(HistoryPoint {
+                step,
+                train: window / window_n.max(1) as f32,
+                validation: validation_loss(&eval, data),
+                seconds,
+            });
+            (window, window_n) = (0.0, 0);
+            save(
+                &model,
+                &optim,
+                step,
+                rng.uniform().to_bits(),
+                &history,
+                seconds,
+            )?;
+        }
+        progress(Progress {
+            step,
+            steps: options.steps,
+            loss: value,
+            history: &history,
+        });
+    }
+    seconds = base_seconds + started.elapsed().as_secs_f64();
+    save(
+        &model,
+        &optim,
+        step,
+        rng.uniform().to_bits(),
+        &history,
+        seconds,
+    )?;
+    let final_model = MotionDiffusion {
+        net: model.net.valid(),
+        meta: model.meta.clone(),
+        device: cpu,
+    };
+    final_model.save(out)?;
+    Ok(history)
+}

@@ -1,0 +1,289 @@
+//! The denoiser, trainer and sampler with a tiny network on a tiny synthetic cache and a stand-in text
+//! encoder: training lowers the loss and resumes, sampling is seeded, streams every step, honours locks
+//! and cancels.
+#![allow(clippy::unwrap_used)] // fixture helpers outside #[test] functions
+
+use burn::prelude::Device;
+use std::sync::atomic::AtomicBool;
+
+use tapmo::data::cache::{
+    BodyEntry, BodyRig, BuildInfo, Cache, CacheWriter, INDEX_VERSION, Index, Item, Split,
+};
+use tapmo::diffusion::sample::{Condition, Lock, SampleOptions, Sampler, sample};
+use tapmo::diffusion::train::{TrainData, TrainOptions, train};
+use tapmo::diffusion::{DenoiserConfig, MotionDiffusion};
+use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
+use tapmo::text::{TextEncoder, TextFeatures};
+
+const K: usize = 3;
+
+/// Token features from a hash of each word: no weights needed, different words differ.
+struct WordHash;
+
+impl TextEncoder for WordHash {
+    fn dim(&self) -> usize {
+        8
+    }
+    fn max_tokens(&self) -> usize {
+        8
+    }
+    fn encode_batch(&self, prompts: &[&str]) -> tapmo::Result<Vec<TextFeatures>> {
+        Ok(prompts
+            .iter()
+            .map(|p| {
+                let words: Vec<&str> = p.split_whitespace().take(8).collect();
+                let mut tokens = Vec::new();
+                for w in &words {
+                    let h = w
+                        .bytes()
+                        .fold(7u64, |h, b| h.wrapping_mul(31).wrapping_add(b as u64));
+                    tokens.extend((0..8).map(|i| (((h >> (i * 7)) & 0x7f) as f32 / 64.0) - 1.0));
+                }
+                TextFeatures {
+                    len: words.len(),
+                    dim: 8,
+                    pooled: vec![0.0; 8],
+                    tokens,
+                }
+            })
+            .collect())
+    }
+}
+
+/// "wave" motions rotate handle 1 back and forth, "walk" motions move the root forward.
+fn motion(kind: &str, frames: usize, phase: f32) -> HandleMotion {
+    let mut m = HandleMotion::new(K, 20.0);
+    for f in 0..frames {
+        let mut fr = HandleFrame::rest(K);
+        let s = (f as f32 * 0.3 + phase).sin();
+        if kind == "wave" {
+            fr.local_rotation[1] = glam::Mat3::from_rotation_z(0.8 * s);
+        } else {
+            fr.root_translation = glam::Vec3::new(0.0, 0.0, 0.02 * f as f32);
+            fr.local_translation[2] = glam::Vec3::new(0.0, 0.02 * s, 0.0);
+        }
+        m.push_frame(&fr);
+    }
+    m
+}
+
+fn tiny_cache(dir: &std::path::Path) -> Cache {
+    let mut w = CacheWriter::new(dir).unwrap();
+    let rig = HandleRig {
+        names: (0..K).map(|h| format!("h{h}")).collect(),
+        handles: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
+        weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+    };
+    let file = w
+        .write_body(
+            "b",
+            &BodyRig {
+                rest: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
+                triangles: vec![[0, 1, 2]],
+                rig,
+            },
+        )
+        .unwrap();
+    let mut items = Vec::new();
+    for i in 0..24 {
+        let kind = if i % 2 == 0 { "wave" } else { "walk" };
+        let m = motion(kind, 40 + 4 * (i % 3), i as f32);
+        let offset = w.push_motion(&m);
+        items.push(Item {
+            id: format!("t{i}"),
+            take: format!("t{i}"),
+            source: "test".into(),
+            body: "b".into(),
+            split: if i < 20 {
+                Split::Train
+            } else {
+                Split::Validation
+            },
+            captions: vec![
+                format!("a person does a {kind}"),
+                format!("someone {kind}s"),
+            ],
+            start: 0,
+            frames: m.frame_count(),
+            offset,
+            fit_error_pct: 0.0,
+        });
+    }
+    w.finish(Index {
+        version: INDEX_VERSION,
+        fps: 20.0,
+        handle_count: K,
+        stride: HandleMotion::stride(K),
+        bodies: vec![BodyEntry {
+            id: "b".into(),
+            source: "test".into(),
+            kind: "person".into(),
+            vertices: 3,
+            height_m: 1.0,
+            shape_feature: vec![0.5; 4],
+            file,
+        }],
+        items,
+        mean: Vec::new(),
+        std: Vec::new(),
+        build: BuildInfo::default(),
+    })
+    .unwrap();
+    Cache::open(dir).unwrap()
+}
+
+fn tiny_config() -> DenoiserConfig {
+    DenoiserConfig::new()
+        .with_handles(K)
+        .with_d_model(32)
+        .with_layers(2)
+        .with_heads(2)
+        .with_d_ff(64)
+        .with_patch(4)
+        .with_max_frames(48)
+        .with_text_dim(8)
+        .with_shape_dim(4)
+        .with_dropout(0.0)
+}
+
+#[test]
+fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motions() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = tiny_cache(&dir.path().join("cache"));
+    let data = TrainData::load(&cache, &WordHash, |_| {}).unwrap();
+    let out = dir.path().join("tiny.bpk");
+    let options = TrainOptions {
+        steps: 60,
+        batch: 8,
+        learning_rate: 3e-3,
+        checkpoint_every: 30,
+        ..Default::default()
+    };
+    let device = Device::flex();
+    let first = train(
+        &data,
+        tiny_config(),
+        options.clone(),
+        &out,
+        None,
+        &device,
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(first.len(), 2);
+    let (a, b) = (first[0].validation.unwrap(), first[1].validation.unwrap());
+    assert!(b < a, "validation loss falls: {a} → {b}");
+    // Resuming to a higher step count continues from the checkpoint.
+    let more = TrainOptions {
+        steps: 90,
+        ..options
+    };
+    let second = train(&data, tiny_config(), more, &out, None, &device, |_| {}).unwrap();
+    assert_eq!(
+        second.iter().map(|h| h.step).collect::<Vec<_>>(),
+        vec![30, 60, 90]
+    );
+
+    let model = MotionDiffusion::load(&out, &device).unwrap();
+    let text = WordHash.encode("a person does a wave").unwrap();
+    let shape = [0.5f32; 4];
+    let cond = Condition {
+        text: &text,
+        shape: &shape,
+    };
+    let opts = SampleOptions {
+        frames: 42,
+        steps: 10,
+        guidance: 2.0,
+        seed: 5,
+        sampler: Sampler::Ddim,
+    };
+    let mut seen = Vec::new();
+    let m1 = sample(&model, &cond, None, &opts, &AtomicBool::new(false), |p| {
+        seen.push((p.step, p.steps, p.x0.frame_count()))
+    })
+    .unwrap();
+    assert_eq!(seen.len(), 10);
+    assert!(seen.iter().all(|s| s.1 == 10 && s.2 == 42));
+    assert_eq!(m1.frame_count(), 42);
+    assert!(m1.data.iter().all(|x| x.is_finite()));
+    let m2 = sample(&model, &cond, None, &opts, &AtomicBool::new(false), |_| {}).unwrap();
+    assert_eq!(m1, m2, "same seed, same motion");
+    let m3 = sample(
+        &model,
+        &cond,
+        None,
+        &SampleOptions {
+            seed: 6,
+            ..opts.clone()
+        },
+        &AtomicBool::new(false),
+        |_| {},
+    )
+    .unwrap();
+    assert_ne!(m1, m3);
+    let ddpm = SampleOptions {
+        sampler: Sampler::Ddpm,
+        ..opts.clone()
+    };
+    assert!(
+        sample(&model, &cond, None, &ddpm, &AtomicBool::new(false), |_| {})
+            .unwrap()
+            .data
+            .iter()
+            .all(|x| x.is_finite())
+    );
+
+    // Lock handle 2 to a walk: those features come out exactly as the base; the rest is generated.
+    let base = motion("walk", 42, 0.0);
+    let lock = Lock::handles(base.clone(), &[2]);
+    let locked = sample(
+        &model,
+        &cond,
+        Some(&lock),
+        &opts,
+        &AtomicBool::new(false),
+        |_| {},
+    )
+    .unwrap();
+    let s = HandleMotion::stride(K);
+    for f in 0..42 {
+        for (c, &m) in lock.mask[f * s..(f + 1) * s].iter().enumerate() {
+            if m {
+                assert!((locked.data[f * s + c] - base.data[f * s + c]).abs() < 1e-4);
+            }
+        }
+    }
+    assert!(lock.mask.iter().any(|m| !m));
+    // In-betweening: first and last 8 frames locked.
+    let ib = Lock::frames(base.clone(), |f| !(8..34).contains(&f));
+    let between = sample(
+        &model,
+        &cond,
+        Some(&ib),
+        &opts,
+        &AtomicBool::new(false),
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(between.frame_slice(0), base.frame_slice(0));
+    assert_eq!(between.frame_slice(41), base.frame_slice(41));
+
+    // Cancel stops the sampler; bad requests are errors, not panics.
+    assert!(sample(&model, &cond, None, &opts, &AtomicBool::new(true), |_| {}).is_err());
+    let too_long = SampleOptions {
+        frames: 500,
+        ..opts
+    };
+    assert!(
+        sample(
+            &model,
+            &cond,
+            None,
+            &too_long,
+            &AtomicBool::new(false),
+            |_| {}
+        )
+        .is_err()
+    );
+}

@@ -1,0 +1,96 @@
+//! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use tapmo::data::cache::Cache;
+use tapmo::diffusion::DenoiserConfig;
+use tapmo::diffusion::train::{TrainData, TrainOptions, train};
+use tapmo::text::{MiniLm, TextEncoder};
+
+pub struct TrainArgs {
+    pub cache: PathBuf,
+    pub out: PathBuf,
+    pub steps: usize,
+    pub minutes: Option<f64>,
+    pub batch: usize,
+    pub d_model: usize,
+    pub layers: usize,
+    pub patch: usize,
+    pub seed: u64,
+    pub backend: tapmo::compute::Backend,
+}
+
+pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
+    let device = tapmo::compute::device(a.backend)?;
+    let t0 = Instant::now();
+    let cache = Cache::open(&a.cache)?;
+    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
+    let data = TrainData::load(&cache, &encoder, |m| eprint!("\r{m}   "))?;
+    eprintln!(
+        "\n{} training windows, {:.0} s to load and encode captions",
+        data.train_len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let config = DenoiserConfig::new()
+        .with_handles(cache.index.handle_count)
+        .with_d_model(a.d_model)
+        .with_layers(a.layers)
+        .with_d_ff(4 * a.d_model)
+        .with_patch(a.patch)
+        .with_text_dim(encoder.dim());
+    let options = TrainOptions {
+        steps: a.steps,
+        batch: a.batch,
+        seed: a.seed,
+        ..Default::default()
+    };
+    let deadline = a
+        .minutes
+        .map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
+    let bar = indicatif::ProgressBar::new(a.steps as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed} < {eta}] {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let history = train(&data, config, options, &a.out, deadline, &device, |p| {
+        bar.set_position(p.step as u64);
+        let val = p
+            .history
+            .last()
+            .and_then(|h| h.validation)
+            .map(|v| format!(", validation {v:.4}"))
+            .unwrap_or_default();
+        bar.set_message(format!("L_m {:.4}{val}", p.loss));
+    })?;
+    bar.finish();
+    let mut report = String::from(
+        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours |\n|---:|---:|---:|---:|\n",
+    );
+    let every = (history.len() / 30).max(1);
+    let rows = history
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| i % every == 0 || *i + 1 == history.len())
+        .map(|(_, h)| h);
+    for h in rows {
+        report += &format!(
+            "| {} | {:.4} | {} | {:.2} |\n",
+            h.step,
+            h.train,
+            h.validation
+                .map(|v| format!("{v:.4}"))
+                .unwrap_or("–".into()),
+            h.seconds / 3600.0
+        );
+    }
+    println!("{report}");
+    let path = a.out.with_extension("history.md");
+    tapmo::error::write_atomic(&path, report.as_bytes())?;
+    eprintln!(
+        "weights in {}, history in {}",
+        a.out.display(),
+        path.display()
+    );
+    Ok(())
+}
