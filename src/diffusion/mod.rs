@@ -1,9 +1,11 @@
 //! Shape-aware motion diffusion (paper §3.2): the denoiser, the noise schedule and samplers, and training
 //! on the handle-motion cache.
 //!
-//! Status: the denoiser, schedule, DDIM/DDPM sampling with classifier-free guidance, locks, and L_m
-//! training exist. Still to come (see the diffusion issue): L_h, L_a, the δ fine-tune, `tapmo animate`.
+//! Status: the denoiser, schedule, DDIM/DDPM sampling with classifier-free guidance, locks and presets,
+//! chained prompts, L_m training and `tapmo animate` exist. Still to come (see the diffusion issue): L_h,
+//! L_a and the δ fine-tune (the δ head is in the network but untrained, so it is not applied yet).
 
+pub mod animate;
 pub mod model;
 pub mod sample;
 pub mod schedule;

@@ -1,53 +1,616 @@
-//! The desktop app (placeholder until the app issue lands): drop or pass a file to see what it holds.
+//! The desktop app: open a character, predict its handles, prompt, watch the motion stream in, lock a
+//! half of the body and regenerate the rest, keep every take, export a GLB.
+//!
+//! Saved fields (`#[serde(default)]`) persist between runs; runtime state is `#[serde(skip)]`. All heavy
+//! work runs on the [`Worker`]; the UI thread only polls its events.
 
 use eframe::egui;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::viewport::{GpuVertex, OrbitCamera, Scene, viewport_ui};
+use crate::worker::{Event, GenerateJob, Job, ModelPaths, Worker};
+use tapmo::diffusion::animate::{BodyPreset, Segment, preset_handles};
+use tapmo::diffusion::sample::{SampleOptions, Sampler};
+use tapmo::mesh::Mesh;
+use tapmo::motion::{HandleMotion, HandleRig, drive};
 
 pub fn run() -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
-            .with_inner_size([1100.0, 700.0])
+            .with_inner_size([1280.0, 800.0])
             .with_title("TapMo"),
+        renderer: eframe::Renderer::Wgpu,
+        depth_buffer: 0,
         ..Default::default()
     };
     eframe::run_native(
         "TapMo",
         options,
-        Box::new(|cc| Ok(Box::new(TapmoApp::new(cc)))),
+        Box::new(|cc| Ok(Box::new(TapmoApp::new(cc, ModelPaths::default())))),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
 }
 
-#[derive(Default, Serialize, Deserialize)]
+/// Generation settings, kept with every take.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    pub prompt: String,
+    pub seconds: f32,
+    pub steps: usize,
+    pub guidance: f32,
+    pub seed: u64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            prompt: "a person walks forward".into(),
+            seconds: 4.0,
+            steps: 50,
+            guidance: 2.5,
+            seed: 1,
+        }
+    }
+}
+
+pub struct Take {
+    pub name: String,
+    pub settings: Settings,
+    pub motion: HandleMotion,
+    pub locked: Option<BodyPreset>,
+}
+
+/// What is loaded now.
+#[derive(Default)]
+pub struct Runtime {
+    pub worker: Option<Worker>,
+    pub mesh_path: Option<PathBuf>,
+    pub mesh: Option<Arc<Mesh>>,
+    pub rig: Option<Arc<HandleRig>>,
+    pub shape_feature: Option<Arc<Vec<f32>>>,
+    pub takes: Vec<Take>,
+    pub current: Option<usize>,
+    /// x̂₀ of the generation running now, and its step.
+    pub preview: Option<(usize, usize, HandleMotion)>,
+    pub generating: bool,
+    pub time: f32,
+    pub playing: bool,
+    pub selected_handle: Option<usize>,
+    pub status: String,
+    pub error: Option<String>,
+    pub version: u64,
+    /// Events seen, for tests.
+    pub previews_seen: usize,
+}
+
+#[derive(Serialize, Deserialize)]
 #[serde(default)]
 pub struct TapmoApp {
-    recent: Vec<PathBuf>,
+    pub recent: Vec<PathBuf>,
+    pub camera: OrbitCamera,
+    pub settings: Settings,
+    pub heatmap: bool,
+    pub wireframe: bool,
+    pub grid: bool,
+    pub speed: f32,
+    pub looping: bool,
+    pub lock: Option<BodyPreset>,
+    pub open_path: String,
+    pub export_path: String,
     #[serde(skip)]
-    summary: Option<Result<String, String>>,
+    pub rt: Runtime,
+}
+
+impl Default for TapmoApp {
+    fn default() -> Self {
+        Self {
+            recent: Vec::new(),
+            camera: OrbitCamera::default(),
+            settings: Settings::default(),
+            heatmap: false,
+            wireframe: false,
+            grid: true,
+            speed: 1.0,
+            looping: true,
+            lock: None,
+            open_path: String::new(),
+            export_path: "take.glb".into(),
+            rt: Runtime::default(),
+        }
+    }
+}
+
+/// The character opened when nothing else is: bundled with the app (CC0).
+pub fn default_character() -> PathBuf {
+    tapmo::assets::assets_dir().join("characters/Casual.glb")
 }
 
 impl TapmoApp {
-    fn new(cc: &eframe::CreationContext<'_>) -> Self {
-        cc.storage
+    pub fn new(cc: &eframe::CreationContext<'_>, models: ModelPaths) -> Self {
+        let mut app: TapmoApp = cc
+            .storage
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
-            .unwrap_or_default()
+            .unwrap_or_default();
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            crate::viewport::install(rs);
+        }
+        let ctx = cc.egui_ctx.clone();
+        app.rt.worker = Some(Worker::spawn(models, move || ctx.request_repaint()));
+        let start = app
+            .recent
+            .first()
+            .cloned()
+            .filter(|p| p.exists())
+            .unwrap_or_else(default_character);
+        app.open(start);
+        app
     }
 
-    fn open(&mut self, path: PathBuf) {
-        self.summary = Some(
-            tapmo::mesh::load(&path)
-                .map(|c| crate::cli::describe(&path, &c))
-                .map_err(|e| e.to_string()),
-        );
-        self.recent.retain(|p| p != &path);
-        self.recent.insert(0, path);
-        self.recent.truncate(10);
+    fn worker(&self) -> Option<&Worker> {
+        self.rt.worker.as_ref()
     }
+
+    pub fn open(&mut self, path: PathBuf) {
+        self.rt.status = format!("loading {}", path.display());
+        if let Some(w) = self.worker() {
+            w.submit(Job::Load(path));
+        }
+    }
+
+    pub fn generate(&mut self) {
+        let (Some(mesh), Some(rig), Some(shape)) =
+            (&self.rt.mesh, &self.rt.rig, &self.rt.shape_feature)
+        else {
+            self.rt.error = Some("Predict the rig first (Rig ▸ Predict handles).".into());
+            return;
+        };
+        let lock = match (self.lock, self.rt.current) {
+            (Some(p), Some(i)) => Some((self.rt.takes[i].motion.clone(), p)),
+            (Some(_), None) => {
+                self.rt.error =
+                    Some("Locking needs a take to keep parts of: generate one first.".into());
+                return;
+            }
+            _ => None,
+        };
+        let job = GenerateJob {
+            mesh: mesh.clone(),
+            rig: rig.clone(),
+            shape_feature: shape.clone(),
+            segments: self
+                .settings
+                .prompt
+                .split(" then ")
+                .map(|p| Segment {
+                    prompt: p.trim().to_string(),
+                    seconds: self.settings.seconds,
+                })
+                .collect(),
+            options: SampleOptions {
+                frames: 1,
+                steps: self.settings.steps,
+                guidance: self.settings.guidance,
+                seed: self.settings.seed,
+                sampler: Sampler::Ddim,
+            },
+            lock,
+        };
+        self.rt.generating = true;
+        self.rt.error = None;
+        self.rt.status = "generating…".into();
+        if let Some(w) = self.worker() {
+            w.submit(Job::Generate(Box::new(job)));
+        }
+    }
+
+    /// Applies the worker's events.
+    pub fn poll(&mut self) {
+        let events = self.worker().map(|w| w.poll()).unwrap_or_default();
+        for e in events {
+            match e {
+                Event::Loaded(path, Ok(c)) => {
+                    let c = *c;
+                    self.rt.status =
+                        format!("{}: {} vertices", path.display(), c.mesh.vertex_count());
+                    if let Some(b) = c.mesh.bounds() {
+                        self.camera.frame(b.min, b.max);
+                    }
+                    let mesh = Arc::new(c.mesh);
+                    self.rt = Runtime {
+                        worker: self.rt.worker.take(),
+                        mesh_path: Some(path.clone()),
+                        mesh: Some(mesh.clone()),
+                        version: self.rt.version + 1,
+                        status: std::mem::take(&mut self.rt.status),
+                        ..Default::default()
+                    };
+                    self.recent.retain(|p| p != &path);
+                    self.recent.insert(0, path);
+                    self.recent.truncate(10);
+                    // Rig right away: everything else needs the handles.
+                    if let Some(w) = self.worker() {
+                        w.submit(Job::Predict(mesh));
+                    }
+                }
+                Event::Loaded(path, Err(e)) => {
+                    self.rt.error = Some(format!("Could not open {}: {e}", path.display()));
+                }
+                Event::Predicted(Ok(p)) => {
+                    self.rt.status = format!("{} handles predicted", p.rig.handle_count());
+                    self.rt.rig = Some(Arc::new(p.rig));
+                    self.rt.shape_feature = Some(Arc::new(p.shape_feature));
+                    self.rt.version += 1;
+                }
+                Event::Predicted(Err(e)) => self.rt.error = Some(format!("Rigging failed: {e}")),
+                Event::Preview(step, steps, m) => {
+                    self.rt.preview = Some((step, steps, m));
+                    self.rt.previews_seen += 1;
+                    self.rt.version += 1;
+                }
+                Event::Generated(Ok(m)) => {
+                    self.rt.generating = false;
+                    self.rt.preview = None;
+                    let n = self.rt.takes.len() + 1;
+                    self.rt.takes.push(Take {
+                        name: format!("take {n}"),
+                        settings: self.settings.clone(),
+                        motion: m,
+                        locked: self.lock,
+                    });
+                    self.rt.current = Some(self.rt.takes.len() - 1);
+                    self.rt.time = 0.0;
+                    self.rt.playing = true;
+                    self.rt.status = format!("take {n} ready");
+                    self.rt.version += 1;
+                }
+                Event::Generated(Err(e)) => {
+                    self.rt.generating = false;
+                    self.rt.preview = None;
+                    self.rt.error = Some(format!("Generation stopped: {e}"));
+                }
+                Event::Exported(Ok(p)) => self.rt.status = format!("exported {}", p.display()),
+                Event::Exported(Err(e)) => self.rt.error = Some(format!("Export failed: {e}")),
+            }
+        }
+    }
+
+    /// The motion on screen: the streamed preview while generating, else the current take.
+    fn shown_motion(&self) -> Option<&HandleMotion> {
+        if let Some((_, _, m)) = &self.rt.preview {
+            return Some(m);
+        }
+        self.rt
+            .current
+            .and_then(|i| self.rt.takes.get(i))
+            .map(|t| &t.motion)
+    }
+
+    fn scene(&self, aspect: f32) -> Scene {
+        let mut vertices = Vec::new();
+        let mut indices = Vec::new();
+        if let Some(mesh) = &self.rt.mesh {
+            let positions = match (self.shown_motion(), &self.rt.rig) {
+                (Some(m), Some(rig)) if m.frame_count() > 0 => {
+                    let f = ((self.rt.time * m.fps) as usize).min(m.frame_count() - 1);
+                    drive(&mesh.positions, rig, &m.frame(f))
+                }
+                _ => mesh.positions.clone(),
+            };
+            let colors = self.vertex_colors(mesh);
+            let normals = tapmo::mesh::Topology::build_from(&positions, &mesh.triangles);
+            vertices = positions
+                .iter()
+                .enumerate()
+                .map(|(v, p)| GpuVertex {
+                    position: p.to_array(),
+                    normal: normals.normals[normals.welded_from_vertex[v] as usize].to_array(),
+                    color: colors[v],
+                })
+                .collect();
+            indices = mesh.triangles.iter().flatten().copied().collect();
+        }
+        Scene {
+            version: self.rt.version ^ ((self.rt.time * 1000.0) as u64) << 20,
+            vertices: Arc::new(vertices),
+            indices: Arc::new(indices),
+            clip_from_world: self.camera.clip_from_world(aspect),
+            eye: self.camera.eye(),
+            grid: self.grid,
+            wireframe: self.wireframe,
+        }
+    }
+
+    fn vertex_colors(&self, mesh: &Mesh) -> Vec<[f32; 3]> {
+        let n = mesh.vertex_count();
+        match (&self.rt.rig, self.heatmap) {
+            (Some(rig), true) => {
+                let k = rig.handle_count();
+                (0..n)
+                    .map(|v| {
+                        let row = rig.row(v);
+                        match self.rt.selected_handle {
+                            Some(h) => heat(row[h]),
+                            None => {
+                                let mut c = [0.0f32; 3];
+                                for h in 0..k {
+                                    let hc = if h == 0 {
+                                        [0.9, 0.1, 0.1]
+                                    } else {
+                                        tapmo::render::handle_color(h)
+                                    };
+                                    for i in 0..3 {
+                                        c[i] += row[h] * hc[i];
+                                    }
+                                }
+                                c
+                            }
+                        }
+                    })
+                    .collect()
+            }
+            _ => {
+                let mut c = vec![[0.72, 0.74, 0.78]; n];
+                for g in &mesh.groups {
+                    let base = mesh
+                        .materials
+                        .get(g.material)
+                        .map(|m| m.base_color)
+                        .unwrap_or([0.72; 4]);
+                    for t in &mesh.triangles[g.triangles.clone()] {
+                        for &v in t {
+                            c[v as usize] = [base[0], base[1], base[2]];
+                        }
+                    }
+                }
+                c
+            }
+        }
+    }
+
+    fn side_panel_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("TapMo");
+        ui.separator();
+        self.character_ui(ui);
+        ui.separator();
+        self.rig_ui(ui);
+        ui.separator();
+        self.prompt_ui(ui);
+        ui.separator();
+        self.takes_ui(ui);
+    }
+
+    fn character_ui(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Character");
+        if let Some(p) = &self.rt.mesh_path {
+            ui.label(
+                p.file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+            );
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("File:");
+            ui.text_edit_singleline(&mut self.open_path)
+                .labelled_by(label.id);
+            if ui.button("Open").clicked() && !self.open_path.trim().is_empty() {
+                self.open(PathBuf::from(self.open_path.trim()));
+            }
+        });
+        let mut pick = None;
+        egui::CollapsingHeader::new("Recent and bundled").show(ui, |ui| {
+            for p in self
+                .recent
+                .iter()
+                .chain(std::iter::once(&default_character()))
+            {
+                if ui
+                    .link(
+                        p.file_name()
+                            .map(|f| f.to_string_lossy().into_owned())
+                            .unwrap_or_default(),
+                    )
+                    .clicked()
+                {
+                    pick = Some(p.clone());
+                }
+            }
+        });
+        if let Some(p) = pick {
+            self.open(p);
+        }
+    }
+
+    fn rig_ui(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Rig");
+        match &self.rt.rig {
+            None => {
+                ui.label(if self.worker().is_some_and(Worker::busy) {
+                    "predicting handles…"
+                } else {
+                    "no rig yet"
+                });
+            }
+            Some(rig) => {
+                let k = rig.handle_count();
+                ui.label(format!("{k} handles (root in red)"));
+                ui.checkbox(&mut self.heatmap, "Heatmap");
+                let current = self
+                    .rt
+                    .selected_handle
+                    .map(|h| rig.names[h].clone())
+                    .unwrap_or("all handles".into());
+                let names = rig.names.clone();
+                egui::ComboBox::from_label("Handle")
+                    .selected_text(current)
+                    .show_ui(ui, |ui| {
+                        ui.selectable_value(&mut self.rt.selected_handle, None, "all handles");
+                        for (h, n) in names.iter().enumerate() {
+                            ui.selectable_value(&mut self.rt.selected_handle, Some(h), n);
+                        }
+                    });
+                if ui.button("Predict handles again").clicked()
+                    && let (Some(w), Some(m)) = (self.worker(), &self.rt.mesh)
+                {
+                    w.submit(Job::Predict(m.clone()));
+                }
+            }
+        }
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut self.wireframe, "Wireframe");
+            ui.checkbox(&mut self.grid, "Grid");
+        });
+    }
+
+    fn prompt_ui(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Prompt");
+        let label = ui.label("What should it do? (\"… then …\" chains clips)");
+        ui.add(egui::TextEdit::multiline(&mut self.settings.prompt).desired_rows(2))
+            .labelled_by(label.id);
+        ui.add(egui::Slider::new(&mut self.settings.seconds, 1.0..=9.8).text("seconds"));
+        ui.add(egui::Slider::new(&mut self.settings.steps, 5..=200).text("steps"));
+        ui.add(egui::Slider::new(&mut self.settings.guidance, 0.0..=6.0).text("guidance"));
+        ui.horizontal(|ui| {
+            ui.label("seed");
+            ui.add(egui::DragValue::new(&mut self.settings.seed));
+        });
+        ui.horizontal(|ui| {
+            ui.label("Keep:");
+            ui.selectable_value(&mut self.lock, None, "nothing");
+            ui.selectable_value(&mut self.lock, Some(BodyPreset::LowerBody), "lower body");
+            ui.selectable_value(&mut self.lock, Some(BodyPreset::UpperBody), "upper body");
+        });
+        if let (Some(p), Some(rig)) = (self.lock, &self.rt.rig) {
+            ui.small(format!(
+                "{} handles kept from the current take",
+                preset_handles(rig, p).len()
+            ));
+        }
+        ui.horizontal(|ui| {
+            if self.rt.generating {
+                if ui.button("Cancel").clicked()
+                    && let Some(w) = self.worker()
+                {
+                    w.cancel.store(true, std::sync::atomic::Ordering::SeqCst);
+                }
+            } else if ui
+                .add_enabled(self.rt.rig.is_some(), egui::Button::new("Generate"))
+                .clicked()
+            {
+                self.generate();
+            }
+        });
+        if let Some((s, n, _)) = &self.rt.preview {
+            ui.add(
+                egui::ProgressBar::new(*s as f32 / (*n).max(1) as f32)
+                    .text(format!("step {s}/{n}")),
+            );
+        }
+    }
+
+    fn takes_ui(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Takes");
+        let mut pick = None;
+        for (i, t) in self.rt.takes.iter().enumerate() {
+            let text = format!(
+                "{}{}: {}",
+                t.name,
+                if t.locked.is_some() { " (edit)" } else { "" },
+                t.settings.prompt
+            );
+            if ui
+                .selectable_label(self.rt.current == Some(i), text)
+                .clicked()
+            {
+                pick = Some(i);
+            }
+        }
+        if let Some(i) = pick {
+            self.rt.current = Some(i);
+            self.rt.time = 0.0;
+            self.rt.version += 1;
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("Export to:");
+            ui.text_edit_singleline(&mut self.export_path)
+                .labelled_by(label.id);
+        });
+        let can = self.rt.current.is_some() && self.rt.rig.is_some();
+        if ui
+            .add_enabled(can, egui::Button::new("Export glTF"))
+            .clicked()
+        {
+            self.export();
+        }
+    }
+
+    pub fn export(&mut self) {
+        let (Some(i), Some(mesh), Some(rig)) = (self.rt.current, &self.rt.mesh, &self.rt.rig)
+        else {
+            return;
+        };
+        let job = Job::Export {
+            path: PathBuf::from(self.export_path.trim()),
+            mesh: mesh.clone(),
+            rig: rig.clone(),
+            motion: self.rt.takes[i].motion.clone(),
+        };
+        if let Some(w) = self.worker() {
+            w.submit(job);
+        }
+    }
+
+    fn timeline_ui(&mut self, ui: &mut egui::Ui) {
+        let duration = self.shown_motion().map(|m| m.duration()).unwrap_or(0.0);
+        ui.horizontal(|ui| {
+            if ui
+                .button(if self.rt.playing { "Pause" } else { "Play" })
+                .clicked()
+            {
+                self.rt.playing = !self.rt.playing;
+            }
+            ui.add(egui::Slider::new(&mut self.rt.time, 0.0..=duration.max(0.01)).text("s"));
+            ui.checkbox(&mut self.looping, "loop");
+            ui.add(egui::Slider::new(&mut self.speed, 0.1..=2.0).text("speed"));
+            ui.label(&self.rt.status);
+        });
+        if let Some(e) = self.rt.error.clone() {
+            ui.horizontal(|ui| {
+                ui.colored_label(egui::Color32::from_rgb(230, 90, 80), e);
+                if ui.small_button("dismiss").clicked() {
+                    self.rt.error = None;
+                }
+            });
+        }
+    }
+
+    fn advance(&mut self, dt: f32) {
+        let duration = self.shown_motion().map(|m| m.duration()).unwrap_or(0.0);
+        if self.rt.playing && duration > 0.0 {
+            self.rt.time += dt * self.speed;
+            if self.rt.time > duration {
+                self.rt.time = if self.looping {
+                    self.rt.time % duration
+                } else {
+                    duration
+                };
+            }
+        }
+    }
+}
+
+fn heat(w: f32) -> [f32; 3] {
+    let w = w.clamp(0.0, 1.0);
+    [w, 0.15 + 0.5 * (1.0 - (2.0 * w - 1.0).abs()), 1.0 - w]
 }
 
 impl eframe::App for TapmoApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.poll();
+        let dt = ui.input(|i| i.stable_dt).min(0.1);
+        self.advance(dt);
         let dropped: Vec<PathBuf> = ui.ctx().input(|i| {
             i.raw
                 .dropped_files
@@ -58,30 +621,24 @@ impl eframe::App for TapmoApp {
         if let Some(p) = dropped.into_iter().next() {
             self.open(p);
         }
-        egui::Panel::left("recent").show(ui, |ui| {
-            ui.heading("TapMo");
-            ui.label("Recent files");
-            let mut open = None;
-            for p in &self.recent {
-                if ui.link(p.display().to_string()).clicked() {
-                    open = Some(p.clone());
-                }
-            }
-            if let Some(p) = open {
-                self.open(p);
-            }
+        egui::Panel::left("side").min_size(300.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.side_panel_ui(ui));
         });
-        egui::CentralPanel::default().show(ui, |ui| match &self.summary {
-            None => {
-                ui.label("Drop a .glb, .gltf or .obj file here to inspect it.");
-            }
-            Some(Ok(s)) => {
-                egui::ScrollArea::vertical().show(ui, |ui| ui.monospace(s));
-            }
-            Some(Err(e)) => {
-                ui.colored_label(ui.visuals().error_fg_color, e);
-            }
+        egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| {
+            let bounds = self
+                .rt
+                .mesh
+                .as_ref()
+                .and_then(|m| m.bounds())
+                .map(|b| (b.min, b.max));
+            let mut camera = self.camera.clone();
+            viewport_ui(ui, &mut camera, |aspect| self.scene(aspect), bounds);
+            self.camera = camera;
         });
+        if self.rt.playing || self.rt.generating {
+            ui.ctx().request_repaint();
+        }
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {

@@ -61,6 +61,46 @@ pub enum Command {
         #[arg(long)]
         weights: Option<PathBuf>,
     },
+    /// Animate any mesh from text: predict handles, sample the motion, export a skinned, animated GLB.
+    Animate {
+        /// An .obj, .gltf or .glb file.
+        #[arg(long)]
+        mesh: PathBuf,
+        /// What it should do. Repeat for a sequence; "PROMPT@SECONDS" sets one clip's length.
+        #[arg(long, required = true)]
+        prompt: Vec<String>,
+        /// Length of each clip without an @SECONDS (at most 9.8 s; chain prompts for longer).
+        #[arg(long, default_value_t = 6.0)]
+        seconds: f32,
+        /// Denoising steps.
+        #[arg(long, default_value_t = 50)]
+        steps: usize,
+        /// Classifier-free guidance scale.
+        #[arg(long, default_value_t = 2.5)]
+        guidance: f32,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, value_enum, default_value_t = SamplerArg::Ddim)]
+        sampler: SamplerArg,
+        /// Keep these handles of --base and regenerate the rest.
+        #[arg(long, value_enum)]
+        lock: Option<LockArg>,
+        /// The motion to edit (written by --save-motion).
+        #[arg(long)]
+        base: Option<PathBuf>,
+        /// The GLB to write (atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// A contact sheet of 8 frames.
+        #[arg(long)]
+        preview: Option<PathBuf>,
+        /// Also write the handle motion as JSON (to edit it later with --lock/--base).
+        #[arg(long)]
+        save_motion: Option<PathBuf>,
+        /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+    },
     /// Train a network.
     Train {
         #[command(subcommand)]
@@ -199,6 +239,18 @@ pub enum DataWhat {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+pub enum SamplerArg {
+    Ddim,
+    Ddpm,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum LockArg {
+    LowerBody,
+    UpperBody,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 pub enum ShapeArg {
     Slim,
     Heavy,
@@ -316,6 +368,41 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 DeviceArg::Cpu => tapmo::compute::Backend::Cpu,
                 DeviceArg::Wgpu => tapmo::compute::Backend::Wgpu,
             },
+        }),
+        Command::Animate {
+            mesh,
+            prompt,
+            seconds,
+            steps,
+            guidance,
+            seed,
+            sampler,
+            lock,
+            base,
+            out,
+            preview,
+            save_motion,
+            weights,
+        } => crate::animate_cmd::animate(crate::animate_cmd::AnimateArgs {
+            mesh,
+            prompts: prompt,
+            seconds,
+            steps,
+            guidance,
+            seed,
+            sampler: match sampler {
+                SamplerArg::Ddim => tapmo::diffusion::sample::Sampler::Ddim,
+                SamplerArg::Ddpm => tapmo::diffusion::sample::Sampler::Ddpm,
+            },
+            lock: lock.map(|l| match l {
+                LockArg::LowerBody => tapmo::diffusion::animate::BodyPreset::LowerBody,
+                LockArg::UpperBody => tapmo::diffusion::animate::BodyPreset::UpperBody,
+            }),
+            base,
+            out,
+            preview,
+            save_motion,
+            weights,
         }),
         Command::Data { what } => match what {
             DataWhat::Build {

@@ -1,11 +1,14 @@
 //! `tapmo`: with no subcommand, the desktop app; with one, the engine headless (like `blender -b`).
 
+mod animate_cmd;
 mod app;
 mod bench;
 mod cli;
 mod data_cmd;
 mod diffusion_cmd;
 mod handles_cmd;
+mod viewport;
+mod worker;
 
 use clap::Parser;
 

@@ -1,0 +1,236 @@
+//! Text → motion for any mesh, end to end: predict handles, encode the prompt(s), sample, and bring the
+//! motion into the mesh's own units. Several prompts are chained: each clip after the first starts from
+//! the last frames of the one before (locked, in-betweening), re-expressed where that clip begins, so
+//! seams do not jump.
+
+use glam::{Mat3, Vec3};
+use std::sync::atomic::AtomicBool;
+
+use super::MotionDiffusion;
+use super::sample::{Condition, Lock, SampleOptions, StepPreview, sample};
+use crate::error::{Error, Result};
+use crate::math::Rigid;
+use crate::mesh::Normalization;
+use crate::motion::{HandleFrame, HandleMotion, HandleRig};
+use crate::text::TextEncoder;
+
+/// Frames a chained clip shares with the one before it.
+pub const OVERLAP: usize = 10;
+
+#[derive(Clone, Debug)]
+pub struct Segment {
+    pub prompt: String,
+    pub seconds: f32,
+}
+
+/// A rig in the networks' normalised space (height 1, centred) with the way back to the mesh's space.
+pub struct NormalizedRig {
+    pub rig: HandleRig,
+    pub norm: Normalization,
+}
+
+impl NormalizedRig {
+    pub fn new(rig_in_mesh: &HandleRig, mesh_positions: &[Vec3]) -> Self {
+        let norm = Normalization::from_points(mesh_positions);
+        Self {
+            rig: HandleRig {
+                handles: norm.apply(&rig_in_mesh.handles),
+                ..rig_in_mesh.clone()
+            },
+            norm,
+        }
+    }
+}
+
+/// A motion made in normalised space, in the mesh's units: translations scale back, rotations stay.
+pub fn to_mesh_units(motion: &HandleMotion, norm: &Normalization) -> HandleMotion {
+    let k = motion.handle_count;
+    let s = HandleMotion::stride(k);
+    let inv = 1.0 / norm.scale;
+    let mut out = motion.clone();
+    for f in 0..motion.frame_count() {
+        let row = &mut out.data[f * s..(f + 1) * s];
+        for c in 0..3 * k {
+            row[c] *= inv;
+        }
+        for c in 9 * k..9 * k + 3 {
+            row[c] *= inv;
+        }
+    }
+    out
+}
+
+/// The yaw and ground position of a frame's global transform: what "where this clip begins" means.
+fn heading(frame: &HandleFrame, h0: Vec3) -> Rigid {
+    let g = frame.global(h0);
+    let p = g.apply(h0);
+    let fwd = g.rotation * Vec3::Z;
+    let yaw = fwd.x.atan2(fwd.z);
+    let r = Mat3::from_rotation_y(yaw);
+    Rigid {
+        rotation: r,
+        translation: Vec3::new(p.x, 0.0, p.z) - r * Vec3::new(h0.x, 0.0, h0.z),
+    }
+}
+
+/// `frame` with `a ∘ G` as its global transform.
+fn apply_global(a: &Rigid, frame: &HandleFrame, h0: Vec3) -> HandleFrame {
+    let g = a.then_after(&frame.global(h0));
+    HandleFrame {
+        root_rotation: g.rotation,
+        root_translation: g.apply(h0) - h0,
+        ..frame.clone()
+    }
+}
+
+/// Samples the segments one after the other and joins them. `on_step(segment, preview)` sees x̂₀ of
+/// every step of every segment (already joined to what came before).
+#[allow(clippy::too_many_arguments)]
+pub fn generate(
+    model: &MotionDiffusion,
+    encoder: &dyn TextEncoder,
+    shape_feature: &[f32],
+    rig: &HandleRig,
+    segments: &[Segment],
+    options: &SampleOptions,
+    cancel: &AtomicBool,
+    mut on_step: impl FnMut(usize, StepPreview<'_>),
+) -> Result<HandleMotion> {
+    if segments.is_empty() {
+        return Err(Error::invalid("generate", "no prompt given"));
+    }
+    let k = rig.handle_count();
+    let h0 = rig.handles[0];
+    let max = model.meta.config.max_frames;
+    let mut joined = HandleMotion::new(k, crate::rig::FPS);
+    for (i, seg) in segments.iter().enumerate() {
+        if seg.prompt.trim().is_empty() {
+            return Err(Error::invalid(format!("prompt {}", i + 1), "is empty"));
+        }
+        let text = encoder.encode(&seg.prompt)?;
+        let own = ((seg.seconds * crate::rig::FPS).round() as usize).clamp(1, max);
+        let cond = Condition {
+            text: &text,
+            shape: shape_feature,
+        };
+        if joined.frame_count() == 0 {
+            let opts = SampleOptions {
+                frames: own,
+                ..options.clone()
+            };
+            joined = sample(model, &cond, None, &opts, cancel, |p| on_step(i, p))?;
+            continue;
+        }
+        // The overlap, moved so that it starts where a training clip starts (origin, facing +Z).
+        let o = OVERLAP.min(joined.frame_count());
+        let start = joined.frame_count() - o;
+        let anchor = heading(&joined.frame(start), h0);
+        let to_local = anchor.inverse();
+        let mut base = HandleMotion::new(k, joined.fps);
+        for f in start..joined.frame_count() {
+            base.push_frame(&apply_global(&to_local, &joined.frame(f), h0));
+        }
+        let frames = (o + own).min(max);
+        for _ in base.frame_count()..frames {
+            base.push_frame(&HandleFrame::rest(k));
+        }
+        let lock = Lock::frames(base, |f| f < o);
+        let opts = SampleOptions {
+            frames,
+            seed: options.seed.wrapping_add(i as u64),
+            ..options.clone()
+        };
+        let prefix = joined.clone();
+        let clip = sample(model, &cond, Some(&lock), &opts, cancel, |p| {
+            let mut m = prefix.clone();
+            append_moved(&mut m, p.x0, o, &anchor, h0);
+            on_step(
+                i,
+                StepPreview {
+                    step: p.step,
+                    steps: p.steps,
+                    x0: &m,
+                },
+            );
+        })?;
+        append_moved(&mut joined, &clip, o, &anchor, h0);
+    }
+    Ok(joined)
+}
+
+/// Appends the frames of `clip` after its first `skip`, moved back by `anchor`.
+fn append_moved(to: &mut HandleMotion, clip: &HandleMotion, skip: usize, anchor: &Rigid, h0: Vec3) {
+    for f in skip..clip.frame_count() {
+        to.push_frame(&apply_global(anchor, &clip.frame(f), h0));
+    }
+}
+
+/// Lock presets over the handles' body-part semantics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum BodyPreset {
+    /// Root, thighs, shins, feet, and every other handle centred below the root.
+    LowerBody,
+    /// Everything else: spine, chest, neck, head, arms, hands.
+    UpperBody,
+}
+
+/// The handles of a preset. Handle k of the shipped predictor is trained to mean canonical slot k
+/// (`rig::semantics::SLOT_NAMES`); handles past the named slots are split by height around the root.
+pub fn preset_handles(rig: &HandleRig, preset: BodyPreset) -> Vec<usize> {
+    use crate::rig::semantics::SLOT_NAMES;
+    let root_y = rig.handles.first().map(|h| h.y).unwrap_or(0.0);
+    let lower = |h: usize| -> bool {
+        match SLOT_NAMES.get(h) {
+            _ if h == 0 => true,
+            Some(name) if *name == "tail" => true,
+            Some(name) => ["thigh", "shin", "foot"]
+                .iter()
+                .any(|k| name.starts_with(k)),
+            None => rig.handles[h].y < root_y,
+        }
+    };
+    (0..rig.handle_count())
+        .filter(|&h| lower(h) == (preset == BodyPreset::LowerBody))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moving_a_frame_to_its_heading_and_back_is_the_identity() {
+        let h0 = Vec3::new(0.1, 0.5, -0.2);
+        let mut f = HandleFrame::rest(3);
+        f.root_rotation = Mat3::from_rotation_y(1.1) * Mat3::from_rotation_x(0.2);
+        f.root_translation = Vec3::new(2.0, 0.1, -3.0);
+        let a = heading(&f, h0);
+        let local = apply_global(&a.inverse(), &f, h0);
+        // Locally it stands above the origin, facing +Z (up to its own tilt).
+        let p = local.global(h0).apply(h0);
+        assert!(p.x.abs() < 1e-5 && p.z.abs() < 1e-5, "{p}");
+        let fwd = local.root_rotation * Vec3::Z;
+        assert!(fwd.x.abs() < 1e-5 && fwd.z > 0.0, "{fwd}");
+        let back = apply_global(&a, &local, h0);
+        assert!((back.root_translation - f.root_translation).length() < 1e-5);
+        assert!((back.root_rotation - f.root_rotation).abs_diff_eq(Mat3::ZERO, 1e-5));
+    }
+
+    #[test]
+    fn mesh_units_scale_translations_only() {
+        let mut m = HandleMotion::new(2, 20.0);
+        let mut f = HandleFrame::rest(2);
+        f.local_translation[1] = Vec3::new(0.1, 0.2, 0.3);
+        f.root_translation = Vec3::new(1.0, 0.0, 0.0);
+        f.local_rotation[1] = Mat3::from_rotation_z(0.5);
+        m.push_frame(&f);
+        let norm = Normalization {
+            center: Vec3::ZERO,
+            scale: 0.5,
+        };
+        let out = to_mesh_units(&m, &norm).frame(0);
+        assert!((out.local_translation[1] - Vec3::new(0.2, 0.4, 0.6)).length() < 1e-6);
+        assert!((out.root_translation - Vec3::new(2.0, 0.0, 0.0)).length() < 1e-6);
+        assert!((out.local_rotation[1] - f.local_rotation[1]).abs_diff_eq(Mat3::ZERO, 1e-6));
+    }
+}

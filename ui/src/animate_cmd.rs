@@ -1,0 +1,201 @@
+//! `tapmo animate`: a mesh and a prompt in, a skinned, animated GLB out.
+
+use anyhow::Context;
+use burn::prelude::Device;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use tapmo::diffusion::MotionDiffusion;
+use tapmo::diffusion::animate::{
+    BodyPreset, NormalizedRig, Segment, generate, preset_handles, to_mesh_units,
+};
+use tapmo::diffusion::sample::{Lock, SampleOptions, Sampler, sample};
+use tapmo::handles::{HandlePredictor, UpAxis};
+use tapmo::motion::{HandleMotion, drive};
+use tapmo::text::{MiniLm, TextEncoder};
+
+pub struct AnimateArgs {
+    pub mesh: PathBuf,
+    pub prompts: Vec<String>,
+    pub seconds: f32,
+    pub steps: usize,
+    pub guidance: f32,
+    pub seed: u64,
+    pub sampler: Sampler,
+    pub lock: Option<BodyPreset>,
+    pub base: Option<PathBuf>,
+    pub out: PathBuf,
+    pub preview: Option<PathBuf>,
+    pub save_motion: Option<PathBuf>,
+    pub weights: Option<PathBuf>,
+}
+
+/// `"walk forward@4"` → ("walk forward", 4 s); no suffix → the default length.
+pub fn parse_segment(s: &str, default_seconds: f32) -> anyhow::Result<Segment> {
+    match s.rsplit_once('@') {
+        Some((p, secs)) if secs.trim().parse::<f32>().is_ok() => {
+            let seconds: f32 = secs.trim().parse()?;
+            anyhow::ensure!(
+                seconds > 0.0 && seconds.is_finite(),
+                "prompt '{s}': the length after '@' must be a positive number of seconds"
+            );
+            Ok(Segment {
+                prompt: p.trim().to_string(),
+                seconds,
+            })
+        }
+        _ => Ok(Segment {
+            prompt: s.trim().to_string(),
+            seconds: default_seconds,
+        }),
+    }
+}
+
+pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
+    let device = Device::flex();
+    let t0 = Instant::now();
+    let weights = a
+        .weights
+        .clone()
+        .unwrap_or_else(|| tapmo::assets::models_dir().join("diffusion.bpk"));
+    let model = MotionDiffusion::load(&weights, &device)?;
+    let predictor = HandlePredictor::load_default(&device)?;
+    let encoder = MiniLm::load_default(&device)?;
+    let character = tapmo::mesh::load(&a.mesh)?;
+    let mesh = &character.mesh;
+    let pred = predictor
+        .predict(mesh, UpAxis::Y)
+        .with_context(|| format!("rigging {}", a.mesh.display()))?;
+    let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
+    eprintln!("loaded and rigged in {:.2} s", t0.elapsed().as_secs_f64());
+    let segments: Vec<Segment> = a
+        .prompts
+        .iter()
+        .map(|p| parse_segment(p, a.seconds))
+        .collect::<anyhow::Result<_>>()?;
+    let options = SampleOptions {
+        frames: 1,
+        steps: a.steps,
+        guidance: a.guidance,
+        seed: a.seed,
+        sampler: a.sampler,
+    };
+    let cancel = AtomicBool::new(false);
+    let t1 = Instant::now();
+    let bar = indicatif::ProgressBar::new((a.steps * segments.len()) as u64);
+    let motion_n = match (a.lock, &a.base) {
+        (Some(preset), Some(base_path)) => {
+            anyhow::ensure!(
+                segments.len() == 1,
+                "a locked regeneration takes one prompt"
+            );
+            let text = std::fs::read_to_string(base_path)
+                .with_context(|| format!("reading {}", base_path.display()))?;
+            let base: HandleMotion = serde_json::from_str(&text).with_context(|| {
+                format!(
+                    "{}: expected a motion written by `tapmo animate --save-motion`",
+                    base_path.display()
+                )
+            })?;
+            let base = to_network_units(&base, &nrig);
+            let lock = Lock::handles(base.clone(), &preset_handles(&nrig.rig, preset));
+            let text = encoder.encode(&segments[0].prompt)?;
+            let opts = SampleOptions {
+                frames: base.frame_count().min(model.meta.config.max_frames),
+                ..options
+            };
+            let cond = tapmo::diffusion::sample::Condition {
+                text: &text,
+                shape: &pred.shape_feature,
+            };
+            sample(&model, &cond, Some(&lock), &opts, &cancel, |p| {
+                bar.set_position(p.step as u64)
+            })?
+        }
+        (Some(_), None) => {
+            anyhow::bail!("--lock needs --base: the motion whose locked parts are kept")
+        }
+        (None, Some(_)) => anyhow::bail!("--base needs --lock lower-body or upper-body"),
+        (None, None) => generate(
+            &model,
+            &encoder,
+            &pred.shape_feature,
+            &nrig.rig,
+            &segments,
+            &options,
+            &cancel,
+            |seg, p| bar.set_position((seg * a.steps + p.step) as u64),
+        )?,
+    };
+    bar.finish_and_clear();
+    let sampled = t1.elapsed().as_secs_f64();
+    let motion = to_mesh_units(&motion_n, &nrig.norm);
+    let report = tapmo::export::export_glb(&a.out, mesh, &pred.rig, &motion, &Default::default())?;
+    println!(
+        "wrote {}: {} frames ({:.1} s) on {} handles, sampled in {sampled:.1} s ({} steps), {} KiB",
+        a.out.display(),
+        motion.frame_count(),
+        motion.duration(),
+        pred.rig.handle_count(),
+        a.steps,
+        report.bytes / 1024
+    );
+    if let Some(p) = &a.save_motion {
+        let json = serde_json::to_vec(&motion)?;
+        tapmo::error::write_atomic(p, &json)?;
+        println!("wrote {}", p.display());
+    }
+    if let Some(p) = &a.preview {
+        contact_sheet(mesh, &pred.rig, &motion, p)?;
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+/// A motion in the mesh's units back in the networks' normalised units.
+fn to_network_units(m: &HandleMotion, nrig: &NormalizedRig) -> HandleMotion {
+    let inv = tapmo::mesh::Normalization {
+        center: glam::Vec3::ZERO,
+        scale: 1.0 / nrig.norm.scale,
+    };
+    to_mesh_units(m, &inv)
+}
+
+/// Eight frames side by side (front view, one framing for all).
+pub fn contact_sheet(
+    mesh: &tapmo::mesh::Mesh,
+    rig: &tapmo::motion::HandleRig,
+    motion: &HandleMotion,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let n = motion.frame_count();
+    let picks: Vec<usize> = (0..8).map(|i| i * n.saturating_sub(1) / 7).collect();
+    let posed: Vec<Vec<glam::Vec3>> = picks
+        .iter()
+        .map(|&f| drive(&mesh.positions, rig, &motion.frame(f)))
+        .collect();
+    let all: Vec<glam::Vec3> = posed.iter().flatten().copied().collect();
+    let colors = vec![[0.75f32, 0.78, 0.85]; mesh.vertex_count()];
+    let size = 256;
+    let mut sheet = tapmo::render::Image::new(size * 4, size * 2, [40, 42, 48]);
+    for (i, p) in posed.iter().enumerate() {
+        // Frame each picture on its own pose but with the size of the whole motion's bounds.
+        let centre = p.iter().copied().fold(glam::Vec3::ZERO, |a, b| a + b) / p.len().max(1) as f32;
+        let b = tapmo::math::Aabb::from_points(&all).context("empty motion")?;
+        let half = b.size() * 0.5;
+        let frame = [centre - half, centre + half];
+        let img = tapmo::render::render(
+            p,
+            &mesh.triangles,
+            &colors,
+            &[],
+            tapmo::render::View::Front,
+            size,
+            &frame,
+        );
+        sheet.blit(&img, (i % 4) * size, (i / 4) * size);
+    }
+    sheet.save_png(path)?;
+    Ok(())
+}

@@ -1,0 +1,258 @@
+//! The app's worker: one thread with a job queue for loading, rigging, generating and exporting, so the UI
+//! thread never waits. Every job reports progress and its result as events, then asks for a repaint;
+//! generation streams x̂₀ at every step and can be cancelled.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+
+use burn::prelude::Device;
+use tapmo::diffusion::MotionDiffusion;
+use tapmo::diffusion::animate::{
+    BodyPreset, NormalizedRig, Segment, generate, preset_handles, to_mesh_units,
+};
+use tapmo::diffusion::sample::{Condition, Lock, SampleOptions, sample};
+use tapmo::handles::{HandlePredictor, Prediction, UpAxis};
+use tapmo::mesh::{Character, Mesh};
+use tapmo::motion::{HandleMotion, HandleRig};
+use tapmo::text::{MiniLm, TextEncoder};
+
+/// Where the worker finds its networks (the shipped assets unless a test or setting says otherwise).
+#[derive(Clone, Debug, Default)]
+pub struct ModelPaths {
+    pub diffusion: Option<PathBuf>,
+    pub handles: Option<PathBuf>,
+}
+
+pub struct GenerateJob {
+    pub mesh: Arc<Mesh>,
+    pub rig: Arc<HandleRig>,
+    pub shape_feature: Arc<Vec<f32>>,
+    pub segments: Vec<Segment>,
+    pub options: SampleOptions,
+    /// Regenerate all but these parts of a base motion (in the mesh's units).
+    pub lock: Option<(HandleMotion, BodyPreset)>,
+}
+
+pub enum Job {
+    Load(PathBuf),
+    Predict(Arc<Mesh>),
+    Generate(Box<GenerateJob>),
+    Export {
+        path: PathBuf,
+        mesh: Arc<Mesh>,
+        rig: Arc<HandleRig>,
+        motion: HandleMotion,
+    },
+}
+
+pub enum Event {
+    Loaded(PathBuf, Result<Box<Character>, String>),
+    Predicted(Result<Prediction, String>),
+    /// `(step, steps)` of the running generation and its x̂₀ in the mesh's units.
+    Preview(usize, usize, HandleMotion),
+    Generated(Result<HandleMotion, String>),
+    Exported(Result<PathBuf, String>),
+}
+
+pub struct Worker {
+    jobs: Sender<Job>,
+    events: Receiver<Event>,
+    pub cancel: Arc<AtomicBool>,
+    pending: Arc<AtomicUsize>,
+}
+
+struct Models {
+    paths: ModelPaths,
+    device: Device,
+    predictor: Option<HandlePredictor>,
+    encoder: Option<MiniLm>,
+    diffusion: Option<MotionDiffusion>,
+}
+
+impl Models {
+    fn predictor(&mut self) -> Result<&HandlePredictor, String> {
+        if self.predictor.is_none() {
+            let p = match &self.paths.handles {
+                Some(p) => HandlePredictor::load(p, &self.device),
+                None => HandlePredictor::load_default(&self.device),
+            }
+            .map_err(|e| e.to_string())?;
+            self.predictor = Some(p);
+        }
+        self.predictor
+            .as_ref()
+            .ok_or_else(|| "no handle predictor".into())
+    }
+
+    fn text_and_diffusion(&mut self) -> Result<(&MiniLm, &MotionDiffusion), String> {
+        if self.encoder.is_none() {
+            self.encoder = Some(MiniLm::load_default(&self.device).map_err(|e| e.to_string())?);
+        }
+        if self.diffusion.is_none() {
+            let path = self
+                .paths
+                .diffusion
+                .clone()
+                .unwrap_or_else(|| tapmo::assets::models_dir().join("diffusion.bpk"));
+            self.diffusion =
+                Some(MotionDiffusion::load(&path, &self.device).map_err(|e| e.to_string())?);
+        }
+        match (&self.encoder, &self.diffusion) {
+            (Some(e), Some(d)) => Ok((e, d)),
+            _ => Err("models not loaded".into()),
+        }
+    }
+}
+
+impl Worker {
+    pub fn spawn(paths: ModelPaths, repaint: impl Fn() + Send + 'static) -> Self {
+        let (jobs, job_rx) = channel::<Job>();
+        let (event_tx, events) = channel::<Event>();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let pending = Arc::new(AtomicUsize::new(0));
+        let (c, p) = (cancel.clone(), pending.clone());
+        std::thread::Builder::new()
+            .name("tapmo-worker".into())
+            .spawn(move || {
+                let mut models = Models {
+                    paths,
+                    device: Device::flex(),
+                    predictor: None,
+                    encoder: None,
+                    diffusion: None,
+                };
+                for job in job_rx {
+                    let send = |e: Event| {
+                        let _ = event_tx.send(e);
+                        repaint();
+                    };
+                    // A panic in a job must not take the app down: report it as an error.
+                    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        run(&mut models, job, &c, &send)
+                    }));
+                    if result.is_err() {
+                        send(Event::Generated(Err(
+                            "the job failed unexpectedly (see the log)".into(),
+                        )));
+                    }
+                    p.fetch_sub(1, Ordering::SeqCst);
+                    repaint();
+                }
+            })
+            .ok();
+        Self {
+            jobs,
+            events,
+            cancel,
+            pending,
+        }
+    }
+
+    pub fn submit(&self, job: Job) {
+        if matches!(job, Job::Generate(_)) {
+            self.cancel.store(false, Ordering::SeqCst);
+        }
+        self.pending.fetch_add(1, Ordering::SeqCst);
+        if self.jobs.send(job).is_err() {
+            self.pending.fetch_sub(1, Ordering::SeqCst);
+        }
+    }
+
+    pub fn busy(&self) -> bool {
+        self.pending.load(Ordering::SeqCst) > 0
+    }
+
+    pub fn poll(&self) -> Vec<Event> {
+        self.events.try_iter().collect()
+    }
+}
+
+fn run(models: &mut Models, job: Job, cancel: &AtomicBool, send: &dyn Fn(Event)) {
+    match job {
+        Job::Load(path) => {
+            let r = tapmo::mesh::load(&path)
+                .map(Box::new)
+                .map_err(|e| e.to_string());
+            send(Event::Loaded(path, r));
+        }
+        Job::Predict(mesh) => {
+            let r = models
+                .predictor()
+                .and_then(|p| p.predict(&mesh, UpAxis::Y).map_err(|e| e.to_string()));
+            send(Event::Predicted(r));
+        }
+        Job::Generate(g) => {
+            let r = generate_job(models, &g, cancel, send);
+            send(Event::Generated(r));
+        }
+        Job::Export {
+            path,
+            mesh,
+            rig,
+            motion,
+        } => {
+            let r = tapmo::export::export_glb(&path, &mesh, &rig, &motion, &Default::default())
+                .map(|_| path)
+                .map_err(|e| e.to_string());
+            send(Event::Exported(r));
+        }
+    }
+}
+
+fn generate_job(
+    models: &mut Models,
+    g: &GenerateJob,
+    cancel: &AtomicBool,
+    send: &dyn Fn(Event),
+) -> Result<HandleMotion, String> {
+    let (encoder, model) = models.text_and_diffusion()?;
+    let nrig = NormalizedRig::new(&g.rig, &g.mesh.positions);
+    let motion = match &g.lock {
+        None => generate(
+            model,
+            encoder,
+            &g.shape_feature,
+            &nrig.rig,
+            &g.segments,
+            &g.options,
+            cancel,
+            |_, p| {
+                send(Event::Preview(
+                    p.step,
+                    p.steps,
+                    to_mesh_units(p.x0, &nrig.norm),
+                ))
+            },
+        ),
+        Some((base, preset)) => {
+            let seg = g.segments.first().ok_or("no prompt")?;
+            let text = encoder.encode(&seg.prompt).map_err(|e| e.to_string())?;
+            let inv = tapmo::mesh::Normalization {
+                center: glam::Vec3::ZERO,
+                scale: 1.0 / nrig.norm.scale,
+            };
+            let base_n = to_mesh_units(base, &inv);
+            let frames = base_n.frame_count().min(model.meta.config.max_frames);
+            let lock = Lock::handles(base_n, &preset_handles(&nrig.rig, *preset));
+            let cond = Condition {
+                text: &text,
+                shape: &g.shape_feature,
+            };
+            let opts = SampleOptions {
+                frames,
+                ..g.options.clone()
+            };
+            sample(model, &cond, Some(&lock), &opts, cancel, |p| {
+                send(Event::Preview(
+                    p.step,
+                    p.steps,
+                    to_mesh_units(p.x0, &nrig.norm),
+                ))
+            })
+        }
+    }
+    .map_err(|e| e.to_string())?;
+    Ok(to_mesh_units(&motion, &nrig.norm))
+}
