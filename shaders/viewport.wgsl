@@ -7,6 +7,8 @@ struct Uniforms {
 };
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
+// world_from_rest of every handle this frame (linear blend skinning, the paper's Eq. 4).
+@group(0) @binding(1) var<uniform> handles: array<mat4x4<f32>, 64>;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -16,11 +18,19 @@ struct VsOut {
 };
 
 @vertex
-fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) color: vec3<f32>) -> VsOut {
+fn vs_main(
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    @location(3) ids: vec4<u32>,
+    @location(4) w: vec4<f32>,
+) -> VsOut {
+    let m = handles[ids.x] * w.x + handles[ids.y] * w.y + handles[ids.z] * w.z + handles[ids.w] * w.w;
+    let p = m * vec4<f32>(position, 1.0);
     var o: VsOut;
-    o.clip = u.clip_from_world * vec4<f32>(position, 1.0);
-    o.world = position;
-    o.normal = normal;
+    o.clip = u.clip_from_world * p;
+    o.world = p.xyz;
+    o.normal = (m * vec4<f32>(normal, 0.0)).xyz;
     o.color = color;
     return o;
 }

@@ -14,7 +14,7 @@ use crate::worker::{Event, GenerateJob, Job, ModelPaths, Worker};
 use tapmo::diffusion::animate::{BodyPreset, Segment, preset_handles};
 use tapmo::diffusion::sample::{SampleOptions, Sampler};
 use tapmo::mesh::Mesh;
-use tapmo::motion::{HandleMotion, HandleRig, drive};
+use tapmo::motion::{HandleMotion, HandleRig};
 
 pub fn run() -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
@@ -84,6 +84,13 @@ pub struct Runtime {
     pub version: u64,
     /// Events seen, for tests.
     pub previews_seen: usize,
+    /// The GPU mesh for `(version, heatmap, selected handle)`.
+    #[allow(clippy::type_complexity)]
+    pub gpu_cache: Option<(
+        (u64, bool, Option<usize>),
+        Arc<Vec<GpuVertex>>,
+        Arc<Vec<u32>>,
+    )>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -288,34 +295,76 @@ impl TapmoApp {
             .map(|t| &t.motion)
     }
 
-    fn scene(&self, aspect: f32) -> Scene {
-        let mut vertices = Vec::new();
-        let mut indices = Vec::new();
+    /// The rest mesh with its colours and top-4 handles, rebuilt only when the mesh, rig or colouring
+    /// changes; the GPU skins it every frame.
+    fn gpu_mesh(&mut self) -> (Arc<Vec<GpuVertex>>, Arc<Vec<u32>>, u64) {
+        let key = (self.rt.version, self.heatmap, self.rt.selected_handle);
+        if let Some((k, v, i)) = &self.rt.gpu_cache
+            && *k == key
+        {
+            return (v.clone(), i.clone(), hash_key(key));
+        }
+        let (mut vertices, mut indices) = (Vec::new(), Vec::new());
         if let Some(mesh) = &self.rt.mesh {
-            let positions = match (self.shown_motion(), &self.rt.rig) {
-                (Some(m), Some(rig)) if m.frame_count() > 0 => {
-                    let f = ((self.rt.time * m.fps) as usize).min(m.frame_count() - 1);
-                    drive(&mesh.positions, rig, &m.frame(f))
-                }
-                _ => mesh.positions.clone(),
-            };
             let colors = self.vertex_colors(mesh);
-            let normals = tapmo::mesh::Topology::build_from(&positions, &mesh.triangles);
-            vertices = positions
-                .iter()
-                .enumerate()
-                .map(|(v, p)| GpuVertex {
-                    position: p.to_array(),
-                    normal: normals.normals[normals.welded_from_vertex[v] as usize].to_array(),
-                    color: colors[v],
+            let normals = if mesh.normals.len() == mesh.vertex_count() {
+                mesh.normals.clone()
+            } else {
+                let t = tapmo::mesh::Topology::build(mesh);
+                t.welded_from_vertex
+                    .iter()
+                    .map(|&w| t.normals[w as usize])
+                    .collect()
+            };
+            vertices = (0..mesh.vertex_count())
+                .map(|v| {
+                    let (mut handles, mut weights) = ([0u32; 4], [1.0f32, 0.0, 0.0, 0.0]);
+                    if let Some(rig) = &self.rt.rig {
+                        for (slot, (h, w)) in tapmo::export::top_weights(rig.row(v), 4)
+                            .into_iter()
+                            .enumerate()
+                        {
+                            handles[slot] = h as u32;
+                            weights[slot] = w;
+                        }
+                    }
+                    GpuVertex {
+                        position: mesh.positions[v].to_array(),
+                        normal: normals[v].to_array(),
+                        color: colors[v],
+                        handles,
+                        weights,
+                    }
                 })
                 .collect();
             indices = mesh.triangles.iter().flatten().copied().collect();
         }
+        let (v, i) = (Arc::new(vertices), Arc::new(indices));
+        self.rt.gpu_cache = Some((key, v.clone(), i.clone()));
+        (v, i, hash_key(key))
+    }
+
+    fn scene(&mut self, aspect: f32) -> Scene {
+        let (vertices, indices, version) = self.gpu_mesh();
+        let handle_matrices = match (self.shown_motion(), &self.rt.rig) {
+            (Some(m), Some(rig))
+                if m.frame_count() > 0
+                    && rig.handle_count() <= crate::viewport::render::MAX_HANDLES =>
+            {
+                let f = ((self.rt.time * m.fps) as usize).min(m.frame_count() - 1);
+                m.frame(f)
+                    .world_rigids(&rig.handles)
+                    .iter()
+                    .map(|r| r.to_mat4())
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
         Scene {
-            version: self.rt.version ^ ((self.rt.time * 1000.0) as u64) << 20,
-            vertices: Arc::new(vertices),
-            indices: Arc::new(indices),
+            version,
+            vertices,
+            indices,
+            handle_matrices,
             clip_from_world: self.camera.clip_from_world(aspect),
             eye: self.camera.eye(),
             grid: self.grid,
@@ -332,15 +381,12 @@ impl TapmoApp {
                     .map(|v| {
                         let row = rig.row(v);
                         match self.rt.selected_handle {
-                            Some(h) => heat(row[h]),
+                            Some(h) => heat(row[h]).map(|x| x.powf(2.2)),
                             None => {
                                 let mut c = [0.0f32; 3];
                                 for h in 0..k {
-                                    let hc = if h == 0 {
-                                        [0.9, 0.1, 0.1]
-                                    } else {
-                                        tapmo::render::handle_color(h)
-                                    };
+                                    // The palette is sRGB; the shader works in linear light.
+                                    let hc = tapmo::render::handle_color(h).map(|x| x.powf(2.2));
                                     for i in 0..3 {
                                         c[i] += row[h] * hc[i];
                                     }
@@ -473,8 +519,9 @@ impl TapmoApp {
         ui.add(egui::Slider::new(&mut self.settings.steps, 5..=200).text("steps"));
         ui.add(egui::Slider::new(&mut self.settings.guidance, 0.0..=6.0).text("guidance"));
         ui.horizontal(|ui| {
-            ui.label("seed");
-            ui.add(egui::DragValue::new(&mut self.settings.seed));
+            let label = ui.label("seed");
+            ui.add(egui::DragValue::new(&mut self.settings.seed))
+                .labelled_by(label.id);
         });
         ui.horizontal(|ui| {
             ui.label("Keep:");
@@ -601,6 +648,86 @@ impl TapmoApp {
     }
 }
 
+impl TapmoApp {
+    /// Handle positions of the frame on screen.
+    fn handle_positions(&self) -> Vec<glam::Vec3> {
+        let Some(rig) = &self.rt.rig else {
+            return Vec::new();
+        };
+        match self.shown_motion() {
+            Some(m) if m.frame_count() > 0 => {
+                let f = ((self.rt.time * m.fps) as usize).min(m.frame_count() - 1);
+                m.handle_positions(f, &rig.handles)
+            }
+            _ => rig.handles.clone(),
+        }
+    }
+
+    /// A dot per handle over the viewport (root in red, the selected one ringed and labelled); a click
+    /// near a dot selects that handle (its heatmap shows when the heatmap is on).
+    fn gizmos_ui(&mut self, ui: &egui::Ui, response: &egui::Response, aspect: f32) {
+        let Some(rig) = self.rt.rig.clone() else {
+            return;
+        };
+        let clip = self.camera.clip_from_world(aspect);
+        let rect = response.rect;
+        let on_screen: Vec<Option<egui::Pos2>> = self
+            .handle_positions()
+            .iter()
+            .map(|p| {
+                let c = clip.project_point3(*p);
+                ((0.0..=1.0).contains(&c.z)).then(|| {
+                    egui::pos2(
+                        rect.min.x + (c.x + 1.0) * 0.5 * rect.width(),
+                        rect.min.y + (1.0 - c.y) * 0.5 * rect.height(),
+                    )
+                })
+            })
+            .collect();
+        let painter = ui.painter_at(rect);
+        for (h, p) in on_screen.iter().enumerate() {
+            let Some(p) = p else { continue };
+            let selected = self.rt.selected_handle == Some(h);
+            let fill = if h == 0 {
+                egui::Color32::from_rgb(230, 30, 30)
+            } else {
+                egui::Color32::from_gray(235)
+            };
+            painter.circle_filled(*p, if h == 0 { 6.0 } else { 4.0 }, fill);
+            if selected {
+                painter.circle_stroke(*p, 9.0, egui::Stroke::new(2.0, egui::Color32::YELLOW));
+            }
+            if selected || h == 0 {
+                painter.text(
+                    *p + egui::vec2(10.0, -10.0),
+                    egui::Align2::LEFT_BOTTOM,
+                    &rig.names[h],
+                    egui::FontId::proportional(13.0),
+                    egui::Color32::WHITE,
+                );
+            }
+        }
+        if response.clicked()
+            && let Some(click) = response.interact_pointer_pos()
+        {
+            let nearest = on_screen
+                .iter()
+                .enumerate()
+                .filter_map(|(h, p)| p.map(|p| (h, p.distance(click))))
+                .filter(|(_, d)| *d < 12.0)
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            self.rt.selected_handle = nearest.map(|(h, _)| h);
+        }
+    }
+}
+
+fn hash_key(k: (u64, bool, Option<usize>)) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    k.hash(&mut h);
+    h.finish()
+}
+
 fn heat(w: f32) -> [f32; 3] {
     let w = w.clamp(0.0, 1.0);
     [w, 0.15 + 0.5 * (1.0 - (2.0 * w - 1.0).abs()), 1.0 - w]
@@ -633,8 +760,12 @@ impl eframe::App for TapmoApp {
                 .and_then(|m| m.bounds())
                 .map(|b| (b.min, b.max));
             let mut camera = self.camera.clone();
-            viewport_ui(ui, &mut camera, |aspect| self.scene(aspect), bounds);
+            let rect = ui.available_rect_before_wrap();
+            let aspect = rect.width() / rect.height().max(1.0);
+            let scene = self.scene(aspect);
+            let response = viewport_ui(ui, &mut camera, scene, bounds);
             self.camera = camera;
+            self.gizmos_ui(ui, &response, aspect);
         });
         if self.rt.playing || self.rt.generating {
             ui.ctx().request_repaint();

@@ -2,6 +2,8 @@
 
 mod animate_cmd;
 mod app;
+#[cfg(test)]
+mod app_tests;
 mod bench;
 mod cli;
 mod data_cmd;

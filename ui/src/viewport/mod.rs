@@ -9,10 +9,11 @@ pub use render::{GpuVertex, Scene, ViewportCallback, install};
 
 /// Draws the scene filling the available space and applies the camera controls. Returns the response
 /// (clicks pick handles in the caller).
+/// The scene's camera matrices are replaced by `camera`'s after this frame's input.
 pub fn viewport_ui(
     ui: &mut egui::Ui,
     camera: &mut OrbitCamera,
-    scene: impl FnOnce(f32) -> Scene,
+    mut scene: Scene,
     bounds: Option<(glam::Vec3, glam::Vec3)>,
 ) -> egui::Response {
     let rect = ui.available_rect_before_wrap();
@@ -43,10 +44,9 @@ pub fn viewport_ui(
         (rect.width() * ppp).round().max(1.0) as u32,
         (rect.height() * ppp).round().max(1.0) as u32,
     ];
-    let cb = ViewportCallback {
-        scene: scene(aspect),
-        size_px,
-    };
+    scene.clip_from_world = camera.clip_from_world(aspect);
+    scene.eye = camera.eye();
+    let cb = ViewportCallback { scene, size_px };
     ui.painter()
         .add(eframe::egui_wgpu::Callback::new_paint_callback(rect, cb));
     response

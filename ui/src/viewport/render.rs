@@ -9,13 +9,18 @@ use std::sync::Arc;
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-/// One vertex as the shader reads it.
+/// Most handles a skinned mesh may have on the GPU.
+pub const MAX_HANDLES: usize = 64;
+
+/// One rest-pose vertex as the shader reads it: skinned on the GPU by its top-4 handles.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
     pub position: [f32; 3],
     pub normal: [f32; 3],
     pub color: [f32; 3],
+    pub handles: [u32; 4],
+    pub weights: [f32; 4],
 }
 
 #[repr(C)]
@@ -27,12 +32,14 @@ struct Uniforms {
 }
 
 /// What the viewport shows this frame. `version` changes whenever `vertices` or `indices` do, so the
-/// buffers are written only then.
+/// buffers are written only then; the handle transforms of the frame are written every frame.
 #[derive(Clone)]
 pub struct Scene {
     pub version: u64,
     pub vertices: Arc<Vec<GpuVertex>>,
     pub indices: Arc<Vec<u32>>,
+    /// `world_from_rest` of every handle this frame (identity when nothing plays).
+    pub handle_matrices: Vec<Mat4>,
     pub clip_from_world: Mat4,
     pub eye: Vec3,
     pub grid: bool,
@@ -48,6 +55,7 @@ pub struct Renderer {
     blit_layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
     uniforms: wgpu::Buffer,
+    handle_buffer: wgpu::Buffer,
     uniform_group: wgpu::BindGroup,
     grid: wgpu::Buffer,
     grid_count: u32,
@@ -77,16 +85,15 @@ fn grid_lines() -> Vec<GpuVertex> {
         };
         let e = n as f32 * 0.5;
         for (a, b) in [([x, 0.0, -e], [x, 0.0, e]), ([-e, 0.0, x], [e, 0.0, x])] {
-            v.push(GpuVertex {
-                position: a,
-                normal: [0.0, 1.0, 0.0],
-                color: c,
-            });
-            v.push(GpuVertex {
-                position: b,
-                normal: [0.0, 1.0, 0.0],
-                color: c,
-            });
+            for position in [a, b] {
+                v.push(GpuVertex {
+                    position,
+                    normal: [0.0, 1.0, 0.0],
+                    color: c,
+                    handles: [0; 4],
+                    weights: [1.0, 0.0, 0.0, 0.0],
+                });
+            }
         }
     }
     v
@@ -104,16 +111,28 @@ impl Renderer {
         });
         let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("viewport uniforms"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
                 },
-                count: None,
-            }],
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::VERTEX,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
         });
         let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("viewport uniforms"),
@@ -121,13 +140,25 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let handle_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("handle transforms"),
+            size: (MAX_HANDLES * 64) as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let uniform_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("viewport uniforms"),
             layout: &uniform_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniforms.as_entire_binding(),
-            }],
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: handle_buffer.as_entire_binding(),
+                },
+            ],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("viewport"),
@@ -137,7 +168,7 @@ impl Renderer {
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GpuVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3],
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Uint32x4, 4 => Float32x4],
         };
         let pipeline = |label: &str,
                         fs: &str,
@@ -271,6 +302,8 @@ impl Renderer {
             mapped_at_creation: false,
         });
         queue.write_buffer(&grid, 0, bytemuck::cast_slice(&lines));
+        let identity = vec![Mat4::IDENTITY.to_cols_array(); MAX_HANDLES];
+        queue.write_buffer(&handle_buffer, 0, bytemuck::cast_slice(&identity));
         Self {
             mesh_pipeline,
             wire_pipeline,
@@ -279,6 +312,7 @@ impl Renderer {
             blit_layout,
             sampler,
             uniforms,
+            handle_buffer,
             uniform_group,
             grid_count: lines.len() as u32,
             grid,
@@ -402,6 +436,11 @@ impl CallbackTrait for ViewportCallback {
             light: Vec3::new(0.35, 0.8, 0.5).normalize().extend(0.0).to_array(),
         };
         queue.write_buffer(&r.uniforms, 0, bytemuck::bytes_of(&u));
+        let mut m = vec![Mat4::IDENTITY.to_cols_array(); MAX_HANDLES];
+        for (slot, h) in m.iter_mut().zip(&self.scene.handle_matrices) {
+            *slot = h.to_cols_array();
+        }
+        queue.write_buffer(&r.handle_buffer, 0, bytemuck::cast_slice(&m));
         let Some(t) = &r.target else {
             return Vec::new();
         };

@@ -1,0 +1,140 @@
+//! The app under egui_kittest with a wgpu renderer (lavapipe without a GPU): open the bundled character,
+//! type a prompt, generate with a tiny untrained diffusion model (progress streams in), keep the lower
+//! body and regenerate, export, and a snapshot of the viewport in heatmap mode.
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use std::time::{Duration, Instant};
+
+use crate::app::TapmoApp;
+use crate::worker::ModelPaths;
+use tapmo::diffusion::{DenoiserConfig, DiffusionMeta, MotionDiffusion};
+
+fn tiny_model(dir: &std::path::Path) -> std::path::PathBuf {
+    let config = DenoiserConfig::new()
+        .with_d_model(16)
+        .with_layers(1)
+        .with_heads(2)
+        .with_d_ff(32);
+    let f = config.features();
+    let meta = DiffusionMeta {
+        config,
+        mean: vec![0.0; f],
+        std: vec![0.05; f],
+        text_encoder: "all-MiniLM-L6-v2".into(),
+        max_text_tokens: 32,
+    };
+    let m = MotionDiffusion::new(meta, &burn::prelude::Device::flex()).expect("tiny model");
+    let path = dir.join("tiny-diffusion.bpk");
+    m.save(&path).expect("save tiny model");
+    path
+}
+
+/// Steps the harness until `done` or the timeout (the worker runs on its own thread).
+fn step_until(
+    h: &mut Harness<'_, TapmoApp>,
+    what: &str,
+    secs: u64,
+    done: impl Fn(&TapmoApp) -> bool,
+) {
+    let t = Instant::now();
+    while !done(h.state()) {
+        assert!(
+            t.elapsed() < Duration::from_secs(secs),
+            "timed out waiting for {what}; status: {}, error: {:?}",
+            h.state().rt.status,
+            h.state().rt.error
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+    h.step();
+}
+
+#[test]
+fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let paths = ModelPaths {
+        diffusion: Some(tiny_model(dir.path())),
+        handles: None,
+    };
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|cc| TapmoApp::new(cc, paths));
+    step_until(&mut h, "the bundled character and its rig", 120, |a| {
+        a.rt.rig.is_some()
+    });
+    assert!(
+        h.state()
+            .rt
+            .mesh_path
+            .as_ref()
+            .is_some_and(|p| p.ends_with("Casual.glb"))
+    );
+
+    // Heatmap of all handles: the viewport shows the handle colours (root in red).
+    h.state_mut().heatmap = true;
+    h.state_mut().camera.yaw = 0.0;
+    h.step();
+    h.step();
+    let image = h.render().expect("render");
+    let reddish = image
+        .pixels()
+        .filter(|p| p[0] > 150 && p[1] < 90 && p[2] < 90)
+        .count();
+    assert!(
+        reddish > 50,
+        "the root handle's red shows ({reddish} pixels)"
+    );
+    h.snapshot("viewport_heatmap");
+    h.state_mut().heatmap = false;
+
+    // Type a prompt and generate: previews stream in, a take appears.
+    let prompt = h.get_by_label("What should it do? (\"… then …\" chains clips)");
+    prompt.focus();
+    h.step();
+    h.get_by_label("What should it do? (\"… then …\" chains clips)")
+        .type_text(" and waves");
+    h.step();
+    assert!(
+        h.state().settings.prompt.ends_with("and waves"),
+        "{}",
+        h.state().settings.prompt
+    );
+    h.state_mut().settings.steps = 8;
+    h.state_mut().settings.seconds = 2.0;
+    h.get_by_label("Generate").click();
+    step_until(&mut h, "the first take", 120, |a| a.rt.takes.len() == 1);
+    assert!(h.state().rt.previews_seen >= 8, "x̂₀ streamed at every step");
+    let first = h.state().rt.takes[0].motion.clone();
+    assert_eq!(first.frame_count(), 40);
+
+    // Keep the lower body, regenerate the rest with a new prompt.
+    h.get_by_label("lower body").click();
+    h.step();
+    h.state_mut().settings.prompt = "someone raises both hands".into();
+    h.get_by_label("Generate").click();
+    step_until(&mut h, "the locked take", 120, |a| a.rt.takes.len() == 2);
+    let second = &h.state().rt.takes[1];
+    assert!(second.locked.is_some());
+    let rig = h.state().rt.rig.clone().expect("rig");
+    let kept = tapmo::diffusion::animate::preset_handles(
+        &rig,
+        tapmo::diffusion::animate::BodyPreset::LowerBody,
+    );
+    let (a, b) = (first.frame(20), second.motion.frame(20));
+    for &k in &kept {
+        assert!((a.local_translation[k] - b.local_translation[k]).length() < 1e-4);
+        assert!((a.local_rotation[k] - b.local_rotation[k]).abs_diff_eq(glam::Mat3::ZERO, 1e-4));
+    }
+    assert_ne!(first.data, second.motion.data, "the free handles changed");
+
+    // Export the current take.
+    let out = dir.path().join("take.glb");
+    h.state_mut().export_path = out.display().to_string();
+    h.get_by_label("Export glTF").click();
+    step_until(&mut h, "the export", 60, |_| out.exists());
+    let c = tapmo::mesh::load(&out).expect("exported GLB loads");
+    assert_eq!(c.rig.expect("skinned").clips[0].frame_count(), 40);
+}
