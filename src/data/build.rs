@@ -18,6 +18,7 @@ use super::clips::windows;
 use crate::error::{Error, Result};
 use crate::handles::{HandlePredictor, UpAxis};
 use crate::mesh::{Character, Mesh, Normalization, Topology};
+use crate::motion::canonical::{canonical_frame, handle_masses};
 use crate::motion::{FitOptions, Fitter, HandleMotion, HandleRig, blend, mean_vertex_distance};
 use crate::rig::{Clip, FPS, SkeletalRig, linear_blend_skinning};
 
@@ -155,6 +156,7 @@ fn make_body(
 /// Fits one window: `(motion, mean fit error in % of height)`.
 fn fit_window(body: &Body, clip: &Clip, fit: FitOptions) -> (HandleMotion, f32) {
     let fitter = Fitter::new(&body.rest_n, &body.rig, fit);
+    let masses = handle_masses(&body.rig);
     let mut motion = HandleMotion::new(body.rig.handle_count(), clip.fps);
     let mut prev = None;
     let (mut err, mut n) = (0.0f64, 0usize);
@@ -171,7 +173,7 @@ fn fit_window(body: &Body, clip: &Clip, fit: FitOptions) -> (HandleMotion, f32) 
         err += mean_vertex_distance(std::slice::from_ref(&driven), std::slice::from_ref(&posed))
             as f64;
         n += 1;
-        motion.push_frame(&fitter.frame_from_world(&w));
+        motion.push_frame(&canonical_frame(&w, &body.rig.handles, &masses));
         prev = Some(w);
     }
     (motion, (100.0 * err / n.max(1) as f64) as f32)

@@ -20,7 +20,8 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result, read_file, write_atomic};
 use crate::motion::{HandleMotion, HandleRig};
 
-pub const INDEX_VERSION: u32 = 1;
+/// 2: motions split canonically (`motion::canonical`); 1 used the root handle's own transform as global.
+pub const INDEX_VERSION: u32 = 2;
 const BODY_MAGIC: &[u8; 8] = b"TMBODY01";
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, PartialOrd, Ord, Hash)]
@@ -330,7 +331,7 @@ impl Cache {
                 &ipath,
                 "version",
                 format!(
-                    "cache version {}, this build reads {INDEX_VERSION}: rebuild with `tapmo data build`",
+                    "cache version {}, this build reads {INDEX_VERSION}: run `tapmo data upgrade` on it or rebuild with `tapmo data build`",
                     index.version
                 ),
             ));
@@ -379,6 +380,42 @@ impl Cache {
             fps: self.index.fps,
             data: self.motions[item.offset * s..(item.offset + item.frames) * s].to_vec(),
         }
+    }
+
+    /// Rewrites a version-1 cache's motions with the canonical split and fresh mean/std (atomically:
+    /// `motions.f32`, then `index.json`).
+    pub fn upgrade(dir: &Path) -> Result<Index> {
+        let ipath = dir.join("index.json");
+        let mut index: Index = serde_json::from_slice(&read_file(&ipath)?)
+            .map_err(|e| Error::format(&ipath, "index", e.to_string()))?;
+        if index.version == INDEX_VERSION {
+            return Ok(index);
+        }
+        index.version = INDEX_VERSION;
+        let cache = Cache {
+            dir: dir.to_path_buf(),
+            motions: {
+                let bytes = read_file(&dir.join("motions.f32"))?;
+                bytes
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                    .collect()
+            },
+            index: index.clone(),
+        };
+        let mut rigs = std::collections::HashMap::new();
+        for b in &index.bodies {
+            rigs.insert(b.id.clone(), cache.body(&b.id)?.1.rig);
+        }
+        let mut writer = CacheWriter::new(dir)?;
+        for item in &mut index.items {
+            let rig = rigs.get(&item.body).ok_or_else(|| {
+                Error::invalid("dataset cache", format!("no body '{}'", item.body))
+            })?;
+            let m = crate::motion::canonical::canonicalize(&cache.motion(item), rig);
+            item.offset = writer.push_motion(&m);
+        }
+        writer.finish(index)
     }
 
     pub fn items(&self, split: Split) -> impl Iterator<Item = &Item> {

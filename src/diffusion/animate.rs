@@ -206,9 +206,12 @@ mod tests {
         f.root_translation = Vec3::new(2.0, 0.1, -3.0);
         let a = heading(&f, h0);
         let local = apply_global(&a.inverse(), &f, h0);
-        // Locally it stands above the origin, facing +Z (up to its own tilt).
+        // Locally it stands where the rest pose stands (as a training clip starts), facing +Z.
         let p = local.global(h0).apply(h0);
-        assert!(p.x.abs() < 1e-5 && p.z.abs() < 1e-5, "{p}");
+        assert!(
+            (p.x - h0.x).abs() < 1e-5 && (p.z - h0.z).abs() < 1e-5,
+            "{p}"
+        );
         let fwd = local.root_rotation * Vec3::Z;
         assert!(fwd.x.abs() < 1e-5 && fwd.z > 0.0, "{fwd}");
         let back = apply_global(&a, &local, h0);

@@ -28,7 +28,14 @@ pub fn run() -> anyhow::Result<()> {
     eframe::run_native(
         "TapMo",
         options,
-        Box::new(|cc| Ok(Box::new(TapmoApp::new(cc, ModelPaths::default())))),
+        Box::new(|cc| {
+            // Power users and tests can point the app at other weights.
+            let models = ModelPaths {
+                diffusion: std::env::var_os("TAPMO_DIFFUSION").map(PathBuf::from),
+                handles: std::env::var_os("TAPMO_HANDLES").map(PathBuf::from),
+            };
+            Ok(Box::new(TapmoApp::new(cc, models)))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
 }

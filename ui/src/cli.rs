@@ -222,6 +222,8 @@ pub enum DataWhat {
     },
     /// Print the report of a built cache: clips and hours per source and split, captions, fit error.
     Report { cache: PathBuf },
+    /// Convert a version-1 cache in place to the current motion split (no refitting; ≈ 1 min).
+    Upgrade { cache: PathBuf },
     /// Build a template body: print its figures, write a picture of its skin, or a GLB of it playing a take.
     Body {
         #[arg(long, env = "TAPMO_DATA")]
@@ -423,6 +425,16 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 refine,
             }),
             DataWhat::Report { cache } => crate::data_cmd::report_cmd(&cache),
+            DataWhat::Upgrade { cache } => {
+                let ix = tapmo::data::cache::Cache::upgrade(&cache)?;
+                println!(
+                    "{}: version {}, {} windows",
+                    cache.display(),
+                    ix.version,
+                    ix.items.len()
+                );
+                Ok(())
+            }
             DataWhat::Body {
                 data,
                 shape,
