@@ -361,14 +361,7 @@ pub fn train(
             source: e,
         })?;
         model.save(&ckpt.join("model.bpk"))?;
-        let tmp = ckpt.join("optim.bpk.tmp");
-        optim
-            .save(&tmp)
-            .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
-        std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
-            path: ckpt.join("optim.bpk"),
-            source: e,
-        })?;
+        crate::handles::train::save_optimizer(optim, &ckpt)?;
         let st = CheckpointState {
             step,
             seed_state: seed,

@@ -238,6 +238,18 @@ pub fn checkpoint_dir(out: &Path) -> PathBuf {
     PathBuf::from(p)
 }
 
+/// Writes `<ckpt>/optim.bpk` through a temporary file and a rename.
+pub fn save_optimizer(optim: &ModuleOptimizer, ckpt: &Path) -> Result<()> {
+    let tmp = ckpt.join("optim.bpk.tmp");
+    optim
+        .save(&tmp)
+        .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
+    std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
+        path: ckpt.join("optim.bpk"),
+        source: e,
+    })
+}
+
 #[derive(Serialize, Deserialize)]
 struct CheckpointState {
     step: usize,
@@ -298,14 +310,7 @@ pub fn train(
             source: e,
         })?;
         predictor.save(&ckpt.join("model.bpk"))?;
-        let tmp = ckpt.join("optim.bpk.tmp");
-        optim
-            .save(&tmp)
-            .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
-        std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
-            path: ckpt.join("optim.bpk"),
-            source: e,
-        })?;
+        save_optimizer(optim, &ckpt)?;
         let st = CheckpointState {
             step,
             rng: rng.0,
