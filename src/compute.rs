@@ -77,3 +77,37 @@ pub fn with_adapter(
         s.with_from_adapter(adapter.clone())
     }))
 }
+
+/// Writes `module` as a burnpack at `path` and `meta` as pretty JSON at `<path>.json`, each atomically.
+pub fn save_with_meta<M: ModuleSnapshot, T: Serialize>(
+    module: &M,
+    meta: &T,
+    path: &Path,
+    what: &str,
+) -> Result<()> {
+    let err = |e: String| Error::invalid(format!("saving the {what}"), e);
+    let mut store = BurnpackStore::from_bytes(None);
+    module
+        .save_into(&mut store)
+        .map_err(|e| err(e.to_string()))?;
+    let bytes = store.get_bytes().map_err(|e| err(e.to_string()))?;
+    crate::error::write_atomic(path, &bytes)?;
+    let meta = serde_json::to_vec_pretty(meta).map_err(|e| err(e.to_string()))?;
+    crate::error::write_atomic(&path.with_extension("json"), &meta)
+}
+
+/// Reads the `<path>.json` written by [`save_with_meta`]; a missing or foreign file is `Error::Asset`.
+pub fn load_meta<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &str,
+    rebuild: &str,
+) -> Result<T> {
+    let meta_path = path.with_extension("json");
+    let err = |problem: String| Error::Asset {
+        path: meta_path.clone(),
+        problem,
+        rebuild: rebuild.to_string(),
+    };
+    let text = std::fs::read_to_string(&meta_path).map_err(|e| err(format!("cannot read: {e}")))?;
+    serde_json::from_str(&text).map_err(|e| err(format!("not {what} metadata: {e}")))
+}

@@ -9,6 +9,8 @@ pub mod data;
 #[cfg(feature = "ml")]
 pub mod diffusion;
 pub mod error;
+#[cfg(feature = "ml")]
+pub mod eval;
 pub mod export;
 #[cfg(feature = "ml")]
 pub mod handles;

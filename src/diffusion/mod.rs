@@ -12,13 +12,17 @@ pub mod schedule;
 pub mod train;
 
 use burn::prelude::*;
-use burn::store::{BurnpackStore, ModuleSnapshot};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 pub use model::{Denoiser, DenoiserConfig};
 
 use crate::error::{Error, Result};
+
+/// The shipped weights, `assets/models/diffusion.bpk`.
+pub fn default_weights() -> std::path::PathBuf {
+    crate::assets::models_dir().join("diffusion.bpk")
+}
 
 const REBUILD: &str = "retrain it with `tapmo train diffusion` (see assets/models/MANIFEST.md)";
 
@@ -38,14 +42,6 @@ pub struct MotionDiffusion {
     pub net: Denoiser,
     pub meta: DiffusionMeta,
     device: Device,
-}
-
-fn asset_error(path: &Path, problem: impl std::fmt::Display) -> Error {
-    Error::Asset {
-        path: path.to_path_buf(),
-        problem: problem.to_string(),
-        rebuild: REBUILD.into(),
-    }
 }
 
 impl MotionDiffusion {
@@ -74,28 +70,14 @@ impl MotionDiffusion {
 
     /// Loads `<file>.bpk` and its `<file>.json` metadata.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
-        let meta_path = path.with_extension("json");
-        let text = std::fs::read_to_string(&meta_path)
-            .map_err(|e| asset_error(&meta_path, format!("cannot read: {e}")))?;
-        let meta: DiffusionMeta = serde_json::from_str(&text)
-            .map_err(|e| asset_error(&meta_path, format!("not diffusion metadata: {e}")))?;
+        let meta: DiffusionMeta = crate::compute::load_meta(path, "diffusion", REBUILD)?;
         let mut m = Self::new(meta, device)?;
         crate::compute::load_burnpack(&mut m.net, path, None, REBUILD)?;
         Ok(m)
     }
 
     pub fn save(&self, path: &Path) -> Result<()> {
-        let mut store = BurnpackStore::from_bytes(None);
-        self.net
-            .save_into(&mut store)
-            .map_err(|e| Error::invalid("saving the diffusion model", e.to_string()))?;
-        let bytes = store
-            .get_bytes()
-            .map_err(|e| Error::invalid("saving the diffusion model", e.to_string()))?;
-        crate::error::write_atomic(path, &bytes)?;
-        let meta = serde_json::to_vec_pretty(&self.meta)
-            .map_err(|e| Error::invalid("saving the diffusion model", e.to_string()))?;
-        crate::error::write_atomic(&path.with_extension("json"), &meta)
+        crate::compute::save_with_meta(&self.net, &self.meta, path, "diffusion model")
     }
 
     pub fn normalize(&self, raw: &[f32]) -> Vec<f32> {

@@ -103,89 +103,116 @@ pub fn sample(
     cancel: &AtomicBool,
     mut on_step: impl FnMut(StepPreview<'_>),
 ) -> Result<HandleMotion> {
+    let request = Request {
+        text: cond.text,
+        shape: cond.shape,
+        lock,
+        frames: options.frames,
+        seed: options.seed,
+    };
+    let mut out = sample_batch(model, &[request], options, cancel, Some(&mut on_step))?;
+    out.pop()
+        .ok_or_else(|| Error::invalid("generate", "the sampler returned nothing"))
+}
+
+/// One motion of a batch: its conditions, optional lock, length and seed.
+pub struct Request<'a> {
+    pub text: &'a TextFeatures,
+    pub shape: &'a [f32],
+    pub lock: Option<&'a Lock>,
+    pub frames: usize,
+    pub seed: u64,
+}
+
+/// Samples several motions in one batch (evaluation makes thousands); `options.frames` and `options.seed`
+/// are ignored, each request has its own. Each request draws its noise from its own seed, so a motion does
+/// not depend on what else is in the batch. `on_step` previews request 0.
+pub fn sample_batch(
+    model: &MotionDiffusion,
+    requests: &[Request],
+    options: &SampleOptions,
+    cancel: &AtomicBool,
+    mut on_step: Option<&mut dyn FnMut(StepPreview<'_>)>,
+) -> Result<Vec<HandleMotion>> {
     let cfg = &model.meta.config;
     let f = cfg.features();
     let p = cfg.patch;
-    if options.frames == 0 || options.frames > cfg.max_frames {
-        return Err(Error::invalid(
-            "generate",
-            format!(
-                "{} frames asked, the model makes 1–{} (chain clips for longer motions)",
-                options.frames, cfg.max_frames
-            ),
-        ));
+    let mut locks: Vec<NormalizedLock> = Vec::with_capacity(requests.len());
+    for r in requests {
+        check_request(model, r)?;
+        locks.push(r.lock.map(|l| {
+            (
+                model.normalize(&l.base.data[..r.frames * f]),
+                &l.mask[..r.frames * f],
+                &l.base.data[..r.frames * f],
+            )
+        }));
     }
-    if cond.shape.len() != cfg.shape_dim || cond.text.dim != cfg.text_dim {
-        return Err(Error::invalid(
-            "generate",
-            format!(
-                "conditions of width {} (shape) and {} (text), the model takes {} and {}",
-                cond.shape.len(),
-                cond.text.dim,
-                cfg.shape_dim,
-                cfg.text_dim
-            ),
-        ));
+    let b = requests.len();
+    if b == 0 {
+        return Ok(Vec::new());
     }
-    let n = options.frames.div_ceil(p) * p;
-    let frames = options.frames;
-    let lock_norm: NormalizedLock = match lock {
-        Some(l) => {
-            if l.base.handle_count != cfg.handles || l.base.frame_count() < frames {
-                return Err(Error::invalid(
-                    "locked regeneration",
-                    format!(
-                        "the base motion has {} frames of {} handles, the request needs {frames} of {}",
-                        l.base.frame_count(),
-                        l.base.handle_count,
-                        cfg.handles
-                    ),
-                ));
-            }
-            Some((
-                model.normalize(&l.base.data[..frames * f]),
-                &l.mask[..frames * f],
-                &l.base.data[..frames * f],
-            ))
-        }
-        None => None,
-    };
     let device = model.device().clone();
     let schedule = Schedule::cosine(TRAIN_STEPS);
     let ts = schedule.timesteps(options.steps);
-    let mut rng = Normal::new(options.seed);
-    let mut x = vec![0.0f32; n * f];
-    rng.fill(&mut x);
-    let l = cond.text.len.min(model.meta.max_text_tokens).max(1);
-    let (tok, pad) = cond.text.padded(l);
-    // Batch of two: conditional, then unconditional (text masked, shape zero).
-    let mut text = tok.clone();
-    text.extend(vec![0.0; tok.len()]);
-    let mut text_pad = pad.clone();
-    text_pad.extend(vec![true; l]);
-    let mut shape = cond.shape.to_vec();
-    shape.extend(vec![0.0; cond.shape.len()]);
+    let n = requests
+        .iter()
+        .map(|r| r.frames)
+        .max()
+        .unwrap_or(1)
+        .div_ceil(p)
+        * p;
     let tokens = n / p;
-    let valid_tokens = frames.div_ceil(p);
-    let frame_pad: Vec<bool> = (0..2)
-        .flat_map(|_| (0..tokens).map(move |i| i >= valid_tokens))
+    let mut rngs: Vec<Normal> = requests.iter().map(|r| Normal::new(r.seed)).collect();
+    // Each motion's state is its own padded length: the same numbers as when sampled alone.
+    let mut xs: Vec<Vec<f32>> = requests
+        .iter()
+        .zip(&mut rngs)
+        .map(|(r, rng)| {
+            let mut x = vec![0.0f32; r.frames.div_ceil(p) * p * f];
+            rng.fill(&mut x);
+            x
+        })
         .collect();
-    let text_t = Tensor::<3>::from_data(TensorData::new(text, [2, l, cfg.text_dim]), &device);
-    let text_pad_t = Tensor::<2, Bool>::from_data(TensorData::new(text_pad, [2, l]), &device);
-    let shape_t = Tensor::<2>::from_data(TensorData::new(shape, [2, cfg.shape_dim]), &device);
+    let l = requests
+        .iter()
+        .map(|r| r.text.len.min(model.meta.max_text_tokens))
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    // Rows 0..b conditional, b..2b unconditional (text masked, shape zero).
+    let mut text = vec![0.0f32; 2 * b * l * cfg.text_dim];
+    let mut text_pad = vec![true; 2 * b * l];
+    let mut shape = vec![0.0f32; 2 * b * cfg.shape_dim];
+    let mut frame_pad = vec![true; 2 * b * tokens];
+    for (i, r) in requests.iter().enumerate() {
+        let (tok, pad) = r.text.padded(l);
+        text[i * l * cfg.text_dim..(i + 1) * l * cfg.text_dim].copy_from_slice(&tok);
+        text_pad[i * l..(i + 1) * l].copy_from_slice(&pad);
+        shape[i * cfg.shape_dim..(i + 1) * cfg.shape_dim].copy_from_slice(r.shape);
+        for half in 0..2 {
+            let row = (half * b + i) * tokens;
+            frame_pad[row..row + r.frames.div_ceil(p)].fill(false);
+        }
+    }
+    let text_t = Tensor::<3>::from_data(TensorData::new(text, [2 * b, l, cfg.text_dim]), &device);
+    let text_pad_t = Tensor::<2, Bool>::from_data(TensorData::new(text_pad, [2 * b, l]), &device);
+    let shape_t = Tensor::<2>::from_data(TensorData::new(shape, [2 * b, cfg.shape_dim]), &device);
     let frame_pad_t =
-        Tensor::<2, Bool>::from_data(TensorData::new(frame_pad, [2, tokens]), &device);
-    let mut noise = vec![0.0f32; n * f];
+        Tensor::<2, Bool>::from_data(TensorData::new(frame_pad, [2 * b, tokens]), &device);
     let mut preview = HandleMotion::new(cfg.handles, crate::rig::FPS);
-    for (i, &t) in ts.iter().enumerate() {
+    let mut input = vec![0.0f32; 2 * b * n * f];
+    for (step, &t) in ts.iter().enumerate() {
         if cancel.load(Ordering::Relaxed) {
             return Err(Error::invalid("generate", "cancelled"));
         }
-        let mut both = x.clone();
-        both.extend_from_slice(&x);
+        for (i, x) in xs.iter().enumerate() {
+            input[i * n * f..i * n * f + x.len()].copy_from_slice(x);
+            input[(b + i) * n * f..(b + i) * n * f + x.len()].copy_from_slice(x);
+        }
         let out = model.net.forward(DenoiserInput {
-            x_t: Tensor::from_data(TensorData::new(both, [2, n, f]), &device),
-            t: vec![t as f32; 2],
+            x_t: Tensor::from_data(TensorData::new(input.clone(), [2 * b, n, f]), &device),
+            t: vec![t as f32; 2 * b],
             text: text_t.clone(),
             text_pad: text_pad_t.clone(),
             shape: shape_t.clone(),
@@ -196,42 +223,98 @@ pub fn sample(
             .into_data()
             .try_to_vec()
             .map_err(|e| Error::invalid("generate", format!("{e:?}")))?;
-        let (c, u) = v.split_at(n * f);
-        let mut x0: Vec<f32> = c
-            .iter()
-            .zip(u)
-            .map(|(c, u)| u + options.guidance * (c - u))
-            .collect();
-        if let Some((base, mask, _)) = &lock_norm {
-            for (j, m) in mask.iter().enumerate() {
-                if *m {
-                    x0[j] = base[j];
+        let prev = ts.get(step + 1).copied();
+        for (i, r) in requests.iter().enumerate() {
+            let x = &mut xs[i];
+            let c = &v[i * n * f..i * n * f + x.len()];
+            let u = &v[(b + i) * n * f..(b + i) * n * f + x.len()];
+            let mut x0: Vec<f32> = c
+                .iter()
+                .zip(u)
+                .map(|(c, u)| u + options.guidance * (c - u))
+                .collect();
+            if let Some((base, mask, _)) = &locks[i] {
+                for (j, m) in mask.iter().enumerate() {
+                    if *m {
+                        x0[j] = base[j];
+                    }
                 }
             }
-        }
-        let prev = ts.get(i + 1).copied();
-        match options.sampler {
-            Sampler::Ddim => schedule.ddim_step(t, prev, &mut x, &x0),
-            Sampler::Ddpm => {
-                rng.fill(&mut noise);
-                schedule.ddpm_step(t, prev, &mut x, &x0, &noise);
+            match options.sampler {
+                Sampler::Ddim => schedule.ddim_step(t, prev, x, &x0),
+                Sampler::Ddpm => {
+                    let mut noise = vec![0.0f32; x.len()];
+                    rngs[i].fill(&mut noise);
+                    schedule.ddpm_step(t, prev, x, &x0, &noise);
+                }
+            }
+            if i == 0
+                && let Some(cb) = on_step.as_mut()
+            {
+                preview.data = model.denormalize(&x0[..r.frames * f]);
+                keep_locked(&mut preview.data, &locks[0]);
+                cb(StepPreview {
+                    step: step + 1,
+                    steps: ts.len(),
+                    x0: &preview,
+                });
             }
         }
-        preview.data = model.denormalize(&x0[..frames * f]);
-        keep_locked(&mut preview.data, &lock_norm);
-        on_step(StepPreview {
-            step: i + 1,
-            steps: ts.len(),
-            x0: &preview,
-        });
     }
-    let mut data = model.denormalize(&x[..frames * f]);
-    keep_locked(&mut data, &lock_norm);
-    Ok(HandleMotion {
-        handle_count: cfg.handles,
-        fps: crate::rig::FPS,
-        data,
-    })
+    Ok(requests
+        .iter()
+        .zip(&xs)
+        .zip(&locks)
+        .map(|((r, x), lock)| {
+            let mut data = model.denormalize(&x[..r.frames * f]);
+            keep_locked(&mut data, lock);
+            HandleMotion {
+                handle_count: cfg.handles,
+                fps: crate::rig::FPS,
+                data,
+            }
+        })
+        .collect())
+}
+
+fn check_request(model: &MotionDiffusion, r: &Request) -> Result<()> {
+    let cfg = &model.meta.config;
+    if r.frames == 0 || r.frames > cfg.max_frames {
+        return Err(Error::invalid(
+            "generate",
+            format!(
+                "{} frames asked, the model makes 1–{} (chain clips for longer motions)",
+                r.frames, cfg.max_frames
+            ),
+        ));
+    }
+    if r.shape.len() != cfg.shape_dim || r.text.dim != cfg.text_dim {
+        return Err(Error::invalid(
+            "generate",
+            format!(
+                "conditions of width {} (shape) and {} (text), the model takes {} and {}",
+                r.shape.len(),
+                r.text.dim,
+                cfg.shape_dim,
+                cfg.text_dim
+            ),
+        ));
+    }
+    if let Some(l) = r.lock
+        && (l.base.handle_count != cfg.handles || l.base.frame_count() < r.frames)
+    {
+        return Err(Error::invalid(
+            "locked regeneration",
+            format!(
+                "the base motion has {} frames of {} handles, the request needs {} of {}",
+                l.base.frame_count(),
+                l.base.handle_count,
+                r.frames,
+                cfg.handles
+            ),
+        ));
+    }
+    Ok(())
 }
 
 type NormalizedLock<'a> = Option<(Vec<f32>, &'a [bool], &'a [f32])>;

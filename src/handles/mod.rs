@@ -13,7 +13,6 @@ pub mod train;
 pub use crate::rig::semantics;
 
 use burn::prelude::*;
-use burn::store::{BurnpackStore, ModuleSnapshot};
 use glam::{Mat3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -66,14 +65,6 @@ pub fn default_weights() -> PathBuf {
     crate::assets::models_dir().join(WEIGHTS_FILE)
 }
 
-fn asset_error(path: &Path, problem: impl std::fmt::Display) -> Error {
-    Error::Asset {
-        path: path.to_path_buf(),
-        problem: problem.to_string(),
-        rebuild: REBUILD.into(),
-    }
-}
-
 impl HandlePredictor {
     pub fn new(config: HandleNetConfig, device: &Device) -> Self {
         Self {
@@ -89,11 +80,7 @@ impl HandlePredictor {
 
     /// Loads weights written by [`HandlePredictor::save`]; the config sits beside them as `<file>.json`.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
-        let cfg_path = path.with_extension("json");
-        let cfg_text = std::fs::read_to_string(&cfg_path)
-            .map_err(|e| asset_error(&cfg_path, format!("cannot read: {e}")))?;
-        let config: HandleNetConfig = serde_json::from_str(&cfg_text)
-            .map_err(|e| asset_error(&cfg_path, format!("not a network config: {e}")))?;
+        let config: HandleNetConfig = crate::compute::load_meta(path, "network config", REBUILD)?;
         let mut p = Self::new(config, device);
         crate::compute::load_burnpack(&mut p.net, path, None, REBUILD)?;
         Ok(p)
@@ -101,17 +88,7 @@ impl HandlePredictor {
 
     /// Writes the weights (burnpack) and the config (`<file>.json`), each atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let mut store = BurnpackStore::from_bytes(None);
-        self.net
-            .save_into(&mut store)
-            .map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
-        let bytes = store
-            .get_bytes()
-            .map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
-        crate::error::write_atomic(path, &bytes)?;
-        let cfg = serde_json::to_vec_pretty(&self.config)
-            .map_err(|e| Error::invalid("saving the handle predictor", e.to_string()))?;
-        crate::error::write_atomic(&path.with_extension("json"), &cfg)
+        crate::compute::save_with_meta(&self.net, &self.config, path, "handle predictor")
     }
 
     pub fn device(&self) -> &Device {

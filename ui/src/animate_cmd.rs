@@ -58,7 +58,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     let weights = a
         .weights
         .clone()
-        .unwrap_or_else(|| tapmo::assets::models_dir().join("diffusion.bpk"));
+        .unwrap_or_else(tapmo::diffusion::default_weights);
     let model = MotionDiffusion::load(&weights, &device)?;
     let predictor = HandlePredictor::load_default(&device)?;
     let encoder = MiniLm::load_default(&device)?;

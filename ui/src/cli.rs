@@ -116,6 +116,40 @@ pub enum Command {
         #[command(subcommand)]
         what: ConvertWhat,
     },
+    /// Score the diffusion model and its baselines on a split of the cache (the paper's Tables 1 and 2).
+    Eval {
+        #[arg(long)]
+        cache: PathBuf,
+        #[arg(long, value_enum, default_value_t = SplitArg::Test)]
+        split: SplitArg,
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+        /// DDIM steps per sample.
+        #[arg(long, default_value_t = 50)]
+        steps: usize,
+        #[arg(long, default_value_t = 2.5)]
+        guidance: f32,
+        /// Use at most this many windows of the split (spread evenly).
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Texts for MModality (20 samples each).
+        #[arg(long, default_value_t = 8)]
+        mmodality_texts: usize,
+        /// Motions per sampler batch.
+        #[arg(long, default_value_t = 32)]
+        batch: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Evaluator weights (default: the shipped assets/models/evaluator.bpk).
+        #[arg(long)]
+        evaluator: Option<PathBuf>,
+        /// Where the Markdown tables go.
+        #[arg(long, default_value = "eval.md")]
+        out: PathBuf,
+    },
     /// Measure the engine's speed and print medians.
     Bench {
         #[arg(value_enum, default_value_t = crate::bench::Which::All)]
@@ -130,6 +164,15 @@ pub enum Command {
 pub enum DeviceArg {
     Cpu,
     Wgpu,
+}
+
+impl From<DeviceArg> for tapmo::compute::Backend {
+    fn from(d: DeviceArg) -> Self {
+        match d {
+            DeviceArg::Cpu => tapmo::compute::Backend::Cpu,
+            DeviceArg::Wgpu => tapmo::compute::Backend::Wgpu,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -191,6 +234,25 @@ pub enum TrainWhat {
         #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
         device: DeviceArg,
     },
+    /// The text–motion evaluator of `tapmo eval`, contrastively on the cache's training split (resumes
+    /// from `<out>.ckpt/`).
+    Evaluator {
+        #[arg(long)]
+        cache: PathBuf,
+        #[arg(long, default_value = "assets/models/evaluator.bpk")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 3000)]
+        steps: usize,
+        /// Stop (with a checkpoint) after this many minutes of this invocation.
+        #[arg(long)]
+        minutes: Option<f64>,
+        #[arg(long, default_value_t = 64)]
+        batch: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
+        device: DeviceArg,
+    },
 }
 
 #[derive(Subcommand)]
@@ -238,6 +300,12 @@ pub enum DataWhat {
         #[arg(long)]
         png: Option<PathBuf>,
     },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SplitArg {
+    Validation,
+    Test,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -327,10 +395,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     eval_only,
                 },
         } => {
-            let backend = match device {
-                DeviceArg::Cpu => tapmo::compute::Backend::Cpu,
-                DeviceArg::Wgpu => tapmo::compute::Backend::Wgpu,
-            };
+            let backend = device.into();
             crate::handles_cmd::train_handles(crate::handles_cmd::TrainArgs {
                 data,
                 out,
@@ -366,10 +431,60 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             layers,
             patch,
             seed,
-            backend: match device {
-                DeviceArg::Cpu => tapmo::compute::Backend::Cpu,
-                DeviceArg::Wgpu => tapmo::compute::Backend::Wgpu,
+            backend: device.into(),
+        }),
+        Command::Train {
+            what:
+                TrainWhat::Evaluator {
+                    cache,
+                    out,
+                    steps,
+                    minutes,
+                    batch,
+                    seed,
+                    device,
+                },
+        } => crate::eval_cmd::train_evaluator(crate::eval_cmd::TrainArgs {
+            cache,
+            out,
+            steps,
+            minutes,
+            batch,
+            seed,
+            backend: device.into(),
+        }),
+        Command::Eval {
+            cache,
+            split,
+            repeats,
+            steps,
+            guidance,
+            limit,
+            mmodality_texts,
+            batch,
+            seed,
+            weights,
+            evaluator,
+            out,
+        } => crate::eval_cmd::eval(crate::eval_cmd::EvalArgs {
+            cache,
+            options: tapmo::eval::bench::BenchOptions {
+                split: match split {
+                    SplitArg::Validation => tapmo::data::cache::Split::Validation,
+                    SplitArg::Test => tapmo::data::cache::Split::Test,
+                },
+                repeats: repeats.max(1),
+                steps,
+                guidance,
+                mmodality_texts,
+                mmodality_samples: 20,
+                limit,
+                batch,
+                seed,
             },
+            weights,
+            evaluator,
+            out,
         }),
         Command::Animate {
             mesh,

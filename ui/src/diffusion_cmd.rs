@@ -48,11 +48,7 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
     let deadline = a
         .minutes
         .map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
-    let bar = indicatif::ProgressBar::new(a.steps as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed} < {eta}] {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::bar(a.steps as u64, "");
     let history = train(&data, config, options, &a.out, deadline, &device, |p| {
         bar.set_position(p.step as u64);
         let val = p

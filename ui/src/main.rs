@@ -8,7 +8,9 @@ mod bench;
 mod cli;
 mod data_cmd;
 mod diffusion_cmd;
+mod eval_cmd;
 mod handles_cmd;
+mod progress;
 mod viewport;
 mod worker;
 

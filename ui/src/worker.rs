@@ -95,7 +95,7 @@ impl Models {
                 .paths
                 .diffusion
                 .clone()
-                .unwrap_or_else(|| tapmo::assets::models_dir().join("diffusion.bpk"));
+                .unwrap_or_else(tapmo::diffusion::default_weights);
             self.diffusion =
                 Some(MotionDiffusion::load(&path, &self.device).map_err(|e| e.to_string())?);
         }

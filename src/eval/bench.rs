@@ -1,0 +1,615 @@
+//! The evaluation benchmark: the shipped model and its baselines on one split of the dataset cache, scored
+//! by the evaluator (Table 1: R-Precision, FID, MM-Dist, Diversity, MModality) and on the posed meshes
+//! (Table 2: ARAP on seen and unseen characters, Handle-FID on the two template bodies, foot sliding,
+//! jitter), each a mean over repeats with a 95 % interval.
+//!
+//! Every generated motion has the length of the real window it stands for and one of its captions; the
+//! seed of item `i` in repeat `r` is fixed, so two runs give the same tables.
+
+use glam::Vec3;
+use std::collections::{BTreeSet, HashMap, HashSet};
+use std::sync::atomic::AtomicBool;
+
+use super::Evaluator;
+use super::metrics::{
+    diversity, fid, foot_sliding, interval, jitter, mm_dist, mmodality, r_precision,
+};
+use crate::data::cache::{BodyRig, Cache, Item, Split};
+use crate::diffusion::MotionDiffusion;
+use crate::diffusion::sample::{Request, SampleOptions, Sampler, sample_batch};
+use crate::error::{Error, Result};
+use crate::motion::{HandleMotion, drive_motion};
+use crate::text::{TextEncoder, TextFeatures};
+
+const SLIM: &str = "template-slim";
+const HEAVY: &str = "template-heavy";
+/// Vertices this close to the ground (fraction of the body's height) touch it.
+const CONTACT: f32 = 0.01;
+
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    pub split: Split,
+    pub repeats: usize,
+    pub steps: usize,
+    pub guidance: f32,
+    /// Texts for MModality, and samples per text.
+    pub mmodality_texts: usize,
+    pub mmodality_samples: usize,
+    /// Use at most this many items (spread evenly over the split).
+    pub limit: Option<usize>,
+    /// Motions per sampler batch.
+    pub batch: usize,
+    pub seed: u64,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            split: Split::Test,
+            repeats: 5,
+            steps: 50,
+            guidance: 2.5,
+            mmodality_texts: 8,
+            mmodality_samples: 20,
+            limit: None,
+            batch: 32,
+            seed: 1,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Method {
+    /// The dataset's own motions.
+    Real,
+    /// Real motions paired with another window's caption: what R-Precision gives without a link.
+    Shuffled,
+    /// The shipped model.
+    Ours,
+    /// The shipped model without the δ adaptation.
+    NoDelta,
+    /// Shape conditioning replaced by the mean training shape feature.
+    MdmLike,
+    /// Generated on the slim template body, the same handle motion applied to the character unchanged.
+    Copy,
+}
+
+impl Method {
+    pub const ALL: [Method; 6] = [
+        Method::Real,
+        Method::Shuffled,
+        Method::Ours,
+        Method::NoDelta,
+        Method::MdmLike,
+        Method::Copy,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Real => "Real motions",
+            Method::Shuffled => "Real, shuffled texts",
+            Method::Ours => "Ours (shipped)",
+            Method::NoDelta => "Ours without δ",
+            Method::MdmLike => "MDM-like (no shape conditioning)",
+            Method::Copy => "Copy from template body",
+        }
+    }
+
+    fn generates(self) -> bool {
+        !matches!(self, Method::Real | Method::Shuffled)
+    }
+}
+
+/// One repeat's figures of one method; `NaN` where a figure does not apply.
+#[derive(Clone, Debug, Default)]
+pub struct Scores {
+    pub top: [f64; 3],
+    pub fid: f64,
+    pub mm_dist: f64,
+    pub diversity: f64,
+    pub mmodality: f64,
+    pub arap_seen: f64,
+    pub arap_unseen: f64,
+    pub handle_fid: f64,
+    pub foot_sliding: f64,
+    pub jitter: f64,
+}
+
+struct Body {
+    rig: BodyRig,
+    edges: Vec<[u32; 2]>,
+    shape: Vec<f32>,
+    seen: bool,
+    ground_y: f32,
+}
+
+/// What the benchmark reads once: items, bodies, caption features.
+pub struct BenchData {
+    items: Vec<Item>,
+    take_ids: Vec<usize>,
+    bodies: HashMap<String, Body>,
+    features: HashMap<String, TextFeatures>,
+    mean_shape: Vec<f32>,
+}
+
+fn edges_of(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
+    let set: BTreeSet<[u32; 2]> = triangles
+        .iter()
+        .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
+        .map(|[a, b]| [a.min(b), a.max(b)])
+        .collect();
+    set.into_iter().collect()
+}
+
+impl BenchData {
+    pub fn load(cache: &Cache, encoder: &dyn TextEncoder, options: &BenchOptions) -> Result<Self> {
+        let all: Vec<&Item> = cache
+            .items(options.split)
+            .filter(|it| !it.captions.is_empty())
+            .collect();
+        if all.is_empty() {
+            return Err(Error::invalid(
+                "eval",
+                format!("the cache has no captioned {} items", options.split.name()),
+            ));
+        }
+        let keep = options.limit.unwrap_or(all.len()).clamp(1, all.len());
+        let items: Vec<Item> = (0..keep)
+            .map(|i| all[i * all.len() / keep].clone())
+            .collect();
+        let mut takes: HashMap<&str, usize> = HashMap::new();
+        let take_ids = items
+            .iter()
+            .map(|it| {
+                let n = takes.len();
+                *takes.entry(it.take.as_str()).or_insert(n)
+            })
+            .collect();
+        let trained: HashSet<&str> = cache
+            .items(Split::Train)
+            .map(|it| it.body.as_str())
+            .collect();
+        let mut need: BTreeSet<&str> = items.iter().map(|it| it.body.as_str()).collect();
+        need.insert(SLIM);
+        let mut bodies = HashMap::new();
+        for id in need {
+            let (entry, rig) = cache.body(id)?;
+            let ground_y = rig.rest.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+            bodies.insert(
+                id.to_string(),
+                Body {
+                    edges: edges_of(&rig.triangles),
+                    shape: entry.shape_feature.clone(),
+                    seen: trained.contains(id),
+                    ground_y,
+                    rig,
+                },
+            );
+        }
+        let trained_shapes: Vec<&Vec<f32>> = cache
+            .index
+            .bodies
+            .iter()
+            .filter(|b| trained.contains(b.id.as_str()))
+            .map(|b| &b.shape_feature)
+            .collect();
+        let d = trained_shapes.first().map(|s| s.len()).unwrap_or(0);
+        let mean_shape = (0..d)
+            .map(|j| trained_shapes.iter().map(|s| s[j]).sum::<f32>() / trained_shapes.len() as f32)
+            .collect();
+        let captions: BTreeSet<&str> = items
+            .iter()
+            .flat_map(|it| it.captions.iter().map(String::as_str))
+            .collect();
+        let captions: Vec<&str> = captions.into_iter().collect();
+        let mut features = HashMap::new();
+        for chunk in captions.chunks(64) {
+            for (c, f) in chunk.iter().zip(encoder.encode_batch(chunk)?) {
+                features.insert(c.to_string(), f);
+            }
+        }
+        Ok(Self {
+            items,
+            take_ids,
+            bodies,
+            features,
+            mean_shape,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    fn body(&self, id: &str) -> Result<&Body> {
+        self.bodies
+            .get(id)
+            .ok_or_else(|| Error::invalid("eval", format!("body {id} was not loaded")))
+    }
+}
+
+/// A caption of item `i` for repeat `r` (varies with the repeat, fixed for the pair).
+fn caption(item: &Item, i: usize, r: usize) -> &str {
+    let h = (i as u64)
+        .wrapping_mul(0x9E37_79B9)
+        .wrapping_add(r as u64 * 7919);
+    &item.captions[(h % item.captions.len() as u64) as usize]
+}
+
+/// One generation job: a caption on a body's shape feature, at a length and seed.
+struct Job<'a> {
+    text: &'a TextFeatures,
+    shape: &'a [f32],
+    frames: usize,
+    seed: u64,
+}
+
+fn run_jobs(
+    model: &MotionDiffusion,
+    jobs: &[Job],
+    options: &BenchOptions,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<HandleMotion>> {
+    let sample = SampleOptions {
+        steps: options.steps,
+        guidance: options.guidance,
+        sampler: Sampler::Ddim,
+        ..Default::default()
+    };
+    let cancel = AtomicBool::new(false);
+    let max = model.meta.config.max_frames;
+    let mut out = Vec::with_capacity(jobs.len());
+    // Similar lengths together, so a batch pads little.
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&i| jobs[i].frames);
+    let mut slots: Vec<Option<HandleMotion>> = vec![None; jobs.len()];
+    for chunk in order.chunks(options.batch.max(1)) {
+        let requests: Vec<Request> = chunk
+            .iter()
+            .map(|&i| Request {
+                text: jobs[i].text,
+                shape: jobs[i].shape,
+                lock: None,
+                frames: jobs[i].frames.clamp(1, max),
+                seed: jobs[i].seed,
+            })
+            .collect();
+        let motions = sample_batch(model, &requests, &sample, &cancel, None)?;
+        for (&i, m) in chunk.iter().zip(motions) {
+            slots[i] = Some(m);
+        }
+        progress(chunk.len());
+    }
+    for s in slots {
+        out.push(s.ok_or_else(|| Error::invalid("eval", "a generation job returned nothing"))?);
+    }
+    Ok(out)
+}
+
+/// Everything one repeat produced.
+struct RepeatMotions {
+    motions: HashMap<Method, Vec<HandleMotion>>,
+    /// MModality samples per generating method: texts × samples.
+    multi: HashMap<Method, Vec<Vec<HandleMotion>>>,
+}
+
+/// Runs the benchmark; `progress(done, total)` counts generated motions.
+pub fn run(
+    data: &BenchData,
+    model: &MotionDiffusion,
+    evaluator: &Evaluator,
+    cache: &Cache,
+    options: &BenchOptions,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<HashMap<Method, Vec<Scores>>> {
+    let n = data.items.len();
+    let real: Vec<HandleMotion> = data.items.iter().map(|it| cache.motion(it)).collect();
+    let real_refs: Vec<&HandleMotion> = real.iter().collect();
+    let real_emb = evaluator.embed_motions(&real_refs)?;
+    let real_geometry = geometry(data, &real, &real)?;
+    let slim_items = data.items.iter().filter(|it| it.body == SLIM).count();
+    let mm_texts = mmodality_items(data, options.mmodality_texts);
+    let per_repeat = 2 * n + (n - slim_items) + 3 * mm_texts.len() * options.mmodality_samples;
+    let total = per_repeat * options.repeats;
+    let mut done = 0usize;
+    let mut scores: HashMap<Method, Vec<Scores>> = HashMap::new();
+    for r in 0..options.repeats {
+        let texts: Vec<&TextFeatures> = data
+            .items
+            .iter()
+            .enumerate()
+            .map(|(i, it)| {
+                data.features
+                    .get(caption(it, i, r))
+                    .ok_or_else(|| Error::invalid("eval", "a caption was not encoded"))
+            })
+            .collect::<Result<_>>()?;
+        let text_emb = evaluator.embed_texts(
+            &texts
+                .iter()
+                .map(|t| t.pooled.as_slice())
+                .collect::<Vec<_>>(),
+        )?;
+        let seed = |i: usize| options.seed + 1_000_003 * r as u64 + i as u64;
+        let mut tick = |k: usize| {
+            done += k;
+            progress(done, total);
+        };
+        let rm = generate_repeat(data, model, options, &texts, &mm_texts, r, &seed, &mut tick)?;
+        // Shuffled: each motion against the text of the next item in a seeded permutation.
+        let mut perm: Vec<usize> = (0..n).collect();
+        crate::diffusion::schedule::Normal::new(options.seed + r as u64).shuffle(&mut perm);
+        let mut shuffled_text = vec![Vec::new(); n];
+        for (a, b) in perm.iter().zip(perm.iter().cycle().skip(1)) {
+            shuffled_text[*a] = text_emb[*b].clone();
+        }
+        let pool_seed = options.seed + 31 * r as u64;
+        for method in Method::ALL {
+            let (emb, text, geo) = match method {
+                Method::Real => (real_emb.clone(), &text_emb, Some(real_geometry.clone())),
+                Method::Shuffled => (real_emb.clone(), &shuffled_text, None),
+                _ => {
+                    let m = rm.motions.get(&method).ok_or_else(|| {
+                        Error::invalid("eval", format!("{} made no motions", method.name()))
+                    })?;
+                    let refs: Vec<&HandleMotion> = m.iter().collect();
+                    (
+                        evaluator.embed_motions(&refs)?,
+                        &text_emb,
+                        Some(geometry(data, m, &real)?),
+                    )
+                }
+            };
+            let top = r_precision(&emb, text, &data.take_ids, 32, pool_seed);
+            let mmod = match rm.multi.get(&method) {
+                Some(groups) => {
+                    let mut emb_groups = Vec::new();
+                    for g in groups {
+                        emb_groups.push(evaluator.embed_motions(&g.iter().collect::<Vec<_>>())?);
+                    }
+                    mmodality(&emb_groups, 10, pool_seed) as f64
+                }
+                None => f64::NAN,
+            };
+            let g = geo.unwrap_or_default();
+            scores.entry(method).or_default().push(Scores {
+                top: top.map(f64::from),
+                fid: fid(&emb, &real_emb),
+                mm_dist: mm_dist(&emb, text) as f64,
+                diversity: diversity(&emb, 300, pool_seed) as f64,
+                mmodality: mmod,
+                ..g
+            });
+        }
+    }
+    Ok(scores)
+}
+
+/// Items whose captions are used for MModality: the first window of `count` distinct takes, spread out.
+fn mmodality_items(data: &BenchData, count: usize) -> Vec<usize> {
+    let mut seen = HashSet::new();
+    let firsts: Vec<usize> = (0..data.items.len())
+        .filter(|&i| seen.insert(data.take_ids[i]))
+        .collect();
+    let count = count.min(firsts.len());
+    (0..count)
+        .map(|k| firsts[k * firsts.len() / count])
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn generate_repeat(
+    data: &BenchData,
+    model: &MotionDiffusion,
+    options: &BenchOptions,
+    texts: &[&TextFeatures],
+    mm_items: &[usize],
+    r: usize,
+    seed: &dyn Fn(usize) -> u64,
+    tick: &mut dyn FnMut(usize),
+) -> Result<RepeatMotions> {
+    let slim = data.body(SLIM)?;
+    let mut motions = HashMap::new();
+    let mut multi = HashMap::new();
+    for method in [Method::Ours, Method::MdmLike, Method::Copy] {
+        let shape_of = |it: &Item| -> Result<&[f32]> {
+            Ok(match method {
+                Method::MdmLike => &data.mean_shape,
+                Method::Copy => &slim.shape,
+                _ => &data.body(&it.body)?.shape,
+            })
+        };
+        let mut jobs = Vec::new();
+        let mut job_of = Vec::new();
+        for (i, it) in data.items.iter().enumerate() {
+            // On the slim body the copy baseline is the model itself: reuse its motion.
+            if method == Method::Copy && it.body == SLIM {
+                continue;
+            }
+            job_of.push(i);
+            jobs.push(Job {
+                text: texts[i],
+                shape: shape_of(it)?,
+                frames: it.frames,
+                seed: seed(i),
+            });
+        }
+        let made = run_jobs(model, &jobs, options, tick)?;
+        let mut out: Vec<Option<HandleMotion>> = vec![None; data.items.len()];
+        for (i, m) in job_of.into_iter().zip(made) {
+            out[i] = Some(m);
+        }
+        if method == Method::Copy {
+            let ours: &Vec<HandleMotion> = motions.get(&Method::Ours).ok_or_else(|| {
+                Error::invalid("eval", "the copy baseline needs the model's motions")
+            })?;
+            for (i, it) in data.items.iter().enumerate() {
+                if it.body == SLIM {
+                    out[i] = Some(ours[i].clone());
+                }
+            }
+        }
+        let out: Vec<HandleMotion> = out
+            .into_iter()
+            .map(|m| m.ok_or_else(|| Error::invalid("eval", "an item got no motion")))
+            .collect::<Result<_>>()?;
+        motions.insert(method, out);
+        // MModality: many seeds of one caption.
+        let mut jobs = Vec::new();
+        for &i in mm_items {
+            let it = &data.items[i];
+            for s in 0..options.mmodality_samples {
+                jobs.push(Job {
+                    text: texts[i],
+                    shape: shape_of(it)?,
+                    frames: it.frames,
+                    seed: seed(i) ^ (0xA5A5_0000 + s as u64 + 100 * r as u64),
+                });
+            }
+        }
+        let made = run_jobs(model, &jobs, options, tick)?;
+        let groups = made
+            .chunks(options.mmodality_samples.max(1))
+            .map(<[HandleMotion]>::to_vec)
+            .collect();
+        multi.insert(method, groups);
+    }
+    // δ is not applied yet (its head is untrained), so without δ is the model itself.
+    if let Some(m) = motions.get(&Method::Ours).cloned() {
+        motions.insert(Method::NoDelta, m);
+    }
+    if let Some(m) = multi.get(&Method::Ours).cloned() {
+        multi.insert(Method::NoDelta, m);
+    }
+    Ok(RepeatMotions { motions, multi })
+}
+
+/// Table 2 figures of motions on their items' bodies; `real` gives Handle-FID's reference.
+fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -> Result<Scores> {
+    let (mut seen, mut unseen) = (Vec::new(), Vec::new());
+    let (mut slide, mut jit) = (Vec::new(), Vec::new());
+    let mut handle_sets: HashMap<&str, (Vec<Vec<f32>>, Vec<Vec<f32>>)> = HashMap::new();
+    for ((it, m), real_m) in data.items.iter().zip(motions).zip(real) {
+        let body = data.body(&it.body)?;
+        let rig = &body.rig.rig;
+        let frames = drive_motion(&body.rig.rest, rig, m);
+        let a = crate::motion::arap_loss(&body.edges, &body.rig.rest, &frames) as f64;
+        if body.seen {
+            seen.push(a);
+        } else {
+            unseen.push(a);
+        }
+        if let Some(s) = foot_sliding(&frames, body.ground_y, CONTACT, m.fps) {
+            slide.push(s as f64);
+        }
+        let tracks: Vec<Vec<Vec3>> = (0..m.frame_count())
+            .map(|f| m.handle_positions(f, &rig.handles))
+            .collect();
+        jit.push(jitter(&tracks, m.fps) as f64);
+        if it.body == SLIM || it.body == HEAVY {
+            let sets = handle_sets
+                .entry(if it.body == SLIM { SLIM } else { HEAVY })
+                .or_default();
+            sets.0.extend(relative_handles(&tracks));
+            let real_tracks: Vec<Vec<Vec3>> = (0..real_m.frame_count())
+                .map(|f| real_m.handle_positions(f, &rig.handles))
+                .collect();
+            sets.1.extend(relative_handles(&real_tracks));
+        }
+    }
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    let fids: Vec<f64> = handle_sets.values().map(|(g, r)| fid(g, r)).collect();
+    Ok(Scores {
+        arap_seen: mean(&seen),
+        arap_unseen: mean(&unseen),
+        handle_fid: mean(&fids),
+        foot_sliding: mean(&slide),
+        jitter: mean(&jit),
+        ..Default::default()
+    })
+}
+
+/// Per frame, every handle's position relative to the root handle (flattened `3K`): the body's shape in
+/// motion, without where it walked to.
+fn relative_handles(tracks: &[Vec<Vec3>]) -> Vec<Vec<f32>> {
+    tracks
+        .iter()
+        .map(|hs| {
+            let root = hs.first().copied().unwrap_or(Vec3::ZERO);
+            hs.iter().flat_map(|h| (*h - root).to_array()).collect()
+        })
+        .collect()
+}
+
+fn cell(values: &[f64], digits: usize) -> String {
+    let (m, h) = interval(values);
+    if !m.is_finite() {
+        "–".into()
+    } else if h == 0.0 {
+        format!("{m:.digits$}")
+    } else {
+        format!("{m:.digits$} ± {h:.digits$}")
+    }
+}
+
+/// The two tables in Markdown.
+pub fn report(
+    scores: &HashMap<Method, Vec<Scores>>,
+    options: &BenchOptions,
+    items: usize,
+) -> String {
+    let mut s = format!(
+        "Split `{}`, {items} windows, {} repeat(s), DDIM {} steps, guidance {}; mean ± 95 % interval over repeats.\n\n",
+        options.split.name(),
+        options.repeats,
+        options.steps,
+        options.guidance
+    );
+    s += "### Table 1 — motion quality (evaluator space)\n\n";
+    s += "| method | R-Prec top-1 ↑ | top-2 ↑ | top-3 ↑ | FID ↓ | MM-Dist ↓ | Diversity → | MModality ↑ |\n";
+    s += "|---|---:|---:|---:|---:|---:|---:|---:|\n";
+    let col = |v: &[Scores], f: &dyn Fn(&Scores) -> f64| v.iter().map(f).collect::<Vec<f64>>();
+    for m in Method::ALL {
+        let Some(v) = scores.get(&m) else { continue };
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            m.name(),
+            cell(&col(v, &|x| x.top[0]), 3),
+            cell(&col(v, &|x| x.top[1]), 3),
+            cell(&col(v, &|x| x.top[2]), 3),
+            cell(&col(v, &|x| x.fid), 3),
+            cell(&col(v, &|x| x.mm_dist), 3),
+            cell(&col(v, &|x| x.diversity), 3),
+            cell(&col(v, &|x| x.mmodality), 3),
+        );
+    }
+    s += "\n### Table 2 — geometry (positions in units of the body's height)\n\n";
+    s += "| method | ARAP seen ×10³ ↓ | ARAP unseen ×10³ ↓ | Handle-FID ×10³ ↓ | foot sliding (h/s) ↓ | jitter (h/s³) ↓ |\n";
+    s += "|---|---:|---:|---:|---:|---:|\n";
+    for m in Method::ALL {
+        let Some(v) = scores.get(&m) else { continue };
+        if !(m.generates() || m == Method::Real) {
+            continue;
+        }
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            m.name(),
+            cell(&col(v, &|x| x.arap_seen * 1e3), 3),
+            cell(&col(v, &|x| x.arap_unseen * 1e3), 3),
+            cell(&col(v, &|x| x.handle_fid * 1e3), 3),
+            cell(&col(v, &|x| x.foot_sliding), 3),
+            cell(&col(v, &|x| x.jitter), 1),
+        );
+    }
+    s
+}

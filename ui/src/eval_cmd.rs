@@ -1,0 +1,135 @@
+//! `tapmo train evaluator` and `tapmo eval`: the text–motion evaluator and the benchmark tables.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use tapmo::data::cache::Cache;
+use tapmo::eval::bench::{BenchData, BenchOptions, report, run};
+use tapmo::eval::train::{TrainData, TrainOptions, train};
+use tapmo::eval::{Evaluator, EvaluatorConfig};
+use tapmo::text::{MiniLm, TextEncoder};
+
+pub struct TrainArgs {
+    pub cache: PathBuf,
+    pub out: PathBuf,
+    pub steps: usize,
+    pub minutes: Option<f64>,
+    pub batch: usize,
+    pub seed: u64,
+    pub backend: tapmo::compute::Backend,
+}
+
+pub fn train_evaluator(a: TrainArgs) -> anyhow::Result<()> {
+    let device = tapmo::compute::device(a.backend)?;
+    let t0 = Instant::now();
+    let cache = Cache::open(&a.cache)?;
+    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
+    let config = EvaluatorConfig::new()
+        .with_handles(cache.index.handle_count)
+        .with_text_dim(encoder.dim());
+    let data = TrainData::load(&cache, &encoder, config.max_frames, |m| eprint!("\r{m}   "))?;
+    eprintln!(
+        "\n{} training windows, {:.0} s to load and encode captions",
+        data.train.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let options = TrainOptions {
+        steps: a.steps,
+        batch: a.batch,
+        seed: a.seed,
+        ..Default::default()
+    };
+    let deadline = a
+        .minutes
+        .map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
+    let bar = crate::progress::bar(a.steps as u64, "");
+    let history = train(&data, config, options, &a.out, deadline, &device, |p| {
+        bar.set_position(p.step as u64);
+        let val = p
+            .history
+            .last()
+            .map(|h| format!(", validation R@1 {:.3} R@3 {:.3}", h.top1, h.top3))
+            .unwrap_or_default();
+        bar.set_message(format!("loss {:.4}{val}", p.loss));
+    })?;
+    bar.finish();
+    let mut md = String::from(
+        "# Evaluator training history\n\nValidation R-Precision over 32 candidates (first caption of each window).\n\n| step | train InfoNCE | val top-1 | val top-3 | hours |\n|---:|---:|---:|---:|---:|\n",
+    );
+    for h in &history {
+        md += &format!(
+            "| {} | {:.4} | {:.3} | {:.3} | {:.2} |\n",
+            h.step,
+            h.train,
+            h.top1,
+            h.top3,
+            h.seconds / 3600.0
+        );
+    }
+    println!("{md}");
+    let path = a.out.with_extension("history.md");
+    tapmo::error::write_atomic(&path, md.as_bytes())?;
+    eprintln!(
+        "weights in {}, history in {}",
+        a.out.display(),
+        path.display()
+    );
+    Ok(())
+}
+
+pub struct EvalArgs {
+    pub cache: PathBuf,
+    pub options: BenchOptions,
+    pub weights: Option<PathBuf>,
+    pub evaluator: Option<PathBuf>,
+    pub out: PathBuf,
+}
+
+pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
+    let device = burn::prelude::Device::flex();
+    let t0 = Instant::now();
+    let cache = Cache::open(&a.cache)?;
+    let model = tapmo::diffusion::MotionDiffusion::load(
+        &a.weights
+            .clone()
+            .unwrap_or_else(tapmo::diffusion::default_weights),
+        &device,
+    )?;
+    let evaluator = Evaluator::load(
+        &a.evaluator
+            .clone()
+            .unwrap_or_else(tapmo::eval::default_weights),
+        &device,
+    )?;
+    let encoder = MiniLm::load_default(&device)?;
+    let data = BenchData::load(&cache, &encoder, &a.options)?;
+    eprintln!(
+        "{} windows of the {} split, {:.0} s to load",
+        data.len(),
+        a.options.split.name(),
+        t0.elapsed().as_secs_f64()
+    );
+    let bar = crate::progress::bar(0, " motions");
+    let scores = run(
+        &data,
+        &model,
+        &evaluator,
+        &cache,
+        &a.options,
+        |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )?;
+    bar.finish();
+    let mut md = report(&scores, &a.options, data.len());
+    md += &format!(
+        "\n{:.1} min on this machine. Command: `{}`\n",
+        t0.elapsed().as_secs_f64() / 60.0,
+        std::env::args().collect::<Vec<_>>().join(" ")
+    );
+    println!("{md}");
+    tapmo::error::write_atomic(&a.out, md.as_bytes())?;
+    eprintln!("tables in {}", a.out.display());
+    Ok(())
+}
