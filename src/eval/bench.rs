@@ -593,8 +593,8 @@ pub fn report(
             cell(&col(v, &|x| x.mmodality), 3),
         );
     }
-    s += "\n### Table 2 — geometry (positions in units of the body's height)\n\n";
-    s += "| method | ARAP seen ×10³ ↓ | ARAP unseen ×10³ ↓ | Handle-FID ×10³ ↓ | foot sliding (h/s) ↓ | jitter (h/s³) ↓ |\n";
+    s += "\n### Table 2 — geometry (positions in units of the body's height h)\n\n";
+    s += "| method | ARAP seen ↓ | ARAP unseen ↓ | Handle-FID ×10³ ↓ | foot sliding (h/s) ↓ | jitter (h/s³) ↓ |\n";
     s += "|---|---:|---:|---:|---:|---:|\n";
     for m in Method::ALL {
         let Some(v) = scores.get(&m) else { continue };
@@ -604,12 +604,31 @@ pub fn report(
         s += &format!(
             "| {} | {} | {} | {} | {} | {} |\n",
             m.name(),
-            cell(&col(v, &|x| x.arap_seen * 1e3), 3),
-            cell(&col(v, &|x| x.arap_unseen * 1e3), 3),
+            cell(&col(v, &|x| x.arap_seen), 3),
+            cell(&col(v, &|x| x.arap_unseen), 3),
             cell(&col(v, &|x| x.handle_fid * 1e3), 3),
             cell(&col(v, &|x| x.foot_sliding), 3),
             cell(&col(v, &|x| x.jitter), 1),
         );
     }
+    s += NOTES;
     s
 }
+
+const NOTES: &str = "
+- Table 1 embeds motions and texts with the shipped evaluator (`assets/models/evaluator.bpk`); R-Precision
+  ranks each motion's own caption among 32 captions of distinct takes; FID is against the real windows'
+  embeddings (so 0 for the real motions by construction); Diversity over 300 pairs (closer to the real
+  value is better); MModality over 20 samples of each of a few captions, 10 pairs each.
+- ARAP: Σ over the mesh's edges of (length at frame n − rest length)², averaged over frames and windows, on
+  the normalised body (height 1). Seen = bodies with training windows (the template bodies and the
+  Quaternius characters trained on), unseen = characters kept out of training. Handle-FID: Fréchet distance
+  between per-frame handle positions relative to the root handle (3K values), generated vs real, on each
+  template body; the mean of the two. Foot sliding: mean horizontal speed of vertices within 1 % of the
+  height of the rest mesh's lowest point in two consecutive frames. Jitter: mean |jerk| of handle centres.
+- Ours without δ equals ours: the δ head is not trained yet, so δ is never applied (diffusion issue).
+- MDM-like is an inference-time ablation: the shape token gets the mean shape feature of the training
+  bodies, with no separately trained shape-blind model.
+- Copy: motions generated on the slim template body (its shape feature), then the same handle motion is
+  applied to each character's own rig unchanged.
+";

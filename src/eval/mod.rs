@@ -1,10 +1,12 @@
 //! Evaluation (paper §4): the text–motion evaluator (`model.rs`, trained contrastively by `train.rs`), the
 //! metrics (`metrics.rs`: R-Precision, FID, MM-Dist, Diversity, MModality, ARAP, Handle-FID, foot sliding,
-//! jitter) and the benchmark that scores the shipped model against its baselines (`bench.rs`).
+//! jitter), the benchmark that scores the shipped model against its baselines (`bench.rs`) and the
+//! per-prompt checks (`prompts.rs`).
 
 pub mod bench;
 pub mod metrics;
 pub mod model;
+pub mod prompts;
 pub mod train;
 
 use burn::prelude::*;

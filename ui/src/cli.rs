@@ -140,6 +140,12 @@ pub enum Command {
         batch: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Prompts per check in the per-prompt table (0: skip it).
+        #[arg(long, default_value_t = 6)]
+        prompts: usize,
+        /// Only the per-prompt checks, not Tables 1 and 2.
+        #[arg(long)]
+        prompts_only: bool,
         /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
         #[arg(long)]
         weights: Option<PathBuf>,
@@ -463,11 +469,15 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             mmodality_texts,
             batch,
             seed,
+            prompts,
+            prompts_only,
             weights,
             evaluator,
             out,
         } => crate::eval_cmd::eval(crate::eval_cmd::EvalArgs {
             cache,
+            prompts,
+            prompts_only,
             options: tapmo::eval::bench::BenchOptions {
                 split: match split {
                     SplitArg::Validation => tapmo::data::cache::Split::Validation,

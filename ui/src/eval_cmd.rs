@@ -79,6 +79,8 @@ pub fn train_evaluator(a: TrainArgs) -> anyhow::Result<()> {
 
 pub struct EvalArgs {
     pub cache: PathBuf,
+    pub prompts: usize,
+    pub prompts_only: bool,
     pub options: BenchOptions,
     pub weights: Option<PathBuf>,
     pub evaluator: Option<PathBuf>,
@@ -95,34 +97,47 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
             .unwrap_or_else(tapmo::diffusion::default_weights),
         &device,
     )?;
-    let evaluator = Evaluator::load(
-        &a.evaluator
-            .clone()
-            .unwrap_or_else(tapmo::eval::default_weights),
-        &device,
-    )?;
     let encoder = MiniLm::load_default(&device)?;
-    let data = BenchData::load(&cache, &encoder, &a.options)?;
-    eprintln!(
-        "{} windows of the {} split, {:.0} s to load",
-        data.len(),
-        a.options.split.name(),
-        t0.elapsed().as_secs_f64()
-    );
-    let bar = crate::progress::bar(0, " motions");
-    let scores = run(
-        &data,
-        &model,
-        &evaluator,
-        &cache,
-        &a.options,
-        |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        },
-    )?;
-    bar.finish();
-    let mut md = report(&scores, &a.options, data.len());
+    let mut md = String::new();
+    if !a.prompts_only {
+        let evaluator = Evaluator::load(
+            &a.evaluator
+                .clone()
+                .unwrap_or_else(tapmo::eval::default_weights),
+            &device,
+        )?;
+        let data = BenchData::load(&cache, &encoder, &a.options)?;
+        eprintln!(
+            "{} windows of the {} split, {:.0} s to load",
+            data.len(),
+            a.options.split.name(),
+            t0.elapsed().as_secs_f64()
+        );
+        let bar = crate::progress::bar(0, " motions");
+        let scores = run(
+            &data,
+            &model,
+            &evaluator,
+            &cache,
+            &a.options,
+            |done, total| {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+            },
+        )?;
+        bar.finish();
+        md += &report(&scores, &a.options, data.len());
+    }
+    if a.prompts > 0 {
+        let options = tapmo::eval::prompts::default_options(
+            a.options.steps,
+            a.options.guidance,
+            a.options.seed,
+        );
+        let rows = tapmo::eval::prompts::run(&cache, &model, &encoder, a.prompts, &options)?;
+        md += "\n### Per-prompt checks (test-clip captions, characters kept out of training)\n\n";
+        md += &tapmo::eval::prompts::report(&rows, &options);
+    }
     md += &format!(
         "\n{:.1} min on this machine. Command: `{}`\n",
         t0.elapsed().as_secs_f64() / 60.0,

@@ -1,0 +1,402 @@
+//! Per-prompt checks (diffusion issue): prompts taken from held-out test clips' captions, generated on
+//! three characters kept out of training, each tested for what the words promise. The same tests run on
+//! the real test clips (on the template bodies) as a reference: a check the data itself fails is a bad
+//! check, not a bad model.
+//!
+//! Conventions: characters face +Z with +Y up, so their left is +X and turning left is a positive turn
+//! about +Y. Distances are in body heights, shown in metres of a 1.7 m person.
+
+use glam::Vec3;
+use std::collections::BTreeSet;
+use std::sync::atomic::AtomicBool;
+
+use crate::data::cache::BodyRig;
+use crate::data::cache::{Cache, Item, Split};
+use crate::diffusion::MotionDiffusion;
+use crate::diffusion::sample::{Request, SampleOptions, Sampler, sample_batch};
+use crate::error::{Error, Result};
+use crate::motion::{HandleMotion, HandleRig, best_fit_rigid, blend};
+use crate::text::TextEncoder;
+
+/// Metres per body height for the figures shown.
+pub const PERSON_M: f32 = 1.7;
+
+/// The characters the checks generate on: humanoids the model never trained on.
+pub const CHARACTERS: [&str; 3] = [
+    "mech_pack/George.glb",
+    "single_knight_pack/KnightCharacter.glb",
+    "cyberpunk_pack/Character.glb",
+];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Check {
+    /// "raise the left hand": the left arm's highest point rises above the top of the head.
+    LeftHandUp,
+    /// "raise the right hand": the same for the right hand (so left and right are told apart).
+    RightHandUp,
+    /// "walk forward": the body moves ≥ 1 m along its first facing in 4 s.
+    WalkForward,
+    /// "run": the body moves faster than with the walk prompts (same character, same seeds).
+    RunFaster,
+    /// "turn left": the facing turns left (≥ 30°).
+    TurnLeft,
+}
+
+impl Check {
+    pub const ALL: [Check; 5] = [
+        Check::LeftHandUp,
+        Check::RightHandUp,
+        Check::WalkForward,
+        Check::RunFaster,
+        Check::TurnLeft,
+    ];
+
+    /// The Bandai content label whose test clips give the prompts.
+    fn label(self) -> &'static str {
+        match self {
+            Check::LeftHandUp => "raise-up-left-hand",
+            Check::RightHandUp => "raise-up-right-hand",
+            Check::WalkForward => "walk",
+            Check::RunFaster => "run",
+            Check::TurnLeft => "walk-turn-left",
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Check::LeftHandUp => "raise the left hand: left hand above the head",
+            Check::RightHandUp => "raise the right hand: right hand above the head",
+            Check::WalkForward => "walk forward: ≥ 1 m along the facing in 4 s",
+            Check::RunFaster => "run: faster than walk (net m/s)",
+            Check::TurnLeft => "turn left: facing turns ≥ 30° left",
+        }
+    }
+
+    fn seconds(self) -> f32 {
+        match self {
+            Check::LeftHandUp | Check::RightHandUp => 6.0,
+            _ => 4.0,
+        }
+    }
+}
+
+fn label_of(take: &str) -> &str {
+    take.split('_').nth(1).unwrap_or("")
+}
+
+/// Mesh regions a check follows, chosen on the rest mesh (facing +Z, height 1): the left and right arms
+/// (vertices further than 0.15 from the vertical axis, left = +X), the head (the top 8 % near the axis)
+/// and the torso (a band around the hips and chest near the axis). Vertices, not handles: a predicted
+/// handle need not be one clean part.
+pub struct Probe {
+    rest: Vec<Vec3>,
+    rig: HandleRig,
+    handles: Vec<Vec3>,
+    /// Ranges into `rest`: left arm, right arm, head, torso.
+    parts: [std::ops::Range<usize>; 4],
+}
+
+impl Probe {
+    pub fn new(body: &BodyRig) -> Result<Self> {
+        let rest = &body.rest;
+        let top = rest.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max);
+        let select = |keep: &dyn Fn(&Vec3) -> bool| -> Vec<usize> {
+            (0..rest.len()).filter(|&v| keep(&rest[v])).collect()
+        };
+        let sets = [
+            select(&|p| p.x > 0.15),
+            select(&|p| p.x < -0.15),
+            select(&|p| p.x.abs() < 0.1 && p.y > top - 0.08),
+            select(&|p| p.x.abs() < 0.12 && (-0.05..0.2).contains(&p.y)),
+        ];
+        if let Some(i) = sets.iter().position(|s| s.len() < 3) {
+            return Err(Error::invalid(
+                "prompt checks",
+                format!(
+                    "the body has no {} vertices where a standing figure facing +Z has them",
+                    ["left arm", "right arm", "head", "torso"][i]
+                ),
+            ));
+        }
+        let mut chosen = Vec::new();
+        let mut parts = [0..0, 0..0, 0..0, 0..0];
+        for (part, set) in parts.iter_mut().zip(&sets) {
+            *part = chosen.len()..chosen.len() + set.len();
+            chosen.extend(set);
+        }
+        let rig = HandleRig {
+            names: body.rig.names.clone(),
+            handles: body.rig.handles.clone(),
+            weights: chosen
+                .iter()
+                .flat_map(|&v| body.rig.row(v).to_vec())
+                .collect(),
+        };
+        Ok(Self {
+            rest: chosen.iter().map(|&v| rest[v]).collect(),
+            handles: body.rig.handles.clone(),
+            parts,
+            rig,
+        })
+    }
+
+    /// Per frame: highest left-arm point, highest right-arm point, highest head point, torso centre,
+    /// torso facing (unit, horizontal).
+    fn track(&self, m: &HandleMotion) -> Vec<[Vec3; 5]> {
+        let [left, right, head, torso] = self.parts.clone();
+        let torso_rest = &self.rest[torso.clone()];
+        let ones = vec![1.0; torso_rest.len()];
+        let highest = |p: &[Vec3]| {
+            p.iter()
+                .copied()
+                .max_by(|a, b| a.y.total_cmp(&b.y))
+                .unwrap_or(Vec3::ZERO)
+        };
+        (0..m.frame_count())
+            .map(|f| {
+                let world = m.frame(f).world_rigids(&self.handles);
+                let p = blend(&self.rest, &self.rig, &world);
+                let t = &p[torso.clone()];
+                let fit = best_fit_rigid(torso_rest, t, &ones, None);
+                let z = fit.rotation * Vec3::Z;
+                let centre = t.iter().copied().sum::<Vec3>() / t.len() as f32;
+                [
+                    highest(&p[left.clone()]),
+                    highest(&p[right.clone()]),
+                    highest(&p[head.clone()]),
+                    centre,
+                    Vec3::new(z.x, 0.0, z.z).normalize_or_zero(),
+                ]
+            })
+            .collect()
+    }
+}
+
+/// The figure a check tests, for one motion: metres above the head, metres forward, metres per second,
+/// degrees turned left. Position and facing are averaged over the first and last quarter-second.
+pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
+    let n = m.frame_count();
+    if n < 2 {
+        return f32::NAN;
+    }
+    let t = probe.track(m);
+    let span = ((m.fps / 4.0) as usize).clamp(1, n.div_ceil(2));
+    let average = |frames: std::ops::Range<usize>, i: usize| {
+        let c = frames.len().max(1) as f32;
+        frames.map(|f| t[f][i]).sum::<Vec3>() / c
+    };
+    let (first, last) = (0..span, n - span..n);
+    match check {
+        Check::LeftHandUp | Check::RightHandUp => {
+            let hand = if check == Check::LeftHandUp { 0 } else { 1 };
+            t.iter()
+                .map(|p| p[hand].y - p[2].y)
+                .fold(f32::NEG_INFINITY, f32::max)
+                * PERSON_M
+        }
+        Check::WalkForward => {
+            let end = n.min((4.0 * m.fps) as usize + 1);
+            let d = average(end.saturating_sub(span)..end, 3) - average(first.clone(), 3);
+            d.dot(average(first, 4).normalize_or_zero()) * PERSON_M
+        }
+        Check::RunFaster => {
+            let d = average(last.clone(), 3) - average(first.clone(), 3);
+            let seconds = (last.start - first.start) as f32 / m.fps;
+            Vec3::new(d.x, 0.0, d.z).length() / seconds.max(1e-6) * PERSON_M
+        }
+        Check::TurnLeft => {
+            let a = average(first, 4).normalize_or_zero();
+            let b = average(last, 4).normalize_or_zero();
+            // Signed angle about +Y from a to b: positive towards +X (the character's left).
+            (a.z * b.x - a.x * b.z).atan2(a.dot(b)).to_degrees()
+        }
+    }
+}
+
+fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
+    match check {
+        Check::LeftHandUp | Check::RightHandUp => value > 0.0,
+        Check::WalkForward => value >= 1.0,
+        Check::RunFaster => walk_speed.is_some_and(|w| value > w),
+        Check::TurnLeft => value >= 30.0,
+    }
+}
+
+/// One row of the table: the check, its prompts, and per column (real clips, then each character)
+/// how many pass out of how many, with the median figure.
+pub struct Row {
+    pub check: Check,
+    pub prompts: Vec<String>,
+    pub columns: Vec<(usize, usize, f32)>,
+}
+
+fn median(v: &mut [f32]) -> f32 {
+    v.sort_by(f32::total_cmp);
+    if v.is_empty() {
+        f32::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// Runs every check: `prompts` captions per check, one seed each, on [`CHARACTERS`].
+pub fn run(
+    cache: &Cache,
+    model: &MotionDiffusion,
+    encoder: &dyn TextEncoder,
+    prompts_per_check: usize,
+    options: &SampleOptions,
+) -> Result<Vec<Row>> {
+    let tests: Vec<&Item> = cache.items(Split::Test).collect();
+    let mut bodies = Vec::new();
+    for id in CHARACTERS {
+        let (entry, rig) = cache.body(id)?;
+        bodies.push((entry.shape_feature.clone(), Probe::new(&rig)?));
+    }
+    let mut rows = Vec::new();
+    let mut walk_speeds: Vec<Vec<f32>> = Vec::new();
+    for check in Check::ALL {
+        let clips: Vec<&&Item> = tests
+            .iter()
+            .filter(|it| label_of(&it.take) == check.label() && it.body.starts_with("template"))
+            .collect();
+        if clips.is_empty() {
+            return Err(Error::invalid(
+                "prompt checks",
+                format!("the test split has no {} clips", check.label()),
+            ));
+        }
+        // The real clips, on their own template bodies.
+        let mut real: Vec<f32> = Vec::new();
+        let mut real_pass = 0;
+        let real_walk = if check == Check::RunFaster {
+            let walks: Vec<f32> = tests
+                .iter()
+                .filter(|it| label_of(&it.take) == "walk" && it.body.starts_with("template"))
+                .map(|it| -> Result<f32> {
+                    Ok(figure(
+                        Check::RunFaster,
+                        &cache.motion(it),
+                        &Probe::new(&cache.body(&it.body)?.1)?,
+                    ))
+                })
+                .collect::<Result<_>>()?;
+            Some(median(&mut walks.clone()))
+        } else {
+            None
+        };
+        for it in &clips {
+            let v = figure(
+                check,
+                &cache.motion(it),
+                &Probe::new(&cache.body(&it.body)?.1)?,
+            );
+            real_pass += passes(check, v, real_walk) as usize;
+            real.push(v);
+        }
+        let mut columns = vec![(real_pass, real.len(), median(&mut real))];
+        let captions: BTreeSet<&str> = clips
+            .iter()
+            .filter_map(|it| it.captions.first().map(String::as_str))
+            .collect();
+        let captions: Vec<&str> = captions.into_iter().collect();
+        let count = prompts_per_check.clamp(1, captions.len());
+        let prompts: Vec<String> = (0..count)
+            .map(|k| captions[k * captions.len() / count].to_string())
+            .collect();
+        let feats =
+            encoder.encode_batch(&prompts.iter().map(String::as_str).collect::<Vec<_>>())?;
+        let frames =
+            ((check.seconds() * crate::rig::FPS) as usize).min(model.meta.config.max_frames);
+        let mut speeds_now = Vec::new();
+        for (c, (shape, rig)) in bodies.iter().enumerate() {
+            let requests: Vec<Request> = feats
+                .iter()
+                .enumerate()
+                .map(|(k, text)| Request {
+                    text,
+                    shape,
+                    lock: None,
+                    frames,
+                    seed: options.seed + k as u64,
+                })
+                .collect();
+            let motions = sample_batch(model, &requests, options, &AtomicBool::new(false), None)?;
+            let mut values: Vec<f32> = motions.iter().map(|m| figure(check, m, rig)).collect();
+            let pass = values
+                .iter()
+                .enumerate()
+                .filter(|(k, v)| {
+                    let walk = walk_speeds
+                        .get(c)
+                        .and_then(|w| w.get(*k % w.len().max(1)))
+                        .copied();
+                    passes(check, **v, walk)
+                })
+                .count();
+            if check == Check::WalkForward {
+                speeds_now.push(
+                    motions
+                        .iter()
+                        .map(|m| figure(Check::RunFaster, m, rig))
+                        .collect::<Vec<f32>>(),
+                );
+            }
+            columns.push((pass, values.len(), median(&mut values)));
+        }
+        if check == Check::WalkForward {
+            walk_speeds = speeds_now;
+        }
+        rows.push(Row {
+            check,
+            prompts,
+            columns,
+        });
+    }
+    Ok(rows)
+}
+
+/// The table in Markdown, then the prompts used.
+pub fn report(rows: &[Row], options: &SampleOptions) -> String {
+    let mut s = format!(
+        "DDIM {} steps, guidance {}, seeds {}…; cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips |",
+        options.steps, options.guidance, options.seed
+    );
+    for c in CHARACTERS {
+        s += &format!(" {} |", c.trim_end_matches(".glb"));
+    }
+    s += "\n|---|---:|";
+    s += &"---:|".repeat(CHARACTERS.len());
+    s += "\n";
+    for r in rows {
+        s += &format!("| {} |", r.check.name());
+        for (p, n, m) in &r.columns {
+            s += &format!(" {p}/{n} ({m:.2}) |");
+        }
+        s += "\n";
+    }
+    s += "\nPrompts:\n";
+    for r in rows {
+        s += &format!(
+            "- {}: {}\n",
+            r.check.label(),
+            r.prompts
+                .iter()
+                .map(|p| format!("\"{p}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    s
+}
+
+/// The options the checks sample with by default.
+pub fn default_options(steps: usize, guidance: f32, seed: u64) -> SampleOptions {
+    SampleOptions {
+        steps,
+        guidance,
+        seed,
+        sampler: Sampler::Ddim,
+        ..Default::default()
+    }
+}
