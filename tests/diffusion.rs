@@ -12,8 +12,9 @@ use tapmo::diffusion::{DenoiserConfig, MotionDiffusion};
 use tapmo::motion::HandleMotion;
 use tapmo::text::TextEncoder;
 
-mod common;
-use common::{K, WordHash, motion, tiny_cache};
+#[path = "common/tiny.rs"]
+mod tiny;
+use tiny::{K, WordHash, motion, tiny_cache};
 
 fn tiny_config() -> DenoiserConfig {
     DenoiserConfig::new()

@@ -13,8 +13,9 @@ use tapmo::eval::train::{TrainData, TrainOptions, train};
 use tapmo::eval::{Evaluator, EvaluatorConfig};
 use tapmo::text::{TextEncoder, cosine};
 
-mod common;
-use common::{K, WordHash, motion, tiny_cache};
+#[path = "common/tiny.rs"]
+mod tiny;
+use tiny::{K, WordHash, motion, tiny_cache};
 
 fn untrained_model(cache: &tapmo::data::cache::Cache) -> MotionDiffusion {
     let config = DenoiserConfig::new()

@@ -488,11 +488,14 @@ fn generate_repeat(
     Ok(RepeatMotions { motions, multi })
 }
 
+/// Feature vectors of one set (FID's input).
+type Features = Vec<Vec<f32>>;
+
 /// Table 2 figures of motions on their items' bodies; `real` gives Handle-FID's reference.
 fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -> Result<Scores> {
     let (mut seen, mut unseen) = (Vec::new(), Vec::new());
     let (mut slide, mut jit) = (Vec::new(), Vec::new());
-    let mut handle_sets: HashMap<&str, (Vec<Vec<f32>>, Vec<Vec<f32>>)> = HashMap::new();
+    let mut handle_sets: HashMap<&str, (Features, Features)> = HashMap::new();
     for ((it, m), real_m) in data.items.iter().zip(motions).zip(real) {
         let body = data.body(&it.body)?;
         let rig = &body.rig.rig;

@@ -1,153 +1,106 @@
-//! The tiny synthetic dataset cache and stand-in text encoder shared by the diffusion and evaluation tests.
-#![allow(clippy::unwrap_used, dead_code)] // fixture helpers; each test binary uses a subset
+//! Helpers shared by the integration tests: where the data and the external tools are, and skipping.
+#![allow(dead_code)]
 
-use tapmo::data::cache::{
-    BodyEntry, BodyRig, BuildInfo, Cache, CacheWriter, INDEX_VERSION, Index, Item, Split,
-};
-use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
-use tapmo::text::{TextEncoder, TextFeatures};
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
-pub const K: usize = 3;
-
-/// Token features from a hash of each word: no weights needed, different words differ.
-pub struct WordHash;
-
-impl TextEncoder for WordHash {
-    fn dim(&self) -> usize {
-        8
-    }
-    fn max_tokens(&self) -> usize {
-        8
-    }
-    fn encode_batch(&self, prompts: &[&str]) -> tapmo::Result<Vec<TextFeatures>> {
-        Ok(prompts
-            .iter()
-            .map(|p| {
-                let words: Vec<&str> = p.split_whitespace().take(8).collect();
-                let mut tokens = Vec::new();
-                for w in &words {
-                    let h = w
-                        .bytes()
-                        .fold(7u64, |h, b| h.wrapping_mul(31).wrapping_add(b as u64));
-                    tokens.extend((0..8).map(|i| (((h >> (i * 7)) & 0x7f) as f32 / 64.0) - 1.0));
-                }
-                let mut pooled = vec![0.0f32; 8];
-                for t in tokens.chunks(8) {
-                    pooled.iter_mut().zip(t).for_each(|(p, x)| *p += x);
-                }
-                let norm = pooled.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-6);
-                pooled.iter_mut().for_each(|p| *p /= norm);
-                TextFeatures {
-                    len: words.len(),
-                    dim: 8,
-                    pooled,
-                    tokens,
-                }
-            })
-            .collect())
-    }
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// "wave" motions rotate handle 1 back and forth, "walk" motions move the root forward.
-pub fn motion(kind: &str, frames: usize, phase: f32) -> HandleMotion {
-    let mut m = HandleMotion::new(K, 20.0);
-    for f in 0..frames {
-        let mut fr = HandleFrame::rest(K);
-        let s = (f as f32 * 0.3 + phase).sin();
-        if kind == "wave" {
-            fr.local_rotation[1] = glam::Mat3::from_rotation_z(0.8 * s);
-        } else {
-            fr.root_translation = glam::Vec3::new(0.0, 0.0, 0.02 * f as f32);
-            fr.local_translation[2] = glam::Vec3::new(0.0, 0.02 * s, 0.0);
-        }
-        m.push_frame(&fr);
+/// `$TAPMO_DATA`, or `shared/data` beside an ancestor of the repository.
+pub fn data_dir() -> Option<PathBuf> {
+    if let Some(d) = std::env::var_os("TAPMO_DATA") {
+        let d = PathBuf::from(d);
+        return d.is_dir().then_some(d);
     }
-    m
+    repo()
+        .ancestors()
+        .map(|a| a.join("shared/data"))
+        .find(|d| d.join("quaternius/manifest.tsv").is_file())
 }
 
-pub fn tiny_cache(dir: &std::path::Path) -> Cache {
-    let mut w = CacheWriter::new(dir).unwrap();
-    let rig = HandleRig {
-        names: (0..K).map(|h| format!("h{h}")).collect(),
-        handles: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
-        weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-    };
-    let file = w
-        .write_body(
-            "b",
-            &BodyRig {
-                rest: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
-                triangles: vec![[0, 1, 2]],
-                rig: rig.clone(),
-            },
-        )
-        .unwrap();
-    // The evaluation benchmark's copy baseline generates on the slim template body.
-    let slim = w
-        .write_body(
-            "template-slim",
-            &BodyRig {
-                rest: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
-                triangles: vec![[0, 1, 2]],
-                rig: rig.clone(),
-            },
-        )
-        .unwrap();
-    let mut items = Vec::new();
-    for i in 0..24 {
-        let kind = if i % 2 == 0 { "wave" } else { "walk" };
-        let m = motion(kind, 40 + 4 * (i % 3), i as f32);
-        let offset = w.push_motion(&m);
-        items.push(Item {
-            id: format!("t{i}"),
-            take: format!("t{i}"),
-            source: "test".into(),
-            body: "b".into(),
-            split: if i < 20 {
-                Split::Train
-            } else {
-                Split::Validation
-            },
-            captions: vec![
-                format!("a person does a {kind}"),
-                format!("someone {kind}s"),
-            ],
-            start: 0,
-            frames: m.frame_count(),
-            offset,
-            fit_error_pct: 0.0,
-        });
+/// The data folder, or `None` after printing why the test skips.
+pub fn data_or_skip(test: &str) -> Option<PathBuf> {
+    let d = data_dir();
+    if d.is_none() {
+        eprintln!(
+            "SKIP {test}: the training data (../shared/data or $TAPMO_DATA) is not on this machine"
+        );
     }
-    w.finish(Index {
-        version: INDEX_VERSION,
-        fps: 20.0,
-        handle_count: K,
-        stride: HandleMotion::stride(K),
-        bodies: vec![
-            BodyEntry {
-                id: "b".into(),
-                source: "test".into(),
-                kind: "person".into(),
-                vertices: 3,
-                height_m: 1.0,
-                shape_feature: vec![0.5; 4],
-                file,
-            },
-            BodyEntry {
-                id: "template-slim".into(),
-                source: "template".into(),
-                kind: "person".into(),
-                vertices: 3,
-                height_m: 1.0,
-                shape_feature: vec![0.25; 4],
-                file: slim,
-            },
-        ],
-        items,
-        mean: Vec::new(),
-        std: Vec::new(),
-        build: BuildInfo::default(),
-    })
-    .unwrap();
-    Cache::open(dir).unwrap()
+    d
+}
+
+/// Skips (returns false) when a tool is missing, unless `TAPMO_REQUIRE_TOOLS=1` (CI), where it fails.
+pub fn tool_or_skip(test: &str, tool: &str, why: &str) -> bool {
+    let ok = Command::new(tool)
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !ok {
+        assert!(
+            std::env::var("TAPMO_REQUIRE_TOOLS").as_deref() != Ok("1"),
+            "{test}: {tool} is required here (TAPMO_REQUIRE_TOOLS=1) but not installed"
+        );
+        eprintln!("SKIP {test}: `{tool}` is not installed ({why}); .ci/run installs it");
+    }
+    ok
+}
+
+/// The folder holding the npm package `gltf-validator`, or `None` after printing why.
+pub fn validator_or_skip(test: &str) -> Option<PathBuf> {
+    if !tool_or_skip(test, "node", "the Khronos validator runs on Node.js") {
+        return None;
+    }
+    let dir = std::env::var_os("TAPMO_NODE_MODULES")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo().join(".ci/node/node_modules"));
+    if dir.join("gltf-validator").is_dir() {
+        return Some(dir);
+    }
+    assert!(
+        std::env::var("TAPMO_REQUIRE_TOOLS").as_deref() != Ok("1"),
+        "{test}: gltf-validator is required but not in {}",
+        dir.display()
+    );
+    eprintln!(
+        "SKIP {test}: gltf-validator is not installed in {} (npm install --prefix .ci/node gltf-validator)",
+        dir.display()
+    );
+    None
+}
+
+/// (errors, warnings, messages) of the Khronos validator on a file.
+pub fn validate(node_modules: &Path, file: &Path) -> (u64, u64, String) {
+    let out = Command::new("node")
+        .arg(repo().join("tools/validate_gltf.cjs"))
+        .arg(file)
+        .env("NODE_PATH", node_modules)
+        .output()
+        .expect("node runs");
+    assert!(
+        out.status.success(),
+        "validator failed on {}: {}",
+        file.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("validator prints JSON");
+    (
+        v["errors"].as_u64().unwrap_or(u64::MAX),
+        v["warnings"].as_u64().unwrap_or(u64::MAX),
+        v["messages"].to_string(),
+    )
+}
+
+/// Characters of the Quaternius manifest that have clips, with their category: `(relative path, category)`.
+pub fn quaternius(data: &Path) -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(data.join("quaternius/manifest.tsv")).expect("manifest");
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split('\t').collect();
+            (f.len() >= 6 && f[5].trim() != "0").then(|| (f[0].to_string(), f[1].to_string()))
+        })
+        .collect()
 }
