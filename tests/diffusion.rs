@@ -81,6 +81,7 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
         guidance: 2.0,
         seed: 5,
         sampler: Sampler::Ddim,
+        smoothing: 0.0,
     };
     let mut seen = Vec::new();
     let m1 = sample(&model, &cond, None, &opts, &AtomicBool::new(false), |p| {

@@ -60,16 +60,46 @@ pub fn to_mesh_units(motion: &HandleMotion, norm: &Normalization) -> HandleMotio
     out
 }
 
-/// The yaw and ground position of a frame's global transform: what "where this clip begins" means.
-fn heading(frame: &HandleFrame, h0: Vec3) -> Rigid {
-    let g = frame.global(h0);
-    let p = g.apply(h0);
-    let fwd = g.rotation * Vec3::Z;
-    let yaw = fwd.x.atan2(fwd.z);
-    let r = Mat3::from_rotation_y(yaw);
+/// Handles whose rest centres lie in this band of a normalised body (height 1) around the vertical axis
+/// are the torso: their rotation is where the body faces.
+fn is_torso(h: Vec3) -> bool {
+    h.x.abs() < 0.12 && (-0.05..0.2).contains(&h.y)
+}
+
+/// Where a frame's body stands and faces (yaw only, on the ground): what "where this clip begins"
+/// means. The facing is the mass-weighted mean world rotation of the torso handles, not the global
+/// transform's rotation: that is the best rigid fit of all handle centres and swings with the arms by
+/// tens of degrees every step. Bodies without torso handles use all of them.
+fn heading(frame: &HandleFrame, rig: &HandleRig) -> Rigid {
+    let masses = crate::motion::canonical::handle_masses(rig);
+    let world = frame.world_rigids(&rig.handles);
+    let torso: Vec<usize> = (0..rig.handle_count())
+        .filter(|&k| is_torso(rig.handles[k]) && masses[k] > 0.0)
+        .collect();
+    let chosen: Vec<usize> = if torso.is_empty() {
+        (0..rig.handle_count()).collect()
+    } else {
+        torso
+    };
+    let (mut rot, mut pos, mut total) = (Mat3::ZERO, Vec3::ZERO, 0.0f32);
+    for &k in &chosen {
+        let m = masses[k].max(1e-6);
+        rot += world[k].rotation * m;
+        pos += world[k].apply(rig.handles[k]) * m;
+        total += m;
+    }
+    let p = pos / total.max(1e-6);
+    let fwd = rot * Vec3::Z;
+    let r = Mat3::from_rotation_y(fwd.x.atan2(fwd.z));
+    // Maps the rest body's ground point under the torso centre to where it stands now.
+    let rest: Vec3 = chosen
+        .iter()
+        .map(|&k| rig.handles[k] * masses[k].max(1e-6))
+        .sum::<Vec3>()
+        / total.max(1e-6);
     Rigid {
         rotation: r,
-        translation: Vec3::new(p.x, 0.0, p.z) - r * Vec3::new(h0.x, 0.0, h0.z),
+        translation: Vec3::new(p.x, 0.0, p.z) - r * Vec3::new(rest.x, 0.0, rest.z),
     }
 }
 
@@ -124,7 +154,7 @@ pub fn generate(
         // The overlap, moved so that it starts where a training clip starts (origin, facing +Z).
         let o = OVERLAP.min(joined.frame_count());
         let start = joined.frame_count() - o;
-        let anchor = heading(&joined.frame(start), h0);
+        let anchor = heading(&joined.frame(start), rig);
         let to_local = anchor.inverse();
         let mut base = HandleMotion::new(k, joined.fps);
         for f in start..joined.frame_count() {
@@ -198,25 +228,47 @@ pub fn preset_handles(rig: &HandleRig, preset: BodyPreset) -> Vec<usize> {
 mod tests {
     use super::*;
 
+    /// Three handles: hips and chest on the axis (torso), one arm far out.
+    fn rig() -> HandleRig {
+        HandleRig {
+            names: vec!["hips".into(), "chest".into(), "arm".into()],
+            handles: vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(0.0, 0.15, 0.0),
+                Vec3::new(0.4, 0.2, 0.0),
+            ],
+            weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        }
+    }
+
     #[test]
     fn moving_a_frame_to_its_heading_and_back_is_the_identity() {
-        let h0 = Vec3::new(0.1, 0.5, -0.2);
+        let rig = rig();
+        let h0 = rig.handles[0];
         let mut f = HandleFrame::rest(3);
         f.root_rotation = Mat3::from_rotation_y(1.1) * Mat3::from_rotation_x(0.2);
         f.root_translation = Vec3::new(2.0, 0.1, -3.0);
-        let a = heading(&f, h0);
+        let a = heading(&f, &rig);
         let local = apply_global(&a.inverse(), &f, h0);
         // Locally it stands where the rest pose stands (as a training clip starts), facing +Z.
-        let p = local.global(h0).apply(h0);
-        assert!(
-            (p.x - h0.x).abs() < 1e-5 && (p.z - h0.z).abs() < 1e-5,
-            "{p}"
-        );
-        let fwd = local.root_rotation * Vec3::Z;
-        assert!(fwd.x.abs() < 1e-5 && fwd.z > 0.0, "{fwd}");
+        let again = heading(&local, &rig);
+        assert!(again.translation.length() < 1e-5, "{}", again.translation);
+        assert!((again.rotation - Mat3::IDENTITY).abs_diff_eq(Mat3::ZERO, 1e-5));
         let back = apply_global(&a, &local, h0);
         assert!((back.root_translation - f.root_translation).length() < 1e-5);
         assert!((back.root_rotation - f.root_rotation).abs_diff_eq(Mat3::ZERO, 1e-5));
+    }
+
+    #[test]
+    fn the_heading_follows_the_torso_not_the_global_swing() {
+        // The global transform turns 1 rad while the torso's locals turn back: the body faces +Z still.
+        let rig = rig();
+        let mut f = HandleFrame::rest(3);
+        f.root_rotation = Mat3::from_rotation_y(1.0);
+        f.local_rotation[0] = Mat3::from_rotation_y(-1.0);
+        f.local_rotation[1] = Mat3::from_rotation_y(-1.0);
+        let fwd = heading(&f, &rig).rotation * Vec3::Z;
+        assert!(fwd.x.abs() < 1e-5 && fwd.z > 0.99, "{fwd}");
     }
 
     #[test]

@@ -24,6 +24,9 @@ pub struct SampleOptions {
     pub guidance: f32,
     pub seed: u64,
     pub sampler: Sampler,
+    /// σ in frames of the temporal filter applied to the result (`motion::smooth`; locked features are
+    /// kept exactly); 0 turns it off.
+    pub smoothing: f32,
 }
 
 impl Default for SampleOptions {
@@ -34,6 +37,7 @@ impl Default for SampleOptions {
             guidance: 2.5,
             seed: 1,
             sampler: Sampler::Ddim,
+            smoothing: crate::motion::smooth::DEFAULT_SIGMA,
         }
     }
 }
@@ -268,11 +272,13 @@ pub fn sample_batch(
         .map(|((r, x), lock)| {
             let mut data = model.denormalize(&x[..r.frames * f]);
             keep_locked(&mut data, lock);
-            HandleMotion {
+            let m = HandleMotion {
                 handle_count: cfg.handles,
                 fps: crate::rig::FPS,
                 data,
-            }
+            };
+            let keep = lock.as_ref().map(|(_, mask, _)| *mask);
+            crate::motion::smooth::smooth(&m, options.smoothing, keep)
         })
         .collect())
 }

@@ -18,6 +18,7 @@ use crate::data::cache::{BodyRig, Cache, Item, Split};
 use crate::diffusion::MotionDiffusion;
 use crate::diffusion::sample::{Request, SampleOptions, Sampler, sample_batch};
 use crate::error::{Error, Result};
+use crate::motion::smooth::{DEFAULT_SIGMA, smooth};
 use crate::motion::{HandleMotion, drive_motion};
 use crate::text::{TextEncoder, TextFeatures};
 
@@ -64,8 +65,10 @@ pub enum Method {
     Real,
     /// Real motions paired with another window's caption: what R-Precision gives without a link.
     Shuffled,
-    /// The shipped model.
+    /// The shipped model, as the app and `tapmo animate` run it (with the default temporal filter).
     Ours,
+    /// The shipped model's raw samples, without the temporal filter.
+    Unsmoothed,
     /// The shipped model without the δ adaptation.
     NoDelta,
     /// Shape conditioning replaced by the mean training shape feature.
@@ -75,10 +78,11 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Real,
         Method::Shuffled,
         Method::Ours,
+        Method::Unsmoothed,
         Method::NoDelta,
         Method::MdmLike,
         Method::Copy,
@@ -89,6 +93,7 @@ impl Method {
             Method::Real => "Real motions",
             Method::Shuffled => "Real, shuffled texts",
             Method::Ours => "Ours (shipped)",
+            Method::Unsmoothed => "Ours without temporal filter",
             Method::NoDelta => "Ours without δ",
             Method::MdmLike => "MDM-like (no shape conditioning)",
             Method::Copy => "Copy from template body",
@@ -254,10 +259,12 @@ fn run_jobs(
     options: &BenchOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<HandleMotion>> {
+    // Raw samples; the filter is applied after, so the unfiltered row costs nothing.
     let sample = SampleOptions {
         steps: options.steps,
         guidance: options.guidance,
         sampler: Sampler::Ddim,
+        smoothing: 0.0,
         ..Default::default()
     };
     let cancel = AtomicBool::new(false);
@@ -472,11 +479,28 @@ fn generate_repeat(
             }
         }
         let made = run_jobs(model, &jobs, options, tick)?;
-        let groups = made
+        let groups: Vec<Vec<HandleMotion>> = made
             .chunks(options.mmodality_samples.max(1))
             .map(<[HandleMotion]>::to_vec)
             .collect();
         multi.insert(method, groups);
+    }
+    let filter = |m: &HandleMotion| smooth(m, DEFAULT_SIGMA, None);
+    for method in [Method::Ours, Method::MdmLike, Method::Copy] {
+        if let Some(raw) = motions.remove(&method) {
+            if method == Method::Ours {
+                motions.insert(Method::Unsmoothed, raw.clone());
+            }
+            motions.insert(method, raw.iter().map(filter).collect());
+        }
+        if let Some(raw) = multi.remove(&method) {
+            if method == Method::Ours {
+                multi.insert(Method::Unsmoothed, raw.clone());
+            }
+            let g: Vec<Vec<HandleMotion>> =
+                raw.iter().map(|g| g.iter().map(filter).collect()).collect();
+            multi.insert(method, g);
+        }
     }
     // δ is not applied yet (its head is untrained), so without δ is the model itself.
     if let Some(m) = motions.get(&Method::Ours).cloned() {
@@ -629,6 +653,8 @@ const NOTES: &str = "
   between per-frame handle positions relative to the root handle (3K values), generated vs real, on each
   template body; the mean of the two. Foot sliding: mean horizontal speed of vertices within 1 % of the
   height of the rest mesh's lowest point in two consecutive frames. Jitter: mean |jerk| of handle centres.
+- Ours, MDM-like and Copy carry the default temporal filter (Gaussian, σ = 1 frame, `motion::smooth`) as
+  the app and `tapmo animate` apply it; \"without temporal filter\" is the same samples raw.
 - Ours without δ equals ours: the δ head is not trained yet, so δ is never applied (diffusion issue).
 - MDM-like is an inference-time ablation: the shape token gets the mean shape feature of the training
   bodies, with no separately trained shape-blind model.

@@ -5,6 +5,7 @@ pub mod drive;
 pub mod handle_motion;
 pub mod metrics;
 pub mod rotation;
+pub mod smooth;
 
 pub use drive::{FitOptions, Fitter, blend, drive, drive_motion, fit};
 pub use handle_motion::{HandleFrame, HandleMotion, HandleRig};

@@ -23,6 +23,7 @@ pub struct AnimateArgs {
     pub guidance: f32,
     pub seed: u64,
     pub sampler: Sampler,
+    pub smoothing: f32,
     pub lock: Option<BodyPreset>,
     pub base: Option<PathBuf>,
     pub out: PathBuf,
@@ -80,6 +81,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         guidance: a.guidance,
         seed: a.seed,
         sampler: a.sampler,
+        smoothing: a.smoothing,
     };
     let cancel = AtomicBool::new(false);
     let t1 = Instant::now();

@@ -49,6 +49,8 @@ pub struct Settings {
     pub steps: usize,
     pub guidance: f32,
     pub seed: u64,
+    /// σ (frames) of the temporal filter on the result; 0 = off.
+    pub smoothing: f32,
 }
 
 impl Default for Settings {
@@ -59,10 +61,12 @@ impl Default for Settings {
             steps: 50,
             guidance: 2.5,
             seed: 1,
+            smoothing: tapmo::motion::smooth::DEFAULT_SIGMA,
         }
     }
 }
 
+#[derive(Clone)]
 pub struct Take {
     pub name: String,
     pub settings: Settings,
@@ -91,6 +95,17 @@ pub struct Runtime {
     pub version: u64,
     /// Events seen, for tests.
     pub previews_seen: usize,
+    /// The project file this document was opened from or saved to.
+    pub project_path: Option<PathBuf>,
+    /// A project being opened: applied when its character has loaded.
+    pub pending_project: Option<crate::project::Project>,
+    pub history: crate::project::History,
+    /// Bumped by every change of `takes`.
+    pub takes_revision: u64,
+    /// The history state last autosaved, and when.
+    pub autosaved: Option<(u64, std::time::Instant)>,
+    /// Bumped by every recorded edit (for autosave).
+    pub edits: u64,
     /// The GPU mesh for `(version, heatmap, selected handle)`.
     #[allow(clippy::type_complexity)]
     pub gpu_cache: Option<(
@@ -114,6 +129,7 @@ pub struct TapmoApp {
     pub lock: Option<BodyPreset>,
     pub open_path: String,
     pub export_path: String,
+    pub project_field: String,
     #[serde(skip)]
     pub rt: Runtime,
 }
@@ -132,6 +148,7 @@ impl Default for TapmoApp {
             lock: None,
             open_path: String::new(),
             export_path: "take.glb".into(),
+            project_field: "shot.tapmo".into(),
             rt: Runtime::default(),
         }
     }
@@ -168,6 +185,13 @@ impl TapmoApp {
     }
 
     pub fn open(&mut self, path: PathBuf) {
+        if path
+            .extension()
+            .is_some_and(|e| e == crate::project::EXTENSION || e == "autosave")
+        {
+            self.open_project(&path);
+            return;
+        }
         self.rt.status = format!("loading {}", path.display());
         if let Some(w) = self.worker() {
             w.submit(Job::Load(path));
@@ -209,6 +233,7 @@ impl TapmoApp {
                 guidance: self.settings.guidance,
                 seed: self.settings.seed,
                 sampler: Sampler::Ddim,
+                smoothing: self.settings.smoothing,
             },
             lock,
         };
@@ -233,23 +258,36 @@ impl TapmoApp {
                         self.camera.frame(b.min, b.max);
                     }
                     let mesh = Arc::new(c.mesh);
+                    let pending = self.rt.pending_project.take();
                     self.rt = Runtime {
                         worker: self.rt.worker.take(),
                         mesh_path: Some(path.clone()),
                         mesh: Some(mesh.clone()),
                         version: self.rt.version + 1,
                         status: std::mem::take(&mut self.rt.status),
+                        project_path: self.rt.project_path.take(),
+                        takes_revision: self.rt.takes_revision + 1,
+                        edits: self.rt.edits,
                         ..Default::default()
                     };
                     self.recent.retain(|p| p != &path);
                     self.recent.insert(0, path);
                     self.recent.truncate(10);
+                    let rigged = match pending {
+                        Some(p) => self.apply_project(p),
+                        None => {
+                            self.rt.project_path = None;
+                            false
+                        }
+                    };
+                    self.rt.history.reset(self.snapshot());
                     // Rig right away: everything else needs the handles.
-                    if let Some(w) = self.worker() {
+                    if !rigged && let Some(w) = self.worker() {
                         w.submit(Job::Predict(mesh));
                     }
                 }
                 Event::Loaded(path, Err(e)) => {
+                    self.rt.pending_project = None;
                     self.rt.error = Some(format!("Could not open {}: {e}", path.display()));
                 }
                 Event::Predicted(Ok(p)) => {
@@ -275,6 +313,7 @@ impl TapmoApp {
                         locked: self.lock,
                     });
                     self.rt.current = Some(self.rt.takes.len() - 1);
+                    self.rt.takes_revision += 1;
                     self.rt.time = 0.0;
                     self.rt.playing = true;
                     self.rt.status = format!("take {n} ready");
@@ -433,6 +472,8 @@ impl TapmoApp {
         self.prompt_ui(ui);
         ui.separator();
         self.takes_ui(ui);
+        ui.separator();
+        self.project_ui(ui);
     }
 
     fn character_ui(&mut self, ui: &mut egui::Ui) {
@@ -525,6 +566,10 @@ impl TapmoApp {
         ui.add(egui::Slider::new(&mut self.settings.seconds, 1.0..=9.8).text("seconds"));
         ui.add(egui::Slider::new(&mut self.settings.steps, 5..=200).text("steps"));
         ui.add(egui::Slider::new(&mut self.settings.guidance, 0.0..=6.0).text("guidance"));
+        ui.add(
+            egui::Slider::new(&mut self.settings.smoothing, 0.0..=3.0).text("smoothing (frames)"),
+        )
+        .on_hover_text("Temporal filter on the generated motion; 0 keeps the raw sample");
         ui.horizontal(|ui| {
             let label = ui.label("seed");
             ui.add(egui::DragValue::new(&mut self.settings.seed))
@@ -584,6 +629,16 @@ impl TapmoApp {
         if let Some(i) = pick {
             self.rt.current = Some(i);
             self.rt.time = 0.0;
+            self.rt.version += 1;
+        }
+        if let Some(i) = self.rt.current
+            && ui.button("Delete take").clicked()
+        {
+            self.rt.takes.remove(i);
+            self.rt.current = i
+                .checked_sub(1)
+                .or((!self.rt.takes.is_empty()).then_some(0));
+            self.rt.takes_revision += 1;
             self.rt.version += 1;
         }
         ui.horizontal(|ui| {
@@ -774,6 +829,12 @@ impl eframe::App for TapmoApp {
             self.camera = camera;
             self.gizmos_ui(ui, &response, aspect);
         });
+        self.shortcuts(ui.ctx());
+        // One undo step per finished edit: a slider drag records when the pointer lets go.
+        if !ui.ctx().input(|i| i.pointer.any_down()) {
+            self.record_edit();
+        }
+        self.autosave();
         if self.rt.playing || self.rt.generating {
             ui.ctx().request_repaint();
         }

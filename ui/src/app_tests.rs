@@ -1,6 +1,7 @@
 //! The app under egui_kittest with a wgpu renderer (lavapipe without a GPU): open the bundled character,
 //! type a prompt, generate with a tiny untrained diffusion model (progress streams in), keep the lower
-//! body and regenerate, export, and a snapshot of the viewport in heatmap mode.
+//! body and regenerate, export, undo / redo, save the project and re-open it in a fresh app, and a
+//! snapshot of the viewport in heatmap mode.
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -58,6 +59,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         diffusion: Some(tiny_model(dir.path())),
         handles: None,
     };
+    let paths2 = paths.clone();
     let mut h = Harness::builder()
         .with_size(eframe::egui::vec2(1280.0, 800.0))
         .wgpu()
@@ -137,4 +139,41 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     step_until(&mut h, "the export", 60, |_| out.exists());
     let c = tapmo::mesh::load(&out).expect("exported GLB loads");
     assert_eq!(c.rig.expect("skinned").clips[0].frame_count(), 40);
+
+    // Undo takes the locked take away, redo brings it back.
+    h.state_mut().undo();
+    h.step();
+    assert_eq!(h.state().rt.takes.len(), 1, "undo removes the last take");
+    h.state_mut().redo();
+    h.step();
+    assert_eq!(h.state().rt.takes.len(), 2, "redo restores it");
+
+    // Save the project; a fresh app opens it with the same rig and takes and predicts nothing.
+    let project = dir.path().join("shot.tapmo");
+    h.state_mut().project_field = project.display().to_string();
+    h.get_by_label("Save project").click();
+    h.step();
+    assert!(project.is_file(), "{:?}", h.state().rt.error);
+    let mut h2 = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|cc| TapmoApp::new(cc, paths2));
+    step_until(&mut h2, "the second app's character", 120, |a| {
+        a.rt.rig.is_some()
+    });
+    h2.state_mut().project_field = project.display().to_string();
+    h2.get_by_label("Open project").click();
+    step_until(&mut h2, "the project's takes", 120, |a| {
+        a.rt.takes.len() == 2
+    });
+    let (a, b) = (h.state(), h2.state());
+    assert_eq!(a.rt.takes[1].motion, b.rt.takes[1].motion);
+    assert_eq!(b.rt.takes[1].locked, a.rt.takes[1].locked);
+    assert_eq!(
+        a.rt.rig.as_deref(),
+        b.rt.rig.as_deref(),
+        "the saved rig, not a new one"
+    );
+    assert_eq!(b.settings, a.settings);
+    assert_eq!(b.rt.current, a.rt.current);
 }

@@ -82,6 +82,9 @@ pub enum Command {
         seed: u64,
         #[arg(long, value_enum, default_value_t = SamplerArg::Ddim)]
         sampler: SamplerArg,
+        /// σ in frames of the temporal filter on the result (0: the raw sample).
+        #[arg(long, default_value_t = tapmo::motion::smooth::DEFAULT_SIGMA)]
+        smooth: f32,
         /// Keep these handles of --base and regenerate the rest.
         #[arg(long, value_enum)]
         lock: Option<LockArg>,
@@ -504,6 +507,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             guidance,
             seed,
             sampler,
+            smooth,
             lock,
             base,
             out,
@@ -511,6 +515,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             save_motion,
             weights,
         } => crate::animate_cmd::animate(crate::animate_cmd::AnimateArgs {
+            smoothing: smooth,
             mesh,
             prompts: prompt,
             seconds,

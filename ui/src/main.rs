@@ -2,6 +2,7 @@
 
 mod animate_cmd;
 mod app;
+mod app_project;
 #[cfg(test)]
 mod app_tests;
 mod bench;
@@ -11,6 +12,7 @@ mod diffusion_cmd;
 mod eval_cmd;
 mod handles_cmd;
 mod progress;
+mod project;
 mod viewport;
 mod worker;
 

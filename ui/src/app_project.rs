@@ -1,0 +1,276 @@
+//! The app's document operations: project save / open, undo / redo, autosave (see `project.rs` for the
+//! file format and the history).
+
+use eframe::egui;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::app::{Take, TapmoApp};
+use crate::project::{FORMAT, Project, SavedRig, SavedTake, Snapshot, autosave_path};
+use crate::worker::Job;
+
+/// How long after an edit the autosave waits at most.
+const AUTOSAVE_EVERY: Duration = Duration::from_secs(30);
+
+impl TapmoApp {
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            settings: self.settings.clone(),
+            lock: self.lock,
+            takes: self.rt.takes.clone(),
+            current: self.rt.current,
+            takes_revision: self.rt.takes_revision,
+        }
+    }
+
+    fn restore(&mut self, s: Snapshot) {
+        self.settings = s.settings;
+        self.lock = s.lock;
+        self.rt.takes = s.takes;
+        self.rt.current = s.current.filter(|&c| c < self.rt.takes.len());
+        self.rt.takes_revision = s.takes_revision;
+        self.rt.time = 0.0;
+        self.rt.version += 1;
+    }
+
+    /// Records the document in the history when it changed since the last record.
+    pub fn record_edit(&mut self) {
+        if self
+            .rt
+            .history
+            .records(&self.settings, self.lock, self.rt.takes_revision)
+        {
+            return;
+        }
+        let now = self.snapshot();
+        if self.rt.history.commit(now) {
+            self.rt.edits += 1;
+        }
+    }
+
+    pub fn undo(&mut self) {
+        self.record_edit();
+        if let Some(s) = self.rt.history.undo(self.snapshot()) {
+            self.restore(s);
+            self.rt.status = "undone".into();
+            self.rt.edits += 1;
+        }
+    }
+
+    pub fn redo(&mut self) {
+        if let Some(s) = self.rt.history.redo(self.snapshot()) {
+            self.restore(s);
+            self.rt.status = "redone".into();
+            self.rt.edits += 1;
+        }
+    }
+
+    pub fn shortcuts(&mut self, ctx: &egui::Context) {
+        let (undo, redo, save) = ctx.input_mut(|i| {
+            let redo = i.consume_key(
+                egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                egui::Key::Z,
+            ) || i.consume_key(egui::Modifiers::COMMAND, egui::Key::Y);
+            let undo = i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z);
+            let save = i.consume_key(egui::Modifiers::COMMAND, egui::Key::S);
+            (undo, redo, save)
+        });
+        if redo {
+            self.redo();
+        } else if undo {
+            self.undo();
+        }
+        if save {
+            let path = self.project_target();
+            self.save_project(&path);
+        }
+    }
+
+    /// The document as a project file.
+    pub fn to_project(&self) -> Option<Project> {
+        let mesh = self.rt.mesh_path.clone()?;
+        Some(Project {
+            format: FORMAT,
+            mesh: std::path::absolute(&mesh).unwrap_or(mesh),
+            rig: match (&self.rt.rig, &self.rt.shape_feature) {
+                (Some(r), Some(f)) => Some(SavedRig {
+                    rig: (**r).clone(),
+                    shape_feature: (**f).clone(),
+                }),
+                _ => None,
+            },
+            takes: self
+                .rt
+                .takes
+                .iter()
+                .map(|t| SavedTake {
+                    name: t.name.clone(),
+                    settings: t.settings.clone(),
+                    locked: t.locked,
+                    motion: t.motion.clone(),
+                })
+                .collect(),
+            current: self.rt.current,
+            settings: self.settings.clone(),
+            lock: self.lock,
+        })
+    }
+
+    fn project_target(&self) -> PathBuf {
+        let field = self.project_field.trim();
+        if field.is_empty() {
+            self.rt
+                .project_path
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("shot.tapmo"))
+        } else {
+            PathBuf::from(field)
+        }
+    }
+
+    pub fn save_project(&mut self, path: &Path) {
+        let Some(p) = self.to_project() else {
+            self.rt.error = Some("Open a character before saving a project.".into());
+            return;
+        };
+        match p.save(path) {
+            Ok(()) => {
+                self.rt.project_path = Some(path.to_path_buf());
+                self.rt.status = format!("saved {}", path.display());
+                let _ = std::fs::remove_file(autosave_path(Some(path)));
+            }
+            Err(e) => self.rt.error = Some(format!("Could not save the project: {e:#}")),
+        }
+    }
+
+    /// Reads a project and opens its character; the rig and takes are applied once the mesh has loaded.
+    pub fn open_project(&mut self, path: &Path) {
+        match Project::load(path) {
+            Ok(p) => {
+                self.rt.status = format!("opening {}", path.display());
+                let mesh = p.mesh.clone();
+                self.rt.pending_project = Some(p);
+                // An autosave is a recovered copy: saving goes to the project it came from.
+                let target = path
+                    .to_str()
+                    .and_then(|s| s.strip_suffix(".autosave"))
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| path.to_path_buf());
+                self.project_field = target.display().to_string();
+                self.rt.project_path = Some(target);
+                if let Some(w) = self.rt.worker.as_ref() {
+                    w.submit(Job::Load(mesh));
+                }
+            }
+            Err(e) => self.rt.error = Some(format!("Could not open the project: {e:#}")),
+        }
+    }
+
+    /// Applies an opened project to the freshly loaded character. Returns whether it carried a rig that
+    /// fits the mesh (else the caller predicts one, and takes that need the old rig are dropped).
+    pub fn apply_project(&mut self, p: Project) -> bool {
+        let vertices = self.rt.mesh.as_ref().map(|m| m.vertex_count()).unwrap_or(0);
+        self.settings = p.settings;
+        self.lock = p.lock;
+        let rig = p.rig.filter(|r| {
+            let fits = r.rig.vertex_count() == vertices;
+            if !fits {
+                self.rt.error = Some(format!(
+                    "The project's rig has {} vertices, the character now has {vertices}: the character \
+                     file changed, so the rig is predicted again and the takes are not loaded.",
+                    r.rig.vertex_count()
+                ));
+            }
+            fits
+        });
+        let Some(r) = rig else {
+            return false;
+        };
+        self.rt.rig = Some(Arc::new(r.rig));
+        self.rt.shape_feature = Some(Arc::new(r.shape_feature));
+        self.rt.takes = p
+            .takes
+            .into_iter()
+            .map(|t| Take {
+                name: t.name,
+                settings: t.settings,
+                motion: t.motion,
+                locked: t.locked,
+            })
+            .collect();
+        self.rt.current = p.current;
+        self.rt.takes_revision += 1;
+        self.rt.version += 1;
+        self.rt.status = format!("opened project: {} takes", self.rt.takes.len());
+        true
+    }
+
+    /// Writes the autosave copy when there were edits since the last one and a while has passed.
+    pub fn autosave(&mut self) {
+        let due = match self.rt.autosaved {
+            Some((edits, at)) => edits != self.rt.edits && at.elapsed() >= AUTOSAVE_EVERY,
+            None => {
+                self.rt.autosaved = Some((self.rt.edits, Instant::now()));
+                false
+            }
+        };
+        if !due || self.rt.takes.is_empty() {
+            return;
+        }
+        self.rt.autosaved = Some((self.rt.edits, Instant::now()));
+        let path = autosave_path(self.rt.project_path.as_deref());
+        if let Some(p) = self.to_project() {
+            if let Some(dir) = path.parent() {
+                let _ = std::fs::create_dir_all(dir);
+            }
+            if let Err(e) = p.save(&path) {
+                tracing::warn!("autosave to {} failed: {e:#}", path.display());
+            }
+        }
+    }
+
+    pub fn project_ui(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Project");
+        ui.horizontal(|ui| {
+            let label = ui.label("Project file:");
+            ui.text_edit_singleline(&mut self.project_field)
+                .labelled_by(label.id);
+        });
+        ui.horizontal(|ui| {
+            if ui.button("Save project").clicked() {
+                let path = self.project_target();
+                self.save_project(&path);
+            }
+            if ui.button("Open project").clicked() {
+                let path = self.project_target();
+                self.open_project(&path);
+            }
+        });
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(self.rt.history.can_undo(), egui::Button::new("Undo"))
+                .on_hover_text("Ctrl+Z")
+                .clicked()
+            {
+                self.undo();
+            }
+            if ui
+                .add_enabled(self.rt.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Ctrl+Shift+Z")
+                .clicked()
+            {
+                self.redo();
+            }
+            let auto = autosave_path(self.rt.project_path.as_deref());
+            if auto.is_file()
+                && ui
+                    .button("Recover autosave")
+                    .on_hover_text(auto.display().to_string())
+                    .clicked()
+            {
+                self.open_project(&auto);
+            }
+        });
+    }
+}
