@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use crate::viewport::render::gpu_vertices;
 use crate::viewport::{GpuVertex, OrbitCamera, Scene, viewport_ui};
 use crate::worker::{Event, GenerateJob, Job, ModelPaths, Worker};
 use tapmo::diffusion::animate::{BodyPreset, Segment, preset_handles};
@@ -17,6 +18,11 @@ use tapmo::mesh::Mesh;
 use tapmo::motion::{HandleMotion, HandleRig};
 
 pub fn run() -> anyhow::Result<()> {
+    run_with(false)
+}
+
+/// Opens the app; `bench_ui` makes it generate once, print the UI frame figures and close.
+pub fn run_with(bench_ui: bool) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -34,7 +40,9 @@ pub fn run() -> anyhow::Result<()> {
                 diffusion: std::env::var_os("TAPMO_DIFFUSION").map(PathBuf::from),
                 handles: std::env::var_os("TAPMO_HANDLES").map(PathBuf::from),
             };
-            Ok(Box::new(TapmoApp::new(cc, models)))
+            let mut app = TapmoApp::new(cc, models);
+            app.rt.bench_ui = bench_ui;
+            Ok(Box::new(app))
         }),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
@@ -106,6 +114,10 @@ pub struct Runtime {
     pub autosaved: Option<(u64, std::time::Instant)>,
     /// Bumped by every recorded edit (for autosave).
     pub edits: u64,
+    /// Frame intervals (ms) of the UI thread while the current generation runs.
+    pub generating_frames: Vec<f32>,
+    /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
+    pub bench_ui: bool,
     /// The GPU mesh for `(version, heatmap, selected handle)`.
     #[allow(clippy::type_complexity)]
     pub gpu_cache: Option<(
@@ -126,6 +138,8 @@ pub struct TapmoApp {
     pub grid: bool,
     pub speed: f32,
     pub looping: bool,
+    /// Part of the document (projects keep it), not of the app's preferences: a lock needs a take.
+    #[serde(skip)]
     pub lock: Option<BodyPreset>,
     pub open_path: String,
     pub export_path: String,
@@ -268,6 +282,7 @@ impl TapmoApp {
                         project_path: self.rt.project_path.take(),
                         takes_revision: self.rt.takes_revision + 1,
                         edits: self.rt.edits,
+                        bench_ui: self.rt.bench_ui,
                         ..Default::default()
                     };
                     self.recent.retain(|p| p != &path);
@@ -304,6 +319,7 @@ impl TapmoApp {
                 }
                 Event::Generated(Ok(m)) => {
                     self.rt.generating = false;
+                    self.report_frames();
                     self.rt.preview = None;
                     let n = self.rt.takes.len() + 1;
                     self.rt.takes.push(Take {
@@ -321,6 +337,7 @@ impl TapmoApp {
                 }
                 Event::Generated(Err(e)) => {
                     self.rt.generating = false;
+                    self.rt.generating_frames.clear();
                     self.rt.preview = None;
                     self.rt.error = Some(format!("Generation stopped: {e}"));
                 }
@@ -353,36 +370,7 @@ impl TapmoApp {
         let (mut vertices, mut indices) = (Vec::new(), Vec::new());
         if let Some(mesh) = &self.rt.mesh {
             let colors = self.vertex_colors(mesh);
-            let normals = if mesh.normals.len() == mesh.vertex_count() {
-                mesh.normals.clone()
-            } else {
-                let t = tapmo::mesh::Topology::build(mesh);
-                t.welded_from_vertex
-                    .iter()
-                    .map(|&w| t.normals[w as usize])
-                    .collect()
-            };
-            vertices = (0..mesh.vertex_count())
-                .map(|v| {
-                    let (mut handles, mut weights) = ([0u32; 4], [1.0f32, 0.0, 0.0, 0.0]);
-                    if let Some(rig) = &self.rt.rig {
-                        for (slot, (h, w)) in tapmo::export::top_weights(rig.row(v), 4)
-                            .into_iter()
-                            .enumerate()
-                        {
-                            handles[slot] = h as u32;
-                            weights[slot] = w;
-                        }
-                    }
-                    GpuVertex {
-                        position: mesh.positions[v].to_array(),
-                        normal: normals[v].to_array(),
-                        color: colors[v],
-                        handles,
-                        weights,
-                    }
-                })
-                .collect();
+            vertices = gpu_vertices(mesh, self.rt.rig.as_deref(), &colors);
             indices = mesh.triangles.iter().flatten().copied().collect();
         }
         let (v, i) = (Arc::new(vertices), Arc::new(indices));
@@ -797,7 +785,14 @@ fn heat(w: f32) -> [f32; 3] {
 
 impl eframe::App for TapmoApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        if self.rt.generating {
+            let dt = ui.input(|i| i.unstable_dt);
+            self.rt.generating_frames.push(dt * 1e3);
+        }
         self.poll();
+        if self.rt.bench_ui {
+            self.bench_ui_step(ui.ctx());
+        }
         let dt = ui.input(|i| i.stable_dt).min(0.1);
         self.advance(dt);
         let dropped: Vec<PathBuf> = ui.ctx().input(|i| {

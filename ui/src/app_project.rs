@@ -274,3 +274,37 @@ impl TapmoApp {
         });
     }
 }
+
+impl TapmoApp {
+    /// The UI thread's frame figures of the generation that just finished (status line and log; printed
+    /// by `tapmo bench ui`). The worker samples on its own thread, so these stay small.
+    pub fn report_frames(&mut self) {
+        let mut f = std::mem::take(&mut self.rt.generating_frames);
+        if f.len() < 2 {
+            return;
+        }
+        // The first interval spans the click that started the job.
+        f.remove(0);
+        f.sort_by(f32::total_cmp);
+        let line = format!(
+            "UI frames while generating: longest {:.1} ms, median {:.1} ms over {} frames",
+            f[f.len() - 1],
+            f[f.len() / 2],
+            f.len()
+        );
+        tracing::info!("{line}");
+        if self.rt.bench_ui {
+            println!("ui: {line}");
+        }
+    }
+
+    pub fn bench_ui_step(&mut self, ctx: &egui::Context) {
+        if self.rt.rig.is_some() && self.rt.takes.is_empty() && !self.rt.generating {
+            self.generate();
+        }
+        if !self.rt.takes.is_empty() {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        ctx.request_repaint();
+    }
+}

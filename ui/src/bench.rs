@@ -18,6 +18,11 @@ pub enum Which {
     Text,
     /// Handle prediction at 5k, 20k and 200k vertices.
     Rig,
+    /// The viewport's frame with a 100k-vertex skinned mesh on this machine's wgpu adapter.
+    Viewport,
+    /// The app in a real window: one generation on the default character with the shipped model; the
+    /// UI thread's longest frame meanwhile (not part of `all`: it needs a display).
+    Ui,
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -122,6 +127,12 @@ pub fn run(which: Which, repeats: usize) -> anyhow::Result<()> {
                 .map(|n| n.get())
                 .unwrap_or(1)
         );
+    }
+    if matches!(which, Which::Ui) {
+        return crate::app::run_with(true);
+    }
+    if matches!(which, Which::All | Which::Viewport) {
+        crate::bench_viewport::run(repeats)?;
     }
     if matches!(which, Which::All | Which::Rig) {
         use tapmo::handles::{HandlePredictor, UpAxis};

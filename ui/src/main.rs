@@ -6,6 +6,7 @@ mod app_project;
 #[cfg(test)]
 mod app_tests;
 mod bench;
+mod bench_viewport;
 mod cli;
 mod data_cmd;
 mod diffusion_cmd;

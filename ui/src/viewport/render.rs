@@ -31,6 +31,45 @@ struct Uniforms {
     light: [f32; 4],
 }
 
+/// The rest mesh as GPU vertices: positions, normals (computed when the file has none), `colors`, and
+/// each vertex's top-4 handles of `rig` (the GPU skins with those).
+pub fn gpu_vertices(
+    mesh: &tapmo::mesh::Mesh,
+    rig: Option<&tapmo::motion::HandleRig>,
+    colors: &[[f32; 3]],
+) -> Vec<GpuVertex> {
+    let normals = if mesh.normals.len() == mesh.vertex_count() {
+        mesh.normals.clone()
+    } else {
+        let t = tapmo::mesh::Topology::build(mesh);
+        t.welded_from_vertex
+            .iter()
+            .map(|&w| t.normals[w as usize])
+            .collect()
+    };
+    (0..mesh.vertex_count())
+        .map(|v| {
+            let (mut handles, mut weights) = ([0u32; 4], [1.0f32, 0.0, 0.0, 0.0]);
+            if let Some(rig) = rig {
+                for (slot, (h, w)) in tapmo::export::top_weights(rig.row(v), 4)
+                    .into_iter()
+                    .enumerate()
+                {
+                    handles[slot] = h as u32;
+                    weights[slot] = w;
+                }
+            }
+            GpuVertex {
+                position: mesh.positions[v].to_array(),
+                normal: normals[v].to_array(),
+                color: colors.get(v).copied().unwrap_or([0.7, 0.7, 0.7]),
+                handles,
+                weights,
+            }
+        })
+        .collect()
+}
+
 /// What the viewport shows this frame. `version` changes whenever `vertices` or `indices` do, so the
 /// buffers are written only then; the handle transforms of the frame are written every frame.
 #[derive(Clone)]
