@@ -18,11 +18,12 @@ use tapmo::mesh::Mesh;
 use tapmo::motion::{HandleMotion, HandleRig};
 
 pub fn run() -> anyhow::Result<()> {
-    run_with(false)
+    run_with(false, None)
 }
 
-/// Opens the app; `bench_ui` makes it generate once, print the UI frame figures and close.
-pub fn run_with(bench_ui: bool) -> anyhow::Result<()> {
+/// Opens the app; `bench_ui` makes it generate once, print the UI frame figures and close; `shots`
+/// runs the scripted session of `app_demo` instead, saving screenshots there.
+pub fn run_with(bench_ui: bool, shots: Option<PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -42,6 +43,7 @@ pub fn run_with(bench_ui: bool) -> anyhow::Result<()> {
             };
             let mut app = TapmoApp::new(cc, models);
             app.rt.bench_ui = bench_ui;
+            app.rt.demo = shots.map(crate::app_demo::Demo::new);
             Ok(Box::new(app))
         }),
     )
@@ -118,6 +120,8 @@ pub struct Runtime {
     pub generating_frames: Vec<f32>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
     pub bench_ui: bool,
+    /// `tapmo bench ui --shots`: the scripted session that saves screenshots.
+    pub demo: Option<crate::app_demo::Demo>,
     /// The GPU mesh for `(version, heatmap, selected handle)`.
     #[allow(clippy::type_complexity)]
     pub gpu_cache: Option<(
@@ -138,6 +142,8 @@ pub struct TapmoApp {
     pub grid: bool,
     pub speed: f32,
     pub looping: bool,
+    /// The camera follows the character across the ground as it moves.
+    pub follow: bool,
     /// Part of the document (projects keep it), not of the app's preferences: a lock needs a take.
     #[serde(skip)]
     pub lock: Option<BodyPreset>,
@@ -159,6 +165,7 @@ impl Default for TapmoApp {
             grid: true,
             speed: 1.0,
             looping: true,
+            follow: true,
             lock: None,
             open_path: String::new(),
             export_path: "take.glb".into(),
@@ -283,6 +290,7 @@ impl TapmoApp {
                         takes_revision: self.rt.takes_revision + 1,
                         edits: self.rt.edits,
                         bench_ui: self.rt.bench_ui,
+                        demo: self.rt.demo.take(),
                         ..Default::default()
                     };
                     self.recent.retain(|p| p != &path);
@@ -543,6 +551,8 @@ impl TapmoApp {
         ui.horizontal(|ui| {
             ui.checkbox(&mut self.wireframe, "Wireframe");
             ui.checkbox(&mut self.grid, "Grid");
+            ui.checkbox(&mut self.follow, "Follow")
+                .on_hover_text("The camera moves with the character");
         });
     }
 
@@ -699,6 +709,21 @@ impl TapmoApp {
 }
 
 impl TapmoApp {
+    /// How far the body (the mean of its handle centres) has moved over the ground from the rest pose
+    /// in the frame on screen.
+    fn body_shift(&self) -> glam::Vec3 {
+        let Some(rig) = &self.rt.rig else {
+            return glam::Vec3::ZERO;
+        };
+        let now = self.handle_positions();
+        if now.is_empty() || rig.handles.is_empty() {
+            return glam::Vec3::ZERO;
+        }
+        let mean = |p: &[glam::Vec3]| p.iter().copied().sum::<glam::Vec3>() / p.len() as f32;
+        let d = mean(&now) - mean(&rig.handles);
+        glam::Vec3::new(d.x, 0.0, d.z)
+    }
+
     /// Handle positions of the frame on screen.
     fn handle_positions(&self) -> Vec<glam::Vec3> {
         let Some(rig) = &self.rt.rig else {
@@ -790,7 +815,9 @@ impl eframe::App for TapmoApp {
             self.rt.generating_frames.push(dt * 1e3);
         }
         self.poll();
-        if self.rt.bench_ui {
+        if self.rt.demo.is_some() {
+            self.demo_step(ui.ctx());
+        } else if self.rt.bench_ui {
             self.bench_ui_step(ui.ctx());
         }
         let dt = ui.input(|i| i.stable_dt).min(0.1);
@@ -816,13 +843,21 @@ impl eframe::App for TapmoApp {
                 .as_ref()
                 .and_then(|m| m.bounds())
                 .map(|b| (b.min, b.max));
-            let mut camera = self.camera.clone();
+            // Following shifts the view by how far the body has moved; the user's own orbit and pan stay.
+            let shift = if self.follow {
+                self.body_shift()
+            } else {
+                glam::Vec3::ZERO
+            };
+            self.camera.target += shift;
             let rect = ui.available_rect_before_wrap();
             let aspect = rect.width() / rect.height().max(1.0);
             let scene = self.scene(aspect);
+            let mut camera = self.camera.clone();
             let response = viewport_ui(ui, &mut camera, scene, bounds);
             self.camera = camera;
             self.gizmos_ui(ui, &response, aspect);
+            self.camera.target -= shift;
         });
         self.shortcuts(ui.ctx());
         // One undo step per finished edit: a slider drag records when the pointer lets go.

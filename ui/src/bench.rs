@@ -42,7 +42,7 @@ fn time(repeats: usize, mut f: impl FnMut()) -> Duration {
     )
 }
 
-pub fn run(which: Which, repeats: usize) -> anyhow::Result<()> {
+pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> anyhow::Result<()> {
     if matches!(which, Which::All | Which::Io) {
         let mesh = shapes::capsule(448, 448);
         let dir = tempfile_dir()?;
@@ -129,7 +129,10 @@ pub fn run(which: Which, repeats: usize) -> anyhow::Result<()> {
         );
     }
     if matches!(which, Which::Ui) {
-        return crate::app::run_with(true);
+        if let Some(dir) = &shots {
+            std::fs::create_dir_all(dir)?;
+        }
+        return crate::app::run_with(true, shots);
     }
     if matches!(which, Which::All | Which::Viewport) {
         crate::bench_viewport::run(repeats)?;

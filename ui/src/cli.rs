@@ -166,6 +166,10 @@ pub enum Command {
         /// Repetitions per measurement.
         #[arg(long, default_value_t = 7)]
         repeats: usize,
+        /// With `ui`: drive the app through heatmap, generation and a locked regeneration, saving
+        /// screenshots in this folder.
+        #[arg(long)]
+        shots: Option<PathBuf>,
     },
 }
 
@@ -586,7 +590,11 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             println!("wrote {}", out.display());
             Ok(())
         }
-        Command::Bench { which, repeats } => crate::bench::run(which, repeats),
+        Command::Bench {
+            which,
+            repeats,
+            shots,
+        } => crate::bench::run(which, repeats, shots),
     }
 }
 

@@ -2,6 +2,7 @@
 
 mod animate_cmd;
 mod app;
+mod app_demo;
 mod app_project;
 #[cfg(test)]
 mod app_tests;
