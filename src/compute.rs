@@ -111,3 +111,60 @@ pub fn load_meta<T: serde::de::DeserializeOwned>(
     let text = std::fs::read_to_string(&meta_path).map_err(|e| err(format!("cannot read: {e}")))?;
     serde_json::from_str(&text).map_err(|e| err(format!("not {what} metadata: {e}")))
 }
+
+/// Where a training run keeps its checkpoint: `<out>.ckpt/` holding `model.bpk` (+ `.json`), `optim.bpk`
+/// and `state.json` (the trainer's own state: step, RNG, history).
+pub fn checkpoint_dir(out: &Path) -> std::path::PathBuf {
+    let mut p = out.as_os_str().to_owned();
+    p.push(".ckpt");
+    std::path::PathBuf::from(p)
+}
+
+/// The trainer state of a checkpoint, or `None` when there is no checkpoint to resume.
+pub fn read_checkpoint_state<T: serde::de::DeserializeOwned>(ckpt: &Path) -> Result<Option<T>> {
+    let path = ckpt.join("state.json");
+    if !path.is_file() {
+        return Ok(None);
+    }
+    serde_json::from_slice(&crate::error::read_file(&path)?)
+        .map(Some)
+        .map_err(|e| Error::format(&path, "checkpoint", e.to_string()))
+}
+
+/// The optimizer state of a checkpoint loaded into `optim`.
+pub fn load_optimizer(
+    optim: burn::optim::ModuleOptimizer,
+    ckpt: &Path,
+) -> Result<burn::optim::ModuleOptimizer> {
+    let path = ckpt.join("optim.bpk");
+    optim
+        .load(&path)
+        .map_err(|e| Error::format(&path, "optimizer state", e.to_string()))
+}
+
+/// Writes a checkpoint: the model (through `save_model`, given `<ckpt>/model.bpk`), the optimizer, then
+/// the state — last, so a folder whose state is readable holds a whole checkpoint. Each file is written
+/// through a temporary file and a rename.
+pub fn write_checkpoint<S: Serialize>(
+    ckpt: &Path,
+    save_model: impl FnOnce(&Path) -> Result<()>,
+    optim: &burn::optim::ModuleOptimizer,
+    state: &S,
+) -> Result<()> {
+    std::fs::create_dir_all(ckpt).map_err(|e| Error::Write {
+        path: ckpt.to_path_buf(),
+        source: e,
+    })?;
+    save_model(&ckpt.join("model.bpk"))?;
+    let tmp = ckpt.join("optim.bpk.tmp");
+    optim
+        .save(&tmp)
+        .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
+    std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
+        path: ckpt.join("optim.bpk"),
+        source: e,
+    })?;
+    let json = serde_json::to_vec(state)
+        .map_err(|e| Error::invalid("saving the checkpoint state", e.to_string()))?;
+    crate::error::write_atomic(&ckpt.join("state.json"), &json)
+}

@@ -6,29 +6,15 @@
 use burn::prelude::Device;
 use std::sync::atomic::AtomicBool;
 
+use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::sample::{Condition, Lock, SampleOptions, Sampler, sample};
 use tapmo::diffusion::train::{TrainData, TrainOptions, train};
-use tapmo::diffusion::{DenoiserConfig, MotionDiffusion};
 use tapmo::motion::HandleMotion;
 use tapmo::text::TextEncoder;
 
 #[path = "common/tiny.rs"]
 mod tiny;
-use tiny::{K, WordHash, motion, tiny_cache};
-
-fn tiny_config() -> DenoiserConfig {
-    DenoiserConfig::new()
-        .with_handles(K)
-        .with_d_model(32)
-        .with_layers(2)
-        .with_heads(2)
-        .with_d_ff(64)
-        .with_patch(4)
-        .with_max_frames(48)
-        .with_text_dim(8)
-        .with_shape_dim(4)
-        .with_dropout(0.0)
-}
+use tiny::{K, WordHash, motion, tiny_cache, tiny_config};
 
 #[test]
 fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motions() {

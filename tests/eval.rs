@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use tapmo::data::cache::Split;
 use tapmo::diffusion::sample::{Condition, Request, SampleOptions, Sampler, sample, sample_batch};
-use tapmo::diffusion::{DenoiserConfig, DiffusionMeta, MotionDiffusion};
+use tapmo::diffusion::{DiffusionMeta, MotionDiffusion};
 use tapmo::eval::bench::{BenchData, BenchOptions, Method, report, run};
 use tapmo::eval::train::{TrainData, TrainOptions, train};
 use tapmo::eval::{Evaluator, EvaluatorConfig};
@@ -15,20 +15,10 @@ use tapmo::text::{TextEncoder, cosine};
 
 #[path = "common/tiny.rs"]
 mod tiny;
-use tiny::{K, WordHash, motion, tiny_cache};
+use tiny::{K, WordHash, motion, tiny_cache, tiny_config};
 
 fn untrained_model(cache: &tapmo::data::cache::Cache) -> MotionDiffusion {
-    let config = DenoiserConfig::new()
-        .with_handles(K)
-        .with_d_model(32)
-        .with_layers(2)
-        .with_heads(2)
-        .with_d_ff(64)
-        .with_patch(4)
-        .with_max_frames(48)
-        .with_text_dim(8)
-        .with_shape_dim(4)
-        .with_dropout(0.0);
+    let config = tiny_config();
     let meta = DiffusionMeta {
         config,
         mean: cache.index.mean.clone(),

@@ -229,19 +229,14 @@ pub fn train(
         text_encoder: "all-MiniLM-L6-v2".into(),
     };
     let ad = device.clone().autodiff();
-    let ckpt = crate::handles::train::checkpoint_dir(out);
-    let state_path = ckpt.join("state.json");
+    let ckpt = crate::compute::checkpoint_dir(out);
     let mut model = Evaluator::new(meta, &ad)?;
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = Normal::new(options.seed);
     let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    if state_path.is_file() {
-        let st: CheckpointState = serde_json::from_slice(&crate::error::read_file(&state_path)?)
-            .map_err(|e| Error::format(&state_path, "checkpoint", e.to_string()))?;
+    if let Some(st) = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)? {
         model = Evaluator::load(&ckpt.join("model.bpk"), &ad)?;
-        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| {
-            Error::format(&ckpt.join("optim.bpk"), "optimizer state", e.to_string())
-        })?;
+        optim = crate::compute::load_optimizer(optim, &ckpt)?;
         (step, history, seconds) = (st.step, st.history, st.seconds);
         rng = Normal::new(st.rng);
         tracing::info!("resumed from {} at step {step}", ckpt.display());
@@ -255,13 +250,7 @@ pub fn train(
         device: cpu.clone(),
     };
     let save = |model: &Evaluator, optim: &ModuleOptimizer, st: &CheckpointState| -> Result<()> {
-        std::fs::create_dir_all(&ckpt).map_err(|e| Error::Write {
-            path: ckpt.clone(),
-            source: e,
-        })?;
-        model.save(&ckpt.join("model.bpk"))?;
-        crate::handles::train::save_optimizer(optim, &ckpt)?;
-        crate::error::write_atomic(&state_path, &serde_json::to_vec(st).unwrap_or_default())
+        crate::compute::write_checkpoint(&ckpt, |p| model.save(p), optim, st)
     };
     let (mut window, mut window_n) = (0.0f32, 0usize);
     let takes = data

@@ -15,7 +15,7 @@
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::HandlePredictor;
 use super::data::{Character, Rng};
@@ -231,25 +231,6 @@ pub fn character_loss(
     (total, parts)
 }
 
-/// Where a run keeps its checkpoint: `<out>.ckpt/`.
-pub fn checkpoint_dir(out: &Path) -> PathBuf {
-    let mut p = out.as_os_str().to_owned();
-    p.push(".ckpt");
-    PathBuf::from(p)
-}
-
-/// Writes `<ckpt>/optim.bpk` through a temporary file and a rename.
-pub fn save_optimizer(optim: &ModuleOptimizer, ckpt: &Path) -> Result<()> {
-    let tmp = ckpt.join("optim.bpk.tmp");
-    optim
-        .save(&tmp)
-        .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
-    std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
-        path: ckpt.join("optim.bpk"),
-        source: e,
-    })
-}
-
 #[derive(Serialize, Deserialize)]
 struct CheckpointState {
     step: usize,
@@ -282,18 +263,13 @@ pub fn train(
         return Err(Error::invalid("train handles", "no training characters"));
     }
     let device = device.clone().autodiff();
-    let ckpt = checkpoint_dir(out);
-    let state_path = ckpt.join("state.json");
+    let ckpt = crate::compute::checkpoint_dir(out);
     let mut predictor = HandlePredictor::new(config.clone(), &device);
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let (mut step, mut rng, mut history) = (0, Rng(options.seed), Vec::new());
-    if state_path.is_file() {
-        let st: CheckpointState = serde_json::from_slice(&crate::error::read_file(&state_path)?)
-            .map_err(|e| Error::format(&state_path, "checkpoint", e.to_string()))?;
+    if let Some(st) = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)? {
         predictor = HandlePredictor::load(&ckpt.join("model.bpk"), &device)?;
-        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| {
-            Error::format(&ckpt.join("optim.bpk"), "optimizer state", e.to_string())
-        })?;
+        optim = crate::compute::load_optimizer(optim, &ckpt)?;
         step = st.step;
         rng = Rng(st.rng);
         history = st.history;
@@ -305,12 +281,6 @@ pub fn train(
                 rng: &Rng,
                 history: &[(usize, StepLosses)]|
      -> Result<()> {
-        std::fs::create_dir_all(&ckpt).map_err(|e| Error::Write {
-            path: ckpt.clone(),
-            source: e,
-        })?;
-        predictor.save(&ckpt.join("model.bpk"))?;
-        save_optimizer(optim, &ckpt)?;
         let st = CheckpointState {
             step,
             rng: rng.0,
@@ -318,7 +288,7 @@ pub fn train(
             config: predictor.config.clone(),
             history: history.to_vec(),
         };
-        crate::error::write_atomic(&state_path, &serde_json::to_vec(&st).unwrap_or_default())
+        crate::compute::write_checkpoint(&ckpt, |p| predictor.save(p), optim, &st)
     };
     let mut window = StepLosses::default();
     let mut window_n = 0;

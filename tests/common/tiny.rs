@@ -151,3 +151,18 @@ pub fn tiny_cache(dir: &std::path::Path) -> Cache {
     .unwrap();
     Cache::open(dir).unwrap()
 }
+
+/// A denoiser small enough to train in a test.
+pub fn tiny_config() -> tapmo::diffusion::DenoiserConfig {
+    tapmo::diffusion::DenoiserConfig::new()
+        .with_handles(K)
+        .with_d_model(32)
+        .with_layers(2)
+        .with_heads(2)
+        .with_d_ff(64)
+        .with_patch(4)
+        .with_max_frames(48)
+        .with_text_dim(8)
+        .with_shape_dim(4)
+        .with_dropout(0.0)
+}

@@ -11,13 +11,22 @@ use tapmo::mesh::shapes;
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
 
 pub fn run(repeats: usize) -> anyhow::Result<()> {
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
-        .map_err(|e| anyhow::anyhow!("no wgpu adapter: {e} (install mesa-vulkan-drivers for lavapipe)"))?;
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter =
+        pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
+            .map_err(|e| {
+                anyhow::anyhow!("no wgpu adapter: {e} (install mesa-vulkan-drivers for lavapipe)")
+            })?;
     let info = adapter.get_info();
-    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor::default()))?;
+    let (device, queue) =
+        pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor::default()))?;
     let mut resources = CallbackResources::default();
-    resources.insert(Renderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm));
+    resources.insert(Renderer::new(
+        &device,
+        &queue,
+        wgpu::TextureFormat::Rgba8Unorm,
+    ));
 
     let mesh = shapes::capsule(316, 316);
     let k = 30;
@@ -29,7 +38,8 @@ pub fn run(repeats: usize) -> anyhow::Result<()> {
     for f in 0..60 {
         let mut fr = HandleFrame::rest(k);
         for h in 0..k {
-            fr.local_rotation[h] = glam::Mat3::from_rotation_z((f as f32 * 0.1 + h as f32).sin() * 0.3);
+            fr.local_rotation[h] =
+                glam::Mat3::from_rotation_z((f as f32 * 0.1 + h as f32).sin() * 0.3);
         }
         motion.push_frame(&fr);
     }
@@ -65,9 +75,7 @@ pub fn run(repeats: usize) -> anyhow::Result<()> {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
         let extra = cb.prepare(&device, &queue, &screen, &mut encoder, resources);
         queue.submit(extra.into_iter().chain(std::iter::once(encoder.finish())));
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map(|_| ())
+        device.poll(wgpu::PollType::wait_indefinitely()).map(|_| ())
     };
     // The first frame uploads the mesh; then time steady frames.
     frame(0, &mut resources).map_err(|e| anyhow::anyhow!("{e}"))?;
