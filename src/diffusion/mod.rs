@@ -1,8 +1,9 @@
 //! Shape-aware motion diffusion (paper §3.2): the denoiser, the noise schedule and samplers, and training
 //! on the handle-motion cache.
 //!
-//! Status: the denoiser, schedule, DDIM/DDPM sampling with classifier-free guidance, locks and presets,
-//! chained prompts, L_m training and `tapmo animate` exist. Still to come (see the diffusion issue): L_h,
+//! Status: the denoiser, schedule, DDIM/DDPM sampling with classifier-free guidance (one motion or a
+//! batch), locks and presets, a temporal filter on the result (`motion::smooth`), chained prompts, L_m
+//! training and `tapmo animate` exist; `eval` measures them. Still to come (see the diffusion issue): L_h,
 //! L_a and the δ fine-tune (the δ head is in the network but untrained, so it is not applied yet).
 
 pub mod animate;
