@@ -20,6 +20,8 @@ pub enum Which {
     Rig,
     /// The viewport's frame with a 100k-vertex skinned mesh on this machine's wgpu adapter.
     Viewport,
+    /// The shipped diffusion model: a 6 s motion, DDIM 50 steps, guidance 2.5, and the first preview.
+    Sample,
     /// The app in a real window: one generation on the default character with the shipped model; the
     /// UI thread's longest frame meanwhile (not part of `all`: it needs a display).
     Ui,
@@ -134,6 +136,9 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
         }
         return crate::app::run_with(true, shots);
     }
+    if matches!(which, Which::All | Which::Sample) {
+        sample(repeats)?;
+    }
     if matches!(which, Which::All | Which::Viewport) {
         crate::bench_viewport::run(repeats)?;
     }
@@ -178,4 +183,45 @@ fn tempfile_dir() -> anyhow::Result<std::path::PathBuf> {
     let d = std::env::temp_dir().join(format!("tapmo-bench-{}", std::process::id()));
     std::fs::create_dir_all(&d)?;
     Ok(d)
+}
+
+/// Sampling speed of the shipped model on the CPU: total time of a 6 s motion (120 frames, DDIM 50
+/// steps, guidance 2.5: 50 batched forward passes of two) and the time until the first streamed x̂₀.
+fn sample(repeats: usize) -> anyhow::Result<()> {
+    use std::sync::atomic::AtomicBool;
+    use tapmo::diffusion::sample::{Condition, SampleOptions, sample};
+    use tapmo::text::{MiniLm, TextEncoder};
+    let device = burn::prelude::Device::flex();
+    let model = tapmo::diffusion::MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)?;
+    let text = MiniLm::load_default(&device)?.encode("a person walks forward and waves")?;
+    let shape = vec![0.0f32; model.meta.config.shape_dim];
+    let cond = Condition {
+        text: &text,
+        shape: &shape,
+    };
+    let options = SampleOptions {
+        frames: 120,
+        steps: 50,
+        guidance: 2.5,
+        ..Default::default()
+    };
+    let cancel = AtomicBool::new(false);
+    let mut firsts = Vec::new();
+    let totals = time(repeats, || {
+        let t = Instant::now();
+        let mut first = None;
+        sample(&model, &cond, None, &options, &cancel, |_| {
+            first.get_or_insert_with(|| t.elapsed());
+        })
+        .expect("samples");
+        firsts.push(first.unwrap_or_default());
+    });
+    println!(
+        "sample: 6 s motion (120 frames), DDIM 50 steps, guidance 2.5, d {} × {} layers: median {:.0} ms in total, first streamed preview after median {:.0} ms, {repeats} runs",
+        model.meta.config.d_model,
+        model.meta.config.layers,
+        ms(totals),
+        ms(median(firsts))
+    );
+    Ok(())
 }
