@@ -192,7 +192,8 @@ fn sample(repeats: usize) -> anyhow::Result<()> {
     use tapmo::diffusion::sample::{Condition, SampleOptions, sample};
     use tapmo::text::{MiniLm, TextEncoder};
     let device = burn::prelude::Device::flex();
-    let model = tapmo::diffusion::MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)?;
+    let model =
+        tapmo::diffusion::MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)?;
     let text = MiniLm::load_default(&device)?.encode("a person walks forward and waves")?;
     let shape = vec![0.0f32; model.meta.config.shape_dim];
     let cond = Condition {
