@@ -168,3 +168,27 @@ pub fn write_checkpoint<S: Serialize>(
         .map_err(|e| Error::invalid("saving the checkpoint state", e.to_string()))?;
     crate::error::write_atomic(&ckpt.join("state.json"), &json)
 }
+
+/// Checks that a network's feature statistics (`mean`, `std`) have one value per frame feature.
+pub fn check_statistics(what: &str, mean: &[f32], std: &[f32], features: usize) -> Result<()> {
+    if mean.len() != features || std.len() != features {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "statistics have {} / {} values, the config's frames have {features}",
+                mean.len(),
+                std.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `(x − mean) / std` per feature of frames laid end to end (the networks' input units).
+pub fn normalize(raw: &[f32], mean: &[f32], std: &[f32]) -> Vec<f32> {
+    let f = mean.len().max(1);
+    raw.iter()
+        .enumerate()
+        .map(|(i, x)| (x - mean[i % f]) / std[i % f])
+        .collect()
+}

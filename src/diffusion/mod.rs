@@ -18,7 +18,7 @@ use std::path::Path;
 
 pub use model::{Denoiser, DenoiserConfig};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// The shipped weights, `assets/models/diffusion.bpk`.
 pub fn default_weights() -> std::path::PathBuf {
@@ -47,17 +47,12 @@ pub struct MotionDiffusion {
 
 impl MotionDiffusion {
     pub fn new(meta: DiffusionMeta, device: &Device) -> Result<Self> {
-        let f = meta.config.features();
-        if meta.mean.len() != f || meta.std.len() != f {
-            return Err(Error::invalid(
-                "motion diffusion",
-                format!(
-                    "statistics have {} / {} values, the config's frames have {f}",
-                    meta.mean.len(),
-                    meta.std.len()
-                ),
-            ));
-        }
+        crate::compute::check_statistics(
+            "motion diffusion",
+            &meta.mean,
+            &meta.std,
+            meta.config.features(),
+        )?;
         Ok(Self {
             net: meta.config.init(device),
             meta,
@@ -82,11 +77,7 @@ impl MotionDiffusion {
     }
 
     pub fn normalize(&self, raw: &[f32]) -> Vec<f32> {
-        let f = self.meta.mean.len();
-        raw.iter()
-            .enumerate()
-            .map(|(i, x)| (x - self.meta.mean[i % f]) / self.meta.std[i % f])
-            .collect()
+        crate::compute::normalize(raw, &self.meta.mean, &self.meta.std)
     }
 
     pub fn denormalize(&self, x: &[f32]) -> Vec<f32> {

@@ -79,12 +79,7 @@ impl TrainData {
                 .items(split)
                 .map(|it| {
                     let m = cache.motion(it);
-                    let x0 = m
-                        .data
-                        .iter()
-                        .enumerate()
-                        .map(|(i, x)| (x - ix.mean[i % f]) / ix.std[i % f])
-                        .collect();
+                    let x0 = crate::compute::normalize(&m.data, &ix.mean, &ix.std);
                     let caps = it
                         .captions
                         .iter()

@@ -46,17 +46,12 @@ const CHUNK: usize = 64;
 
 impl Evaluator {
     pub fn new(meta: EvaluatorMeta, device: &Device) -> Result<Self> {
-        let f = meta.config.features();
-        if meta.mean.len() != f || meta.std.len() != f {
-            return Err(Error::invalid(
-                "evaluator",
-                format!(
-                    "statistics have {} / {} values, the config's frames have {f}",
-                    meta.mean.len(),
-                    meta.std.len()
-                ),
-            ));
-        }
+        crate::compute::check_statistics(
+            "evaluator",
+            &meta.mean,
+            &meta.std,
+            meta.config.features(),
+        )?;
         Ok(Self {
             net: meta.config.init(device),
             meta,
@@ -96,11 +91,11 @@ impl Evaluator {
                 .iter()
                 .map(|m| {
                     let frames = m.frame_count().min(self.meta.config.max_frames);
-                    m.data[..frames * f]
-                        .iter()
-                        .enumerate()
-                        .map(|(i, x)| (x - self.meta.mean[i % f]) / self.meta.std[i % f])
-                        .collect()
+                    crate::compute::normalize(
+                        &m.data[..frames * f],
+                        &self.meta.mean,
+                        &self.meta.std,
+                    )
                 })
                 .collect();
             let refs: Vec<&[f32]> = normalized.iter().map(Vec::as_slice).collect();

@@ -78,11 +78,7 @@ impl TrainData {
                 .map(|it| {
                     let m = cache.motion(it);
                     let frames = m.frame_count().min(max_frames);
-                    let x = m.data[..frames * f]
-                        .iter()
-                        .enumerate()
-                        .map(|(i, x)| (x - ix.mean[i % f]) / ix.std[i % f])
-                        .collect();
+                    let x = crate::compute::normalize(&m.data[..frames * f], &ix.mean, &ix.std);
                     let next = takes.len();
                     let take = *takes.entry(it.take.clone()).or_insert(next);
                     let captions = it

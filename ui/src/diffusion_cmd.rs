@@ -1,7 +1,7 @@
 //! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`.
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use tapmo::data::cache::Cache;
 use tapmo::diffusion::DenoiserConfig;
@@ -45,9 +45,7 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
         seed: a.seed,
         ..Default::default()
     };
-    let deadline = a
-        .minutes
-        .map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
+    let deadline = crate::progress::deadline(a.minutes);
     let bar = crate::progress::bar(a.steps as u64, "");
     let history = train(&data, config, options, &a.out, deadline, &device, |p| {
         bar.set_position(p.step as u64);
@@ -80,13 +78,6 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
             h.seconds / 3600.0
         );
     }
-    println!("{report}");
-    let path = a.out.with_extension("history.md");
-    tapmo::error::write_atomic(&path, report.as_bytes())?;
-    eprintln!(
-        "weights in {}, history in {}",
-        a.out.display(),
-        path.display()
-    );
+    crate::progress::publish_history(&a.out, &report)?;
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `tapmo train evaluator` and `tapmo eval`: the text–motion evaluator and the benchmark tables.
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use tapmo::data::cache::Cache;
 use tapmo::eval::bench::{BenchData, BenchOptions, report, run};
@@ -39,9 +39,7 @@ pub fn train_evaluator(a: TrainArgs) -> anyhow::Result<()> {
         seed: a.seed,
         ..Default::default()
     };
-    let deadline = a
-        .minutes
-        .map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
+    let deadline = crate::progress::deadline(a.minutes);
     let bar = crate::progress::bar(a.steps as u64, "");
     let history = train(&data, config, options, &a.out, deadline, &device, |p| {
         bar.set_position(p.step as u64);
@@ -66,14 +64,7 @@ pub fn train_evaluator(a: TrainArgs) -> anyhow::Result<()> {
             h.seconds / 3600.0
         );
     }
-    println!("{md}");
-    let path = a.out.with_extension("history.md");
-    tapmo::error::write_atomic(&path, md.as_bytes())?;
-    eprintln!(
-        "weights in {}, history in {}",
-        a.out.display(),
-        path.display()
-    );
+    crate::progress::publish_history(&a.out, &md)?;
     Ok(())
 }
 

@@ -3,7 +3,7 @@
 use anyhow::Context;
 use burn::prelude::Device;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use tapmo::handles::data::load_quaternius;
 use tapmo::handles::eval::{evaluate, table};
@@ -142,9 +142,7 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     if a.no_semantic {
         options.weights.semantic = 0.0;
     }
-    let deadline = a
-        .minutes
-        .map(|m| Instant::now() + Duration::from_secs_f64(m * 60.0));
+    let deadline = crate::progress::deadline(a.minutes);
     let bar = crate::progress::bar(a.steps as u64, "");
     let device = tapmo::compute::device(a.backend)?;
     let t_train = Instant::now();
