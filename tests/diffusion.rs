@@ -68,6 +68,7 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
         seed: 5,
         sampler: Sampler::Ddim,
         smoothing: 0.0,
+        adaptation: true,
     };
     let mut seen = Vec::new();
     let m1 = sample(&model, &cond, None, &opts, &AtomicBool::new(false), |p| {
@@ -157,4 +158,89 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
         )
         .is_err()
     );
+}
+
+#[test]
+fn the_delta_head_learns_its_arap_labels_and_is_applied_except_where_locked() {
+    use tapmo::diffusion::adapt_train::{AdaptBodies, AdaptTrainOptions, train_adaptation};
+    let dir = tempfile::tempdir().unwrap();
+    let cache = tiny_cache(&dir.path().join("cache"));
+    let data = TrainData::load(&cache, &WordHash, |_| {}).unwrap();
+    let base = dir.path().join("base.bpk");
+    let device = Device::flex();
+    let options = TrainOptions {
+        steps: 30,
+        batch: 8,
+        learning_rate: 3e-3,
+        checkpoint_every: 30,
+        ..Default::default()
+    };
+    train(&data, tiny_config(), options, &base, None, &device, |_| {}).unwrap();
+    let adapt = AdaptTrainOptions {
+        steps: 40,
+        batch: 4,
+        learning_rate: 1e-2,
+        frame_stride: 2,
+        checkpoint_every: 20,
+        ..Default::default()
+    };
+    let bodies = AdaptBodies::load(&cache, &data, adapt.arap).unwrap();
+    let out = dir.path().join("adapted.bpk");
+    let record =
+        train_adaptation(&base, &data, &bodies, adapt, &out, None, &device, |_| {}).unwrap();
+    assert_eq!(
+        record.history.iter().map(|h| h.step).collect::<Vec<_>>(),
+        vec![0, 20, 40]
+    );
+    let gap = |i: usize| {
+        let v = record.history[i].validation.clone().unwrap();
+        (v.with_head - v.with_label).abs()
+    };
+    assert!(
+        gap(2) < gap(0),
+        "the head nears its labels: {} → {}",
+        gap(0),
+        gap(2)
+    );
+
+    // The adapted model applies δ; the base model and `adaptation: false` do not.
+    let adapted = MotionDiffusion::load(&out, &device).unwrap();
+    assert!(adapted.meta.adaptation.is_some());
+    let text = WordHash.encode("a person does a walk").unwrap();
+    let shape = [0.5f32; 4];
+    let cond = Condition {
+        text: &text,
+        shape: &shape,
+    };
+    let with = SampleOptions {
+        frames: 40,
+        steps: 8,
+        smoothing: 0.0,
+        ..Default::default()
+    };
+    let without = SampleOptions {
+        adaptation: false,
+        ..with.clone()
+    };
+    let none = AtomicBool::new(false);
+    let a = sample(&adapted, &cond, None, &with, &none, |_| {}).unwrap();
+    let b = sample(&adapted, &cond, None, &without, &none, |_| {}).unwrap();
+    assert_ne!(a, b);
+    // Rotations are not δ's: only translations differ.
+    let s = HandleMotion::stride(K);
+    for f in 0..a.frame_count() {
+        assert_eq!(
+            a.data[f * s + 3 * K..f * s + 9 * K],
+            b.data[f * s + 3 * K..f * s + 9 * K]
+        );
+    }
+    // Locked handles keep the base motion exactly, δ or not.
+    let base_motion = motion("wave", 40, 0.0);
+    let lock = Lock::handles(base_motion.clone(), &[0, 1]);
+    let locked = sample(&adapted, &cond, Some(&lock), &with, &none, |_| {}).unwrap();
+    for (j, m) in lock.mask.iter().enumerate() {
+        if *m {
+            assert_eq!(locked.data[j], base_motion.data[j], "feature {j}");
+        }
+    }
 }

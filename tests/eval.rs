@@ -25,6 +25,7 @@ fn untrained_model(cache: &tapmo::data::cache::Cache) -> MotionDiffusion {
         std: cache.index.std.clone(),
         text_encoder: "word-hash".into(),
         max_text_tokens: 8,
+        adaptation: None,
     };
     MotionDiffusion::new(meta, &Device::flex()).unwrap()
 }

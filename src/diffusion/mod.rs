@@ -3,9 +3,10 @@
 //!
 //! Status: the denoiser, schedule, DDIM/DDPM sampling with classifier-free guidance (one motion or a
 //! batch), locks and presets, a temporal filter on the result (`motion::smooth`), chained prompts, L_m
-//! training and `tapmo animate` exist; `eval` measures them. Still to come (see the diffusion issue): L_h,
-//! L_a and the δ fine-tune (the δ head is in the network but untrained, so it is not applied yet).
+//! training, the δ head's ARAP pseudo-label fine-tune (`adapt_train`) and `tapmo animate` exist; `eval`
+//! measures them. Still to come (see the diffusion issue): L_h and L_a.
 
+pub mod adapt_train;
 pub mod animate;
 pub mod model;
 pub mod sample;
@@ -37,6 +38,10 @@ pub struct DiffusionMeta {
     /// The text encoder whose token features the model was trained on.
     pub text_encoder: String,
     pub max_text_tokens: usize,
+    /// How the δ head was fine-tuned (`tapmo train adaptation`); `None` while it is untrained, and then it
+    /// is never applied.
+    #[serde(default)]
+    pub adaptation: Option<adapt_train::AdaptationRecord>,
 }
 
 pub struct MotionDiffusion {

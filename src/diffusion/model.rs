@@ -111,10 +111,13 @@ pub struct DenoiserInput {
     pub frame_pad: Tensor<2, Bool>,
 }
 
+/// The δ head's output unit, in body heights: its targets are centimetre-scale on a 1.7 m body.
+pub const DELTA_UNIT: f32 = 0.01;
+
 pub struct DenoiserOutput {
     /// `[B, N, F]`.
     pub x0: Tensor<3>,
-    /// `[B, N, 3K]`.
+    /// `[B, N, 3K]`, in units of [`DELTA_UNIT`].
     pub delta: Tensor<3>,
 }
 
@@ -146,6 +149,12 @@ impl Denoiser {
     }
 
     pub fn forward(&self, input: DenoiserInput) -> DenoiserOutput {
+        let [b, n, _] = input.x_t.dims();
+        self.heads(self.hidden(input), b, n)
+    }
+
+    /// The decoder's output, `[B, N / patch, d]`: what both heads read.
+    pub fn hidden(&self, input: DenoiserInput) -> Tensor<3> {
         let [b, n, f] = input.x_t.dims();
         let device = input.x_t.device();
         let (p, d) = (self.patch, self.d_model);
@@ -170,16 +179,29 @@ impl Denoiser {
         let always =
             Tensor::<2, Bool>::from_data(TensorData::new(vec![false; b * 2], [b, 2]), &device);
         let memory_pad = Tensor::cat(vec![always, input.text_pad], 1);
-        let out = self.decoder.forward(
+        self.decoder.forward(
             TransformerDecoderInput::new(h, memory)
                 .memory_mask_pad(memory_pad)
                 .target_mask_pad(input.frame_pad),
-        );
-        let x0 = self.out_x.forward(out.clone()).reshape([b, n, f]);
-        let delta = self
-            .out_delta
-            .forward(out)
-            .reshape([b, n, 3 * self.handles]);
-        DenoiserOutput { x0, delta }
+        )
+    }
+
+    /// x̂₀ and δ (in units of [`DELTA_UNIT`]) of `b` motions of `n` frames from their hidden tokens.
+    pub fn heads(&self, hidden: Tensor<3>, b: usize, n: usize) -> DenoiserOutput {
+        let x0 = self
+            .out_x
+            .forward(hidden.clone())
+            .reshape([b, n, self.features]);
+        DenoiserOutput {
+            x0,
+            delta: self.delta_head(hidden, b, n),
+        }
+    }
+
+    /// δ alone (the adaptation fine-tune trains only this head).
+    pub fn delta_head(&self, hidden: Tensor<3>, b: usize, n: usize) -> Tensor<3> {
+        self.out_delta
+            .forward(hidden)
+            .reshape([b, n, 3 * self.handles])
     }
 }

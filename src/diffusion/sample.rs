@@ -27,6 +27,9 @@ pub struct SampleOptions {
     /// σ in frames of the temporal filter applied to the result (`motion::smooth`; locked features are
     /// kept exactly); 0 turns it off.
     pub smoothing: f32,
+    /// Adds the δ head's adaptation (paper Eq. 12) to the unlocked handles, when the model has a trained
+    /// one (`DiffusionMeta::adaptation`).
+    pub adaptation: bool,
 }
 
 impl Default for SampleOptions {
@@ -38,6 +41,7 @@ impl Default for SampleOptions {
             seed: 1,
             sampler: Sampler::Ddim,
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
+            adaptation: true,
         }
     }
 }
@@ -136,8 +140,58 @@ pub fn sample_batch(
     requests: &[Request],
     options: &SampleOptions,
     cancel: &AtomicBool,
-    mut on_step: Option<&mut dyn FnMut(StepPreview<'_>)>,
+    on_step: Option<&mut dyn FnMut(StepPreview<'_>)>,
 ) -> Result<Vec<HandleMotion>> {
+    let raw = sample_raw(model, requests, options, cancel, on_step)?;
+    Ok(requests
+        .iter()
+        .zip(raw)
+        .map(|(r, s)| {
+            let f = s.motion.data.len();
+            let keep = r.lock.map(|l| &l.mask[..f]);
+            let mut m = s.motion;
+            if options.adaptation
+                && let Some(delta) = &s.delta
+            {
+                add_delta(&mut m, delta, keep);
+            }
+            crate::motion::smooth::smooth(&m, options.smoothing, keep)
+        })
+        .collect())
+}
+
+/// A sampled motion before the adaptation and the temporal filter.
+pub struct Sampled {
+    /// Locked features hold the base's values exactly.
+    pub motion: HandleMotion,
+    /// The δ head's output at the last step (frames × K, body heights), when the model has a trained one.
+    pub delta: Option<Vec<glam::Vec3>>,
+}
+
+/// δ added to the local translations, except where a lock keeps the translation.
+pub fn add_delta(motion: &mut HandleMotion, delta: &[glam::Vec3], keep: Option<&[bool]>) {
+    let k = motion.handle_count;
+    let s = HandleMotion::stride(k);
+    for f in 0..motion.frame_count().min(delta.len() / k.max(1)) {
+        for h in 0..k {
+            for c in 0..3 {
+                let j = f * s + 3 * h + c;
+                if !keep.is_some_and(|m| m[j]) {
+                    motion.data[j] += delta[f * k + h][c];
+                }
+            }
+        }
+    }
+}
+
+/// [`sample_batch`] without the finishing touches: the motions as the sampler ends them, and δ apart.
+pub fn sample_raw(
+    model: &MotionDiffusion,
+    requests: &[Request],
+    options: &SampleOptions,
+    cancel: &AtomicBool,
+    mut on_step: Option<&mut dyn FnMut(StepPreview<'_>)>,
+) -> Result<Vec<Sampled>> {
     let cfg = &model.meta.config;
     let f = cfg.features();
     let p = cfg.patch;
@@ -206,6 +260,7 @@ pub fn sample_batch(
         Tensor::<2, Bool>::from_data(TensorData::new(frame_pad, [2 * b, tokens]), &device);
     let mut preview = HandleMotion::new(cfg.handles, crate::rig::FPS);
     let mut input = vec![0.0f32; 2 * b * n * f];
+    let mut deltas: Option<Vec<f32>> = None;
     for (step, &t) in ts.iter().enumerate() {
         if cancel.load(Ordering::Relaxed) {
             return Err(Error::invalid("generate", "cancelled"));
@@ -214,6 +269,7 @@ pub fn sample_batch(
             input[i * n * f..i * n * f + x.len()].copy_from_slice(x);
             input[(b + i) * n * f..(b + i) * n * f + x.len()].copy_from_slice(x);
         }
+        let last = step + 1 == ts.len();
         let out = model.net.forward(DenoiserInput {
             x_t: Tensor::from_data(TensorData::new(input.clone(), [2 * b, n, f]), &device),
             t: vec![t as f32; 2 * b],
@@ -222,6 +278,15 @@ pub fn sample_batch(
             shape: shape_t.clone(),
             frame_pad: frame_pad_t.clone(),
         });
+        if last && model.meta.adaptation.is_some() {
+            let d: Vec<f32> = out
+                .delta
+                .clone()
+                .into_data()
+                .try_to_vec()
+                .map_err(|e| Error::invalid("generate", format!("{e:?}")))?;
+            deltas = Some(d);
+        }
         let v: Vec<f32> = out
             .x0
             .into_data()
@@ -265,20 +330,30 @@ pub fn sample_batch(
             }
         }
     }
+    let k = cfg.handles;
     Ok(requests
         .iter()
+        .enumerate()
         .zip(&xs)
         .zip(&locks)
-        .map(|((r, x), lock)| {
+        .map(|(((i, r), x), lock)| {
             let mut data = model.denormalize(&x[..r.frames * f]);
             keep_locked(&mut data, lock);
-            let m = HandleMotion {
-                handle_count: cfg.handles,
-                fps: crate::rig::FPS,
-                data,
-            };
-            let keep = lock.as_ref().map(|(_, mask, _)| *mask);
-            crate::motion::smooth::smooth(&m, options.smoothing, keep)
+            // Conditional rows only: the unconditional pass never saw the shape.
+            let delta = deltas.as_ref().map(|d| {
+                let row = &d[i * n * 3 * k..(i * n + r.frames) * 3 * k];
+                row.chunks_exact(3)
+                    .map(|c| glam::Vec3::new(c[0], c[1], c[2]) * super::model::DELTA_UNIT)
+                    .collect()
+            });
+            Sampled {
+                motion: HandleMotion {
+                    handle_count: k,
+                    fps: crate::rig::FPS,
+                    data,
+                },
+                delta,
+            }
         })
         .collect())
 }

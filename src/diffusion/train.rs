@@ -40,16 +40,18 @@ impl Default for TrainOptions {
 }
 
 /// One training example in memory: normalised frames, captions (indices into the text table), shape.
-struct Example {
-    x0: Vec<f32>,
-    frames: usize,
-    captions: Vec<usize>,
-    shape: Vec<f32>,
+pub(super) struct Example {
+    pub(super) x0: Vec<f32>,
+    pub(super) frames: usize,
+    pub(super) captions: Vec<usize>,
+    pub(super) shape: Vec<f32>,
+    /// The body's id in the cache.
+    pub(super) body: String,
 }
 
 pub struct TrainData {
-    train: Vec<Example>,
-    validation: Vec<Example>,
+    pub(super) train: Vec<Example>,
+    pub(super) validation: Vec<Example>,
     text: Vec<TextFeatures>,
     text_dim: usize,
     max_tokens: usize,
@@ -104,6 +106,7 @@ impl TrainData {
                         frames: it.frames,
                         captions: caps,
                         shape,
+                        body: it.body.clone(),
                     })
                 })
                 .collect()
@@ -140,18 +143,18 @@ impl TrainData {
 }
 
 /// A batch on the host.
-struct Batch {
-    x0: Vec<f32>,
-    mask: Vec<f32>,
-    token_pad: Vec<bool>,
-    text: Vec<f32>,
-    text_pad: Vec<bool>,
-    shape: Vec<f32>,
-    n: usize,
-    l: usize,
+pub(super) struct Batch {
+    pub(super) x0: Vec<f32>,
+    pub(super) mask: Vec<f32>,
+    pub(super) token_pad: Vec<bool>,
+    pub(super) text: Vec<f32>,
+    pub(super) text_pad: Vec<bool>,
+    pub(super) shape: Vec<f32>,
+    pub(super) n: usize,
+    pub(super) l: usize,
 }
 
-fn make_batch(
+pub(super) fn make_batch(
     data: &TrainData,
     examples: &[&Example],
     captions: &[usize],
@@ -200,6 +203,37 @@ fn make_batch(
     batch
 }
 
+/// The denoiser's input for a batch noised to steps `t`.
+pub(super) fn noisy_input(
+    schedule: &Schedule,
+    batch: &Batch,
+    t: &[usize],
+    noise: &[f32],
+    patch: usize,
+    device: &Device,
+) -> DenoiserInput {
+    let b = t.len();
+    let (n, f, l) = (batch.n, batch.x0.len() / (b * batch.n), batch.l);
+    let mut x_t = vec![0.0f32; batch.x0.len()];
+    for i in 0..b {
+        let r = i * n * f..(i + 1) * n * f;
+        schedule.add_noise(t[i], &batch.x0[r.clone()], &noise[r.clone()], &mut x_t[r]);
+    }
+    let td = batch.text.len() / (b * l);
+    let sd = batch.shape.len() / b;
+    DenoiserInput {
+        x_t: Tensor::from_data(TensorData::new(x_t, [b, n, f]), device),
+        t: t.iter().map(|&t| t as f32).collect(),
+        text: Tensor::from_data(TensorData::new(batch.text.clone(), [b, l, td]), device),
+        text_pad: Tensor::from_data(TensorData::new(batch.text_pad.clone(), [b, l]), device),
+        shape: Tensor::from_data(TensorData::new(batch.shape.clone(), [b, sd]), device),
+        frame_pad: Tensor::from_data(
+            TensorData::new(batch.token_pad.clone(), [b, n / patch]),
+            device,
+        ),
+    }
+}
+
 /// Masked x₀ MSE of one batch at diffusion steps `t` with `noise`.
 fn batch_loss(
     net: &super::Denoiser,
@@ -210,25 +244,8 @@ fn batch_loss(
     device: &Device,
 ) -> Tensor<1> {
     let b = t.len();
-    let (n, f, l) = (batch.n, batch.x0.len() / (b * batch.n), batch.l);
-    let mut x_t = vec![0.0f32; batch.x0.len()];
-    for i in 0..b {
-        let r = i * n * f..(i + 1) * n * f;
-        schedule.add_noise(t[i], &batch.x0[r.clone()], &noise[r.clone()], &mut x_t[r]);
-    }
-    let td = batch.text.len() / (b * l);
-    let sd = batch.shape.len() / b;
-    let out = net.forward(DenoiserInput {
-        x_t: Tensor::from_data(TensorData::new(x_t, [b, n, f]), device),
-        t: t.iter().map(|&t| t as f32).collect(),
-        text: Tensor::from_data(TensorData::new(batch.text.clone(), [b, l, td]), device),
-        text_pad: Tensor::from_data(TensorData::new(batch.text_pad.clone(), [b, l]), device),
-        shape: Tensor::from_data(TensorData::new(batch.shape.clone(), [b, sd]), device),
-        frame_pad: Tensor::from_data(
-            TensorData::new(batch.token_pad.clone(), [b, n / net.patch()]),
-            device,
-        ),
-    });
+    let (n, f) = (batch.n, batch.x0.len() / (b * batch.n));
+    let out = net.forward(noisy_input(schedule, batch, t, noise, net.patch(), device));
     let x0 = Tensor::<3>::from_data(TensorData::new(batch.x0.clone(), [b, n, f]), device);
     let mask = Tensor::<2>::from_data(TensorData::new(batch.mask.clone(), [b, n]), device);
     let frames: f32 = batch.mask.iter().sum();
@@ -320,6 +337,7 @@ pub fn train(
         std: data.std.clone(),
         text_encoder: "all-MiniLM-L6-v2".into(),
         max_text_tokens: data.max_tokens,
+        adaptation: None,
     };
     let ad = device.clone().autodiff();
     let ckpt = crate::compute::checkpoint_dir(out);

@@ -137,15 +137,6 @@ pub struct BenchData {
     mean_shape: Vec<f32>,
 }
 
-fn edges_of(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
-    let set: BTreeSet<[u32; 2]> = triangles
-        .iter()
-        .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
-        .map(|[a, b]| [a.min(b), a.max(b)])
-        .collect();
-    set.into_iter().collect()
-}
-
 impl BenchData {
     pub fn load(cache: &Cache, encoder: &dyn TextEncoder, options: &BenchOptions) -> Result<Self> {
         let all: Vec<&Item> = cache
@@ -183,7 +174,7 @@ impl BenchData {
             bodies.insert(
                 id.to_string(),
                 Body {
-                    edges: edges_of(&rig.triangles),
+                    edges: crate::motion::adapt::edges_of(&rig.triangles),
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
                     ground_y,

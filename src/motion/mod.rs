@@ -1,5 +1,6 @@
 //! Handle motion: the representation, 6D rotations, best-fit rigid transforms, `drive` / `fit`, metrics.
 
+pub mod adapt;
 pub mod canonical;
 pub mod drive;
 pub mod handle_motion;

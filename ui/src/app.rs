@@ -255,6 +255,7 @@ impl TapmoApp {
                 seed: self.settings.seed,
                 sampler: Sampler::Ddim,
                 smoothing: self.settings.smoothing,
+                adaptation: true,
             },
             lock,
         };

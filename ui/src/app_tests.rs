@@ -24,6 +24,7 @@ fn tiny_model(dir: &std::path::Path) -> std::path::PathBuf {
         std: vec![0.05; f],
         text_encoder: "all-MiniLM-L6-v2".into(),
         max_text_tokens: 32,
+        adaptation: None,
     };
     let m = MotionDiffusion::new(meta, &burn::prelude::Device::flex()).expect("tiny model");
     let path = dir.join("tiny-diffusion.bpk");

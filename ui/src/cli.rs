@@ -247,6 +247,26 @@ pub enum TrainWhat {
         #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
         device: DeviceArg,
     },
+    /// The δ head of a trained diffusion model, on ARAP pseudo-labels (paper Eq. 13–14; resumes from
+    /// `<out>.adapt.ckpt/`). Only the δ head changes.
+    Adaptation {
+        #[arg(long)]
+        cache: PathBuf,
+        /// The trained diffusion model to fine-tune.
+        #[arg(long, default_value = "assets/models/diffusion.bpk")]
+        base: PathBuf,
+        #[arg(long, default_value = "assets/models/diffusion.bpk")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 400)]
+        steps: usize,
+        /// Stop (with a checkpoint) after this many minutes of this invocation.
+        #[arg(long)]
+        minutes: Option<f64>,
+        #[arg(long, default_value_t = 8)]
+        batch: usize,
+        #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
+        device: DeviceArg,
+    },
     /// The text–motion evaluator of `tapmo eval`, contrastively on the cache's training split (resumes
     /// from `<out>.ckpt/`).
     Evaluator {
@@ -444,6 +464,26 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             layers,
             patch,
             seed,
+            backend: device.into(),
+        }),
+        Command::Train {
+            what:
+                TrainWhat::Adaptation {
+                    cache,
+                    base,
+                    out,
+                    steps,
+                    minutes,
+                    batch,
+                    device,
+                },
+        } => crate::diffusion_cmd::train_adaptation(crate::diffusion_cmd::AdaptArgs {
+            cache,
+            base,
+            out,
+            steps,
+            minutes,
+            batch,
             backend: device.into(),
         }),
         Command::Train {

@@ -1,4 +1,5 @@
-//! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`.
+//! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`;
+//! `tapmo train adaptation`: its δ head on ARAP pseudo-labels.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -79,5 +80,83 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
         );
     }
     crate::progress::publish_history(&a.out, &report)?;
+    Ok(())
+}
+
+pub struct AdaptArgs {
+    pub cache: PathBuf,
+    pub base: PathBuf,
+    pub out: PathBuf,
+    pub steps: usize,
+    pub minutes: Option<f64>,
+    pub batch: usize,
+    pub backend: tapmo::compute::Backend,
+}
+
+pub fn train_adaptation(a: AdaptArgs) -> anyhow::Result<()> {
+    use tapmo::diffusion::adapt_train::{AdaptBodies, AdaptTrainOptions, train_adaptation};
+    let device = tapmo::compute::device(a.backend)?;
+    let t0 = Instant::now();
+    let cache = Cache::open(&a.cache)?;
+    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
+    let data = TrainData::load(&cache, &encoder, |m| eprint!("\r{m}   "))?;
+    let options = AdaptTrainOptions {
+        steps: a.steps,
+        batch: a.batch,
+        ..Default::default()
+    };
+    let bodies = AdaptBodies::load(&cache, &data, options.arap)?;
+    eprintln!(
+        "\n{} training windows, {:.0} s to load, encode captions and prepare the bodies",
+        data.train_len(),
+        t0.elapsed().as_secs_f64()
+    );
+    // Fine-tuning the shipped file in place: read it once into a temporary copy, so a resumed run
+    // still starts from the same base.
+    let base = if a.base == a.out {
+        let copy = tapmo::diffusion::adapt_train::checkpoint_dir(&a.out).join("base.bpk");
+        if !copy.is_file() {
+            std::fs::create_dir_all(copy.parent().unwrap_or(std::path::Path::new(".")))?;
+            std::fs::copy(&a.base, &copy)?;
+            std::fs::copy(a.base.with_extension("json"), copy.with_extension("json"))?;
+        }
+        copy
+    } else {
+        a.base.clone()
+    };
+    let deadline = crate::progress::deadline(a.minutes);
+    let bar = crate::progress::bar(a.steps as u64, "");
+    let record = train_adaptation(
+        &base,
+        &data,
+        &bodies,
+        options,
+        &a.out,
+        deadline,
+        &device,
+        |p| {
+            bar.set_position(p.step as u64);
+            bar.set_message(format!("label MSE {:.4}", p.loss));
+        },
+    )?;
+    bar.finish();
+    let mut report = String::from(
+        "# δ head fine-tune (ARAP pseudo-labels)\n\nARAP energy per frame of validation x̂₀ (t = 100) without δ, \
+         with the head's δ and with the pseudo-labels.\n\n\
+         | step | train MSE (0.01 h)² | ARAP without δ | with head | with labels | hours |\n|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for h in &record.history {
+        let v = h.validation.clone().unwrap_or_default();
+        report += &format!(
+            "| {} | {} | {:.4} | {:.4} | {:.4} | {:.2} |\n",
+            h.step,
+            h.train.map_or("–".into(), |t| format!("{t:.4}")),
+            v.without_delta,
+            v.with_head,
+            v.with_label,
+            h.seconds / 3600.0
+        );
+    }
+    crate::progress::publish_history(&a.out.with_extension("adaptation.bpk"), &report)?;
     Ok(())
 }

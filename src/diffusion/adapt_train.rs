@@ -1,0 +1,469 @@
+//! Fine-tuning the δ head on ARAP pseudo-labels (paper Eq. 13–14). For a training window noised to a
+//! small step t, the frozen network's x̂₀ is driven on that window's body; `motion::adapt` finds the
+//! per-frame handle translations that make the mesh as rigid as possible (damped towards zero, so the label
+//! is a function of x̂₀ alone), and the δ head alone learns to predict them. Half of each batch comes from
+//! non-template bodies (animals, robots, creatures), where distortion is worst. Resumable from
+//! `<out>.adapt.ckpt/`.
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use super::MotionDiffusion;
+use super::model::DELTA_UNIT;
+use super::schedule::{Normal, Schedule, TRAIN_STEPS};
+use super::train::{Example, TrainData, make_batch, noisy_input};
+use crate::data::cache::Cache;
+use crate::error::{Error, Result};
+use crate::motion::adapt::{AdaptOptions, Adapter, edges_of};
+use crate::motion::{HandleFrame, HandleMotion};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct AdaptTrainOptions {
+    pub steps: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    /// x̂₀ comes from steps below this: δ is read at the sampler's last steps.
+    pub max_t: usize,
+    /// Every n-th frame of a window gets a label (labels cost a Gauss–Newton solve each).
+    pub frame_stride: usize,
+    pub checkpoint_every: usize,
+    pub seed: u64,
+    pub arap: AdaptOptions,
+}
+
+impl Default for AdaptTrainOptions {
+    fn default() -> Self {
+        Self {
+            steps: 400,
+            batch: 8,
+            learning_rate: 1e-3,
+            max_t: 200,
+            frame_stride: 4,
+            checkpoint_every: 25,
+            seed: 11,
+            arap: AdaptOptions {
+                iterations: 3,
+                max_edges: 3000,
+                ..AdaptOptions::default()
+            },
+        }
+    }
+}
+
+/// Mean ARAP energy per frame on the validation windows' x̂₀ (t = 100, fixed noise).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct AdaptValidation {
+    pub without_delta: f64,
+    pub with_head: f64,
+    pub with_label: f64,
+    pub windows: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct AdaptPoint {
+    pub step: usize,
+    /// Mean squared error to the labels since the last point, in units of `DELTA_UNIT`² (none before
+    /// the first step).
+    pub train: Option<f32>,
+    pub validation: Option<AdaptValidation>,
+    pub seconds: f64,
+}
+
+/// What `DiffusionMeta::adaptation` records: the fine-tune that made the δ head.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct AdaptationRecord {
+    pub steps: usize,
+    pub seconds: f64,
+    pub options: AdaptTrainOptions,
+    pub history: Vec<AdaptPoint>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct CheckpointState {
+    step: usize,
+    seed_state: u64,
+    history: Vec<AdaptPoint>,
+    seconds: f64,
+}
+
+pub fn checkpoint_dir(out: &Path) -> PathBuf {
+    let mut p = out.as_os_str().to_owned();
+    p.push(".adapt.ckpt");
+    PathBuf::from(p)
+}
+
+/// One adapter per body the training and validation windows use.
+pub struct AdaptBodies {
+    adapters: HashMap<String, Adapter>,
+}
+
+impl AdaptBodies {
+    pub fn load(cache: &Cache, data: &TrainData, options: AdaptOptions) -> Result<Self> {
+        let mut adapters = HashMap::new();
+        for e in data.train.iter().chain(&data.validation) {
+            if adapters.contains_key(&e.body) {
+                continue;
+            }
+            let (_, body) = cache.body(&e.body)?;
+            let edges = edges_of(&body.triangles);
+            adapters.insert(
+                e.body.clone(),
+                Adapter::new(&body.rest, &edges, &body.rig, options),
+            );
+        }
+        Ok(Self { adapters })
+    }
+
+    fn get(&self, body: &str) -> Result<&Adapter> {
+        self.adapters
+            .get(body)
+            .ok_or_else(|| Error::invalid("adaptation", format!("body {body} was not loaded")))
+    }
+}
+
+/// x̂₀ of each example (frames in the body's space) and the network's δ, from a forward pass whose
+/// decoder output is cut from the graph: only the δ head learns.
+struct Forward {
+    motions: Vec<HandleMotion>,
+    delta: Tensor<3>,
+    n: usize,
+}
+
+fn forward(
+    model: &MotionDiffusion,
+    data: &TrainData,
+    examples: &[&Example],
+    captions: &[usize],
+    t: &[usize],
+    noise_seed: u64,
+) -> Result<Forward> {
+    let b = examples.len();
+    let schedule = Schedule::cosine(TRAIN_STEPS);
+    let batch = make_batch(data, examples, captions, &vec![false; b], model.net.patch());
+    let mut noise = vec![0.0; batch.x0.len()];
+    Normal::new(noise_seed).fill(&mut noise);
+    let input = noisy_input(
+        &schedule,
+        &batch,
+        t,
+        &noise,
+        model.net.patch(),
+        model.device(),
+    );
+    let n = batch.n;
+    let hidden = model.net.hidden(input).detach();
+    let out = model.net.heads(hidden.clone(), b, n);
+    let x0: Vec<f32> = out
+        .x0
+        .into_data()
+        .try_to_vec()
+        .map_err(|e| Error::invalid("adaptation", format!("{e:?}")))?;
+    let f = model.meta.config.features();
+    let motions = examples
+        .iter()
+        .enumerate()
+        .map(|(i, e)| HandleMotion {
+            handle_count: model.meta.config.handles,
+            fps: crate::rig::FPS,
+            data: model.denormalize(&x0[i * n * f..(i * n + e.frames) * f]),
+        })
+        .collect();
+    Ok(Forward {
+        motions,
+        delta: model.net.delta_head(hidden, b, n),
+        n,
+    })
+}
+
+/// Labelled frames of each example and their pseudo-labels (K vectors per labelled frame).
+type Labels = Vec<Vec<(usize, Vec<Vec3>)>>;
+
+fn pseudo_labels(
+    bodies: &AdaptBodies,
+    examples: &[&Example],
+    motions: &[HandleMotion],
+    stride: usize,
+) -> Result<Labels> {
+    let k = motions.first().map_or(0, |m| m.handle_count);
+    let zero = vec![Vec3::ZERO; k];
+    let adapters: Vec<&Adapter> = examples
+        .iter()
+        .map(|e| bodies.get(&e.body))
+        .collect::<Result<_>>()?;
+    // Examples are independent: spread them over the cores.
+    Ok(std::thread::scope(|s| {
+        let jobs: Vec<_> = motions
+            .iter()
+            .zip(&adapters)
+            .map(|(m, a)| {
+                let zero = &zero;
+                s.spawn(move || {
+                    (0..m.frame_count())
+                        .step_by(stride.max(1))
+                        .map(|f| (f, a.frame_delta(&m.frame(f), zero, &[])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        jobs.into_iter()
+            .map(|j| j.join().unwrap_or_default())
+            .collect()
+    }))
+}
+
+/// Mean squared error of the head to the labels, in `DELTA_UNIT`² per component.
+fn label_loss(fwd: &Forward, labels: &Labels, k: usize, device: &Device) -> Tensor<1> {
+    let b = labels.len();
+    let n = fwd.n;
+    let mut target = vec![0.0f32; b * n * 3 * k];
+    let mut mask = vec![0.0f32; b * n];
+    let mut count = 0.0f32;
+    for (i, frames) in labels.iter().enumerate() {
+        for (f, d) in frames {
+            mask[i * n + f] = 1.0;
+            count += 1.0;
+            for (h, v) in d.iter().enumerate() {
+                for c in 0..3 {
+                    target[(i * n + f) * 3 * k + 3 * h + c] = v[c] / DELTA_UNIT;
+                }
+            }
+        }
+    }
+    let target = Tensor::<3>::from_data(TensorData::new(target, [b, n, 3 * k]), device);
+    let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, n]), device);
+    let err = (fwd.delta.clone() - target)
+        .powi_scalar(2)
+        .sum_dim(2)
+        .reshape([b, n])
+        * mask;
+    err.sum() / (count.max(1.0) * 3.0 * k as f32)
+}
+
+fn frame_with(frame: &HandleFrame, delta: &[Vec3]) -> HandleFrame {
+    let mut f = frame.clone();
+    for (t, d) in f.local_translation.iter_mut().zip(delta) {
+        *t += *d;
+    }
+    f
+}
+
+/// ARAP of the validation windows' x̂₀ without δ, with the head's δ and with the labels.
+pub fn validate(
+    model: &MotionDiffusion,
+    data: &TrainData,
+    bodies: &AdaptBodies,
+    options: &AdaptTrainOptions,
+) -> Result<Option<AdaptValidation>> {
+    if data.validation.is_empty() {
+        return Ok(None);
+    }
+    let ex: Vec<&Example> = data
+        .validation
+        .iter()
+        .step_by((data.validation.len() / 24).max(1))
+        .take(24)
+        .collect();
+    let k = model.meta.config.handles;
+    let mut v = AdaptValidation::default();
+    let mut frames = 0usize;
+    for chunk in ex.chunks(8) {
+        let caps: Vec<usize> = chunk.iter().map(|e| e.captions[0]).collect();
+        let fwd = forward(model, data, chunk, &caps, &vec![100; chunk.len()], 100)?;
+        let labels = pseudo_labels(bodies, chunk, &fwd.motions, options.frame_stride)?;
+        let head: Vec<f32> = fwd
+            .delta
+            .clone()
+            .into_data()
+            .try_to_vec()
+            .map_err(|e| Error::invalid("adaptation", format!("{e:?}")))?;
+        for (i, e) in chunk.iter().enumerate() {
+            let a = bodies.get(&e.body)?;
+            for (f, label) in &labels[i] {
+                let frame = fwd.motions[i].frame(*f);
+                let row = &head[(i * fwd.n + f) * 3 * k..(i * fwd.n + f + 1) * 3 * k];
+                let d: Vec<Vec3> = row
+                    .chunks_exact(3)
+                    .map(|c| Vec3::new(c[0], c[1], c[2]) * DELTA_UNIT)
+                    .collect();
+                v.without_delta += a.energy(&frame, &vec![Vec3::ZERO; k]);
+                v.with_head += a.energy(&frame_with(&frame, &d), &vec![Vec3::ZERO; k]);
+                v.with_label += a.energy(&frame_with(&frame, label), &vec![Vec3::ZERO; k]);
+                frames += 1;
+            }
+        }
+    }
+    let n = frames.max(1) as f64;
+    v.without_delta /= n;
+    v.with_head /= n;
+    v.with_label /= n;
+    v.windows = ex.len();
+    Ok(Some(v))
+}
+
+pub struct AdaptProgress<'a> {
+    pub step: usize,
+    pub steps: usize,
+    pub loss: f32,
+    pub history: &'a [AdaptPoint],
+}
+
+/// Fine-tunes the δ head of the model at `base` and writes it, with its record, to `out`.
+#[allow(clippy::too_many_arguments)]
+pub fn train_adaptation(
+    base: &Path,
+    data: &TrainData,
+    bodies: &AdaptBodies,
+    options: AdaptTrainOptions,
+    out: &Path,
+    deadline: Option<std::time::Instant>,
+    device: &Device,
+    mut progress: impl FnMut(AdaptProgress<'_>),
+) -> Result<AdaptationRecord> {
+    let ad = device.clone().autodiff();
+    let ckpt = checkpoint_dir(out);
+    let mut model = MotionDiffusion::load(base, &ad)?;
+    let mut optim: ModuleOptimizer = AdamConfig::new().init();
+    let mut rng = Normal::new(options.seed);
+    let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
+    if let Some(st) = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)? {
+        model = MotionDiffusion::load(&ckpt.join("model.bpk"), &ad)?;
+        optim = crate::compute::load_optimizer(optim, &ckpt)?;
+        step = st.step;
+        history = st.history;
+        seconds = st.seconds;
+        rng = Normal::new(st.seed_state);
+        tracing::info!("resumed from {} at step {step}", ckpt.display());
+    }
+    let k = model.meta.config.handles;
+    let (templates, others): (Vec<&Example>, Vec<&Example>) = data
+        .train
+        .iter()
+        .partition(|e| e.body.starts_with("template"));
+    let started = std::time::Instant::now();
+    let base_seconds = seconds;
+    let cpu = Device::flex();
+    let eval_model = |m: &MotionDiffusion| MotionDiffusion {
+        net: m.net.valid(),
+        meta: m.meta.clone(),
+        device: cpu.clone(),
+    };
+    if history.is_empty() {
+        history.push(AdaptPoint {
+            step: 0,
+            train: None,
+            validation: validate(&eval_model(&model), data, bodies, &options)?,
+            seconds,
+        });
+    }
+    let save = |model: &MotionDiffusion,
+                optim: &ModuleOptimizer,
+                step: usize,
+                seed: u64,
+                history: &[AdaptPoint],
+                seconds: f64|
+     -> Result<()> {
+        let st = CheckpointState {
+            step,
+            seed_state: seed,
+            history: history.to_vec(),
+            seconds,
+        };
+        crate::compute::write_checkpoint(&ckpt, |p| model.save(p), optim, &st)
+    };
+    let (mut window, mut window_n) = (0.0f32, 0usize);
+    let pick = |rng: &mut Normal, from: &[&'_ Example]| -> usize {
+        (rng.uniform() * from.len() as f64) as usize % from.len().max(1)
+    };
+    while step < options.steps {
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            break;
+        }
+        let ex: Vec<&Example> = (0..options.batch.max(1))
+            .map(|i| {
+                let from = if i % 2 == 1 && !others.is_empty() {
+                    &others
+                } else {
+                    &templates
+                };
+                let from = if from.is_empty() { &others } else { from };
+                from[pick(&mut rng, from)]
+            })
+            .collect();
+        let caps: Vec<usize> = ex
+            .iter()
+            .map(|e| {
+                e.captions[(rng.uniform() * e.captions.len() as f64) as usize % e.captions.len()]
+            })
+            .collect();
+        let t: Vec<usize> = ex
+            .iter()
+            .map(|_| ((rng.uniform() * options.max_t as f64) as usize).min(TRAIN_STEPS - 1))
+            .collect();
+        let noise_seed = rng.uniform().to_bits();
+        let fwd = forward(&model, data, &ex, &caps, &t, noise_seed)?;
+        let labels = pseudo_labels(bodies, &ex, &fwd.motions, options.frame_stride)?;
+        let loss = label_loss(&fwd, &labels, k, &ad);
+        let value = loss
+            .clone()
+            .into_data()
+            .try_to_vec::<f32>()
+            .ok()
+            .and_then(|v| v.first().copied())
+            .unwrap_or(f32::NAN);
+        let grads = GradientsParams::from_grads(loss.backward(), &model.net);
+        let frac = step as f64 / options.steps.max(1) as f64;
+        let lr =
+            options.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
+        model.net = optim.step(lr, model.net, grads);
+        step += 1;
+        window += value;
+        window_n += 1;
+        if step % options.checkpoint_every.max(1) == 0 || step == options.steps {
+            seconds = base_seconds + started.elapsed().as_secs_f64();
+            history.push(AdaptPoint {
+                step,
+                train: Some(window / window_n.max(1) as f32),
+                validation: validate(&eval_model(&model), data, bodies, &options)?,
+                seconds,
+            });
+            (window, window_n) = (0.0, 0);
+            save(
+                &model,
+                &optim,
+                step,
+                rng.uniform().to_bits(),
+                &history,
+                seconds,
+            )?;
+        }
+        progress(AdaptProgress {
+            step,
+            steps: options.steps,
+            loss: value,
+            history: &history,
+        });
+    }
+    seconds = base_seconds + started.elapsed().as_secs_f64();
+    save(
+        &model,
+        &optim,
+        step,
+        rng.uniform().to_bits(),
+        &history,
+        seconds,
+    )?;
+    let record = AdaptationRecord {
+        steps: step,
+        seconds,
+        options,
+        history,
+    };
+    let mut finished = eval_model(&model);
+    finished.meta.adaptation = Some(record.clone());
+    finished.save(out)?;
+    Ok(record)
+}
