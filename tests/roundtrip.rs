@@ -168,3 +168,31 @@ fn truncation_error_is_reported_for_dense_weights() {
         if report.top4_max > 1e-3 { 8 } else { 4 }
     );
 }
+
+#[test]
+fn an_exported_take_reads_back_as_its_handle_motion() {
+    let (mesh, rig, motion) = synthetic();
+    let (bytes, _) = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default());
+    let path = std::path::Path::new("take.glb");
+    let back = load_gltf_bytes(path, &bytes).expect("reload");
+    let read = tapmo::export::motion_from_export(path, &back, &rig).expect("a TapMo take");
+    assert_eq!(read.frame_count(), motion.frame_count());
+    for (a, b) in read.data.iter().zip(&motion.data) {
+        assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+    }
+    // Another rig (one handle fewer) is refused, naming the file and the joint.
+    let other = HandleRig::banded(&mesh.positions, 5, 6.0);
+    let err = tapmo::export::motion_from_export(path, &back, &other)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("take.glb") && err.contains("joint"), "{err}");
+    // A mesh without a skin is refused.
+    let plain = tapmo::mesh::Character {
+        mesh: mesh.clone(),
+        rig: None,
+    };
+    let err = tapmo::export::motion_from_export(path, &plain, &rig)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("skin"), "{err}");
+}

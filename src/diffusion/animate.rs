@@ -42,6 +42,31 @@ impl NormalizedRig {
     }
 }
 
+/// The motion (normalised units) with its distortion on this mesh optimised away (`motion::adapt`):
+/// per-frame handle translations that keep the mesh's edges their rest lengths. Handles in `fixed`
+/// (locked ones) keep their motion exactly.
+pub fn refine_on_mesh(
+    motion: &HandleMotion,
+    nrig: &NormalizedRig,
+    mesh_positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    fixed: &[bool],
+) -> HandleMotion {
+    let rest = nrig.norm.apply(mesh_positions);
+    let edges = crate::motion::adapt::edges_of(triangles);
+    let adapter = crate::motion::adapt::Adapter::new(&rest, &edges, &nrig.rig, Default::default());
+    crate::motion::adapt::refine(&adapter, motion, fixed)
+}
+
+/// Which handles a preset lock keeps, as a mask over the rig's handles.
+pub fn handle_mask(k: usize, handles: &[usize]) -> Vec<bool> {
+    let mut m = vec![false; k];
+    for &h in handles.iter().filter(|&&h| h < k) {
+        m[h] = true;
+    }
+    m
+}
+
 /// A motion made in normalised space, in the mesh's units: translations scale back, rotations stay.
 pub fn to_mesh_units(motion: &HandleMotion, norm: &Normalization) -> HandleMotion {
     let k = motion.handle_count;

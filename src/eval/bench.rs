@@ -16,8 +16,9 @@ use super::metrics::{
 };
 use crate::data::cache::{BodyRig, Cache, Item, Split};
 use crate::diffusion::MotionDiffusion;
-use crate::diffusion::sample::{Request, SampleOptions, Sampler, sample_batch};
+use crate::diffusion::sample::{Request, SampleOptions, Sampled, Sampler, add_delta, sample_raw};
 use crate::error::{Error, Result};
+use crate::motion::adapt::{AdaptOptions, Adapter, edges_of, refine};
 use crate::motion::smooth::{DEFAULT_SIGMA, smooth};
 use crate::motion::{HandleMotion, drive_motion};
 use crate::text::{TextEncoder, TextFeatures};
@@ -75,15 +76,18 @@ pub enum Method {
     MdmLike,
     /// Generated on the slim template body, the same handle motion applied to the character unchanged.
     Copy,
+    /// The shipped model's motion with the ARAP refinement on the character's own mesh (`motion::adapt`).
+    Refined,
 }
 
 impl Method {
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::Real,
         Method::Shuffled,
         Method::Ours,
         Method::Unsmoothed,
         Method::NoDelta,
+        Method::Refined,
         Method::MdmLike,
         Method::Copy,
     ];
@@ -97,6 +101,7 @@ impl Method {
             Method::NoDelta => "Ours without δ",
             Method::MdmLike => "MDM-like (no shape conditioning)",
             Method::Copy => "Copy from template body",
+            Method::Refined => "Ours + ARAP refinement",
         }
     }
 
@@ -123,6 +128,7 @@ pub struct Scores {
 struct Body {
     rig: BodyRig,
     edges: Vec<[u32; 2]>,
+    adapter: Adapter,
     shape: Vec<f32>,
     seen: bool,
     ground_y: f32,
@@ -174,7 +180,13 @@ impl BenchData {
             bodies.insert(
                 id.to_string(),
                 Body {
-                    edges: crate::motion::adapt::edges_of(&rig.triangles),
+                    edges: edges_of(&rig.triangles),
+                    adapter: Adapter::new(
+                        &rig.rest,
+                        &edges_of(&rig.triangles),
+                        &rig.rig,
+                        AdaptOptions::default(),
+                    ),
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
                     ground_y,
@@ -249,7 +261,7 @@ fn run_jobs(
     jobs: &[Job],
     options: &BenchOptions,
     progress: &mut dyn FnMut(usize),
-) -> Result<Vec<HandleMotion>> {
+) -> Result<Vec<Sampled>> {
     // Raw samples; the filter is applied after, so the unfiltered row costs nothing.
     let sample = SampleOptions {
         steps: options.steps,
@@ -264,7 +276,7 @@ fn run_jobs(
     // Similar lengths together, so a batch pads little.
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by_key(|&i| jobs[i].frames);
-    let mut slots: Vec<Option<HandleMotion>> = vec![None; jobs.len()];
+    let mut slots: Vec<Option<Sampled>> = (0..jobs.len()).map(|_| None).collect();
     for chunk in order.chunks(options.batch.max(1)) {
         let requests: Vec<Request> = chunk
             .iter()
@@ -276,7 +288,7 @@ fn run_jobs(
                 seed: jobs[i].seed,
             })
             .collect();
-        let motions = sample_batch(model, &requests, &sample, &cancel, None)?;
+        let motions = sample_raw(model, &requests, &sample, &cancel, None)?;
         for (&i, m) in chunk.iter().zip(motions) {
             slots[i] = Some(m);
         }
@@ -286,6 +298,15 @@ fn run_jobs(
         out.push(s.ok_or_else(|| Error::invalid("eval", "a generation job returned nothing"))?);
     }
     Ok(out)
+}
+
+/// A sample with the δ head's adaptation added (when the model has a trained one).
+fn with_delta(s: &Sampled) -> HandleMotion {
+    let mut m = s.motion.clone();
+    if let Some(d) = &s.delta {
+        add_delta(&mut m, d, None);
+    }
+    m
 }
 
 /// Everything one repeat produced.
@@ -438,8 +459,19 @@ fn generate_repeat(
         }
         let made = run_jobs(model, &jobs, options, tick)?;
         let mut out: Vec<Option<HandleMotion>> = vec![None; data.items.len()];
-        for (i, m) in job_of.into_iter().zip(made) {
-            out[i] = Some(m);
+        let mut raw: Vec<Option<HandleMotion>> = vec![None; data.items.len()];
+        for (i, s) in job_of.into_iter().zip(made) {
+            // The copy baseline moves the template's motion unchanged: δ was made for the template.
+            out[i] = Some(if method == Method::Copy {
+                s.motion.clone()
+            } else {
+                with_delta(&s)
+            });
+            raw[i] = Some(s.motion);
+        }
+        if method == Method::Ours {
+            let raw: Vec<HandleMotion> = raw.into_iter().flatten().collect();
+            motions.insert(Method::NoDelta, raw);
         }
         if method == Method::Copy {
             let ours: &Vec<HandleMotion> = motions.get(&Method::Ours).ok_or_else(|| {
@@ -470,14 +502,27 @@ fn generate_repeat(
             }
         }
         let made = run_jobs(model, &jobs, options, tick)?;
-        let groups: Vec<Vec<HandleMotion>> = made
-            .chunks(options.mmodality_samples.max(1))
-            .map(<[HandleMotion]>::to_vec)
-            .collect();
-        multi.insert(method, groups);
+        let group = |f: &dyn Fn(&Sampled) -> HandleMotion| -> Vec<Vec<HandleMotion>> {
+            made.chunks(options.mmodality_samples.max(1))
+                .map(|g| g.iter().map(f).collect())
+                .collect()
+        };
+        if method == Method::Ours {
+            multi.insert(Method::NoDelta, group(&|s| s.motion.clone()));
+        }
+        multi.insert(
+            method,
+            group(&|s| {
+                if method == Method::Copy {
+                    s.motion.clone()
+                } else {
+                    with_delta(s)
+                }
+            }),
+        );
     }
     let filter = |m: &HandleMotion| smooth(m, DEFAULT_SIGMA, None);
-    for method in [Method::Ours, Method::MdmLike, Method::Copy] {
+    for method in [Method::Ours, Method::NoDelta, Method::MdmLike, Method::Copy] {
         if let Some(raw) = motions.remove(&method) {
             if method == Method::Ours {
                 motions.insert(Method::Unsmoothed, raw.clone());
@@ -493,12 +538,27 @@ fn generate_repeat(
             multi.insert(method, g);
         }
     }
-    // δ is not applied yet (its head is untrained), so without δ is the model itself.
-    if let Some(m) = motions.get(&Method::Ours).cloned() {
-        motions.insert(Method::NoDelta, m);
-    }
-    if let Some(m) = multi.get(&Method::Ours).cloned() {
-        multi.insert(Method::NoDelta, m);
+    // The refinement runs on each item's own mesh, after the filter (as the app does).
+    let ours = motions
+        .get(&Method::Ours)
+        .ok_or_else(|| Error::invalid("eval", "the model made no motions"))?;
+    let refined = data
+        .items
+        .iter()
+        .zip(ours)
+        .map(|(it, m)| Ok(refine(&data.body(&it.body)?.adapter, m, &[])))
+        .collect::<Result<Vec<_>>>()?;
+    motions.insert(Method::Refined, refined);
+    if let Some(groups) = multi.get(&Method::Ours) {
+        let refined = mm_items
+            .iter()
+            .zip(groups)
+            .map(|(&i, g)| {
+                let a = &data.body(&data.items[i].body)?.adapter;
+                Ok(g.iter().map(|m| refine(a, m, &[])).collect())
+            })
+            .collect::<Result<Vec<Vec<HandleMotion>>>>()?;
+        multi.insert(Method::Refined, refined);
     }
     Ok(RepeatMotions { motions, multi })
 }
@@ -646,7 +706,10 @@ const NOTES: &str = "
   height of the rest mesh's lowest point in two consecutive frames. Jitter: mean |jerk| of handle centres.
 - Ours, MDM-like and Copy carry the default temporal filter (Gaussian, σ = 1 frame, `motion::smooth`) as
   the app and `tapmo animate` apply it; \"without temporal filter\" is the same samples raw.
-- Ours without δ equals ours: the δ head is not trained yet, so δ is never applied (diffusion issue).
+- Ours adds the δ head's adaptation (local handle translations, fine-tuned on ARAP pseudo-labels) when the
+  shipped model has a trained head; without δ is the same samples with δ left out (equal to ours when the
+  head is untrained). Ours + ARAP refinement optimises δ on each character's own mesh after sampling
+  (`motion::adapt`, 4 Gauss–Newton steps per frame over ≤ 6000 edges), as the app's \"fix distortion\" does.
 - MDM-like is an inference-time ablation: the shape token gets the mean shape feature of the training
   bodies, with no separately trained shape-blind model.
 - Copy: motions generated on the slim template body (its shape feature), then the same handle motion is

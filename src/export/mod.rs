@@ -7,6 +7,9 @@
 //! which makes `world_k · bind_k⁻¹ = G ∘ L_k` exactly.
 
 mod glb;
+mod read;
+
+pub use read::motion_from_export;
 
 use glam::{Mat3, Quat, Vec3};
 use serde_json::{Value, json};

@@ -8,7 +8,8 @@ use std::time::Instant;
 
 use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{
-    BodyPreset, NormalizedRig, Segment, generate, preset_handles, to_mesh_units,
+    BodyPreset, NormalizedRig, Segment, generate, handle_mask, preset_handles, refine_on_mesh,
+    to_mesh_units,
 };
 use tapmo::diffusion::sample::{Lock, SampleOptions, Sampler, sample};
 use tapmo::handles::{HandlePredictor, UpAxis};
@@ -24,6 +25,7 @@ pub struct AnimateArgs {
     pub seed: u64,
     pub sampler: Sampler,
     pub smoothing: f32,
+    pub fix_distortion: bool,
     pub lock: Option<BodyPreset>,
     pub base: Option<PathBuf>,
     pub out: PathBuf,
@@ -87,20 +89,17 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     let cancel = AtomicBool::new(false);
     let t1 = Instant::now();
     let bar = indicatif::ProgressBar::new((a.steps * segments.len()) as u64);
+    let fixed = match a.lock {
+        Some(preset) => handle_mask(nrig.rig.handle_count(), &preset_handles(&nrig.rig, preset)),
+        None => vec![false; nrig.rig.handle_count()],
+    };
     let motion_n = match (a.lock, &a.base) {
         (Some(preset), Some(base_path)) => {
             anyhow::ensure!(
                 segments.len() == 1,
                 "a locked regeneration takes one prompt"
             );
-            let text = std::fs::read_to_string(base_path)
-                .with_context(|| format!("reading {}", base_path.display()))?;
-            let base: HandleMotion = serde_json::from_str(&text).with_context(|| {
-                format!(
-                    "{}: expected a motion written by `tapmo animate --save-motion`",
-                    base_path.display()
-                )
-            })?;
+            let base = read_base(base_path, &pred.rig)?;
             let base = to_network_units(&base, &nrig);
             let lock = Lock::handles(base.clone(), &preset_handles(&nrig.rig, preset));
             let text = encoder.encode(&segments[0].prompt)?;
@@ -133,6 +132,14 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     };
     bar.finish_and_clear();
     let sampled = t1.elapsed().as_secs_f64();
+    let motion_n = if a.fix_distortion {
+        let t = Instant::now();
+        let m = refine_on_mesh(&motion_n, &nrig, &mesh.positions, &mesh.triangles, &fixed);
+        eprintln!("distortion fixed in {:.2} s", t.elapsed().as_secs_f64());
+        m
+    } else {
+        motion_n
+    };
     let motion = to_mesh_units(&motion_n, &nrig.norm);
     let report = tapmo::export::export_glb(&a.out, mesh, &pred.rig, &motion, &Default::default())?;
     println!(
@@ -154,6 +161,35 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// The take to edit: a GLB/glTF exported by TapMo (from this character's rig), or a motion JSON
+/// written by `--save-motion`; in the mesh's units.
+fn read_base(path: &Path, rig: &tapmo::motion::HandleRig) -> anyhow::Result<HandleMotion> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if ext == "glb" || ext == "gltf" {
+        let character = tapmo::mesh::load(path)?;
+        return Ok(tapmo::export::motion_from_export(path, &character, rig)?);
+    }
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let base: HandleMotion = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: expected a GLB exported by TapMo or a motion written by `tapmo animate --save-motion`",
+            path.display()
+        )
+    })?;
+    anyhow::ensure!(
+        base.handle_count == rig.handle_count(),
+        "{}: the motion moves {} handles, this character's rig has {}",
+        path.display(),
+        base.handle_count,
+        rig.handle_count()
+    );
+    Ok(base)
 }
 
 /// A motion in the mesh's units back in the networks' normalised units.

@@ -61,6 +61,8 @@ pub struct Settings {
     pub seed: u64,
     /// σ (frames) of the temporal filter on the result; 0 = off.
     pub smoothing: f32,
+    /// Optimise mesh distortion away after sampling (ARAP on the character's own mesh).
+    pub fix_distortion: bool,
 }
 
 impl Default for Settings {
@@ -72,6 +74,7 @@ impl Default for Settings {
             guidance: 2.5,
             seed: 1,
             smoothing: tapmo::motion::smooth::DEFAULT_SIGMA,
+            fix_distortion: true,
         }
     }
 }
@@ -258,6 +261,7 @@ impl TapmoApp {
                 adaptation: true,
             },
             lock,
+            refine: self.settings.fix_distortion,
         };
         self.rt.generating = true;
         self.rt.error = None;
@@ -569,6 +573,11 @@ impl TapmoApp {
             egui::Slider::new(&mut self.settings.smoothing, 0.0..=3.0).text("smoothing (frames)"),
         )
         .on_hover_text("Temporal filter on the generated motion; 0 keeps the raw sample");
+        ui.checkbox(&mut self.settings.fix_distortion, "fix distortion")
+            .on_hover_text(
+                "After sampling, move the handles slightly so the mesh keeps its edge lengths \
+                 (as-rigid-as-possible); locked handles are not touched",
+            );
         ui.horizontal(|ui| {
             let label = ui.label("seed");
             ui.add(egui::DragValue::new(&mut self.settings.seed))

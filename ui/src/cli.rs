@@ -85,10 +85,14 @@ pub enum Command {
         /// σ in frames of the temporal filter on the result (0: the raw sample).
         #[arg(long, default_value_t = tapmo::motion::smooth::DEFAULT_SIGMA)]
         smooth: f32,
+        /// Leave the mesh's distortion as sampled (no ARAP refinement after sampling).
+        #[arg(long)]
+        no_fix_distortion: bool,
         /// Keep these handles of --base and regenerate the rest.
         #[arg(long, value_enum)]
         lock: Option<LockArg>,
-        /// The motion to edit (written by --save-motion).
+        /// The take to edit: a GLB exported by TapMo from this character, or a motion written by
+        /// --save-motion.
         #[arg(long)]
         base: Option<PathBuf>,
         /// The GLB to write (atomically).
@@ -552,6 +556,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             seed,
             sampler,
             smooth,
+            no_fix_distortion,
             lock,
             base,
             out,
@@ -560,6 +565,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             weights,
         } => crate::animate_cmd::animate(crate::animate_cmd::AnimateArgs {
             smoothing: smooth,
+            fix_distortion: !no_fix_distortion,
             mesh,
             prompts: prompt,
             seconds,

@@ -10,7 +10,8 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use burn::prelude::Device;
 use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{
-    BodyPreset, NormalizedRig, Segment, generate, preset_handles, to_mesh_units,
+    BodyPreset, NormalizedRig, Segment, generate, handle_mask, preset_handles, refine_on_mesh,
+    to_mesh_units,
 };
 use tapmo::diffusion::sample::{Condition, Lock, SampleOptions, sample};
 use tapmo::handles::{HandlePredictor, Prediction, UpAxis};
@@ -33,6 +34,8 @@ pub struct GenerateJob {
     pub options: SampleOptions,
     /// Regenerate all but these parts of a base motion (in the mesh's units).
     pub lock: Option<(HandleMotion, BodyPreset)>,
+    /// Optimise the finished motion's distortion away on this mesh (unlocked handles only).
+    pub refine: bool,
 }
 
 pub enum Job {
@@ -209,6 +212,11 @@ fn generate_job(
 ) -> Result<HandleMotion, String> {
     let (encoder, model) = models.text_and_diffusion()?;
     let nrig = NormalizedRig::new(&g.rig, &g.mesh.positions);
+    let k = g.rig.handle_count();
+    let fixed = match &g.lock {
+        Some((_, preset)) => handle_mask(k, &preset_handles(&nrig.rig, *preset)),
+        None => vec![false; k],
+    };
     let motion = match &g.lock {
         None => generate(
             model,
@@ -254,5 +262,10 @@ fn generate_job(
         }
     }
     .map_err(|e| e.to_string())?;
+    let motion = if g.refine {
+        refine_on_mesh(&motion, &nrig, &g.mesh.positions, &g.mesh.triangles, &fixed)
+    } else {
+        motion
+    };
     Ok(to_mesh_units(&motion, &nrig.norm))
 }
