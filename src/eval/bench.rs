@@ -42,6 +42,8 @@ pub struct BenchOptions {
     /// Motions per sampler batch.
     pub batch: usize,
     pub seed: u64,
+    /// The ARAP refinement of the "Ours + ARAP refinement" row.
+    pub refine: AdaptOptions,
 }
 
 impl Default for BenchOptions {
@@ -56,6 +58,7 @@ impl Default for BenchOptions {
             limit: None,
             batch: 32,
             seed: 1,
+            refine: AdaptOptions::default(),
         }
     }
 }
@@ -185,7 +188,7 @@ impl BenchData {
                         &rig.rest,
                         &edges_of(&rig.triangles),
                         &rig.rig,
-                        AdaptOptions::default(),
+                        options.refine,
                     ),
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
@@ -690,6 +693,11 @@ pub fn report(
         );
     }
     s += NOTES;
+    let r = &options.refine;
+    s += &format!(
+        "- This run's ARAP refinement: damping {}, tolerance {} of the rest length, {} Gauss–Newton steps, ≤ {} edges.\n",
+        r.damping, r.tolerance, r.iterations, r.max_edges
+    );
     s
 }
 
@@ -709,7 +717,8 @@ const NOTES: &str = "
 - Ours adds the δ head's adaptation (local handle translations, fine-tuned on ARAP pseudo-labels) when the
   shipped model has a trained head; without δ is the same samples with δ left out (equal to ours when the
   head is untrained). Ours + ARAP refinement optimises δ on each character's own mesh after sampling
-  (`motion::adapt`, 4 Gauss–Newton steps per frame over ≤ 6000 edges), as the app's \"fix distortion\" does.
+  (`motion::adapt`: Gauss–Newton per frame over ≤ 6000 edges, edge changes within a tolerance free), as
+  the app's \"fix distortion\" does; its settings are printed below the tables.
 - MDM-like is an inference-time ablation: the shape token gets the mean shape feature of the training
   bodies, with no separately trained shape-blind model.
 - Copy: motions generated on the slim template body (its shape feature), then the same handle motion is

@@ -20,6 +20,10 @@ pub struct AdaptOptions {
     pub max_edges: usize,
     /// Weight of `‖δ − δ_start‖²`, relative to the mean diagonal of the ARAP term's Gauss–Newton matrix.
     pub damping: f32,
+    /// Edge length changes up to this fraction of the rest length cost nothing: blend skinning bends
+    /// joints with some compression that the real motions have too; only tearing and collapse are fixed.
+    #[serde(default)]
+    pub tolerance: f32,
 }
 
 impl Default for AdaptOptions {
@@ -27,7 +31,8 @@ impl Default for AdaptOptions {
         Self {
             iterations: 4,
             max_edges: 6000,
-            damping: 0.05,
+            damping: 0.2,
+            tolerance: 0.1,
         }
     }
 }
@@ -147,7 +152,8 @@ impl Adapter {
             .collect()
     }
 
-    /// `Σ_edges (|e| − |e_rest|)²` of the frame with `delta` added (over the edges this adapter uses).
+    /// `Σ_edges (|e| − |e_rest|)²` of the frame with `delta` added (over the edges this adapter uses;
+    /// the full ARAP energy, without the tolerance).
     pub fn energy(&self, frame: &HandleFrame, delta: &[Vec3]) -> f64 {
         let p = self.positions(&self.local_transforms(frame), delta);
         self.edges
@@ -179,7 +185,10 @@ impl Adapter {
                     continue;
                 }
                 let u = (v / len).as_dvec3();
-                let r = (len - e.rest_len) as f64;
+                let r = excess(len, e.rest_len, self.options.tolerance) as f64;
+                if r == 0.0 {
+                    continue;
+                }
                 let diffs = &self.diffs[e.diffs.clone()];
                 for &(hk, ak) in diffs {
                     let (hk, ak) = (hk as usize, ak as f64);
@@ -261,6 +270,13 @@ impl Adapter {
         });
         parts.concat()
     }
+}
+
+/// How far `len` lies outside `rest ± tolerance · rest` (signed; 0 inside).
+fn excess(len: f32, rest: f32, tolerance: f32) -> f32 {
+    let slack = tolerance * rest;
+    let d = len - rest;
+    d.signum() * (d.abs() - slack).max(0.0)
 }
 
 /// Adds `delta` (frames × K) to the local translations of the handles not in `fixed`.
@@ -353,7 +369,12 @@ mod tests {
     #[test]
     fn adaptation_removes_a_stretch_and_leaves_a_rigid_pose_alone() {
         let (rest, edges, rig) = bar();
-        let adapter = Adapter::new(&rest, &edges, &rig, AdaptOptions::default());
+        let exact = AdaptOptions {
+            tolerance: 0.0,
+            damping: 0.05,
+            ..AdaptOptions::default()
+        };
+        let adapter = Adapter::new(&rest, &edges, &rig, exact);
         let mut rest_motion = HandleMotion::rest(2, 3, 20.0);
         // A rigid motion needs no adaptation.
         let d = adapter.motion_delta(&rest_motion, None, &[]);
@@ -373,6 +394,14 @@ mod tests {
         assert!(after < 0.05 * before, "ARAP {before} → {after}");
         // The fixed handle did not move.
         assert_eq!(refined.frame(0).local_translation[0], Vec3::ZERO);
+        // With a tolerance, a stretch within it is left alone.
+        let tolerant = Adapter::new(&rest, &edges, &rig, AdaptOptions::default());
+        let mut small = HandleMotion::new(2, 20.0);
+        let mut f = rest_motion.frame(0);
+        f.local_translation[1] = Vec3::new(0.0, 0.002, 0.0);
+        small.push_frame(&f);
+        let d = tolerant.motion_delta(&small, None, &fixed_root);
+        assert!(d.iter().all(|v| v.length() < 1e-6), "{d:?}");
         rest_motion.data.clear();
         assert!(adapter.motion_delta(&rest_motion, None, &[]).is_empty());
     }

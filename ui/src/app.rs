@@ -119,6 +119,11 @@ pub struct Runtime {
     pub autosaved: Option<(u64, std::time::Instant)>,
     /// Bumped by every recorded edit (for autosave).
     pub edits: u64,
+    /// `edits` when the project was last saved or opened (unsaved takes make opening another file ask).
+    pub saved_edits: Option<u64>,
+    /// A file the user asked to open while takes were unsaved: waiting for their answer.
+    pub confirm_open: Option<PathBuf>,
+    pub dialogs: crate::dialogs::Dialogs,
     /// Frame intervals (ms) of the UI thread while the current generation runs.
     pub generating_frames: Vec<f32>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
@@ -294,6 +299,7 @@ impl TapmoApp {
                         project_path: self.rt.project_path.take(),
                         takes_revision: self.rt.takes_revision + 1,
                         edits: self.rt.edits,
+                        dialogs: std::mem::take(&mut self.rt.dialogs),
                         bench_ui: self.rt.bench_ui,
                         demo: self.rt.demo.take(),
                         ..Default::default()
@@ -491,9 +497,16 @@ impl TapmoApp {
             ui.text_edit_singleline(&mut self.open_path)
                 .labelled_by(label.id);
             if ui.button("Open").clicked() && !self.open_path.trim().is_empty() {
-                self.open(PathBuf::from(self.open_path.trim()));
+                self.request_open(PathBuf::from(self.open_path.trim()));
             }
         });
+        if ui
+            .add_enabled(!self.rt.dialogs.is_open(), egui::Button::new("Open…"))
+            .on_hover_text("Choose a .glb, .gltf or .obj file (or drop one on the window)")
+            .clicked()
+        {
+            self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenCharacter);
+        }
         let mut pick = None;
         egui::CollapsingHeader::new("Recent and bundled").show(ui, |ui| {
             for p in self
@@ -514,7 +527,7 @@ impl TapmoApp {
             }
         });
         if let Some(p) = pick {
-            self.open(p);
+            self.request_open(p);
         }
     }
 
@@ -655,12 +668,24 @@ impl TapmoApp {
                 .labelled_by(label.id);
         });
         let can = self.rt.current.is_some() && self.rt.rig.is_some();
-        if ui
-            .add_enabled(can, egui::Button::new("Export glTF"))
-            .clicked()
-        {
-            self.export();
-        }
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(can, egui::Button::new("Export glTF"))
+                .on_hover_text("To the path above")
+                .clicked()
+            {
+                self.export();
+            }
+            if ui
+                .add_enabled(
+                    can && !self.rt.dialogs.is_open(),
+                    egui::Button::new("Export as…"),
+                )
+                .clicked()
+            {
+                self.dialog(ui.ctx(), crate::dialogs::Purpose::ExportTake);
+            }
+        });
     }
 
     pub fn export(&mut self) {
@@ -840,8 +865,10 @@ impl eframe::App for TapmoApp {
                 .collect()
         });
         if let Some(p) = dropped.into_iter().next() {
-            self.open(p);
+            self.request_open(p);
         }
+        self.dialog_answer();
+        self.confirm_open_ui(ui.ctx());
         egui::Panel::left("side").min_size(300.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.side_panel_ui(ui));
         });

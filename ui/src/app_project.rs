@@ -137,6 +137,7 @@ impl TapmoApp {
         match p.save(path) {
             Ok(()) => {
                 self.rt.project_path = Some(path.to_path_buf());
+                self.rt.saved_edits = Some(self.rt.edits);
                 self.rt.status = format!("saved {}", path.display());
                 let _ = std::fs::remove_file(autosave_path(Some(path)));
             }
@@ -203,6 +204,7 @@ impl TapmoApp {
         self.rt.takes_revision += 1;
         self.rt.version += 1;
         self.rt.status = format!("opened project: {} takes", self.rt.takes.len());
+        self.rt.saved_edits = Some(self.rt.edits);
         true
     }
 
@@ -244,7 +246,19 @@ impl TapmoApp {
             }
             if ui.button("Open project").clicked() {
                 let path = self.project_target();
-                self.open_project(&path);
+                self.request_open(path);
+            }
+        });
+        ui.horizontal(|ui| {
+            let free = !self.rt.dialogs.is_open();
+            if ui
+                .add_enabled(free, egui::Button::new("Save as…"))
+                .clicked()
+            {
+                self.dialog(ui.ctx(), crate::dialogs::Purpose::SaveProject);
+            }
+            if ui.add_enabled(free, egui::Button::new("Open…")).clicked() {
+                self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenProject);
             }
         });
         ui.horizontal(|ui| {

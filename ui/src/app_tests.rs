@@ -149,6 +149,17 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.step();
     assert_eq!(h.state().rt.takes.len(), 2, "redo restores it");
 
+    // Opening another file with unsaved takes asks first; Cancel keeps them.
+    let casual = crate::app::default_character();
+    h.state_mut().request_open(casual.clone());
+    h.step();
+    h.step();
+    assert!(h.state().rt.confirm_open.is_some(), "opening asks first");
+    h.get_by_label("Cancel").click();
+    h.step();
+    assert!(h.state().rt.confirm_open.is_none());
+    assert_eq!(h.state().rt.takes.len(), 2, "cancel keeps the takes");
+
     // Save the project; a fresh app opens it with the same rig and takes and predicts nothing.
     let project = dir.path().join("shot.tapmo");
     h.state_mut().project_field = project.display().to_string();
@@ -177,4 +188,11 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     );
     assert_eq!(b.settings, a.settings);
     assert_eq!(b.rt.current, a.rt.current);
+    // Saved takes are not asked about.
+    h.state_mut().request_open(casual);
+    h.step();
+    assert!(
+        h.state().rt.confirm_open.is_none(),
+        "nothing unsaved to ask about"
+    );
 }

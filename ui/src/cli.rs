@@ -147,6 +147,12 @@ pub enum Command {
         batch: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Damping of the ARAP refinement row (relative; larger keeps the motion closer to the sample).
+        #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().damping)]
+        refine_damping: f32,
+        /// Edge length change (fraction of rest) the ARAP refinement leaves alone.
+        #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().tolerance)]
+        refine_tolerance: f32,
         /// Prompts per check in the per-prompt table (0: skip it).
         #[arg(long, default_value_t = 6)]
         prompts: usize,
@@ -520,6 +526,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             mmodality_texts,
             batch,
             seed,
+            refine_damping,
+            refine_tolerance,
             prompts,
             prompts_only,
             weights,
@@ -542,6 +550,11 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 limit,
                 batch,
                 seed,
+                refine: tapmo::motion::adapt::AdaptOptions {
+                    damping: refine_damping,
+                    tolerance: refine_tolerance,
+                    ..Default::default()
+                },
             },
             weights,
             evaluator,

@@ -3,6 +3,7 @@
 mod animate_cmd;
 mod app;
 mod app_demo;
+mod app_files;
 mod app_project;
 #[cfg(test)]
 mod app_tests;
@@ -10,6 +11,7 @@ mod bench;
 mod bench_viewport;
 mod cli;
 mod data_cmd;
+mod dialogs;
 mod diffusion_cmd;
 mod eval_cmd;
 mod handles_cmd;

@@ -1,0 +1,135 @@
+//! Files the user picks: native dialogs for characters, exports and projects, and the question asked
+//! before opening another character would close takes that were never saved.
+
+use eframe::egui;
+use std::path::PathBuf;
+
+use crate::app::TapmoApp;
+use crate::dialogs::{Purpose, export_name};
+
+impl TapmoApp {
+    /// Opens the native dialog for `purpose`, starting where the user last was.
+    pub fn dialog(&mut self, ctx: &egui::Context, purpose: Purpose) {
+        let folder = |p: &Option<PathBuf>| p.as_ref().and_then(|p| p.parent().map(PathBuf::from));
+        let start = match purpose {
+            Purpose::OpenCharacter => folder(&self.rt.mesh_path),
+            Purpose::ExportTake => {
+                let name = self
+                    .rt
+                    .current
+                    .map(|i| export_name(&self.rt.takes[i].name, &self.rt.takes[i].settings.prompt))
+                    .unwrap_or_else(|| "take.glb".into());
+                let dir = PathBuf::from(self.export_path.trim())
+                    .parent()
+                    .map(PathBuf::from)
+                    .filter(|d| d.is_dir())
+                    .or_else(|| folder(&self.rt.mesh_path));
+                Some(dir.map(|d| d.join(&name)).unwrap_or(PathBuf::from(name)))
+            }
+            Purpose::OpenProject => folder(&self.rt.project_path),
+            Purpose::SaveProject => Some(
+                self.rt
+                    .project_path
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from("shot.tapmo")),
+            ),
+        };
+        let ctx = ctx.clone();
+        if let Err(why) = self
+            .rt
+            .dialogs
+            .show(purpose, start, move || ctx.request_repaint())
+        {
+            self.rt.status = why.into();
+        }
+    }
+
+    /// Acts on the answer of a dialog that closed.
+    pub fn dialog_answer(&mut self) {
+        let Some((purpose, Some(path))) = self.rt.dialogs.poll() else {
+            return;
+        };
+        match purpose {
+            Purpose::OpenCharacter => self.request_open(path),
+            Purpose::ExportTake => {
+                self.export_path = path.display().to_string();
+                self.export();
+            }
+            Purpose::OpenProject => self.request_open(path),
+            Purpose::SaveProject => {
+                let path = if path.extension().is_none() {
+                    path.with_extension(crate::project::EXTENSION)
+                } else {
+                    path
+                };
+                self.project_field = path.display().to_string();
+                self.save_project(&path);
+            }
+        }
+    }
+
+    /// Takes made or changed since the project was last saved (or opened).
+    pub fn unsaved(&self) -> bool {
+        !self.rt.takes.is_empty() && self.rt.saved_edits != Some(self.rt.edits)
+    }
+
+    /// Opens a character or project the user asked for, asking first when that would close unsaved takes.
+    pub fn request_open(&mut self, path: PathBuf) {
+        if self.unsaved() {
+            self.rt.confirm_open = Some(path);
+        } else {
+            self.open(path);
+        }
+    }
+
+    /// The question before unsaved takes are closed.
+    pub fn confirm_open_ui(&mut self, ctx: &egui::Context) {
+        let Some(path) = self.rt.confirm_open.clone() else {
+            return;
+        };
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let mut choice = None;
+        egui::Modal::new(egui::Id::unique("confirm open")).show(ctx, |ui| {
+            ui.heading(format!("Open {name}?"));
+            ui.label(format!(
+                "{} take(s) of this character are not saved in a project; opening another file closes them.",
+                self.rt.takes.len()
+            ));
+            ui.horizontal(|ui| {
+                if ui.button("Save project, then open").clicked() {
+                    choice = Some(0);
+                }
+                if ui.button("Open without saving").clicked() {
+                    choice = Some(1);
+                }
+                if ui.button("Cancel").clicked() || ui.input(|i| i.key_pressed(egui::Key::Escape)) {
+                    choice = Some(2);
+                }
+            });
+        });
+        match choice {
+            Some(0) => {
+                let target = self
+                    .rt
+                    .project_path
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from(self.project_field.trim()));
+                self.save_project(&target);
+                self.rt.confirm_open = None;
+                // Only a save that worked lets the takes go.
+                if !self.unsaved() {
+                    self.open(path);
+                }
+            }
+            Some(1) => {
+                self.rt.confirm_open = None;
+                self.open(path);
+            }
+            Some(_) => self.rt.confirm_open = None,
+            None => {}
+        }
+    }
+}
