@@ -97,6 +97,8 @@ pub struct Runtime {
     pub shape_feature: Option<Arc<Vec<f32>>>,
     pub takes: Vec<Take>,
     pub current: Option<usize>,
+    /// A take shown beside the current one (both play together).
+    pub compare: Option<usize>,
     /// x̂₀ of the generation running now, and its step.
     pub preview: Option<(usize, usize, HandleMotion)>,
     pub generating: bool,
@@ -124,6 +126,7 @@ pub struct Runtime {
     /// A file the user asked to open while takes were unsaved: waiting for their answer.
     pub confirm_open: Option<PathBuf>,
     pub dialogs: crate::dialogs::Dialogs,
+    pub library: crate::library::Library,
     /// Frame intervals (ms) of the UI thread while the current generation runs.
     pub generating_frames: Vec<f32>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
@@ -300,6 +303,7 @@ impl TapmoApp {
                         takes_revision: self.rt.takes_revision + 1,
                         edits: self.rt.edits,
                         dialogs: std::mem::take(&mut self.rt.dialogs),
+                        library: std::mem::take(&mut self.rt.library),
                         bench_ui: self.rt.bench_ui,
                         demo: self.rt.demo.take(),
                         ..Default::default()
@@ -413,7 +417,9 @@ impl TapmoApp {
             }
             _ => Vec::new(),
         };
+        let compare_matrices = self.compare_matrices();
         Scene {
+            compare_matrices,
             version,
             vertices,
             indices,
@@ -423,6 +429,36 @@ impl TapmoApp {
             grid: self.grid,
             wireframe: self.wireframe,
         }
+    }
+
+    /// The compared take, if one is chosen and differs from the current one.
+    pub fn compared(&self) -> Option<&Take> {
+        let j = self.rt.compare.filter(|&j| Some(j) != self.rt.current)?;
+        self.rt.takes.get(j)
+    }
+
+    /// Handle transforms of the compared take at the current time (looping over its own length),
+    /// moved beside the character by 1.3 of its width.
+    fn compare_matrices(&self) -> Option<Vec<glam::Mat4>> {
+        let (t, rig, mesh) = (
+            self.compared()?,
+            self.rt.rig.as_ref()?,
+            self.rt.mesh.as_ref()?,
+        );
+        let m = &t.motion;
+        if m.frame_count() == 0 || m.handle_count != rig.handle_count() {
+            return None;
+        }
+        let b = mesh.bounds()?;
+        let shift = glam::Mat4::from_translation(glam::Vec3::X * 1.3 * b.size().x.max(b.size().z));
+        let f = ((self.rt.time * m.fps) as usize) % m.frame_count();
+        Some(
+            m.frame(f)
+                .world_rigids(&rig.handles)
+                .iter()
+                .map(|r| shift * r.to_mat4())
+                .collect(),
+        )
     }
 
     fn vertex_colors(&self, mesh: &Mesh) -> Vec<[f32; 3]> {
@@ -507,19 +543,25 @@ impl TapmoApp {
         {
             self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenCharacter);
         }
-        let mut pick = None;
-        egui::CollapsingHeader::new("Recent and bundled").show(ui, |ui| {
-            for p in self
-                .recent
-                .iter()
-                .chain(std::iter::once(&default_character()))
-            {
+        let mut pick = egui::CollapsingHeader::new("Library")
+            .show(ui, |ui| {
+                self.rt.library.update(ui.ctx());
+                library_ui(ui, &self.rt.library)
+            })
+            .body_returned
+            .flatten();
+        egui::CollapsingHeader::new("Recent").show(ui, |ui| {
+            if self.recent.is_empty() {
+                ui.weak("nothing opened yet");
+            }
+            for p in &self.recent {
+                let name = p
+                    .file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default();
                 if ui
-                    .link(
-                        p.file_name()
-                            .map(|f| f.to_string_lossy().into_owned())
-                            .unwrap_or_default(),
-                    )
+                    .link(name)
+                    .on_hover_text(p.display().to_string())
                     .clicked()
                 {
                     pick = Some(p.clone());
@@ -633,6 +675,7 @@ impl TapmoApp {
     fn takes_ui(&mut self, ui: &mut egui::Ui) {
         ui.strong("Takes");
         let mut pick = None;
+        let mut compare = None;
         for (i, t) in self.rt.takes.iter().enumerate() {
             let text = format!(
                 "{}{}: {}",
@@ -640,12 +683,25 @@ impl TapmoApp {
                 if t.locked.is_some() { " (edit)" } else { "" },
                 t.settings.prompt
             );
-            if ui
-                .selectable_label(self.rt.current == Some(i), text)
-                .clicked()
-            {
-                pick = Some(i);
-            }
+            ui.horizontal(|ui| {
+                let on = self.rt.compare == Some(i);
+                if ui
+                    .selectable_label(on, "vs")
+                    .on_hover_text("Compare: show this take beside the current one")
+                    .clicked()
+                {
+                    compare = Some((!on).then_some(i));
+                }
+                if ui
+                    .selectable_label(self.rt.current == Some(i), text)
+                    .clicked()
+                {
+                    pick = Some(i);
+                }
+            });
+        }
+        if let Some(c) = compare {
+            self.rt.compare = c;
         }
         if let Some(i) = pick {
             self.rt.current = Some(i);
@@ -656,6 +712,11 @@ impl TapmoApp {
             && ui.button("Delete take").clicked()
         {
             self.rt.takes.remove(i);
+            self.rt.compare = match self.rt.compare {
+                Some(j) if j == i => None,
+                Some(j) if j > i => Some(j - 1),
+                c => c,
+            };
             self.rt.current = i
                 .checked_sub(1)
                 .or((!self.rt.takes.is_empty()).then_some(0));
@@ -838,6 +899,44 @@ fn hash_key(k: (u64, bool, Option<usize>)) -> u64 {
     h.finish()
 }
 
+/// The bundled characters as picture buttons, three to a row; returns the one clicked.
+fn library_ui(ui: &mut egui::Ui, library: &crate::library::Library) -> Option<PathBuf> {
+    let mut pick = None;
+    let side = crate::library::THUMB_PX as f32;
+    egui::Grid::new("library")
+        .spacing([6.0, 6.0])
+        .show(ui, |ui| {
+            for (i, (path, tex)) in library.thumbs.iter().enumerate() {
+                let name = path
+                    .file_stem()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                ui.vertical(|ui| {
+                    let clicked = match tex {
+                        Some(t) => ui
+                            .add(egui::Button::image(
+                                egui::Image::new(t).fit_to_exact_size(egui::vec2(side, side)),
+                            ))
+                            .on_hover_text(&name)
+                            .clicked(),
+                        None => ui
+                            .add_sized([side, side], egui::Button::new("…"))
+                            .on_hover_text(&name)
+                            .clicked(),
+                    };
+                    ui.small(&name);
+                    if clicked {
+                        pick = Some(path.clone());
+                    }
+                });
+                if i % 3 == 2 {
+                    ui.end_row();
+                }
+            }
+        });
+    pick
+}
+
 fn heat(w: f32) -> [f32; 3] {
     let w = w.clamp(0.0, 1.0);
     [w, 0.15 + 0.5 * (1.0 - (2.0 * w - 1.0).abs()), 1.0 - w]
@@ -894,6 +993,18 @@ impl eframe::App for TapmoApp {
             let response = viewport_ui(ui, &mut camera, scene, bounds);
             self.camera = camera;
             self.gizmos_ui(ui, &response, aspect);
+            if let (Some(b), Some(a)) = (
+                self.compared(),
+                self.rt.current.and_then(|i| self.rt.takes.get(i)),
+            ) {
+                ui.painter().text(
+                    rect.left_top() + egui::vec2(10.0, 10.0),
+                    egui::Align2::LEFT_TOP,
+                    format!("left: {} · right: {}", a.name, b.name),
+                    egui::FontId::proportional(14.0),
+                    egui::Color32::from_gray(220),
+                );
+            }
             self.camera.target -= shift;
         });
         self.shortcuts(ui.ctx());

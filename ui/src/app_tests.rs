@@ -133,6 +133,51 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     }
     assert_ne!(first.data, second.motion.data, "the free handles changed");
 
+    // Compare: the first take appears beside the current one, so more of the viewport is covered.
+    // Mesh pixels of the viewport (right of the side panel, above the timeline): not the background
+    // or grid greys.
+    let covered = |h: &mut Harness<'_, TapmoApp>| {
+        let img = h.render().expect("render");
+        let _ = img.save(format!(
+            "/tmp/tapmo_compare_{}.png",
+            h.state().rt.compare.is_some()
+        ));
+        img.enumerate_pixels()
+            .filter(|(x, y, _)| *x > 400 && *y + 60 < img.height())
+            .filter(|(_, _, p)| {
+                let [r, g, b, _] = p.0;
+                r.max(g).max(b) > 90
+            })
+            .count()
+    };
+    h.state_mut().follow = false;
+    h.state_mut().grid = false;
+    h.state_mut().rt.playing = false;
+    h.state_mut().rt.time = 0.0;
+    h.state_mut().camera.distance *= 2.0;
+    h.step();
+    let alone = covered(&mut h);
+    h.get_all_by_label("vs")
+        .next()
+        .expect("a compare toggle")
+        .click();
+    h.step();
+    h.step();
+    assert!(h.state().compared().is_some(), "take 1 is compared");
+    let both = covered(&mut h);
+    assert!(
+        both as f32 > alone as f32 * 1.1,
+        "a second character shows: {alone} → {both}"
+    );
+    h.get_all_by_label("vs")
+        .next()
+        .expect("a compare toggle")
+        .click();
+    h.step();
+    assert!(h.state().compared().is_none());
+    h.state_mut().follow = true;
+    h.state_mut().grid = true;
+
     // Export the current take.
     let out = dir.path().join("take.glb");
     h.state_mut().export_path = out.display().to_string();

@@ -54,6 +54,7 @@ pub fn run(repeats: usize) -> anyhow::Result<()> {
     };
     let frame = |i: usize, resources: &mut CallbackResources| {
         let scene = Scene {
+            compare_matrices: None,
             version: 1,
             vertices: vertices.clone(),
             indices: indices.clone(),

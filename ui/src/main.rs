@@ -15,6 +15,7 @@ mod dialogs;
 mod diffusion_cmd;
 mod eval_cmd;
 mod handles_cmd;
+mod library;
 mod progress;
 mod project;
 mod viewport;

@@ -83,6 +83,8 @@ pub struct Scene {
     pub eye: Vec3,
     pub grid: bool,
     pub wireframe: bool,
+    /// A second copy of the mesh driven by these transforms (comparing two takes side by side).
+    pub compare_matrices: Option<Vec<Mat4>>,
 }
 
 /// GPU state kept in egui's callback resources.
@@ -96,6 +98,9 @@ pub struct Renderer {
     uniforms: wgpu::Buffer,
     handle_buffer: wgpu::Buffer,
     uniform_group: wgpu::BindGroup,
+    /// The same uniforms with the compared take's handle transforms.
+    compare_buffer: wgpu::Buffer,
+    compare_group: wgpu::BindGroup,
     grid: wgpu::Buffer,
     grid_count: u32,
     mesh: Option<(u64, wgpu::Buffer, wgpu::Buffer, u32)>,
@@ -185,20 +190,30 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let uniform_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("viewport uniforms"),
-            layout: &uniform_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniforms.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: handle_buffer.as_entire_binding(),
-                },
-            ],
+        let group = |handles: &wgpu::Buffer| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("viewport uniforms"),
+                layout: &uniform_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: uniforms.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: handles.as_entire_binding(),
+                    },
+                ],
+            })
+        };
+        let uniform_group = group(&handle_buffer);
+        let compare_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("compared take's handle transforms"),
+            size: (MAX_HANDLES * 64) as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
         });
+        let compare_group = group(&compare_buffer);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("viewport"),
             bind_group_layouts: &[Some(&uniform_layout)],
@@ -353,6 +368,8 @@ impl Renderer {
             uniforms,
             handle_buffer,
             uniform_group,
+            compare_buffer,
+            compare_group,
             grid_count: lines.len() as u32,
             grid,
             mesh: None,
@@ -480,6 +497,13 @@ impl CallbackTrait for ViewportCallback {
             *slot = h.to_cols_array();
         }
         queue.write_buffer(&r.handle_buffer, 0, bytemuck::cast_slice(&m));
+        if let Some(c) = &self.scene.compare_matrices {
+            let mut m = vec![Mat4::IDENTITY.to_cols_array(); MAX_HANDLES];
+            for (slot, h) in m.iter_mut().zip(c) {
+                *slot = h.to_cols_array();
+            }
+            queue.write_buffer(&r.compare_buffer, 0, bytemuck::cast_slice(&m));
+        }
         let Some(t) = &r.target else {
             return Vec::new();
         };
@@ -524,6 +548,11 @@ impl CallbackTrait for ViewportCallback {
             pass.draw_indexed(0..*n, 0, 0..1);
             if let (true, Some(w)) = (self.scene.wireframe, &r.wire_pipeline) {
                 pass.set_pipeline(w);
+                pass.draw_indexed(0..*n, 0, 0..1);
+            }
+            if self.scene.compare_matrices.is_some() {
+                pass.set_pipeline(&r.mesh_pipeline);
+                pass.set_bind_group(0, &r.compare_group, &[]);
                 pass.draw_indexed(0..*n, 0, 0..1);
             }
         }
