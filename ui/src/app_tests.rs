@@ -138,10 +138,6 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     // or grid greys.
     let covered = |h: &mut Harness<'_, TapmoApp>| {
         let img = h.render().expect("render");
-        let _ = img.save(format!(
-            "/tmp/tapmo_compare_{}.png",
-            h.state().rt.compare.is_some()
-        ));
         img.enumerate_pixels()
             .filter(|(x, y, _)| *x > 400 && *y + 60 < img.height())
             .filter(|(_, _, p)| {
