@@ -31,7 +31,7 @@ impl Default for AdaptOptions {
         Self {
             iterations: 4,
             max_edges: 6000,
-            damping: 0.2,
+            damping: 0.5,
             tolerance: 0.1,
         }
     }

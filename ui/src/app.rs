@@ -131,6 +131,10 @@ pub struct Runtime {
     pub generating_frames: Vec<f32>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
     pub bench_ui: bool,
+    /// The GPU is a software rasteriser (lavapipe, llvmpipe): the viewport draws at reduced resolution.
+    pub software_gpu: bool,
+    /// The viewport's resolution scale this session (`tapmo bench ui` compares 1 and the reduced one).
+    pub viewport_scale: Option<f32>,
     /// `tapmo bench ui --shots`: the scripted session that saves screenshots.
     pub demo: Option<crate::app_demo::Demo>,
     /// The GPU mesh for `(version, heatmap, selected handle)`.
@@ -199,6 +203,8 @@ impl TapmoApp {
             .unwrap_or_default();
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             crate::viewport::install(rs);
+            app.rt.software_gpu =
+                rs.adapter.get_info().device_type == eframe::egui_wgpu::wgpu::DeviceType::Cpu;
         }
         let ctx = cc.egui_ctx.clone();
         app.rt.worker = Some(Worker::spawn(models, move || ctx.request_repaint()));
@@ -305,6 +311,8 @@ impl TapmoApp {
                         dialogs: std::mem::take(&mut self.rt.dialogs),
                         library: std::mem::take(&mut self.rt.library),
                         bench_ui: self.rt.bench_ui,
+                        software_gpu: self.rt.software_gpu,
+                        viewport_scale: self.rt.viewport_scale,
                         demo: self.rt.demo.take(),
                         ..Default::default()
                     };
@@ -429,6 +437,14 @@ impl TapmoApp {
             grid: self.grid,
             wireframe: self.wireframe,
         }
+    }
+
+    /// How finely the 3D view is drawn: software rasterisers shade 4× fewer pixels (the UI stays
+    /// responsive without a GPU; the picture is upscaled, slightly soft).
+    pub fn viewport_scale(&self) -> f32 {
+        self.rt
+            .viewport_scale
+            .unwrap_or(if self.rt.software_gpu { 0.5 } else { 1.0 })
     }
 
     /// The compared take, if one is chosen and differs from the current one.
@@ -990,7 +1006,7 @@ impl eframe::App for TapmoApp {
             let aspect = rect.width() / rect.height().max(1.0);
             let scene = self.scene(aspect);
             let mut camera = self.camera.clone();
-            let response = viewport_ui(ui, &mut camera, scene, bounds);
+            let response = viewport_ui(ui, &mut camera, scene, bounds, self.viewport_scale());
             self.camera = camera;
             self.gizmos_ui(ui, &response, aspect);
             if let (Some(b), Some(a)) = (

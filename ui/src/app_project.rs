@@ -301,10 +301,16 @@ impl TapmoApp {
         f.remove(0);
         f.sort_by(f32::total_cmp);
         let line = format!(
-            "UI frames while generating: longest {:.1} ms, median {:.1} ms over {} frames",
+            "UI frames while generating: longest {:.1} ms, median {:.1} ms over {} frames (viewport at {:.0} % resolution{})",
             f[f.len() - 1],
             f[f.len() / 2],
-            f.len()
+            f.len(),
+            100.0 * self.viewport_scale(),
+            if self.rt.software_gpu {
+                ", software GPU"
+            } else {
+                ""
+            }
         );
         tracing::info!("{line}");
         if self.rt.bench_ui {
@@ -312,12 +318,22 @@ impl TapmoApp {
         }
     }
 
+    /// `tapmo bench ui`: one generation with the viewport at full resolution, one at this adapter's
+    /// reduced one (the same on a real GPU), then close.
     pub fn bench_ui_step(&mut self, ctx: &egui::Context) {
-        if self.rt.rig.is_some() && self.rt.takes.is_empty() && !self.rt.generating {
-            self.generate();
-        }
-        if !self.rt.takes.is_empty() {
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        let reduced = if self.rt.software_gpu { 0.5 } else { 1.0 };
+        if self.rt.rig.is_some() && !self.rt.generating {
+            match self.rt.takes.len() {
+                0 => {
+                    self.rt.viewport_scale = Some(1.0);
+                    self.generate();
+                }
+                1 => {
+                    self.rt.viewport_scale = Some(reduced);
+                    self.generate();
+                }
+                _ => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+            }
         }
         ctx.request_repaint();
     }

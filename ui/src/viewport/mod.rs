@@ -9,12 +9,14 @@ pub use render::{GpuVertex, Scene, ViewportCallback, install};
 
 /// Draws the scene filling the available space and applies the camera controls. Returns the response
 /// (clicks pick handles in the caller).
-/// The scene's camera matrices are replaced by `camera`'s after this frame's input.
+/// The scene's camera matrices are replaced by `camera`'s after this frame's input. `scale` (≤ 1) draws
+/// the 3D picture at that fraction of the screen's resolution.
 pub fn viewport_ui(
     ui: &mut egui::Ui,
     camera: &mut OrbitCamera,
     mut scene: Scene,
     bounds: Option<(glam::Vec3, glam::Vec3)>,
+    scale: f32,
 ) -> egui::Response {
     let rect = ui.available_rect_before_wrap();
     let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
@@ -39,7 +41,7 @@ pub fn viewport_ui(
         }
     }
     let aspect = rect.width() / rect.height().max(1.0);
-    let ppp = ui.ctx().pixels_per_point();
+    let ppp = ui.ctx().pixels_per_point() * scale.clamp(0.25, 1.0);
     let size_px = [
         (rect.width() * ppp).round().max(1.0) as u32,
         (rect.height() * ppp).round().max(1.0) as u32,
