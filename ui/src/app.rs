@@ -127,6 +127,8 @@ pub struct Runtime {
     pub confirm_open: Option<PathBuf>,
     pub dialogs: crate::dialogs::Dialogs,
     pub library: crate::library::Library,
+    /// Opens (or closes) the library section once (the scripted session shows it).
+    pub open_library: Option<bool>,
     /// Frame intervals (ms) of the UI thread while the current generation runs.
     pub generating_frames: Vec<f32>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
@@ -218,7 +220,7 @@ impl TapmoApp {
         app
     }
 
-    fn worker(&self) -> Option<&Worker> {
+    pub(crate) fn worker(&self) -> Option<&Worker> {
         self.rt.worker.as_ref()
     }
 
@@ -447,36 +449,6 @@ impl TapmoApp {
             .unwrap_or(if self.rt.software_gpu { 0.5 } else { 1.0 })
     }
 
-    /// The compared take, if one is chosen and differs from the current one.
-    pub fn compared(&self) -> Option<&Take> {
-        let j = self.rt.compare.filter(|&j| Some(j) != self.rt.current)?;
-        self.rt.takes.get(j)
-    }
-
-    /// Handle transforms of the compared take at the current time (looping over its own length),
-    /// moved beside the character by 1.3 of its width.
-    fn compare_matrices(&self) -> Option<Vec<glam::Mat4>> {
-        let (t, rig, mesh) = (
-            self.compared()?,
-            self.rt.rig.as_ref()?,
-            self.rt.mesh.as_ref()?,
-        );
-        let m = &t.motion;
-        if m.frame_count() == 0 || m.handle_count != rig.handle_count() {
-            return None;
-        }
-        let b = mesh.bounds()?;
-        let shift = glam::Mat4::from_translation(glam::Vec3::X * 1.3 * b.size().x.max(b.size().z));
-        let f = ((self.rt.time * m.fps) as usize) % m.frame_count();
-        Some(
-            m.frame(f)
-                .world_rigids(&rig.handles)
-                .iter()
-                .map(|r| shift * r.to_mat4())
-                .collect(),
-        )
-    }
-
     fn vertex_colors(&self, mesh: &Mesh) -> Vec<[f32; 3]> {
         let n = mesh.vertex_count();
         match (&self.rt.rig, self.heatmap) {
@@ -533,60 +505,6 @@ impl TapmoApp {
         self.takes_ui(ui);
         ui.separator();
         self.project_ui(ui);
-    }
-
-    fn character_ui(&mut self, ui: &mut egui::Ui) {
-        ui.strong("Character");
-        if let Some(p) = &self.rt.mesh_path {
-            ui.label(
-                p.file_name()
-                    .map(|f| f.to_string_lossy().into_owned())
-                    .unwrap_or_default(),
-            );
-        }
-        ui.horizontal(|ui| {
-            let label = ui.label("File:");
-            ui.text_edit_singleline(&mut self.open_path)
-                .labelled_by(label.id);
-            if ui.button("Open").clicked() && !self.open_path.trim().is_empty() {
-                self.request_open(PathBuf::from(self.open_path.trim()));
-            }
-        });
-        if ui
-            .add_enabled(!self.rt.dialogs.is_open(), egui::Button::new("Open…"))
-            .on_hover_text("Choose a .glb, .gltf or .obj file (or drop one on the window)")
-            .clicked()
-        {
-            self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenCharacter);
-        }
-        let mut pick = egui::CollapsingHeader::new("Library")
-            .show(ui, |ui| {
-                self.rt.library.update(ui.ctx());
-                library_ui(ui, &self.rt.library)
-            })
-            .body_returned
-            .flatten();
-        egui::CollapsingHeader::new("Recent").show(ui, |ui| {
-            if self.recent.is_empty() {
-                ui.weak("nothing opened yet");
-            }
-            for p in &self.recent {
-                let name = p
-                    .file_name()
-                    .map(|f| f.to_string_lossy().into_owned())
-                    .unwrap_or_default();
-                if ui
-                    .link(name)
-                    .on_hover_text(p.display().to_string())
-                    .clicked()
-                {
-                    pick = Some(p.clone());
-                }
-            }
-        });
-        if let Some(p) = pick {
-            self.request_open(p);
-        }
     }
 
     fn rig_ui(&mut self, ui: &mut egui::Ui) {
@@ -685,99 +603,6 @@ impl TapmoApp {
                 egui::ProgressBar::new(*s as f32 / (*n).max(1) as f32)
                     .text(format!("step {s}/{n}")),
             );
-        }
-    }
-
-    fn takes_ui(&mut self, ui: &mut egui::Ui) {
-        ui.strong("Takes");
-        let mut pick = None;
-        let mut compare = None;
-        for (i, t) in self.rt.takes.iter().enumerate() {
-            let text = format!(
-                "{}{}: {}",
-                t.name,
-                if t.locked.is_some() { " (edit)" } else { "" },
-                t.settings.prompt
-            );
-            ui.horizontal(|ui| {
-                let on = self.rt.compare == Some(i);
-                if ui
-                    .selectable_label(on, "vs")
-                    .on_hover_text("Compare: show this take beside the current one")
-                    .clicked()
-                {
-                    compare = Some((!on).then_some(i));
-                }
-                if ui
-                    .selectable_label(self.rt.current == Some(i), text)
-                    .clicked()
-                {
-                    pick = Some(i);
-                }
-            });
-        }
-        if let Some(c) = compare {
-            self.rt.compare = c;
-        }
-        if let Some(i) = pick {
-            self.rt.current = Some(i);
-            self.rt.time = 0.0;
-            self.rt.version += 1;
-        }
-        if let Some(i) = self.rt.current
-            && ui.button("Delete take").clicked()
-        {
-            self.rt.takes.remove(i);
-            self.rt.compare = match self.rt.compare {
-                Some(j) if j == i => None,
-                Some(j) if j > i => Some(j - 1),
-                c => c,
-            };
-            self.rt.current = i
-                .checked_sub(1)
-                .or((!self.rt.takes.is_empty()).then_some(0));
-            self.rt.takes_revision += 1;
-            self.rt.version += 1;
-        }
-        ui.horizontal(|ui| {
-            let label = ui.label("Export to:");
-            ui.text_edit_singleline(&mut self.export_path)
-                .labelled_by(label.id);
-        });
-        let can = self.rt.current.is_some() && self.rt.rig.is_some();
-        ui.horizontal(|ui| {
-            if ui
-                .add_enabled(can, egui::Button::new("Export glTF"))
-                .on_hover_text("To the path above")
-                .clicked()
-            {
-                self.export();
-            }
-            if ui
-                .add_enabled(
-                    can && !self.rt.dialogs.is_open(),
-                    egui::Button::new("Export as…"),
-                )
-                .clicked()
-            {
-                self.dialog(ui.ctx(), crate::dialogs::Purpose::ExportTake);
-            }
-        });
-    }
-
-    pub fn export(&mut self) {
-        let (Some(i), Some(mesh), Some(rig)) = (self.rt.current, &self.rt.mesh, &self.rt.rig)
-        else {
-            return;
-        };
-        let job = Job::Export {
-            path: PathBuf::from(self.export_path.trim()),
-            mesh: mesh.clone(),
-            rig: rig.clone(),
-            motion: self.rt.takes[i].motion.clone(),
-        };
-        if let Some(w) = self.worker() {
-            w.submit(job);
         }
     }
 
@@ -913,44 +738,6 @@ fn hash_key(k: (u64, bool, Option<usize>)) -> u64 {
     let mut h = std::collections::hash_map::DefaultHasher::new();
     k.hash(&mut h);
     h.finish()
-}
-
-/// The bundled characters as picture buttons, three to a row; returns the one clicked.
-fn library_ui(ui: &mut egui::Ui, library: &crate::library::Library) -> Option<PathBuf> {
-    let mut pick = None;
-    let side = crate::library::THUMB_PX as f32;
-    egui::Grid::new("library")
-        .spacing([6.0, 6.0])
-        .show(ui, |ui| {
-            for (i, (path, tex)) in library.thumbs.iter().enumerate() {
-                let name = path
-                    .file_stem()
-                    .map(|f| f.to_string_lossy().into_owned())
-                    .unwrap_or_default();
-                ui.vertical(|ui| {
-                    let clicked = match tex {
-                        Some(t) => ui
-                            .add(egui::Button::image(
-                                egui::Image::new(t).fit_to_exact_size(egui::vec2(side, side)),
-                            ))
-                            .on_hover_text(&name)
-                            .clicked(),
-                        None => ui
-                            .add_sized([side, side], egui::Button::new("…"))
-                            .on_hover_text(&name)
-                            .clicked(),
-                    };
-                    ui.small(&name);
-                    if clicked {
-                        pick = Some(path.clone());
-                    }
-                });
-                if i % 3 == 2 {
-                    ui.end_row();
-                }
-            }
-        });
-    pick
 }
 
 fn heat(w: f32) -> [f32; 3] {

@@ -1,6 +1,7 @@
 //! `tapmo bench ui --shots DIR`: the app drives itself through the main job in its real window and saves
 //! the window at each stage — (a) the rig heatmap, (b) mid-generation with the streamed x̂₀ preview,
-//! (c) a regeneration with the lower body kept — then closes. Screenshots come from the window's own
+//! (c) a regeneration with the lower body kept, (d) the two takes compared side by side, (e) the character
+//! library — then closes. Screenshots come from the window's own
 //! framebuffer (eframe's screenshot command), so they show exactly what the user sees.
 
 use eframe::egui;
@@ -18,6 +19,11 @@ enum Stage {
     WaitFirst,
     Locked,
     WaitSecond,
+    CompareStart,
+    Compare,
+    CompareDone,
+    Library,
+    LibraryShot,
     Done,
 }
 
@@ -75,12 +81,12 @@ impl TapmoApp {
             }
             Stage::Heatmap => {
                 shoot(ctx, demo.dir.join("a_heatmap.png"));
-                self.heatmap = false;
                 demo.settle = 3;
                 Stage::Generate
             }
             Stage::Generate => {
                 // Enough steps that the middle of the run can be caught.
+                self.heatmap = false;
                 self.settings.prompt = "a person walks forward".into();
                 self.settings.steps = 200;
                 self.settings.seconds = 6.0;
@@ -110,6 +116,35 @@ impl TapmoApp {
             }
             Stage::WaitSecond => {
                 shoot(ctx, demo.dir.join("c_locked_regeneration.png"));
+                demo.settle = 3;
+                Stage::CompareStart
+            }
+            Stage::CompareStart => {
+                self.rt.compare = Some(0);
+                self.camera.distance *= 1.8;
+                demo.settle = 5;
+                Stage::Compare
+            }
+            Stage::Compare => {
+                shoot(ctx, demo.dir.join("d_compare.png"));
+                demo.settle = 3;
+                Stage::CompareDone
+            }
+            Stage::CompareDone => {
+                self.rt.compare = None;
+                self.camera.distance /= 1.8;
+                self.rt.open_library = Some(true);
+                Stage::Library
+            }
+            Stage::Library
+                if !self.rt.library.thumbs.is_empty()
+                    && self.rt.library.thumbs.values().all(Option::is_some) =>
+            {
+                demo.settle = 5;
+                Stage::LibraryShot
+            }
+            Stage::LibraryShot => {
+                shoot(ctx, demo.dir.join("e_library.png"));
                 demo.settle = 10;
                 Stage::Done
             }

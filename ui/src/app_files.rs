@@ -1,5 +1,6 @@
-//! Files the user picks: native dialogs for characters, exports and projects, and the question asked
-//! before opening another character would close takes that were never saved.
+//! Files the user picks: the character panel (path, dialog, library, recent files), native dialogs for
+//! characters, exports and projects, and the question asked before opening another character would close
+//! takes that were never saved.
 
 use eframe::egui;
 use std::path::PathBuf;
@@ -132,4 +133,97 @@ impl TapmoApp {
             None => {}
         }
     }
+
+    pub(crate) fn character_ui(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Character");
+        if let Some(p) = &self.rt.mesh_path {
+            ui.label(
+                p.file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+            );
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("File:");
+            ui.text_edit_singleline(&mut self.open_path)
+                .labelled_by(label.id);
+            if ui.button("Open").clicked() && !self.open_path.trim().is_empty() {
+                self.request_open(PathBuf::from(self.open_path.trim()));
+            }
+        });
+        if ui
+            .add_enabled(!self.rt.dialogs.is_open(), egui::Button::new("Open…"))
+            .on_hover_text("Choose a .glb, .gltf or .obj file (or drop one on the window)")
+            .clicked()
+        {
+            self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenCharacter);
+        }
+        let mut pick = egui::CollapsingHeader::new("Library")
+            .open(self.rt.open_library.take())
+            .show(ui, |ui| {
+                self.rt.library.update(ui.ctx());
+                library_ui(ui, &self.rt.library)
+            })
+            .body_returned
+            .flatten();
+        egui::CollapsingHeader::new("Recent").show(ui, |ui| {
+            if self.recent.is_empty() {
+                ui.weak("nothing opened yet");
+            }
+            for p in &self.recent {
+                let name = p
+                    .file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                if ui
+                    .link(name)
+                    .on_hover_text(p.display().to_string())
+                    .clicked()
+                {
+                    pick = Some(p.clone());
+                }
+            }
+        });
+        if let Some(p) = pick {
+            self.request_open(p);
+        }
+    }
+}
+
+/// The bundled characters as picture buttons, three to a row; returns the one clicked.
+fn library_ui(ui: &mut egui::Ui, library: &crate::library::Library) -> Option<PathBuf> {
+    let mut pick = None;
+    let side = crate::library::THUMB_PX as f32;
+    egui::Grid::new("library")
+        .spacing([6.0, 6.0])
+        .show(ui, |ui| {
+            for (i, (path, tex)) in library.thumbs.iter().enumerate() {
+                let name = path
+                    .file_stem()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                ui.vertical(|ui| {
+                    let clicked = match tex {
+                        Some(t) => ui
+                            .add(egui::Button::image(
+                                egui::Image::new(t).fit_to_exact_size(egui::vec2(side, side)),
+                            ))
+                            .on_hover_text(&name)
+                            .clicked(),
+                        None => ui
+                            .add_sized([side, side], egui::Button::new("…"))
+                            .on_hover_text(&name)
+                            .clicked(),
+                    };
+                    ui.small(&name);
+                    if clicked {
+                        pick = Some(path.clone());
+                    }
+                });
+                if i % 3 == 2 {
+                    ui.end_row();
+                }
+            }
+        });
+    pick
 }

@@ -157,6 +157,13 @@ pub fn train_adaptation(a: AdaptArgs) -> anyhow::Result<()> {
             h.seconds / 3600.0
         );
     }
-    crate::progress::publish_history(&a.out.with_extension("adaptation.bpk"), &report)?;
+    println!("{report}");
+    let history = a.out.with_extension("adaptation.md");
+    tapmo::error::write_atomic(&history, report.as_bytes())?;
+    eprintln!(
+        "weights (δ head fine-tuned) in {}, history in {}",
+        a.out.display(),
+        history.display()
+    );
     Ok(())
 }

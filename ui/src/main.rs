@@ -5,6 +5,7 @@ mod app;
 mod app_demo;
 mod app_files;
 mod app_project;
+mod app_takes;
 #[cfg(test)]
 mod app_tests;
 mod bench;
