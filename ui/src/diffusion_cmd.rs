@@ -1,6 +1,7 @@
 //! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`;
 //! `tapmo train adaptation`: its δ head on ARAP pseudo-labels.
 
+use anyhow::Context;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -115,7 +116,23 @@ pub fn train_adaptation(a: AdaptArgs) -> anyhow::Result<()> {
     // still starts from the same base.
     let base = if a.base == a.out {
         let copy = tapmo::diffusion::adapt_train::checkpoint_dir(&a.out).join("base.bpk");
-        if !copy.is_file() {
+        if copy.is_file() {
+            // A resumed fine-tune must not bring back an old base over a retrained one.
+            let meta: tapmo::diffusion::DiffusionMeta =
+                serde_json::from_slice(&std::fs::read(a.out.with_extension("json")).with_context(
+                    || format!("reading {}", a.out.with_extension("json").display()),
+                )?)
+                .with_context(|| format!("{}: not diffusion metadata", a.out.display()))?;
+            let same = std::fs::read(&a.out)? == std::fs::read(&copy)?;
+            anyhow::ensure!(
+                meta.adaptation.is_some() || same,
+                "{} was retrained since the δ fine-tune in {} began: delete that folder to fine-tune the new model",
+                a.out.display(),
+                copy.parent()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default()
+            );
+        } else {
             std::fs::create_dir_all(copy.parent().unwrap_or(std::path::Path::new(".")))?;
             std::fs::copy(&a.base, &copy)?;
             std::fs::copy(a.base.with_extension("json"), copy.with_extension("json"))?;
