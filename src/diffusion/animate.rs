@@ -229,6 +229,52 @@ pub enum BodyPreset {
     UpperBody,
 }
 
+/// What a locked regeneration keeps of the base take: a preset, or handles the user picked.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum Keep {
+    Preset(BodyPreset),
+    /// Handle indices (out-of-range ones are ignored).
+    Handles(Vec<usize>),
+}
+
+impl From<BodyPreset> for Keep {
+    fn from(p: BodyPreset) -> Self {
+        Keep::Preset(p)
+    }
+}
+
+impl Keep {
+    /// The kept handles of `rig`, ascending.
+    pub fn handles(&self, rig: &HandleRig) -> Vec<usize> {
+        match self {
+            Keep::Preset(p) => preset_handles(rig, *p),
+            Keep::Handles(v) => {
+                let mut v: Vec<usize> = v
+                    .iter()
+                    .copied()
+                    .filter(|&h| h < rig.handle_count())
+                    .collect();
+                v.sort_unstable();
+                v.dedup();
+                v
+            }
+        }
+    }
+
+    /// `Handles` with `h` added, or removed if it was kept (a preset becomes its handles first).
+    pub fn toggled(&self, rig: &HandleRig, h: usize) -> Keep {
+        let mut v = self.handles(rig);
+        match v.binary_search(&h) {
+            Ok(i) => {
+                v.remove(i);
+            }
+            Err(i) => v.insert(i, h),
+        }
+        Keep::Handles(v)
+    }
+}
+
 /// The handles of a preset. Handle k of the shipped predictor is trained to mean canonical slot k
 /// (`rig::semantics::SLOT_NAMES`); handles past the named slots are split by height around the root.
 pub fn preset_handles(rig: &HandleRig, preset: BodyPreset) -> Vec<usize> {
@@ -294,6 +340,26 @@ mod tests {
         f.local_rotation[1] = Mat3::from_rotation_y(-1.0);
         let fwd = heading(&f, &rig).rotation * Vec3::Z;
         assert!(fwd.x.abs() < 1e-5 && fwd.z > 0.99, "{fwd}");
+    }
+
+    #[test]
+    fn picked_handles_toggle_and_old_preset_locks_still_read() {
+        let r = rig();
+        let k = Keep::Handles(vec![2, 1, 99, 1]);
+        assert_eq!(k.handles(&r), vec![1, 2]);
+        assert_eq!(k.toggled(&r, 1).handles(&r), vec![2]);
+        assert_eq!(k.toggled(&r, 0).handles(&r), vec![0, 1, 2]);
+        let lower = Keep::Preset(BodyPreset::LowerBody);
+        let picked = lower.toggled(&r, 0);
+        assert!(!picked.handles(&r).contains(&0));
+        // Projects written before picking existed store the preset's name.
+        let old: Keep = serde_json::from_str("\"LowerBody\"").unwrap();
+        assert_eq!(old, lower);
+        let json = serde_json::to_string(&Keep::Handles(vec![2, 5])).unwrap();
+        assert_eq!(
+            serde_json::from_str::<Keep>(&json).unwrap(),
+            Keep::Handles(vec![2, 5])
+        );
     }
 
     #[test]

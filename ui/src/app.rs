@@ -12,7 +12,7 @@ use std::sync::Arc;
 use crate::viewport::render::gpu_vertices;
 use crate::viewport::{GpuVertex, OrbitCamera, Scene, viewport_ui};
 use crate::worker::{Event, GenerateJob, Job, ModelPaths, Worker};
-use tapmo::diffusion::animate::{BodyPreset, Segment, preset_handles};
+use tapmo::diffusion::animate::{BodyPreset, Keep, Segment};
 use tapmo::diffusion::sample::{SampleOptions, Sampler};
 use tapmo::mesh::Mesh;
 use tapmo::motion::{HandleMotion, HandleRig};
@@ -84,7 +84,7 @@ pub struct Take {
     pub name: String,
     pub settings: Settings,
     pub motion: HandleMotion,
-    pub locked: Option<BodyPreset>,
+    pub locked: Option<Keep>,
 }
 
 /// What is loaded now.
@@ -163,7 +163,7 @@ pub struct TapmoApp {
     pub follow: bool,
     /// Part of the document (projects keep it), not of the app's preferences: a lock needs a take.
     #[serde(skip)]
-    pub lock: Option<BodyPreset>,
+    pub lock: Option<Keep>,
     pub open_path: String,
     pub export_path: String,
     pub project_field: String,
@@ -245,8 +245,14 @@ impl TapmoApp {
             self.rt.error = Some("Predict the rig first (Rig ▸ Predict handles).".into());
             return;
         };
-        let lock = match (self.lock, self.rt.current) {
-            (Some(p), Some(i)) => Some((self.rt.takes[i].motion.clone(), p)),
+        let lock = match (self.lock.clone(), self.rt.current) {
+            (Some(k), Some(_)) if k.handles(rig).is_empty() => {
+                self.rt.error = Some(
+                    "Nothing is kept: pick handles (Ctrl+click in the viewport) or choose a preset.".into(),
+                );
+                return;
+            }
+            (Some(k), Some(i)) => Some((self.rt.takes[i].motion.clone(), k)),
             (Some(_), None) => {
                 self.rt.error =
                     Some("Locking needs a take to keep parts of: generate one first.".into());
@@ -359,7 +365,7 @@ impl TapmoApp {
                         name: format!("take {n}"),
                         settings: self.settings.clone(),
                         motion: m,
-                        locked: self.lock,
+                        locked: self.lock.clone(),
                     });
                     self.rt.current = Some(self.rt.takes.len() - 1);
                     self.rt.takes_revision += 1;
@@ -575,13 +581,30 @@ impl TapmoApp {
         ui.horizontal(|ui| {
             ui.label("Keep:");
             ui.selectable_value(&mut self.lock, None, "nothing");
-            ui.selectable_value(&mut self.lock, Some(BodyPreset::LowerBody), "lower body");
-            ui.selectable_value(&mut self.lock, Some(BodyPreset::UpperBody), "upper body");
+            ui.selectable_value(
+                &mut self.lock,
+                Some(BodyPreset::LowerBody.into()),
+                "lower body",
+            );
+            ui.selectable_value(
+                &mut self.lock,
+                Some(BodyPreset::UpperBody.into()),
+                "upper body",
+            );
+            let picked = matches!(self.lock, Some(Keep::Handles(_)));
+            if ui
+                .selectable_label(picked, "picked")
+                .on_hover_text("Ctrl+click handles in the viewport to keep or free them")
+                .clicked()
+                && !picked
+            {
+                self.lock = Some(Keep::Handles(Vec::new()));
+            }
         });
-        if let (Some(p), Some(rig)) = (self.lock, &self.rt.rig) {
+        if let (Some(k), Some(rig)) = (&self.lock, &self.rt.rig) {
             ui.small(format!(
-                "{} handles kept from the current take",
-                preset_handles(rig, p).len()
+                "{} handles kept from the current take (Ctrl+click a handle to keep or free it)",
+                k.handles(rig).len()
             ));
         }
         ui.horizontal(|ui| {
@@ -697,9 +720,18 @@ impl TapmoApp {
             })
             .collect();
         let painter = ui.painter_at(rect);
+        let kept = self
+            .lock
+            .as_ref()
+            .map(|k| k.handles(&rig))
+            .unwrap_or_default();
         for (h, p) in on_screen.iter().enumerate() {
             let Some(p) = p else { continue };
             let selected = self.rt.selected_handle == Some(h);
+            if kept.binary_search(&h).is_ok() {
+                // Kept handles: a ring in the lock colour.
+                painter.circle_stroke(*p, 6.5, egui::Stroke::new(2.0, KEPT_COLOR));
+            }
             let fill = if h == 0 {
                 egui::Color32::from_rgb(230, 30, 30)
             } else {
@@ -728,10 +760,21 @@ impl TapmoApp {
                 .filter_map(|(h, p)| p.map(|p| (h, p.distance(click))))
                 .filter(|(_, d)| *d < 12.0)
                 .min_by(|a, b| a.1.total_cmp(&b.1));
-            self.rt.selected_handle = nearest.map(|(h, _)| h);
+            let toggle = ui.input(|i| i.modifiers.command || i.modifiers.ctrl);
+            match (nearest, toggle) {
+                (Some((h, _)), true) => {
+                    let keep = self.lock.clone().unwrap_or(Keep::Handles(Vec::new()));
+                    self.lock = Some(keep.toggled(&rig, h));
+                    self.rt.selected_handle = Some(h);
+                }
+                (nearest, _) => self.rt.selected_handle = nearest.map(|(h, _)| h),
+            }
         }
     }
 }
+
+/// The ring around handles a locked regeneration keeps.
+const KEPT_COLOR: egui::Color32 = egui::Color32::from_rgb(255, 150, 40);
 
 fn hash_key(k: (u64, bool, Option<usize>)) -> u64 {
     use std::hash::{Hash, Hasher};

@@ -102,7 +102,7 @@ impl TapmoApp {
                 _ => Stage::Mid,
             },
             Stage::WaitFirst if !self.rt.generating && !self.rt.takes.is_empty() => {
-                self.lock = Some(BodyPreset::LowerBody);
+                self.lock = Some(BodyPreset::LowerBody.into());
                 self.settings.prompt = "a person raises both hands".into();
                 self.settings.steps = 50;
                 self.generate();

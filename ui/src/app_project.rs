@@ -17,7 +17,7 @@ impl TapmoApp {
     pub fn snapshot(&self) -> Snapshot {
         Snapshot {
             settings: self.settings.clone(),
-            lock: self.lock,
+            lock: self.lock.clone(),
             takes: self.rt.takes.clone(),
             current: self.rt.current,
             takes_revision: self.rt.takes_revision,
@@ -26,7 +26,7 @@ impl TapmoApp {
 
     fn restore(&mut self, s: Snapshot) {
         self.settings = s.settings;
-        self.lock = s.lock;
+        self.lock = s.lock.clone();
         self.rt.takes = s.takes;
         self.rt.current = s.current.filter(|&c| c < self.rt.takes.len());
         self.rt.takes_revision = s.takes_revision;
@@ -39,7 +39,7 @@ impl TapmoApp {
         if self
             .rt
             .history
-            .records(&self.settings, self.lock, self.rt.takes_revision)
+            .records(&self.settings, &self.lock, self.rt.takes_revision)
         {
             return;
         }
@@ -107,13 +107,13 @@ impl TapmoApp {
                 .map(|t| SavedTake {
                     name: t.name.clone(),
                     settings: t.settings.clone(),
-                    locked: t.locked,
+                    locked: t.locked.clone(),
                     motion: t.motion.clone(),
                 })
                 .collect(),
             current: self.rt.current,
             settings: self.settings.clone(),
-            lock: self.lock,
+            lock: self.lock.clone(),
         })
     }
 

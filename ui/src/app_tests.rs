@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use crate::app::TapmoApp;
 use crate::worker::ModelPaths;
+use tapmo::diffusion::animate::BodyPreset;
 use tapmo::diffusion::{DenoiserConfig, DiffusionMeta, MotionDiffusion};
 
 fn tiny_model(dir: &std::path::Path) -> std::path::PathBuf {
@@ -122,10 +123,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     let second = &h.state().rt.takes[1];
     assert!(second.locked.is_some());
     let rig = h.state().rt.rig.clone().expect("rig");
-    let kept = tapmo::diffusion::animate::preset_handles(
-        &rig,
-        tapmo::diffusion::animate::BodyPreset::LowerBody,
-    );
+    let kept = tapmo::diffusion::animate::preset_handles(&rig, BodyPreset::LowerBody);
     let (a, b) = (first.frame(20), second.motion.frame(20));
     for &k in &kept {
         assert!((a.local_translation[k] - b.local_translation[k]).length() < 1e-4);
@@ -174,6 +172,23 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.state_mut().follow = true;
     h.state_mut().grid = true;
 
+    // Keep handles picked one by one (what Ctrl+click in the viewport builds): those stay, the rest change.
+    let base = h.state().rt.takes[1].motion.clone();
+    let picked = vec![0usize, 7, 12];
+    let keep = tapmo::diffusion::animate::Keep::Handles(picked.clone());
+    h.state_mut().lock = Some(keep.toggled(&rig, 3).toggled(&rig, 3));
+    h.state_mut().settings.prompt = "a person waves".into();
+    h.get_by_label("Generate").click();
+    step_until(&mut h, "the picked-handles take", 120, |a| {
+        a.rt.takes.len() == 3
+    });
+    let third = h.state().rt.takes[2].motion.clone();
+    let (a, b) = (base.frame(10), third.frame(10));
+    for &k in &picked {
+        assert!((a.local_translation[k] - b.local_translation[k]).length() < 1e-4);
+    }
+    assert_ne!(base.data, third.data);
+
     // Export the current take.
     let out = dir.path().join("take.glb");
     h.state_mut().export_path = out.display().to_string();
@@ -185,10 +200,10 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     // Undo takes the locked take away, redo brings it back.
     h.state_mut().undo();
     h.step();
-    assert_eq!(h.state().rt.takes.len(), 1, "undo removes the last take");
+    assert_eq!(h.state().rt.takes.len(), 2, "undo removes the last take");
     h.state_mut().redo();
     h.step();
-    assert_eq!(h.state().rt.takes.len(), 2, "redo restores it");
+    assert_eq!(h.state().rt.takes.len(), 3, "redo restores it");
 
     // Opening another file with unsaved takes asks first; Cancel keeps them.
     let casual = crate::app::default_character();
@@ -199,12 +214,13 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.get_by_label("Cancel").click();
     h.step();
     assert!(h.state().rt.confirm_open.is_none());
-    assert_eq!(h.state().rt.takes.len(), 2, "cancel keeps the takes");
+    assert_eq!(h.state().rt.takes.len(), 3, "cancel keeps the takes");
 
     // Save the project; a fresh app opens it with the same rig and takes and predicts nothing.
     let project = dir.path().join("shot.tapmo");
     h.state_mut().project_field = project.display().to_string();
-    h.get_by_label("Save project").click();
+    // Three takes push the button below the side panel's fold, where a click does not land: call it.
+    h.state_mut().save_project(&project);
     h.step();
     assert!(project.is_file(), "{:?}", h.state().rt.error);
     let mut h2 = Harness::builder()
@@ -217,7 +233,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h2.state_mut().project_field = project.display().to_string();
     h2.get_by_label("Open project").click();
     step_until(&mut h2, "the project's takes", 120, |a| {
-        a.rt.takes.len() == 2
+        a.rt.takes.len() == 3
     });
     let (a, b) = (h.state(), h2.state());
     assert_eq!(a.rt.takes[1].motion, b.rt.takes[1].motion);

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use crate::app::{Settings, Take};
-use tapmo::diffusion::animate::BodyPreset;
+use tapmo::diffusion::animate::Keep;
 use tapmo::motion::{HandleMotion, HandleRig};
 
 pub const FORMAT: u32 = 1;
@@ -28,7 +28,7 @@ pub struct SavedRig {
 pub struct SavedTake {
     pub name: String,
     pub settings: Settings,
-    pub locked: Option<BodyPreset>,
+    pub locked: Option<Keep>,
     pub motion: HandleMotion,
 }
 
@@ -40,7 +40,7 @@ pub struct Project {
     pub takes: Vec<SavedTake>,
     pub current: Option<usize>,
     pub settings: Settings,
-    pub lock: Option<BodyPreset>,
+    pub lock: Option<Keep>,
 }
 
 impl Project {
@@ -133,7 +133,7 @@ pub fn autosave_path(project: Option<&Path>) -> PathBuf {
 #[derive(Clone)]
 pub struct Snapshot {
     pub settings: Settings,
-    pub lock: Option<BodyPreset>,
+    pub lock: Option<Keep>,
     pub takes: Vec<Take>,
     pub current: Option<usize>,
     /// Changes with every edit of `takes`, so a snapshot is compared without comparing motions.
@@ -182,14 +182,9 @@ impl History {
     }
 
     /// Whether the last recorded state has these settings, lock and takes (cheap: no motion compared).
-    pub fn records(
-        &self,
-        settings: &Settings,
-        lock: Option<BodyPreset>,
-        takes_revision: u64,
-    ) -> bool {
+    pub fn records(&self, settings: &Settings, lock: &Option<Keep>, takes_revision: u64) -> bool {
         self.last.as_ref().is_some_and(|l| {
-            &l.settings == settings && l.lock == lock && l.takes_revision == takes_revision
+            &l.settings == settings && &l.lock == lock && l.takes_revision == takes_revision
         })
     }
 
@@ -227,6 +222,7 @@ impl History {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use tapmo::diffusion::animate::BodyPreset;
 
     fn snap(seed: u64, rev: u64) -> Snapshot {
         Snapshot {
@@ -278,7 +274,7 @@ mod tests {
             takes: vec![SavedTake {
                 name: "take 1".into(),
                 settings: Settings::default(),
-                locked: Some(BodyPreset::LowerBody),
+                locked: Some(BodyPreset::LowerBody.into()),
                 motion: HandleMotion::rest(2, 5, 20.0),
             }],
             current: Some(0),
@@ -295,7 +291,7 @@ mod tests {
         let back = Project::load(&path).expect("load");
         assert_eq!(back.mesh, dir.path().join("chars/hero.glb"));
         assert_eq!(back.takes[0].motion, p.takes[0].motion);
-        assert_eq!(back.takes[0].locked, Some(BodyPreset::LowerBody));
+        assert_eq!(back.takes[0].locked, Some(BodyPreset::LowerBody.into()));
         // A take that does not fit the rig is refused, naming the take.
         p.takes[0].motion = HandleMotion::rest(3, 5, 20.0);
         p.save(&path).expect("save");

@@ -10,8 +10,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use burn::prelude::Device;
 use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{
-    BodyPreset, NormalizedRig, Segment, generate, handle_mask, preset_handles, refine_on_mesh,
-    to_mesh_units,
+    Keep, NormalizedRig, Segment, generate, handle_mask, refine_on_mesh, to_mesh_units,
 };
 use tapmo::diffusion::sample::{Condition, Lock, SampleOptions, sample};
 use tapmo::handles::{HandlePredictor, Prediction, UpAxis};
@@ -33,7 +32,7 @@ pub struct GenerateJob {
     pub segments: Vec<Segment>,
     pub options: SampleOptions,
     /// Regenerate all but these parts of a base motion (in the mesh's units).
-    pub lock: Option<(HandleMotion, BodyPreset)>,
+    pub lock: Option<(HandleMotion, Keep)>,
     /// Optimise the finished motion's distortion away on this mesh (unlocked handles only).
     pub refine: bool,
 }
@@ -214,7 +213,7 @@ fn generate_job(
     let nrig = NormalizedRig::new(&g.rig, &g.mesh.positions);
     let k = g.rig.handle_count();
     let fixed = match &g.lock {
-        Some((_, preset)) => handle_mask(k, &preset_handles(&nrig.rig, *preset)),
+        Some((_, keep)) => handle_mask(k, &keep.handles(&nrig.rig)),
         None => vec![false; k],
     };
     let motion = match &g.lock {
@@ -234,7 +233,7 @@ fn generate_job(
                 ))
             },
         ),
-        Some((base, preset)) => {
+        Some((base, keep)) => {
             let seg = g.segments.first().ok_or("no prompt")?;
             let text = encoder.encode(&seg.prompt).map_err(|e| e.to_string())?;
             let inv = tapmo::mesh::Normalization {
@@ -243,7 +242,7 @@ fn generate_job(
             };
             let base_n = to_mesh_units(base, &inv);
             let frames = base_n.frame_count().min(model.meta.config.max_frames);
-            let lock = Lock::handles(base_n, &preset_handles(&nrig.rig, *preset));
+            let lock = Lock::handles(base_n, &keep.handles(&nrig.rig));
             let cond = Condition {
                 text: &text,
                 shape: &g.shape_feature,
