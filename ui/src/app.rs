@@ -133,7 +133,7 @@ pub struct Runtime {
     pub generating_frames: Vec<f32>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
     pub bench_ui: bool,
-    /// The GPU is a software rasteriser (lavapipe, llvmpipe): the viewport draws at reduced resolution.
+    /// The GPU is a software rasteriser (lavapipe, llvmpipe).
     pub software_gpu: bool,
     /// The viewport's resolution scale this session (`tapmo bench ui` compares 1 and the reduced one).
     pub viewport_scale: Option<f32>,
@@ -447,12 +447,11 @@ impl TapmoApp {
         }
     }
 
-    /// How finely the 3D view is drawn: software rasterisers shade 4× fewer pixels (the UI stays
-    /// responsive without a GPU; the picture is upscaled, slightly soft).
+    /// How finely the 3D view is drawn (1 = screen resolution). Half resolution on a software
+    /// rasteriser gained only ≈ 10 % of the UI frame time (`tapmo bench ui`) for a visibly softer picture,
+    /// so full resolution is the default everywhere; the benchmark still compares both.
     pub fn viewport_scale(&self) -> f32 {
-        self.rt
-            .viewport_scale
-            .unwrap_or(if self.rt.software_gpu { 0.5 } else { 1.0 })
+        self.rt.viewport_scale.unwrap_or(1.0)
     }
 
     fn vertex_colors(&self, mesh: &Mesh) -> Vec<[f32; 3]> {
