@@ -27,7 +27,7 @@ pub struct SampleOptions {
     /// σ in frames of the temporal filter applied to the result (`motion::smooth`; locked features are
     /// kept exactly); 0 turns it off.
     pub smoothing: f32,
-    /// Adds the δ head's adaptation (paper Eq. 12) to the unlocked handles, when the model has a trained
+    /// Adds the δ head's adaptation (paper §3.2) to the unlocked handles, when the model has a trained
     /// one (`DiffusionMeta::adaptation`).
     pub adaptation: bool,
 }
@@ -170,18 +170,10 @@ pub struct Sampled {
 
 /// δ added to the local translations, except where a lock keeps the translation.
 pub fn add_delta(motion: &mut HandleMotion, delta: &[glam::Vec3], keep: Option<&[bool]>) {
-    let k = motion.handle_count;
-    let s = HandleMotion::stride(k);
-    for f in 0..motion.frame_count().min(delta.len() / k.max(1)) {
-        for h in 0..k {
-            for c in 0..3 {
-                let j = f * s + 3 * h + c;
-                if !keep.is_some_and(|m| m[j]) {
-                    motion.data[j] += delta[f * k + h][c];
-                }
-            }
-        }
-    }
+    let s = HandleMotion::stride(motion.handle_count);
+    crate::motion::adapt::apply_delta_where(motion, delta, |f, h| {
+        keep.is_some_and(|m| m.get(f * s + 3 * h).copied().unwrap_or(false))
+    });
 }
 
 /// [`sample_batch`] without the finishing touches: the motions as the sampler ends them, and δ apart.

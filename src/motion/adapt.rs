@@ -281,10 +281,19 @@ fn excess(len: f32, rest: f32, tolerance: f32) -> f32 {
 
 /// Adds `delta` (frames × K) to the local translations of the handles not in `fixed`.
 pub fn apply_delta(motion: &mut HandleMotion, delta: &[Vec3], fixed: &[bool]) {
+    apply_delta_where(motion, delta, |_, h| fixed.get(h).copied().unwrap_or(false));
+}
+
+/// Adds `delta` (frames × K) to the local translations, except where `kept(frame, handle)`.
+pub fn apply_delta_where(
+    motion: &mut HandleMotion,
+    delta: &[Vec3],
+    kept: impl Fn(usize, usize) -> bool,
+) {
     let k = motion.handle_count;
     let s = HandleMotion::stride(k);
     for f in 0..motion.frame_count().min(delta.len() / k.max(1)) {
-        for h in (0..k).filter(|&h| !fixed.get(h).copied().unwrap_or(false)) {
+        for h in (0..k).filter(|&h| !kept(f, h)) {
             let d = delta[f * k + h];
             for c in 0..3 {
                 motion.data[f * s + 3 * h + c] += d[c];
