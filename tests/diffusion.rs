@@ -216,6 +216,7 @@ fn the_delta_head_learns_its_arap_labels_and_is_applied_except_where_locked() {
         frames: 40,
         steps: 8,
         smoothing: 0.0,
+        adaptation: true,
         ..Default::default()
     };
     let without = SampleOptions {

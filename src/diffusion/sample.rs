@@ -28,7 +28,8 @@ pub struct SampleOptions {
     /// kept exactly); 0 turns it off.
     pub smoothing: f32,
     /// Adds the δ head's adaptation (paper §3.2) to the unlocked handles, when the model has a trained
-    /// one (`DiffusionMeta::adaptation`).
+    /// one (`DiffusionMeta::adaptation`). Off by default: with the shipped head it lowers ARAP a little
+    /// but costs most of the text–motion quality (`docs/EVAL.md`).
     pub adaptation: bool,
 }
 
@@ -41,7 +42,7 @@ impl Default for SampleOptions {
             seed: 1,
             sampler: Sampler::Ddim,
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
-            adaptation: true,
+            adaptation: false,
         }
     }
 }

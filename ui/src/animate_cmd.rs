@@ -84,7 +84,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         seed: a.seed,
         sampler: a.sampler,
         smoothing: a.smoothing,
-        adaptation: true,
+        adaptation: false,
     };
     let cancel = AtomicBool::new(false);
     let t1 = Instant::now();

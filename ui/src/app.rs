@@ -74,7 +74,7 @@ impl Default for Settings {
             guidance: 2.5,
             seed: 1,
             smoothing: tapmo::motion::smooth::DEFAULT_SIGMA,
-            fix_distortion: true,
+            fix_distortion: false,
         }
     }
 }
@@ -280,7 +280,7 @@ impl TapmoApp {
                 seed: self.settings.seed,
                 sampler: Sampler::Ddim,
                 smoothing: self.settings.smoothing,
-                adaptation: true,
+                adaptation: false,
             },
             lock,
             refine: self.settings.fix_distortion,
@@ -569,8 +569,9 @@ impl TapmoApp {
         .on_hover_text("Temporal filter on the generated motion; 0 keeps the raw sample");
         ui.checkbox(&mut self.settings.fix_distortion, "fix distortion")
             .on_hover_text(
-                "After sampling, move the handles slightly so the mesh keeps its edge lengths \
-                 (as-rigid-as-possible); locked handles are not touched",
+                "After sampling, move the handles so the mesh keeps its edge lengths \
+                 (as-rigid-as-possible): removes tearing on unusual characters, but also flattens \
+                 the motion a little; locked handles are not touched",
             );
         ui.horizontal(|ui| {
             let label = ui.label("seed");

@@ -85,9 +85,10 @@ pub enum Command {
         /// σ in frames of the temporal filter on the result (0: the raw sample).
         #[arg(long, default_value_t = tapmo::motion::smooth::DEFAULT_SIGMA)]
         smooth: f32,
-        /// Leave the mesh's distortion as sampled (no ARAP refinement after sampling).
+        /// Optimise the mesh's distortion away after sampling (ARAP refinement on this mesh): removes
+        /// tearing, at some cost in motion fidelity (docs/EVAL.md).
         #[arg(long)]
-        no_fix_distortion: bool,
+        fix_distortion: bool,
         /// Keep these handles of --base and regenerate the rest.
         #[arg(long, value_enum)]
         lock: Option<LockArg>,
@@ -569,7 +570,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             seed,
             sampler,
             smooth,
-            no_fix_distortion,
+            fix_distortion,
             lock,
             base,
             out,
@@ -578,7 +579,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             weights,
         } => crate::animate_cmd::animate(crate::animate_cmd::AnimateArgs {
             smoothing: smooth,
-            fix_distortion: !no_fix_distortion,
+            fix_distortion,
             mesh,
             prompts: prompt,
             seconds,
