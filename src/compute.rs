@@ -192,3 +192,19 @@ pub fn normalize(raw: &[f32], mean: &[f32], std: &[f32]) -> Vec<f32> {
         .map(|(i, x)| (x - mean[i % f]) / std[i % f])
         .collect()
 }
+
+/// The value of a one-element loss tensor (NaN if it cannot be read).
+pub fn scalar(t: &burn::prelude::Tensor<1>) -> f32 {
+    t.clone()
+        .into_data()
+        .try_to_vec::<f32>()
+        .ok()
+        .and_then(|v| v.first().copied())
+        .unwrap_or(f32::NAN)
+}
+
+/// The trainers' learning-rate factor at `step` of `steps`: cosine decay from 1 to 10 %.
+pub fn cosine_decay(step: usize, steps: usize) -> f64 {
+    let frac = step as f64 / steps.max(1) as f64;
+    0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())
+}

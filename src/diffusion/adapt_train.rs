@@ -407,17 +407,9 @@ pub fn train_adaptation(
         let fwd = forward(&model, data, &ex, &caps, &t, noise_seed)?;
         let labels = pseudo_labels(bodies, &ex, &fwd.motions, options.frame_stride)?;
         let loss = label_loss(&fwd, &labels, k, &ad);
-        let value = loss
-            .clone()
-            .into_data()
-            .try_to_vec::<f32>()
-            .ok()
-            .and_then(|v| v.first().copied())
-            .unwrap_or(f32::NAN);
+        let value = crate::compute::scalar(&loss);
         let grads = GradientsParams::from_grads(loss.backward(), &model.net);
-        let frac = step as f64 / options.steps.max(1) as f64;
-        let lr =
-            options.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
+        let lr = options.learning_rate * crate::compute::cosine_decay(step, options.steps);
         model.net = optim.step(lr, model.net, grads);
         step += 1;
         window += value;

@@ -273,19 +273,10 @@ pub fn train(
             .map(|e| e.captions[rng.index(e.captions.len())])
             .collect();
         let loss = batch_loss(&model.net, data, &ex, &caps, options.temperature, &ad);
-        let value = loss
-            .clone()
-            .into_data()
-            .try_to_vec::<f32>()
-            .ok()
-            .and_then(|v| v.first().copied())
-            .unwrap_or(f32::NAN);
+        let value = crate::compute::scalar(&loss);
         let grads = GradientsParams::from_grads(loss.backward(), &model.net);
-        let frac = step as f64 / options.steps.max(1) as f64;
         let warm = ((step + 1) as f64 / 100.0).min(1.0);
-        let lr = options.learning_rate
-            * warm
-            * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
+        let lr = options.learning_rate * warm * crate::compute::cosine_decay(step, options.steps);
         model.net = optim.step(lr, model.net, grads);
         step += 1;
         window += value;

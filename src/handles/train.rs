@@ -101,15 +101,6 @@ impl StepLosses {
     }
 }
 
-fn scalar(t: &Tensor<1>) -> f32 {
-    t.clone()
-        .into_data()
-        .try_to_vec::<f32>()
-        .ok()
-        .and_then(|v| v.first().copied())
-        .unwrap_or(f32::NAN)
-}
-
 /// The loss of the network on one character (a scalar tensor that can be differentiated).
 pub fn character_loss(
     net: &HandleNet,
@@ -222,11 +213,11 @@ pub fn character_loss(
     };
     let total = l_s.clone() + l_p.clone() + l_r.clone() + l_sem.clone();
     let parts = StepLosses {
-        total: scalar(&total),
-        skinning: scalar(&l_s),
-        pose: scalar(&l_p),
-        root: scalar(&l_r),
-        semantic: scalar(&l_sem),
+        total: crate::compute::scalar(&total),
+        skinning: crate::compute::scalar(&l_s),
+        pose: crate::compute::scalar(&l_p),
+        root: crate::compute::scalar(&l_r),
+        semantic: crate::compute::scalar(&l_sem),
     };
     (total, parts)
 }
@@ -307,9 +298,7 @@ pub fn train(
         );
         let grads = GradientsParams::from_grads(loss.backward(), &predictor.net);
         // Cosine decay to 10 % of the base rate.
-        let frac = step as f64 / options.steps.max(1) as f64;
-        let lr =
-            options.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
+        let lr = options.learning_rate * crate::compute::cosine_decay(step, options.steps);
         predictor.net = optim.step(lr, predictor.net, grads);
         step += 1;
         window += parts;
