@@ -180,16 +180,12 @@ impl BenchData {
         for id in need {
             let (entry, rig) = cache.body(id)?;
             let ground_y = rig.rest.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+            let edges = edges_of(&rig.triangles);
             bodies.insert(
                 id.to_string(),
                 Body {
-                    edges: edges_of(&rig.triangles),
-                    adapter: Adapter::new(
-                        &rig.rest,
-                        &edges_of(&rig.triangles),
-                        &rig.rig,
-                        options.refine,
-                    ),
+                    adapter: Adapter::new(&rig.rest, &edges, &rig.rig, options.refine),
+                    edges,
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
                     ground_y,
