@@ -245,3 +245,92 @@ fn the_delta_head_learns_its_arap_labels_and_is_applied_except_where_locked() {
         }
     }
 }
+
+#[test]
+fn the_spring_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_tune_starts_from_its_init()
+ {
+    use tapmo::diffusion::losses::LossWeights;
+    use tapmo::diffusion::train::validation_loss;
+    let dir = tempfile::tempdir().unwrap();
+    let cache = tiny_cache(&dir.path().join("cache"));
+    let data = TrainData::load(&cache, &WordHash, |_| {}).unwrap();
+    let device = Device::flex();
+    let out = dir.path().join("both.bpk");
+    let options = TrainOptions {
+        steps: 20,
+        batch: 4,
+        learning_rate: 3e-3,
+        checkpoint_every: 10,
+        losses: LossWeights {
+            spring: 0.1,
+            adversarial: 0.1,
+        },
+        ..Default::default()
+    };
+    let h = train(
+        &data,
+        tiny_config(),
+        options.clone(),
+        &out,
+        None,
+        &device,
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(h.len(), 2);
+    for p in &h {
+        // The tiny rig has no limb handles, so L_h is present but zero; L_a starts near log 2.
+        assert!(p.spring.is_some_and(f32::is_finite), "{p:?}");
+        let (g, d) = (p.adversarial.unwrap(), p.discriminator.unwrap());
+        assert!(
+            g.is_finite() && g > 0.0 && d.is_finite() && d > 0.0,
+            "{p:?}"
+        );
+    }
+    let ckpt = tapmo::compute::checkpoint_dir(&out);
+    assert!(ckpt.join("discriminator.bpk").is_file());
+    // Resuming brings the discriminator back and continues the count.
+    let more = TrainOptions {
+        steps: 30,
+        ..options.clone()
+    };
+    let h = train(&data, tiny_config(), more, &out, None, &device, |_| {}).unwrap();
+    assert_eq!(
+        h.iter().map(|p| p.step).collect::<Vec<_>>(),
+        vec![10, 20, 30]
+    );
+    // A run of zero steps from `init` writes exactly the weights it started from.
+    let tuned = dir.path().join("tuned.bpk");
+    let zero = TrainOptions {
+        steps: 0,
+        init: Some(out.clone()),
+        losses: LossWeights::default(),
+        ..options
+    };
+    train(&data, tiny_config(), zero, &tuned, None, &device, |_| {}).unwrap();
+    let a = validation_loss(&MotionDiffusion::load(&out, &device).unwrap(), &data).unwrap();
+    let b = validation_loss(&MotionDiffusion::load(&tuned, &device).unwrap(), &data).unwrap();
+    assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    // Weights of another size are refused, naming the file.
+    let other = TrainOptions {
+        steps: 0,
+        init: Some(out.clone()),
+        ..Default::default()
+    };
+    let err = train(
+        &data,
+        tiny_config().with_d_model(24),
+        other,
+        &dir.path().join("other.bpk"),
+        None,
+        &device,
+        |_| {},
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        err.contains("both.bpk") && err.contains("network size"),
+        "{err}"
+    );
+}

@@ -3,11 +3,12 @@
 //!
 //! Status: the denoiser, schedule, DDIM/DDPM sampling with classifier-free guidance (one motion or a
 //! batch), locks and presets, a temporal filter on the result (`motion::smooth`), chained prompts, L_m
-//! training, the δ head's ARAP pseudo-label fine-tune (`adapt_train`) and `tapmo animate` exist; `eval`
-//! measures them. Still to come (see the diffusion issue): L_h and L_a.
+//! training with the optional spring and adversarial losses L_h and L_a (`losses`), the δ head's ARAP
+//! pseudo-label fine-tune (`adapt_train`) and `tapmo animate` exist; `eval` measures them.
 
 pub mod adapt_train;
 pub mod animate;
+pub mod losses;
 pub mod model;
 pub mod sample;
 pub mod schedule;

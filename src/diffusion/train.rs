@@ -1,6 +1,8 @@
 //! Training the denoiser on the handle-motion cache: `L_m`, the masked MSE of x̂₀ in normalised feature
-//! space, with text and shape dropped together 10 % of the time (classifier-free guidance). Resumable from
-//! `<out>.ckpt/`; a validation loss at fixed noise levels is recorded at every checkpoint.
+//! space, with text and shape dropped together 10 % of the time (classifier-free guidance), plus — each
+//! behind its weight — the spring loss L_h and the adversarial loss L_a of `losses`. Resumable from
+//! `<out>.ckpt/` (the discriminator and its optimizer too); a validation loss at fixed noise levels is
+//! recorded at every checkpoint. A run may start from other weights (`init`), for fine-tunes.
 
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
@@ -8,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::Path;
 
+use super::losses::{self, BodyLossData, DiscriminatorConfig, LossWeights};
 use super::model::{DenoiserConfig, DenoiserInput};
 use super::schedule::{Normal, Schedule, TRAIN_STEPS};
 use super::{DiffusionMeta, MotionDiffusion};
@@ -24,6 +27,12 @@ pub struct TrainOptions {
     pub cond_drop: f32,
     pub checkpoint_every: usize,
     pub seed: u64,
+    /// Weights of L_h and L_a (zero: off).
+    #[serde(default)]
+    pub losses: LossWeights,
+    /// Start from these weights instead of a fresh network (a fine-tune); ignored when resuming.
+    #[serde(default)]
+    pub init: Option<std::path::PathBuf>,
 }
 
 impl Default for TrainOptions {
@@ -35,6 +44,8 @@ impl Default for TrainOptions {
             cond_drop: 0.1,
             checkpoint_every: 250,
             seed: 1,
+            losses: LossWeights::default(),
+            init: None,
         }
     }
 }
@@ -58,6 +69,8 @@ pub struct TrainData {
     features: usize,
     pub mean: Vec<f32>,
     pub std: Vec<f32>,
+    /// The rigs of the windows' bodies, for L_h and L_a.
+    bodies: HashMap<String, BodyLossData>,
 }
 
 impl TrainData {
@@ -119,6 +132,13 @@ impl TrainData {
                 "the cache has no training items",
             ));
         }
+        let mut bodies = HashMap::new();
+        for e in train.iter().chain(&validation) {
+            if !bodies.contains_key(&e.body) {
+                let (_, rig) = cache.body(&e.body)?;
+                bodies.insert(e.body.clone(), BodyLossData::new(&rig));
+            }
+        }
         let mut text = Vec::with_capacity(captions.len());
         for (i, chunk) in captions.chunks(64).enumerate() {
             progress(&format!("encoding captions {}/{}", i * 64, captions.len()));
@@ -134,6 +154,7 @@ impl TrainData {
             features: f,
             mean: ix.mean.clone(),
             std: ix.std.clone(),
+            bodies,
         })
     }
 
@@ -243,14 +264,31 @@ fn batch_loss(
     noise: &[f32],
     device: &Device,
 ) -> Tensor<1> {
-    let b = t.len();
-    let (n, f) = (batch.n, batch.x0.len() / (b * batch.n));
     let out = net.forward(noisy_input(schedule, batch, t, noise, net.patch(), device));
-    let x0 = Tensor::<3>::from_data(TensorData::new(batch.x0.clone(), [b, n, f]), device);
-    let mask = Tensor::<2>::from_data(TensorData::new(batch.mask.clone(), [b, n]), device);
+    motion_loss(out.x0, batch, device)
+}
+
+/// L_m: the masked MSE of a batch's x̂₀.
+fn motion_loss(x0_hat: Tensor<3>, batch: &Batch, device: &Device) -> Tensor<1> {
+    let [b, n, f] = x0_hat.dims();
+    let err = (x0_hat - batch_x0(batch, device))
+        .powi_scalar(2)
+        .sum_dim(2)
+        .reshape([b, n])
+        * batch_mask(batch, device);
     let frames: f32 = batch.mask.iter().sum();
-    let err = (out.x0 - x0).powi_scalar(2).sum_dim(2).reshape([b, n]) * mask;
     err.sum() / (frames.max(1.0) * f as f32)
+}
+
+fn batch_x0(batch: &Batch, device: &Device) -> Tensor<3> {
+    let b = batch.mask.len() / batch.n;
+    let f = batch.x0.len() / batch.mask.len();
+    Tensor::from_data(TensorData::new(batch.x0.clone(), [b, batch.n, f]), device)
+}
+
+fn batch_mask(batch: &Batch, device: &Device) -> Tensor<2> {
+    let b = batch.mask.len() / batch.n;
+    Tensor::from_data(TensorData::new(batch.mask.clone(), [b, batch.n]), device)
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -261,6 +299,14 @@ pub struct HistoryPoint {
     /// Validation L_m at t ∈ {50, 250, 500, 750}, fixed noise.
     pub validation: Option<f32>,
     pub seconds: f64,
+    /// Mean training L_h since the last point (when it is on; unweighted).
+    #[serde(default)]
+    pub spring: Option<f32>,
+    /// Mean generator term of L_a and the discriminator's loss since the last point (when on).
+    #[serde(default)]
+    pub adversarial: Option<f32>,
+    #[serde(default)]
+    pub discriminator: Option<f32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -321,6 +367,83 @@ pub struct Progress<'a> {
     pub history: &'a [HistoryPoint],
 }
 
+/// Number of arm vertices per window the discriminator of L_a sees (the paper: 100).
+const ADVERSARIAL_VERTICES: usize = 64;
+
+/// The discriminator of L_a with its optimizer (present only while L_a is on).
+struct Adversary {
+    net: losses::Discriminator,
+    optim: ModuleOptimizer,
+}
+
+const DISC_FILE: &str = "discriminator.bpk";
+const DISC_OPTIM_FILE: &str = "discriminator-optim.bpk";
+
+impl Adversary {
+    fn new(config: &DenoiserConfig, ckpt: &Path, resume: bool, device: &Device) -> Result<Self> {
+        let mut net = DiscriminatorConfig::new()
+            .with_shape_dim(config.shape_dim)
+            .init(device);
+        let mut optim: ModuleOptimizer = AdamConfig::new().init();
+        let file = ckpt.join(DISC_FILE);
+        // A run that turns L_a on part-way starts a fresh discriminator.
+        if resume && file.is_file() {
+            crate::compute::load_burnpack(&mut net, &file, None, "delete the checkpoint folder")?;
+            let o = ckpt.join(DISC_OPTIM_FILE);
+            optim = optim
+                .load(&o)
+                .map_err(|e| Error::format(&o, "optimizer state", e.to_string()))?;
+        }
+        Ok(Self { net, optim })
+    }
+
+    fn save(&self, ckpt: &Path) -> Result<()> {
+        std::fs::create_dir_all(ckpt).map_err(|e| Error::Write {
+            path: ckpt.to_path_buf(),
+            source: e,
+        })?;
+        crate::compute::save_with_meta(
+            &self.net,
+            &"L_a discriminator",
+            &ckpt.join(DISC_FILE),
+            "discriminator",
+        )?;
+        let tmp = ckpt.join("discriminator-optim.tmp");
+        self.optim
+            .save(&tmp)
+            .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
+        std::fs::rename(&tmp, ckpt.join(DISC_OPTIM_FILE)).map_err(|e| Error::Write {
+            path: ckpt.join(DISC_OPTIM_FILE),
+            source: e,
+        })
+    }
+}
+
+/// Running means of the losses since the last history point.
+#[derive(Default)]
+struct Window {
+    motion: f64,
+    spring: f64,
+    adversarial: f64,
+    discriminator: f64,
+    n: usize,
+}
+
+impl Window {
+    fn point(&self, step: usize, on: LossWeights, seconds: f64) -> HistoryPoint {
+        let mean = |v: f64| (v / self.n.max(1) as f64) as f32;
+        HistoryPoint {
+            step,
+            train: mean(self.motion),
+            validation: None,
+            seconds,
+            spring: (on.spring > 0.0).then(|| mean(self.spring)),
+            adversarial: (on.adversarial > 0.0).then(|| mean(self.adversarial)),
+            discriminator: (on.adversarial > 0.0).then(|| mean(self.discriminator)),
+        }
+    }
+}
+
 /// Trains until `options.steps` or `deadline`, resuming from `<out>.ckpt/`; writes `out` at the end.
 pub fn train(
     data: &TrainData,
@@ -345,20 +468,48 @@ pub fn train(
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = Normal::new(options.seed);
     let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    if let Some(st) = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)? {
+    let state = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)?;
+    if let Some(st) = &state {
         model = MotionDiffusion::load(&ckpt.join("model.bpk"), &ad)?;
         optim = crate::compute::load_optimizer(optim, &ckpt)?;
         step = st.step;
-        history = st.history;
+        history = st.history.clone();
         seconds = st.seconds;
         rng = Normal::new(st.seed_state);
         tracing::info!("resumed from {} at step {step}", ckpt.display());
+    } else if let Some(init) = &options.init {
+        let from = MotionDiffusion::load(init, &ad)?;
+        if format!("{:?}", from.meta.config) != format!("{config:?}") {
+            return Err(Error::invalid(
+                init.display().to_string(),
+                format!(
+                    "has another network size ({:?}); train with its --d-model, --layers and --patch",
+                    from.meta.config
+                ),
+            ));
+        }
+        if from.meta.mean != meta.mean || from.meta.std != meta.std {
+            return Err(Error::invalid(
+                init.display().to_string(),
+                "was trained on another cache (its feature statistics differ)",
+            ));
+        }
+        model.net = from.net;
+        tracing::info!("fine-tuning from {}", init.display());
     }
+    let on = options.losses;
+    let mut adversary = if on.adversarial > 0.0 {
+        Some(Adversary::new(&config, &ckpt, state.is_some(), &ad)?)
+    } else {
+        None
+    };
+    let stats = losses::Stats::new(&data.mean, &data.std, config.handles, &ad);
     let schedule = Schedule::cosine(TRAIN_STEPS);
     let started = std::time::Instant::now();
     let base_seconds = seconds;
     let save = |model: &MotionDiffusion,
                 optim: &ModuleOptimizer,
+                adversary: Option<&Adversary>,
                 step: usize,
                 seed: u64,
                 history: &[HistoryPoint],
@@ -371,9 +522,12 @@ pub fn train(
             history: history.to_vec(),
             seconds,
         };
+        if let Some(a) = adversary {
+            a.save(&ckpt)?;
+        }
         crate::compute::write_checkpoint(&ckpt, |p| model.save(p), optim, &st)
     };
-    let (mut window, mut window_n) = (0.0f32, 0usize);
+    let mut window = Window::default();
     let cpu = Device::flex();
     while step < options.steps {
         if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
@@ -400,22 +554,79 @@ pub fn train(
         let batch = make_batch(data, &ex, &caps, &dropped, model.net.patch());
         let mut noise = vec![0.0; batch.x0.len()];
         rng.fill(&mut noise);
-        let loss = batch_loss(&model.net, &schedule, &batch, &t, &noise, &ad);
-        let value = crate::compute::scalar(&loss);
+        let out = model.net.forward(noisy_input(
+            &schedule,
+            &batch,
+            &t,
+            &noise,
+            model.net.patch(),
+            &ad,
+        ));
+        let motion = motion_loss(out.x0.clone(), &batch, &ad);
+        window.motion += crate::compute::scalar(&motion) as f64;
+        let mut loss = motion;
+        let bodies: Vec<&BodyLossData> = if on.spring > 0.0 || on.adversarial > 0.0 {
+            ex.iter()
+                .map(|e| {
+                    data.bodies.get(&e.body).ok_or_else(|| {
+                        Error::invalid("train diffusion", format!("body {} not loaded", e.body))
+                    })
+                })
+                .collect::<Result<_>>()?
+        } else {
+            Vec::new()
+        };
+        if on.spring > 0.0 {
+            let spring =
+                losses::spring_loss(out.x0.clone(), batch_mask(&batch, &ad), &bodies, &stats);
+            window.spring += crate::compute::scalar(&spring) as f64;
+            loss = loss + spring * on.spring;
+        }
+        let lr_factor = ((step + 1) as f64 / 200.0).min(1.0)
+            * crate::compute::cosine_decay(step, options.steps);
+        if let Some(adv) = adversary.as_mut() {
+            let sample = losses::sample_vertices(
+                &bodies,
+                config.handles,
+                ADVERSARIAL_VERTICES,
+                &mut rng,
+                &ad,
+            );
+            let shape: Vec<f32> = ex.iter().flat_map(|e| e.shape.iter().copied()).collect();
+            let shape = Tensor::<2>::from_data(TensorData::new(shape, [b, config.shape_dim]), &ad);
+            let mask = batch_mask(&batch, &ad);
+            let real = losses::drive_sample(batch_x0(&batch, &ad), &sample, &bodies, &stats);
+            let fake = losses::drive_sample(out.x0.clone(), &sample, &bodies, &stats);
+            // The discriminator's step, on a detached fake.
+            let d_loss = losses::discriminator_loss(
+                adv.net.forward(real, &sample, mask.clone(), shape.clone()),
+                adv.net
+                    .forward(fake.clone().detach(), &sample, mask.clone(), shape.clone()),
+            );
+            window.discriminator += crate::compute::scalar(&d_loss) as f64;
+            let grads = GradientsParams::from_grads(d_loss.backward(), &adv.net);
+            let net = adv.net.clone();
+            adv.net = adv
+                .optim
+                .step(options.learning_rate * lr_factor, net, grads);
+            let g_loss = losses::generator_loss(adv.net.forward(fake, &sample, mask, shape));
+            window.adversarial += crate::compute::scalar(&g_loss) as f64;
+            loss = loss + g_loss * on.adversarial;
+        }
         let grads = GradientsParams::from_grads(loss.backward(), &model.net);
         // Short warm-up, then cosine decay to 10 %.
-        let warm = ((step + 1) as f64 / 200.0).min(1.0);
-        let lr = options.learning_rate * warm * crate::compute::cosine_decay(step, options.steps);
+        let lr = options.learning_rate * lr_factor;
         model.net = optim.step(lr, model.net, grads);
         step += 1;
-        window += value;
-        window_n += 1;
+        window.n += 1;
+        let value = (window.motion / window.n as f64) as f32;
         let every = options.checkpoint_every.max(1);
         if step % every == 0 || step == options.steps {
             seconds = base_seconds + started.elapsed().as_secs_f64();
             save(
                 &model,
                 &optim,
+                adversary.as_ref(),
                 step,
                 rng.uniform().to_bits(),
                 &history,
@@ -426,16 +637,14 @@ pub fn train(
                 meta: model.meta.clone(),
                 device: cpu.clone(),
             };
-            history.push(HistoryPoint {
-                step,
-                train: window / window_n.max(1) as f32,
-                validation: validation_loss(&eval, data),
-                seconds,
-            });
-            (window, window_n) = (0.0, 0);
+            let mut point = window.point(step, on, seconds);
+            point.validation = validation_loss(&eval, data);
+            history.push(point);
+            window = Window::default();
             save(
                 &model,
                 &optim,
+                adversary.as_ref(),
                 step,
                 rng.uniform().to_bits(),
                 &history,
@@ -453,6 +662,7 @@ pub fn train(
     save(
         &model,
         &optim,
+        adversary.as_ref(),
         step,
         rng.uniform().to_bits(),
         &history,

@@ -30,6 +30,9 @@ pub fn run_with(bench_ui: bool, shots: Option<PathBuf>) -> anyhow::Result<()> {
             .with_title("TapMo"),
         renderer: eframe::Renderer::Wgpu,
         depth_buffer: 0,
+        // egui draws flat colours, so dithering buys nothing visible; on a software rasteriser it is
+        // ≈ 10 % of the frame.
+        dithering: false,
         ..Default::default()
     };
     eframe::run_native(
@@ -129,8 +132,10 @@ pub struct Runtime {
     pub library: crate::library::Library,
     /// Opens (or closes) the library section once (the scripted session shows it).
     pub open_library: Option<bool>,
-    /// Frame intervals (ms) of the UI thread while the current generation runs.
-    pub generating_frames: Vec<f32>,
+    /// The UI thread's frames while the current generation runs.
+    pub generating_frames: Vec<crate::app_project::FrameSample>,
+    /// `tapmo bench ui`: frames while a take plays and no job runs (the baseline of the figures above).
+    pub idle_frames: Option<Vec<crate::app_project::FrameSample>>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
     pub bench_ui: bool,
     /// The GPU is a software rasteriser (lavapipe, llvmpipe).
@@ -789,10 +794,15 @@ fn heat(w: f32) -> [f32; 3] {
 }
 
 impl eframe::App for TapmoApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let sample = crate::app_project::FrameSample {
+            interval_ms: ui.input(|i| i.unstable_dt) * 1e3,
+            work_ms: frame.info().cpu_usage.map(|s| s * 1e3),
+        };
         if self.rt.generating {
-            let dt = ui.input(|i| i.unstable_dt);
-            self.rt.generating_frames.push(dt * 1e3);
+            self.rt.generating_frames.push(sample);
+        } else if let Some(idle) = &mut self.rt.idle_frames {
+            idle.push(sample);
         }
         self.poll();
         if self.rt.demo.is_some() {
@@ -818,41 +828,45 @@ impl eframe::App for TapmoApp {
             egui::ScrollArea::vertical().show(ui, |ui| self.side_panel_ui(ui));
         });
         egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
-        egui::CentralPanel::default().show(ui, |ui| {
-            let bounds = self
-                .rt
-                .mesh
-                .as_ref()
-                .and_then(|m| m.bounds())
-                .map(|b| (b.min, b.max));
-            // Following shifts the view by how far the body has moved; the user's own orbit and pan stay.
-            let shift = if self.follow {
-                self.body_shift()
-            } else {
-                glam::Vec3::ZERO
-            };
-            self.camera.target += shift;
-            let rect = ui.available_rect_before_wrap();
-            let aspect = rect.width() / rect.height().max(1.0);
-            let scene = self.scene(aspect);
-            let mut camera = self.camera.clone();
-            let response = viewport_ui(ui, &mut camera, scene, bounds, self.viewport_scale());
-            self.camera = camera;
-            self.gizmos_ui(ui, &response, aspect);
-            if let (Some(b), Some(a)) = (
-                self.compared(),
-                self.rt.current.and_then(|i| self.rt.takes.get(i)),
-            ) {
-                ui.painter().text(
-                    rect.left_top() + egui::vec2(10.0, 10.0),
-                    egui::Align2::LEFT_TOP,
-                    format!("left: {} · right: {}", a.name, b.name),
-                    egui::FontId::proportional(14.0),
-                    egui::Color32::from_gray(220),
-                );
-            }
-            self.camera.target -= shift;
-        });
+        // No panel fill: the viewport covers the central panel, and on a software rasteriser filling
+        // it first was a quarter of the frame.
+        egui::CentralPanel::default()
+            .frame(egui::Frame::NONE)
+            .show(ui, |ui| {
+                let bounds = self
+                    .rt
+                    .mesh
+                    .as_ref()
+                    .and_then(|m| m.bounds())
+                    .map(|b| (b.min, b.max));
+                // Following shifts the view by how far the body has moved; the user's own orbit and pan stay.
+                let shift = if self.follow {
+                    self.body_shift()
+                } else {
+                    glam::Vec3::ZERO
+                };
+                self.camera.target += shift;
+                let rect = ui.available_rect_before_wrap();
+                let aspect = rect.width() / rect.height().max(1.0);
+                let scene = self.scene(aspect);
+                let mut camera = self.camera.clone();
+                let response = viewport_ui(ui, &mut camera, scene, bounds, self.viewport_scale());
+                self.camera = camera;
+                self.gizmos_ui(ui, &response, aspect);
+                if let (Some(b), Some(a)) = (
+                    self.compared(),
+                    self.rt.current.and_then(|i| self.rt.takes.get(i)),
+                ) {
+                    ui.painter().text(
+                        rect.left_top() + egui::vec2(10.0, 10.0),
+                        egui::Align2::LEFT_TOP,
+                        format!("left: {} · right: {}", a.name, b.name),
+                        egui::FontId::proportional(14.0),
+                        egui::Color32::from_gray(220),
+                    );
+                }
+                self.camera.target -= shift;
+            });
         self.shortcuts(ui.ctx());
         // One undo step per finished edit: a slider drag records when the pointer lets go.
         if !ui.ctx().input(|i| i.pointer.any_down()) {

@@ -289,6 +289,41 @@ impl TapmoApp {
     }
 }
 
+/// One frame of the UI thread: the interval since the last frame (what the user sees) and the UI
+/// thread's own work in it (eframe's figure: building the UI, tessellating and submitting, without
+/// the wait for the GPU to hand out the next surface — on a software rasteriser that wait is where the
+/// drawing happens, on other cores).
+#[derive(Clone, Copy, Debug)]
+pub struct FrameSample {
+    pub interval_ms: f32,
+    pub work_ms: Option<f32>,
+}
+
+/// "longest L ms, median M ms" of some frame figures.
+fn spread(mut v: Vec<f32>) -> String {
+    if v.is_empty() {
+        return "n/a".into();
+    }
+    v.sort_by(f32::total_cmp);
+    format!(
+        "longest {:.1} ms, median {:.1} ms",
+        v[v.len() - 1],
+        v[v.len() / 2]
+    )
+}
+
+/// The figures of a run of frames, one line.
+fn frames_line(what: &str, frames: &[FrameSample], scale: f32, software_gpu: bool) -> String {
+    format!(
+        "UI frames {what}: interval {}; UI thread's work {}; {} frames (viewport at {:.0} % resolution{})",
+        spread(frames.iter().map(|f| f.interval_ms).collect()),
+        spread(frames.iter().filter_map(|f| f.work_ms).collect()),
+        frames.len(),
+        100.0 * scale,
+        if software_gpu { ", software GPU" } else { "" }
+    )
+}
+
 impl TapmoApp {
     /// The UI thread's frame figures of the generation that just finished (status line and log; printed
     /// by `tapmo bench ui`). The worker samples on its own thread, so these stay small.
@@ -299,18 +334,11 @@ impl TapmoApp {
         }
         // The first interval spans the click that started the job.
         f.remove(0);
-        f.sort_by(f32::total_cmp);
-        let line = format!(
-            "UI frames while generating: longest {:.1} ms, median {:.1} ms over {} frames (viewport at {:.0} % resolution{})",
-            f[f.len() - 1],
-            f[f.len() / 2],
-            f.len(),
-            100.0 * self.viewport_scale(),
-            if self.rt.software_gpu {
-                ", software GPU"
-            } else {
-                ""
-            }
+        let line = frames_line(
+            "while generating",
+            &f,
+            self.viewport_scale(),
+            self.rt.software_gpu,
         );
         tracing::info!("{line}");
         if self.rt.bench_ui {
@@ -332,7 +360,23 @@ impl TapmoApp {
                     self.rt.viewport_scale = Some(reduced);
                     self.generate();
                 }
-                _ => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+                // The baseline: the same window playing the last take with no job running.
+                _ => {
+                    self.rt.playing = true;
+                    self.rt.viewport_scale = Some(1.0);
+                    let idle = self.rt.idle_frames.get_or_insert_with(Vec::new);
+                    if idle.len() > 60 {
+                        let line = frames_line(
+                            "while playing, no job",
+                            &idle[1..],
+                            1.0,
+                            self.rt.software_gpu,
+                        );
+                        println!("ui: {line}");
+                        self.rt.bench_ui = false;
+                        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                    }
+                }
             }
         }
         ctx.request_repaint();

@@ -257,6 +257,18 @@ pub enum TrainWhat {
         seed: u64,
         #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
         device: DeviceArg,
+        /// Weight ν_h of the spring loss L_h on adjacent limb handles (0: off; the paper uses 0.001).
+        #[arg(long, default_value_t = 0.0)]
+        spring_weight: f32,
+        /// Weight ν_a of the adversarial loss L_a on driven arm vertices (0: off; the paper uses 0.1).
+        #[arg(long, default_value_t = 0.0)]
+        adversarial_weight: f32,
+        /// Start a new run from these weights (a fine-tune); a run with a checkpoint resumes instead.
+        #[arg(long)]
+        init: Option<PathBuf>,
+        /// Peak learning rate (Adam; warm-up over 200 steps, then cosine decay to 10 %).
+        #[arg(long, default_value_t = 2e-4)]
+        learning_rate: f64,
     },
     /// The δ head of a trained diffusion model, on ARAP pseudo-labels (paper Eq. 13–14; resumes from
     /// `<out>.adapt.ckpt/`). Only the δ head changes.
@@ -464,6 +476,10 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     patch,
                     seed,
                     device,
+                    spring_weight,
+                    adversarial_weight,
+                    init,
+                    learning_rate,
                 },
         } => crate::diffusion_cmd::train_diffusion(crate::diffusion_cmd::TrainArgs {
             cache,
@@ -476,6 +492,12 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             patch,
             seed,
             backend: device.into(),
+            losses: tapmo::diffusion::losses::LossWeights {
+                spring: spring_weight,
+                adversarial: adversarial_weight,
+            },
+            init,
+            learning_rate,
         }),
         Command::Train {
             what:

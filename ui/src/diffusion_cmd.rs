@@ -21,6 +21,9 @@ pub struct TrainArgs {
     pub patch: usize,
     pub seed: u64,
     pub backend: tapmo::compute::Backend,
+    pub losses: tapmo::diffusion::losses::LossWeights,
+    pub init: Option<PathBuf>,
+    pub learning_rate: f64,
 }
 
 pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
@@ -45,6 +48,9 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
         steps: a.steps,
         batch: a.batch,
         seed: a.seed,
+        losses: a.losses,
+        init: a.init.clone(),
+        learning_rate: a.learning_rate,
         ..Default::default()
     };
     let deadline = crate::progress::deadline(a.minutes);
@@ -61,7 +67,7 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
     })?;
     bar.finish();
     let mut report = String::from(
-        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours |\n|---:|---:|---:|---:|\n",
+        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours | train L_h | L_a (denoiser) | L_a (discriminator) |\n|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     let every = (history.len() / 30).max(1);
     let rows = history
@@ -70,14 +76,16 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
         .filter(|(i, _)| i % every == 0 || *i + 1 == history.len())
         .map(|(_, h)| h);
     for h in rows {
+        let opt = |v: Option<f32>| v.map(|v| format!("{v:.4}")).unwrap_or("–".into());
         report += &format!(
-            "| {} | {:.4} | {} | {:.2} |\n",
+            "| {} | {:.4} | {} | {:.2} | {} | {} | {} |\n",
             h.step,
             h.train,
-            h.validation
-                .map(|v| format!("{v:.4}"))
-                .unwrap_or("–".into()),
-            h.seconds / 3600.0
+            opt(h.validation),
+            h.seconds / 3600.0,
+            opt(h.spring),
+            opt(h.adversarial),
+            opt(h.discriminator),
         );
     }
     crate::progress::publish_history(&a.out, &report)?;
