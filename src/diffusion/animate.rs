@@ -67,6 +67,98 @@ pub fn handle_mask(k: usize, handles: &[usize]) -> Vec<bool> {
     m
 }
 
+/// A motion in the mesh's units in the networks' normalised units (the inverse of [`to_mesh_units`]).
+pub fn to_network_units(motion: &HandleMotion, norm: &Normalization) -> HandleMotion {
+    let inv = Normalization {
+        center: Vec3::ZERO,
+        scale: 1.0 / norm.scale,
+    };
+    to_mesh_units(motion, &inv)
+}
+
+/// What a generation on a user's character is asked for, beyond the prompts and sampler settings.
+pub struct OnMesh<'a> {
+    pub shape_feature: &'a [f32],
+    pub nrig: &'a NormalizedRig,
+    /// The character's rest vertices and triangles (mesh units), for the distortion fix.
+    pub positions: &'a [Vec3],
+    pub triangles: &'a [[u32; 3]],
+    /// Regenerate one prompt keeping these handles of this take (mesh units) exactly.
+    pub keep: Option<(&'a HandleMotion, &'a Keep)>,
+    /// Run the distortion fix after sampling (never on kept handles).
+    pub refine: bool,
+}
+
+/// A generation on a user's character, in the mesh's units: the chained prompts of [`generate`], or a
+/// regeneration that keeps some handles of a take, then optionally the distortion fix. The app's worker
+/// and `tapmo animate` both come here. Previews are in the networks' units.
+pub fn generate_on_mesh(
+    model: &MotionDiffusion,
+    encoder: &dyn TextEncoder,
+    job: &OnMesh<'_>,
+    segments: &[Segment],
+    options: &SampleOptions,
+    cancel: &AtomicBool,
+    mut on_step: impl FnMut(usize, StepPreview<'_>),
+) -> Result<HandleMotion> {
+    let rig = &job.nrig.rig;
+    let kept = job
+        .keep
+        .map(|(_, keep)| keep.handles(rig))
+        .unwrap_or_default();
+    let motion = match job.keep {
+        None => generate(
+            model,
+            encoder,
+            job.shape_feature,
+            rig,
+            segments,
+            options,
+            cancel,
+            on_step,
+        )?,
+        Some((base, _)) => {
+            let [seg] = segments else {
+                return Err(Error::invalid(
+                    "regenerate",
+                    format!(
+                        "a regeneration that keeps part of a take takes one prompt, not {}",
+                        segments.len()
+                    ),
+                ));
+            };
+            if seg.prompt.trim().is_empty() {
+                return Err(Error::invalid("prompt", "is empty"));
+            }
+            if kept.is_empty() {
+                return Err(Error::invalid(
+                    "regenerate",
+                    "no handles are kept: pick some, or use a preset",
+                ));
+            }
+            let base = to_network_units(base, &job.nrig.norm);
+            let text = encoder.encode(&seg.prompt)?;
+            let opts = SampleOptions {
+                frames: base.frame_count().min(model.meta.config.max_frames),
+                ..options.clone()
+            };
+            let lock = Lock::handles(base, &kept);
+            let cond = Condition {
+                text: &text,
+                shape: job.shape_feature,
+            };
+            sample(model, &cond, Some(&lock), &opts, cancel, |p| on_step(0, p))?
+        }
+    };
+    let motion = if job.refine {
+        let fixed = handle_mask(rig.handle_count(), &kept);
+        refine_on_mesh(&motion, job.nrig, job.positions, job.triangles, &fixed)
+    } else {
+        motion
+    };
+    Ok(to_mesh_units(&motion, &job.nrig.norm))
+}
+
 /// A motion made in normalised space, in the mesh's units: translations scale back, rotations stay.
 pub fn to_mesh_units(motion: &HandleMotion, norm: &Normalization) -> HandleMotion {
     let k = motion.handle_count;

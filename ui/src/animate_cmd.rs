@@ -8,13 +8,12 @@ use std::time::Instant;
 
 use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{
-    BodyPreset, NormalizedRig, Segment, generate, handle_mask, preset_handles, refine_on_mesh,
-    to_mesh_units,
+    BodyPreset, Keep, NormalizedRig, OnMesh, Segment, generate_on_mesh,
 };
-use tapmo::diffusion::sample::{Lock, SampleOptions, Sampler, sample};
+use tapmo::diffusion::sample::{SampleOptions, Sampler};
 use tapmo::handles::{HandlePredictor, UpAxis};
 use tapmo::motion::{HandleMotion, drive};
-use tapmo::text::{MiniLm, TextEncoder};
+use tapmo::text::MiniLm;
 
 pub struct AnimateArgs {
     pub mesh: PathBuf,
@@ -89,66 +88,48 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     let cancel = AtomicBool::new(false);
     let t1 = Instant::now();
     let bar = indicatif::ProgressBar::new((a.steps * segments.len()) as u64);
-    let fixed = match a.lock {
-        Some(preset) => handle_mask(nrig.rig.handle_count(), &preset_handles(&nrig.rig, preset)),
-        None => vec![false; nrig.rig.handle_count()],
-    };
-    let motion_n = match (a.lock, &a.base) {
+    let base = match (a.lock, &a.base) {
         (Some(preset), Some(base_path)) => {
-            anyhow::ensure!(
-                segments.len() == 1,
-                "a locked regeneration takes one prompt"
-            );
-            let base = read_base(base_path, &pred.rig)?;
-            let base = to_network_units(&base, &nrig);
-            let lock = Lock::handles(base.clone(), &preset_handles(&nrig.rig, preset));
-            let text = encoder.encode(&segments[0].prompt)?;
-            let opts = SampleOptions {
-                frames: base.frame_count().min(model.meta.config.max_frames),
-                ..options
-            };
-            let cond = tapmo::diffusion::sample::Condition {
-                text: &text,
-                shape: &pred.shape_feature,
-            };
-            sample(&model, &cond, Some(&lock), &opts, &cancel, |p| {
-                bar.set_position(p.step as u64)
-            })?
+            Some((read_base(base_path, &pred.rig)?, Keep::from(preset)))
         }
         (Some(_), None) => {
             anyhow::bail!("--lock needs --base: the motion whose locked parts are kept")
         }
         (None, Some(_)) => anyhow::bail!("--base needs --lock lower-body or upper-body"),
-        (None, None) => generate(
-            &model,
-            &encoder,
-            &pred.shape_feature,
-            &nrig.rig,
-            &segments,
-            &options,
-            &cancel,
-            |seg, p| bar.set_position((seg * a.steps + p.step) as u64),
-        )?,
+        (None, None) => None,
     };
+    let job = OnMesh {
+        shape_feature: &pred.shape_feature,
+        nrig: &nrig,
+        positions: &mesh.positions,
+        triangles: &mesh.triangles,
+        keep: base.as_ref().map(|(m, k)| (m, k)),
+        refine: a.fix_distortion,
+    };
+    let motion = generate_on_mesh(
+        &model,
+        &encoder,
+        &job,
+        &segments,
+        &options,
+        &cancel,
+        |seg, p| bar.set_position((seg * a.steps + p.step) as u64),
+    )?;
     bar.finish_and_clear();
-    let sampled = t1.elapsed().as_secs_f64();
-    let motion_n = if a.fix_distortion {
-        let t = Instant::now();
-        let m = refine_on_mesh(&motion_n, &nrig, &mesh.positions, &mesh.triangles, &fixed);
-        eprintln!("distortion fixed in {:.2} s", t.elapsed().as_secs_f64());
-        m
-    } else {
-        motion_n
-    };
-    let motion = to_mesh_units(&motion_n, &nrig.norm);
+    let elapsed = t1.elapsed().as_secs_f64();
     let report = tapmo::export::export_glb(&a.out, mesh, &pred.rig, &motion, &Default::default())?;
     println!(
-        "wrote {}: {} frames ({:.1} s) on {} handles, sampled in {sampled:.1} s ({} steps), {} KiB",
+        "wrote {}: {} frames ({:.1} s) on {} handles, generated in {elapsed:.1} s ({} steps{}), {} KiB",
         a.out.display(),
         motion.frame_count(),
         motion.duration(),
         pred.rig.handle_count(),
         a.steps,
+        if a.fix_distortion {
+            ", distortion fixed"
+        } else {
+            ""
+        },
         report.bytes / 1024
     );
     if let Some(p) = &a.save_motion {
@@ -190,15 +171,6 @@ fn read_base(path: &Path, rig: &tapmo::motion::HandleRig) -> anyhow::Result<Hand
         rig.handle_count()
     );
     Ok(base)
-}
-
-/// A motion in the mesh's units back in the networks' normalised units.
-fn to_network_units(m: &HandleMotion, nrig: &NormalizedRig) -> HandleMotion {
-    let inv = tapmo::mesh::Normalization {
-        center: glam::Vec3::ZERO,
-        scale: 1.0 / nrig.norm.scale,
-    };
-    to_mesh_units(m, &inv)
 }
 
 /// Eight frames side by side (front view, one framing for all).

@@ -105,6 +105,8 @@ pub struct Runtime {
     /// x̂₀ of the generation running now, and its step.
     pub preview: Option<(usize, usize, HandleMotion)>,
     pub generating: bool,
+    /// The running generation ends with the distortion fix.
+    pub generating_fix: bool,
     pub time: f32,
     pub playing: bool,
     pub selected_handle: Option<usize>,
@@ -291,6 +293,7 @@ impl TapmoApp {
             refine: self.settings.fix_distortion,
         };
         self.rt.generating = true;
+        self.rt.generating_fix = self.settings.fix_distortion;
         self.rt.error = None;
         self.rt.status = "generating…".into();
         if let Some(w) = self.worker() {
@@ -627,9 +630,16 @@ impl TapmoApp {
             }
         });
         if let Some((s, n, _)) = &self.rt.preview {
+            // After the last step the distortion fix runs for a few seconds: say so.
+            let fixing = s >= n && self.rt.generating_fix;
             ui.add(
                 egui::ProgressBar::new(*s as f32 / (*n).max(1) as f32)
-                    .text(format!("step {s}/{n}")),
+                    .text(if fixing {
+                        format!("step {s}/{n} · fixing distortion…")
+                    } else {
+                        format!("step {s}/{n}")
+                    })
+                    .animate(fixing),
             );
         }
     }

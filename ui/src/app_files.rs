@@ -175,13 +175,25 @@ impl TapmoApp {
                     .file_name()
                     .map(|f| f.to_string_lossy().into_owned())
                     .unwrap_or_default();
+                // A file moved or deleted since stays listed (it may be on a drive not mounted now),
+                // greyed out and not clickable.
+                let there = p.exists();
+                let hover = if there {
+                    p.display().to_string()
+                } else {
+                    format!("{} (not found)", p.display())
+                };
                 if ui
-                    .link(name)
-                    .on_hover_text(p.display().to_string())
+                    .add_enabled(there, egui::Link::new(name))
+                    .on_hover_text(&hover)
+                    .on_disabled_hover_text(&hover)
                     .clicked()
                 {
                     pick = Some(p.clone());
                 }
+            }
+            if !self.recent.is_empty() && ui.small_button("Clear list").clicked() {
+                self.recent.clear();
             }
         });
         if let Some(p) = pick {

@@ -10,13 +10,13 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use burn::prelude::Device;
 use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{
-    Keep, NormalizedRig, Segment, generate, handle_mask, refine_on_mesh, to_mesh_units,
+    Keep, NormalizedRig, OnMesh, Segment, generate_on_mesh, to_mesh_units,
 };
-use tapmo::diffusion::sample::{Condition, Lock, SampleOptions, sample};
+use tapmo::diffusion::sample::SampleOptions;
 use tapmo::handles::{HandlePredictor, Prediction, UpAxis};
 use tapmo::mesh::{Character, Mesh};
 use tapmo::motion::{HandleMotion, HandleRig};
-use tapmo::text::{MiniLm, TextEncoder};
+use tapmo::text::MiniLm;
 
 /// Where the worker finds its networks (the shipped assets unless a test or setting says otherwise).
 #[derive(Clone, Debug, Default)]
@@ -211,60 +211,28 @@ fn generate_job(
 ) -> Result<HandleMotion, String> {
     let (encoder, model) = models.text_and_diffusion()?;
     let nrig = NormalizedRig::new(&g.rig, &g.mesh.positions);
-    let k = g.rig.handle_count();
-    let fixed = match &g.lock {
-        Some((_, keep)) => handle_mask(k, &keep.handles(&nrig.rig)),
-        None => vec![false; k],
+    let job = OnMesh {
+        shape_feature: &g.shape_feature,
+        nrig: &nrig,
+        positions: &g.mesh.positions,
+        triangles: &g.mesh.triangles,
+        keep: g.lock.as_ref().map(|(base, keep)| (base, keep)),
+        refine: g.refine,
     };
-    let motion = match &g.lock {
-        None => generate(
-            model,
-            encoder,
-            &g.shape_feature,
-            &nrig.rig,
-            &g.segments,
-            &g.options,
-            cancel,
-            |_, p| {
-                send(Event::Preview(
-                    p.step,
-                    p.steps,
-                    to_mesh_units(p.x0, &nrig.norm),
-                ))
-            },
-        ),
-        Some((base, keep)) => {
-            let seg = g.segments.first().ok_or("no prompt")?;
-            let text = encoder.encode(&seg.prompt).map_err(|e| e.to_string())?;
-            let inv = tapmo::mesh::Normalization {
-                center: glam::Vec3::ZERO,
-                scale: 1.0 / nrig.norm.scale,
-            };
-            let base_n = to_mesh_units(base, &inv);
-            let frames = base_n.frame_count().min(model.meta.config.max_frames);
-            let lock = Lock::handles(base_n, &keep.handles(&nrig.rig));
-            let cond = Condition {
-                text: &text,
-                shape: &g.shape_feature,
-            };
-            let opts = SampleOptions {
-                frames,
-                ..g.options.clone()
-            };
-            sample(model, &cond, Some(&lock), &opts, cancel, |p| {
-                send(Event::Preview(
-                    p.step,
-                    p.steps,
-                    to_mesh_units(p.x0, &nrig.norm),
-                ))
-            })
-        }
-    }
-    .map_err(|e| e.to_string())?;
-    let motion = if g.refine {
-        refine_on_mesh(&motion, &nrig, &g.mesh.positions, &g.mesh.triangles, &fixed)
-    } else {
-        motion
-    };
-    Ok(to_mesh_units(&motion, &nrig.norm))
+    generate_on_mesh(
+        model,
+        encoder,
+        &job,
+        &g.segments,
+        &g.options,
+        cancel,
+        |_, p| {
+            send(Event::Preview(
+                p.step,
+                p.steps,
+                to_mesh_units(p.x0, &nrig.norm),
+            ))
+        },
+    )
+    .map_err(|e| e.to_string())
 }
