@@ -74,6 +74,9 @@ impl TapmoApp {
         }
         let next = match demo.stage {
             Stage::WaitRig if self.rt.rig.is_some() => {
+                // The library's open state persists between runs: start from a closed one, so the
+                // prompt panel and its progress bar are in view.
+                self.rt.open_library = Some(false);
                 self.heatmap = true;
                 self.lock = None;
                 demo.settle = 5;
@@ -90,6 +93,7 @@ impl TapmoApp {
                 self.settings.prompt = "a person walks forward".into();
                 self.settings.steps = 200;
                 self.settings.seconds = 6.0;
+                self.settings.fix_distortion = false;
                 self.generate();
                 Stage::Mid
             }

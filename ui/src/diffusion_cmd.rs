@@ -29,9 +29,7 @@ pub struct TrainArgs {
 pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
     let device = tapmo::compute::device(a.backend)?;
     let t0 = Instant::now();
-    let cache = Cache::open(&a.cache)?;
-    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
-    let data = TrainData::load(&cache, &encoder, |m| eprint!("\r{m}   "))?;
+    let (cache, encoder, data) = load_training(&a.cache)?;
     eprintln!(
         "\n{} training windows, {:.0} s to load and encode captions",
         data.train_len(),
@@ -92,6 +90,15 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The cache, the text encoder and the training windows with their captions encoded: where both
+/// trainers start.
+fn load_training(path: &std::path::Path) -> anyhow::Result<(Cache, MiniLm, TrainData)> {
+    let cache = Cache::open(path)?;
+    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
+    let data = TrainData::load(&cache, &encoder, |m| eprint!("\r{m}   "))?;
+    Ok((cache, encoder, data))
+}
+
 pub struct AdaptArgs {
     pub cache: PathBuf,
     pub base: PathBuf,
@@ -106,9 +113,7 @@ pub fn train_adaptation(a: AdaptArgs) -> anyhow::Result<()> {
     use tapmo::diffusion::adapt_train::{AdaptBodies, AdaptTrainOptions, train_adaptation};
     let device = tapmo::compute::device(a.backend)?;
     let t0 = Instant::now();
-    let cache = Cache::open(&a.cache)?;
-    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
-    let data = TrainData::load(&cache, &encoder, |m| eprint!("\r{m}   "))?;
+    let (cache, _, data) = load_training(&a.cache)?;
     let options = AdaptTrainOptions {
         steps: a.steps,
         batch: a.batch,
