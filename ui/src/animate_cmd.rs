@@ -118,7 +118,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let elapsed = t1.elapsed().as_secs_f64();
     let report = tapmo::export::export_glb(&a.out, mesh, &pred.rig, &motion, &Default::default())?;
-    println!(
+    outln!(
         "wrote {}: {} frames ({:.1} s) on {} handles, generated in {elapsed:.1} s ({} steps{}), {} KiB",
         a.out.display(),
         motion.frame_count(),
@@ -135,11 +135,11 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.save_motion {
         let json = serde_json::to_vec(&motion)?;
         tapmo::error::write_atomic(p, &json)?;
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display());
     }
     if let Some(p) = &a.preview {
         contact_sheet(mesh, &pred.rig, &motion, p)?;
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display());
     }
     Ok(())
 }

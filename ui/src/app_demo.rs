@@ -53,7 +53,7 @@ fn shoot(ctx: &egui::Context, path: PathBuf) {
                 *p = [c.r(), c.g(), c.b()];
             }
             match out.save_png(&path) {
-                Ok(()) => println!("ui: saved {}", path.display()),
+                Ok(()) => outln!("ui: saved {}", path.display()),
                 Err(e) => eprintln!("ui: could not save {}: {e}", path.display()),
             }
         }),

@@ -342,7 +342,7 @@ impl TapmoApp {
         );
         tracing::info!("{line}");
         if self.rt.bench_ui {
-            println!("ui: {line}");
+            outln!("ui: {line}");
         }
     }
 
@@ -372,7 +372,7 @@ impl TapmoApp {
                             1.0,
                             self.rt.software_gpu,
                         );
-                        println!("ui: {line}");
+                        outln!("ui: {line}");
                         self.rt.bench_ui = false;
                         ctx.send_viewport_cmd(egui::ViewportCommand::Close);
                     }

@@ -65,7 +65,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
         let topo = time(repeats, || {
             Topology::build(&m);
         });
-        println!(
+        outln!(
             "io: load + normalise + topology of {} vertices ({} edges): median {:.1} ms (load {:.1} ms, topology {:.1} ms), {repeats} runs",
             stats.0,
             stats.1,
@@ -96,7 +96,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
                 .0
                 .len();
         });
-        println!(
+        outln!(
             "export: 120 frames × 30 handles, {} vertices: median {:.1} ms ({} bytes, including the top-4/top-8 error measurement), {repeats} runs",
             mesh.vertex_count(),
             ms(d),
@@ -121,7 +121,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
             enc.encode(prompts[i % prompts.len()]).expect("encodes");
             i += 1;
         });
-        println!(
+        outln!(
             "text: weight load median {:.1} ms; one prompt encoded median {:.1} ms ({} threads)",
             ms(load),
             ms(one),
@@ -148,7 +148,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
         let p = match HandlePredictor::load_default(&device) {
             Ok(p) => p,
             Err(e) => {
-                println!(
+                outln!(
                     "rig: shipped weights not loadable ({e}); timing an untrained network of the same size"
                 );
                 HandlePredictor::new(tapmo::handles::model::HandleNetConfig::new(), &device)
@@ -164,7 +164,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
                     .expect("predicts")
                     .graph_vertices;
             });
-            println!(
+            outln!(
                 "rig: {} vertices ({} in the graph): median {:.1} ms, {repeats} runs",
                 mesh.vertex_count(),
                 g,
@@ -217,7 +217,7 @@ fn sample(repeats: usize) -> anyhow::Result<()> {
         .expect("samples");
         firsts.push(first.unwrap_or_default());
     });
-    println!(
+    outln!(
         "sample: 6 s motion (120 frames), DDIM 50 steps, guidance 2.5, d {} × {} layers: median {:.0} ms in total, first streamed preview after median {:.0} ms, {repeats} runs",
         model.meta.config.d_model,
         model.meta.config.layers,

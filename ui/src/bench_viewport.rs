@@ -89,7 +89,7 @@ pub fn run(repeats: usize) -> anyhow::Result<()> {
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    println!(
+    outln!(
         "viewport: {} vertices, {} triangles, 30 handles skinned on the GPU, 1280×720, on {} ({:?}): median {:.1} ms per frame ({:.0} fps), slowest {:.1} ms, {n} frames",
         mesh.vertex_count(),
         mesh.triangles.len(),

@@ -643,7 +643,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             DataWhat::Report { cache } => crate::data_cmd::report_cmd(&cache),
             DataWhat::Upgrade { cache } => {
                 let ix = tapmo::data::cache::Cache::upgrade(&cache)?;
-                println!(
+                outln!(
                     "{}: version {}, {} windows",
                     cache.display(),
                     ix.version,
@@ -669,7 +669,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             what: ConvertWhat::TextEncoder { from, out },
         } => {
             tapmo::text::MiniLm::convert(&from, &out)?;
-            println!("wrote {}", out.display());
+            outln!("wrote {}", out.display());
             Ok(())
         }
         Command::Bench {
@@ -715,7 +715,7 @@ fn bake_cmd(
             animation_name: name,
         },
     )?;
-    println!(
+    outln!(
         "baked '{clip}' of {}: {} frames, {} handles ({} joints), {:.1} s",
         input.display(),
         baked.motion.frame_count(),
@@ -723,12 +723,12 @@ fn bake_cmd(
         baked.groups.handle_of_joint.len(),
         t0.elapsed().as_secs_f32()
     );
-    println!(
+    outln!(
         "fit error vs the skeleton: mean {:.3} % of height, worst frame {:.3} %",
         baked.mean_error * 100.0,
         baked.worst_frame_error * 100.0
     );
-    println!(
+    outln!(
         "weights: {} per vertex; top-4 vs all: mean {:.4} % max {:.4} %; top-8: mean {:.4} % max {:.4} %",
         report.influences,
         report.top4_mean * 100.0,
@@ -736,7 +736,7 @@ fn bake_cmd(
         report.top8_mean * 100.0,
         report.top8_max * 100.0
     );
-    println!("wrote {} ({} bytes)", out.display(), report.bytes);
+    outln!("wrote {} ({} bytes)", out.display(), report.bytes);
     Ok(())
 }
 

@@ -57,18 +57,18 @@ pub fn build_cmd(a: BuildArgs) -> anyhow::Result<()> {
         ("unlabelled (skipped)", &report.unlabelled),
     ] {
         if !list.is_empty() {
-            println!(
+            outln!(
                 "{what}: {} clips, e.g. {}",
                 list.len(),
                 list[..list.len().min(3)].join("; ")
             );
         }
     }
-    println!(
+    outln!(
         "{} short takes (1–2 s) hold their last pose to 2 s",
         report.padded
     );
-    println!("built {} in {:.1} s", a.out.display(), report.seconds);
+    outln!("built {} in {:.1} s", a.out.display(), report.seconds);
     print!("{}", report_markdown(&Cache::open(&a.out)?));
     Ok(())
 }
@@ -196,7 +196,7 @@ pub fn body_cmd(
     let c = template_body(&reference.skeleton, &reference.clip.frames[0], shape)?;
     let rig = c.rig.as_ref().context("template body without a skeleton")?;
     let topo = tapmo::mesh::Topology::build(&c.mesh);
-    println!(
+    outln!(
         "{}: {} vertices, {} triangles, {} components, height {:.3} m",
         shape.id(),
         c.mesh.vertex_count(),
@@ -217,7 +217,7 @@ pub fn body_cmd(
         let img =
             tapmo::render::rig_picture(&c.mesh.positions, &c.mesh.triangles, &w, &joints, 512);
         img.save_png(png)?;
-        println!("wrote {}", png.display());
+        outln!("wrote {}", png.display());
     }
     if let Some(out) = out {
         let t = find(take).with_context(|| format!("no take '{take}' in the Bandai archives"))?;
@@ -229,7 +229,7 @@ pub fn body_cmd(
         let driven = tapmo::motion::drive_motion(rest, &hrig, &motion);
         let err = tapmo::motion::mean_vertex_distance(&driven, &posed) / c.mesh.height();
         tapmo::export::export_glb(out, &c.mesh, &hrig, &motion, &Default::default())?;
-        println!(
+        outln!(
             "wrote {} ({} frames of {take}; fit error {:.3} % of height)",
             out.display(),
             motion.frame_count(),

@@ -187,7 +187,7 @@ pub fn train_adaptation(a: AdaptArgs) -> anyhow::Result<()> {
             h.seconds / 3600.0
         );
     }
-    println!("{report}");
+    outln!("{report}");
     let history = a.out.with_extension("adaptation.md");
     tapmo::error::write_atomic(&history, report.as_bytes())?;
     eprintln!(

@@ -134,7 +134,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64() / 60.0,
         std::env::args().collect::<Vec<_>>().join(" ")
     );
-    println!("{md}");
+    outln!("{md}");
     tapmo::error::write_atomic(&a.out, md.as_bytes())?;
     eprintln!("tables in {}", a.out.display());
     Ok(())

@@ -40,7 +40,7 @@ pub fn rig(
             .unwrap_or(0);
         count[a] += 1;
     }
-    println!(
+    outln!(
         "{}: {} vertices ({} in the network's graph), {} handles, {:.0} ms",
         mesh_path.display(),
         v,
@@ -48,7 +48,7 @@ pub fn rig(
         k,
         dt.as_secs_f64() * 1e3
     );
-    println!(
+    outln!(
         "handles used (argmax of ≥ 0.5 % of vertices): {}",
         count
             .iter()
@@ -56,7 +56,7 @@ pub fn rig(
             .count()
     );
     for (h, (name, pos)) in rig.names.iter().zip(&rig.handles).enumerate() {
-        println!(
+        outln!(
             "  {name:<16} at [{:7.3} {:7.3} {:7.3}], {:5.1} % of vertices",
             pos.x,
             pos.y,
@@ -84,7 +84,7 @@ pub fn rig(
             "weights_note": "per vertex, [handle, weight] pairs with weight ≥ 1e-4 (renormalise after reading)",
         });
         tapmo::error::write_atomic(out, &serde_json::to_vec(&json)?)?;
-        println!("wrote {}", out.display());
+        outln!("wrote {}", out.display());
     }
     if let Some(png) = png {
         let img = tapmo::render::rig_picture(
@@ -95,7 +95,7 @@ pub fn rig(
             512,
         );
         img.save_png(png)?;
-        println!("wrote {}", png.display());
+        outln!("wrote {}", png.display());
     }
     Ok(())
 }
@@ -131,7 +131,7 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     if let Some(weights) = &a.eval_only {
         let p = HandlePredictor::load(weights, &Device::flex())?;
         let rows: Vec<_> = val_set.iter().map(|c| evaluate(&p, c, 24)).collect();
-        println!("{}", table(&rows));
+        outln!("{}", table(&rows));
         return Ok(());
     }
     let mut options = TrainOptions {
@@ -175,7 +175,7 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
         .map(|c| evaluate(&predictor, c, 24))
         .collect();
     let t = table(&rows);
-    println!("{t}");
+    outln!("{t}");
     let mut report = format!(
         "# Handle predictor validation ({} validation characters, step {steps_done})\n\n{t}\nLoss history (mean of each 50 steps):\n\n| step | total | L_s | L_p | L_r | L_sem |\n|---|---|---|---|---|---|\n",
         rows.len()

@@ -1,5 +1,18 @@
 //! `tapmo`: with no subcommand, the desktop app; with one, the engine headless (like `blender -b`).
 
+/// `println!` for what a command prints: a closed pipe (`tapmo inspect x.glb | head`) ends the program
+/// quietly instead of panicking. Files are always written before their report is printed.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($t)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+        }
+    }};
+}
+
 mod animate_cmd;
 mod app;
 mod app_demo;

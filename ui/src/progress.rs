@@ -19,7 +19,7 @@ pub fn deadline(minutes: Option<f64>) -> Option<std::time::Instant> {
 
 /// Prints a run's history table and writes it (atomically) to `<out>.history.md`.
 pub fn publish_history(out: &std::path::Path, md: &str) -> anyhow::Result<()> {
-    println!("{md}");
+    outln!("{md}");
     let path = out.with_extension("history.md");
     tapmo::error::write_atomic(&path, md.as_bytes())?;
     eprintln!(
