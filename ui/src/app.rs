@@ -124,6 +124,8 @@ pub struct Runtime {
     pub takes_revision: u64,
     /// The history state last autosaved, and when.
     pub autosaved: Option<(u64, std::time::Instant)>,
+    /// The autosave being written, on its own thread.
+    pub autosaving: Option<std::thread::JoinHandle<()>>,
     /// Bumped by every recorded edit (for autosave).
     pub edits: u64,
     /// `edits` when the project was last saved or opened (unsaved takes make opening another file ask).

@@ -217,18 +217,33 @@ impl TapmoApp {
                 false
             }
         };
-        if !due || self.rt.takes.is_empty() {
+        // One autosave at a time; the next is due again on the next frame.
+        let busy = self
+            .rt
+            .autosaving
+            .as_ref()
+            .is_some_and(|h| !h.is_finished());
+        if !due || busy || self.rt.takes.is_empty() {
             return;
         }
         self.rt.autosaved = Some((self.rt.edits, Instant::now()));
         let path = autosave_path(self.rt.project_path.as_deref());
         if let Some(p) = self.to_project() {
-            if let Some(dir) = path.parent() {
-                let _ = std::fs::create_dir_all(dir);
-            }
-            if let Err(e) = p.save(&path) {
-                tracing::warn!("autosave to {} failed: {e:#}", path.display());
-            }
+            // Encoding and writing every take is tens of milliseconds with a few takes: not on the
+            // UI thread.
+            let job = move || {
+                if let Some(dir) = path.parent() {
+                    let _ = std::fs::create_dir_all(dir);
+                }
+                if let Err(e) = p.save(&path) {
+                    tracing::warn!("autosave to {} failed: {e:#}", path.display());
+                }
+            };
+            self.rt.autosaving = std::thread::Builder::new()
+                .name("tapmo-autosave".into())
+                .spawn(job)
+                .map_err(|e| tracing::warn!("cannot start the autosave: {e}"))
+                .ok();
         }
     }
 
