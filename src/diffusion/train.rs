@@ -360,6 +360,38 @@ pub fn validation_loss(model: &MotionDiffusion, data: &TrainData) -> Option<f32>
     Some(total / ts.len() as f32)
 }
 
+/// L_h of the validation windows' own motions (up to 64, weighted by window): what the spring loss
+/// measures on data, the level below which it pushes generated motion away from real motion.
+pub fn spring_of_data(data: &TrainData) -> Option<f32> {
+    let device = Device::flex();
+    let k = (data.features - 9) / 9;
+    let stats = losses::Stats::new(&data.mean, &data.std, k, &device);
+    let ex: Vec<&Example> = data
+        .validation
+        .iter()
+        .step_by((data.validation.len() / 64).max(1))
+        .take(64)
+        .collect();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for chunk in ex.chunks(16) {
+        let bodies: Vec<&BodyLossData> = chunk
+            .iter()
+            .map(|e| data.bodies.get(&e.body))
+            .collect::<Option<_>>()?;
+        let caps: Vec<usize> = chunk.iter().map(|e| e.captions[0]).collect();
+        let batch = make_batch(data, chunk, &caps, &vec![false; chunk.len()], 1);
+        let l = losses::spring_loss(
+            batch_x0(&batch, &device),
+            batch_mask(&batch, &device),
+            &bodies,
+            &stats,
+        );
+        sum += crate::compute::scalar(&l) * chunk.len() as f32;
+        n += chunk.len();
+    }
+    (n > 0).then(|| sum / n as f32)
+}
+
 pub struct Progress<'a> {
     pub step: usize,
     pub steps: usize,

@@ -51,6 +51,11 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
         learning_rate: a.learning_rate,
         ..Default::default()
     };
+    if a.losses.spring > 0.0
+        && let Some(floor) = tapmo::diffusion::train::spring_of_data(&data)
+    {
+        eprintln!("L_h of the validation windows' own motions: {floor:.4}");
+    }
     let deadline = crate::progress::deadline(a.minutes);
     let bar = crate::progress::bar(a.steps as u64, "");
     let history = train(&data, config, options, &a.out, deadline, &device, |p| {
