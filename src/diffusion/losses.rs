@@ -293,7 +293,7 @@ const INPUT_SCALE: f32 = 5.0;
 
 #[derive(Config, Debug)]
 pub struct DiscriminatorConfig {
-    #[config(default = 64)]
+    #[config(default = 32)]
     pub hidden: usize,
     #[config(default = 256)]
     pub shape_dim: usize,

@@ -33,6 +33,14 @@ pub struct TrainOptions {
     /// Start from these weights instead of a fresh network (a fine-tune); ignored when resuming.
     #[serde(default)]
     pub init: Option<std::path::PathBuf>,
+    /// Peak learning rate of L_a's discriminator: it must keep up with a denoiser that is already
+    /// trained, so it does not follow the denoiser's (fine-tune) rate.
+    #[serde(default = "default_discriminator_rate")]
+    pub discriminator_learning_rate: f64,
+}
+
+fn default_discriminator_rate() -> f64 {
+    1e-3
 }
 
 impl Default for TrainOptions {
@@ -46,6 +54,7 @@ impl Default for TrainOptions {
             seed: 1,
             losses: LossWeights::default(),
             init: None,
+            discriminator_learning_rate: default_discriminator_rate(),
         }
     }
 }
@@ -400,7 +409,7 @@ pub struct Progress<'a> {
 }
 
 /// Number of arm vertices per window the discriminator of L_a sees (the paper: 100).
-const ADVERSARIAL_VERTICES: usize = 64;
+const ADVERSARIAL_VERTICES: usize = 32;
 
 /// The discriminator of L_a with its optimizer (present only while L_a is on).
 struct Adversary {
@@ -638,9 +647,10 @@ pub fn train(
             window.discriminator += crate::compute::scalar(&d_loss) as f64;
             let grads = GradientsParams::from_grads(d_loss.backward(), &adv.net);
             let net = adv.net.clone();
+            let warm = ((step + 1) as f64 / 200.0).min(1.0);
             adv.net = adv
                 .optim
-                .step(options.learning_rate * lr_factor, net, grads);
+                .step(options.discriminator_learning_rate * warm, net, grads);
             let g_loss = losses::generator_loss(adv.net.forward(fake, &sample, mask, shape));
             window.adversarial += crate::compute::scalar(&g_loss) as f64;
             loss = loss + g_loss * on.adversarial;
