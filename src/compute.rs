@@ -24,8 +24,30 @@ pub fn device(backend: Backend) -> Result<Device> {
         #[cfg(not(feature = "wgpu"))]
         Backend::Wgpu => Err(Error::invalid(
             "device wgpu",
-            "this build has no GPU support: build with `cargo build --release --features wgpu`",
+            "this build has no GPU support: build with `cargo build --release --features wgpu` (rebuilds burn, 15–22 min)",
         )),
+    }
+}
+
+/// Whether this binary was built with GPU inference (`--features wgpu`).
+pub const GPU_BUILD: bool = cfg!(feature = "wgpu");
+
+/// The backend for inference in the app: the GPU when this build has it and the display runs on a real
+/// GPU adapter (on a software rasteriser burn-wgpu is ≈ 10× slower than flex), else the CPU.
+pub fn inference_backend(real_gpu_adapter: bool) -> Backend {
+    if GPU_BUILD && real_gpu_adapter {
+        Backend::Wgpu
+    } else {
+        Backend::Cpu
+    }
+}
+
+impl Backend {
+    pub fn label(self) -> &'static str {
+        match self {
+            Backend::Cpu => "CPU (burn-flex)",
+            Backend::Wgpu => "GPU (burn-wgpu)",
+        }
     }
 }
 
@@ -184,6 +206,22 @@ pub fn check_statistics(what: &str, mean: &[f32], std: &[f32], features: usize) 
     Ok(())
 }
 
+/// Whether two sets of feature statistics come from the same data. A rebuilt cache differs in the last
+/// float digits (parallel sums), so the means may differ by 1e-4 of a std and the stds by 1e-4 of theirs.
+pub fn same_statistics(mean: &[f32], std: &[f32], other_mean: &[f32], other_std: &[f32]) -> bool {
+    mean.len() == other_mean.len()
+        && std.len() == other_std.len()
+        && mean.len() == std.len()
+        && mean
+            .iter()
+            .zip(other_mean)
+            .zip(std.iter().zip(other_std))
+            .all(|((m, om), (s, os))| {
+                let tol = 1e-4 * s.abs().max(os.abs()).max(f32::MIN_POSITIVE);
+                (m - om).abs() <= tol && (s - os).abs() <= tol
+            })
+}
+
 /// `(x − mean) / std` per feature of frames laid end to end (the networks' input units).
 pub fn normalize(raw: &[f32], mean: &[f32], std: &[f32]) -> Vec<f32> {
     let f = mean.len().max(1);
@@ -207,4 +245,34 @@ pub fn scalar(t: &burn::prelude::Tensor<1>) -> f32 {
 pub fn cosine_decay(step: usize, steps: usize) -> f64 {
     let frac = step as f64 / steps.max(1) as f64;
     0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inference_runs_on_the_gpu_only_with_a_gpu_build_and_a_real_adapter() {
+        assert_eq!(inference_backend(false), Backend::Cpu);
+        let expected = if GPU_BUILD {
+            Backend::Wgpu
+        } else {
+            Backend::Cpu
+        };
+        assert_eq!(inference_backend(true), expected);
+        assert!(device(inference_backend(false)).is_ok());
+    }
+
+    #[test]
+    fn statistics_of_a_rebuilt_cache_match_and_of_other_data_do_not() {
+        let (mean, std) = (vec![0.5, -2.0, 10.0], vec![1.0, 0.1, 4.0]);
+        // What a rebuild of the motion cache changes (measured: ≤ 4e-6 of a std).
+        let rebuilt: Vec<f32> = mean.iter().zip(&std).map(|(m, s)| m + 4e-6 * s).collect();
+        assert!(same_statistics(&mean, &std, &rebuilt, &std));
+        let other: Vec<f32> = mean.iter().zip(&std).map(|(m, s)| m + 1e-2 * s).collect();
+        assert!(!same_statistics(&mean, &std, &other, &std));
+        assert!(!same_statistics(&mean, &std, &mean[..2], &std[..2]));
+        let wider: Vec<f32> = std.iter().map(|s| s * 1.01).collect();
+        assert!(!same_statistics(&mean, &std, &mean, &wider));
+    }
 }

@@ -529,7 +529,8 @@ pub fn train(
                 ),
             ));
         }
-        if from.meta.mean != meta.mean || from.meta.std != meta.std {
+        if !crate::compute::same_statistics(&from.meta.mean, &from.meta.std, &meta.mean, &meta.std)
+        {
             return Err(Error::invalid(
                 init.display().to_string(),
                 "was trained on another cache (its feature statistics differ)",

@@ -73,8 +73,8 @@ pub enum Method {
     Ours,
     /// The shipped model's raw samples, without the temporal filter.
     Unsmoothed,
-    /// The shipped model without the δ adaptation.
-    NoDelta,
+    /// The shipped model with its δ head's adaptation added (the opt-in `SampleOptions::adaptation`).
+    WithDelta,
     /// Shape conditioning replaced by the mean training shape feature.
     MdmLike,
     /// Generated on the slim template body, the same handle motion applied to the character unchanged.
@@ -89,7 +89,7 @@ impl Method {
         Method::Shuffled,
         Method::Ours,
         Method::Unsmoothed,
-        Method::NoDelta,
+        Method::WithDelta,
         Method::Refined,
         Method::MdmLike,
         Method::Copy,
@@ -101,7 +101,7 @@ impl Method {
             Method::Shuffled => "Real, shuffled texts",
             Method::Ours => "Ours (shipped)",
             Method::Unsmoothed => "Ours without temporal filter",
-            Method::NoDelta => "Ours without δ",
+            Method::WithDelta => "Ours + δ head (opt-in)",
             Method::MdmLike => "MDM-like (no shape conditioning)",
             Method::Copy => "Copy from template body",
             Method::Refined => "Ours + ARAP refinement",
@@ -299,6 +299,12 @@ fn run_jobs(
     Ok(out)
 }
 
+/// Whether a row adds δ: as the app does by default (`SampleOptions::adaptation`); never the copy
+/// baseline, whose δ was made for the template body.
+fn applies_delta(method: Method) -> bool {
+    method != Method::Copy && SampleOptions::default().adaptation
+}
+
 /// A sample with the δ head's adaptation added (when the model has a trained one).
 fn with_delta(s: &Sampled) -> HandleMotion {
     let mut m = s.motion.clone();
@@ -461,16 +467,16 @@ fn generate_repeat(
         let mut raw: Vec<Option<HandleMotion>> = vec![None; data.items.len()];
         for (i, s) in job_of.into_iter().zip(made) {
             // The copy baseline moves the template's motion unchanged: δ was made for the template.
-            out[i] = Some(if method == Method::Copy {
-                s.motion.clone()
-            } else {
+            out[i] = Some(if applies_delta(method) {
                 with_delta(&s)
+            } else {
+                s.motion.clone()
             });
-            raw[i] = Some(s.motion);
+            raw[i] = Some(with_delta(&s));
         }
         if method == Method::Ours {
-            let raw: Vec<HandleMotion> = raw.into_iter().flatten().collect();
-            motions.insert(Method::NoDelta, raw);
+            let with: Vec<HandleMotion> = raw.into_iter().flatten().collect();
+            motions.insert(Method::WithDelta, with);
         }
         if method == Method::Copy {
             let ours: &Vec<HandleMotion> = motions.get(&Method::Ours).ok_or_else(|| {
@@ -507,21 +513,26 @@ fn generate_repeat(
                 .collect()
         };
         if method == Method::Ours {
-            multi.insert(Method::NoDelta, group(&|s| s.motion.clone()));
+            multi.insert(Method::WithDelta, group(&with_delta));
         }
         multi.insert(
             method,
             group(&|s| {
-                if method == Method::Copy {
-                    s.motion.clone()
-                } else {
+                if applies_delta(method) {
                     with_delta(s)
+                } else {
+                    s.motion.clone()
                 }
             }),
         );
     }
     let filter = |m: &HandleMotion| smooth(m, DEFAULT_SIGMA, None);
-    for method in [Method::Ours, Method::NoDelta, Method::MdmLike, Method::Copy] {
+    for method in [
+        Method::Ours,
+        Method::WithDelta,
+        Method::MdmLike,
+        Method::Copy,
+    ] {
         if let Some(raw) = motions.remove(&method) {
             if method == Method::Ours {
                 motions.insert(Method::Unsmoothed, raw.clone());
@@ -710,9 +721,9 @@ const NOTES: &str = "
   height of the rest mesh's lowest point in two consecutive frames. Jitter: mean |jerk| of handle centres.
 - Ours, MDM-like and Copy carry the default temporal filter (Gaussian, σ = 1 frame, `motion::smooth`) as
   the app and `tapmo animate` apply it; \"without temporal filter\" is the same samples raw.
-- Ours adds the δ head's adaptation (local handle translations, fine-tuned on ARAP pseudo-labels) when the
-  shipped model has a trained head; without δ is the same samples with δ left out (equal to ours when the
-  head is untrained). Ours + ARAP refinement optimises δ on each character's own mesh after sampling
+- Ours is the shipped model as the app and `tapmo animate` run it by default (the δ head off); \"Ours + δ
+  head\" is the same samples with the head's adaptation added (local handle translations, fine-tuned on ARAP
+  pseudo-labels; equal to ours when the head is untrained). Ours + ARAP refinement optimises δ on each character's own mesh after sampling
   (`motion::adapt`: Gauss–Newton per frame over ≤ 6000 edges, edge changes within a tolerance free), as
   the app's \"fix distortion\" does; its settings are printed below the tables.
 - MDM-like is an inference-time ablation: the shape token gets the mean shape feature of the training

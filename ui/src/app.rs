@@ -144,6 +144,8 @@ pub struct Runtime {
     pub bench_ui: bool,
     /// The GPU is a software rasteriser (lavapipe, llvmpipe).
     pub software_gpu: bool,
+    /// Where the networks run (shown in the status line).
+    pub inference: tapmo::compute::Backend,
     /// The viewport's resolution scale this session (`tapmo bench ui` compares 1 and the reduced one).
     pub viewport_scale: Option<f32>,
     /// `tapmo bench ui --shots`: the scripted session that saves screenshots.
@@ -212,13 +214,23 @@ impl TapmoApp {
             .storage
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
             .unwrap_or_default();
+        let mut real_gpu = false;
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             crate::viewport::install(rs);
-            app.rt.software_gpu =
-                rs.adapter.get_info().device_type == eframe::egui_wgpu::wgpu::DeviceType::Cpu;
+            use eframe::egui_wgpu::wgpu::DeviceType;
+            let kind = rs.adapter.get_info().device_type;
+            app.rt.software_gpu = kind == DeviceType::Cpu;
+            real_gpu = matches!(
+                kind,
+                DeviceType::DiscreteGpu | DeviceType::IntegratedGpu | DeviceType::VirtualGpu
+            );
         }
+        app.rt.inference = tapmo::compute::inference_backend(real_gpu);
+        tracing::info!("networks run on {}", app.rt.inference.label());
         let ctx = cc.egui_ctx.clone();
-        app.rt.worker = Some(Worker::spawn(models, move || ctx.request_repaint()));
+        app.rt.worker = Some(Worker::spawn(models, app.rt.inference, move || {
+            ctx.request_repaint()
+        }));
         let start = app
             .recent
             .first()
@@ -626,6 +638,10 @@ impl TapmoApp {
                 }
             } else if ui
                 .add_enabled(self.rt.rig.is_some(), egui::Button::new("Generate"))
+                .on_hover_text(format!(
+                    "the networks run on the {}",
+                    self.rt.inference.label()
+                ))
                 .clicked()
             {
                 self.generate();

@@ -109,7 +109,12 @@ impl Models {
 }
 
 impl Worker {
-    pub fn spawn(paths: ModelPaths, repaint: impl Fn() + Send + 'static) -> Self {
+    /// Starts the worker; its networks run on `backend` (the CPU if that device cannot be made).
+    pub fn spawn(
+        paths: ModelPaths,
+        backend: tapmo::compute::Backend,
+        repaint: impl Fn() + Send + 'static,
+    ) -> Self {
         let (jobs, job_rx) = channel::<Job>();
         let (event_tx, events) = channel::<Event>();
         let cancel = Arc::new(AtomicBool::new(false));
@@ -120,7 +125,7 @@ impl Worker {
             .spawn(move || {
                 let mut models = Models {
                     paths,
-                    device: Device::flex(),
+                    device: tapmo::compute::device(backend).unwrap_or_else(|_| Device::flex()),
                     predictor: None,
                     encoder: None,
                     diffusion: None,
