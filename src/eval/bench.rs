@@ -723,9 +723,10 @@ const NOTES: &str = "
   the app and `tapmo animate` apply it; \"without temporal filter\" is the same samples raw.
 - Ours is the shipped model as the app and `tapmo animate` run it by default (the δ head off); \"Ours + δ
   head\" is the same samples with the head's adaptation added (local handle translations, fine-tuned on ARAP
-  pseudo-labels; equal to ours when the head is untrained). Ours + ARAP refinement optimises δ on each character's own mesh after sampling
-  (`motion::adapt`: Gauss–Newton per frame over ≤ 6000 edges, edge changes within a tolerance free), as
-  the app's \"fix distortion\" does; its settings are printed below the tables.
+  pseudo-labels; equal to ours when the head is untrained). Ours + ARAP refinement optimises δ on each
+  character's own mesh after sampling (`motion::adapt`: Gauss–Newton per frame over ≤ 6000 edges, edge
+  changes within a tolerance free), as the app's \"fix distortion\" does; its settings are printed below
+  the tables.
 - MDM-like is an inference-time ablation: the shape token gets the mean shape feature of the training
   bodies, with no separately trained shape-blind model.
 - Copy: motions generated on the slim template body (its shape feature), then the same handle motion is
