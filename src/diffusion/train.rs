@@ -327,18 +327,22 @@ struct CheckpointState {
     seconds: f64,
 }
 
+/// Up to 64 validation windows spread evenly over the split (the same ones every time).
+fn validation_sample(data: &TrainData) -> Vec<&Example> {
+    data.validation
+        .iter()
+        .step_by((data.validation.len() / 64).max(1))
+        .take(64)
+        .collect()
+}
+
 /// Validation L_m at fixed noise levels on up to 64 validation items (CPU, no dropout).
 pub fn validation_loss(model: &MotionDiffusion, data: &TrainData) -> Option<f32> {
     if data.validation.is_empty() {
         return None;
     }
     let schedule = Schedule::cosine(TRAIN_STEPS);
-    let ex: Vec<&Example> = data
-        .validation
-        .iter()
-        .step_by((data.validation.len() / 64).max(1))
-        .take(64)
-        .collect();
+    let ex = validation_sample(data);
     let mut total = 0.0;
     let ts = [50usize, 250, 500, 750];
     for &t in &ts {
@@ -375,12 +379,7 @@ pub fn spring_of_data(data: &TrainData) -> Option<f32> {
     let device = Device::flex();
     let k = (data.features - 9) / 9;
     let stats = losses::Stats::new(&data.mean, &data.std, k, &device);
-    let ex: Vec<&Example> = data
-        .validation
-        .iter()
-        .step_by((data.validation.len() / 64).max(1))
-        .take(64)
-        .collect();
+    let ex = validation_sample(data);
     let (mut sum, mut n) = (0.0, 0usize);
     for chunk in ex.chunks(16) {
         let bodies: Vec<&BodyLossData> = chunk
