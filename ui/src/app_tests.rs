@@ -76,6 +76,9 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
             .as_ref()
             .is_some_and(|p| p.ends_with("Casual.glb"))
     );
+    // Autosaves go beside this (never written) project, not into the user's data folder, whose own
+    // autosave would add a "Recover autosave" button to the snapshot.
+    h.state_mut().rt.project_path = Some(dir.path().join("test.tapmo"));
 
     // Heatmap of all handles: the viewport shows the handle colours (root in red).
     h.state_mut().heatmap = true;
