@@ -144,7 +144,7 @@ pub struct Runtime {
     pub bench_ui: bool,
     /// The GPU is a software rasteriser (lavapipe, llvmpipe).
     pub software_gpu: bool,
-    /// Where the networks run (shown in the status line).
+    /// Where the networks run (shown in the Generate button's tooltip).
     pub inference: tapmo::compute::Backend,
     /// The viewport's resolution scale this session (`tapmo bench ui` compares 1 and the reduced one).
     pub viewport_scale: Option<f32>,
