@@ -9,7 +9,9 @@ use glam::{Mat4, Vec3};
 
 use crate::error::{Error, Result};
 use crate::mesh::Character;
-use crate::motion::{FitOptions, HandleMotion, HandleRig, drive_motion, fit, mean_vertex_distance};
+use crate::motion::{
+    FitOptions, HandleMotion, HandleRig, drive_motion, fit, mean_vertex_distance, torn_edges,
+};
 use crate::rig::{Clip, SkeletalRig, Skeleton, linear_blend_skinning};
 
 #[derive(Clone, Copy, Debug)]
@@ -187,25 +189,90 @@ pub fn pose_clip(rest: &[Vec3], rig: &SkeletalRig, clip: &Clip) -> Vec<Vec<Vec3>
         .collect()
 }
 
-pub fn bake(character: &Character, clip_name: &str, options: &BakeOptions) -> Result<Baked> {
+/// The clip `clip_name` of a rigged character, or its only clip when the name is `None`.
+pub fn find_clip<'a>(character: &'a Character, clip_name: Option<&str>) -> Result<&'a Clip> {
     let rig = character.rig.as_ref().ok_or_else(|| {
         Error::invalid(
             "bake",
             "the file has no skeleton: bake needs a rigged, animated character",
         )
     })?;
-    let clip = rig.clip(clip_name)?;
+    let clip = match clip_name {
+        Some(name) => rig.clip(name)?,
+        None => match rig.clips.as_slice() {
+            [one] => one,
+            [] => return Err(Error::invalid("bake", "the file has no animation clips")),
+            many => {
+                let names: Vec<&str> = many.iter().map(|c| c.name.as_str()).collect();
+                return Err(Error::invalid(
+                    "bake",
+                    format!(
+                        "the file has {} clips: pick one with --clip ({})",
+                        many.len(),
+                        names.join(", ")
+                    ),
+                ));
+            }
+        },
+    };
     if clip.frame_count() == 0 {
         return Err(Error::invalid(
-            format!("clip '{clip_name}'"),
+            format!("clip '{}'", clip.name),
             "has no frames",
         ));
     }
+    Ok(clip)
+}
+
+pub fn bake(character: &Character, clip_name: &str, options: &BakeOptions) -> Result<Baked> {
+    let clip = find_clip(character, Some(clip_name))?;
+    let rig = character
+        .rig
+        .as_ref()
+        .ok_or_else(|| Error::invalid("bake", "the file has no skeleton"))?;
     let rest = &character.mesh.positions;
     let (hrig, groups) = handles_from_skin(rest, rig, options.max_handles);
-    let reference = pose_clip(rest, rig, clip);
-    let motion = fit(rest, &hrig, &reference, clip.fps, options.fit);
-    let driven = drive_motion(rest, &hrig, &motion);
+    let r = refit(character, clip, &hrig, options.fit)?;
+    Ok(Baked {
+        rig: hrig,
+        groups,
+        motion: r.motion,
+        reference: r.reference,
+        mean_error: r.mean_error,
+        worst_frame_error: r.worst_frame_error,
+    })
+}
+
+/// A rigged character's clip refitted through another handle rig (a predicted one, say): how well that
+/// rig can hold the character's real poses.
+pub struct Refit {
+    pub motion: HandleMotion,
+    /// Vertices posed by the original skeleton, per frame.
+    pub reference: Vec<Vec<Vec3>>,
+    /// Mean vertex distance, handle-driven against skeleton-driven, relative to the rest height.
+    pub mean_error: f32,
+    pub worst_frame_error: f32,
+    /// Torn edges (`motion::torn_edges`) of the clip itself and of the refitted motion.
+    pub torn_reference: f32,
+    pub torn_fit: f32,
+}
+
+/// Fits `clip` (posed by the character's own skin) with `rig`'s handles.
+pub fn refit(
+    character: &Character,
+    clip: &Clip,
+    rig: &HandleRig,
+    options: FitOptions,
+) -> Result<Refit> {
+    let skeletal = character
+        .rig
+        .as_ref()
+        .ok_or_else(|| Error::invalid("bake", "the file has no skeleton"))?;
+    let rest = &character.mesh.positions;
+    rig.validate("handle rig", rest.len())?;
+    let reference = pose_clip(rest, skeletal, clip);
+    let motion = fit(rest, rig, &reference, clip.fps, options);
+    let driven = drive_motion(rest, rig, &motion);
     let height = character.mesh.height().max(1e-12);
     let mean_error = mean_vertex_distance(&driven, &reference) / height;
     let worst_frame_error = driven
@@ -214,9 +281,10 @@ pub fn bake(character: &Character, clip_name: &str, options: &BakeOptions) -> Re
         .map(|(a, b)| mean_vertex_distance(std::slice::from_ref(a), std::slice::from_ref(b)))
         .fold(0.0, f32::max)
         / height;
-    Ok(Baked {
-        rig: hrig,
-        groups,
+    let edges = crate::motion::adapt::edges_of(&character.mesh.triangles);
+    Ok(Refit {
+        torn_reference: torn_edges(&edges, rest, &reference),
+        torn_fit: torn_edges(&edges, rest, &driven),
         motion,
         reference,
         mean_error,

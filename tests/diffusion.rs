@@ -7,14 +7,14 @@ use burn::prelude::Device;
 use std::sync::atomic::AtomicBool;
 
 use tapmo::diffusion::MotionDiffusion;
-use tapmo::diffusion::sample::{Condition, Lock, SampleOptions, Sampler, sample};
+use tapmo::diffusion::sample::{Articulate, Condition, Lock, SampleOptions, Sampler, sample};
 use tapmo::diffusion::train::{TrainData, TrainOptions, train};
-use tapmo::motion::HandleMotion;
+use tapmo::motion::{Articulation, HandleMotion};
 use tapmo::text::TextEncoder;
 
 #[path = "common/tiny.rs"]
 mod tiny;
-use tiny::{K, WordHash, motion, tiny_cache, tiny_config};
+use tiny::{K, WordHash, bar_rig, motion, tiny_cache, tiny_config};
 
 #[test]
 fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motions() {
@@ -60,6 +60,7 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
     let cond = Condition {
         text: &text,
         shape: &shape,
+        articulation: None,
     };
     let opts = SampleOptions {
         frames: 42,
@@ -69,6 +70,7 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
         sampler: Sampler::Ddim,
         smoothing: 0.0,
         adaptation: true,
+        articulate: Articulate::EveryStep,
     };
     let mut seen = Vec::new();
     let m1 = sample(&model, &cond, None, &opts, &AtomicBool::new(false), |p| {
@@ -127,6 +129,50 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
         }
     }
     assert!(lock.mask.iter().any(|m| !m));
+
+    // With the rig's joints, the sampler closes them (every step, or on the result) and locked
+    // handles still come out exactly as the base.
+    let (rest, rig) = bar_rig();
+    let art = Articulation::new(&rest, &rig);
+    let with_joints = Condition {
+        articulation: Some(&art),
+        ..cond
+    };
+    let none = AtomicBool::new(false);
+    let open = sample(&model, &cond, None, &opts, &none, |_| {}).unwrap();
+    let mut previews = Vec::new();
+    let closed = sample(&model, &with_joints, None, &opts, &none, |p| {
+        previews.push(art.mean_gap(p.x0))
+    })
+    .unwrap();
+    let last = SampleOptions {
+        articulate: Articulate::Final,
+        ..opts.clone()
+    };
+    let closed_last = sample(&model, &with_joints, None, &last, &none, |_| {}).unwrap();
+    let (g_open, g_every, g_last) = (
+        art.mean_gap(&open),
+        art.mean_gap(&closed),
+        art.mean_gap(&closed_last),
+    );
+    assert!(
+        g_open > 1e-3,
+        "the tiny model leaves the joints open: {g_open}"
+    );
+    assert!(
+        g_every < 0.05 * g_open && g_last < 0.05 * g_open,
+        "{g_open} → {g_every}, {g_last}"
+    );
+    assert!(previews.iter().all(|g| *g < 0.05 * g_open), "{previews:?}");
+    let locked_closed = sample(&model, &with_joints, Some(&lock), &opts, &none, |_| {}).unwrap();
+    for f in 0..42 {
+        for (c, &m) in lock.mask[f * s..(f + 1) * s].iter().enumerate() {
+            if m {
+                assert!((locked_closed.data[f * s + c] - base.data[f * s + c]).abs() < 1e-4);
+            }
+        }
+    }
+    assert!(art.mean_gap(&locked_closed) < art.mean_gap(&locked));
     // In-betweening: first and last 8 frames locked.
     let ib = Lock::frames(base.clone(), |f| !(8..34).contains(&f));
     let between = sample(
@@ -211,6 +257,7 @@ fn the_delta_head_learns_its_arap_labels_and_is_applied_except_where_locked() {
     let cond = Condition {
         text: &text,
         shape: &shape,
+        articulation: None,
     };
     let with = SampleOptions {
         frames: 40,

@@ -56,6 +56,7 @@ fn batched_sampling_equals_sampling_each_motion_alone() {
             lock: None,
             frames: lengths[i],
             seed: 10 + i as u64,
+            articulation: None,
         })
         .collect();
     let batch = sample_batch(&model, &requests, &options, &AtomicBool::new(false), None).unwrap();
@@ -65,6 +66,7 @@ fn batched_sampling_equals_sampling_each_motion_alone() {
             &Condition {
                 text: &texts[i],
                 shape: &shapes[i],
+                articulation: None,
             },
             None,
             &SampleOptions {

@@ -11,7 +11,7 @@ use super::sample::{Condition, Lock, SampleOptions, StepPreview, sample};
 use crate::error::{Error, Result};
 use crate::math::Rigid;
 use crate::mesh::Normalization;
-use crate::motion::{HandleFrame, HandleMotion, HandleRig};
+use crate::motion::{Articulation, HandleFrame, HandleMotion, HandleRig};
 use crate::text::TextEncoder;
 
 /// Frames a chained clip shares with the one before it.
@@ -102,6 +102,8 @@ pub fn generate_on_mesh(
     mut on_step: impl FnMut(usize, StepPreview<'_>),
 ) -> Result<HandleMotion> {
     let rig = &job.nrig.rig;
+    let articulation = (options.articulate != super::sample::Articulate::Off)
+        .then(|| Articulation::new(&job.nrig.norm.apply(job.positions), rig));
     let kept = job
         .keep
         .map(|(_, keep)| keep.handles(rig))
@@ -112,6 +114,7 @@ pub fn generate_on_mesh(
             encoder,
             job.shape_feature,
             rig,
+            articulation.as_ref(),
             segments,
             options,
             cancel,
@@ -146,6 +149,7 @@ pub fn generate_on_mesh(
             let cond = Condition {
                 text: &text,
                 shape: job.shape_feature,
+                articulation: articulation.as_ref(),
             };
             sample(model, &cond, Some(&lock), &opts, cancel, |p| on_step(0, p))?
         }
@@ -230,7 +234,8 @@ fn apply_global(a: &Rigid, frame: &HandleFrame, h0: Vec3) -> HandleFrame {
     }
 }
 
-/// Samples the segments one after the other and joins them. `on_step(segment, preview)` sees x̂₀ of
+/// Samples the segments one after the other and joins them; with `articulation` (the rig's joints),
+/// as `options.articulate` says. `on_step(segment, preview)` sees x̂₀ of
 /// every step of every segment (already joined to what came before).
 #[allow(clippy::too_many_arguments)]
 pub fn generate(
@@ -238,6 +243,7 @@ pub fn generate(
     encoder: &dyn TextEncoder,
     shape_feature: &[f32],
     rig: &HandleRig,
+    articulation: Option<&Articulation>,
     segments: &[Segment],
     options: &SampleOptions,
     cancel: &AtomicBool,
@@ -259,6 +265,7 @@ pub fn generate(
         let cond = Condition {
             text: &text,
             shape: shape_feature,
+            articulation,
         };
         if joined.frame_count() == 0 {
             let opts = SampleOptions {

@@ -8,8 +8,25 @@ use super::MotionDiffusion;
 use super::model::DenoiserInput;
 use super::schedule::{Normal, Schedule, TRAIN_STEPS};
 use crate::error::{Error, Result};
-use crate::motion::HandleMotion;
+use crate::motion::{Articulation, HandleMotion};
 use crate::text::TextFeatures;
+
+/// Where the sampler closes the joints between handles that share vertices (`motion::articulate`), when
+/// a request gives its rig's [`Articulation`].
+///
+/// `Final` is the default by measurement (`tapmo tearing`, 28 characters: median torn edges 24.6 % open,
+/// 10.9 % final; every step was worse than final on animals and robots, up to 51 % on the shark: the
+/// network, fed closed joints at every step, answers with rotations it never made in training).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Articulate {
+    /// Never: the motion as the network makes it.
+    Off,
+    /// On the finished motion (after the temporal filter) and on each streamed preview.
+    #[default]
+    Final,
+    /// On x̂₀ at every denoising step, so later steps build on closed joints, and on the finished motion.
+    EveryStep,
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Sampler {
@@ -31,6 +48,8 @@ pub struct SampleOptions {
     /// one (`DiffusionMeta::adaptation`). Off by default: with the shipped head it lowers ARAP a little
     /// but costs most of the text–motion quality (`docs/EVAL.md`).
     pub adaptation: bool,
+    /// Closing the joints between handles (needs the request's articulation).
+    pub articulate: Articulate,
 }
 
 impl Default for SampleOptions {
@@ -43,6 +62,7 @@ impl Default for SampleOptions {
             sampler: Sampler::Ddim,
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
             adaptation: false,
+            articulate: Articulate::default(),
         }
     }
 }
@@ -93,6 +113,8 @@ impl Lock {
 pub struct Condition<'a> {
     pub text: &'a TextFeatures,
     pub shape: &'a [f32],
+    /// The joints of the rig the motion is for (in the networks' units).
+    pub articulation: Option<&'a Articulation>,
 }
 
 /// One step's preview: x̂₀ as a motion, with the step number.
@@ -118,6 +140,7 @@ pub fn sample(
         lock,
         frames: options.frames,
         seed: options.seed,
+        articulation: cond.articulation,
     };
     let mut out = sample_batch(model, &[request], options, cancel, Some(&mut on_step))?;
     out.pop()
@@ -131,6 +154,8 @@ pub struct Request<'a> {
     pub lock: Option<&'a Lock>,
     pub frames: usize,
     pub seed: u64,
+    /// The joints of the rig the motion is for (in the networks' units); `None` leaves them open.
+    pub articulation: Option<&'a Articulation>,
 }
 
 /// Samples several motions in one batch (evaluation makes thousands); `options.frames` and `options.seed`
@@ -156,7 +181,11 @@ pub fn sample_batch(
             {
                 add_delta(&mut m, delta, keep);
             }
-            crate::motion::smooth::smooth(&m, options.smoothing, keep)
+            let m = crate::motion::smooth::smooth(&m, options.smoothing, keep);
+            match r.articulation {
+                Some(a) if options.articulate != Articulate::Off => a.project(&m, keep),
+                _ => m,
+            }
         })
         .collect())
 }
@@ -302,6 +331,27 @@ pub fn sample_raw(
                     }
                 }
             }
+            let articulation = r
+                .articulation
+                .filter(|_| options.articulate != Articulate::Off);
+            // x̂₀ with closed joints, in motion units; `None` when this step leaves x̂₀ as it is.
+            let mut closed: Option<Vec<f32>> = None;
+            if let Some(a) = articulation
+                && (options.articulate == Articulate::EveryStep || (i == 0 && on_step.is_some()))
+            {
+                let mut m = HandleMotion {
+                    handle_count: cfg.handles,
+                    fps: crate::rig::FPS,
+                    data: model.denormalize(&x0[..r.frames * f]),
+                };
+                keep_locked(&mut m.data, &locks[i]);
+                let mask = locks[i].as_ref().map(|(_, mask, _)| *mask);
+                let m = a.project(&m, mask);
+                if options.articulate == Articulate::EveryStep {
+                    x0[..r.frames * f].copy_from_slice(&model.normalize(&m.data));
+                }
+                closed = Some(m.data);
+            }
             match options.sampler {
                 Sampler::Ddim => schedule.ddim_step(t, prev, x, &x0),
                 Sampler::Ddpm => {
@@ -313,8 +363,14 @@ pub fn sample_raw(
             if i == 0
                 && let Some(cb) = on_step.as_mut()
             {
-                preview.data = model.denormalize(&x0[..r.frames * f]);
-                keep_locked(&mut preview.data, &locks[0]);
+                preview.data = match closed.take() {
+                    Some(d) => d,
+                    None => {
+                        let mut d = model.denormalize(&x0[..r.frames * f]);
+                        keep_locked(&mut d, &locks[0]);
+                        d
+                    }
+                };
                 cb(StepPreview {
                     step: step + 1,
                     steps: ts.len(),

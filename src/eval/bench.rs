@@ -20,7 +20,7 @@ use crate::diffusion::sample::{Request, SampleOptions, Sampled, Sampler, add_del
 use crate::error::{Error, Result};
 use crate::motion::adapt::{AdaptOptions, Adapter, edges_of, refine};
 use crate::motion::smooth::{DEFAULT_SIGMA, smooth};
-use crate::motion::{HandleMotion, drive_motion};
+use crate::motion::{Articulation, HandleMotion, drive_motion};
 use crate::text::{TextEncoder, TextFeatures};
 
 const SLIM: &str = "template-slim";
@@ -69,8 +69,11 @@ pub enum Method {
     Real,
     /// Real motions paired with another window's caption: what R-Precision gives without a link.
     Shuffled,
-    /// The shipped model, as the app and `tapmo animate` run it (with the default temporal filter).
+    /// The shipped model, as the app and `tapmo animate` run it (with the default temporal filter, and
+    /// the joints between handles closed at every step).
     Ours,
+    /// The shipped model with the joints left open (the network's own translations).
+    OpenJoints,
     /// The shipped model's raw samples, without the temporal filter.
     Unsmoothed,
     /// The shipped model with its δ head's adaptation added (the opt-in `SampleOptions::adaptation`).
@@ -84,10 +87,11 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 8] = [
+    pub const ALL: [Method; 9] = [
         Method::Real,
         Method::Shuffled,
         Method::Ours,
+        Method::OpenJoints,
         Method::Unsmoothed,
         Method::WithDelta,
         Method::Refined,
@@ -100,6 +104,7 @@ impl Method {
             Method::Real => "Real motions",
             Method::Shuffled => "Real, shuffled texts",
             Method::Ours => "Ours (shipped)",
+            Method::OpenJoints => "Ours, joints left open",
             Method::Unsmoothed => "Ours without temporal filter",
             Method::WithDelta => "Ours + δ head (opt-in)",
             Method::MdmLike => "MDM-like (no shape conditioning)",
@@ -123,6 +128,9 @@ pub struct Scores {
     pub mmodality: f64,
     pub arap_seen: f64,
     pub arap_unseen: f64,
+    /// Torn edges (`motion::torn_edges`, in %).
+    pub torn_seen: f64,
+    pub torn_unseen: f64,
     pub handle_fid: f64,
     pub foot_sliding: f64,
     pub jitter: f64,
@@ -130,6 +138,7 @@ pub struct Scores {
 
 struct Body {
     rig: BodyRig,
+    joints: Articulation,
     edges: Vec<[u32; 2]>,
     adapter: Adapter,
     shape: Vec<f32>,
@@ -185,6 +194,7 @@ impl BenchData {
                 id.to_string(),
                 Body {
                     adapter: Adapter::new(&rig.rest, &edges, &rig.rig, options.refine),
+                    joints: Articulation::new(&rig.rest, &rig.rig),
                     edges,
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
@@ -253,6 +263,8 @@ struct Job<'a> {
     shape: &'a [f32],
     frames: usize,
     seed: u64,
+    /// The body's joints, closed at every step (`None`: left open).
+    joints: Option<&'a Articulation>,
 }
 
 fn run_jobs(
@@ -267,6 +279,8 @@ fn run_jobs(
         guidance: options.guidance,
         sampler: Sampler::Ddim,
         smoothing: 0.0,
+        // As shipped; the final closing comes after the filter, in `generate_repeat`.
+        articulate: SampleOptions::default().articulate,
         ..Default::default()
     };
     let cancel = AtomicBool::new(false);
@@ -285,6 +299,7 @@ fn run_jobs(
                 lock: None,
                 frames: jobs[i].frames.clamp(1, max),
                 seed: jobs[i].seed,
+                articulation: jobs[i].joints,
             })
             .collect();
         let motions = sample_raw(model, &requests, &sample, &cancel, None)?;
@@ -337,7 +352,7 @@ pub fn run(
     let real_geometry = geometry(data, &real, &real)?;
     let slim_items = data.items.iter().filter(|it| it.body == SLIM).count();
     let mm_texts = mmodality_items(data, options.mmodality_texts);
-    let per_repeat = 2 * n + (n - slim_items) + 3 * mm_texts.len() * options.mmodality_samples;
+    let per_repeat = 3 * n + (n - slim_items) + 4 * mm_texts.len() * options.mmodality_samples;
     let total = per_repeat * options.repeats;
     let mut done = 0usize;
     let mut scores: HashMap<Method, Vec<Scores>> = HashMap::new();
@@ -439,7 +454,19 @@ fn generate_repeat(
     let slim = data.body(SLIM)?;
     let mut motions = HashMap::new();
     let mut multi = HashMap::new();
-    for method in [Method::Ours, Method::MdmLike, Method::Copy] {
+    for method in [
+        Method::Ours,
+        Method::OpenJoints,
+        Method::MdmLike,
+        Method::Copy,
+    ] {
+        // The shipped path closes the joints; the baselines stay as they were.
+        let joints_of = |it: &Item| -> Result<Option<&Articulation>> {
+            Ok(match method {
+                Method::Ours => Some(&data.body(&it.body)?.joints),
+                _ => None,
+            })
+        };
         let shape_of = |it: &Item| -> Result<&[f32]> {
             Ok(match method {
                 Method::MdmLike => &data.mean_shape,
@@ -460,6 +487,7 @@ fn generate_repeat(
                 shape: shape_of(it)?,
                 frames: it.frames,
                 seed: seed(i),
+                joints: joints_of(it)?,
             });
         }
         let made = run_jobs(model, &jobs, options, tick)?;
@@ -503,6 +531,7 @@ fn generate_repeat(
                     shape: shape_of(it)?,
                     frames: it.frames,
                     seed: seed(i) ^ (0xA5A5_0000 + s as u64 + 100 * r as u64),
+                    joints: joints_of(it)?,
                 });
             }
         }
@@ -529,6 +558,7 @@ fn generate_repeat(
     let filter = |m: &HandleMotion| smooth(m, DEFAULT_SIGMA, None);
     for method in [
         Method::Ours,
+        Method::OpenJoints,
         Method::WithDelta,
         Method::MdmLike,
         Method::Copy,
@@ -546,6 +576,20 @@ fn generate_repeat(
             let g: Vec<Vec<HandleMotion>> =
                 raw.iter().map(|g| g.iter().map(filter).collect()).collect();
             multi.insert(method, g);
+        }
+    }
+    // As the sampler does for the app: the joints are closed once more after the filter.
+    if let Some(ours) = motions.get_mut(&Method::Ours) {
+        for (it, m) in data.items.iter().zip(ours.iter_mut()) {
+            *m = data.body(&it.body)?.joints.project(m, None);
+        }
+    }
+    if let Some(groups) = multi.get_mut(&Method::Ours) {
+        for (&i, g) in mm_items.iter().zip(groups.iter_mut()) {
+            let joints = &data.body(&data.items[i].body)?.joints;
+            for m in g.iter_mut() {
+                *m = joints.project(m, None);
+            }
         }
     }
     // The refinement runs on each item's own mesh, after the filter (as the app does).
@@ -579,6 +623,7 @@ type Features = Vec<Vec<f32>>;
 /// Table 2 figures of motions on their items' bodies; `real` gives Handle-FID's reference.
 fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -> Result<Scores> {
     let (mut seen, mut unseen) = (Vec::new(), Vec::new());
+    let (mut torn_seen, mut torn_unseen) = (Vec::new(), Vec::new());
     let (mut slide, mut jit) = (Vec::new(), Vec::new());
     let mut handle_sets: HashMap<&str, (Features, Features)> = HashMap::new();
     for ((it, m), real_m) in data.items.iter().zip(motions).zip(real) {
@@ -586,10 +631,13 @@ fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -
         let rig = &body.rig.rig;
         let frames = drive_motion(&body.rig.rest, rig, m);
         let a = crate::motion::arap_loss(&body.edges, &body.rig.rest, &frames) as f64;
+        let t = 100.0 * crate::motion::torn_edges(&body.edges, &body.rig.rest, &frames) as f64;
         if body.seen {
             seen.push(a);
+            torn_seen.push(t);
         } else {
             unseen.push(a);
+            torn_unseen.push(t);
         }
         if let Some(s) = foot_sliding(&frames, body.ground_y, CONTACT, m.fps) {
             slide.push(s as f64);
@@ -620,6 +668,8 @@ fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -
     Ok(Scores {
         arap_seen: mean(&seen),
         arap_unseen: mean(&unseen),
+        torn_seen: mean(&torn_seen),
+        torn_unseen: mean(&torn_unseen),
         handle_fid: mean(&fids),
         foot_sliding: mean(&slide),
         jitter: mean(&jit),
@@ -682,18 +732,20 @@ pub fn report(
         );
     }
     s += "\n### Table 2 — geometry (positions in units of the body's height h)\n\n";
-    s += "| method | ARAP seen ↓ | ARAP unseen ↓ | Handle-FID ×10³ ↓ | foot sliding (h/s) ↓ | jitter (h/s³) ↓ |\n";
-    s += "|---|---:|---:|---:|---:|---:|\n";
+    s += "| method | ARAP seen ↓ | ARAP unseen ↓ | torn % seen ↓ | torn % unseen ↓ | Handle-FID ×10³ ↓ | foot sliding (h/s) ↓ | jitter (h/s³) ↓ |\n";
+    s += "|---|---:|---:|---:|---:|---:|---:|---:|\n";
     for m in Method::ALL {
         let Some(v) = scores.get(&m) else { continue };
         if !(m.generates() || m == Method::Real) {
             continue;
         }
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
             m.name(),
             cell(&col(v, &|x| x.arap_seen), 3),
             cell(&col(v, &|x| x.arap_unseen), 3),
+            cell(&col(v, &|x| x.torn_seen), 2),
+            cell(&col(v, &|x| x.torn_unseen), 2),
             cell(&col(v, &|x| x.handle_fid * 1e3), 3),
             cell(&col(v, &|x| x.foot_sliding), 3),
             cell(&col(v, &|x| x.jitter), 1),
@@ -719,6 +771,11 @@ const NOTES: &str = "
   between per-frame handle positions relative to the root handle (3K values), generated vs real, on each
   template body; the mean of the two. Foot sliding: mean horizontal speed of vertices within 1 % of the
   height of the rest mesh's lowest point in two consecutive frames. Jitter: mean |jerk| of handle centres.
+- Torn %: the share of the mesh's triangle edges whose length is beyond 1.5× or below 1/1.5 of the rest
+  length, averaged over frames and windows.
+- Ours closes the joints between handles that share vertices (`motion::articulate`) after the filter, as
+  the app and `tapmo animate` do by default; \"joints left open\" is the same model without it (the
+  default before). MDM-like and Copy are left open.
 - Ours, MDM-like and Copy carry the default temporal filter (Gaussian, σ = 1 frame, `motion::smooth`) as
   the app and `tapmo animate` apply it; \"without temporal filter\" is the same samples raw.
 - Ours is the shipped model as the app and `tapmo animate` run it by default (the δ head off); \"Ours + δ

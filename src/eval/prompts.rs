@@ -251,7 +251,8 @@ pub fn run(
     let mut bodies = Vec::new();
     for id in CHARACTERS {
         let (entry, rig) = cache.body(id)?;
-        bodies.push((entry.shape_feature.clone(), Probe::new(&rig)?));
+        let joints = crate::motion::Articulation::new(&rig.rest, &rig.rig);
+        bodies.push((entry.shape_feature.clone(), Probe::new(&rig)?, joints));
     }
     let mut rows = Vec::new();
     let mut walk_speeds: Vec<Vec<f32>> = Vec::new();
@@ -309,7 +310,7 @@ pub fn run(
         let frames =
             ((check.seconds() * crate::rig::FPS) as usize).min(model.meta.config.max_frames);
         let mut speeds_now = Vec::new();
-        for (c, (shape, rig)) in bodies.iter().enumerate() {
+        for (c, (shape, rig, joints)) in bodies.iter().enumerate() {
             let requests: Vec<Request> = feats
                 .iter()
                 .enumerate()
@@ -319,6 +320,7 @@ pub fn run(
                     lock: None,
                     frames,
                     seed: options.seed + k as u64,
+                    articulation: Some(joints),
                 })
                 .collect();
             let motions = sample_batch(model, &requests, options, &AtomicBool::new(false), None)?;

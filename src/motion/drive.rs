@@ -257,7 +257,7 @@ pub fn fit(
 }
 
 /// Cholesky solve of a K×K symmetric positive definite system with 3 right-hand sides.
-fn solve_spd(a: &[f64], k: usize, b: &[DVec3]) -> Option<Vec<DVec3>> {
+pub(crate) fn solve_spd(a: &[f64], k: usize, b: &[DVec3]) -> Option<Vec<DVec3>> {
     let mut l = vec![0.0f64; k * k];
     for i in 0..k {
         for j in 0..=i {

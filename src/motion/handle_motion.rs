@@ -86,6 +86,26 @@ impl HandleRig {
             .collect()
     }
 
+    /// The same handles (centres unchanged, so motions keep their meaning) with each weight row raised
+    /// to `power` and renormalised: > 1 narrows the bands where handles blend.
+    pub fn sharpened(&self, power: f32) -> Self {
+        let k = self.handle_count();
+        let mut weights = self.weights.clone();
+        for row in weights.chunks_exact_mut(k.max(1)) {
+            let top = row.iter().copied().fold(0.0f32, f32::max);
+            if top <= 0.0 {
+                continue;
+            }
+            row.iter_mut().for_each(|w| *w = (*w / top).powf(power));
+            let s: f32 = row.iter().sum();
+            row.iter_mut().for_each(|w| *w /= s);
+        }
+        Self {
+            weights,
+            ..self.clone()
+        }
+    }
+
     /// Per handle, the vertices it moves and their weights (sparse columns).
     pub fn columns(&self, min_weight: f32) -> Vec<Vec<(u32, f32)>> {
         let k = self.handle_count();

@@ -22,6 +22,38 @@ pub fn arap_loss(edges: &[[u32; 2]], rest: &[Vec3], frames: &[Vec<Vec3>]) -> f32
     (total / frames.len() as f64) as f32
 }
 
+/// An edge is torn when its length is beyond this ratio of its rest length, or below its inverse.
+pub const TORN_RATIO: f32 = 1.5;
+
+/// The share of `edges` torn (length ratio to the rest pose beyond [`TORN_RATIO`] or below its
+/// inverse), averaged over frames: 0–1 % for real skinned motion, tens of percent where limbs detach.
+/// Edges of zero rest length are left out.
+pub fn torn_edges(edges: &[[u32; 2]], rest: &[Vec3], frames: &[Vec<Vec3>]) -> f32 {
+    let len = |p: &[Vec3], e: &[u32; 2]| (p[e[0] as usize] - p[e[1] as usize]).length();
+    let rest_len: Vec<f32> = edges.iter().map(|e| len(rest, e)).collect();
+    let counted = rest_len.iter().filter(|r| **r > 1e-9).count();
+    if frames.is_empty() || counted == 0 {
+        return 0.0;
+    }
+    let torn: usize = frames
+        .iter()
+        .map(|f| {
+            edges
+                .iter()
+                .zip(&rest_len)
+                .filter(|(e, r)| {
+                    if **r <= 1e-9 {
+                        return false;
+                    }
+                    let q = len(f, e) / **r;
+                    !(1.0 / TORN_RATIO..=TORN_RATIO).contains(&q)
+                })
+                .count()
+        })
+        .sum();
+    torn as f32 / (counted * frames.len()) as f32
+}
+
 /// Mean vertex speed (units per second) between consecutive frames; one value per frame gap.
 pub fn vertex_speeds(frames: &[Vec<Vec3>], fps: f32) -> Vec<f32> {
     frames
@@ -83,6 +115,12 @@ mod tests {
         let expect = 1.0 + (5f32.sqrt() - 2f32.sqrt()).powi(2);
         assert!((arap_loss(&edges, &rest, &stretched) - expect).abs() < 1e-5);
         let s = vertex_speeds(&frames, 20.0);
+        assert_eq!(torn_edges(&edges, &rest, &frames), 0.0);
+        // Edge 0–1 doubles (torn), 1–2 grows by √5/√2 ≈ 1.58 (torn), 0–2 stays: 2 of 3.
+        assert!((torn_edges(&edges, &rest, &stretched) - 2.0 / 3.0).abs() < 1e-6);
+        let shrunk = vec![vec![Vec3::ZERO, Vec3::X * 0.7, Vec3::Y]];
+        // 0–1 at 0.7 is inside 1/1.5 ≈ 0.667; 1–2 at |(−0.7,1)|/√2 ≈ 0.86: none torn.
+        assert_eq!(torn_edges(&edges, &rest, &shrunk), 0.0);
         assert!(s.iter().all(|v| (v - 20.0).abs() < 1e-4));
     }
 }

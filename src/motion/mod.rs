@@ -1,6 +1,7 @@
 //! Handle motion: the representation, 6D rotations, best-fit rigid transforms, `drive` / `fit`, metrics.
 
 pub mod adapt;
+pub mod articulate;
 pub mod canonical;
 pub mod drive;
 pub mod handle_motion;
@@ -8,9 +9,12 @@ pub mod metrics;
 pub mod rotation;
 pub mod smooth;
 
+pub use articulate::Articulation;
 pub use drive::{FitOptions, Fitter, blend, drive, drive_motion, fit};
 pub use handle_motion::{HandleFrame, HandleMotion, HandleRig};
-pub use metrics::{arap_loss, mean_vertex_distance, point_speeds, vertex_speeds};
+pub use metrics::{
+    TORN_RATIO, arap_loss, mean_vertex_distance, point_speeds, torn_edges, vertex_speeds,
+};
 pub use rotation::{
     Rot6, best_fit_rigid, mat3_from_rot6, quat_from_rot6, rot6_from_mat3, rot6_from_quat,
 };

@@ -65,6 +65,29 @@ pub fn motion(kind: &str, frames: usize, phase: f32) -> HandleMotion {
     m
 }
 
+/// A bar of 21 vertices along +X whose K handles blend smoothly into each other (so they share
+/// vertices, as a predicted rig's do), for the articulation checks.
+pub fn bar_rig() -> (Vec<glam::Vec3>, HandleRig) {
+    let rest: Vec<glam::Vec3> = (0..21)
+        .map(|i| glam::Vec3::new(i as f32 * 0.05, 0.0, 0.0))
+        .collect();
+    let mut weights = Vec::new();
+    for p in &rest {
+        let row: Vec<f32> = (0..K)
+            .map(|h| (-((p.x - 0.5 * h as f32) / 0.25).powi(2)).exp())
+            .collect();
+        let s: f32 = row.iter().sum();
+        weights.extend(row.iter().map(|w| w / s));
+    }
+    let handles = HandleRig::centroids(&rest, &weights, K);
+    let rig = HandleRig {
+        names: (0..K).map(|h| format!("h{h}")).collect(),
+        handles,
+        weights,
+    };
+    (rest, rig)
+}
+
 pub fn tiny_cache(dir: &std::path::Path) -> Cache {
     let mut w = CacheWriter::new(dir).unwrap();
     let rig = HandleRig {

@@ -25,6 +25,7 @@ pub struct AnimateArgs {
     pub sampler: Sampler,
     pub smoothing: f32,
     pub fix_distortion: bool,
+    pub articulate: tapmo::diffusion::sample::Articulate,
     pub lock: Option<BodyPreset>,
     pub base: Option<PathBuf>,
     pub out: PathBuf,
@@ -84,6 +85,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         sampler: a.sampler,
         smoothing: a.smoothing,
         adaptation: false,
+        articulate: a.articulate,
     };
     let cancel = AtomicBool::new(false);
     let t1 = Instant::now();

@@ -302,6 +302,7 @@ impl TapmoApp {
                 sampler: Sampler::Ddim,
                 smoothing: self.settings.smoothing,
                 adaptation: false,
+                articulate: Default::default(),
             },
             lock,
             refine: self.settings.fix_distortion,

@@ -189,40 +189,50 @@ fn tempfile_dir() -> anyhow::Result<std::path::PathBuf> {
 /// steps, guidance 2.5: 50 batched forward passes of two) and the time until the first streamed x̂₀.
 fn sample(repeats: usize) -> anyhow::Result<()> {
     use std::sync::atomic::AtomicBool;
-    use tapmo::diffusion::sample::{Condition, SampleOptions, sample};
+    use tapmo::diffusion::sample::{Articulate, Condition, SampleOptions, sample};
     use tapmo::text::{MiniLm, TextEncoder};
     let device = burn::prelude::Device::flex();
     let model =
         tapmo::diffusion::MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)?;
     let text = MiniLm::load_default(&device)?.encode("a person walks forward and waves")?;
-    let shape = vec![0.0f32; model.meta.config.shape_dim];
+    // The bundled default character with its predicted rig, so the joint closing is timed too.
+    let path = tapmo::assets::assets_dir().join("characters/Casual.glb");
+    let mesh = tapmo::mesh::load(&path)?.mesh;
+    let pred = tapmo::handles::HandlePredictor::load_default(&device)?
+        .predict(&mesh, tapmo::handles::UpAxis::Y)?;
+    let nrig = tapmo::diffusion::animate::NormalizedRig::new(&pred.rig, &mesh.positions);
+    let joints = tapmo::motion::Articulation::new(&nrig.norm.apply(&mesh.positions), &nrig.rig);
     let cond = Condition {
         text: &text,
-        shape: &shape,
-    };
-    let options = SampleOptions {
-        frames: 120,
-        steps: 50,
-        guidance: 2.5,
-        ..Default::default()
+        shape: &pred.shape_feature,
+        articulation: Some(&joints),
     };
     let cancel = AtomicBool::new(false);
-    let mut firsts = Vec::new();
-    let totals = time(repeats, || {
-        let t = Instant::now();
-        let mut first = None;
-        sample(&model, &cond, None, &options, &cancel, |_| {
-            first.get_or_insert_with(|| t.elapsed());
-        })
-        .expect("samples");
-        firsts.push(first.unwrap_or_default());
-    });
-    outln!(
-        "sample: 6 s motion (120 frames), DDIM 50 steps, guidance 2.5, d {} × {} layers: median {:.0} ms in total, first streamed preview after median {:.0} ms, {repeats} runs",
-        model.meta.config.d_model,
-        model.meta.config.layers,
-        ms(totals),
-        ms(median(firsts))
-    );
+    for articulate in [Articulate::EveryStep, Articulate::Final, Articulate::Off] {
+        let options = SampleOptions {
+            frames: 120,
+            steps: 50,
+            guidance: 2.5,
+            articulate,
+            ..Default::default()
+        };
+        let mut firsts = Vec::new();
+        let totals = time(repeats, || {
+            let t = Instant::now();
+            let mut first = None;
+            sample(&model, &cond, None, &options, &cancel, |_| {
+                first.get_or_insert_with(|| t.elapsed());
+            })
+            .expect("samples");
+            firsts.push(first.unwrap_or_default());
+        });
+        outln!(
+            "sample: 6 s motion (120 frames) on Casual, DDIM 50 steps, guidance 2.5, d {} × {} layers, joints closed {articulate:?}: median {:.0} ms in total, first streamed preview after median {:.0} ms, {repeats} runs",
+            model.meta.config.d_model,
+            model.meta.config.layers,
+            ms(totals),
+            ms(median(firsts))
+        );
+    }
     Ok(())
 }

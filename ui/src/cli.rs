@@ -31,9 +31,10 @@ pub enum Command {
     Bake {
         /// A rigged, animated .glb or .gltf.
         input: PathBuf,
-        /// The clip to bake (as `tapmo inspect` lists it; the part after '|' is enough).
+        /// The clip to bake (as `tapmo inspect` lists it; the part after '|' is enough). May be left
+        /// out when the file has one clip.
         #[arg(long)]
-        clip: String,
+        clip: Option<String>,
         /// Where to write the GLB (written atomically).
         #[arg(long)]
         out: PathBuf,
@@ -43,6 +44,11 @@ pub enum Command {
         /// Joint influences per vertex in the file.
         #[arg(long, value_enum, default_value_t = InfluencesArg::Auto)]
         influences: InfluencesArg,
+        /// Handles from the character's own skin (`skin`), or from the handle predictor as for an
+        /// unrigged mesh (`predicted`: a check of the predicted rig on real poses; prints its fit error
+        /// and torn edges beside the clip's own).
+        #[arg(long, value_enum, default_value_t = RigArg::Skin)]
+        rig: RigArg,
     },
     /// Predict control handles and skinning weights for any mesh (no rig needed).
     Rig {
@@ -89,6 +95,10 @@ pub enum Command {
         /// tearing, at some cost in motion fidelity (docs/EVAL.md).
         #[arg(long)]
         fix_distortion: bool,
+        /// Where the joints between handles that share vertices are closed: on the finished motion
+        /// (default), at every denoising step as well, or never (the network's raw translations).
+        #[arg(long, value_enum, default_value_t = crate::tearing_cmd::ArticulateArg::Final)]
+        articulate: crate::tearing_cmd::ArticulateArg,
         /// Keep these handles of --base and regenerate the rest.
         #[arg(long, value_enum)]
         lock: Option<LockArg>,
@@ -170,6 +180,9 @@ pub enum Command {
         #[arg(long, default_value = "eval.md")]
         out: PathBuf,
     },
+    /// Animate every mesh of a folder with a few prompts and print the share of torn edges per
+    /// character and way of closing the joints, beside real skinned motion where the file has a clip.
+    Tearing(crate::tearing_cmd::TearingArgs),
     /// Measure the engine's speed and print medians.
     Bench {
         #[arg(value_enum, default_value_t = crate::bench::Which::All)]
@@ -197,6 +210,12 @@ impl From<DeviceArg> for tapmo::compute::Backend {
             DeviceArg::Wgpu => tapmo::compute::Backend::Wgpu,
         }
     }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RigArg {
+    Skin,
+    Predicted,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -418,7 +437,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             out,
             handles,
             influences,
-        } => bake_cmd(&input, &clip, &out, handles, influences),
+            rig,
+        } => bake_cmd(&input, clip.as_deref(), &out, handles, influences, rig),
         Command::Rig {
             mesh,
             out,
@@ -593,6 +613,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             sampler,
             smooth,
             fix_distortion,
+            articulate,
             lock,
             base,
             out,
@@ -602,6 +623,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
         } => crate::animate_cmd::animate(crate::animate_cmd::AnimateArgs {
             smoothing: smooth,
             fix_distortion,
+            articulate: articulate.into(),
             mesh,
             prompts: prompt,
             seconds,
@@ -672,6 +694,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             outln!("wrote {}", out.display());
             Ok(())
         }
+        Command::Tearing(args) => crate::tearing_cmd::run(args),
         Command::Bench {
             which,
             repeats,
@@ -682,29 +705,37 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
 
 fn bake_cmd(
     input: &Path,
-    clip: &str,
+    clip: Option<&str>,
     out: &Path,
     handles: usize,
     influences: InfluencesArg,
+    rig: RigArg,
 ) -> anyhow::Result<()> {
     anyhow::ensure!(handles >= 1, "--handles must be at least 1");
     let c = tapmo::mesh::load(input)?;
+    let clip = tapmo::bake::find_clip(&c, clip)
+        .with_context(|| format!("baking {}", input.display()))?
+        .name
+        .clone();
+    let influences = match influences {
+        InfluencesArg::Auto => Influences::Auto,
+        InfluencesArg::Four => Influences::Four,
+        InfluencesArg::Eight => Influences::Eight,
+    };
+    let name = clip.rsplit('|').next().unwrap_or(&clip).to_string();
+    if rig == RigArg::Predicted {
+        return bake_predicted(input, &c, &clip, out, influences, name);
+    }
     let t0 = std::time::Instant::now();
     let baked = bake(
         &c,
-        clip,
+        &clip,
         &BakeOptions {
             max_handles: handles,
             ..Default::default()
         },
     )
     .with_context(|| format!("baking {}", input.display()))?;
-    let influences = match influences {
-        InfluencesArg::Auto => Influences::Auto,
-        InfluencesArg::Four => Influences::Four,
-        InfluencesArg::Eight => Influences::Eight,
-    };
-    let name = clip.rsplit('|').next().unwrap_or(clip).to_string();
     let report = export_glb(
         out,
         &c.mesh,
@@ -735,6 +766,54 @@ fn bake_cmd(
         report.top4_max * 100.0,
         report.top8_mean * 100.0,
         report.top8_max * 100.0
+    );
+    outln!("wrote {} ({} bytes)", out.display(), report.bytes);
+    Ok(())
+}
+
+/// `tapmo bake --rig predicted`: the clip through the handle predictor's rig.
+fn bake_predicted(
+    input: &Path,
+    c: &Character,
+    clip: &str,
+    out: &Path,
+    influences: Influences,
+    name: String,
+) -> anyhow::Result<()> {
+    let t0 = std::time::Instant::now();
+    let device = burn::prelude::Device::flex();
+    let pred = tapmo::handles::HandlePredictor::load_default(&device)?
+        .predict(&c.mesh, tapmo::handles::UpAxis::Y)
+        .with_context(|| format!("rigging {}", input.display()))?;
+    let clip_ref = tapmo::bake::find_clip(c, Some(clip))?;
+    let r = tapmo::bake::refit(c, clip_ref, &pred.rig, Default::default())
+        .with_context(|| format!("refitting {}", input.display()))?;
+    let report = export_glb(
+        out,
+        &c.mesh,
+        &pred.rig,
+        &r.motion,
+        &ExportOptions {
+            influences,
+            animation_name: name,
+        },
+    )?;
+    outln!(
+        "refitted '{clip}' of {} through the predicted rig: {} frames, {} handles, {:.1} s",
+        input.display(),
+        r.motion.frame_count(),
+        pred.rig.handle_count(),
+        t0.elapsed().as_secs_f32()
+    );
+    outln!(
+        "fit error vs the skeleton: mean {:.3} % of height, worst frame {:.3} %",
+        r.mean_error * 100.0,
+        r.worst_frame_error * 100.0
+    );
+    outln!(
+        "torn edges (length beyond ×1.5 or ÷1.5 of rest, mean over frames): the clip {:.2} %, the refit {:.2} %",
+        r.torn_reference * 100.0,
+        r.torn_fit * 100.0
     );
     outln!("wrote {} ({} bytes)", out.display(), report.bytes);
     Ok(())

@@ -32,6 +32,7 @@ mod handles_cmd;
 mod library;
 mod progress;
 mod project;
+mod tearing_cmd;
 mod viewport;
 mod worker;
 

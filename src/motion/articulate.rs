@@ -1,0 +1,336 @@
+//! Articulation: handles that share vertices move as one body.
+//!
+//! The motion representation gives every handle a free local translation `τ_k` beside its rotation, so a
+//! small error in either detaches a limb from its neighbour and the vertices they share are torn between
+//! two places. A skeleton cannot do that: a child's translation follows from its parent's rotation.
+//!
+//! Here the same holds for any rig, without a skeleton. Two handles `a`, `b` meet where their weights
+//! overlap: the overlap's weight `W_ab = Σ_v s_va s_vb` and its centre, the pivot `c_ab` (the
+//! `s_va s_vb`-weighted mean rest vertex). The blended error of the shared vertices,
+//! `Σ_v s_va s_vb |L_a(v) − L_b(v)|²`, splits into a part fixed by the rotations and
+//! `W_ab |L_a(c_ab) − L_b(c_ab)|²`, which the translations control. Projecting a frame keeps every
+//! rotation and re-solves the translations that minimise the second part over all pairs, with a weak pull
+//! (`anchor`, per unit of handle mass) towards the model's own translations: that fixes the one free
+//! motion the joints leave (the whole body's) at the model's, and keeps handles that share nothing
+//! where they were. One K × K solve per frame.
+//!
+//! Where the pairs form a tree this is "translations follow from rotations, the root free" exactly; where
+//! the weights overlap in loops, it is the least-squares compromise.
+
+use glam::{DVec3, Vec3};
+
+use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
+
+/// Pull towards the model's translations, relative to the joints (per unit of handle mass against per
+/// unit of overlap): small enough that the joints close to well under a percent of a limb's motion.
+pub const DEFAULT_ANCHOR: f64 = 1e-3;
+
+/// Weights below this do not count as a share (the predictor's rows are dense, with long tiny tails).
+const MIN_SHARE: f32 = 1e-3;
+
+/// Where two handles meet.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    pub a: usize,
+    pub b: usize,
+    /// `Σ_v s_va s_vb` over the shared vertices (in vertices).
+    pub weight: f32,
+    /// The overlap's centre in rest space.
+    pub pivot: Vec3,
+}
+
+/// The joints of one rig, ready to project many frames.
+#[derive(Clone, Debug)]
+pub struct Articulation {
+    handles: Vec<Vec3>,
+    joints: Vec<Joint>,
+    /// Column sums of the weights (in vertices).
+    mass: Vec<f64>,
+    anchor: f64,
+}
+
+impl Articulation {
+    /// The joints of `rig` over its rest vertices `rest` (the rig's own space).
+    pub fn new(rest: &[Vec3], rig: &HandleRig) -> Self {
+        let k = rig.handle_count();
+        let mut weight = vec![0.0f64; k * k];
+        let mut pivot = vec![DVec3::ZERO; k * k];
+        let mut mass = vec![0.0f64; k];
+        let mut share: Vec<(usize, f64)> = Vec::with_capacity(k);
+        for (v, p) in rest.iter().enumerate().take(rig.vertex_count()) {
+            share.clear();
+            for (h, &w) in rig.row(v).iter().enumerate() {
+                mass[h] += w as f64;
+                if w > MIN_SHARE {
+                    share.push((h, w as f64));
+                }
+            }
+            let p = p.as_dvec3();
+            for (i, &(a, wa)) in share.iter().enumerate() {
+                for &(b, wb) in &share[i + 1..] {
+                    weight[a * k + b] += wa * wb;
+                    pivot[a * k + b] += p * (wa * wb);
+                }
+            }
+        }
+        let mut joints = Vec::new();
+        for a in 0..k {
+            for b in a + 1..k {
+                let w = weight[a * k + b];
+                if w > 1e-9 {
+                    joints.push(Joint {
+                        a,
+                        b,
+                        weight: w as f32,
+                        pivot: (pivot[a * k + b] / w).as_vec3(),
+                    });
+                }
+            }
+        }
+        Self {
+            handles: rig.handles.clone(),
+            joints,
+            mass,
+            anchor: DEFAULT_ANCHOR,
+        }
+    }
+
+    /// The same joints with another pull towards the model's translations (see [`DEFAULT_ANCHOR`]).
+    pub fn with_anchor(mut self, anchor: f64) -> Self {
+        self.anchor = anchor.max(0.0);
+        self
+    }
+
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// How far apart the two sides of the joints land: the overlap-weighted RMS distance between
+    /// `L_a(c_ab)` and `L_b(c_ab)`, in the rig's units.
+    pub fn gap(&self, frame: &HandleFrame) -> f32 {
+        let (mut sum, mut total) = (0.0f64, 0.0f64);
+        for j in &self.joints {
+            let d = self.local(frame, j.a, j.pivot) - self.local(frame, j.b, j.pivot);
+            sum += j.weight as f64 * d.length_squared() as f64;
+            total += j.weight as f64;
+        }
+        if total > 0.0 {
+            (sum / total).sqrt() as f32
+        } else {
+            0.0
+        }
+    }
+
+    /// `L_k(x) = R_k (x − h_k) + h_k + τ_k`.
+    fn local(&self, frame: &HandleFrame, k: usize, x: Vec3) -> Vec3 {
+        let h = self.handles[k];
+        frame.local_rotation[k] * (x - h) + h + frame.local_translation[k]
+    }
+
+    /// `frame` with its local translations re-solved so that the joints close; handles with
+    /// `fixed[k]` (locked ones) keep theirs and the others fit around them. Rotations and the global
+    /// transform are untouched.
+    pub fn project_frame(&self, frame: &HandleFrame, fixed: &[bool]) -> HandleFrame {
+        let k = self.handles.len();
+        let is_fixed = |h: usize| fixed.get(h).copied().unwrap_or(false);
+        // Normal equations over the free handles: (L + λM) τ = Σ W (u_b − u_a) + λ M τ⁰.
+        let free: Vec<usize> = (0..k).filter(|&h| !is_fixed(h)).collect();
+        if free.is_empty() {
+            return frame.clone();
+        }
+        let mut index = vec![usize::MAX; k];
+        for (i, &h) in free.iter().enumerate() {
+            index[h] = i;
+        }
+        let n = free.len();
+        let mut a = vec![0.0f64; n * n];
+        let mut rhs = vec![DVec3::ZERO; n];
+        for (i, &h) in free.iter().enumerate() {
+            let m = self.anchor * self.mass[h].max(1.0);
+            a[i * n + i] += m;
+            rhs[i] += frame.local_translation[h].as_dvec3() * m;
+        }
+        let rotated = |h: usize, x: Vec3| {
+            let c = self.handles[h];
+            (frame.local_rotation[h] * (x - c) + c).as_dvec3()
+        };
+        for j in &self.joints {
+            let w = j.weight as f64;
+            // Want u_a + τ_a = u_b + τ_b.
+            let (ua, ub) = (rotated(j.a, j.pivot), rotated(j.b, j.pivot));
+            let (ia, ib) = (index[j.a], index[j.b]);
+            match (ia != usize::MAX, ib != usize::MAX) {
+                (true, true) => {
+                    a[ia * n + ia] += w;
+                    a[ib * n + ib] += w;
+                    a[ia * n + ib] -= w;
+                    a[ib * n + ia] -= w;
+                    rhs[ia] += (ub - ua) * w;
+                    rhs[ib] += (ua - ub) * w;
+                }
+                (true, false) => {
+                    a[ia * n + ia] += w;
+                    rhs[ia] += (ub + frame.local_translation[j.b].as_dvec3() - ua) * w;
+                }
+                (false, true) => {
+                    a[ib * n + ib] += w;
+                    rhs[ib] += (ua + frame.local_translation[j.a].as_dvec3() - ub) * w;
+                }
+                (false, false) => {}
+            }
+        }
+        let mut out = frame.clone();
+        if let Some(t) = super::drive::solve_spd(&a, n, &rhs) {
+            for (i, &h) in free.iter().enumerate() {
+                out.local_translation[h] = t[i].as_vec3();
+            }
+        }
+        out
+    }
+
+    /// Every frame of `motion` projected. `keep[f * stride + c]` (a sampler lock's mask) marks locked
+    /// features: a handle whose translation is locked on a frame keeps it there.
+    pub fn project(&self, motion: &HandleMotion, keep: Option<&[bool]>) -> HandleMotion {
+        let k = motion.handle_count;
+        let s = HandleMotion::stride(k);
+        let mut out = HandleMotion::new(k, motion.fps);
+        out.data.reserve(motion.data.len());
+        let mut fixed = vec![false; k];
+        for f in 0..motion.frame_count() {
+            for (h, x) in fixed.iter_mut().enumerate() {
+                *x = keep.is_some_and(|m| m.get(f * s + 3 * h).copied().unwrap_or(false));
+            }
+            let projected = self.project_frame(&motion.frame(f), &fixed);
+            // Only the translations change: copy them into the original row, so rotations and the
+            // global transform keep their exact values (no 6D → matrix → 6D round trip).
+            let start = out.data.len();
+            out.data.extend_from_slice(motion.frame_slice(f));
+            for h in 0..k {
+                if !fixed[h] {
+                    out.data[start + 3 * h..start + 3 * h + 3]
+                        .copy_from_slice(&projected.local_translation[h].to_array());
+                }
+            }
+        }
+        out
+    }
+
+    /// The mean of [`Articulation::gap`] over the frames of `motion`.
+    pub fn mean_gap(&self, motion: &HandleMotion) -> f32 {
+        let n = motion.frame_count();
+        if n == 0 {
+            return 0.0;
+        }
+        (0..n).map(|f| self.gap(&motion.frame(f))).sum::<f32>() / n as f32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::drive;
+    use glam::Mat3;
+
+    /// A bar along +X of 41 vertices, three handles blending smoothly: left, middle, right.
+    fn bar() -> (Vec<Vec3>, HandleRig) {
+        let rest: Vec<Vec3> = (0..41)
+            .map(|i| Vec3::new(i as f32 * 0.05, 0.0, 0.0))
+            .collect();
+        let centres = [0.25f32, 1.0, 1.75];
+        let mut weights = Vec::new();
+        for p in &rest {
+            let row: Vec<f32> = centres
+                .iter()
+                .map(|c| (-((p.x - c) / 0.3).powi(2)).exp())
+                .collect();
+            let s: f32 = row.iter().sum();
+            weights.extend(row.iter().map(|w| w / s));
+        }
+        let handles = HandleRig::centroids(&rest, &weights, 3);
+        let rig = HandleRig {
+            names: vec!["a".into(), "b".into(), "c".into()],
+            handles,
+            weights,
+        };
+        (rest, rig)
+    }
+
+    fn stretch(rest: &[Vec3], posed: &[Vec3]) -> f32 {
+        rest.windows(2)
+            .zip(posed.windows(2))
+            .map(|(r, p)| ((p[1] - p[0]).length() / (r[1] - r[0]).length() - 1.0).abs())
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn detached_handles_are_pulled_back_to_their_joints() {
+        let (rest, rig) = bar();
+        let art = Articulation::new(&rest, &rig);
+        assert!(art.joints().iter().any(|j| (j.a, j.b) == (0, 1)));
+        // The right handle bends 60° about the middle one's end and is also thrown 0.4 away.
+        let mut frame = HandleFrame::rest(3);
+        frame.local_rotation[2] = Mat3::from_rotation_z(1.0);
+        frame.local_translation[2] = Vec3::new(0.4, -0.3, 0.0);
+        let before = art.gap(&frame);
+        let fixed = art.project_frame(&frame, &[false; 3]);
+        let after = art.gap(&fixed);
+        assert!(before > 0.2, "{before}");
+        assert!(after < 0.02 * before, "gap {before} → {after}");
+        // The mesh itself no longer tears apart between the handles.
+        let torn = stretch(&rest, &drive(&rest, &rig, &frame));
+        let mended = stretch(&rest, &drive(&rest, &rig, &fixed));
+        assert!(mended < 0.5 * torn, "worst stretch {torn} → {mended}");
+        // Rotations are kept.
+        assert_eq!(fixed.local_rotation, frame.local_rotation);
+    }
+
+    #[test]
+    fn a_rigid_motion_is_left_alone() {
+        let (rest, rig) = bar();
+        let art = Articulation::new(&rest, &rig);
+        // One rotation for all, with the translations a rigid motion needs: nothing to mend.
+        let r = Mat3::from_rotation_y(0.7) * Mat3::from_rotation_z(0.3);
+        let shift = Vec3::new(0.1, 0.2, -0.3);
+        let mut frame = HandleFrame::rest(3);
+        for h in 0..3 {
+            frame.local_rotation[h] = r;
+            // R (x − h) + h + τ = R x + shift  ⇒  τ = R h − h + shift.
+            frame.local_translation[h] = r * rig.handles[h] - rig.handles[h] + shift;
+        }
+        assert!(art.gap(&frame) < 1e-5);
+        let out = art.project_frame(&frame, &[false; 3]);
+        for h in 0..3 {
+            let d = (out.local_translation[h] - frame.local_translation[h]).length();
+            assert!(d < 1e-4, "handle {h} moved {d}");
+        }
+    }
+
+    #[test]
+    fn fixed_handles_keep_their_translation_and_the_others_fit_around_them() {
+        let (rest, rig) = bar();
+        let art = Articulation::new(&rest, &rig);
+        let mut frame = HandleFrame::rest(3);
+        frame.local_translation[0] = Vec3::new(0.0, 0.5, 0.0);
+        frame.local_rotation[1] = Mat3::from_rotation_z(0.5);
+        let out = art.project_frame(&frame, &[true, false, false]);
+        assert_eq!(out.local_translation[0], frame.local_translation[0]);
+        // The middle handle follows the locked left one up.
+        assert!(
+            out.local_translation[1].y > 0.3,
+            "{}",
+            out.local_translation[1]
+        );
+        assert!(art.gap(&out) < 0.05 * art.gap(&frame));
+        // The whole motion path: a mask that locks handle 0's translation on frame 0 only.
+        let mut m = HandleMotion::new(3, 20.0);
+        m.push_frame(&frame);
+        m.push_frame(&frame);
+        let s = HandleMotion::stride(3);
+        let mut keep = vec![false; 2 * s];
+        keep[0..3].fill(true);
+        let p = art.project(&m, Some(&keep));
+        assert_eq!(p.frame(0).local_translation[0], frame.local_translation[0]);
+        assert_ne!(p.frame(1).local_translation[0], frame.local_translation[0]);
+        assert_eq!(p.frame_slice(1)[9..], m.frame_slice(1)[9..]);
+    }
+}

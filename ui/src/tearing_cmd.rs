@@ -1,0 +1,411 @@
+//! `tapmo tearing`: animate every mesh of a folder with a few prompts and print how much of each mesh
+//! tears — the share of triangle edges whose length leaves [1/1.5, 1.5] of the rest length, averaged over
+//! frames — for each way of closing the joints between handles, beside the character's own clip where
+//! the file has one (real skinned motion, and that clip refitted through the predicted rig).
+
+use anyhow::Context;
+use burn::prelude::Device;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use tapmo::diffusion::MotionDiffusion;
+use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
+use tapmo::diffusion::sample::{Articulate, SampleOptions};
+use tapmo::handles::{HandlePredictor, UpAxis};
+use tapmo::motion::adapt::edges_of;
+use tapmo::motion::{drive_motion, torn_edges};
+use tapmo::text::MiniLm;
+
+const DEFAULT_PROMPTS: [&str; 4] = [
+    "a person walks forward",
+    "a person raises the left hand above the head",
+    "a person runs forward fast",
+    "a person jumps up and down",
+];
+
+#[derive(clap::Args)]
+pub struct TearingArgs {
+    /// Meshes (.obj, .glb, .gltf) or folders of them (searched recursively).
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
+    /// Prompts to generate on each mesh (default: walk, raise the left hand, run, jump).
+    #[arg(long)]
+    pub prompt: Vec<String>,
+    /// Length of each generated motion.
+    #[arg(long, default_value_t = 6.0)]
+    pub seconds: f32,
+    #[arg(long, default_value_t = 50)]
+    pub steps: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The ways of closing the joints to compare (the first is the one the contact sheets show).
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [ArticulateArg::Final, ArticulateArg::EveryStep, ArticulateArg::Off])]
+    pub articulate: Vec<ArticulateArg>,
+    /// Also run the distortion fix (slow: seconds per motion) as its own column.
+    #[arg(long)]
+    pub fix_distortion: bool,
+    /// Write a contact sheet per mesh and prompt into this folder.
+    #[arg(long)]
+    pub sheets: Option<PathBuf>,
+    /// Also write the table (Markdown) here, atomically.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Raise the predicted weights to this power (handle centres kept) before anything is measured.
+    #[arg(long, default_value_t = 1.0)]
+    pub sharpen: f32,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ArticulateArg {
+    Off,
+    Final,
+    EveryStep,
+}
+
+impl From<ArticulateArg> for Articulate {
+    fn from(a: ArticulateArg) -> Self {
+        match a {
+            ArticulateArg::Off => Articulate::Off,
+            ArticulateArg::Final => Articulate::Final,
+            ArticulateArg::EveryStep => Articulate::EveryStep,
+        }
+    }
+}
+
+impl ArticulateArg {
+    fn name(self) -> &'static str {
+        match self {
+            ArticulateArg::Off => "off",
+            ArticulateArg::Final => "final",
+            ArticulateArg::EveryStep => "every step",
+        }
+    }
+}
+
+/// Mesh files under `paths`, sorted.
+fn collect(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+        for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+            let p = e?.path();
+            if p.is_dir() {
+                walk(&p, out)?;
+            } else if is_mesh(&p) {
+                out.push(p);
+            }
+        }
+        Ok(())
+    }
+    fn is_mesh(p: &Path) -> bool {
+        let ext = p
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        matches!(ext.as_str(), "obj" | "glb" | "gltf")
+    }
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            walk(p, &mut out)?;
+        } else if p.exists() {
+            out.push(p.clone());
+        } else {
+            anyhow::bail!("{}: no such file or folder", p.display());
+        }
+    }
+    out.sort();
+    anyhow::ensure!(!out.is_empty(), "no .obj, .glb or .gltf files found");
+    Ok(out)
+}
+
+/// One character's figures (torn shares 0–1).
+struct Row {
+    name: String,
+    vertices: usize,
+    /// The file's own clip: (clip name, torn, refit torn, refit error in % of height).
+    real: Option<(String, f32, f32, f32)>,
+    /// Per compared mode: torn per prompt.
+    generated: Vec<Vec<f32>>,
+    seconds: Vec<f64>,
+}
+
+fn pct(x: f32) -> String {
+    format!("{:.1}", 100.0 * x)
+}
+
+fn median(mut v: Vec<f32>) -> f32 {
+    if v.is_empty() {
+        return f32::NAN;
+    }
+    v.sort_by(f32::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn mean(v: &[f32]) -> f32 {
+    v.iter().sum::<f32>() / v.len().max(1) as f32
+}
+
+pub fn run(a: TearingArgs) -> anyhow::Result<()> {
+    let files = collect(&a.paths)?;
+    anyhow::ensure!(
+        a.seconds > 0.0 && a.seconds.is_finite(),
+        "--seconds must be a positive number, not {}",
+        a.seconds
+    );
+    anyhow::ensure!(a.steps > 0, "--steps must be at least 1");
+    anyhow::ensure!(
+        !a.articulate.is_empty(),
+        "--articulate needs at least one mode"
+    );
+    let prompts: Vec<String> = if a.prompt.is_empty() {
+        DEFAULT_PROMPTS.iter().map(|s| s.to_string()).collect()
+    } else {
+        a.prompt.clone()
+    };
+    let device = Device::flex();
+    let weights = a
+        .weights
+        .clone()
+        .unwrap_or_else(tapmo::diffusion::default_weights);
+    let model = MotionDiffusion::load(&weights, &device)?;
+    let predictor = HandlePredictor::load_default(&device)?;
+    let encoder = MiniLm::load_default(&device)?;
+    if let Some(dir) = &a.sheets {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut modes: Vec<(String, Articulate, bool)> = a
+        .articulate
+        .iter()
+        .map(|m| (m.name().to_string(), Articulate::from(*m), false))
+        .collect();
+    if a.fix_distortion {
+        modes.push(("final + fix".into(), Articulate::Final, true));
+    }
+    let cancel = AtomicBool::new(false);
+    let mut rows = Vec::new();
+    for path in &files {
+        let row = (|| -> anyhow::Result<Row> {
+            let character = tapmo::mesh::load(path)?;
+            let mesh = &character.mesh;
+            let mut pred = predictor
+                .predict(mesh, UpAxis::Y)
+                .with_context(|| format!("rigging {}", path.display()))?;
+            if a.sharpen != 1.0 {
+                pred.rig = pred.rig.sharpened(a.sharpen);
+            }
+            let edges = edges_of(&mesh.triangles);
+            let rest = &mesh.positions;
+            // The first clip (6 s at most): the file's own motion, and that motion through the
+            // predicted rig.
+            let own = character
+                .rig
+                .as_ref()
+                .and_then(|r| r.clips.iter().find(|c| c.frame_count() > 1));
+            let real = match own {
+                Some(clip) => {
+                    let mut clip = clip.clone();
+                    clip.frames.truncate(120);
+                    let r = tapmo::bake::refit(&character, &clip, &pred.rig, Default::default())?;
+                    Some((
+                        clip.name.clone(),
+                        r.torn_reference,
+                        r.torn_fit,
+                        100.0 * r.mean_error,
+                    ))
+                }
+                None => None,
+            };
+            let nrig = NormalizedRig::new(&pred.rig, rest);
+            let mut generated = Vec::new();
+            let mut seconds = Vec::new();
+            for (m, (_, articulate, refine)) in modes.iter().enumerate() {
+                let mut torn = Vec::new();
+                for (p, prompt) in prompts.iter().enumerate() {
+                    let job = OnMesh {
+                        shape_feature: &pred.shape_feature,
+                        nrig: &nrig,
+                        positions: rest,
+                        triangles: &mesh.triangles,
+                        keep: None,
+                        refine: *refine,
+                    };
+                    let options = SampleOptions {
+                        frames: 1,
+                        steps: a.steps,
+                        seed: a.seed + p as u64,
+                        articulate: *articulate,
+                        ..Default::default()
+                    };
+                    let seg = [Segment {
+                        prompt: prompt.clone(),
+                        seconds: a.seconds,
+                    }];
+                    let t = Instant::now();
+                    let motion = generate_on_mesh(
+                        &model,
+                        &encoder,
+                        &job,
+                        &seg,
+                        &options,
+                        &cancel,
+                        |_, _| {},
+                    )?;
+                    seconds.push(t.elapsed().as_secs_f64());
+                    let frames = drive_motion(rest, &pred.rig, &motion);
+                    torn.push(torn_edges(&edges, rest, &frames));
+                    if m == 0
+                        && let Some(dir) = &a.sheets
+                    {
+                        let stem = path
+                            .file_stem()
+                            .map(|s| s.to_string_lossy().to_string())
+                            .unwrap_or_default();
+                        let sheet = dir.join(format!("{stem}-{p}.png"));
+                        crate::animate_cmd::contact_sheet(mesh, &pred.rig, &motion, &sheet)?;
+                    }
+                }
+                generated.push(torn);
+            }
+            Ok(Row {
+                name: path.display().to_string(),
+                vertices: mesh.vertex_count(),
+                real,
+                generated,
+                seconds,
+            })
+        })();
+        match row {
+            Ok(r) => {
+                eprintln!(
+                    "{}: {}",
+                    r.name,
+                    modes
+                        .iter()
+                        .zip(&r.generated)
+                        .map(|((n, _, _), t)| format!("{n} {} %", pct(mean(t))))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                rows.push(r);
+            }
+            Err(e) => eprintln!("{}: skipped: {e:#}", path.display()),
+        }
+    }
+    anyhow::ensure!(!rows.is_empty(), "no mesh could be animated");
+    let table = render(&rows, &modes, &prompts, &a);
+    if let Some(out) = &a.out {
+        tapmo::error::write_atomic(out, table.as_bytes())?;
+    }
+    outln!("{table}");
+    Ok(())
+}
+
+fn render(
+    rows: &[Row],
+    modes: &[(String, Articulate, bool)],
+    prompts: &[String],
+    a: &TearingArgs,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Torn edges (% of triangle edges beyond ×1.5 or ÷1.5 of rest length, mean over frames); \
+         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; joints closed: {}.\n",
+        prompts.len(),
+        a.seconds,
+        a.steps,
+        a.seed,
+        modes
+            .iter()
+            .map(|m| m.0.as_str())
+            .collect::<Vec<_>>()
+            .join(" / ")
+    );
+    let _ = write!(
+        s,
+        "| character | vertices | own clip | clip torn | refit torn | refit error (% h) |"
+    );
+    for (n, _, _) in modes {
+        let _ = write!(s, " {n} |");
+    }
+    let _ = write!(
+        s,
+        " worst prompt ({}) |\n|---|---|---|---|---|---|",
+        modes[0].0
+    );
+    for _ in 0..=modes.len() {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    for r in rows {
+        let (clip, real, refit, err) = match &r.real {
+            // A clip name like "Armature|Walk" must not split the Markdown cell.
+            Some((c, t, rt, e)) => (c.replace('|', "\\|"), pct(*t), pct(*rt), format!("{e:.2}")),
+            None => ("—".into(), "—".into(), "—".into(), "—".into()),
+        };
+        let _ = write!(
+            s,
+            "| {} | {} | {clip} | {real} | {refit} | {err} |",
+            r.name, r.vertices
+        );
+        for t in &r.generated {
+            let _ = write!(s, " {} |", pct(mean(t)));
+        }
+        let worst = r.generated[0].iter().copied().fold(0.0, f32::max);
+        let _ = writeln!(s, " {} |", pct(worst));
+    }
+    let col = |f: &dyn Fn(&Row) -> Option<f32>| -> (String, String) {
+        let v: Vec<f32> = rows.iter().filter_map(f).collect();
+        if v.is_empty() {
+            ("—".into(), "—".into())
+        } else {
+            (
+                pct(median(v.clone())),
+                pct(v.iter().copied().fold(0.0, f32::max)),
+            )
+        }
+    };
+    for (label, pick) in [("**median**", 0usize), ("**worst**", 1)] {
+        let sel = |p: (String, String)| if pick == 0 { p.0 } else { p.1 };
+        let _ = write!(
+            s,
+            "| {label} ({} characters) | | | {} | {} | |",
+            rows.len(),
+            sel(col(&|r| r.real.as_ref().map(|x| x.1))),
+            sel(col(&|r| r.real.as_ref().map(|x| x.2))),
+        );
+        for m in 0..modes.len() {
+            let _ = write!(s, " {} |", sel(col(&|r| Some(mean(&r.generated[m])))));
+        }
+        let _ = writeln!(
+            s,
+            " {} |",
+            sel(col(&|r| Some(
+                r.generated[0].iter().copied().fold(0.0, f32::max)
+            )))
+        );
+    }
+    let n = prompts.len().max(1);
+    let _ = writeln!(
+        s,
+        "\nSeconds per generation (median over characters and prompts):"
+    );
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let mut t: Vec<f32> = rows
+            .iter()
+            .flat_map(|r| r.seconds[m * n..(m + 1) * n].iter().map(|x| *x as f32))
+            .collect();
+        t.sort_by(f32::total_cmp);
+        let _ = writeln!(s, "- {name}: {:.2} s", median(t));
+    }
+    s
+}
