@@ -3,6 +3,7 @@
 
 pub mod assets;
 pub mod bake;
+pub mod characters;
 #[cfg(feature = "ml")]
 pub mod compute;
 pub mod data;

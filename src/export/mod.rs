@@ -8,8 +8,10 @@
 
 mod glb;
 mod read;
+mod skeletal;
 
 pub use read::motion_from_export;
+pub use skeletal::{export_skeletal_glb, skeletal_glb_bytes};
 
 use glam::{Mat3, Quat, Vec3};
 use serde_json::{Value, json};

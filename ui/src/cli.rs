@@ -361,6 +361,9 @@ pub enum DataWhat {
     Report { cache: PathBuf },
     /// Convert a version-1 cache in place to the current motion split (no refitting; ≈ 1 min).
     Upgrade { cache: PathBuf },
+    /// Seeded procedural characters (humanoids of every proportion with clothes and props, animals,
+    /// birds, fish, snakes, tentacled and many-legged bodies) as skinned GLB files with a contact sheet.
+    Characters(crate::characters_cmd::CharactersArgs),
     /// Build a template body: print its figures, write a picture of its skin, or a GLB of it playing a take.
     Body {
         #[arg(long, env = "TAPMO_DATA")]
@@ -673,6 +676,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 );
                 Ok(())
             }
+            DataWhat::Characters(args) => crate::characters_cmd::run(args),
             DataWhat::Body {
                 data,
                 shape,

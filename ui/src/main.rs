@@ -23,6 +23,7 @@ mod app_takes;
 mod app_tests;
 mod bench;
 mod bench_viewport;
+mod characters_cmd;
 mod cli;
 mod data_cmd;
 mod dialogs;
