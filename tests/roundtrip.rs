@@ -196,3 +196,67 @@ fn an_exported_take_reads_back_as_its_handle_motion() {
         .to_string();
     assert!(err.contains("skin"), "{err}");
 }
+
+#[test]
+fn procedural_characters_reload_with_their_skeleton_skin_and_pose() {
+    use glam::Quat;
+    use tapmo::characters::{Kind, Options, generate};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let validator =
+        common::validator_or_skip("procedural_characters_reload_with_their_skeleton_skin_and_pose");
+    for (i, kind) in [Kind::Humanoid, Kind::Quadruped, Kind::Crawler]
+        .into_iter()
+        .enumerate()
+    {
+        let p = generate(
+            40 + i as u64,
+            &Options {
+                kind: Some(kind),
+                vertices: Some(2000),
+            },
+        )
+        .expect("builds");
+        let rig = p.character.rig.as_ref().expect("rigged");
+        let path = dir.path().join(format!("{}.glb", p.name));
+        tapmo::export::export_skeletal_glb(&path, &p.character.mesh, rig, None).expect("writes");
+        let back = tapmo::mesh::load(&path).expect("reloads");
+        let brig = back.rig.as_ref().expect("the skeleton comes back");
+        assert_eq!(brig.skeleton.names, rig.skeleton.names, "{kind:?}");
+        assert_eq!(brig.skeleton.parents, rig.skeleton.parents);
+        assert_eq!(back.mesh.vertex_count(), p.character.mesh.vertex_count());
+        // The same pose through both skins lands every vertex at the same place.
+        let pose: Vec<tapmo::math::Transform> = rig
+            .skeleton
+            .rest_local
+            .iter()
+            .enumerate()
+            .map(|(j, t)| tapmo::math::Transform {
+                rotation: Quat::from_rotation_z(0.3 * (j % 3) as f32 - 0.3),
+                ..*t
+            })
+            .collect();
+        let pose_of = |c: &tapmo::mesh::Character| {
+            let r = c.rig.as_ref().expect("rigged");
+            let ib = r.skeleton.inverse_bind();
+            tapmo::rig::linear_blend_skinning(
+                &c.mesh.positions,
+                &r.skin,
+                &r.skeleton.skinning_matrices(&pose, &ib),
+            )
+        };
+        let (a, b) = (pose_of(&p.character), pose_of(&back));
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (*x - *y).length())
+            .fold(0.0, f32::max);
+        assert!(
+            worst < 1e-4 * p.character.mesh.height(),
+            "{kind:?}: {worst}"
+        );
+        if let Some(nm) = &validator {
+            let (errors, warnings, msg) = common::validate(nm, &path);
+            assert_eq!((errors, warnings), (0, 0), "{kind:?}: {msg}");
+        }
+    }
+}

@@ -84,6 +84,41 @@ pub fn load_character(
     max_neighbors: usize,
 ) -> Result<Option<Character>> {
     let c = crate::mesh::load(path)?;
+    let pack = rel.split('/').next().unwrap_or("");
+    character_from(c, rel, pack, humanoid, max_neighbors)
+}
+
+/// Procedural validation characters have seeds from here on; training ones stay below it.
+pub const PROCEDURAL_VALIDATION_SEED: u64 = 1_000_000;
+
+/// Procedural characters (`crate::characters`) of these seeds as training or validation characters,
+/// at 1.5k–8k vertices (the network trains on the full graph). Seeds name them: `procedural/<kind>-<seed>`.
+pub fn procedural(seeds: std::ops::Range<u64>, max_neighbors: usize) -> Result<Vec<Character>> {
+    let mut out = Vec::new();
+    for seed in seeds {
+        let mut rng = Rng(seed ^ 0x51_7E_D0);
+        let options = crate::characters::Options {
+            kind: None,
+            vertices: Some(rng.range(1500.0, 8000.0) as usize),
+        };
+        let p = crate::characters::generate(seed, &options)?;
+        let humanoid = p.kind == crate::characters::Kind::Humanoid;
+        let rel = format!("procedural/{}", p.name);
+        if let Some(c) = character_from(p.character, &rel, "procedural", humanoid, max_neighbors)? {
+            out.push(c);
+        }
+    }
+    Ok(out)
+}
+
+/// A rigged character (loaded or made) for training; `None` when it has no skeleton.
+pub fn character_from(
+    c: crate::mesh::Character,
+    rel: &str,
+    pack: &str,
+    humanoid: bool,
+    max_neighbors: usize,
+) -> Result<Option<Character>> {
     let Some(rig) = c.rig else { return Ok(None) };
     let topo = Topology::build(&c.mesh);
     // Welded skin: a welded vertex takes the weights of its first source vertex.
@@ -129,10 +164,9 @@ pub fn load_character(
     let rest_world = rig.skeleton.rest_world_from_joint();
     let root = norm.normalized_from_world(rest_world[groups.joint_of_handle[0]].w_axis.truncate());
     let inverse_bind = rig.skeleton.inverse_bind();
-    let pack = rel.split('/').next().unwrap_or("").to_string();
     Ok(Some(Character {
         name: rel.to_string(),
-        pack,
+        pack: pack.to_string(),
         humanoid,
         topo,
         norm,

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{
-    BodyPreset, Keep, NormalizedRig, OnMesh, Segment, generate_on_mesh,
+    BodyPreset, Keep, NormalizedRig, OVERLAP, OnMesh, Segment, generate_on_mesh,
 };
 use tapmo::diffusion::sample::{SampleOptions, Sampler};
 use tapmo::handles::{HandlePredictor, UpAxis};
@@ -55,7 +55,55 @@ pub fn parse_segment(s: &str, default_seconds: f32) -> anyhow::Result<Segment> {
     }
 }
 
+/// Clips longer than the model's window, as chained clips of the same prompt (printing a note). The
+/// first clip may fill the window; a chained one shares [`OVERLAP`] frames of it with the clip before.
+fn fit_to_window(segments: Vec<Segment>, max_frames: usize) -> Vec<Segment> {
+    let fps = tapmo::rig::FPS;
+    let mut out: Vec<Segment> = Vec::new();
+    for s in segments {
+        let first = max_frames as f32 / fps;
+        let chained = max_frames.saturating_sub(OVERLAP).max(1) as f32 / fps;
+        let max_seconds = if out.is_empty() { first } else { chained };
+        if s.seconds <= max_seconds + 1e-3 {
+            out.push(s);
+            continue;
+        }
+        let n = (s.seconds / chained).ceil() as usize;
+        let each = s.seconds / n as f32;
+        eprintln!(
+            "note: '{}' asks for {:.1} s; the model makes at most {max_seconds:.1} s at once, so it is \
+             generated as {n} chained clips of {each:.1} s",
+            s.prompt, s.seconds
+        );
+        out.extend((0..n).map(|_| Segment {
+            prompt: s.prompt.clone(),
+            seconds: each,
+        }));
+    }
+    out
+}
+
 pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        a.seconds > 0.0 && a.seconds.is_finite(),
+        "--seconds {}: expected a positive number of seconds",
+        a.seconds
+    );
+    anyhow::ensure!(
+        (1..=1000).contains(&a.steps),
+        "--steps {}: expected 1 to 1000 denoising steps",
+        a.steps
+    );
+    anyhow::ensure!(
+        a.guidance.is_finite() && (0.0..=20.0).contains(&a.guidance),
+        "--guidance {}: expected 0 to 20",
+        a.guidance
+    );
+    anyhow::ensure!(
+        a.smoothing.is_finite() && (0.0..=20.0).contains(&a.smoothing),
+        "--smooth {}: expected 0 to 20 frames",
+        a.smoothing
+    );
     let device = Device::flex();
     let t0 = Instant::now();
     let weights = a
@@ -77,6 +125,11 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         .iter()
         .map(|p| parse_segment(p, a.seconds))
         .collect::<anyhow::Result<_>>()?;
+    let segments = if a.base.is_some() {
+        segments
+    } else {
+        fit_to_window(segments, model.meta.config.max_frames)
+    };
     let options = SampleOptions {
         frames: 1,
         steps: a.steps,
@@ -211,4 +264,29 @@ pub fn contact_sheet(
     }
     sheet.save_png(path)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_clips_are_chained_within_the_window_and_short_ones_kept() {
+        let seg = |p: &str, s: f32| Segment {
+            prompt: p.into(),
+            seconds: s,
+        };
+        // A 196-frame window: 9.8 s for the first clip, 9.3 s for one chained after it.
+        let out = fit_to_window(vec![seg("walk", 9.8), seg("run", 20.0)], 196);
+        assert_eq!(out.len(), 4);
+        assert_eq!(out[0].seconds, 9.8);
+        assert!(
+            out[1..]
+                .iter()
+                .all(|s| s.prompt == "run" && s.seconds <= 9.3 + 1e-4)
+        );
+        let total: f32 = out[1..].iter().map(|s| s.seconds).sum();
+        assert!((total - 20.0).abs() < 1e-4);
+        assert_eq!(fit_to_window(vec![seg("wave", 3.0)], 196).len(), 1);
+    }
 }

@@ -250,6 +250,12 @@ pub enum TrainWhat {
         /// Do not train: evaluate these weights on the validation characters and print the table.
         #[arg(long)]
         eval_only: Option<PathBuf>,
+        /// Also train on this many procedural characters (seeds 1…N; `tapmo data characters`).
+        #[arg(long, default_value_t = 0)]
+        procedural: usize,
+        /// Also validate on this many procedural characters of seeds never trained on (from 1,000,000).
+        #[arg(long, default_value_t = 0)]
+        procedural_validation: usize,
     },
     /// The shape-aware motion diffusion model, on a cache from `tapmo data build` (resumes from `<out>.ckpt/`).
     Diffusion {
@@ -472,6 +478,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     no_semantic,
                     device,
                     eval_only,
+                    procedural,
+                    procedural_validation,
                 },
         } => {
             let backend = device.into();
@@ -484,6 +492,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 no_semantic,
                 backend,
                 eval_only,
+                procedural,
+                procedural_validation,
             })
         }
         Command::Train {

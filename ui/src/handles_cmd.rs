@@ -110,13 +110,26 @@ pub struct TrainArgs {
     pub backend: tapmo::compute::Backend,
     /// Only evaluate these weights on the validation characters.
     pub eval_only: Option<PathBuf>,
+    /// Procedural characters added to the training and validation sets.
+    pub procedural: usize,
+    pub procedural_validation: usize,
 }
 
 pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let config = HandleNetConfig::new();
-    let (train_set, val_set) = load_quaternius(&a.data, config.max_neighbors)
+    let (mut train_set, mut val_set) = load_quaternius(&a.data, config.max_neighbors)
         .with_context(|| format!("loading {}", a.data.display()))?;
+    use tapmo::handles::data::{PROCEDURAL_VALIDATION_SEED, procedural};
+    train_set.extend(procedural(
+        1..1 + a.procedural as u64,
+        config.max_neighbors,
+    )?);
+    let v0 = PROCEDURAL_VALIDATION_SEED;
+    val_set.extend(procedural(
+        v0..v0 + a.procedural_validation as u64,
+        config.max_neighbors,
+    )?);
     anyhow::ensure!(
         !train_set.is_empty(),
         "no rigged characters found under {}",
