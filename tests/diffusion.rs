@@ -133,7 +133,7 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
     // With the rig's joints, the sampler closes them (every step, or on the result) and locked
     // handles still come out exactly as the base.
     let (rest, rig) = bar_rig();
-    let art = Articulation::new(&rest, &rig);
+    let art = Articulation::new(&rest, &rig).with_anchor(tapmo::motion::articulate::HARD_ANCHOR);
     let with_joints = Condition {
         articulation: Some(&art),
         ..cond

@@ -102,8 +102,11 @@ pub fn generate_on_mesh(
     mut on_step: impl FnMut(usize, StepPreview<'_>),
 ) -> Result<HandleMotion> {
     let rig = &job.nrig.rig;
-    let articulation = (options.articulate != super::sample::Articulate::Off)
-        .then(|| Articulation::new(&job.nrig.norm.apply(job.positions), rig));
+    let articulation = (options.articulate != super::sample::Articulate::Off).then(|| {
+        Articulation::new(&job.nrig.norm.apply(job.positions), rig)
+            .with_anchor(options.joint_anchor)
+            .with_closing(options.joint_closing)
+    });
     let kept = job
         .keep
         .map(|(_, keep)| keep.handles(rig))

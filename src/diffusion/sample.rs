@@ -50,6 +50,10 @@ pub struct SampleOptions {
     pub adaptation: bool,
     /// Closing the joints between handles (needs the request's articulation).
     pub articulate: Articulate,
+    /// How strongly the closing keeps the network's own translations (`motion::articulate::DEFAULT_ANCHOR`).
+    pub joint_anchor: f64,
+    /// How the joints are closed.
+    pub joint_closing: crate::motion::articulate::Closing,
 }
 
 impl Default for SampleOptions {
@@ -63,6 +67,8 @@ impl Default for SampleOptions {
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
             adaptation: false,
             articulate: Articulate::default(),
+            joint_anchor: crate::motion::articulate::DEFAULT_ANCHOR,
+            joint_closing: Default::default(),
         }
     }
 }

@@ -44,6 +44,9 @@ pub struct BenchOptions {
     pub seed: u64,
     /// The ARAP refinement of the "Ours + ARAP refinement" row.
     pub refine: AdaptOptions,
+    /// The joint closing's pull towards the network's translations (`motion::articulate`).
+    pub joint_anchor: f64,
+    pub joint_closing: crate::motion::articulate::Closing,
 }
 
 impl Default for BenchOptions {
@@ -59,6 +62,8 @@ impl Default for BenchOptions {
             batch: 32,
             seed: 1,
             refine: AdaptOptions::default(),
+            joint_anchor: crate::motion::articulate::DEFAULT_ANCHOR,
+            joint_closing: Default::default(),
         }
     }
 }
@@ -67,6 +72,9 @@ impl Default for BenchOptions {
 pub enum Method {
     /// The dataset's own motions.
     Real,
+    /// The dataset's own motions with their joints closed as the shipped sampler closes them: what the
+    /// closing costs a motion that needs no help.
+    RealClosed,
     /// Real motions paired with another window's caption: what R-Precision gives without a link.
     Shuffled,
     /// The shipped model, as the app and `tapmo animate` run it (with the default temporal filter, and
@@ -87,8 +95,9 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 10] = [
         Method::Real,
+        Method::RealClosed,
         Method::Shuffled,
         Method::Ours,
         Method::OpenJoints,
@@ -102,6 +111,7 @@ impl Method {
     pub fn name(self) -> &'static str {
         match self {
             Method::Real => "Real motions",
+            Method::RealClosed => "Real motions, joints closed",
             Method::Shuffled => "Real, shuffled texts",
             Method::Ours => "Ours (shipped)",
             Method::OpenJoints => "Ours, joints left open",
@@ -114,7 +124,7 @@ impl Method {
     }
 
     fn generates(self) -> bool {
-        !matches!(self, Method::Real | Method::Shuffled)
+        !matches!(self, Method::Real | Method::RealClosed | Method::Shuffled)
     }
 }
 
@@ -194,7 +204,9 @@ impl BenchData {
                 id.to_string(),
                 Body {
                     adapter: Adapter::new(&rig.rest, &edges, &rig.rig, options.refine),
-                    joints: Articulation::new(&rig.rest, &rig.rig),
+                    joints: Articulation::new(&rig.rest, &rig.rig)
+                        .with_anchor(options.joint_anchor)
+                        .with_closing(options.joint_closing),
                     edges,
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
@@ -350,6 +362,14 @@ pub fn run(
     let real_refs: Vec<&HandleMotion> = real.iter().collect();
     let real_emb = evaluator.embed_motions(&real_refs)?;
     let real_geometry = geometry(data, &real, &real)?;
+    let real_closed: Vec<HandleMotion> = data
+        .items
+        .iter()
+        .zip(&real)
+        .map(|(it, m)| Ok(data.body(&it.body)?.joints.project(m, None)))
+        .collect::<Result<_>>()?;
+    let real_closed_emb = evaluator.embed_motions(&real_closed.iter().collect::<Vec<_>>())?;
+    let real_closed_geometry = geometry(data, &real_closed, &real)?;
     let slim_items = data.items.iter().filter(|it| it.body == SLIM).count();
     let mm_texts = mmodality_items(data, options.mmodality_texts);
     let per_repeat = 3 * n + (n - slim_items) + 4 * mm_texts.len() * options.mmodality_samples;
@@ -390,6 +410,11 @@ pub fn run(
         for method in Method::ALL {
             let (emb, text, geo) = match method {
                 Method::Real => (real_emb.clone(), &text_emb, Some(real_geometry.clone())),
+                Method::RealClosed => (
+                    real_closed_emb.clone(),
+                    &text_emb,
+                    Some(real_closed_geometry.clone()),
+                ),
                 Method::Shuffled => (real_emb.clone(), &shuffled_text, None),
                 _ => {
                     let m = rm.motions.get(&method).ok_or_else(|| {
@@ -736,7 +761,7 @@ pub fn report(
     s += "|---|---:|---:|---:|---:|---:|---:|---:|\n";
     for m in Method::ALL {
         let Some(v) = scores.get(&m) else { continue };
-        if !(m.generates() || m == Method::Real) {
+        if !(m.generates() || matches!(m, Method::Real | Method::RealClosed)) {
             continue;
         }
         s += &format!(

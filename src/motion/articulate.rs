@@ -9,21 +9,28 @@
 //! `s_va s_vb`-weighted mean rest vertex). The blended error of the shared vertices,
 //! `Σ_v s_va s_vb |L_a(v) − L_b(v)|²`, splits into a part fixed by the rotations and
 //! `W_ab |L_a(c_ab) − L_b(c_ab)|²`, which the translations control. Projecting a frame keeps every
-//! rotation and re-solves the translations that minimise the second part over all pairs, with a weak pull
-//! (`anchor`, per unit of handle mass) towards the model's own translations: that fixes the one free
-//! motion the joints leave (the whole body's) at the model's, and keeps handles that share nothing
-//! where they were. One K × K solve per frame.
+//! rotation and re-solves the translations that minimise the second part over all pairs, plus a pull
+//! (`anchor`, per unit of handle mass) towards the model's own translations: it fixes the one free
+//! motion the joints leave (the whole body's) at the model's, keeps handles that share nothing where they
+//! were, and — at the default strength — keeps part of the motion that the network put into translations
+//! rather than rotations. One K × K solve per frame.
 //!
-//! Where the pairs form a tree this is "translations follow from rotations, the root free" exactly; where
-//! the weights overlap in loops, it is the least-squares compromise.
+//! With a small anchor, where the pairs form a tree this is "translations follow from rotations, the root
+//! free" exactly; where the weights overlap in loops, it is the least-squares compromise.
 
 use glam::{DVec3, Vec3};
 
 use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
 
 /// Pull towards the model's translations, relative to the joints (per unit of handle mass against per
-/// unit of overlap): small enough that the joints close to well under a percent of a limb's motion.
-pub const DEFAULT_ANCHOR: f64 = 1e-3;
+/// unit of overlap). Chosen by measurement (`docs/EVAL.md`, 80 test windows and 28 characters): at 1e-3
+/// the joints close almost exactly but the motion loses its text (R-Precision top-3 0.98 → 0.61, FID
+/// 0.07 → 0.52: the network's rotations are too noisy to carry the motion alone); at 0.1 it keeps it
+/// (0.97, FID 0.14) and still takes unseen tearing from 31 % to 14 %.
+pub const DEFAULT_ANCHOR: f64 = 0.1;
+
+/// An anchor that closes the joints almost exactly.
+pub const HARD_ANCHOR: f64 = 1e-3;
 
 /// Weights below this do not count as a share (the predictor's rows are dense, with long tiny tails).
 const MIN_SHARE: f32 = 1e-3;
@@ -47,6 +54,24 @@ pub struct Articulation {
     /// Column sums of the weights (in vertices).
     mass: Vec<f64>,
     anchor: f64,
+    closing: Closing,
+    /// The strongest joints as a tree from handle 0 (maximum spanning tree of the overlaps): per handle,
+    /// its parent and the pivot they share; handles in a tree order (parents first).
+    parent: Vec<Option<(usize, Vec3)>>,
+    order: Vec<usize>,
+}
+
+/// How a frame's joints are closed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Closing {
+    /// Keep the rotations, re-solve the translations (least squares over every joint, with the anchor).
+    #[default]
+    Translations,
+    /// Down the joint tree, turn each handle about the pivot it shares with its parent so that its centre
+    /// points where the network put it, at its rest distance from the pivot (a bone keeps its length),
+    /// and take the translation that puts the pivot where the parent carries it: joints close exactly
+    /// and motion the network put into translations becomes rotation. Twist stays the network's.
+    Swing,
 }
 
 impl Articulation {
@@ -87,12 +112,53 @@ impl Articulation {
                 }
             }
         }
+        let (parent, order) = spanning_tree(k, &joints);
         Self {
             handles: rig.handles.clone(),
             joints,
             mass,
             anchor: DEFAULT_ANCHOR,
+            closing: Closing::default(),
+            parent,
+            order,
         }
+    }
+
+    /// The same joints closed another way.
+    pub fn with_closing(mut self, closing: Closing) -> Self {
+        self.closing = closing;
+        self
+    }
+
+    /// `frame` with its joints closed down the tree by swinging each handle (see [`Closing::Swing`]).
+    pub fn swing_frame(&self, frame: &HandleFrame, fixed: &[bool]) -> HandleFrame {
+        let mut out = frame.clone();
+        let is_fixed = |h: usize| fixed.get(h).copied().unwrap_or(false);
+        for &k in &self.order {
+            let Some((q, pivot)) = self.parent[k] else {
+                continue;
+            };
+            if is_fixed(k) {
+                continue;
+            }
+            let h = self.handles[k];
+            // Where the parent (already closed) carries the pivot, and where the network put the centre.
+            let carried = out.local_rotation[q] * (pivot - self.handles[q])
+                + self.handles[q]
+                + out.local_translation[q];
+            let target = h + frame.local_translation[k];
+            let bone = frame.local_rotation[k] * (h - pivot);
+            let aim = target - carried;
+            let mut r = frame.local_rotation[k];
+            if bone.length() > 1e-4 && aim.length() > 1e-4 {
+                let swing = glam::Quat::from_rotation_arc(bone.normalize(), aim.normalize());
+                r = glam::Mat3::from_quat(swing) * r;
+            }
+            out.local_rotation[k] = r;
+            // L_k(pivot) = carried.
+            out.local_translation[k] = carried - r * (pivot - h) - h;
+        }
+        out
     }
 
     /// The same joints with another pull towards the model's translations (see [`DEFAULT_ANCHOR`]).
@@ -200,15 +266,32 @@ impl Articulation {
             for (h, x) in fixed.iter_mut().enumerate() {
                 *x = keep.is_some_and(|m| m.get(f * s + 3 * h).copied().unwrap_or(false));
             }
-            let projected = self.project_frame(&motion.frame(f), &fixed);
-            // Only the translations change: copy them into the original row, so rotations and the
-            // global transform keep their exact values (no 6D → matrix → 6D round trip).
             let start = out.data.len();
             out.data.extend_from_slice(motion.frame_slice(f));
-            for h in 0..k {
-                if !fixed[h] {
-                    out.data[start + 3 * h..start + 3 * h + 3]
-                        .copy_from_slice(&projected.local_translation[h].to_array());
+            match self.closing {
+                Closing::Translations => {
+                    // Only the translations change: copy them into the original row, so rotations and
+                    // the global transform keep their exact values (no 6D → matrix → 6D round trip).
+                    let projected = self.project_frame(&motion.frame(f), &fixed);
+                    for h in 0..k {
+                        if !fixed[h] {
+                            out.data[start + 3 * h..start + 3 * h + 3]
+                                .copy_from_slice(&projected.local_translation[h].to_array());
+                        }
+                    }
+                }
+                Closing::Swing => {
+                    let swung = self.swing_frame(&motion.frame(f), &fixed);
+                    for h in 0..k {
+                        if !fixed[h] {
+                            out.data[start + 3 * h..start + 3 * h + 3]
+                                .copy_from_slice(&swung.local_translation[h].to_array());
+                            out.data[start + 3 * k + 6 * h..start + 3 * k + 6 * h + 6]
+                                .copy_from_slice(&super::rotation::rot6_from_mat3(
+                                    swung.local_rotation[h],
+                                ));
+                        }
+                    }
                 }
             }
         }
@@ -223,6 +306,33 @@ impl Articulation {
         }
         (0..n).map(|f| self.gap(&motion.frame(f))).sum::<f32>() / n as f32
     }
+}
+
+/// Maximum spanning tree of the joints from handle 0 (Prim): per handle its parent and their pivot, and
+/// the handles in the order they join (parents first). Handles no joint reaches have no parent.
+fn spanning_tree(k: usize, joints: &[Joint]) -> (Vec<Option<(usize, Vec3)>>, Vec<usize>) {
+    let mut parent = vec![None; k];
+    let mut order = Vec::with_capacity(k);
+    let mut inside = vec![false; k];
+    if k == 0 {
+        return (parent, order);
+    }
+    inside[0] = true;
+    order.push(0);
+    loop {
+        let best = joints
+            .iter()
+            .filter(|j| inside[j.a] != inside[j.b])
+            .max_by(|x, y| x.weight.total_cmp(&y.weight));
+        let Some(j) = best else { break };
+        let (from, to) = if inside[j.a] { (j.a, j.b) } else { (j.b, j.a) };
+        parent[to] = Some((from, j.pivot));
+        inside[to] = true;
+        order.push(to);
+    }
+    // Handles outside the tree keep their motion; list them so every handle is visited once.
+    order.extend((0..k).filter(|&h| !inside[h]));
+    (parent, order)
 }
 
 #[cfg(test)]
@@ -265,7 +375,7 @@ mod tests {
     #[test]
     fn detached_handles_are_pulled_back_to_their_joints() {
         let (rest, rig) = bar();
-        let art = Articulation::new(&rest, &rig);
+        let art = Articulation::new(&rest, &rig).with_anchor(HARD_ANCHOR);
         assert!(art.joints().iter().any(|j| (j.a, j.b) == (0, 1)));
         // The right handle bends 60° about the middle one's end and is also thrown 0.4 away.
         let mut frame = HandleFrame::rest(3);
@@ -285,9 +395,55 @@ mod tests {
     }
 
     #[test]
+    fn the_default_anchor_closes_most_of_a_gap_but_keeps_some_of_the_motion() {
+        let (rest, rig) = bar();
+        let soft = Articulation::new(&rest, &rig);
+        let hard = Articulation::new(&rest, &rig).with_anchor(HARD_ANCHOR);
+        let mut frame = HandleFrame::rest(3);
+        frame.local_translation[2] = Vec3::new(0.4, -0.3, 0.0);
+        let (open, s, h) = (
+            soft.gap(&frame),
+            soft.gap(&soft.project_frame(&frame, &[false; 3])),
+            hard.gap(&hard.project_frame(&frame, &[false; 3])),
+        );
+        assert!(h < s && s < 0.5 * open, "open {open}, soft {s}, hard {h}");
+    }
+
+    #[test]
+    fn a_swing_turns_a_thrown_handle_into_a_rotation_about_its_joint() {
+        let (rest, rig) = bar();
+        let art = Articulation::new(&rest, &rig).with_closing(Closing::Swing);
+        // The right handle is thrown up (a translation, no rotation), as the network moves limbs.
+        let mut frame = HandleFrame::rest(3);
+        frame.local_translation[2] = Vec3::new(-0.2, 0.5, 0.0);
+        let out = art.swing_frame(&frame, &[false; 3]);
+        assert!(art.gap(&out) < 1e-4, "closed exactly: {}", art.gap(&out));
+        let (q, pivot) = art.parent[2].expect("handle 2 hangs off the tree");
+        assert_eq!(q, 1);
+        let centre = rig.handles[2] + out.local_translation[2];
+        let was = rig.handles[2] + frame.local_translation[2];
+        // The bone keeps its length and points where the network put the centre.
+        let carried = out.local_rotation[1] * (pivot - rig.handles[1])
+            + rig.handles[1]
+            + out.local_translation[1];
+        assert!(((centre - carried).length() - (rig.handles[2] - pivot).length()).abs() < 1e-4);
+        assert!(
+            (centre - carried)
+                .normalize()
+                .dot((was - carried).normalize())
+                > 0.999
+        );
+        assert!(out.local_rotation[2].x_axis.y > 0.3, "it turned up");
+        // Through `project`, with the motion path.
+        let mut m = HandleMotion::new(3, 20.0);
+        m.push_frame(&frame);
+        assert!(art.mean_gap(&art.project(&m, None)) < 1e-4);
+    }
+
+    #[test]
     fn a_rigid_motion_is_left_alone() {
         let (rest, rig) = bar();
-        let art = Articulation::new(&rest, &rig);
+        let art = Articulation::new(&rest, &rig).with_anchor(HARD_ANCHOR);
         // One rotation for all, with the translations a rigid motion needs: nothing to mend.
         let r = Mat3::from_rotation_y(0.7) * Mat3::from_rotation_z(0.3);
         let shift = Vec3::new(0.1, 0.2, -0.3);
@@ -308,7 +464,7 @@ mod tests {
     #[test]
     fn fixed_handles_keep_their_translation_and_the_others_fit_around_them() {
         let (rest, rig) = bar();
-        let art = Articulation::new(&rest, &rig);
+        let art = Articulation::new(&rest, &rig).with_anchor(HARD_ANCHOR);
         let mut frame = HandleFrame::rest(3);
         frame.local_translation[0] = Vec3::new(0.0, 0.5, 0.0);
         frame.local_rotation[1] = Mat3::from_rotation_z(0.5);

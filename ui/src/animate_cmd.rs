@@ -26,6 +26,7 @@ pub struct AnimateArgs {
     pub smoothing: f32,
     pub fix_distortion: bool,
     pub articulate: tapmo::diffusion::sample::Articulate,
+    pub joint_anchor: f64,
     pub lock: Option<BodyPreset>,
     pub base: Option<PathBuf>,
     pub out: PathBuf,
@@ -139,6 +140,8 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         smoothing: a.smoothing,
         adaptation: false,
         articulate: a.articulate,
+        joint_anchor: a.joint_anchor,
+        ..Default::default()
     };
     let cancel = AtomicBool::new(false);
     let t1 = Instant::now();

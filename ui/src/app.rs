@@ -302,7 +302,7 @@ impl TapmoApp {
                 sampler: Sampler::Ddim,
                 smoothing: self.settings.smoothing,
                 adaptation: false,
-                articulate: Default::default(),
+                ..Default::default()
             },
             lock,
             refine: self.settings.fix_distortion,

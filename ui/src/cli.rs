@@ -99,6 +99,9 @@ pub enum Command {
         /// (default), at every denoising step as well, or never (the network's raw translations).
         #[arg(long, value_enum, default_value_t = crate::tearing_cmd::ArticulateArg::Final)]
         articulate: crate::tearing_cmd::ArticulateArg,
+        /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
+        #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
+        joint_anchor: f64,
         /// Keep these handles of --base and regenerate the rest.
         #[arg(long, value_enum)]
         lock: Option<LockArg>,
@@ -164,6 +167,13 @@ pub enum Command {
         /// Edge length change (fraction of rest) the ARAP refinement leaves alone.
         #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().tolerance)]
         refine_tolerance: f32,
+        /// Pull of the joint closing towards the network's own translations, per unit of handle mass
+        /// against per unit of overlap (small: joints closed hard).
+        #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
+        joint_anchor: f64,
+        /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
+        #[arg(long, value_enum, default_value_t = crate::tearing_cmd::ClosingArg::Translations)]
+        closing: crate::tearing_cmd::ClosingArg,
         /// Prompts per check in the per-prompt table (0: skip it).
         #[arg(long, default_value_t = 6)]
         prompts: usize,
@@ -584,6 +594,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             seed,
             refine_damping,
             refine_tolerance,
+            joint_anchor,
+            closing,
             prompts,
             prompts_only,
             weights,
@@ -611,6 +623,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     tolerance: refine_tolerance,
                     ..Default::default()
                 },
+                joint_anchor,
+                joint_closing: closing.into(),
             },
             weights,
             evaluator,
@@ -627,6 +641,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             smooth,
             fix_distortion,
             articulate,
+            joint_anchor,
             lock,
             base,
             out,
@@ -637,6 +652,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             smoothing: smooth,
             fix_distortion,
             articulate: articulate.into(),
+            joint_anchor,
             mesh,
             prompts: prompt,
             seconds,

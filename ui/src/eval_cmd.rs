@@ -120,11 +120,15 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         md += &report(&scores, &a.options, data.len());
     }
     if a.prompts > 0 {
-        let options = tapmo::eval::prompts::default_options(
-            a.options.steps,
-            a.options.guidance,
-            a.options.seed,
-        );
+        let options = tapmo::diffusion::sample::SampleOptions {
+            joint_anchor: a.options.joint_anchor,
+            joint_closing: a.options.joint_closing,
+            ..tapmo::eval::prompts::default_options(
+                a.options.steps,
+                a.options.guidance,
+                a.options.seed,
+            )
+        };
         let rows = tapmo::eval::prompts::run(&cache, &model, &encoder, a.prompts, &options)?;
         md += "\n### Per-prompt checks (test-clip captions, characters kept out of training)\n\n";
         md += &tapmo::eval::prompts::report(&rows, &options);

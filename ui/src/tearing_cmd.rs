@@ -55,6 +55,12 @@ pub struct TearingArgs {
     /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
     #[arg(long)]
     pub weights: Option<PathBuf>,
+    /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
+    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
+    pub joint_anchor: f64,
+    /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
+    #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
+    pub closing: ClosingArg,
     /// Raise the predicted weights to this power (handle centres kept) before anything is measured.
     #[arg(long, default_value_t = 1.0)]
     pub sharpen: f32,
@@ -73,6 +79,21 @@ impl From<ArticulateArg> for Articulate {
             ArticulateArg::Off => Articulate::Off,
             ArticulateArg::Final => Articulate::Final,
             ArticulateArg::EveryStep => Articulate::EveryStep,
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClosingArg {
+    Translations,
+    Swing,
+}
+
+impl From<ClosingArg> for tapmo::motion::articulate::Closing {
+    fn from(c: ClosingArg) -> Self {
+        match c {
+            ClosingArg::Translations => Self::Translations,
+            ClosingArg::Swing => Self::Swing,
         }
     }
 }
@@ -127,10 +148,30 @@ struct Row {
     name: String,
     vertices: usize,
     /// The file's own clip: (clip name, torn, refit torn, refit error in % of height).
-    real: Option<(String, f32, f32, f32)>,
+    real: Option<(String, f32, f32, f32, f32)>,
     /// Per compared mode: torn per prompt.
     generated: Vec<Vec<f32>>,
+    /// Per compared mode: how far the body moves apart from its global transform (% of height), per
+    /// prompt: a closing that freezes the limbs would lower tearing by not moving.
+    moved: Vec<Vec<f32>>,
     seconds: Vec<f64>,
+}
+
+/// How much the body bends: per frame, the mean distance of the posed vertices from the rest mesh moved
+/// rigidly onto them (best rigid fit), in % of height. A closing that froze the limbs into a rigid block
+/// would lower tearing by not moving; this shows it.
+fn body_motion(rest: &[glam::Vec3], frames: &[Vec<glam::Vec3>], height: f32) -> f32 {
+    let ones = vec![1.0f32; rest.len()];
+    let mut sum = 0.0f64;
+    let mut n = 0usize;
+    for posed in frames {
+        let g = tapmo::motion::best_fit_rigid(rest, posed, &ones, None);
+        for (p, q) in rest.iter().zip(posed) {
+            sum += (g.apply(*p) - *q).length() as f64;
+            n += 1;
+        }
+    }
+    (100.0 * sum / n.max(1) as f64) as f32 / height.max(1e-9)
 }
 
 fn pct(x: f32) -> String {
@@ -220,15 +261,18 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         r.torn_reference,
                         r.torn_fit,
                         100.0 * r.mean_error,
+                        body_motion(rest, &r.reference, mesh.height()),
                     ))
                 }
                 None => None,
             };
             let nrig = NormalizedRig::new(&pred.rig, rest);
             let mut generated = Vec::new();
+            let mut moved = Vec::new();
             let mut seconds = Vec::new();
             for (m, (_, articulate, refine)) in modes.iter().enumerate() {
                 let mut torn = Vec::new();
+                let mut moved_here = Vec::new();
                 for (p, prompt) in prompts.iter().enumerate() {
                     let job = OnMesh {
                         shape_feature: &pred.shape_feature,
@@ -243,6 +287,8 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         steps: a.steps,
                         seed: a.seed + p as u64,
                         articulate: *articulate,
+                        joint_anchor: a.joint_anchor,
+                        joint_closing: a.closing.into(),
                         ..Default::default()
                     };
                     let seg = [Segment {
@@ -262,6 +308,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     seconds.push(t.elapsed().as_secs_f64());
                     let frames = drive_motion(rest, &pred.rig, &motion);
                     torn.push(torn_edges(&edges, rest, &frames));
+                    moved_here.push(body_motion(rest, &frames, mesh.height()));
                     if m == 0
                         && let Some(dir) = &a.sheets
                     {
@@ -274,12 +321,14 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     }
                 }
                 generated.push(torn);
+                moved.push(moved_here);
             }
             Ok(Row {
                 name: path.display().to_string(),
                 vertices: mesh.vertex_count(),
                 real,
                 generated,
+                moved,
                 seconds,
             })
         })();
@@ -349,7 +398,7 @@ fn render(
     for r in rows {
         let (clip, real, refit, err) = match &r.real {
             // A clip name like "Armature|Walk" must not split the Markdown cell.
-            Some((c, t, rt, e)) => (c.replace('|', "\\|"), pct(*t), pct(*rt), format!("{e:.2}")),
+            Some((c, t, rt, e, _)) => (c.replace('|', "\\|"), pct(*t), pct(*rt), format!("{e:.2}")),
             None => ("—".into(), "—".into(), "—".into(), "—".into()),
         };
         let _ = write!(
@@ -392,6 +441,26 @@ fn render(
             sel(col(&|r| Some(
                 r.generated[0].iter().copied().fold(0.0, f32::max)
             )))
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nBending (mean vertex distance from the best rigid fit of the rest mesh, % of height; median over characters of the mean over prompts; real clips: see the refit):"
+    );
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v: Vec<f32> = rows.iter().map(|r| mean(&r.moved[m])).collect();
+        let _ = writeln!(s, "- {name}: {:.2} %", median(v));
+    }
+    let own: Vec<f32> = rows
+        .iter()
+        .filter_map(|r| r.real.as_ref().map(|x| x.4))
+        .collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips ({}): {:.2} %",
+            own.len(),
+            median(own)
         );
     }
     let n = prompts.len().max(1);
