@@ -221,22 +221,31 @@ fn procedural_characters_reload_with_their_skeleton_skin_and_pose() {
         tapmo::export::export_skeletal_glb(&path, &p.character.mesh, rig, None).expect("writes");
         let back = tapmo::mesh::load(&path).expect("reloads");
         let brig = back.rig.as_ref().expect("the skeleton comes back");
-        assert_eq!(brig.skeleton.names, rig.skeleton.names, "{kind:?}");
-        assert_eq!(brig.skeleton.parents, rig.skeleton.parents);
+        // The reader may order joints its own way: compare them by name.
+        let name_of = |sk: &tapmo::rig::Skeleton, j: Option<usize>| j.map(|j| sk.names[j].clone());
+        let tree = |sk: &tapmo::rig::Skeleton| {
+            let mut t: Vec<(String, Option<String>)> = (0..sk.len())
+                .map(|j| (sk.names[j].clone(), name_of(sk, sk.parents[j])))
+                .collect();
+            t.sort();
+            t
+        };
+        assert_eq!(tree(&brig.skeleton), tree(&rig.skeleton), "{kind:?}");
         assert_eq!(back.mesh.vertex_count(), p.character.mesh.vertex_count());
-        // The same pose through both skins lands every vertex at the same place.
-        let pose: Vec<tapmo::math::Transform> = rig
-            .skeleton
-            .rest_local
-            .iter()
-            .enumerate()
-            .map(|(j, t)| tapmo::math::Transform {
-                rotation: Quat::from_rotation_z(0.3 * (j % 3) as f32 - 0.3),
-                ..*t
-            })
-            .collect();
+        // The same pose (by joint name) through both skins lands every vertex at the same place.
+        let turn = |name: &str| Quat::from_rotation_z(0.1 * (name.len() % 5) as f32 - 0.2);
         let pose_of = |c: &tapmo::mesh::Character| {
             let r = c.rig.as_ref().expect("rigged");
+            let pose: Vec<tapmo::math::Transform> = r
+                .skeleton
+                .rest_local
+                .iter()
+                .zip(&r.skeleton.names)
+                .map(|(t, n)| tapmo::math::Transform {
+                    rotation: turn(n) * t.rotation,
+                    ..*t
+                })
+                .collect();
             let ib = r.skeleton.inverse_bind();
             tapmo::rig::linear_blend_skinning(
                 &c.mesh.positions,

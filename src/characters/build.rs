@@ -108,7 +108,11 @@ pub fn build(bp: &Blueprint, tess: &Tessellation) -> Result<Character> {
         pieces
             .iter()
             .enumerate()
-            .map(|(c, p)| polygonise(p, bp.components[c].blend, cell).0.len())
+            .map(|(c, p)| {
+                polygonise(p, bp.components[c].blend, piece_cell(p, cell))
+                    .0
+                    .len()
+            })
             .sum()
     };
     let cell = trial
@@ -125,6 +129,7 @@ pub fn build(bp: &Blueprint, tess: &Tessellation) -> Result<Character> {
             continue;
         }
         let blend = bp.components[c].blend;
+        let cell = piece_cell(piece, cell);
         let (p, t) = polygonise(piece, blend, cell);
         let base = positions.len() as u32;
         let eps = cell * 0.25;
@@ -194,6 +199,16 @@ pub fn build(bp: &Blueprint, tess: &Tessellation) -> Result<Character> {
             clips: Vec::new(),
         }),
     })
+}
+
+/// The cell for one piece: the character's, finer where the piece has solids thinner than it (legs of a
+/// bird, a sword's blade), so thin parts are not lost; at most 8× finer, which bounds the cost.
+fn piece_cell(piece: &[&Shape], cell: f32) -> f32 {
+    let thinnest = piece
+        .iter()
+        .map(|s| s.solid.thickness())
+        .fold(f32::INFINITY, f32::min);
+    cell.min(1.2 * thinnest).max(cell / 8.0)
 }
 
 fn polygonise(piece: &[&Shape], blend: f32, cell: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {

@@ -139,6 +139,42 @@ pub fn generate(seed: u64, options: &Options) -> Result<Procedural> {
     })
 }
 
+/// A clip of `frames` poses, each turning every joint below the root about a random axis by up to
+/// `max_angle` radians from its rest pose (the rig-quality check's "random joint rotations"); seeded.
+pub fn random_pose_clip(
+    skeleton: &crate::rig::Skeleton,
+    seed: u64,
+    frames: usize,
+    max_angle: f32,
+) -> crate::rig::Clip {
+    let mut rng = Rng(seed ^ 0xC11D_5EED);
+    let frames = (0..frames)
+        .map(|_| {
+            skeleton
+                .rest_local
+                .iter()
+                .enumerate()
+                .map(|(j, t)| {
+                    let mut t = *t;
+                    if skeleton.parents[j].is_some() {
+                        let axis =
+                            glam::Vec3::new(rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5)
+                                .normalize_or(glam::Vec3::X);
+                        let q = glam::Quat::from_axis_angle(axis, rng.range(-max_angle, max_angle));
+                        t.rotation = (t.rotation * q).normalize();
+                    }
+                    t
+                })
+                .collect()
+        })
+        .collect();
+    crate::rig::Clip {
+        name: "random poses".into(),
+        fps: crate::rig::FPS,
+        frames,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,7 +192,7 @@ mod tests {
             let rig = c.rig.as_ref().expect("rigged");
             assert_eq!(rig.skin.vertex_count(), c.mesh.vertex_count(), "{kind:?}");
             assert!(
-                (500..6000).contains(&c.mesh.vertex_count()),
+                (500..40_000).contains(&c.mesh.vertex_count()),
                 "{kind:?}: {} vertices",
                 c.mesh.vertex_count()
             );
@@ -169,8 +205,10 @@ mod tests {
                 .iter()
                 .map(|p| p.y)
                 .fold(f32::MAX, f32::min);
+            // Everything but fish stands on y = 0 (fish swim a little above it).
+            let ground = if kind == Kind::Fish { 0.5 } else { 0.15 };
             assert!(
-                lowest > -0.05 * c.mesh.height() && lowest < 0.15 * c.mesh.height(),
+                lowest > -0.05 * c.mesh.height() && lowest < ground * c.mesh.height(),
                 "{kind:?} stands on the ground: {lowest}"
             );
             let again = generate(11 + i as u64, &opts).expect("builds");

@@ -93,6 +93,14 @@ impl Solid {
         }
     }
 
+    /// Its thinnest size (smallest radius or half extent): a surface cut coarser than this loses it.
+    pub fn thickness(&self) -> f32 {
+        match *self {
+            Solid::Cone { ra, rb, depth, .. } => ra.min(rb) * depth.min(1.0),
+            Solid::Box { half, .. } => half.min_element(),
+        }
+    }
+
     /// A box around the solid (lower, upper corner).
     pub fn bounds(&self) -> (Vec3, Vec3) {
         match *self {

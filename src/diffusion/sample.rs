@@ -14,8 +14,8 @@ use crate::text::TextFeatures;
 /// Where the sampler closes the joints between handles that share vertices (`motion::articulate`), when
 /// a request gives its rig's [`Articulation`].
 ///
-/// `Final` is the default by measurement (`tapmo tearing`, 28 characters: median torn edges 24.6 % open,
-/// 10.9 % final; every step was worse than final on animals and robots, up to 51 % on the shark: the
+/// `Final` is the default by measurement (`tapmo tearing`, `docs/EVAL.md`: unseen characters' median torn
+/// edges 31 % open, 14 % final, 17 % every step; every step was the worst on animals and robots: the
 /// network, fed closed joints at every step, answers with rotations it never made in training).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Articulate {

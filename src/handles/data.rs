@@ -101,8 +101,14 @@ pub fn procedural(seeds: std::ops::Range<u64>, max_neighbors: usize) -> Result<V
             kind: None,
             vertices: Some(rng.range(1500.0, 8000.0) as usize),
         };
-        let p = crate::characters::generate(seed, &options)?;
+        let mut p = crate::characters::generate(seed, &options)?;
         let humanoid = p.kind == crate::characters::Kind::Humanoid;
+        // Poses to train and score on: random 45° turns of every joint through the true skin.
+        if let Some(rig) = p.character.rig.as_mut() {
+            let clip =
+                crate::characters::random_pose_clip(&rig.skeleton, seed, 24, 45f32.to_radians());
+            rig.clips.push(clip);
+        }
         let rel = format!("procedural/{}", p.name);
         if let Some(c) = character_from(p.character, &rel, "procedural", humanoid, max_neighbors)? {
             out.push(c);

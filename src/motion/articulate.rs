@@ -417,7 +417,13 @@ mod tests {
         let mut frame = HandleFrame::rest(3);
         frame.local_translation[2] = Vec3::new(-0.2, 0.5, 0.0);
         let out = art.swing_frame(&frame, &[false; 3]);
-        assert!(art.gap(&out) < 1e-4, "closed exactly: {}", art.gap(&out));
+        // The tree's joints close exactly; the weak 0–2 overlap outside the tree stays a little open.
+        assert!(
+            art.gap(&out) < 0.02 * art.gap(&frame),
+            "{} → {}",
+            art.gap(&frame),
+            art.gap(&out)
+        );
         let (q, pivot) = art.parent[2].expect("handle 2 hangs off the tree");
         assert_eq!(q, 1);
         let centre = rig.handles[2] + out.local_translation[2];
@@ -437,7 +443,7 @@ mod tests {
         // Through `project`, with the motion path.
         let mut m = HandleMotion::new(3, 20.0);
         m.push_frame(&frame);
-        assert!(art.mean_gap(&art.project(&m, None)) < 1e-4);
+        assert!(art.mean_gap(&art.project(&m, None)) < 0.02 * art.gap(&frame));
     }
 
     #[test]

@@ -209,7 +209,7 @@ pub fn bird(rng: &mut Rng, style: Style) -> Blueprint {
         let a = bp.bone(format!("UpperLeg_{side}"), Some(hips), top);
         let b = bp.bone(format!("LowerLeg_{side}"), Some(a), knee);
         let c = bp.bone(format!("Foot_{side}"), Some(b), ankle);
-        let r = girth * 0.12;
+        let r = girth * 0.16;
         pieces.limb(&mut bp, a, knee, r * 1.8, r);
         pieces.limb(&mut bp, b, ankle, r, r * 0.8);
         pieces.limb(
@@ -253,7 +253,7 @@ pub fn fish(rng: &mut Rng, style: Style) -> Blueprint {
     let pts: Vec<Vec3> = (0..=n)
         .map(|i| Vec3::new(0.0, y, length * (0.5 - i as f32 / n as f32)))
         .collect();
-    let root = bp.bone("Hips", None, pts[0] - Vec3::Z * 0.01 * length);
+    let root = bp.bone("Hips", None, pts[2]);
     let spine = chain(
         &mut bp,
         &pieces,
