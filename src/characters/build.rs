@@ -6,7 +6,7 @@
 use glam::Vec3;
 
 use super::shape::{Shape, Solid, union_distance};
-use crate::data::body::surface_nets;
+use crate::data::body::{keep_top, smooth_over_mesh, surface_nets};
 use crate::error::{Error, Result};
 use crate::math::Transform;
 use crate::mesh::{Character, Group, Material, Mesh};
@@ -260,27 +260,7 @@ fn skin(
         }
         keep_top(row, 4);
     }
-    let mut neighbours = vec![Vec::new(); n];
-    for t in triangles {
-        for e in 0..3 {
-            let (a, b) = (t[e] as usize, t[(e + 1) % 3] as usize);
-            neighbours[a].push(b);
-            neighbours[b].push(a);
-        }
-    }
-    for _ in 0..3 {
-        let prev = dense.clone();
-        for v in 0..n {
-            if neighbours[v].is_empty() {
-                continue;
-            }
-            let inv = 0.5 / neighbours[v].len() as f32;
-            for k in 0..j {
-                let mean: f32 = neighbours[v].iter().map(|&u| prev[u * j + k]).sum();
-                dense[v * j + k] = 0.5 * prev[v * j + k] + inv * mean;
-            }
-        }
-    }
+    smooth_over_mesh(&mut dense, j, triangles, 3);
     let mut skin = SkinWeights::new();
     for v in 0..n {
         let row = &mut dense[v * j..(v + 1) * j];
@@ -298,19 +278,6 @@ fn skin(
         );
     }
     skin
-}
-
-/// Zeroes all but the `k` largest entries and renormalises to sum 1.
-fn keep_top(row: &mut [f32], k: usize) {
-    let mut order: Vec<usize> = (0..row.len()).collect();
-    order.sort_by(|a, b| row[*b].total_cmp(&row[*a]));
-    for &i in &order[k.min(row.len())..] {
-        row[i] = 0.0;
-    }
-    let s: f32 = row.iter().sum();
-    if s > 0.0 {
-        row.iter_mut().for_each(|w| *w /= s);
-    }
 }
 
 /// Three vertices per triangle with the face's normal; the skin follows its vertices.

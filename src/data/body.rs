@@ -504,30 +504,7 @@ fn skin_weights(
         }
         keep_top(row, 4);
     }
-    let mut neighbours = vec![Vec::new(); n];
-    for t in triangles {
-        for e in 0..3 {
-            let (a, b) = (t[e] as usize, t[(e + 1) % 3] as usize);
-            neighbours[a].push(b);
-            neighbours[b].push(a);
-        }
-    }
-    for _ in 0..3 {
-        let prev = dense.clone();
-        for v in 0..n {
-            if neighbours[v].is_empty() {
-                continue;
-            }
-            let inv = 0.5 / neighbours[v].len() as f32;
-            for j in 0..joint_count {
-                let mean: f32 = neighbours[v]
-                    .iter()
-                    .map(|&u| prev[u * joint_count + j])
-                    .sum();
-                dense[v * joint_count + j] = 0.5 * prev[v * joint_count + j] + inv * mean;
-            }
-        }
-    }
+    smooth_over_mesh(&mut dense, joint_count, triangles, 3);
     let mut skin = SkinWeights::new();
     for v in 0..n {
         let row = &mut dense[v * joint_count..(v + 1) * joint_count];
@@ -543,8 +520,40 @@ fn skin_weights(
     skin
 }
 
+/// `rounds` times, each row of `dense` (`n × width`) becomes half itself and half the mean of its mesh
+/// neighbours' rows (vertices without neighbours keep theirs).
+pub(crate) fn smooth_over_mesh(
+    dense: &mut [f32],
+    width: usize,
+    triangles: &[[u32; 3]],
+    rounds: usize,
+) {
+    let n = dense.len() / width.max(1);
+    let mut neighbours = vec![Vec::new(); n];
+    for t in triangles {
+        for e in 0..3 {
+            let (a, b) = (t[e] as usize, t[(e + 1) % 3] as usize);
+            neighbours[a].push(b);
+            neighbours[b].push(a);
+        }
+    }
+    for _ in 0..rounds {
+        let prev = dense.to_vec();
+        for v in 0..n {
+            if neighbours[v].is_empty() {
+                continue;
+            }
+            let inv = 0.5 / neighbours[v].len() as f32;
+            for j in 0..width {
+                let mean: f32 = neighbours[v].iter().map(|&u| prev[u * width + j]).sum();
+                dense[v * width + j] = 0.5 * prev[v * width + j] + inv * mean;
+            }
+        }
+    }
+}
+
 /// Zeroes all but the `k` largest entries and renormalises to sum 1.
-fn keep_top(row: &mut [f32], k: usize) {
+pub(crate) fn keep_top(row: &mut [f32], k: usize) {
     let mut order: Vec<usize> = (0..row.len()).collect();
     order.sort_by(|a, b| row[*b].total_cmp(&row[*a]));
     for &i in &order[k.min(row.len())..] {
