@@ -84,6 +84,21 @@ fn fit_to_window(segments: Vec<Segment>, max_frames: usize) -> Vec<Segment> {
     out
 }
 
+/// The diffusion model (`weights`, or the shipped one), the handle predictor and the text encoder.
+pub fn load_networks(
+    weights: Option<&Path>,
+    device: &Device,
+) -> anyhow::Result<(MotionDiffusion, HandlePredictor, MiniLm)> {
+    let weights = weights
+        .map(Path::to_path_buf)
+        .unwrap_or_else(tapmo::diffusion::default_weights);
+    Ok((
+        MotionDiffusion::load(&weights, device)?,
+        HandlePredictor::load_default(device)?,
+        MiniLm::load_default(device)?,
+    ))
+}
+
 pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         a.seconds > 0.0 && a.seconds.is_finite(),
@@ -107,13 +122,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     );
     let device = Device::flex();
     let t0 = Instant::now();
-    let weights = a
-        .weights
-        .clone()
-        .unwrap_or_else(tapmo::diffusion::default_weights);
-    let model = MotionDiffusion::load(&weights, &device)?;
-    let predictor = HandlePredictor::load_default(&device)?;
-    let encoder = MiniLm::load_default(&device)?;
+    let (model, predictor, encoder) = load_networks(a.weights.as_deref(), &device)?;
     let character = tapmo::mesh::load(&a.mesh)?;
     let mesh = &character.mesh;
     let pred = predictor

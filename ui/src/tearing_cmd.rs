@@ -10,13 +10,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
 use tapmo::diffusion::sample::{Articulate, SampleOptions};
-use tapmo::handles::{HandlePredictor, UpAxis};
+use tapmo::handles::UpAxis;
 use tapmo::motion::adapt::edges_of;
 use tapmo::motion::{drive_motion, torn_edges};
-use tapmo::text::MiniLm;
 
 const DEFAULT_PROMPTS: [&str; 4] = [
     "a person walks forward",
@@ -213,13 +211,8 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         a.prompt.clone()
     };
     let device = Device::flex();
-    let weights = a
-        .weights
-        .clone()
-        .unwrap_or_else(tapmo::diffusion::default_weights);
-    let model = MotionDiffusion::load(&weights, &device)?;
-    let predictor = HandlePredictor::load_default(&device)?;
-    let encoder = MiniLm::load_default(&device)?;
+    let (model, predictor, encoder) =
+        crate::animate_cmd::load_networks(a.weights.as_deref(), &device)?;
     if let Some(dir) = &a.sheets {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
