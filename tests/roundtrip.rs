@@ -4,7 +4,7 @@ mod common;
 
 use glam::{Mat3, Vec3};
 use tapmo::bake::{BakeOptions, bake};
-use tapmo::export::{ExportOptions, Influences, glb_bytes};
+use tapmo::export::{ExportOptions, Influences, NamedMotion, glb_bytes, glb_takes_bytes};
 use tapmo::mesh::{load_gltf_bytes, load_obj_bytes, shapes};
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig, drive};
 use tapmo::rig::SkeletalRig;
@@ -96,6 +96,198 @@ fn synthetic_export_reloads_and_moves_the_same() {
 }
 
 #[test]
+fn export_writes_a_named_bone_tree_and_every_take() {
+    let (mesh, mut rig, motion) = synthetic();
+    rig.names = [
+        "h00.root",
+        "h01.spine",
+        "h02.chest",
+        "h03.neck",
+        "h04.head",
+        "h18",
+    ]
+    .map(String::from)
+    .to_vec();
+    let k = rig.handle_count();
+    let mut back_and_forth = HandleMotion::new(k, 20.0);
+    for f in (0..motion.frame_count()).rev().step_by(2) {
+        back_and_forth.push_frame(&motion.frame(f));
+    }
+    let takes = [
+        NamedMotion {
+            name: "wave",
+            motion: &motion,
+        },
+        NamedMotion {
+            name: "wave",
+            motion: &back_and_forth,
+        },
+    ];
+    let options = ExportOptions {
+        influences: Influences::Eight,
+        ..Default::default()
+    };
+    let (bytes, _) = glb_takes_bytes(&mesh, &rig, &takes, &options);
+    let back = load_gltf_bytes(std::path::Path::new("takes.glb"), &bytes).expect("reload");
+    let srig = back.rig.as_ref().expect("skinned");
+    let sk = &srig.skeleton;
+    // Bones named after their slots, in a chain up the banded body (each band meets the next), heads
+    // at the joints between bands rather than at the band centres.
+    let bones = ["hips", "spine", "chest", "neck", "head", "h18"];
+    let rest = sk.rest_world_from_joint();
+    for (b, name) in bones.iter().enumerate() {
+        let j = sk
+            .find(name)
+            .unwrap_or_else(|| panic!("bone {name} in {:?}", sk.names));
+        let parent = sk.parents[j].map(|p| sk.names[p].as_str());
+        let want = if b == 0 { "root" } else { bones[b - 1] };
+        assert_eq!(parent, Some(want), "{name}");
+        if b > 0 {
+            let y = rest[j].w_axis.y;
+            let (lo, hi) = (rig.handles[b - 1].y, rig.handles[b].y);
+            assert!(
+                y > lo.min(hi) && y < lo.max(hi),
+                "{name} head at y {y}, between {lo} and {hi}"
+            );
+        }
+    }
+    // Every take, named uniquely, moves the mesh as `drive` does.
+    assert_eq!(srig.clips.len(), 2);
+    assert_eq!(srig.clips[0].name, "wave");
+    assert_eq!(srig.clips[1].name, "wave.001");
+    let ib = sk.inverse_bind();
+    for (clip, m) in srig.clips.iter().zip([&motion, &back_and_forth]) {
+        assert_eq!(clip.frame_count(), m.frame_count());
+        for f in 0..m.frame_count() {
+            let ours = drive(&mesh.positions, &rig, &m.frame(f));
+            let theirs = srig.pose(&back.mesh.positions, clip, f, &ib);
+            for (a, b) in ours.iter().zip(&theirs) {
+                assert!(
+                    (*a - *b).length() <= 1e-5 * mesh.height(),
+                    "{}: frame {f}",
+                    clip.name
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_motion_the_skeleton_can_make_is_written_onto_it_exactly() {
+    // A skinned character (the synthetic take reloaded: a bone tree whose skin is the handle weights),
+    // posed by turning its own joints; the same poses as a handle motion must come back through the fit.
+    let (mesh, _, motion) = synthetic();
+    // Bands as sharp as an artist's skin (two influences across each joint).
+    let mut rig = HandleRig::banded(&mesh.positions, 6, 20.0);
+    let options = ExportOptions {
+        influences: Influences::Eight,
+        ..Default::default()
+    };
+    let (bytes, _) = glb_bytes(&mesh, &rig, &motion, &options);
+    let back = load_gltf_bytes(std::path::Path::new("own.glb"), &bytes).expect("reload");
+    let srig = back.rig.as_ref().expect("skinned");
+    let sk = &srig.skeleton;
+    let ib = sk.inverse_bind();
+    let bone_of: Vec<usize> = tapmo::export::bone_names(&rig)
+        .iter()
+        .map(|n| sk.find(n).expect("bone"))
+        .collect();
+    let k = rig.handle_count();
+    let mut handles = HandleMotion::new(k, 20.0);
+    for f in 0..12 {
+        let mut pose = sk.rest_local.clone();
+        for (j, t) in pose.iter_mut().enumerate().skip(1) {
+            // A bend that grows by 0.02 rad a joint each frame (about a limb's speed at 20 fps).
+            t.rotation = glam::Quat::from_rotation_z(0.02 * f as f32 * j as f32)
+                * glam::Quat::from_rotation_x(0.01 * f as f32);
+        }
+        pose[bone_of[0]].translation += Vec3::new(0.02 * f as f32, 0.0, 0.01 * f as f32);
+        let s = sk.skinning_matrices(&pose, &ib);
+        let mut fr = HandleFrame::rest(k);
+        for h in 0..k {
+            let (_, r, t) = s[bone_of[h]].to_scale_rotation_translation();
+            let r = Mat3::from_quat(r);
+            fr.local_rotation[h] = r;
+            fr.local_translation[h] = t - rig.handles[h] + r * rig.handles[h];
+        }
+        handles.push_frame(&fr);
+    }
+    // The reloaded mesh is the rest mesh; the rig's weights are the skin's.
+    rig.weights = tapmo::export::truncate_rig(&rig, 8).weights;
+    let (clip, fit) =
+        tapmo::export::clip_on_skeleton(&back.mesh.positions, srig, &rig, &handles, "bend")
+            .expect("fit");
+    assert_eq!(clip.frame_count(), 12);
+    assert_eq!(clip.name, "bend");
+    assert!(fit.mean < 1e-3 && fit.max < 1e-2, "{fit:?}");
+    // A mesh whose vertex count differs from the skin is refused, not fitted.
+    let err = tapmo::export::clip_on_skeleton(&mesh.positions[..10], srig, &rig, &handles, "x")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("vertices"), "{err}");
+}
+
+#[test]
+fn bvh_of_the_bone_tree_reads_back_with_the_same_joint_positions() {
+    let (mesh, mut rig, motion) = synthetic();
+    rig.names = [
+        "h00.root",
+        "h01.spine",
+        "h02.chest",
+        "h03.neck",
+        "h04.head",
+        "h18",
+    ]
+    .map(String::from)
+    .to_vec();
+    let tree = tapmo::export::BoneTree::new(&mesh.positions, &rig);
+    let (skeleton, clip) = tree.skeleton_and_clip(&rig, &motion, "bend");
+    // The tree's joints are where the bones are: each bone's world origin is its head carried by W_k.
+    for f in 0..motion.frame_count() {
+        let fk = skeleton.world_from_joint(&clip.frames[f]);
+        let w = motion.frame(f).world_rigids(&rig.handles);
+        for b in 0..rig.handle_count() {
+            let want = w[b].apply(tree.head[b]);
+            assert!(
+                (fk[b + 1].w_axis.truncate() - want).length() < 1e-4,
+                "frame {f} bone {b}"
+            );
+        }
+    }
+    // Scaled joints are baked out (BVH has no scale), world positions kept.
+    let mut scaled = skeleton.clone();
+    scaled.rest_local[0].scale = Vec3::splat(100.0);
+    for t in scaled.rest_local.iter_mut().skip(1) {
+        t.translation /= 100.0;
+    }
+    let mut scaled_clip = clip.clone();
+    for fr in &mut scaled_clip.frames {
+        fr[0].scale = Vec3::splat(100.0);
+        for t in fr.iter_mut().skip(1) {
+            t.translation /= 100.0;
+        }
+    }
+    let (flat, flat_clip) = tapmo::rig::bvh::without_scale(&scaled, &scaled_clip);
+    let text = tapmo::rig::bvh::write_bvh(&flat, &flat_clip, 1.0);
+    let back = tapmo::rig::bvh::parse_bvh(
+        std::path::Path::new("take.bvh"),
+        &text,
+        tapmo::rig::bvh::BvhUnits::Scale(1.0),
+    )
+    .expect("our BVH reads back");
+    assert_eq!(back.skeleton.names, skeleton.names);
+    assert_eq!(back.clip.frame_count(), clip.frame_count());
+    for f in 0..clip.frame_count() {
+        let a = skeleton.world_from_joint(&clip.frames[f]);
+        let b = back.skeleton.world_from_joint(&back.clip.frames[f]);
+        for (j, (x, y)) in a.iter().zip(&b).enumerate() {
+            let d = (x.w_axis.truncate() - y.w_axis.truncate()).length();
+            assert!(d < 1e-3, "frame {f} joint {}: {d}", skeleton.names[j]);
+        }
+    }
+}
+
+#[test]
 fn obj_round_trip() {
     let mesh = shapes::capsule(10, 8);
     let text = shapes::to_obj(&mesh);
@@ -175,14 +367,15 @@ fn an_exported_take_reads_back_as_its_handle_motion() {
     let (bytes, _) = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default());
     let path = std::path::Path::new("take.glb");
     let back = load_gltf_bytes(path, &bytes).expect("reload");
-    let read = tapmo::export::motion_from_export(path, &back, &rig).expect("a TapMo take");
+    let read = tapmo::export::motion_from_export(path, &back, &mesh.positions, &rig)
+        .expect("a TapMo take");
     assert_eq!(read.frame_count(), motion.frame_count());
     for (a, b) in read.data.iter().zip(&motion.data) {
         assert!((a - b).abs() < 1e-4, "{a} vs {b}");
     }
     // Another rig (one handle fewer) is refused, naming the file and the joint.
     let other = HandleRig::banded(&mesh.positions, 5, 6.0);
-    let err = tapmo::export::motion_from_export(path, &back, &other)
+    let err = tapmo::export::motion_from_export(path, &back, &mesh.positions, &other)
         .unwrap_err()
         .to_string();
     assert!(err.contains("take.glb") && err.contains("joint"), "{err}");
@@ -191,7 +384,7 @@ fn an_exported_take_reads_back_as_its_handle_motion() {
         mesh: mesh.clone(),
         rig: None,
     };
-    let err = tapmo::export::motion_from_export(path, &plain, &rig)
+    let err = tapmo::export::motion_from_export(path, &plain, &mesh.positions, &rig)
         .unwrap_err()
         .to_string();
     assert!(err.contains("skin"), "{err}");
@@ -218,7 +411,7 @@ fn procedural_characters_reload_with_their_skeleton_skin_and_pose() {
         .expect("builds");
         let rig = p.character.rig.as_ref().expect("rigged");
         let path = dir.path().join(format!("{}.glb", p.name));
-        tapmo::export::export_skeletal_glb(&path, &p.character.mesh, rig, None).expect("writes");
+        tapmo::export::export_skeletal_glb(&path, &p.character.mesh, rig, &[]).expect("writes");
         let back = tapmo::mesh::load(&path).expect("reloads");
         let brig = back.rig.as_ref().expect("the skeleton comes back");
         // The reader may order joints its own way: compare them by name.

@@ -1,15 +1,21 @@
-//! glTF/GLB writer: the mesh (materials and textures kept), a skin with one joint per handle under a root
-//! joint that carries the global motion, and one animation sampled at the motion's frame rate.
+//! glTF/GLB writer: the mesh (materials and textures kept), a skin with one bone per handle in a named tree
+//! under a root joint that carries the global motion (`bones.rs`), and one animation sampled at the
+//! motion's frame rate.
 //!
-//! Joint 0 is the root; joint k+1 is handle k, a child of the root. Rest pose: the root at `h_0`, handle k at
-//! `h_k`, no rotations, so the inverse bind matrices are pure translations. Per frame the root has
-//! rotation `R_g` and translation `h_0 + t_g`, handle k rotation `R_k` and translation `h_k + τ_k − h_0`,
-//! which makes `world_k · bind_k⁻¹ = G ∘ L_k` exactly.
+//! Joint 0 is the root, at `h_0`; joint k+1 is handle k's bone, at its head. No rest rotations, so the
+//! inverse bind matrices are pure translations. Per frame the root has rotation `R_g` and translation
+//! `G(h_0)`, and every bone the local transform that makes its world transform `G ∘ L_k ∘ T(head_k)`,
+//! so `world_k · bind_k⁻¹ = G ∘ L_k` exactly.
 
+mod bones;
 mod glb;
+mod mesh;
+mod onto_skeleton;
 mod read;
 mod skeletal;
 
+pub use bones::{BoneTree, bone_names};
+pub use onto_skeleton::{SkeletonFit, clip_on_skeleton};
 pub use read::motion_from_export;
 pub use skeletal::{export_skeletal_glb, skeletal_glb_bytes};
 
@@ -18,9 +24,10 @@ use serde_json::{Value, json};
 use std::path::Path;
 
 use crate::error::{Result, write_atomic};
-use crate::mesh::{Mesh, unit_or_up};
+use crate::mesh::Mesh;
 use crate::motion::{HandleMotion, HandleRig};
 use glb::BinWriter;
+use mesh::{InfluenceSet, write_mesh};
 
 /// How many joint influences each vertex keeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -50,6 +57,13 @@ pub struct ExportReport {
     pub bytes: usize,
 }
 
+/// One animation of an export: a take and the name Blender shows for its action.
+#[derive(Clone, Copy, Debug)]
+pub struct NamedMotion<'a> {
+    pub name: &'a str,
+    pub motion: &'a HandleMotion,
+}
+
 /// Writes a GLB atomically (a temporary file, then a rename).
 pub fn export_glb(
     path: &Path,
@@ -59,6 +73,19 @@ pub fn export_glb(
     options: &ExportOptions,
 ) -> Result<ExportReport> {
     let (bytes, report) = glb_bytes(mesh, rig, motion, options);
+    write_atomic(path, &bytes)?;
+    Ok(report)
+}
+
+/// Writes several takes into one GLB (one animation each, in order), atomically.
+pub fn export_glb_takes(
+    path: &Path,
+    mesh: &Mesh,
+    rig: &HandleRig,
+    takes: &[NamedMotion<'_>],
+    options: &ExportOptions,
+) -> Result<ExportReport> {
+    let (bytes, report) = glb_takes_bytes(mesh, rig, takes, options);
     write_atomic(path, &bytes)?;
     Ok(report)
 }
@@ -141,16 +168,42 @@ pub fn truncation_error(
     ((sum / count as f64) as f32 / h, max / h)
 }
 
+/// One take as a GLB, its animation named `options.animation_name` (or "motion").
 pub fn glb_bytes(
     mesh: &Mesh,
     rig: &HandleRig,
     motion: &HandleMotion,
     options: &ExportOptions,
 ) -> (Vec<u8>, ExportReport) {
+    let name = if options.animation_name.is_empty() {
+        "motion"
+    } else {
+        &options.animation_name
+    };
+    glb_takes_bytes(mesh, rig, &[NamedMotion { name, motion }], options)
+}
+
+/// Takes as one GLB: the mesh, the bone tree, one animation per take (names made unique).
+pub fn glb_takes_bytes(
+    mesh: &Mesh,
+    rig: &HandleRig,
+    takes: &[NamedMotion<'_>],
+    options: &ExportOptions,
+) -> (Vec<u8>, ExportReport) {
     let k = rig.handle_count();
     let height = mesh.height();
-    let (top4_mean, top4_max) = truncation_error(&mesh.positions, rig, motion, 4, height);
-    let (top8_mean, top8_max) = truncation_error(&mesh.positions, rig, motion, 8, height);
+    // The weights' truncation error over every take: frame-weighted means, the worst maximum.
+    let (mut top4_mean, mut top4_max, mut top8_mean, mut top8_max) = (0.0, 0.0f32, 0.0, 0.0f32);
+    let frames: usize = takes.iter().map(|t| t.motion.frame_count()).sum();
+    for t in takes {
+        let share = t.motion.frame_count() as f32 / frames.max(1) as f32;
+        let (m4, x4) = truncation_error(&mesh.positions, rig, t.motion, 4, height);
+        let (m8, x8) = truncation_error(&mesh.positions, rig, t.motion, 8, height);
+        top4_mean += m4 * share;
+        top8_mean += m8 * share;
+        top4_max = top4_max.max(x4);
+        top8_max = top8_max.max(x8);
+    }
     let influences = match options.influences {
         Influences::Four => 4,
         Influences::Eight => 8,
@@ -160,47 +213,12 @@ pub fn glb_bytes(
     let mut bin = BinWriter::default();
     let mut accessors: Vec<Value> = Vec::new();
 
-    // Vertex attributes, shared by every primitive.
-    let positions = mesh.positions.clone();
-    let (lo, hi) = positions
-        .iter()
-        .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
-    let pos = bin.accessor_f32(
-        &mut accessors,
-        bytemuck::cast_slice(&positions),
-        "VEC3",
-        Some((lo.to_array().to_vec(), hi.to_array().to_vec())),
-        Some(34962),
-    );
-    let normals: Vec<Vec3> = mesh.normals.iter().map(|n| unit_or_up(*n)).collect();
-    let nrm = bin.accessor_f32(
-        &mut accessors,
-        bytemuck::cast_slice(&normals),
-        "VEC3",
-        None,
-        Some(34962),
-    );
-    // UVs only matter to a texture; without one they are dead weight (and a validator notice).
-    let textured = mesh
-        .materials
-        .iter()
-        .any(|m| m.base_color_texture.is_some());
-    let uv = (textured && !mesh.uvs.is_empty()).then(|| {
-        bin.accessor_f32(
-            &mut accessors,
-            bytemuck::cast_slice(&mesh.uvs),
-            "VEC2",
-            None,
-            Some(34962),
-        )
-    });
-    let mut attributes = json!({ "POSITION": pos, "NORMAL": nrm });
-    if let Some(uv) = uv {
-        attributes["TEXCOORD_0"] = json!(uv);
-    }
-    let sets = influences / 4;
-    let mut joints = vec![vec![0u16; mesh.vertex_count() * 4]; sets];
-    let mut weights = vec![vec![0f32; mesh.vertex_count() * 4]; sets];
+    let mut sets: Vec<InfluenceSet> = (0..influences / 4)
+        .map(|_| InfluenceSet {
+            joints: vec![0u16; mesh.vertex_count() * 4],
+            weights: vec![0f32; mesh.vertex_count() * 4],
+        })
+        .collect();
     for v in 0..mesh.vertex_count() {
         let mut top = top_weights(rig.row(v), influences);
         // Make the f32 sum exactly 1 for strict validators.
@@ -210,123 +228,91 @@ pub fn glb_bytes(
         }
         for (slot, (h, w)) in top.into_iter().enumerate() {
             if w > 0.0 {
-                joints[slot / 4][v * 4 + slot % 4] = h as u16 + 1;
-                weights[slot / 4][v * 4 + slot % 4] = w;
+                sets[slot / 4].joints[v * 4 + slot % 4] = h as u16 + 1;
+                sets[slot / 4].weights[v * 4 + slot % 4] = w;
             }
         }
     }
-    for s in 0..sets {
-        let j = if k < 256 {
-            let bytes: Vec<u8> = joints[s].iter().map(|&j| j as u8).collect();
-            bin.accessor_raw(
-                &mut accessors,
-                &bytes,
-                5121,
-                "VEC4",
-                mesh.vertex_count(),
-                Some(34962),
-            )
-        } else {
-            bin.accessor_raw(
-                &mut accessors,
-                bytemuck::cast_slice(&joints[s]),
-                5123,
-                "VEC4",
-                mesh.vertex_count(),
-                Some(34962),
-            )
-        };
-        let w = bin.accessor_f32(
-            &mut accessors,
-            bytemuck::cast_slice(&weights[s]),
-            "VEC4",
-            None,
-            Some(34962),
-        );
-        attributes[format!("JOINTS_{s}")] = json!(j);
-        attributes[format!("WEIGHTS_{s}")] = json!(w);
-    }
+    let parts = write_mesh(&mut bin, &mut accessors, mesh, k + 1, &sets);
 
-    // Primitives (one per group) with their materials and textures.
-    let mut images = Vec::new();
-    let mut textures = Vec::new();
-    let materials: Vec<Value> = mesh
-        .materials
-        .iter()
-        .map(|m| {
-            let mut pbr = json!({ "baseColorFactor": m.base_color, "metallicFactor": 0.0, "roughnessFactor": 0.8 });
-            if let Some(t) = &m.base_color_texture {
-                let view = bin.view(&t.bytes, None);
-                images.push(json!({ "bufferView": view, "mimeType": t.mime_type }));
-                textures.push(json!({ "source": images.len() - 1, "sampler": 0 }));
-                pbr["baseColorTexture"] = json!({ "index": textures.len() - 1 });
-            }
-            json!({ "name": m.name, "pbrMetallicRoughness": pbr, "doubleSided": m.double_sided })
-        })
-        .collect();
-    let mut primitives = Vec::new();
-    let groups = if mesh.groups.is_empty() {
-        vec![crate::mesh::Group {
-            name: "mesh".into(),
-            triangles: 0..mesh.triangles.len(),
-            material: 0,
-        }]
-    } else {
-        mesh.groups.clone()
-    };
-    for g in &groups {
-        let tris = &mesh.triangles[g.triangles.clone()];
-        if tris.is_empty() {
-            continue;
-        }
-        let idx: Vec<u32> = tris.iter().flatten().copied().collect();
-        let indices = if mesh.vertex_count() <= 65535 {
-            let short: Vec<u16> = idx.iter().map(|&i| i as u16).collect();
-            bin.accessor_raw(
-                &mut accessors,
-                bytemuck::cast_slice(&short),
-                5123,
-                "SCALAR",
-                idx.len(),
-                Some(34963),
-            )
-        } else {
-            bin.accessor_raw(
-                &mut accessors,
-                bytemuck::cast_slice(&idx),
-                5125,
-                "SCALAR",
-                idx.len(),
-                Some(34963),
-            )
-        };
-        let mut p = json!({ "attributes": attributes.clone(), "indices": indices, "mode": 4 });
-        if g.material < materials.len() {
-            p["material"] = json!(g.material);
-        }
-        primitives.push(p);
-    }
-
-    // Skeleton: root (joint 0) and one joint per handle.
-    let h0 = rig.handles[0];
+    // Skeleton: the root (joint 0) and the bone tree.
+    let tree = BoneTree::new(&mesh.positions, rig);
+    let h0 = tree.root;
     let mut nodes = vec![json!({ "name": "mesh", "mesh": 0, "skin": 0 })];
-    nodes.push(json!({ "name": "root", "translation": h0.to_array(), "children": (0..k).map(|i| i + 2).collect::<Vec<_>>() }));
-    let names = unique_names(&rig.names);
-    for (i, h) in rig.handles.iter().enumerate() {
-        nodes.push(json!({ "name": names[i], "translation": (*h - h0).to_array() }));
+    let children = |p: Option<usize>| -> Vec<usize> {
+        (0..k)
+            .filter(|&b| tree.parent[b] == p)
+            .map(|b| b + 2)
+            .collect()
+    };
+    nodes.push(json!({ "name": "root", "translation": h0.to_array(), "children": children(None) }));
+    for (b, rest) in tree.rest_local().iter().enumerate() {
+        let mut node = json!({ "name": tree.names[b], "translation": rest.to_array() });
+        let c = children(Some(b));
+        if !c.is_empty() {
+            node["children"] = json!(c);
+        }
+        nodes.push(node);
     }
     let mut ibm: Vec<f32> = Vec::with_capacity((k + 1) * 16);
-    for h in std::iter::once(&h0).chain(&rig.handles) {
+    for h in std::iter::once(&h0).chain(&tree.head) {
         ibm.extend(glam::Mat4::from_translation(-*h).to_cols_array());
     }
     let ibm_acc = bin.accessor_f32(&mut accessors, &ibm, "MAT4", None, None);
 
-    // Animation.
+    // Animations, one per take.
+    let mut animations = Vec::new();
+    let take_names =
+        bones::unique_among(&takes.iter().map(|t| t.name.to_string()).collect::<Vec<_>>());
+    for (t, name) in takes.iter().zip(&take_names) {
+        if let Some(a) = animation(&tree, rig, t.motion, name, &mut bin, &mut accessors) {
+            animations.push(a);
+        }
+    }
+
+    let mut root = json!({
+        "asset": { "version": "2.0", "generator": concat!("TapMo-rs ", env!("CARGO_PKG_VERSION")) },
+        "scene": 0,
+        "scenes": [{ "nodes": [0, 1] }],
+        "nodes": nodes,
+        "meshes": [{ "name": "mesh", "primitives": parts.primitives }],
+        "skins": [{ "joints": (1..k + 2).collect::<Vec<_>>(), "inverseBindMatrices": ibm_acc, "skeleton": 1 }],
+        "accessors": accessors,
+    });
+    parts.attach(&mut root);
+    if !animations.is_empty() {
+        root["animations"] = json!(animations);
+    }
+    let bytes = bin.finish(root);
+    let report = ExportReport {
+        influences,
+        top4_mean,
+        top4_max,
+        top8_mean,
+        top8_max,
+        bytes: bytes.len(),
+    };
+    (bytes, report)
+}
+
+/// One take's animation (root joint + every bone, LINEAR, at the motion's frame rate); `None` when empty.
+fn animation(
+    tree: &BoneTree,
+    rig: &HandleRig,
+    motion: &HandleMotion,
+    name: &str,
+    bin: &mut BinWriter,
+    accessors: &mut Vec<Value>,
+) -> Option<Value> {
+    let k = tree.len();
     let n = motion.frame_count();
+    if n == 0 {
+        return None;
+    }
     let times: Vec<f32> = (0..n).map(|f| f as f32 / motion.fps).collect();
     let t_max = times.last().copied().unwrap_or(0.0);
     let input = bin.accessor_f32(
-        &mut accessors,
+        accessors,
         &times,
         "SCALAR",
         Some((vec![0.0], vec![t_max])),
@@ -347,109 +333,28 @@ pub fn glb_bytes(
         q.to_array()
     };
     for f in 0..n {
-        let fr = motion.frame(f);
-        root_t.extend((h0 + fr.root_translation).to_array());
-        root_r.extend(quat(0, fr.root_rotation));
-        for i in 0..k {
-            loc_t[i].extend((rig.handles[i] + fr.local_translation[i] - h0).to_array());
-            loc_r[i].extend(quat(i + 1, fr.local_rotation[i]));
+        let (root, local) = tree.local(rig, &motion.frame(f));
+        root_t.extend(root.translation.to_array());
+        root_r.extend(quat(0, root.rotation));
+        for (i, l) in local.iter().enumerate() {
+            loc_t[i].extend(l.translation.to_array());
+            loc_r[i].extend(quat(i + 1, l.rotation));
         }
     }
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
-    let mut add = |node: usize,
-                   path: &str,
-                   data: &[f32],
-                   ty: &str,
-                   bin: &mut BinWriter,
-                   accessors: &mut Vec<Value>| {
+    let mut add = |node: usize, path: &str, data: &[f32], ty: &str| {
         let out = bin.accessor_f32(accessors, data, ty, None, None);
         samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
         channels.push(
             json!({ "sampler": samplers.len() - 1, "target": { "node": node, "path": path } }),
         );
     };
-    if n > 0 {
-        add(1, "translation", &root_t, "VEC3", &mut bin, &mut accessors);
-        add(1, "rotation", &root_r, "VEC4", &mut bin, &mut accessors);
-        for i in 0..k {
-            add(
-                i + 2,
-                "translation",
-                &loc_t[i],
-                "VEC3",
-                &mut bin,
-                &mut accessors,
-            );
-            add(
-                i + 2,
-                "rotation",
-                &loc_r[i],
-                "VEC4",
-                &mut bin,
-                &mut accessors,
-            );
-        }
+    add(1, "translation", &root_t, "VEC3");
+    add(1, "rotation", &root_r, "VEC4");
+    for i in 0..k {
+        add(i + 2, "translation", &loc_t[i], "VEC3");
+        add(i + 2, "rotation", &loc_r[i], "VEC4");
     }
-
-    let mut root = json!({
-        "asset": { "version": "2.0", "generator": concat!("TapMo-rs ", env!("CARGO_PKG_VERSION")) },
-        "scene": 0,
-        "scenes": [{ "nodes": [0, 1] }],
-        "nodes": nodes,
-        "meshes": [{ "name": "mesh", "primitives": primitives }],
-        "skins": [{ "joints": (1..k + 2).collect::<Vec<_>>(), "inverseBindMatrices": ibm_acc, "skeleton": 1 }],
-        "accessors": accessors,
-    });
-    if !materials.is_empty() {
-        root["materials"] = json!(materials);
-    }
-    if !images.is_empty() {
-        root["images"] = json!(images);
-        root["textures"] = json!(textures);
-        root["samplers"] =
-            json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
-    }
-    if n > 0 {
-        let name = if options.animation_name.is_empty() {
-            "motion"
-        } else {
-            &options.animation_name
-        };
-        root["animations"] = json!([{ "name": name, "samplers": samplers, "channels": channels }]);
-    }
-    let bytes = bin.finish(root);
-    let report = ExportReport {
-        influences,
-        top4_mean,
-        top4_max,
-        top8_mean,
-        top8_max,
-        bytes: bytes.len(),
-    };
-    (bytes, report)
-}
-
-fn unique_names(names: &[String]) -> Vec<String> {
-    let mut seen = std::collections::HashSet::new();
-    seen.insert("root".to_string());
-    seen.insert("mesh".to_string());
-    names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| {
-            let base = if n.is_empty() {
-                format!("handle{i}")
-            } else {
-                n.clone()
-            };
-            let mut name = base.clone();
-            let mut c = 1;
-            while !seen.insert(name.clone()) {
-                name = format!("{base}.{c:03}");
-                c += 1;
-            }
-            name
-        })
-        .collect()
+    Some(json!({ "name": name, "samplers": samplers, "channels": channels }))
 }

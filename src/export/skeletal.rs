@@ -1,29 +1,32 @@
 //! A character with its own skeleton as a GLB: the joint tree with its rest transforms and names, the skin
-//! (four influences, as the skin holds them), materials by colour, and optionally one clip. Procedural
-//! characters are written with this, so Blender opens them as an armature that can be posed.
+//! (its four strongest influences per vertex), materials and textures, and any number of clips.
+//! Procedural characters are written with this, so Blender opens them as an armature that can be posed,
+//! and so is a generated motion on a rigged character's own skeleton (`onto_skeleton.rs`).
 
 use glam::{Mat4, Quat, Vec3};
 use serde_json::{Value, json};
 use std::path::Path;
 
 use super::glb::BinWriter;
+use super::mesh::{InfluenceSet, write_mesh};
 use crate::error::{Error, Result, write_atomic};
-use crate::mesh::{Mesh, unit_or_up};
+use crate::mesh::Mesh;
 use crate::rig::{Clip, SkeletalRig};
 
-/// Writes `mesh` skinned to `rig`'s skeleton (and `clip`, if given) atomically; returns the bytes written.
+/// Writes `mesh` skinned to `rig`'s skeleton with `clips` (one animation each) atomically; returns the
+/// bytes written.
 pub fn export_skeletal_glb(
     path: &Path,
     mesh: &Mesh,
     rig: &SkeletalRig,
-    clip: Option<&Clip>,
+    clips: &[Clip],
 ) -> Result<usize> {
-    let bytes = skeletal_glb_bytes(mesh, rig, clip)?;
+    let bytes = skeletal_glb_bytes(mesh, rig, clips)?;
     write_atomic(path, &bytes)?;
     Ok(bytes.len())
 }
 
-pub fn skeletal_glb_bytes(mesh: &Mesh, rig: &SkeletalRig, clip: Option<&Clip>) -> Result<Vec<u8>> {
+pub fn skeletal_glb_bytes(mesh: &Mesh, rig: &SkeletalRig, clips: &[Clip]) -> Result<Vec<u8>> {
     let sk = &rig.skeleton;
     let j = sk.len();
     if j == 0 || j > u16::MAX as usize {
@@ -44,106 +47,24 @@ pub fn skeletal_glb_bytes(mesh: &Mesh, rig: &SkeletalRig, clip: Option<&Clip>) -
     }
     let mut bin = BinWriter::default();
     let mut accessors: Vec<Value> = Vec::new();
-    let (lo, hi) = mesh
-        .positions
-        .iter()
-        .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
-    let pos = bin.accessor_f32(
-        &mut accessors,
-        bytemuck::cast_slice(&mesh.positions),
-        "VEC3",
-        Some((lo.to_array().to_vec(), hi.to_array().to_vec())),
-        Some(34962),
-    );
-    let normals: Vec<Vec3> = if mesh.normals.len() == mesh.vertex_count() {
-        mesh.normals.iter().map(|n| unit_or_up(*n)).collect()
-    } else {
-        Mesh::compute_normals(&mesh.positions, &mesh.triangles)
+    let mut set = InfluenceSet {
+        joints: vec![0u16; mesh.vertex_count() * 4],
+        weights: vec![0f32; mesh.vertex_count() * 4],
     };
-    let nrm = bin.accessor_f32(
-        &mut accessors,
-        bytemuck::cast_slice(&normals),
-        "VEC3",
-        None,
-        Some(34962),
-    );
-    let mut joints = vec![0u16; mesh.vertex_count() * 4];
-    let mut weights = vec![0f32; mesh.vertex_count() * 4];
     for v in 0..mesh.vertex_count() {
         let mut top: Vec<(u32, f32)> = rig.skin.influences(v).collect();
         top.sort_by(|a, b| b.1.total_cmp(&a.1));
         top.truncate(4);
         let sum: f32 = top.iter().map(|x| x.1).sum();
         for (slot, (jt, w)) in top.iter().enumerate() {
-            joints[v * 4 + slot] = *jt as u16;
-            weights[v * 4 + slot] = w / sum.max(1e-12);
+            set.joints[v * 4 + slot] = *jt as u16;
+            set.weights[v * 4 + slot] = w / sum.max(1e-12);
         }
         // The f32 sum exactly 1 for strict validators.
-        let s: f32 = weights[v * 4..v * 4 + 4].iter().sum();
-        weights[v * 4] += 1.0 - s;
+        let s: f32 = set.weights[v * 4..v * 4 + 4].iter().sum();
+        set.weights[v * 4] += 1.0 - s;
     }
-    let jnt = if j < 256 {
-        let bytes: Vec<u8> = joints.iter().map(|&x| x as u8).collect();
-        bin.accessor_raw(
-            &mut accessors,
-            &bytes,
-            5121,
-            "VEC4",
-            mesh.vertex_count(),
-            Some(34962),
-        )
-    } else {
-        bin.accessor_raw(
-            &mut accessors,
-            bytemuck::cast_slice(&joints),
-            5123,
-            "VEC4",
-            mesh.vertex_count(),
-            Some(34962),
-        )
-    };
-    let wgt = bin.accessor_f32(&mut accessors, &weights, "VEC4", None, Some(34962));
-    let attributes = json!({ "POSITION": pos, "NORMAL": nrm, "JOINTS_0": jnt, "WEIGHTS_0": wgt });
-    let materials: Vec<Value> = mesh
-        .materials
-        .iter()
-        .map(|m| {
-            json!({ "name": m.name, "pbrMetallicRoughness": { "baseColorFactor": m.base_color, "metallicFactor": 0.0, "roughnessFactor": 0.8 }, "doubleSided": m.double_sided })
-        })
-        .collect();
-    let groups = if mesh.groups.is_empty() {
-        vec![crate::mesh::Group {
-            name: "mesh".into(),
-            triangles: 0..mesh.triangles.len(),
-            material: 0,
-        }]
-    } else {
-        mesh.groups.clone()
-    };
-    let mut primitives = Vec::new();
-    for g in &groups {
-        let idx: Vec<u32> = mesh.triangles[g.triangles.clone()]
-            .iter()
-            .flatten()
-            .copied()
-            .collect();
-        if idx.is_empty() {
-            continue;
-        }
-        let indices = bin.accessor_raw(
-            &mut accessors,
-            bytemuck::cast_slice(&idx),
-            5125,
-            "SCALAR",
-            idx.len(),
-            Some(34963),
-        );
-        let mut p = json!({ "attributes": attributes.clone(), "indices": indices, "mode": 4 });
-        if g.material < materials.len() {
-            p["material"] = json!(g.material);
-        }
-        primitives.push(p);
-    }
+    let parts = write_mesh(&mut bin, &mut accessors, mesh, j, &[set]);
     // Node 0 is the mesh; node i + 1 is joint i.
     let mut nodes = vec![json!({ "name": "mesh", "mesh": 0, "skin": 0 })];
     for i in 0..j {
@@ -162,16 +83,32 @@ pub fn skeletal_glb_bytes(mesh: &Mesh, rig: &SkeletalRig, clip: Option<&Clip>) -
         nodes.push(n);
     }
     let roots: Vec<usize> = (0..j).filter(|&i| sk.parents[i].is_none()).collect();
+    // Validators want the last row exactly (0, 0, 0, 1); an inverse of rotated joints rounds it.
     let ibm: Vec<f32> = sk
         .inverse_bind()
         .iter()
-        .flat_map(|m: &Mat4| m.to_cols_array())
+        .flat_map(|m: &Mat4| {
+            let mut c = m.to_cols_array();
+            c[3] = 0.0;
+            c[7] = 0.0;
+            c[11] = 0.0;
+            c[15] = 1.0;
+            c
+        })
         .collect();
     let ibm_acc = bin.accessor_f32(&mut accessors, &ibm, "MAT4", None, None);
-    let anim = match clip.filter(|c| c.frame_count() > 0) {
-        Some(c) => Some(animation(&mut bin, &mut accessors, c, j)?),
-        None => None,
-    };
+    let mut animations = Vec::new();
+    let names =
+        super::bones::unique_among(&clips.iter().map(|c| c.name.clone()).collect::<Vec<_>>());
+    for (c, name) in clips
+        .iter()
+        .zip(&names)
+        .filter(|(c, _)| c.frame_count() > 0)
+    {
+        let mut a = animation(&mut bin, &mut accessors, c, j)?;
+        a["name"] = json!(name);
+        animations.push(a);
+    }
     let mut scene_nodes = vec![0];
     scene_nodes.extend(roots.iter().map(|r| r + 1));
     let mut root = json!({
@@ -179,15 +116,13 @@ pub fn skeletal_glb_bytes(mesh: &Mesh, rig: &SkeletalRig, clip: Option<&Clip>) -
         "scene": 0,
         "scenes": [{ "nodes": scene_nodes }],
         "nodes": nodes,
-        "meshes": [{ "name": "mesh", "primitives": primitives }],
+        "meshes": [{ "name": "mesh", "primitives": parts.primitives }],
         "skins": [{ "joints": (1..=j).collect::<Vec<_>>(), "inverseBindMatrices": ibm_acc, "skeleton": roots.first().map(|r| r + 1).unwrap_or(1) }],
         "accessors": accessors,
     });
-    if !materials.is_empty() {
-        root["materials"] = json!(materials);
-    }
-    if let Some(a) = anim {
-        root["animations"] = json!([a]);
+    parts.attach(&mut root);
+    if !animations.is_empty() {
+        root["animations"] = json!(animations);
     }
     Ok(bin.finish(root))
 }

@@ -167,6 +167,12 @@ impl Articulation {
         self
     }
 
+    /// The joint tree: per handle, its parent and the pivot they share (`None` for handle 0 and for
+    /// handles no joint reaches).
+    pub fn tree(&self) -> Vec<Option<(usize, Vec3)>> {
+        self.parent.clone()
+    }
+
     pub fn joints(&self) -> &[Joint] {
         &self.joints
     }

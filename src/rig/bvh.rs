@@ -4,7 +4,7 @@
 //! End Sites carry no motion and are dropped. Units: BVH files are usually centimetres; [`BvhUnits::Auto`]
 //! takes a rest skeleton taller than 3 units as centimetres.
 
-use glam::{Quat, Vec3};
+use glam::{Mat4, Quat, Vec3};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -317,6 +317,58 @@ fn rest_heights(parents: &[Option<usize>], offsets: &[Vec3]) -> f32 {
         (lo.min(p.y), hi.max(p.y))
     });
     (hi - lo).max(0.0)
+}
+
+/// The same motion on a skeleton without scale (BVH has none): every joint keeps its world position and
+/// its world orientation with the scale taken out, rest and frames alike. Identity for unscaled rigs.
+pub fn without_scale(skeleton: &Skeleton, clip: &Clip) -> (Skeleton, Clip) {
+    let strip = |world: &[Mat4]| -> Vec<Transform> {
+        let rigid: Vec<(Quat, Vec3)> = world
+            .iter()
+            .map(|m| {
+                let (_, r, t) = m.to_scale_rotation_translation();
+                (r.normalize(), t)
+            })
+            .collect();
+        (0..skeleton.len())
+            .map(|j| {
+                let (r, t) = rigid[j];
+                match skeleton.parents[j] {
+                    Some(p) => {
+                        let (rp, tp) = rigid[p];
+                        Transform {
+                            translation: rp.inverse() * (t - tp),
+                            rotation: (rp.inverse() * r).normalize(),
+                            scale: Vec3::ONE,
+                        }
+                    }
+                    None => Transform {
+                        translation: t,
+                        rotation: r,
+                        scale: Vec3::ONE,
+                    },
+                }
+            })
+            .collect()
+    };
+    let sk = Skeleton {
+        names: skeleton.names.clone(),
+        parents: skeleton.parents.clone(),
+        rest_local: strip(&skeleton.rest_world_from_joint()),
+    };
+    let frames = clip
+        .frames
+        .iter()
+        .map(|f| strip(&skeleton.world_from_joint(f)))
+        .collect();
+    (
+        sk,
+        Clip {
+            name: clip.name.clone(),
+            fps: clip.fps,
+            frames,
+        },
+    )
 }
 
 /// Writes a skeleton and clip as BVH in `units_per_metre` (100 for centimetres). Roots and joints whose

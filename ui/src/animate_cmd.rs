@@ -30,9 +30,22 @@ pub struct AnimateArgs {
     pub lock: Option<BodyPreset>,
     pub base: Option<PathBuf>,
     pub out: PathBuf,
+    pub bones: Bones,
+    pub bvh: Option<PathBuf>,
     pub preview: Option<PathBuf>,
     pub save_motion: Option<PathBuf>,
     pub weights: Option<PathBuf>,
+}
+
+/// Which bones an exported take carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Bones {
+    /// The character's own skeleton when it has one, else the handle bones.
+    Auto,
+    /// The character's own skeleton (an error for a mesh without one).
+    Own,
+    /// TapMo's handle bones: exactly the motion shown, and a take `--base` can read back.
+    Handles,
 }
 
 /// `"walk forward@4"` → ("walk forward", 4 s); no suffix → the default length.
@@ -156,9 +169,10 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     let t1 = Instant::now();
     let bar = indicatif::ProgressBar::new((a.steps * segments.len()) as u64);
     let base = match (a.lock, &a.base) {
-        (Some(preset), Some(base_path)) => {
-            Some((read_base(base_path, &pred.rig)?, Keep::from(preset)))
-        }
+        (Some(preset), Some(base_path)) => Some((
+            read_base(base_path, &mesh.positions, &pred.rig)?,
+            Keep::from(preset),
+        )),
         (Some(_), None) => {
             anyhow::bail!("--lock needs --base: the motion whose locked parts are kept")
         }
@@ -184,21 +198,77 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     )?;
     bar.finish_and_clear();
     let elapsed = t1.elapsed().as_secs_f64();
-    let report = tapmo::export::export_glb(&a.out, mesh, &pred.rig, &motion, &Default::default())?;
+    let own = match (a.bones, character.rig.as_ref()) {
+        (Bones::Handles, _) | (Bones::Auto, None) => None,
+        (_, Some(skeletal)) => Some(skeletal),
+        (Bones::Own, None) => anyhow::bail!(
+            "--bones own: {} has no skeleton (no skin) to write the motion onto; use --bones handles",
+            a.mesh.display()
+        ),
+    };
+    // Blender names the action after the take.
+    let take_name = segments
+        .iter()
+        .map(|s| s.prompt.as_str())
+        .collect::<Vec<_>>()
+        .join(" then ");
+    let mut bvh = None;
+    let (bytes, bones) = match own {
+        Some(skeletal) => {
+            let (clip, fit) = tapmo::export::clip_on_skeleton(
+                &mesh.positions,
+                skeletal,
+                &pred.rig,
+                &motion,
+                &take_name,
+            )
+            .with_context(|| format!("fitting the motion onto {}'s skeleton", a.mesh.display()))?;
+            if a.bvh.is_some() {
+                bvh = Some(tapmo::rig::bvh::without_scale(&skeletal.skeleton, &clip));
+            }
+            let bytes = tapmo::export::export_skeletal_glb(&a.out, mesh, skeletal, &[clip])?;
+            let bones = format!(
+                "on its own skeleton ({} joints; fit to the handle motion: mean {:.2} %, max {:.2} % of height)",
+                skeletal.skeleton.len(),
+                fit.mean * 100.0,
+                fit.max * 100.0
+            );
+            (bytes, bones)
+        }
+        None => {
+            let options = tapmo::export::ExportOptions {
+                animation_name: take_name.clone(),
+                ..Default::default()
+            };
+            let report = tapmo::export::export_glb(&a.out, mesh, &pred.rig, &motion, &options)?;
+            if a.bvh.is_some() {
+                let tree = tapmo::export::BoneTree::new(&mesh.positions, &pred.rig);
+                bvh = Some(tree.skeleton_and_clip(&pred.rig, &motion, &take_name));
+            }
+            (
+                report.bytes,
+                format!("on {} handle bones", pred.rig.handle_count()),
+            )
+        }
+    };
     outln!(
-        "wrote {}: {} frames ({:.1} s) on {} handles, generated in {elapsed:.1} s ({} steps{}), {} KiB",
+        "wrote {}: {} frames ({:.1} s) {bones}, generated in {elapsed:.1} s ({} steps{}), {} KiB",
         a.out.display(),
         motion.frame_count(),
         motion.duration(),
-        pred.rig.handle_count(),
         a.steps,
         if a.fix_distortion {
             ", distortion fixed"
         } else {
             ""
         },
-        report.bytes / 1024
+        bytes / 1024
     );
+    if let (Some(p), Some((skeleton, clip))) = (&a.bvh, &bvh) {
+        let text = tapmo::rig::bvh::write_bvh(skeleton, clip, 1.0);
+        tapmo::error::write_atomic(p, text.as_bytes())?;
+        outln!("wrote {} ({} joints)", p.display(), skeleton.len());
+    }
     if let Some(p) = &a.save_motion {
         let json = serde_json::to_vec(&motion)?;
         tapmo::error::write_atomic(p, &json)?;
@@ -213,14 +283,20 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
 
 /// The take to edit: a GLB/glTF exported by TapMo (from this character's rig), or a motion JSON
 /// written by `--save-motion`; in the mesh's units.
-fn read_base(path: &Path, rig: &tapmo::motion::HandleRig) -> anyhow::Result<HandleMotion> {
+fn read_base(
+    path: &Path,
+    rest: &[glam::Vec3],
+    rig: &tapmo::motion::HandleRig,
+) -> anyhow::Result<HandleMotion> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     if ext == "glb" || ext == "gltf" {
         let character = tapmo::mesh::load(path)?;
-        return Ok(tapmo::export::motion_from_export(path, &character, rig)?);
+        return Ok(tapmo::export::motion_from_export(
+            path, &character, rest, rig,
+        )?);
     }
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;

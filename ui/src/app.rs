@@ -97,6 +97,8 @@ pub struct Runtime {
     pub mesh_path: Option<PathBuf>,
     pub mesh: Option<Arc<Mesh>>,
     pub rig: Option<Arc<HandleRig>>,
+    /// The character's own skeleton and skin, when it arrived rigged (exports can keep them).
+    pub skeleton: Option<Arc<tapmo::rig::SkeletalRig>>,
     pub shape_feature: Option<Arc<Vec<f32>>>,
     pub takes: Vec<Take>,
     pub current: Option<usize>,
@@ -177,6 +179,11 @@ pub struct TapmoApp {
     pub lock: Option<Keep>,
     pub open_path: String,
     pub export_path: String,
+    /// Export writes every take (one animation each) instead of the current one.
+    pub export_all_takes: bool,
+    /// A rigged character's export keeps its own skeleton, skin and bone names (the motion fitted
+    /// onto its joints) instead of TapMo's handle bones.
+    pub export_own_skeleton: bool,
     pub project_field: String,
     #[serde(skip)]
     pub rt: Runtime,
@@ -197,6 +204,8 @@ impl Default for TapmoApp {
             lock: None,
             open_path: String::new(),
             export_path: "take.glb".into(),
+            export_all_takes: false,
+            export_own_skeleton: true,
             project_field: "shot.tapmo".into(),
             rt: Runtime::default(),
         }
@@ -334,6 +343,7 @@ impl TapmoApp {
                         worker: self.rt.worker.take(),
                         mesh_path: Some(path.clone()),
                         mesh: Some(mesh.clone()),
+                        skeleton: c.rig.map(Arc::new),
                         version: self.rt.version + 1,
                         status: std::mem::take(&mut self.rt.status),
                         project_path: self.rt.project_path.take(),
@@ -403,7 +413,9 @@ impl TapmoApp {
                     self.rt.preview = None;
                     self.rt.error = Some(format!("Generation stopped: {e}"));
                 }
-                Event::Exported(Ok(p)) => self.rt.status = format!("exported {}", p.display()),
+                Event::Exported(Ok((p, note))) => {
+                    self.rt.status = format!("exported {}: {note}", p.display())
+                }
                 Event::Exported(Err(e)) => self.rt.error = Some(format!("Export failed: {e}")),
             }
         }

@@ -82,6 +82,15 @@ impl TapmoApp {
                 self.dialog(ui.ctx(), crate::dialogs::Purpose::ExportTake);
             }
         });
+        ui.checkbox(&mut self.export_all_takes, "Every take in the file")
+            .on_hover_text("One animation (a Blender action) per take, named after it; off: the current take only");
+        if let Some(sk) = &self.rt.skeleton {
+            ui.checkbox(&mut self.export_own_skeleton, "On the character's own skeleton")
+                .on_hover_text(format!(
+                    "Keep its {} joints, skin and bone names, the motion fitted onto them (the fit error is shown after export); off: TapMo's handle bones, exactly the motion shown",
+                    sk.skeleton.len()
+                ));
+        }
     }
 
     pub fn export(&mut self) {
@@ -89,11 +98,34 @@ impl TapmoApp {
         else {
             return;
         };
+        let chosen: Vec<&Take> = if self.export_all_takes {
+            // The current take first: Blender makes the first animation the active action.
+            std::iter::once(&self.rt.takes[i])
+                .chain(
+                    self.rt
+                        .takes
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != i)
+                        .map(|(_, t)| t),
+                )
+                .collect()
+        } else {
+            vec![&self.rt.takes[i]]
+        };
         let job = Job::Export {
             path: PathBuf::from(self.export_path.trim()),
             mesh: mesh.clone(),
             rig: rig.clone(),
-            motion: self.rt.takes[i].motion.clone(),
+            takes: chosen
+                .into_iter()
+                .map(|t| (t.name.clone(), t.motion.clone()))
+                .collect(),
+            onto: self
+                .rt
+                .skeleton
+                .clone()
+                .filter(|_| self.export_own_skeleton),
         };
         if let Some(w) = self.worker() {
             w.submit(job);

@@ -83,7 +83,7 @@ pub fn run(a: CharactersArgs) -> anyhow::Result<()> {
         let c = &p.character;
         let rig = c.rig.as_ref().context("a procedural character has a rig")?;
         let file = format!("{}.glb", p.name);
-        tapmo::export::export_skeletal_glb(&a.out.join(&file), &c.mesh, rig, None)?;
+        tapmo::export::export_skeletal_glb(&a.out.join(&file), &c.mesh, rig, &[])?;
         let _ = writeln!(
             table,
             "{file}\t{}\t{:?}\t{:?}\t{}\t{}\t{}\t{}\t{}",

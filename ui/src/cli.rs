@@ -105,13 +105,21 @@ pub enum Command {
         /// Keep these handles of --base and regenerate the rest.
         #[arg(long, value_enum)]
         lock: Option<LockArg>,
-        /// The take to edit: a GLB exported by TapMo from this character, or a motion written by
-        /// --save-motion.
+        /// The take to edit: a GLB exported by TapMo from this character with `--bones handles`, or a
+        /// motion written by --save-motion.
         #[arg(long)]
         base: Option<PathBuf>,
         /// The GLB to write (atomically).
         #[arg(long)]
         out: PathBuf,
+        /// The bones the GLB carries: the character's own skeleton, skin and names when it has them
+        /// (the motion fitted onto its joints; the fit error is printed), or TapMo's handle bones (a
+        /// tree named after body parts, exactly the motion shown).
+        #[arg(long, value_enum, default_value_t = crate::animate_cmd::Bones::Auto)]
+        bones: crate::animate_cmd::Bones,
+        /// Also write the take as BVH (metres), on the same bones as the GLB.
+        #[arg(long)]
+        bvh: Option<PathBuf>,
         /// A contact sheet of 8 frames.
         #[arg(long)]
         preview: Option<PathBuf>,
@@ -645,6 +653,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             lock,
             base,
             out,
+            bones,
+            bvh,
             preview,
             save_motion,
             weights,
@@ -669,6 +679,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             }),
             base,
             out,
+            bones,
+            bvh,
             preview,
             save_motion,
             weights,

@@ -41,11 +41,14 @@ pub enum Job {
     Load(PathBuf),
     Predict(Arc<Mesh>),
     Generate(Box<GenerateJob>),
+    /// Takes (name, motion) into one GLB, one animation each: on the handle bones, or fitted onto the
+    /// character's own skeleton (`onto`).
     Export {
         path: PathBuf,
         mesh: Arc<Mesh>,
         rig: Arc<HandleRig>,
-        motion: HandleMotion,
+        takes: Vec<(String, HandleMotion)>,
+        onto: Option<Arc<tapmo::rig::SkeletalRig>>,
     },
 }
 
@@ -55,7 +58,8 @@ pub enum Event {
     /// `(step, steps)` of the running generation and its x̂₀ in the mesh's units.
     Preview(usize, usize, HandleMotion),
     Generated(Result<HandleMotion, String>),
-    Exported(Result<PathBuf, String>),
+    /// The file written and what it holds.
+    Exported(Result<(PathBuf, String), String>),
 }
 
 pub struct Worker {
@@ -198,12 +202,54 @@ fn run(models: &mut Models, job: Job, cancel: &AtomicBool, send: &dyn Fn(Event))
             path,
             mesh,
             rig,
-            motion,
+            takes,
+            onto,
         } => {
-            let r = tapmo::export::export_glb(&path, &mesh, &rig, &motion, &Default::default())
-                .map(|_| path)
+            let r = export_job(&path, &mesh, &rig, &takes, onto.as_deref())
+                .map(|note| (path, note))
                 .map_err(|e| e.to_string());
             send(Event::Exported(r));
+        }
+    }
+}
+
+fn export_job(
+    path: &std::path::Path,
+    mesh: &Mesh,
+    rig: &HandleRig,
+    takes: &[(String, HandleMotion)],
+    onto: Option<&tapmo::rig::SkeletalRig>,
+) -> tapmo::error::Result<String> {
+    let n = takes.len();
+    let what = if n == 1 {
+        "1 take".to_string()
+    } else {
+        format!("{n} takes")
+    };
+    match onto {
+        Some(skeletal) => {
+            let mut clips = Vec::with_capacity(n);
+            let mut worst = 0.0f32;
+            for (name, motion) in takes {
+                let (clip, fit) =
+                    tapmo::export::clip_on_skeleton(&mesh.positions, skeletal, rig, motion, name)?;
+                worst = worst.max(fit.mean);
+                clips.push(clip);
+            }
+            tapmo::export::export_skeletal_glb(path, mesh, skeletal, &clips)?;
+            Ok(format!(
+                "{what} on its own skeleton ({} joints; mean fit error {:.2} % of height)",
+                skeletal.skeleton.len(),
+                worst * 100.0
+            ))
+        }
+        None => {
+            let named: Vec<_> = takes
+                .iter()
+                .map(|(name, motion)| tapmo::export::NamedMotion { name, motion })
+                .collect();
+            tapmo::export::export_glb_takes(path, mesh, rig, &named, &Default::default())?;
+            Ok(format!("{what} on {} handle bones", rig.handle_count()))
         }
     }
 }
