@@ -152,6 +152,8 @@ pub struct Runtime {
     pub viewport_scale: Option<f32>,
     /// `tapmo bench ui --shots`: the scripted session that saves screenshots.
     pub demo: Option<crate::app_demo::Demo>,
+    /// Times the GPU mesh was rebuilt (tests: a generation's previews must not rebuild it).
+    pub gpu_mesh_builds: u64,
     /// The GPU mesh for `(version, heatmap, selected handle)`.
     #[allow(clippy::type_complexity)]
     pub gpu_cache: Option<(
@@ -329,6 +331,13 @@ impl TapmoApp {
     pub fn poll(&mut self) {
         let events = self.worker().map(|w| w.poll()).unwrap_or_default();
         for e in events {
+            self.apply(e);
+        }
+    }
+
+    /// Applies one event of the worker.
+    pub fn apply(&mut self, e: Event) {
+        {
             match e {
                 Event::Loaded(path, Ok(c)) => {
                     let c = *c;
@@ -344,6 +353,7 @@ impl TapmoApp {
                         mesh_path: Some(path.clone()),
                         mesh: Some(mesh.clone()),
                         skeleton: c.rig.map(Arc::new),
+                        inference: self.rt.inference,
                         version: self.rt.version + 1,
                         status: std::mem::take(&mut self.rt.status),
                         project_path: self.rt.project_path.take(),
@@ -384,10 +394,10 @@ impl TapmoApp {
                     self.rt.version += 1;
                 }
                 Event::Predicted(Err(e)) => self.rt.error = Some(format!("Rigging failed: {e}")),
+                // The GPU skins the cached rest mesh with the preview's handles: nothing to rebuild.
                 Event::Preview(step, steps, m) => {
                     self.rt.preview = Some((step, steps, m));
                     self.rt.previews_seen += 1;
-                    self.rt.version += 1;
                 }
                 Event::Generated(Ok(m)) => {
                     self.rt.generating = false;
@@ -449,6 +459,7 @@ impl TapmoApp {
         }
         let (v, i) = (Arc::new(vertices), Arc::new(indices));
         self.rt.gpu_cache = Some((key, v.clone(), i.clone()));
+        self.rt.gpu_mesh_builds += 1;
         (v, i, hash_key(key))
     }
 

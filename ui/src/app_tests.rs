@@ -114,6 +114,19 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.get_by_label("Generate").click();
     step_until(&mut h, "the first take", 120, |a| a.rt.takes.len() == 1);
     assert!(h.state().rt.previews_seen >= 8, "x̂₀ streamed at every step");
+    // Previews are skinned on the GPU from the cached mesh: streaming them rebuilds nothing.
+    let builds = h.state().rt.gpu_mesh_builds;
+    for step in 0..5 {
+        let m = h.state().rt.takes[0].motion.clone();
+        h.state_mut()
+            .apply(crate::worker::Event::Preview(step, 5, m));
+        h.step();
+    }
+    assert_eq!(
+        h.state().rt.gpu_mesh_builds,
+        builds,
+        "previews rebuilt the GPU mesh"
+    );
     let first = h.state().rt.takes[0].motion.clone();
     assert_eq!(first.frame_count(), 40);
 
@@ -255,4 +268,16 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         h.state().rt.confirm_open.is_none(),
         "nothing unsaved to ask about"
     );
+    // Opening another character keeps what the app runs its networks on (the Generate tooltip says it).
+    h2.state_mut().rt.inference = tapmo::compute::Backend::Wgpu;
+    h2.state_mut()
+        .open(tapmo::assets::assets_dir().join("characters/Horse.glb"));
+    step_until(&mut h2, "the horse", 120, |a| {
+        a.rt.rig.is_some()
+            && a.rt
+                .mesh_path
+                .as_ref()
+                .is_some_and(|p| p.ends_with("Horse.glb"))
+    });
+    assert_eq!(h2.state().rt.inference, tapmo::compute::Backend::Wgpu);
 }

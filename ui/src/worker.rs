@@ -52,6 +52,18 @@ pub enum Job {
     },
 }
 
+impl Job {
+    /// The event that reports this job as failed with `message` (what a panic in it becomes).
+    pub fn failed(&self, message: String) -> Event {
+        match self {
+            Job::Load(path) => Event::Loaded(path.clone(), Err(message)),
+            Job::Predict(_) => Event::Predicted(Err(message)),
+            Job::Generate(_) => Event::Generated(Err(message)),
+            Job::Export { .. } => Event::Exported(Err(message)),
+        }
+    }
+}
+
 pub enum Event {
     Loaded(PathBuf, Result<Box<Character>, String>),
     Predicted(Result<Prediction, String>),
@@ -139,14 +151,13 @@ impl Worker {
                         let _ = event_tx.send(e);
                         repaint();
                     };
-                    // A panic in a job must not take the app down: report it as an error.
+                    // A panic in a job must not take the app down: report it as that job's error.
+                    let failed = job.failed("failed unexpectedly (see the log)".into());
                     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                         run(&mut models, job, &c, &send)
                     }));
                     if result.is_err() {
-                        send(Event::Generated(Err(
-                            "the job failed unexpectedly (see the log)".into(),
-                        )));
+                        send(failed);
                     }
                     p.fetch_sub(1, Ordering::SeqCst);
                     repaint();
@@ -286,4 +297,28 @@ fn generate_job(
         },
     )
     .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_job_is_reported_as_that_job() {
+        let mesh = Arc::new(tapmo::mesh::shapes::capsule(4, 4));
+        let rig = Arc::new(HandleRig::banded(&mesh.positions, 2, 4.0));
+        let load = Job::Load("a.glb".into()).failed("boom".into());
+        assert!(matches!(load, Event::Loaded(p, Err(e)) if p.ends_with("a.glb") && e == "boom"));
+        let predict = Job::Predict(mesh.clone()).failed("boom".into());
+        assert!(matches!(predict, Event::Predicted(Err(_))));
+        let export = Job::Export {
+            path: "t.glb".into(),
+            mesh,
+            rig,
+            takes: Vec::new(),
+            onto: None,
+        }
+        .failed("boom".into());
+        assert!(matches!(export, Event::Exported(Err(_))));
+    }
 }
