@@ -32,6 +32,10 @@ pub struct Character {
     /// Ground-truth part (joint group, ≤ 30) of every graph vertex.
     pub parts: Vec<u32>,
     pub part_count: usize,
+    /// Every vertex's ground-truth skin summed per part: `(part, weight)`, weights summing to 1.
+    pub part_weights: Vec<Vec<(u32, f32)>>,
+    /// The canonical slot of each part, where its joints name one (mapped skeletons only).
+    pub part_slots: Vec<Option<u8>>,
     /// Canonical slot of every graph vertex, where its part has one (mapped skeletons only).
     pub slots: Option<Vec<Option<u8>>>,
     /// The root joint in normalised space.
@@ -92,29 +96,60 @@ pub fn load_character(
 pub const PROCEDURAL_VALIDATION_SEED: u64 = 1_000_000;
 
 /// Procedural characters (`crate::characters`) of these seeds as training or validation characters,
-/// at 1.5k–8k vertices (the network trains on the full graph). Seeds name them: `procedural/<kind>-<seed>`.
+/// at 1k–3.5k vertices, the size of the real characters (the network trains on the full graph). Seeds name them: `procedural/<kind>-<seed>`.
 pub fn procedural(seeds: std::ops::Range<u64>, max_neighbors: usize) -> Result<Vec<Character>> {
-    let mut out = Vec::new();
-    for seed in seeds {
-        let mut rng = Rng(seed ^ 0x51_7E_D0);
-        let options = crate::characters::Options {
-            kind: None,
-            vertices: Some(rng.range(1500.0, 8000.0) as usize),
-        };
-        let mut p = crate::characters::generate(seed, &options)?;
-        let humanoid = p.kind == crate::characters::Kind::Humanoid;
-        // Poses to train and score on: random 45° turns of every joint through the true skin.
-        if let Some(rig) = p.character.rig.as_mut() {
-            let clip =
-                crate::characters::random_pose_clip(&rig.skeleton, seed, 24, 45f32.to_radians());
-            rig.clips.push(clip);
-        }
-        let rel = format!("procedural/{}", p.name);
-        if let Some(c) = character_from(p.character, &rel, "procedural", humanoid, max_neighbors)? {
-            out.push(c);
-        }
+    // Generation is the slow part of loading (≈ 1 s a character): one worker per core, seeds in order.
+    let seeds: Vec<u64> = seeds.collect();
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(seeds.len().max(1));
+    let chunk = seeds.len().div_ceil(workers.max(1)).max(1);
+    let results: Vec<Result<Vec<Character>>> = std::thread::scope(|scope| {
+        let jobs: Vec<_> = seeds
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    let mut out = Vec::new();
+                    for &seed in part {
+                        out.extend(procedural_one(seed, max_neighbors)?);
+                    }
+                    Ok(out)
+                })
+            })
+            .collect();
+        jobs.into_iter()
+            .map(|j| {
+                j.join().unwrap_or_else(|_| {
+                    Err(crate::error::Error::invalid(
+                        "procedural characters",
+                        "a generator thread panicked",
+                    ))
+                })
+            })
+            .collect()
+    });
+    let mut out = Vec::with_capacity(seeds.len());
+    for r in results {
+        out.extend(r?);
     }
     Ok(out)
+}
+
+fn procedural_one(seed: u64, max_neighbors: usize) -> Result<Option<Character>> {
+    let mut rng = Rng(seed ^ 0x51_7E_D0);
+    let options = crate::characters::Options {
+        kind: None,
+        vertices: Some(rng.range(1000.0, 3500.0) as usize),
+    };
+    let mut p = crate::characters::generate(seed, &options)?;
+    let humanoid = p.kind == crate::characters::Kind::Humanoid;
+    // Poses to train and score on: random 45° turns of every joint through the true skin.
+    if let Some(rig) = p.character.rig.as_mut() {
+        let clip = crate::characters::random_pose_clip(&rig.skeleton, seed, 24, 45f32.to_radians());
+        rig.clips.push(clip);
+    }
+    let rel = format!("procedural/{}", p.name);
+    character_from(p.character, &rel, "procedural", humanoid, max_neighbors)
 }
 
 /// A rigged character (loaded or made) for training; `None` when it has no skeleton.
@@ -142,31 +177,65 @@ pub fn character_from(
     let graph = MeshGraph::build(&topo, &norm, usize::MAX, max_neighbors);
     let totals = skin.joint_totals(rig.skeleton.len());
     let groups = group_joints(&rig.skeleton, &totals, 30);
-    let parts: Vec<u32> = (0..topo.vertex_count())
+    let part_count = groups.joint_of_handle.len();
+    let part_weights: Vec<Vec<(u32, f32)>> = (0..topo.vertex_count())
         .map(|v| {
-            let mut best = (0u32, -1.0f32);
-            let mut acc = vec![0.0f32; groups.joint_of_handle.len()];
+            let mut acc: Vec<(u32, f32)> = Vec::new();
             for (j, w) in skin.influences(v) {
-                let g = groups.handle_of_joint[j as usize];
-                acc[g] += w;
-                if acc[g] > best.1 {
-                    best = (g as u32, acc[g]);
+                let g = groups.handle_of_joint[j as usize] as u32;
+                match acc.iter_mut().find(|(p, _)| *p == g) {
+                    Some(e) => e.1 += w,
+                    None => acc.push((g, w)),
                 }
             }
-            best.0
+            let sum: f32 = acc.iter().map(|e| e.1).sum();
+            if sum > 0.0 {
+                acc.iter_mut().for_each(|e| e.1 /= sum);
+            } else {
+                acc = vec![(0, 1.0)];
+            }
+            acc
+        })
+        .collect();
+    let parts: Vec<u32> = part_weights
+        .iter()
+        .map(|acc| {
+            acc.iter()
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or(0, |e| e.0)
         })
         .collect();
     // Slots: a vertex takes the slot of its heaviest joint, if that joint names a canonical part.
-    let slots = semantics::skeleton_slots(&rig.skeleton.names).map(|joint_slots| {
-        (0..topo.vertex_count())
-            .map(|v| {
-                skin.influences(v)
-                    .max_by(|a, b| a.1.total_cmp(&b.1))
-                    .and_then(|(j, _)| joint_slots[j as usize])
-                    .map(|s| s as u8)
-            })
-            .collect()
-    });
+    let slots: Option<Vec<Option<u8>>> =
+        semantics::skeleton_slots(&rig.skeleton.names).map(|joint_slots| {
+            (0..topo.vertex_count())
+                .map(|v| {
+                    skin.influences(v)
+                        .max_by(|a, b| a.1.total_cmp(&b.1))
+                        .and_then(|(j, _)| joint_slots[j as usize])
+                        .map(|s| s as u8)
+                })
+                .collect()
+        });
+    // A part's slot: the most common slot among its vertices.
+    let part_slots: Vec<Option<u8>> = match &slots {
+        Some(slots) => {
+            let mut votes = vec![[0u32; semantics::SLOT_NAMES.len()]; part_count];
+            for (v, s) in slots.iter().enumerate() {
+                if let Some(s) = s {
+                    votes[parts[v] as usize][*s as usize] += 1;
+                }
+            }
+            votes
+                .iter()
+                .map(|vt| {
+                    let (s, n) = vt.iter().enumerate().max_by_key(|e| *e.1)?;
+                    (*n > 0).then_some(s as u8)
+                })
+                .collect()
+        }
+        None => vec![None; part_count],
+    };
     let rest_world = rig.skeleton.rest_world_from_joint();
     let root = norm.normalized_from_world(rest_world[groups.joint_of_handle[0]].w_axis.truncate());
     let inverse_bind = rig.skeleton.inverse_bind();
@@ -178,7 +247,9 @@ pub fn character_from(
         norm,
         graph,
         parts,
-        part_count: groups.joint_of_handle.len(),
+        part_count,
+        part_weights,
+        part_slots,
         slots,
         root,
         rig,

@@ -80,7 +80,20 @@ impl HandlePredictor {
 
     /// Loads weights written by [`HandlePredictor::save`]; the config sits beside them as `<file>.json`.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
-        let config: HandleNetConfig = crate::compute::load_meta(path, "network config", REBUILD)?;
+        let mut meta: serde_json::Value =
+            crate::compute::load_meta(path, "network config", REBUILD)?;
+        // Configs written before the head saw the shape feature lack the switch.
+        if let Some(fields) = meta.as_object_mut() {
+            fields
+                .entry("global_context")
+                .or_insert(serde_json::Value::Bool(false));
+        }
+        let config: HandleNetConfig =
+            serde_json::from_value(meta).map_err(|e| crate::error::Error::Asset {
+                path: path.with_extension("json"),
+                problem: format!("not network config metadata: {e}"),
+                rebuild: REBUILD.to_string(),
+            })?;
         let mut p = Self::new(config, device);
         crate::compute::load_burnpack(&mut p.net, path, None, REBUILD)?;
         Ok(p)

@@ -22,6 +22,11 @@ pub struct HandleNetConfig {
     /// Neighbour slots per vertex in the graph (itself included).
     #[config(default = 12)]
     pub max_neighbors: usize,
+    /// Whether the head also sees the shape feature (DGCNN's segmentation head): three EdgeConv units
+    /// over mesh edges see only a few rings around a vertex, so without it an arm and a chest that sit
+    /// at the same normalised place on two bodies cannot be told apart. Off in configs written before.
+    #[config(default = false)]
+    pub global_context: bool,
 }
 
 #[derive(Module, Debug)]
@@ -49,6 +54,7 @@ pub struct HandleNet {
     convs: Vec<EdgeConv>,
     head: Vec<Linear>,
     out: Linear,
+    global_context: bool,
 }
 
 /// What the network gives for one graph.
@@ -71,7 +77,10 @@ impl HandleNetConfig {
             });
             c = w;
         }
-        let mut d = self.widths.iter().sum();
+        let mut d: usize = self.widths.iter().sum();
+        if self.global_context {
+            d += self.shape_feature_dim();
+        }
         let mut head = Vec::new();
         for &w in &self.head {
             head.push(LinearConfig::new(d, w).init(device));
@@ -81,6 +90,7 @@ impl HandleNetConfig {
             convs,
             head,
             out: LinearConfig::new(d, self.handles).init(device),
+            global_context: self.global_context,
         }
     }
 
@@ -103,8 +113,12 @@ impl HandleNet {
             x = conv.forward(x, neighbors.clone(), m);
             levels.push(x.clone());
         }
-        let [_, f] = x.dims();
-        let shape_feature = x.max_dim(0).reshape([f]);
+        let [v, f] = x.dims();
+        let pooled = x.max_dim(0);
+        if self.global_context {
+            levels.push(pooled.clone().expand([v, f]));
+        }
+        let shape_feature = pooled.reshape([f]);
         let mut h = Tensor::cat(levels, 1);
         for lin in &self.head {
             h = relu(lin.forward(h));

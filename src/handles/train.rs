@@ -9,8 +9,12 @@
 //!   of (0.1 × height)².
 //! - `L_r` (weight 0.5; the paper uses 0.1, our units differ): handle 0's centroid near the root joint
 //!   (the hips where a bone is named so), same units.
-//! - `L_sem` (weight 0.5, our addition): on characters whose bones name canonical parts, cross-entropy
-//!   pulling each vertex to the handle of its part's slot, so handle k is the same part on every body.
+//! - `L_sup` (weight 0.5, our addition; `StepLosses::semantic`): direct supervision by the ground-truth
+//!   skin, cross-entropy of the weights against each vertex's skin summed per part, every part taken to
+//!   one handle: a part whose joints name a canonical slot to that slot's handle (so handle k is the same
+//!   part on every body), the root part to handle 0, and every other part (tails, props, clothes, limbs
+//!   of unmapped skeletons) to the free handle that already holds most of it, so no part is left without
+//!   a handle of its own.
 
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
@@ -52,6 +56,13 @@ pub struct TrainOptions {
     pub kl_margin: f32,
     pub checkpoint_every: usize,
     pub weights: LossWeights,
+    /// Share of steps drawn from the real (non-procedural) characters when both kinds are given.
+    #[serde(default = "default_real_fraction")]
+    pub real_fraction: f32,
+}
+
+fn default_real_fraction() -> f32 {
+    0.35
 }
 
 impl Default for TrainOptions {
@@ -65,6 +76,7 @@ impl Default for TrainOptions {
             kl_margin: 2.0,
             checkpoint_every: 200,
             weights: LossWeights::default(),
+            real_fraction: default_real_fraction(),
         }
     }
 }
@@ -161,6 +173,7 @@ pub fn character_loss(
 
     // L_p: closed-form rigid fits to the current weights, blended.
     let w_host: Vec<f32> = w.clone().into_data().try_to_vec().unwrap_or_default();
+    let handle_of_part = match_parts(c, &w_host, k);
     let mut l_p = Tensor::<1>::zeros([1], device);
     let rest = &g.positions;
     for _ in 0..options.poses_per_step {
@@ -193,23 +206,18 @@ pub fn character_loss(
     let root = Tensor::<2>::from_data(TensorData::new(c.root.to_array().to_vec(), [1, 3]), device);
     let l_r = (h0 - root).powi_scalar(2).sum() * 100.0 * lw.root as f64;
 
-    // L_sem: cross-entropy to canonical slots.
-    let l_sem = match &c.slots {
-        Some(slots) if lw.semantic > 0.0 => {
-            let mut onehot = vec![0.0f32; v * k];
-            let mut n = 0;
-            for (i, s) in slots.iter().enumerate() {
-                if let Some(s) = s
-                    && (*s as usize) < k
-                {
-                    onehot[i * k + *s as usize] = 1.0;
-                    n += 1;
-                }
+    // L_sup: cross-entropy to the ground-truth skin, parts taken to their handles.
+    let l_sem = if lw.semantic > 0.0 {
+        let mut target = vec![0.0f32; v * k];
+        for (i, acc) in c.part_weights.iter().enumerate() {
+            for &(part, wt) in acc {
+                target[i * k + handle_of_part[part as usize]] += wt;
             }
-            let onehot = Tensor::<2>::from_data(TensorData::new(onehot, [v, k]), device);
-            (log_w * onehot).sum().neg() / (n.max(1) as f64) * lw.semantic as f64
         }
-        _ => Tensor::<1>::zeros([1], device),
+        let target = Tensor::<2>::from_data(TensorData::new(target, [v, k]), device);
+        (log_w * target).sum().neg() / (v.max(1) as f64) * lw.semantic as f64
+    } else {
+        Tensor::<1>::zeros([1], device)
     };
     let total = l_s.clone() + l_p.clone() + l_r.clone() + l_sem.clone();
     let parts = StepLosses {
@@ -222,12 +230,67 @@ pub fn character_loss(
     (total, parts)
 }
 
+/// The handle each ground-truth part is trained towards: the root part to handle 0, parts with a
+/// canonical slot to that slot, the rest (heaviest first) to the unclaimed handle that holds most of
+/// the part under the current weights `w` (`[V, K]`), past the slots on a mapped body.
+pub fn match_parts(c: &Character, w: &[f32], k: usize) -> Vec<usize> {
+    let parts = c.part_count;
+    let mut mass = vec![0.0f32; parts * k];
+    let mut size = vec![0.0f32; parts];
+    if w.len() == c.part_weights.len() * k {
+        for (i, acc) in c.part_weights.iter().enumerate() {
+            for &(p, pw) in acc {
+                size[p as usize] += pw;
+                for h in 0..k {
+                    mass[p as usize * k + h] += pw * w[i * k + h];
+                }
+            }
+        }
+    }
+    let mut out = vec![usize::MAX; parts];
+    let mut claimed = vec![false; k];
+    claimed[0] = true;
+    out[0] = 0;
+    for p in 1..parts {
+        if let Some(s) = c.part_slots[p].map(|s| s as usize).filter(|&s| s < k) {
+            out[p] = s;
+            claimed[s] = true;
+        }
+    }
+    let first_free = if c.slots.is_some() {
+        super::semantics::SLOT_NAMES.len().min(k)
+    } else {
+        1
+    };
+    let mut rest: Vec<usize> = (1..parts).filter(|&p| out[p] == usize::MAX).collect();
+    rest.sort_by(|&a, &b| size[b].total_cmp(&size[a]));
+    for p in rest {
+        let pick = |lo: usize| {
+            (lo..k)
+                .filter(|&h| !claimed[h])
+                .max_by(|&a, &b| mass[p * k + a].total_cmp(&mass[p * k + b]))
+        };
+        // When the handles run out, the part shares the one that holds most of it.
+        let h = pick(first_free).or_else(|| pick(1)).unwrap_or_else(|| {
+            (0..k)
+                .max_by(|&a, &b| mass[p * k + a].total_cmp(&mass[p * k + b]))
+                .unwrap_or(0)
+        });
+        out[p] = h;
+        claimed[h] = true;
+    }
+    out
+}
+
 #[derive(Serialize, Deserialize)]
 struct CheckpointState {
     step: usize,
     rng: u64,
     options: TrainOptions,
-    config: HandleNetConfig,
+    /// For reading only (the network's own config sits beside its weights): checkpoints of older
+    /// configs must still resume.
+    #[serde(default)]
+    config: serde_json::Value,
     history: Vec<(usize, StepLosses)>,
 }
 
@@ -253,6 +316,8 @@ pub fn train(
     if characters.is_empty() {
         return Err(Error::invalid("train handles", "no training characters"));
     }
+    let (made, real): (Vec<&Character>, Vec<&Character>) =
+        characters.iter().partition(|c| c.pack == "procedural");
     let device = device.clone().autodiff();
     let ckpt = crate::compute::checkpoint_dir(out);
     let mut predictor = HandlePredictor::new(config.clone(), &device);
@@ -276,7 +341,7 @@ pub fn train(
             step,
             rng: rng.0,
             options: options.clone(),
-            config: predictor.config.clone(),
+            config: serde_json::to_value(&predictor.config).unwrap_or_default(),
             history: history.to_vec(),
         };
         crate::compute::write_checkpoint(&ckpt, |p| predictor.save(p), optim, &st)
@@ -287,7 +352,15 @@ pub fn train(
         if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
             break;
         }
-        let c = &characters[rng.below(characters.len())];
+        let c = if !real.is_empty() && !made.is_empty() {
+            if rng.f32() < options.real_fraction {
+                real[rng.below(real.len())]
+            } else {
+                made[rng.below(made.len())]
+            }
+        } else {
+            &characters[rng.below(characters.len())]
+        };
         let (loss, parts) = character_loss(
             &predictor.net,
             &predictor.config,

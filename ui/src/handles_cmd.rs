@@ -117,7 +117,7 @@ pub struct TrainArgs {
 
 pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
-    let config = HandleNetConfig::new();
+    let config = HandleNetConfig::new().with_global_context(true);
     let (mut train_set, mut val_set) = load_quaternius(&a.data, config.max_neighbors)
         .with_context(|| format!("loading {}", a.data.display()))?;
     use tapmo::handles::data::{PROCEDURAL_VALIDATION_SEED, procedural};
