@@ -98,16 +98,23 @@ fn fit_to_window(segments: Vec<Segment>, max_frames: usize) -> Vec<Segment> {
 }
 
 /// The diffusion model (`weights`, or the shipped one), the handle predictor and the text encoder.
+/// The diffusion model (`weights`, or the shipped one), the handle predictor (`handle_weights`, or the
+/// shipped one) and the text encoder.
 pub fn load_networks(
     weights: Option<&Path>,
+    handle_weights: Option<&Path>,
     device: &Device,
 ) -> anyhow::Result<(MotionDiffusion, HandlePredictor, MiniLm)> {
     let weights = weights
         .map(Path::to_path_buf)
         .unwrap_or_else(tapmo::diffusion::default_weights);
+    let predictor = match handle_weights {
+        Some(p) => HandlePredictor::load(p, device)?,
+        None => HandlePredictor::load_default(device)?,
+    };
     Ok((
         MotionDiffusion::load(&weights, device)?,
-        HandlePredictor::load_default(device)?,
+        predictor,
         MiniLm::load_default(device)?,
     ))
 }
@@ -135,7 +142,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     );
     let device = Device::flex();
     let t0 = Instant::now();
-    let (model, predictor, encoder) = load_networks(a.weights.as_deref(), &device)?;
+    let (model, predictor, encoder) = load_networks(a.weights.as_deref(), None, &device)?;
     let character = tapmo::mesh::load(&a.mesh)?;
     let mesh = &character.mesh;
     let pred = predictor

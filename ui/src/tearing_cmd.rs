@@ -31,6 +31,9 @@ pub struct TearingArgs {
     /// Prompts to generate on each mesh (default: walk, raise the left hand, run, jump).
     #[arg(long)]
     pub prompt: Vec<String>,
+    /// Handle predictor weights (default: the shipped assets/models/handles.bpk).
+    #[arg(long)]
+    pub handle_weights: Option<PathBuf>,
     /// Length of each generated motion.
     #[arg(long, default_value_t = 6.0)]
     pub seconds: f32,
@@ -211,8 +214,11 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         a.prompt.clone()
     };
     let device = Device::flex();
-    let (model, predictor, encoder) =
-        crate::animate_cmd::load_networks(a.weights.as_deref(), &device)?;
+    let (model, predictor, encoder) = crate::animate_cmd::load_networks(
+        a.weights.as_deref(),
+        a.handle_weights.as_deref(),
+        &device,
+    )?;
     if let Some(dir) = &a.sheets {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
