@@ -129,35 +129,18 @@ fn khronos_validator_accepts_bake_output() {
     assert!(checked >= 5);
 }
 
-#[test]
-fn blender_evaluates_our_export_like_drive() {
-    let test = "blender_evaluates_our_export_like_drive";
-    let Some(data) = common::data_or_skip(test) else {
-        return;
-    };
-    if !common::tool_or_skip(
-        test,
-        "blender",
-        "it checks that Blender imports and plays our GLB exactly",
-    ) {
-        return;
-    }
-    let c = tapmo::mesh::load(&data.join("quaternius/mech_pack/George.glb")).expect("load");
-    let b = bake(&c, "Walk", &BakeOptions::default()).expect("bake");
-    let dir = tempfile::tempdir().expect("tempdir");
-    let glb = dir.path().join("george.glb");
-    let json = dir.path().join("eval.json");
-    export_glb(&glb, &c.mesh, &b.rig, &b.motion, &ExportOptions::default()).expect("export");
-    let n = b.motion.frame_count();
-    let frames = [0, n / 2, n - 1];
+/// Blender's evaluated vertices of `glb` at `frames` (20 fps), in glTF axes and in the order of `ours`
+/// (matched by rest position: Blender may reorder vertices).
+fn blender_frames(glb: &std::path::Path, ours: &[Vec3], frames: &[usize]) -> Vec<Vec<Vec3>> {
+    let json = glb.with_extension("json");
     let out = Command::new("blender")
         .args(["-b", "--factory-startup", "--python"])
         .arg(common::repo().join("tools/blender_eval.py"))
         .arg("--")
-        .arg(&glb)
+        .arg(glb)
         .arg(&json)
         .arg("20")
-        .args(frames.map(|f| f.to_string()))
+        .args(frames.iter().map(|f| f.to_string()))
         .output()
         .expect("blender runs");
     assert!(
@@ -184,37 +167,93 @@ fn blender_evaluates_our_export_like_drive() {
         .iter()
         .map(to_gltf)
         .collect();
-    // Blender may reorder vertices: match them to ours by rest position.
-    let ours = &c.mesh.positions;
-    let map: Vec<usize> = rest_b
+    // For each of our vertices, one of Blender's at the same rest position.
+    let map: Vec<usize> = ours
         .iter()
         .map(|p| {
-            (0..ours.len())
+            (0..rest_b.len())
                 .min_by(|&a, &b| {
-                    (ours[a] - *p)
+                    (rest_b[a] - *p)
                         .length_squared()
-                        .total_cmp(&(ours[b] - *p).length_squared())
+                        .total_cmp(&(rest_b[b] - *p).length_squared())
                 })
                 .expect("vertices")
         })
         .collect();
+    frames
+        .iter()
+        .map(|f| {
+            let b: Vec<Vec3> = v["frames"][f.to_string()]
+                .as_array()
+                .expect("frame")
+                .iter()
+                .map(to_gltf)
+                .collect();
+            map.iter().map(|&i| b[i]).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn blender_evaluates_our_export_like_drive() {
+    let test = "blender_evaluates_our_export_like_drive";
+    let Some(data) = common::data_or_skip(test) else {
+        return;
+    };
+    if !common::tool_or_skip(
+        test,
+        "blender",
+        "it checks that Blender imports and plays our GLB exactly",
+    ) {
+        return;
+    }
+    let c = tapmo::mesh::load(&data.join("quaternius/mech_pack/George.glb")).expect("load");
+    let b = bake(&c, "Walk", &BakeOptions::default()).expect("bake");
+    let dir = tempfile::tempdir().expect("tempdir");
     let height = c.mesh.height();
-    for f in frames {
-        let driven = drive(ours, &b.rig, &b.motion.frame(f));
-        let blender: Vec<Vec3> = v["frames"][f.to_string()]
-            .as_array()
-            .expect("frame")
-            .iter()
-            .map(to_gltf)
-            .collect();
-        assert_eq!(blender.len(), rest_b.len());
-        let max = blender
-            .iter()
-            .zip(&map)
-            .map(|(p, &i)| (*p - driven[i]).length())
-            .fold(0.0f32, f32::max);
+    let n = b.motion.frame_count();
+    let frames: Vec<usize> = (0..n).step_by(10).collect();
+    let worst = |a: &[Vec3], b: &[Vec3]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (*p - *q).length())
+            .fold(0.0f32, f32::max)
+    };
+    // On the handle bones: Blender plays what `drive` computes.
+    let glb = dir.path().join("george.glb");
+    export_glb(&glb, &c.mesh, &b.rig, &b.motion, &ExportOptions::default()).expect("export");
+    for (f, blender) in frames
+        .iter()
+        .zip(blender_frames(&glb, &c.mesh.positions, &frames))
+    {
+        let max = worst(
+            &blender,
+            &drive(&c.mesh.positions, &b.rig, &b.motion.frame(*f)),
+        );
         println!(
-            "frame {f}: max |Blender − drive| = {:.2e} × height",
+            "handle bones, frame {f}: max |Blender − drive| = {:.2e} × height",
+            max / height
+        );
+        assert!(max <= 1e-3 * height, "frame {f}: {max} > 1e-3 × {height}");
+    }
+    // On George's own skeleton: Blender plays what his own skin makes of the fitted clip.
+    let skeletal = c.rig.as_ref().expect("George is rigged");
+    let (clip, fit) =
+        tapmo::export::clip_on_skeleton(&c.mesh.positions, skeletal, &b.rig, &b.motion, "Walk")
+            .expect("fit");
+    println!("own skeleton: fit {:.3} % of height", fit.mean * 100.0);
+    let glb = dir.path().join("george_own.glb");
+    tapmo::export::export_skeletal_glb(&glb, &c.mesh, skeletal, std::slice::from_ref(&clip))
+        .expect("export");
+    let ib = skeletal.skeleton.inverse_bind();
+    for (f, blender) in frames
+        .iter()
+        .zip(blender_frames(&glb, &c.mesh.positions, &frames))
+    {
+        let ours = skeletal.pose(&c.mesh.positions, &clip, *f, &ib);
+        let max = worst(&blender, &ours);
+        println!(
+            "own skeleton, frame {f}: max |Blender − our skin| = {:.2e} × height",
             max / height
         );
         assert!(max <= 1e-3 * height, "frame {f}: {max} > 1e-3 × {height}");

@@ -801,6 +801,7 @@ fn bake_cmd(
         baked.mean_error * 100.0,
         baked.worst_frame_error * 100.0
     );
+    report_onto_skeleton(&c, &baked.rig, &baked.motion, &clip)?;
     outln!(
         "weights: {} per vertex; top-4 vs all: mean {:.4} % max {:.4} %; top-8: mean {:.4} % max {:.4} %",
         report.influences,
@@ -857,7 +858,29 @@ fn bake_predicted(
         r.torn_reference * 100.0,
         r.torn_fit * 100.0
     );
+    report_onto_skeleton(c, &pred.rig, &r.motion, clip)?;
     outln!("wrote {} ({} bytes)", out.display(), report.bytes);
+    Ok(())
+}
+
+/// The handle motion written back onto the character's own skeleton (what an export of a rigged
+/// character does), and how far its skin then is from the handle-driven mesh.
+fn report_onto_skeleton(
+    c: &Character,
+    rig: &tapmo::motion::HandleRig,
+    motion: &tapmo::motion::HandleMotion,
+    clip: &str,
+) -> anyhow::Result<()> {
+    let Some(skeletal) = c.rig.as_ref() else {
+        return Ok(());
+    };
+    let (_, fit) = tapmo::export::clip_on_skeleton(&c.mesh.positions, skeletal, rig, motion, clip)?;
+    outln!(
+        "back onto its own {} joints: mean {:.3} % of height, max {:.3} %",
+        skeletal.skeleton.len(),
+        fit.mean * 100.0,
+        fit.max * 100.0
+    );
     Ok(())
 }
 
