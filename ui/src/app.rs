@@ -208,7 +208,7 @@ impl Default for TapmoApp {
             export_path: "take.glb".into(),
             export_all_takes: false,
             export_own_skeleton: true,
-            project_field: "shot.tapmo".into(),
+            project_field: String::new(),
             rt: Runtime::default(),
         }
     }

@@ -28,12 +28,13 @@ impl TapmoApp {
                 Some(dir.map(|d| d.join(&name)).unwrap_or(PathBuf::from(name)))
             }
             Purpose::OpenProject => folder(&self.rt.project_path),
-            Purpose::SaveProject => Some(
+            // A new project is offered beside its character, named after it.
+            Purpose::SaveProject => self.rt.project_path.clone().or_else(|| {
                 self.rt
-                    .project_path
-                    .clone()
-                    .unwrap_or_else(|| PathBuf::from("shot.tapmo")),
-            ),
+                    .mesh_path
+                    .as_ref()
+                    .map(|m| m.with_extension("tapmo"))
+            }),
         };
         let ctx = ctx.clone();
         if let Err(why) = self

@@ -82,8 +82,13 @@ impl TapmoApp {
             self.undo();
         }
         if save {
-            let path = self.project_target();
-            self.save_project(&path);
+            match self.project_target() {
+                Some(path) => self.save_project(&path),
+                None if !self.rt.dialogs.is_open() => {
+                    self.dialog(ctx, crate::dialogs::Purpose::SaveProject)
+                }
+                None => {}
+            }
         }
     }
 
@@ -117,15 +122,14 @@ impl TapmoApp {
         })
     }
 
-    fn project_target(&self) -> PathBuf {
+    /// The project file named in the field, else the one this document came from; `None` for a new,
+    /// never saved document (its buttons then ask where, rather than writing into the working folder).
+    fn project_target(&self) -> Option<PathBuf> {
         let field = self.project_field.trim();
         if field.is_empty() {
-            self.rt
-                .project_path
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("shot.tapmo"))
+            self.rt.project_path.clone()
         } else {
-            PathBuf::from(field)
+            Some(PathBuf::from(field))
         }
     }
 
@@ -251,17 +255,24 @@ impl TapmoApp {
         ui.strong("Project");
         ui.horizontal(|ui| {
             let label = ui.label("Project file:");
-            ui.text_edit_singleline(&mut self.project_field)
+            ui.add(egui::TextEdit::singleline(&mut self.project_field).hint_text("not saved yet"))
                 .labelled_by(label.id);
         });
         ui.horizontal(|ui| {
+            let free = !self.rt.dialogs.is_open();
             if ui.button("Save project").clicked() {
-                let path = self.project_target();
-                self.save_project(&path);
+                match self.project_target() {
+                    Some(path) => self.save_project(&path),
+                    None if free => self.dialog(ui.ctx(), crate::dialogs::Purpose::SaveProject),
+                    None => {}
+                }
             }
             if ui.button("Open project").clicked() {
-                let path = self.project_target();
-                self.request_open(path);
+                match self.project_target() {
+                    Some(path) => self.request_open(path),
+                    None if free => self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenProject),
+                    None => {}
+                }
             }
         });
         ui.horizontal(|ui| {

@@ -455,7 +455,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
     match cmd {
         Command::Inspect { file } => {
             let c = tapmo::mesh::load(&file)?;
-            print!("{}", describe(&file, &c));
+            outln!("{}", describe(&file, &c).trim_end());
             Ok(())
         }
         Command::Bake {

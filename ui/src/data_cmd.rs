@@ -69,7 +69,7 @@ pub fn build_cmd(a: BuildArgs) -> anyhow::Result<()> {
         report.padded
     );
     outln!("built {} in {:.1} s", a.out.display(), report.seconds);
-    print!("{}", report_markdown(&Cache::open(&a.out)?));
+    outln!("{}", report_markdown(&Cache::open(&a.out)?).trim_end());
     Ok(())
 }
 
@@ -172,7 +172,7 @@ pub fn report_markdown(cache: &Cache) -> String {
 }
 
 pub fn report_cmd(cache: &Path) -> anyhow::Result<()> {
-    print!("{}", report_markdown(&Cache::open(cache)?));
+    outln!("{}", report_markdown(&Cache::open(cache)?).trim_end());
     Ok(())
 }
 
