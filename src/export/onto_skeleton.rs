@@ -97,9 +97,8 @@ pub fn clip_on_skeleton(
     for f in 0..motion.frame_count() {
         let posed = drive(rest, rig, &motion.frame(f));
         // Start from the previous frame's pose (the rest pose at first): poses change little between
-        // frames. Then sweep the joints, parents first: each turns about its head (or moves freely,
-        // the topmost skinned joint) to best explain its skin's vertices, all other joints held; the
-        // joints below keep their orientation and follow.
+        // frames. Then sweep the joints, parents first, each step the best for the whole mesh with
+        // every other joint held.
         let mut local: Vec<Transform> = frames
             .last()
             .cloned()
@@ -196,16 +195,7 @@ pub fn clip_on_skeleton(
                     translation: b - r * b,
                 }
                 .to_mat4();
-                subtree_share(
-                    &subtree[j],
-                    &world,
-                    &inverse_bind,
-                    &skin,
-                    rest,
-                    &mut part,
-                    &mut part_weight,
-                    &mut touched,
-                );
+                // `part` still holds the subtree's share before the turn.
                 for &v in &touched {
                     blended[v] -= part[v];
                 }
