@@ -186,6 +186,8 @@ pub struct TapmoApp {
     /// A rigged character's export keeps its own skeleton, skin and bone names (the motion fitted
     /// onto its joints) instead of TapMo's handle bones.
     pub export_own_skeleton: bool,
+    /// Export also writes the (current) take as BVH beside the GLB.
+    pub export_bvh: bool,
     pub project_field: String,
     #[serde(skip)]
     pub rt: Runtime,
@@ -208,6 +210,7 @@ impl Default for TapmoApp {
             export_path: "take.glb".into(),
             export_all_takes: false,
             export_own_skeleton: true,
+            export_bvh: false,
             project_field: String::new(),
             rt: Runtime::default(),
         }

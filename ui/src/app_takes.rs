@@ -84,6 +84,10 @@ impl TapmoApp {
         });
         ui.checkbox(&mut self.export_all_takes, "Every take in the file")
             .on_hover_text("One animation (a Blender action) per take, named after it; off: the current take only");
+        ui.checkbox(&mut self.export_bvh, "Also a BVH beside it")
+            .on_hover_text(
+                "The current take as <name>.bvh (metres), on the same bones as the glTF",
+            );
         if let Some(sk) = &self.rt.skeleton {
             ui.checkbox(&mut self.export_own_skeleton, "On the character's own skeleton")
                 .on_hover_text(format!(
@@ -126,6 +130,7 @@ impl TapmoApp {
                 .skeleton
                 .clone()
                 .filter(|_| self.export_own_skeleton),
+            bvh: self.export_bvh,
         };
         if let Some(w) = self.worker() {
             w.submit(job);

@@ -205,13 +205,44 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     }
     assert_ne!(base.data, third.data);
 
-    // Export the current take.
+    // Export the current take: Casual is rigged, so onto its own skeleton (its joint names kept), with a
+    // BVH beside it; then every take on the handle bones.
     let out = dir.path().join("take.glb");
     h.state_mut().export_path = out.display().to_string();
+    h.get_by_label("Also a BVH beside it").click();
+    h.step();
     h.get_by_label("Export glTF").click();
     step_until(&mut h, "the export", 60, |_| out.exists());
     let c = tapmo::mesh::load(&out).expect("exported GLB loads");
-    assert_eq!(c.rig.expect("skinned").clips[0].frame_count(), 40);
+    let own = h
+        .state()
+        .rt
+        .skeleton
+        .clone()
+        .expect("Casual arrives rigged");
+    let srig = c.rig.expect("skinned");
+    assert_eq!(srig.skeleton.names, own.skeleton.names, "its own joints");
+    assert_eq!(srig.clips.len(), 1);
+    assert_eq!(srig.clips[0].frame_count(), 40);
+    let bvh = out.with_extension("bvh");
+    step_until(&mut h, "the export's report", 60, |a| {
+        a.rt.status.starts_with("exported")
+    });
+    let (sk, clip) = tapmo::rig::bvh::load_bvh(&bvh, tapmo::rig::bvh::BvhUnits::Scale(1.0))
+        .expect("the BVH reads");
+    assert_eq!(sk.names, own.skeleton.names);
+    assert!(clip.frame_count() >= 40);
+    let all = dir.path().join("all.glb");
+    h.state_mut().export_path = all.display().to_string();
+    h.get_by_label("On the character's own skeleton").click();
+    h.get_by_label("Every take in the file").click();
+    h.step();
+    h.get_by_label("Export glTF").click();
+    step_until(&mut h, "the export of every take", 60, |_| all.exists());
+    let c = tapmo::mesh::load(&all).expect("exported GLB loads");
+    let srig = c.rig.expect("skinned");
+    assert_eq!(srig.clips.len(), 3, "one animation per take");
+    assert!(srig.skeleton.find("hips").is_some(), "named handle bones");
 
     // Undo takes the locked take away, redo brings it back.
     h.state_mut().undo();

@@ -49,6 +49,8 @@ pub enum Job {
         rig: Arc<HandleRig>,
         takes: Vec<(String, HandleMotion)>,
         onto: Option<Arc<tapmo::rig::SkeletalRig>>,
+        /// Also write the first take as BVH beside the GLB (`<name>.bvh`), on the same bones.
+        bvh: bool,
     },
 }
 
@@ -215,8 +217,9 @@ fn run(models: &mut Models, job: Job, cancel: &AtomicBool, send: &dyn Fn(Event))
             rig,
             takes,
             onto,
+            bvh,
         } => {
-            let r = export_job(&path, &mesh, &rig, &takes, onto.as_deref())
+            let r = export_job(&path, &mesh, &rig, &takes, onto.as_deref(), bvh)
                 .map(|note| (path, note))
                 .map_err(|e| e.to_string());
             send(Event::Exported(r));
@@ -230,6 +233,7 @@ fn export_job(
     rig: &HandleRig,
     takes: &[(String, HandleMotion)],
     onto: Option<&tapmo::rig::SkeletalRig>,
+    bvh: bool,
 ) -> tapmo::error::Result<String> {
     let n = takes.len();
     let what = if n == 1 {
@@ -237,7 +241,7 @@ fn export_job(
     } else {
         format!("{n} takes")
     };
-    match onto {
+    let mut note = match onto {
         Some(skeletal) => {
             let mut clips = Vec::with_capacity(n);
             let mut worst = 0.0f32;
@@ -247,22 +251,45 @@ fn export_job(
                 worst = worst.max(fit.mean);
                 clips.push(clip);
             }
+            if bvh && let Some(first) = clips.first() {
+                let (sk, clip) = tapmo::rig::bvh::without_scale(&skeletal.skeleton, first);
+                write_bvh(path, &sk, &clip)?;
+            }
             tapmo::export::export_skeletal_glb(path, mesh, skeletal, &clips)?;
-            Ok(format!(
+            format!(
                 "{what} on its own skeleton ({} joints; mean fit error {:.2} % of height)",
                 skeletal.skeleton.len(),
                 worst * 100.0
-            ))
+            )
         }
         None => {
             let named: Vec<_> = takes
                 .iter()
                 .map(|(name, motion)| tapmo::export::NamedMotion { name, motion })
                 .collect();
+            if bvh && let Some((name, motion)) = takes.first() {
+                let tree = tapmo::export::BoneTree::new(&mesh.positions, rig);
+                let (sk, clip) = tree.skeleton_and_clip(rig, motion, name);
+                write_bvh(path, &sk, &clip)?;
+            }
             tapmo::export::export_glb_takes(path, mesh, rig, &named, &Default::default())?;
-            Ok(format!("{what} on {} handle bones", rig.handle_count()))
+            format!("{what} on {} handle bones", rig.handle_count())
         }
+    };
+    if bvh {
+        note += &format!(", the first as {}", path.with_extension("bvh").display());
     }
+    Ok(note)
+}
+
+/// A take as BVH (metres) beside the GLB at `glb`, atomically.
+fn write_bvh(
+    glb: &std::path::Path,
+    skeleton: &tapmo::rig::Skeleton,
+    clip: &tapmo::rig::Clip,
+) -> tapmo::error::Result<()> {
+    let text = tapmo::rig::bvh::write_bvh(skeleton, clip, 1.0);
+    tapmo::error::write_atomic(&glb.with_extension("bvh"), text.as_bytes())
 }
 
 fn generate_job(
@@ -317,6 +344,7 @@ mod tests {
             rig,
             takes: Vec::new(),
             onto: None,
+            bvh: false,
         }
         .failed("boom".into());
         assert!(matches!(export, Event::Exported(Err(_))));
