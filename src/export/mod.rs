@@ -1,6 +1,6 @@
 //! glTF/GLB writer: the mesh (materials and textures kept), a skin with one bone per handle in a named tree
-//! under a root joint that carries the global motion (`bones.rs`), and one animation sampled at the
-//! motion's frame rate.
+//! under a root joint that carries the global motion (`bones.rs`), and one animation per take sampled at
+//! the motion's frame rate.
 //!
 //! Joint 0 is the root, at `h_0`; joint k+1 is handle k's bone, at its head. No rest rotations, so the
 //! inverse bind matrices are pure translations. Per frame the root has rotation `R_g` and translation
@@ -181,7 +181,7 @@ pub fn truncation_error(
             })
             .collect();
         jobs.into_iter()
-            .map(|j| j.join().unwrap_or((0.0, f32::NAN)))
+            .map(|j| j.join().unwrap_or((0.0, f32::INFINITY)))
             .fold((0.0f64, 0.0f32), |(s, m), (a, b)| (s + a, m.max(b)))
     });
     let count = (motion.frame_count() * rig.vertex_count()).max(1);
