@@ -87,9 +87,7 @@ pub fn clip_on_skeleton(
             subtree[p].extend(below);
         }
     }
-    let mut part = vec![Vec3::ZERO; v_count];
-    let mut part_weight = vec![0.0f32; v_count];
-    let mut touched: Vec<usize> = Vec::new();
+    let mut share = Share::new(v_count);
     let mut lever = vec![Vec3::ZERO; v_count];
 
     let mut frames = Vec::with_capacity(motion.frame_count());
@@ -118,27 +116,17 @@ pub fn clip_on_skeleton(
                 let parent = sk.parents[j].filter(|&p| p < j);
                 if !parent.is_some_and(|p| anchored[p]) {
                     // The topmost skinned joint carries the whole body: move its subtree rigidly first.
-                    subtree_share(
-                        &subtree[j],
-                        &world,
-                        &inverse_bind,
-                        &skin,
-                        rest,
-                        &mut part,
-                        &mut part_weight,
-                        &mut touched,
-                    );
-                    let (from, to, wt) =
-                        residual_targets(&touched, &part, &part_weight, &posed, &blended);
+                    share.fill(&subtree[j], &world, &inverse_bind, &skin, rest);
+                    let (from, to, wt) = share.residual_targets(&posed, &blended);
                     let delta = best_fit_rigid(&from, &to, &wt, None);
                     if is_finite(&delta) && !from.is_empty() {
                         let d = delta.to_mat4();
                         for &i in &subtree[j] {
                             world[i] = d * world[i];
                         }
-                        for &v in &touched {
-                            let w = part_weight[v];
-                            blended[v] += d.transform_point3(part[v] / w) * w - part[v];
+                        for &v in &share.touched {
+                            let w = share.weight[v];
+                            blended[v] += d.transform_point3(share.part[v] / w) * w - share.part[v];
                         }
                         let parent_world = parent.map_or(Mat4::IDENTITY, |p| world[p]);
                         let (_, r, t) =
@@ -153,17 +141,8 @@ pub fn clip_on_skeleton(
                 // a_v = u_v − w_v b + Σ_c W_cv (h_c − b) (u, w: this joint's share; W_c: child c's
                 // subtree's weight), so the best R is a Procrustes fit of a_v to a_v + (q_v − p_v).
                 let b = world[j].w_axis.truncate();
-                subtree_share(
-                    &subtree[j],
-                    &world,
-                    &inverse_bind,
-                    &skin,
-                    rest,
-                    &mut part,
-                    &mut part_weight,
-                    &mut touched,
-                );
-                for &v in &touched {
+                share.fill(&subtree[j], &world, &inverse_bind, &skin, rest);
+                for &v in &share.touched {
                     lever[v] = Vec3::ZERO;
                 }
                 let m = world[j] * inverse_bind[j];
@@ -181,8 +160,9 @@ pub fn clip_on_skeleton(
                         }
                     }
                 }
-                let from: Vec<Vec3> = touched.iter().map(|&v| lever[v]).collect();
-                let to: Vec<Vec3> = touched
+                let from: Vec<Vec3> = share.touched.iter().map(|&v| lever[v]).collect();
+                let to: Vec<Vec3> = share
+                    .touched
                     .iter()
                     .map(|&v| lever[v] + posed[v] - blended[v])
                     .collect();
@@ -196,8 +176,8 @@ pub fn clip_on_skeleton(
                 }
                 .to_mat4();
                 // `part` still holds the subtree's share before the turn.
-                for &v in &touched {
-                    blended[v] -= part[v];
+                for &v in &share.touched {
+                    blended[v] -= share.part[v];
                 }
                 world[j] = delta * world[j];
                 let parent_world = parent.map_or(Mat4::IDENTITY, |p| world[p]);
@@ -216,18 +196,9 @@ pub fn clip_on_skeleton(
                     }
                     world[i] = world[p] * local[i].to_mat4();
                 }
-                subtree_share(
-                    &subtree[j],
-                    &world,
-                    &inverse_bind,
-                    &skin,
-                    rest,
-                    &mut part,
-                    &mut part_weight,
-                    &mut touched,
-                );
-                for &v in &touched {
-                    blended[v] += part[v];
+                share.fill(&subtree[j], &world, &inverse_bind, &skin, rest);
+                for &v in &share.touched {
+                    blended[v] += share.part[v];
                 }
             }
         }
@@ -260,57 +231,69 @@ pub fn clip_on_skeleton(
     ))
 }
 
-/// Fills `part` with every vertex's blended position under the joints of `joints` only (`Σ w S(v)`)
-/// and `part_weight` with their weight, listing the vertices in `touched` (cleared first).
-#[allow(clippy::too_many_arguments)]
-fn subtree_share(
-    joints: &[usize],
-    world: &[Mat4],
-    inverse_bind: &[Mat4],
-    skin: &[Vec<(u32, f32)>],
-    rest: &[Vec3],
-    part: &mut [Vec3],
-    part_weight: &mut [f32],
-    touched: &mut Vec<usize>,
-) {
-    for &v in touched.iter() {
-        part[v] = Vec3::ZERO;
-        part_weight[v] = 0.0;
-    }
-    touched.clear();
-    for &i in joints {
-        let m = world[i] * inverse_bind[i];
-        for &(v, w) in &skin[i] {
-            let v = v as usize;
-            if part_weight[v] == 0.0 {
-                touched.push(v);
-            }
-            part[v] += m.transform_point3(rest[v]) * w;
-            part_weight[v] += w;
-        }
-    }
+/// Some joints' share of the blended mesh: per vertex `Σ w S(v)` (`part`) and `Σ w` (`weight`) over
+/// those joints only, for the vertices they touch. Kept between calls so its buffers are reused.
+struct Share {
+    part: Vec<Vec3>,
+    weight: Vec<f32>,
+    touched: Vec<usize>,
 }
 
-/// The weighted fit that moves a share `u_v` (weight `W_v`) of the blended mesh to explain the posed
-/// one, all else held: points `u/W`, targets `(q − (blended − u))/W`, weights `W²`.
-fn residual_targets(
-    touched: &[usize],
-    part: &[Vec3],
-    part_weight: &[f32],
-    posed: &[Vec3],
-    blended: &[Vec3],
-) -> (Vec<Vec3>, Vec<Vec3>, Vec<f32>) {
-    let (mut from, mut to, mut wt) = (Vec::new(), Vec::new(), Vec::new());
-    for &v in touched {
-        let w = part_weight[v];
-        if w < 1e-4 {
-            continue;
+impl Share {
+    fn new(vertices: usize) -> Self {
+        Self {
+            part: vec![Vec3::ZERO; vertices],
+            weight: vec![0.0; vertices],
+            touched: Vec::new(),
         }
-        from.push(part[v] / w);
-        to.push((posed[v] - blended[v] + part[v]) / w);
-        wt.push(w * w);
     }
-    (from, to, wt)
+
+    /// The share of `joints` under the skinning matrices `world · inverse_bind`.
+    fn fill(
+        &mut self,
+        joints: &[usize],
+        world: &[Mat4],
+        inverse_bind: &[Mat4],
+        skin: &[Vec<(u32, f32)>],
+        rest: &[Vec3],
+    ) {
+        for &v in &self.touched {
+            self.part[v] = Vec3::ZERO;
+            self.weight[v] = 0.0;
+        }
+        self.touched.clear();
+        for &i in joints {
+            let m = world[i] * inverse_bind[i];
+            for &(v, w) in &skin[i] {
+                let v = v as usize;
+                if self.weight[v] == 0.0 {
+                    self.touched.push(v);
+                }
+                self.part[v] += m.transform_point3(rest[v]) * w;
+                self.weight[v] += w;
+            }
+        }
+    }
+
+    /// The weighted fit that moves this share to explain the posed mesh, all else held: points `u/W`,
+    /// targets `(q − (blended − u))/W`, weights `W²`.
+    fn residual_targets(
+        &self,
+        posed: &[Vec3],
+        blended: &[Vec3],
+    ) -> (Vec<Vec3>, Vec<Vec3>, Vec<f32>) {
+        let (mut from, mut to, mut wt) = (Vec::new(), Vec::new(), Vec::new());
+        for &v in &self.touched {
+            let w = self.weight[v];
+            if w < 1e-4 {
+                continue;
+            }
+            from.push(self.part[v] / w);
+            to.push((posed[v] - blended[v] + self.part[v]) / w);
+            wt.push(w * w);
+        }
+        (from, to, wt)
+    }
 }
 
 fn is_finite(r: &Rigid) -> bool {
