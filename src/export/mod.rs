@@ -13,11 +13,13 @@ mod mesh;
 mod onto_skeleton;
 mod read;
 mod skeletal;
+mod takes;
 
 pub use bones::{BoneTree, bone_names};
 pub use onto_skeleton::{SkeletonFit, clip_on_skeleton};
 pub use read::motion_from_export;
 pub use skeletal::{export_skeletal_glb, skeletal_glb_bytes};
+pub use takes::{TakesReport, export_takes};
 
 use glam::{Mat3, Quat, Vec3};
 use serde_json::{Value, json};

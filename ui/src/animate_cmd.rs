@@ -219,45 +219,22 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         .map(|s| s.prompt.as_str())
         .collect::<Vec<_>>()
         .join(" then ");
-    let mut bvh = None;
-    let (bytes, bones) = match own {
-        Some(skeletal) => {
-            let (clip, fit) = tapmo::export::clip_on_skeleton(
-                &mesh.positions,
-                skeletal,
-                &pred.rig,
-                &motion,
-                &take_name,
-            )
-            .with_context(|| format!("fitting the motion onto {}'s skeleton", a.mesh.display()))?;
-            if a.bvh.is_some() {
-                bvh = Some(tapmo::rig::bvh::without_scale(&skeletal.skeleton, &clip));
-            }
-            let bytes = tapmo::export::export_skeletal_glb(&a.out, mesh, skeletal, &[clip])?;
-            let bones = format!(
-                "on its own skeleton ({} joints; fit to the handle motion: mean {:.2} %, max {:.2} % of height)",
-                skeletal.skeleton.len(),
-                fit.mean * 100.0,
-                fit.max * 100.0
-            );
-            (bytes, bones)
-        }
-        None => {
-            let options = tapmo::export::ExportOptions {
-                animation_name: take_name.clone(),
-                ..Default::default()
-            };
-            let report = tapmo::export::export_glb(&a.out, mesh, &pred.rig, &motion, &options)?;
-            if a.bvh.is_some() {
-                let tree = tapmo::export::BoneTree::new(&mesh.positions, &pred.rig);
-                bvh = Some(tree.skeleton_and_clip(&pred.rig, &motion, &take_name));
-            }
-            (
-                report.bytes,
-                format!("on {} handle bones", pred.rig.handle_count()),
-            )
-        }
+    let takes = [tapmo::export::NamedMotion {
+        name: &take_name,
+        motion: &motion,
+    }];
+    let r = tapmo::export::export_takes(&a.out, mesh, &pred.rig, &takes, own, a.bvh.as_deref())
+        .with_context(|| format!("exporting {}", a.out.display()))?;
+    let bones = match (own, r.fit) {
+        (Some(skeletal), Some(fit)) => format!(
+            "on its own skeleton ({} joints; fit to the handle motion: mean {:.2} %, max {:.2} % of height)",
+            skeletal.skeleton.len(),
+            fit.mean * 100.0,
+            fit.max * 100.0
+        ),
+        _ => format!("on {} handle bones", pred.rig.handle_count()),
     };
+    let bytes = r.bytes;
     outln!(
         "wrote {}: {} frames ({:.1} s) {bones}, generated in {elapsed:.1} s ({} steps{}), {} KiB",
         a.out.display(),
@@ -271,10 +248,8 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         },
         bytes / 1024
     );
-    if let (Some(p), Some((skeleton, clip))) = (&a.bvh, &bvh) {
-        let text = tapmo::rig::bvh::write_bvh(skeleton, clip, 1.0);
-        tapmo::error::write_atomic(p, text.as_bytes())?;
-        outln!("wrote {} ({} joints)", p.display(), skeleton.len());
+    if let (Some(p), Some(joints)) = (&a.bvh, r.bvh_joints) {
+        outln!("wrote {} ({joints} joints)", p.display());
     }
     if let Some(p) = &a.save_motion {
         let json = serde_json::to_vec(&motion)?;

@@ -241,55 +241,24 @@ fn export_job(
     } else {
         format!("{n} takes")
     };
-    let mut note = match onto {
-        Some(skeletal) => {
-            let mut clips = Vec::with_capacity(n);
-            let mut worst = 0.0f32;
-            for (name, motion) in takes {
-                let (clip, fit) =
-                    tapmo::export::clip_on_skeleton(&mesh.positions, skeletal, rig, motion, name)?;
-                worst = worst.max(fit.mean);
-                clips.push(clip);
-            }
-            if bvh && let Some(first) = clips.first() {
-                let (sk, clip) = tapmo::rig::bvh::without_scale(&skeletal.skeleton, first);
-                write_bvh(path, &sk, &clip)?;
-            }
-            tapmo::export::export_skeletal_glb(path, mesh, skeletal, &clips)?;
-            format!(
-                "{what} on its own skeleton ({} joints; mean fit error {:.2} % of height)",
-                skeletal.skeleton.len(),
-                worst * 100.0
-            )
-        }
-        None => {
-            let named: Vec<_> = takes
-                .iter()
-                .map(|(name, motion)| tapmo::export::NamedMotion { name, motion })
-                .collect();
-            if bvh && let Some((name, motion)) = takes.first() {
-                let tree = tapmo::export::BoneTree::new(&mesh.positions, rig);
-                let (sk, clip) = tree.skeleton_and_clip(rig, motion, name);
-                write_bvh(path, &sk, &clip)?;
-            }
-            tapmo::export::export_glb_takes(path, mesh, rig, &named, &Default::default())?;
-            format!("{what} on {} handle bones", rig.handle_count())
-        }
+    let named: Vec<_> = takes
+        .iter()
+        .map(|(name, motion)| tapmo::export::NamedMotion { name, motion })
+        .collect();
+    let bvh_path = path.with_extension("bvh");
+    let r = tapmo::export::export_takes(path, mesh, rig, &named, onto, bvh.then_some(&*bvh_path))?;
+    let mut note = match (onto, r.fit) {
+        (Some(skeletal), Some(fit)) => format!(
+            "{what} on its own skeleton ({} joints; mean fit error {:.2} % of height)",
+            skeletal.skeleton.len(),
+            fit.mean * 100.0
+        ),
+        _ => format!("{what} on {} handle bones", rig.handle_count()),
     };
-    if bvh {
-        note += &format!(", the first as {}", path.with_extension("bvh").display());
+    if r.bvh_joints.is_some() {
+        note += &format!(", the first as {}", bvh_path.display());
     }
     Ok(note)
-}
-
-/// A take as BVH (metres) beside the GLB at `glb`, atomically.
-fn write_bvh(
-    glb: &std::path::Path,
-    skeleton: &tapmo::rig::Skeleton,
-    clip: &tapmo::rig::Clip,
-) -> tapmo::error::Result<()> {
-    let text = tapmo::rig::bvh::write_bvh(skeleton, clip, 1.0);
-    tapmo::error::write_atomic(&glb.with_extension("bvh"), text.as_bytes())
 }
 
 fn generate_job(
