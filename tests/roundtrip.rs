@@ -27,6 +27,22 @@ fn synthetic() -> (tapmo::mesh::Mesh, HandleRig, HandleMotion) {
     (mesh, rig, motion)
 }
 
+/// The synthetic character with predicted-style handle names (`hNN.<slot>`, one free handle).
+fn synthetic_with_slots() -> (tapmo::mesh::Mesh, HandleRig, HandleMotion) {
+    let (mesh, mut rig, motion) = synthetic();
+    rig.names = [
+        "h00.root",
+        "h01.spine",
+        "h02.chest",
+        "h03.neck",
+        "h04.head",
+        "h18",
+    ]
+    .map(String::from)
+    .to_vec();
+    (mesh, rig, motion)
+}
+
 /// Drives the reloaded file with its own skeleton and compares with `drive` on the original.
 fn assert_reload_moves_the_same(
     mesh: &tapmo::mesh::Mesh,
@@ -97,17 +113,7 @@ fn synthetic_export_reloads_and_moves_the_same() {
 
 #[test]
 fn export_writes_a_named_bone_tree_and_every_take() {
-    let (mesh, mut rig, motion) = synthetic();
-    rig.names = [
-        "h00.root",
-        "h01.spine",
-        "h02.chest",
-        "h03.neck",
-        "h04.head",
-        "h18",
-    ]
-    .map(String::from)
-    .to_vec();
+    let (mesh, rig, motion) = synthetic_with_slots();
     let k = rig.handle_count();
     let mut back_and_forth = HandleMotion::new(k, 20.0);
     for f in (0..motion.frame_count()).rev().step_by(2) {
@@ -229,17 +235,7 @@ fn a_motion_the_skeleton_can_make_is_written_onto_it_exactly() {
 
 #[test]
 fn bvh_of_the_bone_tree_reads_back_with_the_same_joint_positions() {
-    let (mesh, mut rig, motion) = synthetic();
-    rig.names = [
-        "h00.root",
-        "h01.spine",
-        "h02.chest",
-        "h03.neck",
-        "h04.head",
-        "h18",
-    ]
-    .map(String::from)
-    .to_vec();
+    let (mesh, rig, motion) = synthetic_with_slots();
     let tree = tapmo::export::BoneTree::new(&mesh.positions, &rig);
     let (skeleton, clip) = tree.skeleton_and_clip(&rig, &motion, "bend");
     // The tree's joints are where the bones are: each bone's world origin is its head carried by W_k.
