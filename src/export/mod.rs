@@ -155,13 +155,9 @@ pub fn truncation_error(
         }
     }
     // Frames are independent: one share of them per core.
-    let n = motion.frame_count();
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |c| c.get())
-        .clamp(1, n.max(1));
-    let frames_of = |lo: usize, hi: usize| {
+    let (sum, max) = crate::compute::split_over_cores(motion.frame_count(), |frames| {
         let (mut sum, mut max) = (0.0f64, 0.0f32);
-        for f in lo..hi {
+        for f in frames {
             let w = motion.frame(f).world_rigids(&rig.handles);
             for (v, d) in &diffs {
                 let p = rest[*v as usize];
@@ -172,20 +168,10 @@ pub fn truncation_error(
             }
         }
         (sum, max)
-    };
-    let chunk = n.div_ceil(workers).max(1);
-    let (sum, max) = std::thread::scope(|scope| {
-        let jobs: Vec<_> = (0..n)
-            .step_by(chunk)
-            .map(|lo| {
-                let f = &frames_of;
-                scope.spawn(move || f(lo, (lo + chunk).min(n)))
-            })
-            .collect();
-        jobs.into_iter()
-            .map(|j| j.join().unwrap_or((0.0, f32::INFINITY)))
-            .fold((0.0f64, 0.0f32), |(s, m), (a, b)| (s + a, m.max(b)))
-    });
+    })
+    .into_iter()
+    .map(|r| r.unwrap_or((0.0, f32::INFINITY)))
+    .fold((0.0f64, 0.0f32), |(s, m), (a, b)| (s + a, m.max(b)));
     let count = (motion.frame_count() * rig.vertex_count()).max(1);
     let h = height.max(1e-12);
     ((sum / count as f64) as f32 / h, max / h)

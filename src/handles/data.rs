@@ -100,36 +100,21 @@ pub const PROCEDURAL_VALIDATION_SEED: u64 = 1_000_000;
 pub fn procedural(seeds: std::ops::Range<u64>, max_neighbors: usize) -> Result<Vec<Character>> {
     // Generation is the slow part of loading (≈ 1 s a character): one worker per core, seeds in order.
     let seeds: Vec<u64> = seeds.collect();
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(seeds.len().max(1));
-    let chunk = seeds.len().div_ceil(workers.max(1)).max(1);
-    let results: Vec<Result<Vec<Character>>> = std::thread::scope(|scope| {
-        let jobs: Vec<_> = seeds
-            .chunks(chunk)
-            .map(|part| {
-                scope.spawn(move || {
-                    let mut out = Vec::new();
-                    for &seed in part {
-                        out.extend(procedural_one(seed, max_neighbors)?);
-                    }
-                    Ok(out)
-                })
-            })
-            .collect();
-        jobs.into_iter()
-            .map(|j| {
-                j.join().unwrap_or_else(|_| {
-                    Err(crate::error::Error::invalid(
-                        "procedural characters",
-                        "a generator thread panicked",
-                    ))
-                })
-            })
-            .collect()
+    let results = crate::compute::split_over_cores(seeds.len(), |range| {
+        let mut out = Vec::new();
+        for &seed in &seeds[range] {
+            out.extend(procedural_one(seed, max_neighbors)?);
+        }
+        Ok(out)
     });
     let mut out = Vec::with_capacity(seeds.len());
     for r in results {
+        let r: Result<Vec<Character>> = r.unwrap_or_else(|_| {
+            Err(crate::error::Error::invalid(
+                "procedural characters",
+                "a generator thread panicked",
+            ))
+        });
         out.extend(r?);
     }
     Ok(out)

@@ -248,26 +248,12 @@ impl Adapter {
             self.frame_delta(&motion.frame(f), s, fixed)
         };
         // Frames are independent: split them over the cores.
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .min(n.max(1));
-        let chunk = n.div_ceil(threads.max(1)).max(1);
-        let parts: Vec<Vec<Vec3>> = std::thread::scope(|s| {
-            let jobs: Vec<_> = (0..n)
-                .step_by(chunk)
-                .map(|first| {
-                    let one = &one;
-                    s.spawn(move || {
-                        (first..(first + chunk).min(n))
-                            .flat_map(one)
-                            .collect::<Vec<Vec3>>()
-                    })
-                })
-                .collect();
-            jobs.into_iter()
-                .map(|j| j.join().unwrap_or_default())
-                .collect()
-        });
+        let parts: Vec<Vec<Vec3>> = crate::compute::split_over_cores(n, |frames| {
+            frames.flat_map(one).collect::<Vec<Vec3>>()
+        })
+        .into_iter()
+        .map(|r| r.unwrap_or_default())
+        .collect();
         parts.concat()
     }
 }
