@@ -292,6 +292,7 @@ fn data_build_writes_a_cache_that_round_trips() {
         out: out.clone(),
         take_every: 1,
         quaternius: false,
+        varied_bodies: 0,
         threads: 2,
         fit: Default::default(),
         command: "test".into(),

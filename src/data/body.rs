@@ -1,6 +1,7 @@
 //! Template bodies for the Bandai skeleton: a smooth, watertight, skinned surface built around the
-//! skeleton in an A-pose, in two shapes (slim and heavy). They turn skeletal motion into handle motion and
-//! give Handle-FID two clearly different bodies.
+//! skeleton in an A-pose, in two shapes (slim and heavy) and any number of seeded [`Proportions`] (leg,
+//! arm, torso and neck lengths, shoulder width, girth, head size, belly). They turn skeletal motion into
+//! handle motion on many body shapes and give Handle-FID two clearly different bodies.
 //!
 //! The surface is the zero set of a smooth union of round cones along the bones (plus a head, hands, feet
 //! and, for the heavy body, a belly), polygonised with surface nets at a cell size chosen for ≈ 5k vertices.
@@ -58,11 +59,85 @@ impl BodyShape {
         }
     }
 
-    /// (torso, limbs) radius factors and the torso's front-to-back depth relative to its width.
-    fn factors(self) -> (f32, f32, f32) {
+    pub fn proportions(self) -> Proportions {
+        let base = Proportions {
+            id: self.id().to_string(),
+            torso: 1.0,
+            limbs: 1.0,
+            depth: 0.72,
+            belly: 0.0,
+            head: 1.0,
+            leg: 1.0,
+            arm: 1.0,
+            spine: 1.0,
+            neck: 1.0,
+            shoulder: 1.0,
+            hips: 1.0,
+            colour: [0.62, 0.71, 0.82, 1.0],
+        };
         match self {
-            BodyShape::Slim => (1.0, 1.0, 0.72),
-            BodyShape::Heavy => (1.5, 1.4, 0.95),
+            BodyShape::Slim => base,
+            BodyShape::Heavy => Proportions {
+                torso: 1.5,
+                limbs: 1.4,
+                depth: 0.95,
+                belly: 1.0,
+                colour: [0.82, 0.68, 0.58, 1.0],
+                ..base
+            },
+        }
+    }
+}
+
+/// How a template body departs from the reference actor: radius factors, bone-length factors (the
+/// skeleton's own offsets scaled, so retargeted takes keep this body's proportions) and colour.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Proportions {
+    pub id: String,
+    /// Radius factors of the torso and of the limbs.
+    pub torso: f32,
+    pub limbs: f32,
+    /// The torso's front-to-back depth relative to its width.
+    pub depth: f32,
+    /// 0 = none, 1 = the heavy body's belly.
+    pub belly: f32,
+    /// Head radius factor (large = chibi).
+    pub head: f32,
+    /// Bone-length factors: thigh and shin, upper arm and forearm, the spine's three bones, the neck, and
+    /// the shoulders' width.
+    pub leg: f32,
+    pub arm: f32,
+    pub spine: f32,
+    pub neck: f32,
+    pub shoulder: f32,
+    /// The hip joints' spacing.
+    pub hips: f32,
+    pub colour: [f32; 4],
+}
+
+impl Proportions {
+    /// A body drawn from `seed`: lengths within ±20–25 % of the actor's, girth from slender to stout.
+    pub fn seeded(seed: u64) -> Self {
+        let mut r = crate::math::Rng(seed ^ 0x7a11_b0d1_e5ee_d5ed);
+        let torso = r.range(0.85, 1.5);
+        Proportions {
+            id: format!("template-s{seed}"),
+            torso,
+            limbs: (torso * r.range(0.75, 1.05)).clamp(0.8, 1.55),
+            depth: r.range(0.65, 1.0),
+            belly: if r.chance(0.3) {
+                r.range(0.4, 0.9)
+            } else {
+                0.0
+            },
+            head: r.range(0.85, 1.6),
+            leg: r.range(0.8, 1.25),
+            arm: r.range(0.82, 1.2),
+            spine: r.range(0.85, 1.2),
+            neck: r.range(0.7, 1.5),
+            shoulder: r.range(0.85, 1.25),
+            hips: torso.sqrt(),
+            colour: [r.range(0.4, 0.9), r.range(0.4, 0.9), r.range(0.4, 0.9), 1.0],
         }
     }
 }
@@ -136,7 +211,13 @@ pub fn bind_pose(skeleton: &Skeleton, reference: &[Transform]) -> Result<Vec<Tra
             (parent_rot.inverse() * delta * parent_rot * pose[a].rotation).normalize();
     }
     // Feet flat: straightening the legs tilts them; put the lowest joint back on the ground.
-    let world = skeleton.world_from_joint(&pose);
+    ground(skeleton, &mut pose);
+    Ok(pose)
+}
+
+/// Lifts or lowers the roots so that the lowest joint is [`FOOT_CLEARANCE`] above the ground.
+fn ground(skeleton: &Skeleton, pose: &mut [Transform]) {
+    let world = skeleton.world_from_joint(pose);
     let lowest = world
         .iter()
         .map(|m| m.w_axis.y)
@@ -146,6 +227,34 @@ pub fn bind_pose(skeleton: &Skeleton, reference: &[Transform]) -> Result<Vec<Tra
             pose[jn].translation.y -= lowest - FOOT_CLEARANCE;
         }
     }
+}
+
+/// The bind pose with the bones of `p` lengthened or shortened (each joint's offset from its parent).
+fn proportioned(
+    skeleton: &Skeleton,
+    bind: &[Transform],
+    p: &Proportions,
+) -> Result<Vec<Transform>> {
+    let j = Joints { skeleton };
+    let mut pose = bind.to_vec();
+    let mut scale = |name: &str, f: f32| -> Result<()> {
+        pose[j.get(name)?].translation *= f;
+        Ok(())
+    };
+    for s in ["L", "R"] {
+        scale(&format!("LowerLeg_{s}"), p.leg)?;
+        scale(&format!("Foot_{s}"), p.leg)?;
+        scale(&format!("LowerArm_{s}"), p.arm)?;
+        scale(&format!("Hand_{s}"), p.arm)?;
+        scale(&format!("Shoulder_{s}"), p.shoulder)?;
+        scale(&format!("UpperArm_{s}"), p.shoulder)?;
+        scale(&format!("UpperLeg_{s}"), p.hips)?;
+    }
+    for n in ["Spine", "Chest", "Neck"] {
+        scale(n, p.spine)?;
+    }
+    scale("Head", p.neck)?;
+    ground(skeleton, &mut pose);
     Ok(pose)
 }
 
@@ -175,14 +284,18 @@ impl Primitive {
     }
 }
 
-fn primitives(skeleton: &Skeleton, bind: &[Transform], shape: BodyShape) -> Result<Vec<Primitive>> {
+fn primitives(
+    skeleton: &Skeleton,
+    bind: &[Transform],
+    shape: &Proportions,
+) -> Result<Vec<Primitive>> {
     let j = Joints { skeleton };
     let world = skeleton.world_from_joint(bind);
     let p = |n: &str| -> Result<(usize, Vec3)> {
         let i = j.get(n)?;
         Ok((i, world[i].w_axis.truncate()))
     };
-    let (ft, fl, depth) = shape.factors();
+    let (ft, fl, depth) = (shape.torso, shape.limbs, shape.depth);
     let mut out = Vec::new();
     let bone = |from: &str, to: &str, ra: f32, rb: f32, torso: bool| -> Result<Primitive> {
         let ((i, a), (_, b)) = (p(from)?, p(to)?);
@@ -251,20 +364,21 @@ fn primitives(skeleton: &Skeleton, bind: &[Transform], shape: BodyShape) -> Resu
     let up = (h - neck).normalize_or(Vec3::Y);
     out.push(Primitive {
         joint: head,
-        a: h + up * 0.07,
-        b: h + up * 0.12 + Vec3::Z * 0.01,
-        ra: 0.085,
-        rb: 0.09,
+        a: h + up * 0.07 * shape.head,
+        b: h + up * 0.12 * shape.head + Vec3::Z * 0.01,
+        ra: 0.085 * shape.head,
+        rb: 0.09 * shape.head,
         depth: 1.0,
     });
-    if shape == BodyShape::Heavy {
+    if shape.belly > 0.0 {
         let (spine, s) = p("Spine")?;
+        let b = shape.belly;
         out.push(Primitive {
             joint: spine,
-            a: s + Vec3::new(0.0, -0.04, 0.05),
-            b: s + Vec3::new(0.0, 0.05, 0.05),
-            ra: 0.16,
-            rb: 0.15,
+            a: s + Vec3::new(0.0, -0.04, 0.05 * b),
+            b: s + Vec3::new(0.0, 0.05, 0.05 * b),
+            ra: 0.16 * b.sqrt(),
+            rb: 0.15 * b.sqrt(),
             depth: 1.0,
         });
     }
@@ -424,10 +538,19 @@ pub fn template_body(
     reference: &[Transform],
     shape: BodyShape,
 ) -> Result<Character> {
+    proportioned_body(skeleton, reference, &shape.proportions())
+}
+
+/// Builds a body of any [`Proportions`] around `skeleton` posed by `reference`.
+pub fn proportioned_body(
+    skeleton: &Skeleton,
+    reference: &[Transform],
+    shape: &Proportions,
+) -> Result<Character> {
     for n in BANDAI_JOINTS {
         Joints { skeleton }.get(n)?;
     }
-    let bind = bind_pose(skeleton, reference)?;
+    let bind = proportioned(skeleton, &bind_pose(skeleton, reference)?, shape)?;
     let prims = primitives(skeleton, &bind, shape)?;
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for p in &prims {
@@ -450,19 +573,15 @@ pub fn template_body(
         })
         .collect();
     let skin = skin_weights(skeleton.len(), &prims, &positions, &triangles);
-    let colour = match shape {
-        BodyShape::Slim => [0.62, 0.71, 0.82, 1.0],
-        BodyShape::Heavy => [0.82, 0.68, 0.58, 1.0],
-    };
     let mesh = Mesh {
         groups: vec![Group {
-            name: shape.id().into(),
+            name: shape.id.clone(),
             triangles: 0..triangles.len(),
             material: 0,
         }],
         materials: vec![Material {
-            name: shape.id().into(),
-            base_color: colour,
+            name: shape.id.clone(),
+            base_color: shape.colour,
             ..Default::default()
         }],
         positions,
@@ -566,15 +685,21 @@ pub(crate) fn keep_top(row: &mut [f32], k: usize) {
 }
 
 /// Skinning matrices that pose the body with a take's local pose, keeping the body's own bone lengths: the
-/// take gives every joint's rotation and the roots' and hips' translations (the path).
-pub fn retarget_pose(body: &Skeleton, take: &[Transform], hips: usize) -> Vec<Transform> {
+/// take gives every joint's rotation and the roots' and hips' translations (the path), scaled by
+/// `path_scale` (the body's leg length over the actor's, so that longer legs take longer strides).
+pub fn retarget_pose(
+    body: &Skeleton,
+    take: &[Transform],
+    hips: usize,
+    path_scale: f32,
+) -> Vec<Transform> {
     body.rest_local
         .iter()
         .zip(take)
         .enumerate()
         .map(|(j, (rest, t))| Transform {
             translation: if body.parents[j].is_none() || j == hips {
-                t.translation
+                t.translation * path_scale
             } else {
                 rest.translation
             },
@@ -598,10 +723,18 @@ pub fn retargeted_clip(body: &Skeleton, clip: &Clip) -> Result<Clip> {
             ),
         ));
     }
+    // The legs' length from the hip joint to the ankle, in the body and in the take (its own offsets).
+    let (shin, foot) = (j.get("LowerLeg_L")?, j.get("Foot_L")?);
+    let leg =
+        |pose: &[Transform]| pose[shin].translation.length() + pose[foot].translation.length();
+    let path_scale = match clip.frames.first() {
+        Some(f) if leg(f) > 1e-6 => leg(&body.rest_local) / leg(f),
+        _ => 1.0,
+    };
     let frames = clip
         .frames
         .iter()
-        .map(|p| retarget_pose(body, p, hips))
+        .map(|p| retarget_pose(body, p, hips, path_scale))
         .collect();
     let c = Clip {
         name: clip.name.clone(),

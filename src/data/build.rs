@@ -11,9 +11,9 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::bandai::{Take, archives, read_archive};
-use super::body::{BodyShape, retargeted_clip, template_body};
+use super::body::{BodyShape, Proportions, proportioned_body, retargeted_clip, template_body};
 use super::cache::{BodyEntry, BodyRig, BuildInfo, CacheWriter, INDEX_VERSION, Index, Item, Split};
-use super::captions::{bandai_captions, character_kind, quaternius_caption};
+use super::captions::{bandai_captions, character_kind, mirrored_caption, quaternius_caption};
 use super::clips::windows;
 use crate::error::{Error, Result};
 use crate::handles::{HandlePredictor, UpAxis};
@@ -30,6 +30,13 @@ pub const STRIDE: usize = 98;
 pub const CAPTIONS_PER_TAKE: usize = 4;
 /// The standing take whose first frame is the template bodies' bind pose.
 pub const REFERENCE_TAKE: &str = "dataset-2_raise-up-both-hands_normal_001";
+/// `FitOptions::joint_weight` of `tapmo data build`: off. Measured on 35 takes (`docs/EVAL.md`, session 9):
+/// a joint weight of 10 closes the fitted joints (gap 40 → 2 % of height) but at 4 × the fit error
+/// (0.9 → 4.1 % of height), and once the sampler's own closing is applied the free fit tears less (2.9 %
+/// against 3.8 %) with a smaller error.
+pub const JOINT_WEIGHT: f32 = 0.0;
+/// `BuildOptions::varied_bodies` of `tapmo data build`.
+pub const VARIED_BODIES: usize = 64;
 
 #[derive(Clone, Debug)]
 pub struct BuildOptions {
@@ -38,6 +45,10 @@ pub struct BuildOptions {
     /// Keep only every n-th Bandai take (1 = all): for quick builds and tests.
     pub take_every: usize,
     pub quaternius: bool,
+    /// Seeded template bodies of varied proportions (`Proportions::seeded(1..=n)`) beside the slim and
+    /// heavy ones: each training take plays once on the slim or heavy body and once, mirrored with its
+    /// captions' sides swapped, on one of these. Validation and test takes stay on slim and heavy only.
+    pub varied_bodies: usize,
     pub threads: usize,
     pub fit: FitOptions,
     /// Recorded in the index.
@@ -74,6 +85,38 @@ struct Body {
     rest: Vec<Vec3>,
     inverse_bind: Vec<glam::Mat4>,
     triangles: Vec<[u32; 3]>,
+    /// Per vertex, its mirror image's vertex (template bodies only).
+    mirror: Option<MirrorMap>,
+}
+
+/// A left–right symmetric body's vertex correspondence across its plane `x = plane` (normalised space).
+struct MirrorMap {
+    partner: Vec<u32>,
+    plane: f32,
+}
+
+/// The mirror map of a body facing +Z, or `None` when the body is not symmetric enough for it (mean
+/// distance from a reflected vertex to its partner above 1 % of the height).
+///
+/// Mirroring the posed surface, rather than the take's joint rotations, needs no knowledge of the
+/// skeleton's joint frames (the Bandai joints' local axes differ from joint to joint and from side to side).
+fn mirror_map(rest_n: &[Vec3]) -> Option<MirrorMap> {
+    let n = rest_n.len().max(1) as f32;
+    let plane = rest_n.iter().map(|p| p.x).sum::<f32>() / n;
+    let reflect = |p: Vec3| Vec3::new(2.0 * plane - p.x, p.y, p.z);
+    let (mut partner, mut err) = (Vec::with_capacity(rest_n.len()), 0.0f32);
+    for &p in rest_n {
+        let q = reflect(p);
+        let (best, d) = rest_n
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (i, r.distance_squared(q)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        partner.push(best as u32);
+        err += d.sqrt();
+    }
+    // Normalised bodies are 1 high.
+    (err / n < 0.01).then_some(MirrorMap { partner, plane })
 }
 
 /// One clip to fit on one body.
@@ -85,6 +128,8 @@ struct Job<'a> {
     clip: &'a Clip,
     /// Bandai takes keep the body's bone lengths; Quaternius characters play their own clips.
     retarget: bool,
+    /// Fitted to the mirror image of the posed body (see [`mirror_map`]).
+    mirror: bool,
 }
 
 fn welded(mesh: &Mesh, rig: &SkeletalRig) -> (Mesh, SkeletalRig) {
@@ -143,18 +188,22 @@ fn make_body(
             shape_feature: p.shape_feature,
             file: String::new(),
         },
-        rest_n,
         norm,
         rig: hrig,
         inverse_bind: skeleton.skeleton.inverse_bind(),
         skeleton,
         rest: mesh.positions,
         triangles: mesh.triangles,
+        mirror: (source == "template")
+            .then(|| mirror_map(&rest_n))
+            .flatten(),
+        rest_n,
     })
 }
 
-/// Fits one window: `(motion, mean fit error in % of height)`.
-fn fit_window(body: &Body, clip: &Clip, fit: FitOptions) -> (HandleMotion, f32) {
+/// Fits one window (or its mirror image): `(motion, mean fit error in % of height)`.
+fn fit_window(body: &Body, clip: &Clip, fit: FitOptions, mirror: bool) -> (HandleMotion, f32) {
+    let mirror = if mirror { body.mirror.as_ref() } else { None };
     let fitter = Fitter::new(&body.rest_n, &body.rig, fit);
     let masses = handle_masses(&body.rig);
     let mut motion = HandleMotion::new(body.rig.handle_count(), clip.fps);
@@ -168,6 +217,17 @@ fn fit_window(body: &Body, clip: &Clip, fit: FitOptions) -> (HandleMotion, f32) 
         let posed = body
             .norm
             .apply(&linear_blend_skinning(&body.rest, &body.skeleton.skin, &m));
+        let posed = match mirror {
+            Some(mm) => mm
+                .partner
+                .iter()
+                .map(|&p| {
+                    let q = posed[p as usize];
+                    Vec3::new(2.0 * mm.plane - q.x, q.y, q.z)
+                })
+                .collect(),
+            None => posed,
+        };
         let w = fitter.fit_world(&posed, prev.as_deref());
         let driven = blend(&body.rest_n, &body.rig, &w);
         err += mean_vertex_distance(std::slice::from_ref(&driven), std::slice::from_ref(&posed))
@@ -258,6 +318,12 @@ pub fn build(
         let c = template_body(&reference.skeleton, &reference.clip.frames[0], shape)?;
         bodies.push(make_body(predictor, shape.id(), "template", "person", &c)?);
     }
+    for seed in 1..=options.varied_bodies as u64 {
+        let p = Proportions::seeded(seed);
+        let c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], &p)?;
+        bodies.push(make_body(predictor, &p.id, "template", "person", &c)?);
+    }
+    let varied = 2..2 + options.varied_bodies;
     // Quaternius: each character with its own clips.
     let quaternius_characters = if options.quaternius {
         progress(Progress::Stage(
@@ -294,7 +360,15 @@ pub fn build(
             ));
             continue;
         }
-        for b in 0..2 {
+        let h = take_hash(&t.id);
+        // (body, mirrored) pairs; see `BuildOptions::varied_bodies`.
+        let plays = if varied.is_empty() || Split::of_take(&t.id) != Split::Train {
+            vec![(0, false), (1, false)]
+        } else {
+            let b = varied.start + (h >> 1) as usize % varied.len();
+            vec![((h & 1) as usize, false), (b, bodies[b].mirror.is_some())]
+        };
+        for (b, mirror) in plays {
             jobs.push(Job {
                 take: t.id.clone(),
                 source: if source == "bandai-1" {
@@ -303,9 +377,14 @@ pub fn build(
                     "bandai-2"
                 },
                 body: b,
-                captions: captions.clone(),
+                captions: if mirror {
+                    captions.iter().map(|c| mirrored_caption(c)).collect()
+                } else {
+                    captions.clone()
+                },
                 clip: &t.clip,
                 retarget: true,
+                mirror,
             });
         }
     }
@@ -318,6 +397,7 @@ pub fn build(
                 captions: vec![caption.clone()],
                 clip,
                 retarget: false,
+                mirror: false,
             });
         }
     }
@@ -342,7 +422,7 @@ pub fn build(
                         Ok(ws) => ws
                             .into_iter()
                             .map(|(start, w)| {
-                                let (m, e) = fit_window(body, &w, options.fit);
+                                let (m, e) = fit_window(body, &w, options.fit, job.mirror);
                                 (start, m, e)
                             })
                             .collect(),
@@ -391,7 +471,12 @@ pub fn build(
         for (start, m, e) in out.unwrap_or_default() {
             let offset = writer.push_motion(&m);
             items.push(Item {
-                id: format!("{}#{}@{start}", job.take, bodies[job.body].entry.id),
+                id: format!(
+                    "{}{}#{}@{start}",
+                    job.take,
+                    if job.mirror { "~mirrored" } else { "" },
+                    bodies[job.body].entry.id
+                ),
                 take: job.take.clone(),
                 source: job.source.to_string(),
                 body: bodies[job.body].entry.id.clone(),
@@ -428,6 +513,13 @@ pub fn build(
         unlabelled,
         skipped,
         padded,
+    })
+}
+
+/// FNV-1a: which bodies a take plays on, stable across builds.
+fn take_hash(id: &str) -> u64 {
+    id.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })
 }
 
@@ -528,5 +620,27 @@ pub fn lengthen(clip: &Clip) -> Clip {
     Clip {
         frames,
         ..clip.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_symmetric_body_mirrors_onto_itself_and_a_lopsided_one_is_refused() {
+        let half = [
+            Vec3::new(0.1, 0.2, 0.0),
+            Vec3::new(0.3, 0.5, 0.1),
+            Vec3::new(0.05, 0.9, -0.1),
+        ];
+        let mut pts: Vec<Vec3> = half.iter().map(|p| *p + Vec3::X * 0.5).collect();
+        pts.extend(half.iter().map(|p| Vec3::new(0.5 - p.x, p.y, p.z)));
+        let m = mirror_map(&pts).expect("symmetric");
+        assert!((m.plane - 0.5).abs() < 1e-6);
+        assert_eq!(m.partner, vec![3, 4, 5, 0, 1, 2]);
+        let mut lopsided = pts.clone();
+        lopsided[0].y += 0.2;
+        assert!(mirror_map(&lopsided).is_none());
     }
 }

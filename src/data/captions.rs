@@ -454,6 +454,42 @@ pub fn bandai_captions(
     Some(out)
 }
 
+/// A caption of the mirror-image motion: "left" and "right" swap (as words and word stems: "leftward",
+/// "left-hand"), "clockwise" and "counterclockwise" too.
+pub fn mirrored_caption(caption: &str) -> String {
+    let swap = |w: &str| -> String {
+        for (a, b) in [
+            ("counterclockwise", "clockwise"),
+            ("anticlockwise", "clockwise"),
+            ("clockwise", "counterclockwise"),
+            ("left", "right"),
+            ("right", "left"),
+        ] {
+            if let Some(rest) = w.strip_prefix(a) {
+                return format!("{b}{rest}");
+            }
+            let cap = a[..1].to_uppercase() + &a[1..];
+            if let Some(rest) = w.strip_prefix(cap.as_str()) {
+                return format!("{}{}{rest}", b[..1].to_uppercase(), &b[1..]);
+            }
+        }
+        w.to_string()
+    };
+    let mut out = String::with_capacity(caption.len());
+    let mut word = String::new();
+    for c in caption.chars() {
+        if c.is_alphabetic() {
+            word.push(c);
+        } else {
+            out.push_str(&swap(&word));
+            word.clear();
+            out.push(c);
+        }
+    }
+    out.push_str(&swap(&word));
+    out
+}
+
 /// Clip names that are not motions (poses, prop handling) are dropped.
 pub fn is_motion_clip(name: &str) -> bool {
     let n = name.rsplit('|').next().unwrap_or(name).to_ascii_lowercase();
@@ -677,6 +713,19 @@ mod tests {
             let st = style(s).unwrap_or_else(|| panic!("{s}"));
             assert!(st.subjects.len() >= 4 && st.manners.len() >= 4, "{s}");
         }
+    }
+
+    #[test]
+    fn mirrored_captions_swap_the_sides() {
+        assert_eq!(
+            mirrored_caption("Someone waves with the left hand, then turns right."),
+            "Someone waves with the right hand, then turns left."
+        );
+        assert_eq!(
+            mirrored_caption("a man spins clockwise and steps leftward; Left-handed"),
+            "a man spins counterclockwise and steps rightward; Right-handed"
+        );
+        assert_eq!(mirrored_caption("a bright walk"), "a bright walk");
     }
 
     #[test]

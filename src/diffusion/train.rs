@@ -33,6 +33,9 @@ pub struct TrainOptions {
     /// Start from these weights instead of a fresh network (a fine-tune); ignored when resuming.
     #[serde(default)]
     pub init: Option<std::path::PathBuf>,
+    /// `init` may come from another cache (other statistics): a fine-tune onto a rebuilt cache.
+    #[serde(default)]
+    pub init_from_other_cache: bool,
     /// Peak learning rate of L_a's discriminator: it must keep up with a denoiser that is already
     /// trained, so it does not follow the denoiser's (fine-tune) rate.
     #[serde(default = "default_discriminator_rate")]
@@ -54,6 +57,7 @@ impl Default for TrainOptions {
             seed: 1,
             losses: LossWeights::default(),
             init: None,
+            init_from_other_cache: false,
             discriminator_learning_rate: default_discriminator_rate(),
         }
     }
@@ -528,11 +532,17 @@ pub fn train(
                 ),
             ));
         }
-        if !crate::compute::same_statistics(&from.meta.mean, &from.meta.std, &meta.mean, &meta.std)
+        if !options.init_from_other_cache
+            && !crate::compute::same_statistics(
+                &from.meta.mean,
+                &from.meta.std,
+                &meta.mean,
+                &meta.std,
+            )
         {
             return Err(Error::invalid(
                 init.display().to_string(),
-                "was trained on another cache (its feature statistics differ)",
+                "was trained on another cache (its feature statistics differ): pass --init-from-other-cache to fine-tune it onto this one",
             ));
         }
         model.net = from.net;

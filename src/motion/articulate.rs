@@ -72,6 +72,8 @@ pub enum Closing {
     /// and take the translation that puts the pivot where the parent carries it: joints close exactly
     /// and motion the network put into translations becomes rotation. Twist stays the network's.
     Swing,
+    /// As `Translations`, over the joint tree's joints only ([`Articulation::tree_only`]).
+    Tree,
 }
 
 impl Articulation {
@@ -127,6 +129,9 @@ impl Articulation {
     /// The same joints closed another way.
     pub fn with_closing(mut self, closing: Closing) -> Self {
         self.closing = closing;
+        if closing == Closing::Tree {
+            self = self.tree_only();
+        }
         self
     }
 
@@ -164,6 +169,16 @@ impl Articulation {
     /// The same joints with another pull towards the model's translations (see [`DEFAULT_ANCHOR`]).
     pub fn with_anchor(mut self, anchor: f64) -> Self {
         self.anchor = anchor.max(0.0);
+        self
+    }
+
+    /// Only the joints of the tree are closed: each handle meets its parent, and the weak overlaps that
+    /// close loops (a hanging hand that touches the thigh, one leg the other) no longer pin limbs together.
+    pub fn tree_only(mut self) -> Self {
+        let tree = &self.parent;
+        self.joints.retain(|j| {
+            tree[j.b].is_some_and(|(p, _)| p == j.a) || tree[j.a].is_some_and(|(p, _)| p == j.b)
+        });
         self
     }
 
@@ -275,7 +290,7 @@ impl Articulation {
             let start = out.data.len();
             out.data.extend_from_slice(motion.frame_slice(f));
             match self.closing {
-                Closing::Translations => {
+                Closing::Translations | Closing::Tree => {
                     // Only the translations change: copy them into the original row, so rotations and
                     // the global transform keep their exact values (no 6D → matrix → 6D round trip).
                     let projected = self.project_frame(&motion.frame(f), &fixed);
@@ -376,6 +391,30 @@ mod tests {
             .zip(posed.windows(2))
             .map(|(r, p)| ((p[1] - p[0]).length() / (r[1] - r[0]).length() - 1.0).abs())
             .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn the_tree_closing_drops_the_weak_joint_that_closes_a_loop_and_closes_the_rest_exactly() {
+        let (rest, rig) = bar();
+        let all = Articulation::new(&rest, &rig);
+        let pairs = |a: &Articulation| a.joints().iter().map(|j| (j.a, j.b)).collect::<Vec<_>>();
+        assert!(pairs(&all).contains(&(0, 2)), "the ends overlap a little");
+        let tree = all
+            .clone()
+            .with_closing(Closing::Tree)
+            .with_anchor(HARD_ANCHOR);
+        assert_eq!(pairs(&tree), vec![(0, 1), (1, 2)]);
+        let mut f = HandleFrame::rest(3);
+        f.local_rotation[2] = Mat3::from_rotation_z(0.8);
+        f.local_translation[2] = Vec3::new(0.3, 0.4, 0.0);
+        f.local_rotation[1] = Mat3::from_rotation_z(-0.3);
+        let closed = tree.project_frame(&f, &[]);
+        assert!(
+            tree.gap(&closed) < 0.02 * tree.gap(&f),
+            "{} vs {}",
+            tree.gap(&closed),
+            tree.gap(&f)
+        );
     }
 
     #[test]

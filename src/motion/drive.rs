@@ -4,6 +4,13 @@
 //! `fit` starts from each handle's weighted best rigid fit (what the paper does) and then lowers the true
 //! blended error by block-coordinate descent (as in SSDR, Le & Deng 2012): all handle centres in closed form
 //! with the rotations fixed, then each rotation in closed form with everything else fixed.
+//!
+//! With [`FitOptions::joint_weight`] > 0 the fit also keeps the handles' joints closed
+//! ([`Articulation`](super::articulate::Articulation)): where two handles share vertices, the pivot
+//! `c_ab` must land at the same place under both transforms, at weight `λ W_ab`. Without it the fit is free
+//! to reproduce a bent limb by pulling two handles apart (translations doing what rotations should), and a
+//! model trained on such fits learns motions that only look whole while their joints stay open; the
+//! sampler's closing then has to choose between tearing and freezing them.
 
 use glam::{DMat3, DVec3, Mat3, Vec3};
 
@@ -49,14 +56,25 @@ pub fn blend(rest: &[Vec3], rig: &HandleRig, world: &[Rigid]) -> Vec<Vec3> {
 pub struct FitOptions {
     /// Block-coordinate descent rounds after the per-handle rigid fit (0 = the paper's conversion only).
     pub refine_iterations: usize,
+    /// λ: weight of the joints' gaps against the blended vertex error (0 = joints free, the paper's fit).
+    pub joint_weight: f32,
 }
 
 impl Default for FitOptions {
     fn default() -> Self {
         Self {
             refine_iterations: 6,
+            joint_weight: 0.0,
         }
     }
+}
+
+/// A joint seen from one of its handles: the other handle, `λ W_ab` and the pivot.
+#[derive(Clone, Copy, Debug)]
+struct JointTerm {
+    other: usize,
+    weight: f64,
+    pivot: Vec3,
 }
 
 /// Precomputed per-rig data for fitting many frames.
@@ -67,6 +85,8 @@ pub struct Fitter<'a> {
     /// `SᵀS` for the centre solve, with a small ridge so unused handles stay put.
     gram: Vec<f64>,
     ridge: f64,
+    /// Per handle, its joints (empty when `joint_weight` is 0).
+    joints: Vec<Vec<JointTerm>>,
     options: FitOptions,
 }
 
@@ -91,12 +111,32 @@ impl<'a> Fitter<'a> {
         for a in 0..k {
             gram[a * k + a] += ridge;
         }
+        let mut joints = vec![Vec::new(); k];
+        if options.joint_weight > 0.0 {
+            let lambda = options.joint_weight as f64;
+            for j in super::articulate::Articulation::new(rest, rig).joints() {
+                let w = lambda * j.weight as f64;
+                // The gap is linear in the centres: a graph Laplacian, constant over frames.
+                gram[j.a * k + j.a] += w;
+                gram[j.b * k + j.b] += w;
+                gram[j.a * k + j.b] -= w;
+                gram[j.b * k + j.a] -= w;
+                let term = |other| JointTerm {
+                    other,
+                    weight: w,
+                    pivot: j.pivot,
+                };
+                joints[j.a].push(term(j.b));
+                joints[j.b].push(term(j.a));
+            }
+        }
         Self {
             rest,
             rig,
             columns,
             gram,
             ridge,
+            joints,
             options,
         }
     }
@@ -174,6 +214,15 @@ impl<'a> Fitter<'a> {
         for a in 0..k {
             rhs[a] += centre[a].as_dvec3() * self.ridge;
         }
+        // Joints: λW (c_a − c_b + d_ab) = 0 with d_ab = R_a (p − h_a) − R_b (p − h_b); each pair once.
+        for (a, terms) in self.joints.iter().enumerate() {
+            for t in terms.iter().filter(|t| t.other > a) {
+                let b = t.other;
+                let d = (rot[a] * (t.pivot - h[a]) - rot[b] * (t.pivot - h[b])).as_dvec3();
+                rhs[a] -= d * t.weight;
+                rhs[b] += d * t.weight;
+            }
+        }
         if let Some(sol) = solve_spd(&self.gram, k, &rhs) {
             for a in 0..k {
                 centre[a] = sol[a].as_vec3();
@@ -208,6 +257,12 @@ impl<'a> Fitter<'a> {
                 let own = rot[a] * d * w;
                 let r = posed[v as usize] - pred[v as usize] + own;
                 s += outer(d.as_dvec3(), r.as_dvec3() * w as f64);
+            }
+            // A joint asks R_a (p − h_a) + c_a to meet the other handle's image of the pivot.
+            for t in &self.joints[a] {
+                let b = t.other;
+                let target = rot[b] * (t.pivot - h[b]) + centre[b] - centre[a];
+                s += outer((t.pivot - h[a]).as_dvec3(), target.as_dvec3() * t.weight);
             }
             let new = rotation_maximising_trace(&s).as_mat3();
             for &(v, w) in col {
@@ -353,6 +408,7 @@ mod tests {
             20.0,
             FitOptions {
                 refine_iterations: 30,
+                ..Default::default()
             },
         );
         let again = drive(&rest, &rig, &m.frame(0));
@@ -380,6 +436,7 @@ mod tests {
                 20.0,
                 FitOptions {
                     refine_iterations: it,
+                    ..Default::default()
                 },
             );
             let again = drive(&rest, &rig, &m.frame(0));
@@ -391,5 +448,29 @@ mod tests {
         };
         let (plain, refined) = (err(0), err(6));
         assert!(refined < plain * 0.5, "refined {refined} vs plain {plain}");
+    }
+
+    #[test]
+    fn a_joint_weight_keeps_the_fitted_joints_closed() {
+        let (rest, rig) = bar();
+        // A target the rig reproduces only by pulling its handles apart.
+        let mut f = HandleFrame::rest(2);
+        f.local_translation[1] = Vec3::new(0.15, 0.1, 0.0);
+        let posed = drive(&rest, &rig, &f);
+        let art = crate::motion::Articulation::new(&rest, &rig);
+        let gap = |joint_weight| {
+            let options = FitOptions {
+                refine_iterations: 20,
+                joint_weight,
+            };
+            let m = fit(&rest, &rig, std::slice::from_ref(&posed), 20.0, options);
+            art.gap(&m.frame(0))
+        };
+        let (free, held) = (gap(0.0), gap(100.0));
+        assert!(
+            free > 0.05,
+            "the free fit reproduces the open joint: {free}"
+        );
+        assert!(held < 0.2 * free, "held {held} vs free {free}");
     }
 }

@@ -309,6 +309,10 @@ pub enum TrainWhat {
         /// Start a new run from these weights (a fine-tune); a run with a checkpoint resumes instead.
         #[arg(long)]
         init: Option<PathBuf>,
+        /// Let `--init` weights trained on another cache (another rig, other bodies) start the run: the
+        /// network learns this cache's feature statistics from there, instead of being refused.
+        #[arg(long, requires = "init")]
+        init_from_other_cache: bool,
         /// Peak learning rate (Adam; warm-up over 200 steps, then cosine decay to 10 %).
         #[arg(long, default_value_t = 2e-4)]
         learning_rate: f64,
@@ -380,6 +384,14 @@ pub enum DataWhat {
         /// Block-coordinate refinement rounds of the fit after the per-handle rigid fit.
         #[arg(long, default_value_t = 2)]
         refine: usize,
+        /// Weight of the handles' joints in the fit (0 = free: limbs may be reproduced by pulling handles
+        /// apart, and a model trained on that learns torn motion).
+        #[arg(long, default_value_t = tapmo::data::build::JOINT_WEIGHT)]
+        joint_weight: f32,
+        /// Seeded template bodies of varied proportions; training takes play once on the slim or heavy
+        /// body and once mirrored (captions' sides swapped) on one of these. 0 = every take on both.
+        #[arg(long, default_value_t = tapmo::data::build::VARIED_BODIES)]
+        varied_bodies: usize,
     },
     /// Print the report of a built cache: clips and hours per source and split, captions, fit error.
     Report { cache: PathBuf },
@@ -530,6 +542,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     spring_weight,
                     adversarial_weight,
                     init,
+                    init_from_other_cache,
                     learning_rate,
                 },
         } => crate::diffusion_cmd::train_diffusion(crate::diffusion_cmd::TrainArgs {
@@ -548,6 +561,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 adversarial: adversarial_weight,
             },
             init,
+            init_from_other_cache,
             learning_rate,
         }),
         Command::Train {
@@ -694,6 +708,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 threads,
                 weights,
                 refine,
+                joint_weight,
+                varied_bodies,
             } => crate::data_cmd::build_cmd(crate::data_cmd::BuildArgs {
                 data,
                 out,
@@ -702,6 +718,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 threads,
                 weights,
                 refine,
+                joint_weight,
+                varied_bodies,
             }),
             DataWhat::Report { cache } => crate::data_cmd::report_cmd(&cache),
             DataWhat::Upgrade { cache } => {

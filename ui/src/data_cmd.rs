@@ -18,6 +18,8 @@ pub struct BuildArgs {
     pub threads: usize,
     pub weights: Option<PathBuf>,
     pub refine: usize,
+    pub joint_weight: f32,
+    pub varied_bodies: usize,
 }
 
 pub fn build_cmd(a: BuildArgs) -> anyhow::Result<()> {
@@ -43,9 +45,11 @@ pub fn build_cmd(a: BuildArgs) -> anyhow::Result<()> {
         out: a.out.clone(),
         take_every: a.take_every,
         quaternius: !a.no_quaternius,
+        varied_bodies: a.varied_bodies,
         threads: a.threads,
         fit: tapmo::motion::FitOptions {
             refine_iterations: a.refine,
+            joint_weight: a.joint_weight,
         },
         command: std::env::args().collect::<Vec<_>>().join(" "),
         handle_weights: weights.display().to_string(),

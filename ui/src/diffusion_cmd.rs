@@ -23,6 +23,7 @@ pub struct TrainArgs {
     pub backend: tapmo::compute::Backend,
     pub losses: tapmo::diffusion::losses::LossWeights,
     pub init: Option<PathBuf>,
+    pub init_from_other_cache: bool,
     pub learning_rate: f64,
 }
 
@@ -48,6 +49,7 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
         seed: a.seed,
         losses: a.losses,
         init: a.init.clone(),
+        init_from_other_cache: a.init_from_other_cache,
         learning_rate: a.learning_rate,
         ..Default::default()
     };

@@ -88,6 +88,8 @@ impl From<ArticulateArg> for Articulate {
 pub enum ClosingArg {
     Translations,
     Swing,
+    /// Translations re-solved over the joint tree's joints only.
+    Tree,
 }
 
 impl From<ClosingArg> for tapmo::motion::articulate::Closing {
@@ -95,6 +97,7 @@ impl From<ClosingArg> for tapmo::motion::articulate::Closing {
         match c {
             ClosingArg::Translations => Self::Translations,
             ClosingArg::Swing => Self::Swing,
+            ClosingArg::Tree => Self::Tree,
         }
     }
 }
