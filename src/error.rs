@@ -18,6 +18,14 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// A write that failed over a file that was already there (full disk, no permission): that file is
+    /// still the old one, whole.
+    #[error("{}: cannot write: {source}; the file already there is unchanged", path.display())]
+    WriteKept {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     /// The file was read but its content is not what we expected.
     #[error("{}: {element}: {message}", path.display())]
     Format {
@@ -70,9 +78,14 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>> {
 /// never leaves a half-written file where the user's file was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
-    let werr = |e| Error::Write {
-        path: path.to_path_buf(),
-        source: e,
+    let existed = path.is_file();
+    let werr = |e| {
+        let path = path.to_path_buf();
+        if existed {
+            Error::WriteKept { path, source: e }
+        } else {
+            Error::Write { path, source: e }
+        }
     };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),

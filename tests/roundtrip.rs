@@ -458,3 +458,56 @@ fn procedural_characters_reload_with_their_skeleton_skin_and_pose() {
         }
     }
 }
+
+/// A full disk during an export (a tiny tmpfs; skipped where mounting is not allowed): the error says the
+/// old file is unchanged, it is, and no temporary file is left behind.
+#[test]
+fn a_full_disk_leaves_the_previous_export_whole_and_says_so() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mounted = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+        .arg(dir.path())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipped: cannot mount a small tmpfs here (needs root), so no full disk to test on");
+        return;
+    }
+    struct Unmount<'a>(&'a std::path::Path);
+    impl Drop for Unmount<'_> {
+        fn drop(&mut self) {
+            let _ = std::process::Command::new("umount").arg(self.0).status();
+        }
+    }
+    let _guard = Unmount(dir.path());
+    let (mesh, rig, motion) = synthetic();
+    let path = dir.path().join("take.glb");
+    tapmo::export::export_glb(&path, &mesh, &rig, &motion, &ExportOptions::default())
+        .expect("the first export fits");
+    let before = std::fs::read(&path).expect("read back");
+    // Fill what is left of the disk.
+    let filler = vec![7u8; 4096];
+    let mut f = std::fs::File::create(dir.path().join("filler")).expect("filler");
+    while std::io::Write::write_all(&mut f, &filler).is_ok() {}
+    drop(f);
+    let bigger = {
+        let mut m = motion.clone();
+        for _ in 0..40 {
+            m.data.extend_from_within(..motion.data.len());
+        }
+        m
+    };
+    let err = tapmo::export::export_glb(&path, &mesh, &rig, &bigger, &ExportOptions::default())
+        .expect_err("no room for the new file");
+    let msg = err.to_string();
+    assert!(msg.contains("take.glb") && msg.contains("unchanged"), "{msg}");
+    assert_eq!(std::fs::read(&path).expect("still there"), before);
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .expect("list")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+}
