@@ -471,7 +471,9 @@ fn a_full_disk_leaves_the_previous_export_whole_and_says_so() {
         .status()
         .is_ok_and(|s| s.success());
     if !mounted {
-        eprintln!("skipped: cannot mount a small tmpfs here (needs root), so no full disk to test on");
+        eprintln!(
+            "skipped: cannot mount a small tmpfs here (needs root), so no full disk to test on"
+        );
         return;
     }
     struct Unmount<'a>(&'a std::path::Path);
@@ -501,7 +503,10 @@ fn a_full_disk_leaves_the_previous_export_whole_and_says_so() {
     let err = tapmo::export::export_glb(&path, &mesh, &rig, &bigger, &ExportOptions::default())
         .expect_err("no room for the new file");
     let msg = err.to_string();
-    assert!(msg.contains("take.glb") && msg.contains("unchanged"), "{msg}");
+    assert!(
+        msg.contains("take.glb") && msg.contains("unchanged"),
+        "{msg}"
+    );
     assert_eq!(std::fs::read(&path).expect("still there"), before);
     let left: Vec<_> = std::fs::read_dir(dir.path())
         .expect("list")

@@ -27,7 +27,7 @@ pub const MAX_FRAMES: usize = 196;
 /// Windows of long clips start every this many frames (half a window: consecutive windows overlap).
 pub const STRIDE: usize = 98;
 /// Captions kept per Bandai take.
-pub const CAPTIONS_PER_TAKE: usize = 4;
+pub const CAPTIONS_PER_TAKE: usize = 6;
 /// The standing take whose first frame is the template bodies' bind pose.
 pub const REFERENCE_TAKE: &str = "dataset-2_raise-up-both-hands_normal_001";
 /// `FitOptions::joint_weight` of `tapmo data build`: off. Measured on 35 takes (`docs/EVAL.md`, session 9):
@@ -514,6 +514,39 @@ pub fn build(
         skipped,
         padded,
     })
+}
+
+/// Rewrites the captions of a built cache's Bandai windows as this build would make them (new phrasings,
+/// mirrored windows with their sides swapped) without refitting anything: `(windows recaptioned, distinct
+/// captions)`.
+pub fn recaption(dir: &Path) -> Result<(usize, usize)> {
+    let ipath = dir.join("index.json");
+    let mut index: Index = serde_json::from_slice(&crate::error::read_file(&ipath)?)
+        .map_err(|e| Error::format(&ipath, "index", e.to_string()))?;
+    let mut changed = 0;
+    for item in index
+        .items
+        .iter_mut()
+        .filter(|it| it.source.starts_with("bandai"))
+    {
+        let Some(captions) = super::captions::captions_of_take_id(&item.take, CAPTIONS_PER_TAKE)
+        else {
+            continue;
+        };
+        item.captions = if item.id.contains("~mirrored") {
+            captions.iter().map(|c| mirrored_caption(c)).collect()
+        } else {
+            captions
+        };
+        changed += 1;
+    }
+    let distinct: std::collections::HashSet<&String> =
+        index.items.iter().flat_map(|it| &it.captions).collect();
+    let distinct = distinct.len();
+    let json = serde_json::to_vec_pretty(&index)
+        .map_err(|e| Error::format(&ipath, "index", e.to_string()))?;
+    crate::error::write_atomic(&ipath, &json)?;
+    Ok((changed, distinct))
 }
 
 /// FNV-1a: which bodies a take plays on, stable across builds.

@@ -423,6 +423,10 @@ fn hash(s: &str) -> u64 {
 }
 
 /// `count` distinct captions for a Bandai take, e.g. content "walk-turn-left", style "elderly".
+///
+/// Each is a phrasing of the content with the style as the subject or as a manner, then reworded at
+/// random ([`reword`]: synonyms, other subjects, the manner moved to the front) so that a prompt need not
+/// match any training caption word for word.
 pub fn bandai_captions(
     content: &str,
     style_label: &str,
@@ -441,17 +445,176 @@ pub fn bandai_captions(
         let c = if style_label == "normal" || pick(&mut seed, 2) == 0 {
             format!("{} {p}", st.subjects[pick(&mut seed, st.subjects.len())])
         } else {
-            let subject = ["a person", "someone", "a character"][pick(&mut seed, 3)];
-            format!(
-                "{subject} {p} {}",
-                st.manners[pick(&mut seed, st.manners.len())]
-            )
+            let subject = GENERIC_SUBJECTS[pick(&mut seed, GENERIC_SUBJECTS.len())];
+            let manner = st.manners[pick(&mut seed, st.manners.len())];
+            // The manner after the action, or before the sentence.
+            if pick(&mut seed, 4) == 0 && !manner.starts_with("like") && !manner.starts_with("with")
+            {
+                format!("{} {subject} {p}", capitalised_comma(manner))
+            } else {
+                format!("{subject} {p} {manner}")
+            }
+        };
+        let c = if pick(&mut seed, 3) > 0 {
+            reword(&c, &mut seed)
+        } else {
+            c
         };
         if !out.contains(&c) {
             out.push(c);
         }
     }
     Some(out)
+}
+
+/// Subjects for captions whose style is carried by the manner.
+const GENERIC_SUBJECTS: [&str; 10] = [
+    "a person",
+    "someone",
+    "a character",
+    "somebody",
+    "a man",
+    "a woman",
+    "a figure",
+    "the character",
+    "a guy",
+    "the person",
+];
+
+fn capitalised_comma(manner: &str) -> String {
+    let mut c = manner.chars();
+    match c.next() {
+        Some(f) => format!("{}{},", f.to_uppercase(), c.as_str()),
+        None => String::new(),
+    }
+}
+
+/// Word-level rewordings: each phrase (whole words) may become one of its alternatives.
+const REWORDINGS: &[(&str, &[&str])] = &[
+    ("raises", &["lifts", "brings up", "puts up", "holds up"]),
+    ("lifts", &["raises", "brings up"]),
+    (
+        "above the head",
+        &[
+            "over the head",
+            "overhead",
+            "up over the head",
+            "above its head",
+        ],
+    ),
+    ("into the air", &["up in the air", "skyward", "up high"]),
+    (
+        "hand high",
+        &[
+            "hand up high",
+            "hand all the way up",
+            "hand as high as possible",
+        ],
+    ),
+    (
+        "hands high",
+        &[
+            "hands up high",
+            "hands all the way up",
+            "hands as high as possible",
+        ],
+    ),
+    ("the left hand", &["the left arm", "its left hand"]),
+    ("the right hand", &["the right arm", "its right hand"]),
+    ("both hands", &["both arms", "its hands"]),
+    (
+        "walks forward",
+        &[
+            "walks ahead",
+            "walks forwards",
+            "goes forward on foot",
+            "steps forward",
+        ],
+    ),
+    ("walks", &["strolls", "ambles", "is walking"]),
+    ("runs", &["runs along", "is running"]),
+    ("forward", &["ahead", "forwards", "to the front"]),
+    (
+        "very fast",
+        &["really fast", "at top speed", "extremely quickly"],
+    ),
+    ("sprints", &["dashes", "races", "runs flat out"]),
+    (
+        "turns left",
+        &[
+            "turns to the left",
+            "veers left",
+            "curves left",
+            "swings left",
+        ],
+    ),
+    (
+        "turns right",
+        &[
+            "turns to the right",
+            "veers right",
+            "curves right",
+            "swings right",
+        ],
+    ),
+    ("to the left", &["leftwards", "towards the left"]),
+    ("to the right", &["rightwards", "towards the right"]),
+    ("waves", &["gives a wave"]),
+    ("bows", &["bows down", "bends in a bow"]),
+    ("kicks", &["kicks out", "delivers a kick"]),
+    ("punches", &["throws a punch", "strikes out"]),
+    ("a person", &["a human", "an individual", "a figure"]),
+    ("someone", &["somebody", "a person"]),
+];
+
+/// `caption` with each rewordable phrase replaced at random (about half of them), whole words only.
+pub fn reword(caption: &str, seed: &mut u64) -> String {
+    let words: Vec<&str> = caption.split(' ').collect();
+    let mut out: Vec<String> = Vec::with_capacity(words.len());
+    let mut i = 0;
+    'words: while i < words.len() {
+        // Longest phrase first: "walks forward" before "walks".
+        for len in (1..=3).rev() {
+            if i + len > words.len() {
+                continue;
+            }
+            let phrase = words[i..i + len].join(" ");
+            // Punctuation stays on the last word.
+            let (bare, tail) = match phrase.find(|c: char| c == ',' || c == '.') {
+                Some(k) if k + 1 == phrase.len() => (&phrase[..k], &phrase[k..]),
+                _ => (phrase.as_str(), ""),
+            };
+            if let Some((_, alts)) = REWORDINGS.iter().find(|(from, _)| *from == bare) {
+                let c = pick(seed, 2 * alts.len());
+                if c < alts.len() {
+                    out.push(format!("{}{tail}", alts[c]));
+                } else {
+                    out.push(phrase.clone());
+                }
+                i += len;
+                continue 'words;
+            }
+        }
+        out.push(words[i].to_string());
+        i += 1;
+    }
+    let mut s = out.join(" ");
+    // "brings up both arms up": one "up" is enough.
+    while s.split(' ').filter(|w| *w == "up").count() > 1 {
+        match s.rfind(" up") {
+            Some(k) => s.replace_range(k..k + 3, ""),
+            None => break,
+        }
+    }
+    s
+}
+
+/// The captions of a Bandai take from its id (`dataset-2_walk-turn-left_elderly_003`), as a build
+/// makes them; `None` for an id that is not a Bandai take or has no phrasing.
+pub fn captions_of_take_id(take_id: &str, count: usize) -> Option<Vec<String>> {
+    let mut parts = take_id.split('_');
+    let (_, content, style) = (parts.next()?, parts.next()?, parts.next()?);
+    bandai_captions(content, style, take_id, count)
 }
 
 /// A caption of the mirror-image motion: "left" and "right" swap (as words and word stems: "leftward",
@@ -713,6 +876,21 @@ mod tests {
             let st = style(s).unwrap_or_else(|| panic!("{s}"));
             assert!(st.subjects.len() >= 4 && st.manners.len() >= 4, "{s}");
         }
+    }
+
+    #[test]
+    fn rewording_keeps_the_side_and_the_action_and_varies_the_words() {
+        let mut seed = 7;
+        let all: Vec<String> = (0..40)
+            .map(|_| reword("a person raises the left hand high", &mut seed))
+            .collect();
+        let distinct: std::collections::HashSet<&String> = all.iter().collect();
+        assert!(distinct.len() >= 6, "{distinct:?}");
+        assert!(all.iter().all(|c| c.contains("left")), "{all:?}");
+        assert_eq!(reword("a bright walk.", &mut seed), "a bright walk.");
+        let caps = captions_of_take_id("dataset-2_raise-up-left-hand_elderly_003", 6).unwrap();
+        assert_eq!(caps.len(), 6);
+        assert!(caps.iter().all(|c| c.contains("left")), "{caps:?}");
     }
 
     #[test]

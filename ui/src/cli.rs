@@ -397,6 +397,9 @@ pub enum DataWhat {
     Report { cache: PathBuf },
     /// Convert a version-1 cache in place to the current motion split (no refitting; ≈ 1 min).
     Upgrade { cache: PathBuf },
+    /// Rewrite a cache's Bandai captions as `tapmo data build` makes them now (phrasings, rewordings,
+    /// mirrored windows' sides swapped), without refitting (seconds).
+    Recaption { cache: PathBuf },
     /// Seeded procedural characters (humanoids of every proportion with clothes and props, animals,
     /// birds, fish, snakes, tentacled and many-legged bodies) as skinned GLB files with a contact sheet.
     Characters(crate::characters_cmd::CharactersArgs),
@@ -729,6 +732,14 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     cache.display(),
                     ix.version,
                     ix.items.len()
+                );
+                Ok(())
+            }
+            DataWhat::Recaption { cache } => {
+                let (n, distinct) = tapmo::data::build::recaption(&cache)?;
+                outln!(
+                    "{}: {n} windows recaptioned, {distinct} distinct captions",
+                    cache.display()
                 );
                 Ok(())
             }
