@@ -822,34 +822,70 @@ mod tests {
         assert!(bandai_captions("fly", "normal", "x", 3).is_none());
     }
 
+    const CONTENTS: [&str; 24] = [
+        "walk",
+        "walk-back",
+        "walk-left",
+        "walk-right",
+        "walk-turn-left",
+        "walk-turn-right",
+        "run",
+        "dash",
+        "bow",
+        "bye",
+        "byebye",
+        "call",
+        "guide",
+        "respond",
+        "punch",
+        "kick",
+        "slash",
+        "dance-short",
+        "wave-both-hands",
+        "wave-left-hand",
+        "wave-right-hand",
+        "raise-up-both-hands",
+        "raise-up-left-hand",
+        "raise-up-right-hand",
+    ];
+
+    #[test]
+    fn no_training_caption_is_a_held_out_prompt() {
+        use crate::eval::prompts::Check;
+        let held: std::collections::HashSet<String> = Check::ALL
+            .iter()
+            .flat_map(|c| c.held_out().iter().map(|p| p.to_lowercase()))
+            .collect();
+        let styles = [
+            "normal",
+            "happy",
+            "elderly",
+            "exhausted",
+            "active",
+            "youthful",
+            "feminine",
+            "masculine",
+        ];
+        let mut seen = 0;
+        for c in CONTENTS {
+            for st in styles {
+                for n in 0..60 {
+                    let id = format!("dataset-2_{c}_{st}_{n:03}");
+                    for cap in bandai_captions(c, st, &id, 6).unwrap_or_default() {
+                        for cap in [cap.clone(), mirrored_caption(&cap)] {
+                            assert!(!held.contains(&cap.to_lowercase()), "{id}: {cap}");
+                            seen += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(seen > 50_000, "{seen}");
+    }
+
     #[test]
     fn every_content_and_style_has_enough_phrasings() {
-        for c in [
-            "walk",
-            "walk-back",
-            "walk-left",
-            "walk-right",
-            "walk-turn-left",
-            "walk-turn-right",
-            "run",
-            "dash",
-            "bow",
-            "bye",
-            "byebye",
-            "call",
-            "guide",
-            "respond",
-            "punch",
-            "kick",
-            "slash",
-            "dance-short",
-            "wave-both-hands",
-            "wave-left-hand",
-            "wave-right-hand",
-            "raise-up-both-hands",
-            "raise-up-left-hand",
-            "raise-up-right-hand",
-        ] {
+        for c in CONTENTS {
             assert!(content_phrases(c).is_some_and(|p| p.len() >= 8), "{c}");
         }
         for s in [

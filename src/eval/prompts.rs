@@ -72,6 +72,53 @@ impl Check {
         }
     }
 
+    /// Prompts phrased away from every training caption (no caption generator makes them: tested), for
+    /// `Phrasing::HeldOut`.
+    pub fn held_out(self) -> &'static [&'static str] {
+        match self {
+            Check::LeftHandUp => &[
+                "somebody lifts the left arm up over their head",
+                "the figure stretches its left hand toward the sky",
+                "a person shoots the left arm straight up",
+                "with the left hand, a woman reaches as high as she can",
+                "an old man puts his left hand up in the air",
+                "a kid sticks the left hand up to ask a question",
+            ],
+            Check::RightHandUp => &[
+                "somebody lifts the right arm up over their head",
+                "the figure stretches its right hand toward the sky",
+                "a person shoots the right arm straight up",
+                "with the right hand, a woman reaches as high as she can",
+                "an old man puts his right hand up in the air",
+                "a kid sticks the right hand up to ask a question",
+            ],
+            Check::WalkForward => &[
+                "a man strides along",
+                "someone goes for a stroll straight ahead",
+                "the character marches forward",
+                "a person steps forward one foot after the other",
+                "a woman wanders ahead calmly",
+                "an old man shuffles forwards",
+            ],
+            Check::RunFaster => &[
+                "a man sprints forward as fast as he can",
+                "someone rushes ahead at full tilt",
+                "a person hurries forward running",
+                "the runner bolts straight ahead",
+                "a woman races forward in a hurry",
+                "a kid runs off quickly",
+            ],
+            Check::TurnLeft => &[
+                "a person walks and then heads off to their left",
+                "someone changes direction to the left while walking",
+                "a man strolls forward and bends his path leftward",
+                "walking, the character swings around to the left",
+                "a woman walks and takes the next left",
+                "the figure walks ahead, then wheels to its left",
+            ],
+        }
+    }
+
     fn seconds(self) -> f32 {
         match self {
             Check::LeftHandUp | Check::RightHandUp => 6.0,
@@ -239,12 +286,23 @@ fn median(v: &mut [f32]) -> f32 {
     }
 }
 
+/// Where a check's prompts come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Phrasing {
+    /// The first captions of the test split's clips (phrased as the training captions are).
+    #[default]
+    TestCaptions,
+    /// [`Check::held_out`]: phrasings no training caption uses.
+    HeldOut,
+}
+
 /// Runs every check: `prompts` captions per check, one seed each, on [`CHARACTERS`].
 pub fn run(
     cache: &Cache,
     model: &MotionDiffusion,
     encoder: &dyn TextEncoder,
     prompts_per_check: usize,
+    phrasing: Phrasing,
     options: &SampleOptions,
 ) -> Result<Vec<Row>> {
     let tests: Vec<&Item> = cache.items(Split::Test).collect();
@@ -302,7 +360,10 @@ pub fn run(
             .iter()
             .filter_map(|it| it.captions.first().map(String::as_str))
             .collect();
-        let captions: Vec<&str> = captions.into_iter().collect();
+        let captions: Vec<&str> = match phrasing {
+            Phrasing::TestCaptions => captions.into_iter().collect(),
+            Phrasing::HeldOut => check.held_out().to_vec(),
+        };
         let count = prompts_per_check.clamp(1, captions.len());
         let prompts: Vec<String> = (0..count)
             .map(|k| captions[k * captions.len() / count].to_string())

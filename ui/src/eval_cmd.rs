@@ -129,9 +129,20 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 a.options.seed,
             )
         };
-        let rows = tapmo::eval::prompts::run(&cache, &model, &encoder, a.prompts, &options)?;
-        md += "\n### Per-prompt checks (test-clip captions, characters kept out of training)\n\n";
-        md += &tapmo::eval::prompts::report(&rows, &options);
+        use tapmo::eval::prompts::Phrasing;
+        for (phrasing, title) in [
+            (Phrasing::TestCaptions, "test-clip captions"),
+            (
+                Phrasing::HeldOut,
+                "held-out phrasings no training caption uses",
+            ),
+        ] {
+            let rows =
+                tapmo::eval::prompts::run(&cache, &model, &encoder, a.prompts, phrasing, &options)?;
+            md +=
+                &format!("\n### Per-prompt checks ({title}; characters kept out of training)\n\n");
+            md += &tapmo::eval::prompts::report(&rows, &options);
+        }
     }
     md += &format!(
         "\n{:.1} min on this machine. Command: `{}`\n",
