@@ -301,4 +301,84 @@ mod tests {
         let err = format!("{:#}", Project::load(&path).expect_err("refused"));
         assert!(err.contains("not a TapMo project"), "{err}");
     }
+
+    fn project_of(frames: usize, dir: &Path) -> Project {
+        let rig = HandleRig {
+            names: vec!["a".into(), "b".into()],
+            handles: vec![glam::Vec3::ZERO, glam::Vec3::Y],
+            weights: vec![1.0, 0.0, 0.0, 1.0],
+        };
+        Project {
+            format: FORMAT,
+            mesh: dir.join("hero.glb"),
+            rig: Some(SavedRig {
+                rig,
+                shape_feature: vec![0.5; 4],
+            }),
+            takes: (0..8)
+                .map(|i| SavedTake {
+                    name: format!("take {i}"),
+                    settings: Settings::default(),
+                    locked: None,
+                    motion: HandleMotion::rest(2, frames, 20.0),
+                })
+                .collect(),
+            current: Some(0),
+            settings: Settings::default(),
+            lock: None,
+        }
+    }
+
+    /// Run by [`a_project_killed_while_saving_is_the_old_or_the_new_one_never_broken`] in a child
+    /// process: saves two versions of a project in turn, forever (a no-op in a normal test run).
+    #[test]
+    fn child_saves_projects_until_killed() {
+        let Ok(path) = std::env::var("TAPMO_SAVE_UNTIL_KILLED") else {
+            return;
+        };
+        let path = PathBuf::from(path);
+        let dir = path.parent().expect("folder").to_path_buf();
+        let (small, large) = (project_of(100, &dir), project_of(20_000, &dir));
+        loop {
+            small.save(&path).expect("save");
+            large.save(&path).expect("save");
+        }
+    }
+
+    /// `kill -9` at random moments of a save (a large project takes tens of milliseconds to write): the
+    /// file on disk always loads, as one of the two versions.
+    #[test]
+    fn a_project_killed_while_saving_is_the_old_or_the_new_one_never_broken() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("shot.tapmo");
+        project_of(100, dir.path()).save(&path).expect("first save");
+        let exe = std::env::current_exe().expect("test binary");
+        let mut rng = tapmo::math::Rng(3);
+        for round in 0..12 {
+            let mut child = std::process::Command::new(&exe)
+                .args([
+                    "--exact",
+                    "project::tests::child_saves_projects_until_killed",
+                    "--test-threads",
+                    "1",
+                ])
+                .env("TAPMO_SAVE_UNTIL_KILLED", &path)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .expect("child");
+            std::thread::sleep(std::time::Duration::from_millis(
+                150 + rng.below(400) as u64,
+            ));
+            child.kill().expect("SIGKILL");
+            let _ = child.wait();
+            let p = Project::load(&path)
+                .unwrap_or_else(|e| panic!("round {round}: the project does not load: {e:#}"));
+            let frames = p.takes[0].motion.frame_count();
+            assert!(
+                frames == 100 || frames == 20_000,
+                "round {round}: {frames} frames"
+            );
+        }
+    }
 }
