@@ -245,6 +245,44 @@ pub fn same_statistics(mean: &[f32], std: &[f32], other_mean: &[f32], other_std:
             })
 }
 
+/// Peak memory of rigging, animating and exporting a mesh, per vertex (measured by `tapmo bench scale`:
+/// 0.68 GB at 1M vertices, the loaded mesh included), with a margin.
+pub const BYTES_PER_VERTEX: u64 = 900;
+
+/// Refuses a mesh too large for the free memory, up front, naming what it would need; a machine that
+/// does not say how much is free (not Linux) is not refused.
+pub fn check_memory(context: &str, vertices: usize) -> crate::error::Result<()> {
+    let need = vertices as u64 * BYTES_PER_VERTEX;
+    let Some(free) = available_memory() else {
+        return Ok(());
+    };
+    if need <= free {
+        return Ok(());
+    }
+    Err(crate::error::Error::invalid(
+        context,
+        format!(
+            "{vertices} vertices need about {:.1} GB of memory to rig, animate and export, and {:.1} GB is free: \
+             decimate the mesh (or close other programs)",
+            need as f64 / 1e9,
+            free as f64 / 1e9
+        ),
+    ))
+}
+
+/// `MemAvailable` of `/proc/meminfo`, in bytes.
+fn available_memory() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kb: u64 = s
+        .lines()
+        .find(|l| l.starts_with("MemAvailable:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(kb * 1024)
+}
+
 /// `(x − mean) / std` per feature of frames laid end to end (the networks' input units).
 pub fn normalize(raw: &[f32], mean: &[f32], std: &[f32]) -> Vec<f32> {
     let f = mean.len().max(1);
@@ -284,6 +322,21 @@ mod tests {
         };
         assert_eq!(inference_backend(true), expected);
         assert!(device(inference_backend(false)).is_ok());
+    }
+
+    #[test]
+    fn a_mesh_larger_than_the_free_memory_is_refused_with_what_it_needs() {
+        assert!(check_memory("rig", 10_000).is_ok());
+        if available_memory().is_some() {
+            // 10¹¹ vertices need 90 TB.
+            let err = check_memory("rig", 100_000_000_000)
+                .expect_err("refused")
+                .to_string();
+            assert!(
+                err.contains("100000000000 vertices") && err.contains("GB is free"),
+                "{err}"
+            );
+        }
     }
 
     #[test]

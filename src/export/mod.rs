@@ -125,56 +125,89 @@ pub fn truncate_rig(rig: &HandleRig, n: usize) -> HandleRig {
     }
 }
 
-/// Mean and max distance (relative to `height`) between driving with all weights and with the top `n`.
-/// The gap at a vertex is `|Σ_k (s_k − s'_k) W_k(v)|`, so only the weights that change are blended.
-pub fn truncation_error(
+/// At most this many frames of a take, evenly spaced, measure its truncation error: the error moves
+/// smoothly from frame to frame, and every frame of a long take on a million-vertex mesh took 20 s.
+pub const TRUNCATION_FRAMES: usize = 32;
+/// And at most about this many vertices (every n-th of a larger mesh): neighbouring vertices of a blended
+/// region carry nearly the same error.
+pub const TRUNCATION_VERTICES: usize = 250_000;
+
+/// Mean and max distance (relative to `height`) between driving with all weights and with the top 4, and
+/// with the top 8: `[(mean4, max4), (mean8, max8)]`, over [`TRUNCATION_FRAMES`] evenly spaced frames
+/// (every frame of a shorter take) and [`TRUNCATION_VERTICES`] vertices (every vertex of a smaller mesh). The gap at a vertex is `|Σ_k (s_k − s'_k) W_k(v)|`, so only the
+/// weights that change are blended; both cuts share each `W_k(v)`.
+pub fn truncation_errors(
     rest: &[Vec3],
     rig: &HandleRig,
     motion: &HandleMotion,
-    n: usize,
     height: f32,
-) -> (f32, f32) {
+) -> [(f32, f32); 2] {
     let k = rig.handle_count();
-    if n >= k {
-        return (0.0, 0.0);
-    }
-    // Per vertex, the non-zero weight differences.
-    let mut diffs: Vec<(u32, Vec<(usize, f32)>)> = Vec::new();
-    for v in 0..rig.vertex_count() {
+    // Per vertex, the handles whose weight changes under either cut, with both changes.
+    let mut diffs: Vec<(u32, Vec<(usize, f32, f32)>)> = Vec::new();
+    let mut cut = [vec![0.0f32; k], vec![0.0f32; k]];
+    let stride = rig.vertex_count().div_ceil(TRUNCATION_VERTICES).max(1);
+    let vertices = rig.vertex_count().div_ceil(stride);
+    for v in (0..rig.vertex_count()).step_by(stride) {
         let row = rig.row(v);
-        let mut cut = vec![0.0f32; k];
-        for (h, w) in top_weights(row, n) {
-            cut[h] = w;
+        for (c, n) in cut.iter_mut().zip([4, 8]) {
+            c.fill(0.0);
+            if n >= k {
+                c.copy_from_slice(row);
+            } else {
+                for (h, w) in top_weights(row, n) {
+                    c[h] = w;
+                }
+            }
         }
-        let d: Vec<(usize, f32)> = (0..k)
-            .map(|h| (h, row[h] - cut[h]))
-            .filter(|x| x.1.abs() > 1e-9)
+        let d: Vec<(usize, f32, f32)> = (0..k)
+            .map(|h| (h, row[h] - cut[0][h], row[h] - cut[1][h]))
+            .filter(|x| x.1.abs() > 1e-9 || x.2.abs() > 1e-9)
             .collect();
         if !d.is_empty() {
             diffs.push((v as u32, d));
         }
     }
+    let n_frames = motion.frame_count();
+    let measured: Vec<usize> = if n_frames <= TRUNCATION_FRAMES {
+        (0..n_frames).collect()
+    } else {
+        (0..TRUNCATION_FRAMES)
+            .map(|i| i * (n_frames - 1) / (TRUNCATION_FRAMES - 1))
+            .collect()
+    };
     // Frames are independent: one share of them per core.
-    let (sum, max) = crate::compute::split_over_cores(motion.frame_count(), |frames| {
-        let (mut sum, mut max) = (0.0f64, 0.0f32);
-        for f in frames {
+    let parts = crate::compute::split_over_cores(measured.len(), |share| {
+        let mut acc = [(0.0f64, 0.0f32); 2];
+        for &f in &measured[share] {
             let w = motion.frame(f).world_rigids(&rig.handles);
             for (v, d) in &diffs {
                 let p = rest[*v as usize];
-                let gap: Vec3 = d.iter().map(|(h, s)| w[*h].apply(p) * *s).sum();
-                let g = gap.length();
-                sum += g as f64;
-                max = max.max(g);
+                let (mut g4, mut g8) = (Vec3::ZERO, Vec3::ZERO);
+                for &(h, s4, s8) in d {
+                    let q = w[h].apply(p);
+                    g4 += q * s4;
+                    g8 += q * s8;
+                }
+                for (a, g) in acc.iter_mut().zip([g4.length(), g8.length()]) {
+                    a.0 += g as f64;
+                    a.1 = a.1.max(g);
+                }
             }
         }
-        (sum, max)
-    })
-    .into_iter()
-    .map(|r| r.unwrap_or((0.0, f32::INFINITY)))
-    .fold((0.0f64, 0.0f32), |(s, m), (a, b)| (s + a, m.max(b)));
-    let count = (motion.frame_count() * rig.vertex_count()).max(1);
+        acc
+    });
+    let count = (measured.len() * vertices).max(1) as f64;
     let h = height.max(1e-12);
-    ((sum / count as f64) as f32 / h, max / h)
+    let mut out = [(0.0f32, 0.0f32); 2];
+    for (i, o) in out.iter_mut().enumerate() {
+        let (sum, max) = parts
+            .iter()
+            .map(|r| r.as_ref().map_or((0.0, f32::INFINITY), |a| a[i]))
+            .fold((0.0f64, 0.0f32), |(s, m), (a, b)| (s + a, m.max(b)));
+        *o = ((sum / count) as f32 / h, max / h);
+    }
+    out
 }
 
 /// One take as a GLB, its animation named `options.animation_name` (or "motion").
@@ -206,8 +239,7 @@ pub fn glb_takes_bytes(
     let frames: usize = takes.iter().map(|t| t.motion.frame_count()).sum();
     for t in takes {
         let share = t.motion.frame_count() as f32 / frames.max(1) as f32;
-        let (m4, x4) = truncation_error(&mesh.positions, rig, t.motion, 4, height);
-        let (m8, x8) = truncation_error(&mesh.positions, rig, t.motion, 8, height);
+        let [(m4, x4), (m8, x8)] = truncation_errors(&mesh.positions, rig, t.motion, height);
         top4_mean += m4 * share;
         top8_mean += m8 * share;
         top4_max = top4_max.max(x4);

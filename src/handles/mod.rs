@@ -136,6 +136,7 @@ impl HandlePredictor {
         if mesh.vertex_count() == 0 {
             return Err(Error::invalid("rig", "the mesh has no vertices"));
         }
+        crate::compute::check_memory("rig", mesh.vertex_count())?;
         let k = self.config.handles;
         let rot = up.to_y_up();
         let mut topo = Topology::build(mesh);

@@ -1,5 +1,6 @@
 //! `tapmo bench`: medians of the engine's costly steps on synthetic inputs of fixed size.
 
+use anyhow::Context;
 use clap::ValueEnum;
 use std::time::{Duration, Instant};
 
@@ -22,6 +23,9 @@ pub enum Which {
     Viewport,
     /// The shipped diffusion model: a 6 s motion, DDIM 50 steps, guidance 2.5, and the first preview.
     Sample,
+    /// A 1M-vertex OBJ: load, rig (prediction and weight transfer), export of 120 frames, the peak
+    /// memory (not part of `all`: it writes 72 MB and takes half a minute).
+    Scale,
     /// The app in a real window: one generation on the default character with the shipped model; the
     /// UI thread's longest frame meanwhile (not part of `all`: it needs a display).
     Ui,
@@ -130,6 +134,9 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
                 .unwrap_or(1)
         );
     }
+    if matches!(which, Which::Scale) {
+        return scale(repeats.min(3));
+    }
     if matches!(which, Which::Ui) {
         if let Some(dir) = &shots {
             std::fs::create_dir_all(dir)?;
@@ -173,6 +180,69 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
         }
     }
     Ok(())
+}
+
+/// `bench scale`: the stages of `tapmo animate` that grow with the mesh, on a 1M-vertex capsule (the
+/// sampling does not: it sees only the handles).
+fn scale(repeats: usize) -> anyhow::Result<()> {
+    use tapmo::handles::{HandlePredictor, UpAxis};
+    let mesh = shapes::capsule(1000, 1000);
+    let dir = tempfile_dir()?;
+    let path = dir.join("bench-1m.obj");
+    std::fs::write(&path, shapes::to_obj(&mesh))?;
+    let bytes = std::fs::metadata(&path)?.len();
+    drop(mesh);
+    let device = burn::prelude::Device::flex();
+    let p = HandlePredictor::load_default(&device)?;
+    let load = time(repeats, || {
+        tapmo::mesh::load(&path).expect("bench mesh loads");
+    });
+    let mesh = tapmo::mesh::load(&path)?.mesh;
+    let mut rig = None;
+    let predict = time(repeats, || {
+        rig = Some(p.predict(&mesh, UpAxis::Y).expect("predicts").rig);
+    });
+    let rig = rig.context("no rig")?;
+    let k = rig.handle_count();
+    let mut motion = HandleMotion::new(k, 20.0);
+    for f in 0..120 {
+        let mut fr = HandleFrame::rest(k);
+        for h in 0..k {
+            fr.local_rotation[h] =
+                glam::Mat3::from_rotation_z((f as f32 * 0.05 + h as f32).sin() * 0.3);
+        }
+        motion.push_frame(&fr);
+    }
+    let mut size = 0;
+    let export = time(repeats, || {
+        size = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default())
+            .0
+            .len();
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    outln!(
+        "scale: {} vertices ({} MB OBJ): load median {:.2} s, rig {:.2} s, export of 120 frames {:.2} s ({} MB GLB); peak memory {:.2} GB; {repeats} runs",
+        mesh.vertex_count(),
+        bytes / 1_000_000,
+        load.as_secs_f64(),
+        predict.as_secs_f64(),
+        export.as_secs_f64(),
+        size / 1_000_000,
+        peak_memory_bytes() as f64 / 1e9
+    );
+    Ok(())
+}
+
+/// The process's peak resident memory (Linux `VmHWM`; 0 where unknown).
+fn peak_memory_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
 }
 
 fn ms(d: Duration) -> f64 {
