@@ -97,6 +97,18 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 .unwrap_or_else(tapmo::eval::default_weights),
             &device,
         )?;
+        // An evaluator learns one cache's handles and bodies: on another it would score noise.
+        anyhow::ensure!(
+            tapmo::compute::same_statistics(
+                &evaluator.meta.mean,
+                &evaluator.meta.std,
+                &cache.index.mean,
+                &cache.index.std
+            ),
+            "the evaluator was trained on another cache (its feature statistics differ from {}'s): train one on this cache with `tapmo train evaluator --cache {} --out E.bpk` and pass `--evaluator E.bpk`, or use `--prompts-only`",
+            a.cache.display(),
+            a.cache.display()
+        );
         let data = BenchData::load(&cache, &encoder, &a.options)?;
         eprintln!(
             "{} windows of the {} split, {:.0} s to load",
