@@ -403,6 +403,9 @@ pub enum DataWhat {
     /// Seeded procedural characters (humanoids of every proportion with clothes and props, animals,
     /// birds, fish, snakes, tentacled and many-legged bodies) as skinned GLB files with a contact sheet.
     Characters(crate::characters_cmd::CharactersArgs),
+    /// Fit Bandai takes through a predicted rig with each joint weight, then close their joints the
+    /// sampler's ways: fit error, joint gap and torn edges (how the build's joint weight was chosen).
+    Fitting(crate::fitting_cmd::FittingArgs),
     /// Build a template body: print its figures, write a picture of its skin, or a GLB of it playing a take.
     Body {
         #[arg(long, env = "TAPMO_DATA")]
@@ -744,6 +747,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 Ok(())
             }
             DataWhat::Characters(args) => crate::characters_cmd::run(args),
+            DataWhat::Fitting(args) => crate::fitting_cmd::run(args),
             DataWhat::Body {
                 data,
                 shape,

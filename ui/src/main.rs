@@ -29,6 +29,7 @@ mod data_cmd;
 mod dialogs;
 mod diffusion_cmd;
 mod eval_cmd;
+mod fitting_cmd;
 mod handles_cmd;
 mod library;
 mod progress;

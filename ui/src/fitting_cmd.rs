@@ -1,0 +1,149 @@
+//! `tapmo data fitting`: how a fit of real motion through a predicted rig keeps its joints, for choosing
+//! the dataset build's joint weight and the sampler's closing. Bandai takes on a template body, fitted
+//! with each joint weight, then closed the sampler's ways: fit error, joint gap and torn edges of each.
+
+use std::path::PathBuf;
+
+use tapmo::data::bandai::{archives, read_archive};
+use tapmo::data::body::{BodyShape, Proportions, proportioned_body, retargeted_clip};
+use tapmo::data::build::REFERENCE_TAKE;
+use tapmo::motion::articulate::{Articulation, Closing, DEFAULT_ANCHOR, HARD_ANCHOR};
+use tapmo::motion::{FitOptions, drive_motion, fit, mean_vertex_distance, torn_edges};
+
+#[derive(clap::Args)]
+pub struct FittingArgs {
+    /// The data folder (holding bandai/).
+    #[arg(long, env = "TAPMO_DATA")]
+    pub data: PathBuf,
+    /// Handle predictor weights (default: the shipped assets/models/handles.bpk).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Joint weights of the fit to compare.
+    #[arg(long, value_delimiter = ',', default_value = "0,1,10,100")]
+    pub joint_weights: Vec<f32>,
+    /// Every n-th Bandai take (their first 6 s).
+    #[arg(long, default_value_t = 80)]
+    pub take_every: usize,
+    /// Block-coordinate refinement rounds (the build's default).
+    #[arg(long, default_value_t = 2)]
+    pub refine: usize,
+    /// A seeded body of varied proportions instead of the slim template.
+    #[arg(long)]
+    pub body_seed: Option<u64>,
+}
+
+pub fn run(a: FittingArgs) -> anyhow::Result<()> {
+    let mut takes = Vec::new();
+    for path in archives(&a.data) {
+        takes.extend(read_archive(&path)?.0);
+    }
+    let reference = takes
+        .iter()
+        .find(|t| t.id == REFERENCE_TAKE)
+        .or(takes.first())
+        .cloned()
+        .ok_or_else(|| anyhow::anyhow!("{}: no Bandai takes", a.data.display()))?;
+    let device = tapmo::compute::device(tapmo::compute::Backend::Cpu)?;
+    let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);
+    let predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;
+    let shape = match a.body_seed {
+        Some(s) => Proportions::seeded(s),
+        None => BodyShape::Slim.proportions(),
+    };
+    let c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], &shape)?;
+    let skin = c
+        .rig
+        .as_ref()
+        .ok_or_else(|| anyhow::anyhow!("body without a skin"))?;
+    let rest = &c.mesh.positions;
+    let height = c.mesh.height();
+    let rig = predictor.predict(&c.mesh, tapmo::handles::UpAxis::Y)?.rig;
+    let edges = tapmo::mesh::Topology::build(&c.mesh).edges_in_source();
+    let all = Articulation::new(rest, &rig);
+    let closings = [
+        (
+            "all joints, anchor 0.1",
+            all.clone().with_anchor(DEFAULT_ANCHOR),
+        ),
+        ("all joints, hard", all.clone().with_anchor(HARD_ANCHOR)),
+        (
+            "tree, anchor 0.1",
+            all.clone()
+                .with_closing(Closing::Tree)
+                .with_anchor(DEFAULT_ANCHOR),
+        ),
+        (
+            "tree, hard",
+            all.clone()
+                .with_closing(Closing::Tree)
+                .with_anchor(HARD_ANCHOR),
+        ),
+    ];
+    // Posed frames once per take.
+    let mut posed_takes = Vec::new();
+    for take in takes.iter().step_by(a.take_every.max(1)) {
+        let n = take.clip.frame_count().min(120);
+        let window = tapmo::rig::Clip {
+            frames: take.clip.frames[..n].to_vec(),
+            ..take.clip.clone()
+        };
+        if let Ok(clip) = retargeted_clip(&skin.skeleton, &window) {
+            posed_takes.push(tapmo::bake::pose_clip(rest, skin, &clip));
+        }
+    }
+    anyhow::ensure!(!posed_takes.is_empty(), "no take could be retargeted");
+    let real: f32 = posed_takes
+        .iter()
+        .map(|p| torn_edges(&edges, rest, p))
+        .sum::<f32>()
+        / posed_takes.len() as f32;
+    outln!(
+        "{} takes of ≤ 6 s on {} ({} vertices) through {}; the takes themselves tear {:.2} % of edges.\n",
+        posed_takes.len(),
+        shape.id,
+        rest.len(),
+        weights.display(),
+        100.0 * real
+    );
+    let mut head = "| joint weight | fit error (% h) | joint gap (% h) | torn % |".to_string();
+    for (name, _) in &closings {
+        head += &format!(" {name}: error / torn |");
+    }
+    outln!("{head}");
+    outln!("|---|---|---|---|{}", "---|".repeat(closings.len()));
+    for &lambda in &a.joint_weights {
+        let options = FitOptions {
+            refine_iterations: a.refine,
+            joint_weight: lambda,
+        };
+        let mut sums = vec![0.0f32; 3 + 2 * closings.len()];
+        for posed in &posed_takes {
+            let m = fit(rest, &rig, posed, 20.0, options);
+            let d = drive_motion(rest, &rig, &m);
+            sums[0] += mean_vertex_distance(&d, posed) / height;
+            sums[1] += all.mean_gap(&m) / height;
+            sums[2] += torn_edges(&edges, rest, &d);
+            for (i, (_, art)) in closings.iter().enumerate() {
+                let dc = drive_motion(rest, &rig, &art.project(&m, None));
+                sums[3 + 2 * i] += mean_vertex_distance(&dc, posed) / height;
+                sums[4 + 2 * i] += torn_edges(&edges, rest, &dc);
+            }
+        }
+        let pct = |x: f32| 100.0 * x / posed_takes.len() as f32;
+        let mut row = format!(
+            "| {lambda} | {:.2} | {:.2} | {:.2} |",
+            pct(sums[0]),
+            pct(sums[1]),
+            pct(sums[2])
+        );
+        for i in 0..closings.len() {
+            row += &format!(
+                " {:.2} / {:.2} |",
+                pct(sums[3 + 2 * i]),
+                pct(sums[4 + 2 * i])
+            );
+        }
+        outln!("{row}");
+    }
+    Ok(())
+}
