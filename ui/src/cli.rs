@@ -412,6 +412,9 @@ pub enum DataWhat {
         data: PathBuf,
         #[arg(long, value_enum, default_value_t = ShapeArg::Slim)]
         shape: ShapeArg,
+        /// A seeded body of varied proportions (as `tapmo data build --varied-bodies` makes) instead.
+        #[arg(long)]
+        seed: Option<u64>,
         /// The Bandai take the GLB plays.
         #[arg(long, default_value = "dataset-2_walk_normal_001")]
         take: String,
@@ -751,13 +754,15 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             DataWhat::Body {
                 data,
                 shape,
+                seed,
                 take,
                 out,
                 png,
             } => {
-                let shape = match shape {
-                    ShapeArg::Slim => tapmo::data::body::BodyShape::Slim,
-                    ShapeArg::Heavy => tapmo::data::body::BodyShape::Heavy,
+                let shape = match (seed, shape) {
+                    (Some(s), _) => tapmo::data::body::Proportions::seeded(s),
+                    (None, ShapeArg::Slim) => tapmo::data::body::BodyShape::Slim.proportions(),
+                    (None, ShapeArg::Heavy) => tapmo::data::body::BodyShape::Heavy.proportions(),
                 };
                 crate::data_cmd::body_cmd(&data, shape, &take, out.as_deref(), png.as_deref())
             }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use tapmo::data::bandai::read_archive;
-use tapmo::data::body::{BodyShape, template_body};
+use tapmo::data::body::{Proportions, proportioned_body};
 use tapmo::data::build::{BuildOptions, Progress, REFERENCE_TAKE, build};
 use tapmo::data::cache::{Cache, Split};
 
@@ -184,7 +184,7 @@ pub fn report_cmd(cache: &Path) -> anyhow::Result<()> {
 /// body playing `take` (skinned to handles made from its joints, like `tapmo bake`).
 pub fn body_cmd(
     data: &Path,
-    shape: BodyShape,
+    shape: Proportions,
     take: &str,
     out: Option<&Path>,
     png: Option<&Path>,
@@ -197,12 +197,12 @@ pub fn body_cmd(
     let reference = find(REFERENCE_TAKE)
         .or(takes.first())
         .with_context(|| format!("{}: no Bandai takes", data.display()))?;
-    let c = template_body(&reference.skeleton, &reference.clip.frames[0], shape)?;
+    let c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], &shape)?;
     let rig = c.rig.as_ref().context("template body without a skeleton")?;
     let topo = tapmo::mesh::Topology::build(&c.mesh);
     outln!(
         "{}: {} vertices, {} triangles, {} components, height {:.3} m",
-        shape.id(),
+        shape.id,
         c.mesh.vertex_count(),
         c.mesh.triangles.len(),
         topo.component_count,
