@@ -580,7 +580,7 @@ pub fn reword(caption: &str, seed: &mut u64) -> String {
             }
             let phrase = words[i..i + len].join(" ");
             // Punctuation stays on the last word.
-            let (bare, tail) = match phrase.find(|c: char| c == ',' || c == '.') {
+            let (bare, tail) = match phrase.find([',', '.']) {
                 Some(k) if k + 1 == phrase.len() => (&phrase[..k], &phrase[k..]),
                 _ => (phrase.as_str(), ""),
             };

@@ -144,7 +144,8 @@ pub fn truncation_errors(
 ) -> [(f32, f32); 2] {
     let k = rig.handle_count();
     // Per vertex, the handles whose weight changes under either cut, with both changes.
-    let mut diffs: Vec<(u32, Vec<(usize, f32, f32)>)> = Vec::new();
+    type Changes = Vec<(usize, f32, f32)>;
+    let mut diffs: Vec<(u32, Changes)> = Vec::new();
     let mut cut = [vec![0.0f32; k], vec![0.0f32; k]];
     let stride = rig.vertex_count().div_ceil(TRUNCATION_VERTICES).max(1);
     let vertices = rig.vertex_count().div_ceil(stride);
