@@ -11,7 +11,7 @@ use std::sync::atomic::AtomicBool;
 
 use tapmo::data::bandai::read_archive;
 use tapmo::data::body::{BANDAI_JOINTS, BodyShape, retargeted_clip, template_body};
-use tapmo::data::build::{BuildOptions, MIN_FRAMES, build};
+use tapmo::data::build::{BuildOptions, CAPTIONS_PER_TAKE, MIN_FRAMES, build};
 use tapmo::data::cache::{Cache, Split};
 use tapmo::handles::HandlePredictor;
 use tapmo::handles::model::HandleNetConfig;
@@ -321,7 +321,7 @@ fn data_build_writes_a_cache_that_round_trips() {
             it.id,
             it.frames
         );
-        assert_eq!(it.captions.len(), 4);
+        assert_eq!(it.captions.len(), CAPTIONS_PER_TAKE);
         assert_eq!(it.split, Split::of_take(&it.take));
     }
     assert!(ix.items.iter().any(|i| i.captions[0].contains("left")));
@@ -355,6 +355,35 @@ fn data_build_writes_a_cache_that_round_trips() {
     std::fs::write(&mpath, &bytes[..bytes.len() - 4 * ix.stride]).unwrap();
     let e = Cache::open(&out).err().unwrap().to_string();
     assert!(e.contains("motions.f32"), "{e}");
+
+    // With varied bodies: training takes play on slim or heavy and, mirrored with their sides swapped,
+    // on a varied body; held-out takes stay on slim and heavy; as many windows as before.
+    let varied = BuildOptions {
+        varied_bodies: 2,
+        out: dir.path().join("cache-varied"),
+        ..options
+    };
+    let report = build(&varied, &predictor, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let vx = &report.index;
+    assert_eq!(vx.bodies.len(), 4);
+    assert_eq!(vx.items.len(), ix.items.len());
+    assert!(vx.items.iter().any(|i| i.id.contains("~mirrored")), "some take trains mirrored");
+    for it in &vx.items {
+        let mirrored = it.id.contains("~mirrored");
+        let on_varied = it.body != "template-slim" && it.body != "template-heavy";
+        assert_eq!(mirrored, on_varied, "{}", it.id);
+        if it.split != Split::Train {
+            assert!(!mirrored, "{}: held-out takes are not mirrored", it.id);
+        }
+        if mirrored {
+            let plain = ix.items.iter().find(|p| p.take == it.take).unwrap();
+            let swap = |c: &str| tapmo::data::captions::mirrored_caption(c);
+            assert_eq!(
+                it.captions,
+                plain.captions.iter().map(|c| swap(c)).collect::<Vec<_>>()
+            );
+        }
+    }
 }
 
 #[test]
