@@ -367,7 +367,10 @@ fn data_build_writes_a_cache_that_round_trips() {
     let vx = &report.index;
     assert_eq!(vx.bodies.len(), 4);
     assert_eq!(vx.items.len(), ix.items.len());
-    assert!(vx.items.iter().any(|i| i.id.contains("~mirrored")), "some take trains mirrored");
+    assert!(
+        vx.items.iter().any(|i| i.id.contains("~mirrored")),
+        "some take trains mirrored"
+    );
     for it in &vx.items {
         let mirrored = it.id.contains("~mirrored");
         let on_varied = it.body != "template-slim" && it.body != "template-heavy";
