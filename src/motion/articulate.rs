@@ -72,7 +72,8 @@ pub enum Closing {
     /// and take the translation that puts the pivot where the parent carries it: joints close exactly
     /// and motion the network put into translations becomes rotation. Twist stays the network's.
     Swing,
-    /// As `Translations`, over the joint tree's joints only ([`Articulation::tree_only`]).
+    /// As `Translations`, over the joint tree's joints only ([`Articulation::tree_only`]). Measured worse
+    /// than all joints on unseen characters (torn median 17.0 % against 13.2 %, `docs/EVAL.md`).
     Tree,
 }
 
