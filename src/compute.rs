@@ -1,6 +1,5 @@
 //! Which burn device the networks run on: the pure-Rust CPU backend (flex) always; a GPU through
-//! burn-wgpu when the binary is built with `--features wgpu` and a real adapter exists. Also
-//! [`split_over_cores`], for plain-Rust work split over the CPU's cores.
+//! burn-wgpu when the binary is built with `--features wgpu` and a real adapter exists.
 
 use burn::prelude::Device;
 use burn::store::{BurnpackStore, ModuleAdapter, ModuleSnapshot};
@@ -8,28 +7,6 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use crate::error::{Error, Result};
-
-/// `f` over `0..n` cut into one contiguous range per core (fewer when `n` is small), run on scoped
-/// threads; one result per range, in order, `Err` where that thread panicked.
-pub fn split_over_cores<T: Send>(
-    n: usize,
-    f: impl Fn(std::ops::Range<usize>) -> T + Sync,
-) -> Vec<std::thread::Result<T>> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |c| c.get())
-        .clamp(1, n.max(1));
-    let chunk = n.div_ceil(threads).max(1);
-    std::thread::scope(|s| {
-        let jobs: Vec<_> = (0..n)
-            .step_by(chunk)
-            .map(|lo| {
-                let f = &f;
-                s.spawn(move || f(lo..(lo + chunk).min(n)))
-            })
-            .collect();
-        jobs.into_iter().map(|j| j.join()).collect()
-    })
-}
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Backend {

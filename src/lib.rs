@@ -18,6 +18,7 @@ pub mod handles;
 pub mod math;
 pub mod mesh;
 pub mod motion;
+pub mod parallel;
 pub mod render;
 pub mod rig;
 #[cfg(feature = "ml")]

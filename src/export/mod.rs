@@ -178,7 +178,7 @@ pub fn truncation_errors(
             .collect()
     };
     // Frames are independent: one share of them per core.
-    let parts = crate::compute::split_over_cores(measured.len(), |share| {
+    let parts = crate::parallel::split_over_cores(measured.len(), |share| {
         let mut acc = [(0.0f64, 0.0f32); 2];
         for &f in &measured[share] {
             let w = motion.frame(f).world_rigids(&rig.handles);

@@ -100,7 +100,7 @@ pub const PROCEDURAL_VALIDATION_SEED: u64 = 1_000_000;
 pub fn procedural(seeds: std::ops::Range<u64>, max_neighbors: usize) -> Result<Vec<Character>> {
     // Generation is the slow part of loading (≈ 1 s a character): one worker per core, seeds in order.
     let seeds: Vec<u64> = seeds.collect();
-    let results = crate::compute::split_over_cores(seeds.len(), |range| {
+    let results = crate::parallel::split_over_cores(seeds.len(), |range| {
         let mut out = Vec::new();
         for &seed in &seeds[range] {
             out.extend(procedural_one(seed, max_neighbors)?);

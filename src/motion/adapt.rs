@@ -248,7 +248,7 @@ impl Adapter {
             self.frame_delta(&motion.frame(f), s, fixed)
         };
         // Frames are independent: split them over the cores.
-        let parts: Vec<Vec<Vec3>> = crate::compute::split_over_cores(n, |frames| {
+        let parts: Vec<Vec<Vec3>> = crate::parallel::split_over_cores(n, |frames| {
             frames.flat_map(one).collect::<Vec<Vec3>>()
         })
         .into_iter()
