@@ -16,6 +16,10 @@ fn load_any(path: &Path) -> Result<(), Error> {
 /// (file, words the message must contain).
 const EXPECTED: &[(&str, &str)] = &[
     ("accessor_past_view.gltf", "accessor 0"),
+    (
+        "animation_target_node_missing.gltf",
+        "animation 0 channel 0: targets node 2 of 2",
+    ),
     ("animation_times_decreasing.gltf", "increasing"),
     ("bad_channel.bvh", "Wrotation"),
     ("bad_json.gltf", "invalid"),
@@ -28,6 +32,7 @@ const EXPECTED: &[(&str, &str)] = &[
     ("empty.obj", "no triangles"),
     ("external_missing.gltf", "does_not_exist.bin"),
     ("four_channels.bvh", "4 channels"),
+    ("frame_time_huge.bvh", "at most 10"),
     ("garbage.obj", "not text"),
     ("header_only.glb", "truncated"),
     ("index_out_of_range.gltf", "out of range"),

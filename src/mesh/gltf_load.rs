@@ -144,6 +144,26 @@ fn load_gltf_impl(path: &Path, bytes: &[u8], dir: Option<&Path>) -> Result<Chara
             }
         }
     }
+    // Nor does it check an animation channel's node and sampler, which `gltf` then unwraps (fuzzing).
+    for (ai, a) in json.animations.iter().enumerate() {
+        for (ci, ch) in a.channels.iter().enumerate() {
+            let (node, sampler) = (ch.target.node.value(), ch.sampler.value());
+            let problem = if node >= json.nodes.len() {
+                Some(format!("targets node {node} of {}", json.nodes.len()))
+            } else if sampler >= a.samplers.len() {
+                Some(format!("uses sampler {sampler} of {}", a.samplers.len()))
+            } else {
+                None
+            };
+            if let Some(problem) = problem {
+                return Err(fmt_err(
+                    path,
+                    format!("animation {ai} channel {ci}"),
+                    problem,
+                ));
+            }
+        }
+    }
     let gltf = gltf::Gltf {
         document: gltf::Document::from_json(json).map_err(invalid)?,
         blob: raw.blob,

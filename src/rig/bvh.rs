@@ -230,9 +230,16 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
     tk.expect("Frame")?;
     tk.expect("Time:")?;
     let frame_time = tk.number("the frame time")?;
-    if frame_time <= 0.0 {
+    // Resampling to 20 fps allocates a frame per 1/20 s of the clip: a frame time of years is refused
+    // (found by fuzzing: it asked for terabytes).
+    if !(frame_time > 0.0 && frame_time <= 10.0) {
         return Err(tk.err(format!(
-            "Frame Time {frame_time}: expected a positive number of seconds"
+            "Frame Time {frame_time}: expected a positive number of seconds, at most 10"
+        )));
+    }
+    if frame_time as f64 * frames as f64 > 24.0 * 3600.0 {
+        return Err(tk.err(format!(
+            "{frames} frames of {frame_time} s: expected a clip of at most 24 hours"
         )));
     }
     let per_frame: usize = channels.iter().map(Vec::len).sum();
