@@ -360,7 +360,8 @@ pub fn build(
             ));
             continue;
         }
-        let h = take_hash(&t.id);
+        // Which bodies a take plays on, stable across builds.
+        let h = super::captions::hash(&t.id);
         // (body, mirrored) pairs; see `BuildOptions::varied_bodies`.
         let plays = if varied.is_empty() || Split::of_take(&t.id) != Split::Train {
             vec![(0, false), (1, false)]
@@ -547,13 +548,6 @@ pub fn recaption(dir: &Path) -> Result<(usize, usize)> {
         .map_err(|e| Error::format(&ipath, "index", e.to_string()))?;
     crate::error::write_atomic(&ipath, &json)?;
     Ok((changed, distinct))
-}
-
-/// FNV-1a: which bodies a take plays on, stable across builds.
-fn take_hash(id: &str) -> u64 {
-    id.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
 }
 
 /// Bandai takes split by take id. Quaternius characters of the handle predictor's validation packs are

@@ -416,7 +416,8 @@ fn pick(seed: &mut u64, n: usize) -> usize {
     ((z ^ (z >> 31)) % n.max(1) as u64) as usize
 }
 
-fn hash(s: &str) -> u64 {
+/// FNV-1a of `s`: seeds that stay the same across builds and machines.
+pub(crate) fn hash(s: &str) -> u64 {
     s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })

@@ -84,16 +84,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
         let k = 30;
         // Smooth bands along the height, two or three handles per vertex.
         let rig = HandleRig::banded(&mesh.positions, k, 20.0);
-        let mut motion = HandleMotion::new(k, 20.0);
-        for f in 0..120 {
-            let mut fr = HandleFrame::rest(k);
-            for h in 0..k {
-                fr.local_rotation[h] =
-                    glam::Mat3::from_rotation_z((f as f32 * 0.05 + h as f32).sin() * 0.3);
-            }
-            fr.root_translation = glam::Vec3::Z * f as f32 * 0.05;
-            motion.push_frame(&fr);
-        }
+        let motion = swaying_motion(k, 120, 0.05, 0.05);
         let mut size = 0;
         let d = time(repeats, || {
             size = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default())
@@ -204,15 +195,7 @@ fn scale(repeats: usize) -> anyhow::Result<()> {
     });
     let rig = rig.context("no rig")?;
     let k = rig.handle_count();
-    let mut motion = HandleMotion::new(k, 20.0);
-    for f in 0..120 {
-        let mut fr = HandleFrame::rest(k);
-        for h in 0..k {
-            fr.local_rotation[h] =
-                glam::Mat3::from_rotation_z((f as f32 * 0.05 + h as f32).sin() * 0.3);
-        }
-        motion.push_frame(&fr);
-    }
+    let motion = swaying_motion(k, 120, 0.05, 0.0);
     let mut size = 0;
     let export = time(repeats, || {
         size = glb_bytes(&mesh, &rig, &motion, &ExportOptions::default())
@@ -243,6 +226,22 @@ fn peak_memory_bytes() -> u64 {
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
         })
         .map_or(0, |kb| kb * 1024)
+}
+
+/// A synthetic take for timing: every handle sways about Z (phase `rate` per frame, shifted per handle),
+/// the body travels `travel` per frame along Z.
+pub(crate) fn swaying_motion(k: usize, frames: usize, rate: f32, travel: f32) -> HandleMotion {
+    let mut motion = HandleMotion::new(k, 20.0);
+    for f in 0..frames {
+        let mut fr = HandleFrame::rest(k);
+        for h in 0..k {
+            fr.local_rotation[h] =
+                glam::Mat3::from_rotation_z((f as f32 * rate + h as f32).sin() * 0.3);
+        }
+        fr.root_translation = glam::Vec3::Z * f as f32 * travel;
+        motion.push_frame(&fr);
+    }
+    motion
 }
 
 fn ms(d: Duration) -> f64 {

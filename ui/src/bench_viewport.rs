@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use crate::viewport::render::{Renderer, Scene, ViewportCallback, gpu_vertices};
 use tapmo::mesh::shapes;
-use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
+use tapmo::motion::HandleRig;
 
 pub fn run(repeats: usize) -> anyhow::Result<()> {
     let instance =
@@ -34,15 +34,7 @@ pub fn run(repeats: usize) -> anyhow::Result<()> {
     let colors = vec![[0.7, 0.72, 0.75]; mesh.vertex_count()];
     let vertices = Arc::new(gpu_vertices(&mesh, Some(&rig), &colors));
     let indices: Arc<Vec<u32>> = Arc::new(mesh.triangles.iter().flatten().copied().collect());
-    let mut motion = HandleMotion::new(k, 20.0);
-    for f in 0..60 {
-        let mut fr = HandleFrame::rest(k);
-        for h in 0..k {
-            fr.local_rotation[h] =
-                glam::Mat3::from_rotation_z((f as f32 * 0.1 + h as f32).sin() * 0.3);
-        }
-        motion.push_frame(&fr);
-    }
+    let motion = crate::bench::swaying_motion(k, 60, 0.1, 0.0);
     let mut camera = crate::viewport::OrbitCamera::default();
     if let Some(b) = mesh.bounds() {
         camera.frame(b.min, b.max);
