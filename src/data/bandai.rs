@@ -164,6 +164,27 @@ fn walk_dir(
     Ok(())
 }
 
+/// Every labelled take of the archives under `data`, with the reference take whose first frame poses the
+/// template bodies (`data::build::REFERENCE_TAKE`, else the first take).
+pub fn takes_and_reference(data: &Path) -> Result<(Vec<Take>, Take)> {
+    let mut takes = Vec::new();
+    for path in archives(data) {
+        takes.extend(read_archive(&path)?.0);
+    }
+    let reference = takes
+        .iter()
+        .find(|t| t.id == super::build::REFERENCE_TAKE)
+        .or(takes.first())
+        .cloned()
+        .ok_or_else(|| {
+            Error::invalid(
+                data.join("bandai").display().to_string(),
+                "no labelled Bandai takes (expected Bandai-Namco-Research-Motiondataset-1/2.tar.xz)",
+            )
+        })?;
+    Ok((takes, reference))
+}
+
 /// The archives of `data/bandai`, in order.
 pub fn archives(data: &Path) -> Vec<std::path::PathBuf> {
     ["1", "2"]

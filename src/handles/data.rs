@@ -137,6 +137,77 @@ fn procedural_one(seed: u64, max_neighbors: usize) -> Result<Option<Character>> 
     character_from(p.character, &rel, "procedural", humanoid, max_neighbors)
 }
 
+/// Seeds of the varied template bodies (`data::body::Proportions::seeded`) held out of the predictor's
+/// training start here; the motion cache's own bodies use seeds from 1.
+pub const TEMPLATE_VALIDATION_SEED: u64 = 1_000_000;
+
+/// Template bodies of the motion data (`crate::data::body`) as characters with their true skin: the slim
+/// and heavy bodies (when `with_fixed`) and seeded bodies of varied proportions. Each poses with real
+/// frames — `frames` of training takes retargeted to it, drawn across all of them — so the predictor learns
+/// the arms raised, the legs bent and the torso turned, which random joint turns rarely make.
+pub fn template_bodies(
+    takes: &[crate::data::bandai::Take],
+    reference: &crate::data::bandai::Take,
+    with_fixed: bool,
+    seeds: std::ops::Range<u64>,
+    frames: usize,
+    max_neighbors: usize,
+) -> Result<Vec<Character>> {
+    use crate::data::body::{BodyShape, Proportions, proportioned_body, retargeted_clip};
+    use crate::data::cache::Split;
+    let train: Vec<&crate::data::bandai::Take> = takes
+        .iter()
+        .filter(|t| Split::of_take(&t.id) == Split::Train)
+        .collect();
+    let mut shapes: Vec<Proportions> = Vec::new();
+    if with_fixed {
+        shapes.extend(BodyShape::ALL.iter().map(|s| s.proportions()));
+    }
+    shapes.extend(seeds.map(Proportions::seeded));
+    let results = crate::parallel::split_over_cores(shapes.len(), |range| {
+        let mut out = Vec::new();
+        for (i, shape) in shapes[range.clone()].iter().enumerate() {
+            let mut c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], shape)?;
+            let mut rng = Rng(0x7E_3A_11 ^ (range.start + i) as u64);
+            if let Some(rig) = c.rig.as_mut() {
+                let mut poses = Vec::with_capacity(frames);
+                while poses.len() < frames && !train.is_empty() {
+                    let t = train[rng.below(train.len())];
+                    let f = rng.below(t.clip.frame_count().max(1));
+                    let one = crate::rig::Clip {
+                        name: t.id.clone(),
+                        fps: t.clip.fps,
+                        frames: t.clip.frames[f..=f].to_vec(),
+                    };
+                    // A frame the body's skeleton cannot take is skipped, not fatal.
+                    if let Ok(r) = retargeted_clip(&rig.skeleton, &one) {
+                        poses.extend(r.frames);
+                    }
+                }
+                rig.clips.push(crate::rig::Clip {
+                    name: "bandai-frames".into(),
+                    fps: reference.clip.fps,
+                    frames: poses,
+                });
+            }
+            let rel = format!("template/{}", shape.id);
+            out.extend(character_from(c, &rel, "template", true, max_neighbors)?);
+        }
+        Ok(out)
+    });
+    let mut out = Vec::with_capacity(shapes.len());
+    for r in results {
+        let r: Result<Vec<Character>> = r.unwrap_or_else(|_| {
+            Err(crate::error::Error::invalid(
+                "template bodies",
+                "a generator thread panicked",
+            ))
+        });
+        out.extend(r?);
+    }
+    Ok(out)
+}
+
 /// A rigged character (loaded or made) for training; `None` when it has no skeleton.
 pub fn character_from(
     c: crate::mesh::Character,

@@ -11,6 +11,8 @@ use crate::motion::{FitOptions, HandleRig, drive_motion, fit, mean_vertex_distan
 #[derive(Clone, Debug, Default)]
 pub struct CharacterMetrics {
     pub name: String,
+    /// `procedural`, `template` or the Quaternius pack.
+    pub pack: String,
     pub humanoid: bool,
     /// Root handle to root joint, % of height.
     pub root_distance: f32,
@@ -116,6 +118,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         .count();
     CharacterMetrics {
         name: c.name.clone(),
+        pack: c.pack.clone(),
         humanoid: c.humanoid,
         root_distance,
         root_distance_extent,
@@ -184,10 +187,20 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             r.handles_used
         );
     }
-    let groups: [(&str, Vec<&CharacterMetrics>); 3] = [
+    let made = |r: &&CharacterMetrics| r.pack == "procedural" || r.pack == "template";
+    let groups: [(&str, Vec<&CharacterMetrics>); 6] = [
         ("all", rows.iter().collect()),
         ("humanoid", rows.iter().filter(|r| r.humanoid).collect()),
         ("other", rows.iter().filter(|r| !r.humanoid).collect()),
+        ("Quaternius", rows.iter().filter(|r| !made(r)).collect()),
+        (
+            "procedural",
+            rows.iter().filter(|r| r.pack == "procedural").collect(),
+        ),
+        (
+            "template bodies",
+            rows.iter().filter(|r| r.pack == "template").collect(),
+        ),
     ];
     for (label, g) in groups {
         if g.is_empty() {

@@ -316,8 +316,9 @@ pub fn train(
     if characters.is_empty() {
         return Err(Error::invalid("train handles", "no training characters"));
     }
-    let (made, real): (Vec<&Character>, Vec<&Character>) =
-        characters.iter().partition(|c| c.pack == "procedural");
+    let (made, real): (Vec<&Character>, Vec<&Character>) = characters
+        .iter()
+        .partition(|c| c.pack == "procedural" || c.pack == "template");
     let device = device.clone().autodiff();
     let ckpt = crate::compute::checkpoint_dir(out);
     let mut predictor = HandlePredictor::new(config.clone(), &device);

@@ -274,6 +274,13 @@ pub enum TrainWhat {
         /// Also validate on this many procedural characters of seeds never trained on (from 1,000,000).
         #[arg(long, default_value_t = 0)]
         procedural_validation: usize,
+        /// Also train on the motion data's template bodies (needs bandai/): slim, heavy and this many
+        /// seeded bodies of varied proportions (seeds 1…N, the cache's), posed by real Bandai frames.
+        #[arg(long, default_value_t = 0)]
+        template_bodies: usize,
+        /// Also validate on this many template bodies of seeds never trained on (from 1,000,000).
+        #[arg(long, default_value_t = 0)]
+        template_validation: usize,
     },
     /// The shape-aware motion diffusion model, on a cache from `tapmo data build` (resumes from `<out>.ckpt/`).
     Diffusion {
@@ -519,6 +526,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     eval_only,
                     procedural,
                     procedural_validation,
+                    template_bodies,
+                    template_validation,
                 },
         } => {
             let backend = device.into();
@@ -533,6 +542,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 eval_only,
                 procedural,
                 procedural_validation,
+                template_bodies,
+                template_validation,
             })
         }
         Command::Train {

@@ -5,9 +5,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use tapmo::data::bandai::read_archive;
 use tapmo::data::body::{Proportions, proportioned_body};
-use tapmo::data::build::{BuildOptions, Progress, REFERENCE_TAKE, build};
+use tapmo::data::build::{BuildOptions, Progress, build};
 use tapmo::data::cache::{Cache, Split};
 
 pub struct BuildArgs {
@@ -189,14 +188,8 @@ pub fn body_cmd(
     out: Option<&Path>,
     png: Option<&Path>,
 ) -> anyhow::Result<()> {
-    let mut takes = Vec::new();
-    for a in tapmo::data::bandai::archives(data) {
-        takes.extend(read_archive(&a)?.0);
-    }
+    let (takes, reference) = tapmo::data::bandai::takes_and_reference(data)?;
     let find = |id: &str| takes.iter().find(|t| t.id == id);
-    let reference = find(REFERENCE_TAKE)
-        .or(takes.first())
-        .with_context(|| format!("{}: no Bandai takes", data.display()))?;
     let c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], &shape)?;
     let rig = c.rig.as_ref().context("template body without a skeleton")?;
     let topo = tapmo::mesh::Topology::build(&c.mesh);

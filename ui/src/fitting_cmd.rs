@@ -4,9 +4,8 @@
 
 use std::path::PathBuf;
 
-use tapmo::data::bandai::{archives, read_archive};
+use tapmo::data::bandai::takes_and_reference;
 use tapmo::data::body::{BodyShape, Proportions, proportioned_body, retargeted_clip};
-use tapmo::data::build::REFERENCE_TAKE;
 use tapmo::motion::articulate::{Articulation, Closing, DEFAULT_ANCHOR, HARD_ANCHOR};
 use tapmo::motion::{FitOptions, drive_motion, fit, mean_vertex_distance, torn_edges};
 
@@ -33,16 +32,7 @@ pub struct FittingArgs {
 }
 
 pub fn run(a: FittingArgs) -> anyhow::Result<()> {
-    let mut takes = Vec::new();
-    for path in archives(&a.data) {
-        takes.extend(read_archive(&path)?.0);
-    }
-    let reference = takes
-        .iter()
-        .find(|t| t.id == REFERENCE_TAKE)
-        .or(takes.first())
-        .cloned()
-        .ok_or_else(|| anyhow::anyhow!("{}: no Bandai takes", a.data.display()))?;
+    let (takes, reference) = takes_and_reference(&a.data)?;
     let device = tapmo::compute::device(tapmo::compute::Backend::Cpu)?;
     let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);
     let predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;

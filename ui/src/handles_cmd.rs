@@ -113,11 +113,14 @@ pub struct TrainArgs {
     /// Procedural characters added to the training and validation sets.
     pub procedural: usize,
     pub procedural_validation: usize,
+    pub template_bodies: usize,
+    pub template_validation: usize,
 }
 
 pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
-    let config = HandleNetConfig::new().with_global_context(true);
+    // A fresh run's network; a resumed one keeps its checkpoint's (the shipped one has no global context).
+    let config = HandleNetConfig::new();
     let (mut train_set, mut val_set) = load_quaternius(&a.data, config.max_neighbors)
         .with_context(|| format!("loading {}", a.data.display()))?;
     use tapmo::handles::data::{PROCEDURAL_VALIDATION_SEED, procedural};
@@ -130,6 +133,31 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
         v0..v0 + a.procedural_validation as u64,
         config.max_neighbors,
     )?);
+    if a.template_bodies + a.template_validation > 0 {
+        use tapmo::handles::data::{TEMPLATE_VALIDATION_SEED, template_bodies};
+        let (takes, reference) = tapmo::data::bandai::takes_and_reference(&a.data)?;
+        let frames = 240;
+        if a.template_bodies > 0 {
+            let seeds = 1..1 + a.template_bodies as u64;
+            train_set.extend(template_bodies(
+                &takes,
+                &reference,
+                true,
+                seeds,
+                frames,
+                config.max_neighbors,
+            )?);
+        }
+        let v0 = TEMPLATE_VALIDATION_SEED;
+        val_set.extend(template_bodies(
+            &takes,
+            &reference,
+            false,
+            v0..v0 + a.template_validation as u64,
+            frames,
+            config.max_neighbors,
+        )?);
+    }
     anyhow::ensure!(
         !train_set.is_empty(),
         "no rigged characters found under {}",
