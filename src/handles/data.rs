@@ -292,6 +292,34 @@ pub fn character_from(
         }
         None => vec![None; part_count],
     };
+    // One part per slot: the slot's own bone first (not a bordering one), then the largest part; the others
+    // lose the slot and train towards free handles, and their vertices leave the slot metric.
+    let mut part_slots = part_slots;
+    let mut size = vec![0usize; part_count];
+    parts.iter().for_each(|&p| size[p as usize] += 1);
+    let borders =
+        |p: usize| semantics::borders_its_slot(&rig.skeleton.names[groups.joint_of_handle[p]]);
+    for s in 0..semantics::SLOT_NAMES.len() as u8 {
+        let holders: Vec<usize> = (0..part_count)
+            .filter(|&p| part_slots[p] == Some(s))
+            .collect();
+        if let Some(&keep) = holders
+            .iter()
+            .min_by_key(|&&p| (borders(p), std::cmp::Reverse(size[p])))
+        {
+            holders
+                .iter()
+                .filter(|&&p| p != keep)
+                .for_each(|&p| part_slots[p] = None);
+        }
+    }
+    let slots = slots.map(|slots| {
+        slots
+            .iter()
+            .zip(&parts)
+            .map(|(s, &p)| s.filter(|&s| part_slots[p as usize] == Some(s)))
+            .collect()
+    });
     let rest_world = rig.skeleton.rest_world_from_joint();
     let root = norm.normalized_from_world(rest_world[groups.joint_of_handle[0]].w_axis.truncate());
     let inverse_bind = rig.skeleton.inverse_bind();

@@ -64,6 +64,19 @@ fn side(name: &str) -> Option<bool> {
     }
 }
 
+/// A bone that [`slot_of`] files under a slot it only borders (a clavicle under the upper arm, toes under
+/// the foot, fingers under the hand). When a skeleton has both, the slot's own bone takes the slot's
+/// handle and these get handles of their own: an upper-arm handle that also holds the shoulder cannot
+/// turn the arm up without dragging the shoulder (the arm stopped at shoulder height).
+pub fn borders_its_slot(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    [
+        "shoulder", "clavicle", "toe", "finger", "thumb", "index", "middle", "ring", "pinky",
+    ]
+    .iter()
+    .any(|k| n.contains(k))
+}
+
 /// The canonical slot of a bone name, if it has one.
 pub fn slot_of(name: &str) -> Option<usize> {
     let n = name.to_ascii_lowercase();
