@@ -13,7 +13,6 @@ macro_rules! outln {
     }};
 }
 
-mod animate_cmd;
 mod app;
 mod app_demo;
 mod app_files;
@@ -21,20 +20,10 @@ mod app_project;
 mod app_takes;
 #[cfg(test)]
 mod app_tests;
-mod bench;
-mod bench_viewport;
-mod characters_cmd;
 mod cli;
-mod data_cmd;
 mod dialogs;
-mod diffusion_cmd;
-mod eval_cmd;
-mod fitting_cmd;
-mod handles_cmd;
 mod library;
-mod progress;
 mod project;
-mod tearing_cmd;
 mod viewport;
 mod worker;
 

@@ -8,6 +8,8 @@ use tapmo::export::{ExportOptions, glb_bytes};
 use tapmo::mesh::{Normalization, Topology, shapes};
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
 
+pub mod viewport;
+
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Which {
     All,
@@ -138,7 +140,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
         sample(repeats)?;
     }
     if matches!(which, Which::All | Which::Viewport) {
-        crate::bench_viewport::run(repeats)?;
+        crate::cli::bench::viewport::run(repeats)?;
     }
     if matches!(which, Which::All | Which::Rig) {
         use tapmo::handles::{HandlePredictor, UpAxis};

@@ -183,8 +183,8 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     if a.no_semantic {
         options.weights.semantic = 0.0;
     }
-    let deadline = crate::progress::deadline(a.minutes);
-    let bar = crate::progress::bar(a.steps as u64, "");
+    let deadline = crate::cli::progress::deadline(a.minutes);
+    let bar = crate::cli::progress::bar(a.steps as u64, "");
     let device = tapmo::compute::device(a.backend)?;
     let t_train = Instant::now();
     let result = train(

@@ -217,7 +217,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         a.prompt.clone()
     };
     let device = Device::flex();
-    let (model, predictor, encoder) = crate::animate_cmd::load_networks(
+    let (model, predictor, encoder) = crate::cli::animate::load_networks(
         a.weights.as_deref(),
         a.handle_weights.as_deref(),
         &device,
@@ -319,7 +319,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                             .map(|s| s.to_string_lossy().to_string())
                             .unwrap_or_default();
                         let sheet = dir.join(format!("{stem}-{p}.png"));
-                        crate::animate_cmd::contact_sheet(mesh, &pred.rig, &motion, &sheet)?;
+                        crate::cli::animate::contact_sheet(mesh, &pred.rig, &motion, &sheet)?;
                     }
                 }
                 generated.push(torn);

@@ -58,8 +58,8 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
     {
         eprintln!("L_h of the validation windows' own motions: {floor:.4}");
     }
-    let deadline = crate::progress::deadline(a.minutes);
-    let bar = crate::progress::bar(a.steps as u64, "");
+    let deadline = crate::cli::progress::deadline(a.minutes);
+    let bar = crate::cli::progress::bar(a.steps as u64, "");
     let history = train(&data, config, options, &a.out, deadline, &device, |p| {
         bar.set_position(p.step as u64);
         let val = p
@@ -93,7 +93,7 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
             opt(h.discriminator),
         );
     }
-    crate::progress::publish_history(&a.out, &report)?;
+    crate::cli::progress::publish_history(&a.out, &report)?;
     Ok(())
 }
 
@@ -161,8 +161,8 @@ pub fn train_adaptation(a: AdaptArgs) -> anyhow::Result<()> {
     } else {
         a.base.clone()
     };
-    let deadline = crate::progress::deadline(a.minutes);
-    let bar = crate::progress::bar(a.steps as u64, "");
+    let deadline = crate::cli::progress::deadline(a.minutes);
+    let bar = crate::cli::progress::bar(a.steps as u64, "");
     let record = train_adaptation(
         &base,
         &data,

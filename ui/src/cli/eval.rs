@@ -39,8 +39,8 @@ pub fn train_evaluator(a: TrainArgs) -> anyhow::Result<()> {
         seed: a.seed,
         ..Default::default()
     };
-    let deadline = crate::progress::deadline(a.minutes);
-    let bar = crate::progress::bar(a.steps as u64, "");
+    let deadline = crate::cli::progress::deadline(a.minutes);
+    let bar = crate::cli::progress::bar(a.steps as u64, "");
     let history = train(&data, config, options, &a.out, deadline, &device, |p| {
         bar.set_position(p.step as u64);
         let val = p
@@ -64,7 +64,7 @@ pub fn train_evaluator(a: TrainArgs) -> anyhow::Result<()> {
             h.seconds / 3600.0
         );
     }
-    crate::progress::publish_history(&a.out, &md)?;
+    crate::cli::progress::publish_history(&a.out, &md)?;
     Ok(())
 }
 
@@ -116,7 +116,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
             a.options.split.name(),
             t0.elapsed().as_secs_f64()
         );
-        let bar = crate::progress::bar(0, " motions");
+        let bar = crate::cli::progress::bar(0, " motions");
         let scores = run(
             &data,
             &model,

@@ -9,6 +9,14 @@ use tapmo::bake::{BakeOptions, bake};
 use tapmo::export::{ExportOptions, Influences, export_glb};
 use tapmo::mesh::{Character, Topology};
 
+pub mod animate;
+pub mod bench;
+pub mod data;
+pub mod eval;
+pub mod progress;
+pub mod tearing;
+pub mod train;
+
 #[derive(Parser)]
 #[command(
     name = "tapmo",
@@ -97,8 +105,8 @@ pub enum Command {
         fix_distortion: bool,
         /// Where the joints between handles that share vertices are closed: on the finished motion
         /// (default), at every denoising step as well, or never (the network's raw translations).
-        #[arg(long, value_enum, default_value_t = crate::tearing_cmd::ArticulateArg::Final)]
-        articulate: crate::tearing_cmd::ArticulateArg,
+        #[arg(long, value_enum, default_value_t = crate::cli::tearing::ArticulateArg::Final)]
+        articulate: crate::cli::tearing::ArticulateArg,
         /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
         #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
         joint_anchor: f64,
@@ -115,8 +123,8 @@ pub enum Command {
         /// The bones the GLB carries: the character's own skeleton, skin and names when it has them
         /// (the motion fitted onto its joints; the fit error is printed), or TapMo's handle bones (a
         /// tree named after body parts, exactly the motion shown).
-        #[arg(long, value_enum, default_value_t = crate::animate_cmd::Bones::Auto)]
-        bones: crate::animate_cmd::Bones,
+        #[arg(long, value_enum, default_value_t = crate::cli::animate::Bones::Auto)]
+        bones: crate::cli::animate::Bones,
         /// Also write the take as BVH (metres), on the same bones as the GLB.
         #[arg(long)]
         bvh: Option<PathBuf>,
@@ -180,8 +188,8 @@ pub enum Command {
         #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
         joint_anchor: f64,
         /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
-        #[arg(long, value_enum, default_value_t = crate::tearing_cmd::ClosingArg::Translations)]
-        closing: crate::tearing_cmd::ClosingArg,
+        #[arg(long, value_enum, default_value_t = crate::cli::tearing::ClosingArg::Translations)]
+        closing: crate::cli::tearing::ClosingArg,
         /// Prompts per check in the per-prompt table (0: skip it).
         #[arg(long, default_value_t = 6)]
         prompts: usize,
@@ -200,11 +208,11 @@ pub enum Command {
     },
     /// Animate every mesh of a folder with a few prompts and print the share of torn edges per
     /// character and way of closing the joints, beside real skinned motion where the file has a clip.
-    Tearing(crate::tearing_cmd::TearingArgs),
+    Tearing(crate::cli::tearing::TearingArgs),
     /// Measure the engine's speed and print medians.
     Bench {
-        #[arg(value_enum, default_value_t = crate::bench::Which::All)]
-        which: crate::bench::Which,
+        #[arg(value_enum, default_value_t = crate::cli::bench::Which::All)]
+        which: crate::cli::bench::Which,
         /// Repetitions per measurement.
         #[arg(long, default_value_t = 7)]
         repeats: usize,
@@ -409,10 +417,10 @@ pub enum DataWhat {
     Recaption { cache: PathBuf },
     /// Seeded procedural characters (humanoids of every proportion with clothes and props, animals,
     /// birds, fish, snakes, tentacled and many-legged bodies) as skinned GLB files with a contact sheet.
-    Characters(crate::characters_cmd::CharactersArgs),
+    Characters(crate::cli::data::characters::CharactersArgs),
     /// Fit Bandai takes through a predicted rig with each joint weight, then close their joints the
     /// sampler's ways: fit error, joint gap and torn edges (how the build's joint weight was chosen).
-    Fitting(crate::fitting_cmd::FittingArgs),
+    Fitting(crate::cli::data::fitting::FittingArgs),
     /// Build a template body: print its figures, write a picture of its skin, or a GLB of it playing a take.
     Body {
         #[arg(long, env = "TAPMO_DATA")]
@@ -505,7 +513,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 UpArg::Y => tapmo::handles::UpAxis::Y,
                 UpArg::Z => tapmo::handles::UpAxis::Z,
             };
-            crate::handles_cmd::rig(
+            crate::cli::train::handles::rig(
                 &mesh,
                 out.as_deref(),
                 png.as_deref(),
@@ -531,7 +539,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 },
         } => {
             let backend = device.into();
-            crate::handles_cmd::train_handles(crate::handles_cmd::TrainArgs {
+            crate::cli::train::handles::train_handles(crate::cli::train::handles::TrainArgs {
                 data,
                 out,
                 steps,
@@ -565,25 +573,27 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     init_from_other_cache,
                     learning_rate,
                 },
-        } => crate::diffusion_cmd::train_diffusion(crate::diffusion_cmd::TrainArgs {
-            cache,
-            out,
-            steps,
-            minutes,
-            batch,
-            d_model,
-            layers,
-            patch,
-            seed,
-            backend: device.into(),
-            losses: tapmo::diffusion::losses::LossWeights {
-                spring: spring_weight,
-                adversarial: adversarial_weight,
-            },
-            init,
-            init_from_other_cache,
-            learning_rate,
-        }),
+        } => {
+            crate::cli::train::diffusion::train_diffusion(crate::cli::train::diffusion::TrainArgs {
+                cache,
+                out,
+                steps,
+                minutes,
+                batch,
+                d_model,
+                layers,
+                patch,
+                seed,
+                backend: device.into(),
+                losses: tapmo::diffusion::losses::LossWeights {
+                    spring: spring_weight,
+                    adversarial: adversarial_weight,
+                },
+                init,
+                init_from_other_cache,
+                learning_rate,
+            })
+        }
         Command::Train {
             what:
                 TrainWhat::Adaptation {
@@ -595,15 +605,17 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     batch,
                     device,
                 },
-        } => crate::diffusion_cmd::train_adaptation(crate::diffusion_cmd::AdaptArgs {
-            cache,
-            base,
-            out,
-            steps,
-            minutes,
-            batch,
-            backend: device.into(),
-        }),
+        } => crate::cli::train::diffusion::train_adaptation(
+            crate::cli::train::diffusion::AdaptArgs {
+                cache,
+                base,
+                out,
+                steps,
+                minutes,
+                batch,
+                backend: device.into(),
+            },
+        ),
         Command::Train {
             what:
                 TrainWhat::Evaluator {
@@ -615,7 +627,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     seed,
                     device,
                 },
-        } => crate::eval_cmd::train_evaluator(crate::eval_cmd::TrainArgs {
+        } => crate::cli::eval::train_evaluator(crate::cli::eval::TrainArgs {
             cache,
             out,
             steps,
@@ -643,7 +655,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             weights,
             evaluator,
             out,
-        } => crate::eval_cmd::eval(crate::eval_cmd::EvalArgs {
+        } => crate::cli::eval::eval(crate::cli::eval::EvalArgs {
             cache,
             prompts,
             prompts_only,
@@ -692,7 +704,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             preview,
             save_motion,
             weights,
-        } => crate::animate_cmd::animate(crate::animate_cmd::AnimateArgs {
+        } => crate::cli::animate::animate(crate::cli::animate::AnimateArgs {
             smoothing: smooth,
             fix_distortion,
             articulate: articulate.into(),
@@ -730,7 +742,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 refine,
                 joint_weight,
                 varied_bodies,
-            } => crate::data_cmd::build_cmd(crate::data_cmd::BuildArgs {
+            } => crate::cli::data::report::build_cmd(crate::cli::data::report::BuildArgs {
                 data,
                 out,
                 take_every,
@@ -741,7 +753,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 joint_weight,
                 varied_bodies,
             }),
-            DataWhat::Report { cache } => crate::data_cmd::report_cmd(&cache),
+            DataWhat::Report { cache } => crate::cli::data::report::report_cmd(&cache),
             DataWhat::Upgrade { cache } => {
                 let ix = tapmo::data::cache::Cache::upgrade(&cache)?;
                 outln!(
@@ -760,8 +772,8 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 );
                 Ok(())
             }
-            DataWhat::Characters(args) => crate::characters_cmd::run(args),
-            DataWhat::Fitting(args) => crate::fitting_cmd::run(args),
+            DataWhat::Characters(args) => crate::cli::data::characters::run(args),
+            DataWhat::Fitting(args) => crate::cli::data::fitting::run(args),
             DataWhat::Body {
                 data,
                 shape,
@@ -775,7 +787,13 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                     (None, ShapeArg::Slim) => tapmo::data::body::BodyShape::Slim.proportions(),
                     (None, ShapeArg::Heavy) => tapmo::data::body::BodyShape::Heavy.proportions(),
                 };
-                crate::data_cmd::body_cmd(&data, shape, &take, out.as_deref(), png.as_deref())
+                crate::cli::data::report::body_cmd(
+                    &data,
+                    shape,
+                    &take,
+                    out.as_deref(),
+                    png.as_deref(),
+                )
             }
         },
         Command::Convert {
@@ -785,12 +803,12 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
             outln!("wrote {}", out.display());
             Ok(())
         }
-        Command::Tearing(args) => crate::tearing_cmd::run(args),
+        Command::Tearing(args) => crate::cli::tearing::run(args),
         Command::Bench {
             which,
             repeats,
             shots,
-        } => crate::bench::run(which, repeats, shots),
+        } => crate::cli::bench::run(which, repeats, shots),
     }
 }
 

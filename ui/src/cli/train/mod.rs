@@ -1,0 +1,4 @@
+//! `tapmo train …`: the networks' trainers.
+
+pub mod diffusion;
+pub mod handles;
