@@ -2,10 +2,12 @@
 
 use anyhow::Context;
 use burn::prelude::Device;
+use clap::ValueEnum;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use crate::cli::args::ArticulateArg;
 use tapmo::diffusion::MotionDiffusion;
 use tapmo::diffusion::animate::{
     BodyPreset, Keep, NormalizedRig, OVERLAP, OnMesh, Segment, generate_on_mesh,
@@ -15,30 +17,102 @@ use tapmo::handles::{HandlePredictor, UpAxis};
 use tapmo::motion::{HandleMotion, drive};
 use tapmo::text::MiniLm;
 
+#[derive(clap::Args)]
 pub struct AnimateArgs {
+    /// An .obj, .gltf or .glb file.
+    #[arg(long)]
     pub mesh: PathBuf,
-    pub prompts: Vec<String>,
+    /// What it should do. Repeat for a sequence; "PROMPT@SECONDS" sets one clip's length.
+    #[arg(long, required = true)]
+    pub prompt: Vec<String>,
+    /// Length of each clip without an @SECONDS (at most 9.8 s; chain prompts for longer).
+    #[arg(long, default_value_t = 6.0)]
     pub seconds: f32,
+    /// Denoising steps.
+    #[arg(long, default_value_t = 50)]
     pub steps: usize,
+    /// Classifier-free guidance scale.
+    #[arg(long, default_value_t = 2.5)]
     pub guidance: f32,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    pub sampler: Sampler,
-    pub smoothing: f32,
+    #[arg(long, value_enum, default_value_t = SamplerArg::Ddim)]
+    pub sampler: SamplerArg,
+    /// σ in frames of the temporal filter on the result (0: the raw sample).
+    #[arg(long, default_value_t = tapmo::motion::smooth::DEFAULT_SIGMA)]
+    pub smooth: f32,
+    /// Optimise the mesh's distortion away after sampling (ARAP refinement on this mesh): removes
+    /// tearing, at some cost in motion fidelity (docs/EVAL.md).
+    #[arg(long)]
     pub fix_distortion: bool,
-    pub articulate: tapmo::diffusion::sample::Articulate,
+    /// Where the joints between handles that share vertices are closed: on the finished motion
+    /// (default), at every denoising step as well, or never (the network's raw translations).
+    #[arg(long, value_enum, default_value_t = ArticulateArg::Final)]
+    pub articulate: ArticulateArg,
+    /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
+    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
     pub joint_anchor: f64,
-    pub lock: Option<BodyPreset>,
+    /// Keep these handles of --base and regenerate the rest.
+    #[arg(long, value_enum)]
+    pub lock: Option<LockArg>,
+    /// The take to edit: a GLB exported by TapMo from this character with `--bones handles`, or a
+    /// motion written by --save-motion.
+    #[arg(long)]
     pub base: Option<PathBuf>,
+    /// The GLB to write (atomically).
+    #[arg(long)]
     pub out: PathBuf,
+    /// The bones the GLB carries: the character's own skeleton, skin and names when it has them
+    /// (the motion fitted onto its joints; the fit error is printed), or TapMo's handle bones (a
+    /// tree named after body parts, exactly the motion shown).
+    #[arg(long, value_enum, default_value_t = Bones::Auto)]
     pub bones: Bones,
+    /// Also write the take as BVH (metres), on the same bones as the GLB.
+    #[arg(long)]
     pub bvh: Option<PathBuf>,
+    /// A contact sheet of 8 frames.
+    #[arg(long)]
     pub preview: Option<PathBuf>,
+    /// Also write the handle motion as JSON (to edit it later with --lock/--base).
+    #[arg(long)]
     pub save_motion: Option<PathBuf>,
+    /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
+    #[arg(long)]
     pub weights: Option<PathBuf>,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SamplerArg {
+    Ddim,
+    Ddpm,
+}
+
+impl From<SamplerArg> for Sampler {
+    fn from(s: SamplerArg) -> Self {
+        match s {
+            SamplerArg::Ddim => Self::Ddim,
+            SamplerArg::Ddpm => Self::Ddpm,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum LockArg {
+    LowerBody,
+    UpperBody,
+}
+
+impl From<LockArg> for BodyPreset {
+    fn from(l: LockArg) -> Self {
+        match l {
+            LockArg::LowerBody => Self::LowerBody,
+            LockArg::UpperBody => Self::UpperBody,
+        }
+    }
+}
+
 /// Which bones an exported take carries.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Bones {
     /// The character's own skeleton when it has one, else the handle bones.
     Auto,
@@ -97,7 +171,6 @@ fn fit_to_window(segments: Vec<Segment>, max_frames: usize) -> Vec<Segment> {
     out
 }
 
-/// The diffusion model (`weights`, or the shipped one), the handle predictor and the text encoder.
 /// The diffusion model (`weights`, or the shipped one), the handle predictor (`handle_weights`, or the
 /// shipped one) and the text encoder.
 pub fn load_networks(
@@ -119,7 +192,7 @@ pub fn load_networks(
     ))
 }
 
-pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
+pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         a.seconds > 0.0 && a.seconds.is_finite(),
         "--seconds {}: expected a positive number of seconds",
@@ -136,9 +209,9 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         a.guidance
     );
     anyhow::ensure!(
-        a.smoothing.is_finite() && (0.0..=20.0).contains(&a.smoothing),
+        a.smooth.is_finite() && (0.0..=20.0).contains(&a.smooth),
         "--smooth {}: expected 0 to 20 frames",
-        a.smoothing
+        a.smooth
     );
     let device = Device::flex();
     let t0 = Instant::now();
@@ -151,7 +224,7 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
     let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
     eprintln!("loaded and rigged in {:.2} s", t0.elapsed().as_secs_f64());
     let segments: Vec<Segment> = a
-        .prompts
+        .prompt
         .iter()
         .map(|p| parse_segment(p, a.seconds))
         .collect::<anyhow::Result<_>>()?;
@@ -165,17 +238,17 @@ pub fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         steps: a.steps,
         guidance: a.guidance,
         seed: a.seed,
-        sampler: a.sampler,
-        smoothing: a.smoothing,
+        sampler: a.sampler.into(),
+        smoothing: a.smooth,
         adaptation: false,
-        articulate: a.articulate,
+        articulate: a.articulate.into(),
         joint_anchor: a.joint_anchor,
         ..Default::default()
     };
     let cancel = AtomicBool::new(false);
     let t1 = Instant::now();
     let bar = indicatif::ProgressBar::new((a.steps * segments.len()) as u64);
-    let base = match (a.lock, &a.base) {
+    let base = match (a.lock.map(BodyPreset::from), &a.base) {
         (Some(preset), Some(base_path)) => Some((
             read_base(base_path, &mesh.positions, &pred.rig)?,
             Keep::from(preset),

@@ -1,84 +1,103 @@
-//! `tapmo train evaluator` and `tapmo eval`: the text–motion evaluator and the benchmark tables.
+//! `tapmo eval`: the benchmark tables (the paper's Tables 1 and 2) and the per-prompt checks.
 
+use clap::ValueEnum;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use tapmo::data::cache::Cache;
-use tapmo::eval::bench::{BenchData, BenchOptions, report, run};
-use tapmo::eval::train::{TrainData, TrainOptions, train};
-use tapmo::eval::{Evaluator, EvaluatorConfig};
-use tapmo::text::{MiniLm, TextEncoder};
+use crate::cli::args::ClosingArg;
+use tapmo::data::cache::{Cache, Split};
+use tapmo::eval::Evaluator;
+use tapmo::eval::bench::{BenchData, BenchOptions, report};
+use tapmo::text::MiniLm;
 
-pub struct TrainArgs {
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    #[arg(long)]
     pub cache: PathBuf,
-    pub out: PathBuf,
+    #[arg(long, value_enum, default_value_t = SplitArg::Test)]
+    pub split: SplitArg,
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// DDIM steps per sample.
+    #[arg(long, default_value_t = 50)]
     pub steps: usize,
-    pub minutes: Option<f64>,
+    #[arg(long, default_value_t = 2.5)]
+    pub guidance: f32,
+    /// Use at most this many windows of the split (spread evenly).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Texts for MModality (20 samples each).
+    #[arg(long, default_value_t = 8)]
+    pub mmodality_texts: usize,
+    /// Motions per sampler batch.
+    #[arg(long, default_value_t = 32)]
     pub batch: usize,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    pub backend: tapmo::compute::Backend,
+    /// Damping of the ARAP refinement row (relative; larger keeps the motion closer to the sample).
+    #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().damping)]
+    pub refine_damping: f32,
+    /// Edge length change (fraction of rest) the ARAP refinement leaves alone.
+    #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().tolerance)]
+    pub refine_tolerance: f32,
+    /// Pull of the joint closing towards the network's own translations, per unit of handle mass
+    /// against per unit of overlap (small: joints closed hard).
+    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
+    pub joint_anchor: f64,
+    /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
+    #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
+    pub closing: ClosingArg,
+    /// Prompts per check in the per-prompt table (0: skip it).
+    #[arg(long, default_value_t = 6)]
+    pub prompts: usize,
+    /// Only the per-prompt checks, not Tables 1 and 2.
+    #[arg(long)]
+    pub prompts_only: bool,
+    /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Evaluator weights (default: the shipped assets/models/evaluator.bpk).
+    #[arg(long)]
+    pub evaluator: Option<PathBuf>,
+    /// Where the Markdown tables go.
+    #[arg(long, default_value = "eval.md")]
+    pub out: PathBuf,
 }
 
-pub fn train_evaluator(a: TrainArgs) -> anyhow::Result<()> {
-    let device = tapmo::compute::device(a.backend)?;
-    let t0 = Instant::now();
-    let cache = Cache::open(&a.cache)?;
-    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
-    let config = EvaluatorConfig::new()
-        .with_handles(cache.index.handle_count)
-        .with_text_dim(encoder.dim());
-    let data = TrainData::load(&cache, &encoder, config.max_frames, |m| eprint!("\r{m}   "))?;
-    eprintln!(
-        "\n{} training windows, {:.0} s to load and encode captions",
-        data.train.len(),
-        t0.elapsed().as_secs_f64()
-    );
-    let options = TrainOptions {
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SplitArg {
+    Validation,
+    Test,
+}
+
+impl From<SplitArg> for Split {
+    fn from(s: SplitArg) -> Self {
+        match s {
+            SplitArg::Validation => Self::Validation,
+            SplitArg::Test => Self::Test,
+        }
+    }
+}
+
+pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    let bench = BenchOptions {
+        split: a.split.into(),
+        repeats: a.repeats.max(1),
         steps: a.steps,
+        guidance: a.guidance,
+        mmodality_texts: a.mmodality_texts,
+        mmodality_samples: 20,
+        limit: a.limit,
         batch: a.batch,
         seed: a.seed,
-        ..Default::default()
+        refine: tapmo::motion::adapt::AdaptOptions {
+            damping: a.refine_damping,
+            tolerance: a.refine_tolerance,
+            ..Default::default()
+        },
+        joint_anchor: a.joint_anchor,
+        joint_closing: a.closing.into(),
     };
-    let deadline = crate::cli::progress::deadline(a.minutes);
-    let bar = crate::cli::progress::bar(a.steps as u64, "");
-    let history = train(&data, config, options, &a.out, deadline, &device, |p| {
-        bar.set_position(p.step as u64);
-        let val = p
-            .history
-            .last()
-            .map(|h| format!(", validation R@1 {:.3} R@3 {:.3}", h.top1, h.top3))
-            .unwrap_or_default();
-        bar.set_message(format!("loss {:.4}{val}", p.loss));
-    })?;
-    bar.finish();
-    let mut md = String::from(
-        "# Evaluator training history\n\nValidation R-Precision over 32 candidates (first caption of each window).\n\n| step | train InfoNCE | val top-1 | val top-3 | hours |\n|---:|---:|---:|---:|---:|\n",
-    );
-    for h in &history {
-        md += &format!(
-            "| {} | {:.4} | {:.3} | {:.3} | {:.2} |\n",
-            h.step,
-            h.train,
-            h.top1,
-            h.top3,
-            h.seconds / 3600.0
-        );
-    }
-    crate::cli::progress::publish_history(&a.out, &md)?;
-    Ok(())
-}
-
-pub struct EvalArgs {
-    pub cache: PathBuf,
-    pub prompts: usize,
-    pub prompts_only: bool,
-    pub options: BenchOptions,
-    pub weights: Option<PathBuf>,
-    pub evaluator: Option<PathBuf>,
-    pub out: PathBuf,
-}
-
-pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let device = burn::prelude::Device::flex();
     let t0 = Instant::now();
     let cache = Cache::open(&a.cache)?;
@@ -109,37 +128,27 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
             a.cache.display(),
             a.cache.display()
         );
-        let data = BenchData::load(&cache, &encoder, &a.options)?;
+        let data = BenchData::load(&cache, &encoder, &bench)?;
         eprintln!(
             "{} windows of the {} split, {:.0} s to load",
             data.len(),
-            a.options.split.name(),
+            bench.split.name(),
             t0.elapsed().as_secs_f64()
         );
         let bar = crate::cli::progress::bar(0, " motions");
-        let scores = run(
-            &data,
-            &model,
-            &evaluator,
-            &cache,
-            &a.options,
-            |done, total| {
+        let scores =
+            tapmo::eval::bench::run(&data, &model, &evaluator, &cache, &bench, |done, total| {
                 bar.set_length(total as u64);
                 bar.set_position(done as u64);
-            },
-        )?;
+            })?;
         bar.finish();
-        md += &report(&scores, &a.options, data.len());
+        md += &report(&scores, &bench, data.len());
     }
     if a.prompts > 0 {
         let options = tapmo::diffusion::sample::SampleOptions {
-            joint_anchor: a.options.joint_anchor,
-            joint_closing: a.options.joint_closing,
-            ..tapmo::eval::prompts::default_options(
-                a.options.steps,
-                a.options.guidance,
-                a.options.seed,
-            )
+            joint_anchor: bench.joint_anchor,
+            joint_closing: bench.joint_closing,
+            ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
         };
         use tapmo::eval::prompts::Phrasing;
         for (phrasing, title) in [

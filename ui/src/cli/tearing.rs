@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use crate::cli::args::{ArticulateArg, ClosingArg};
 use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
 use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
@@ -65,51 +66,6 @@ pub struct TearingArgs {
     /// Raise the predicted weights to this power (handle centres kept) before anything is measured.
     #[arg(long, default_value_t = 1.0)]
     pub sharpen: f32,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ArticulateArg {
-    Off,
-    Final,
-    EveryStep,
-}
-
-impl From<ArticulateArg> for Articulate {
-    fn from(a: ArticulateArg) -> Self {
-        match a {
-            ArticulateArg::Off => Articulate::Off,
-            ArticulateArg::Final => Articulate::Final,
-            ArticulateArg::EveryStep => Articulate::EveryStep,
-        }
-    }
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ClosingArg {
-    Translations,
-    Swing,
-    /// Translations re-solved over the joint tree's joints only.
-    Tree,
-}
-
-impl From<ClosingArg> for tapmo::motion::articulate::Closing {
-    fn from(c: ClosingArg) -> Self {
-        match c {
-            ClosingArg::Translations => Self::Translations,
-            ClosingArg::Swing => Self::Swing,
-            ClosingArg::Tree => Self::Tree,
-        }
-    }
-}
-
-impl ArticulateArg {
-    fn name(self) -> &'static str {
-        match self {
-            ArticulateArg::Off => "off",
-            ArticulateArg::Final => "final",
-            ArticulateArg::EveryStep => "every step",
-        }
-    }
 }
 
 /// Mesh files under `paths`, sorted.

@@ -8,7 +8,20 @@ use tapmo::export::{ExportOptions, glb_bytes};
 use tapmo::mesh::{Normalization, Topology, shapes};
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
 
-pub mod viewport;
+mod viewport;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    #[arg(value_enum, default_value_t = Which::All)]
+    pub which: Which,
+    /// Repetitions per measurement.
+    #[arg(long, default_value_t = 7)]
+    pub repeats: usize,
+    /// With `ui`: drive the app through heatmap, generation and a locked regeneration, saving
+    /// screenshots in this folder.
+    #[arg(long)]
+    pub shots: Option<std::path::PathBuf>,
+}
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Which {
@@ -50,7 +63,12 @@ fn time(repeats: usize, mut f: impl FnMut()) -> Duration {
     )
 }
 
-pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    let BenchArgs {
+        which,
+        repeats,
+        shots,
+    } = a;
     if matches!(which, Which::All | Which::Io) {
         let mesh = shapes::capsule(448, 448);
         let dir = tempfile_dir()?;

@@ -34,7 +34,7 @@ pub fn run(repeats: usize) -> anyhow::Result<()> {
     let colors = vec![[0.7, 0.72, 0.75]; mesh.vertex_count()];
     let vertices = Arc::new(gpu_vertices(&mesh, Some(&rig), &colors));
     let indices: Arc<Vec<u32>> = Arc::new(mesh.triangles.iter().flatten().copied().collect());
-    let motion = crate::cli::bench::swaying_motion(k, 60, 0.1, 0.0);
+    let motion = super::swaying_motion(k, 60, 0.1, 0.0);
     let mut camera = crate::viewport::OrbitCamera::default();
     if let Some(b) = mesh.bounds() {
         camera.frame(b.min, b.max);

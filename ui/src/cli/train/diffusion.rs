@@ -1,34 +1,63 @@
-//! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`;
-//! `tapmo train adaptation`: its δ head on ARAP pseudo-labels.
+//! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`.
 
-use anyhow::Context;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::cli::args::DeviceArg;
 use tapmo::data::cache::Cache;
 use tapmo::diffusion::DenoiserConfig;
 use tapmo::diffusion::train::{TrainData, TrainOptions, train};
 use tapmo::text::{MiniLm, TextEncoder};
 
-pub struct TrainArgs {
+#[derive(clap::Args)]
+pub struct DiffusionArgs {
+    #[arg(long)]
     pub cache: PathBuf,
+    #[arg(long, default_value = "assets/models/diffusion.bpk")]
     pub out: PathBuf,
+    /// Total steps of the run (a resumed run continues to this count; the learning rate follows it).
+    #[arg(long, default_value_t = 20000)]
     pub steps: usize,
+    /// Stop (with a checkpoint) after this many minutes of this invocation.
+    #[arg(long)]
     pub minutes: Option<f64>,
+    #[arg(long, default_value_t = 32)]
     pub batch: usize,
+    #[arg(long, default_value_t = 128)]
     pub d_model: usize,
+    #[arg(long, default_value_t = 4)]
     pub layers: usize,
+    /// Frames per transformer token.
+    #[arg(long, default_value_t = 4)]
     pub patch: usize,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    pub backend: tapmo::compute::Backend,
-    pub losses: tapmo::diffusion::losses::LossWeights,
+    #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
+    pub device: DeviceArg,
+    /// Weight ν_h of the spring loss L_h on adjacent limb handles (0: off; the paper uses 0.001).
+    #[arg(long, default_value_t = 0.0)]
+    pub spring_weight: f32,
+    /// Weight ν_a of the adversarial loss L_a on driven arm vertices (0: off; the paper uses 0.1).
+    #[arg(long, default_value_t = 0.0)]
+    pub adversarial_weight: f32,
+    /// Start a new run from these weights (a fine-tune); a run with a checkpoint resumes instead.
+    #[arg(long)]
     pub init: Option<PathBuf>,
+    /// Let `--init` weights trained on another cache (another rig, other bodies) start the run: the
+    /// network learns this cache's feature statistics from there, instead of being refused.
+    #[arg(long, requires = "init")]
     pub init_from_other_cache: bool,
+    /// Peak learning rate (Adam; warm-up over 200 steps, then cosine decay to 10 %).
+    #[arg(long, default_value_t = 2e-4)]
     pub learning_rate: f64,
 }
 
-pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
-    let device = tapmo::compute::device(a.backend)?;
+pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
+    let device = tapmo::compute::device(a.device.into())?;
+    let losses = tapmo::diffusion::losses::LossWeights {
+        spring: a.spring_weight,
+        adversarial: a.adversarial_weight,
+    };
     let t0 = Instant::now();
     let (cache, encoder, data) = load_training(&a.cache)?;
     eprintln!(
@@ -47,13 +76,13 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
         steps: a.steps,
         batch: a.batch,
         seed: a.seed,
-        losses: a.losses,
+        losses,
         init: a.init.clone(),
         init_from_other_cache: a.init_from_other_cache,
         learning_rate: a.learning_rate,
         ..Default::default()
     };
-    if a.losses.spring > 0.0
+    if losses.spring > 0.0
         && let Some(floor) = tapmo::diffusion::train::spring_of_data(&data)
     {
         eprintln!("L_h of the validation windows' own motions: {floor:.4}");
@@ -99,108 +128,9 @@ pub fn train_diffusion(a: TrainArgs) -> anyhow::Result<()> {
 
 /// The cache, the text encoder and the training windows with their captions encoded: where both
 /// trainers start.
-fn load_training(path: &std::path::Path) -> anyhow::Result<(Cache, MiniLm, TrainData)> {
+pub(super) fn load_training(path: &std::path::Path) -> anyhow::Result<(Cache, MiniLm, TrainData)> {
     let cache = Cache::open(path)?;
     let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
     let data = TrainData::load(&cache, &encoder, |m| eprint!("\r{m}   "))?;
     Ok((cache, encoder, data))
-}
-
-pub struct AdaptArgs {
-    pub cache: PathBuf,
-    pub base: PathBuf,
-    pub out: PathBuf,
-    pub steps: usize,
-    pub minutes: Option<f64>,
-    pub batch: usize,
-    pub backend: tapmo::compute::Backend,
-}
-
-pub fn train_adaptation(a: AdaptArgs) -> anyhow::Result<()> {
-    use tapmo::diffusion::adapt_train::{AdaptBodies, AdaptTrainOptions, train_adaptation};
-    let device = tapmo::compute::device(a.backend)?;
-    let t0 = Instant::now();
-    let (cache, _, data) = load_training(&a.cache)?;
-    let options = AdaptTrainOptions {
-        steps: a.steps,
-        batch: a.batch,
-        ..Default::default()
-    };
-    let bodies = AdaptBodies::load(&cache, &data, options.arap)?;
-    eprintln!(
-        "\n{} training windows, {:.0} s to load, encode captions and prepare the bodies",
-        data.train_len(),
-        t0.elapsed().as_secs_f64()
-    );
-    // Fine-tuning the shipped file in place: read it once into a temporary copy, so a resumed run
-    // still starts from the same base.
-    let base = if a.base == a.out {
-        let copy = tapmo::diffusion::adapt_train::checkpoint_dir(&a.out).join("base.bpk");
-        if copy.is_file() {
-            // A resumed fine-tune must not bring back an old base over a retrained one.
-            let meta: tapmo::diffusion::DiffusionMeta =
-                serde_json::from_slice(&std::fs::read(a.out.with_extension("json")).with_context(
-                    || format!("reading {}", a.out.with_extension("json").display()),
-                )?)
-                .with_context(|| format!("{}: not diffusion metadata", a.out.display()))?;
-            let same = std::fs::read(&a.out)? == std::fs::read(&copy)?;
-            anyhow::ensure!(
-                meta.adaptation.is_some() || same,
-                "{} was retrained since the δ fine-tune in {} began: delete that folder to fine-tune the new model",
-                a.out.display(),
-                copy.parent()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default()
-            );
-        } else {
-            std::fs::create_dir_all(copy.parent().unwrap_or(std::path::Path::new(".")))?;
-            std::fs::copy(&a.base, &copy)?;
-            std::fs::copy(a.base.with_extension("json"), copy.with_extension("json"))?;
-        }
-        copy
-    } else {
-        a.base.clone()
-    };
-    let deadline = crate::cli::progress::deadline(a.minutes);
-    let bar = crate::cli::progress::bar(a.steps as u64, "");
-    let record = train_adaptation(
-        &base,
-        &data,
-        &bodies,
-        options,
-        &a.out,
-        deadline,
-        &device,
-        |p| {
-            bar.set_position(p.step as u64);
-            bar.set_message(format!("label MSE {:.4}", p.loss));
-        },
-    )?;
-    bar.finish();
-    let mut report = String::from(
-        "# δ head fine-tune (ARAP pseudo-labels)\n\nARAP energy per frame of validation x̂₀ (t = 100) without δ, \
-         with the head's δ and with the pseudo-labels.\n\n\
-         | step | train MSE (0.01 h)² | ARAP without δ | with head | with labels | hours |\n|---:|---:|---:|---:|---:|---:|\n",
-    );
-    for h in &record.history {
-        let v = h.validation.clone().unwrap_or_default();
-        report += &format!(
-            "| {} | {} | {:.4} | {:.4} | {:.4} | {:.2} |\n",
-            h.step,
-            h.train.map_or("–".into(), |t| format!("{t:.4}")),
-            v.without_delta,
-            v.with_head,
-            v.with_label,
-            h.seconds / 3600.0
-        );
-    }
-    outln!("{report}");
-    let history = a.out.with_extension("adaptation.md");
-    tapmo::error::write_atomic(&history, report.as_bytes())?;
-    eprintln!(
-        "weights (δ head fine-tuned) in {}, history in {}",
-        a.out.display(),
-        history.display()
-    );
-    Ok(())
 }

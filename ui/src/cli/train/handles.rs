@@ -1,123 +1,57 @@
-//! `tapmo rig` and `tapmo train handles`.
+//! `tapmo train handles`: the Mesh Handle Predictor.
 
 use anyhow::Context;
 use burn::prelude::Device;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::cli::args::DeviceArg;
+use tapmo::handles::HandlePredictor;
 use tapmo::handles::data::load_quaternius;
 use tapmo::handles::eval::{evaluate, table};
 use tapmo::handles::model::HandleNetConfig;
 use tapmo::handles::train::{TrainOptions, train};
-use tapmo::handles::{HandlePredictor, UpAxis};
 
-pub fn rig(
-    mesh_path: &Path,
-    out: Option<&Path>,
-    png: Option<&Path>,
-    up: UpAxis,
-    weights: Option<&Path>,
-) -> anyhow::Result<()> {
-    let device = Device::flex();
-    let p = match weights {
-        Some(w) => HandlePredictor::load(w, &device)?,
-        None => HandlePredictor::load_default(&device)?,
-    };
-    let c = tapmo::mesh::load(mesh_path)?;
-    let t = Instant::now();
-    let pred = p
-        .predict(&c.mesh, up)
-        .with_context(|| format!("rigging {}", mesh_path.display()))?;
-    let dt = t.elapsed();
-    let rig = &pred.rig;
-    let k = rig.handle_count();
-    let v = rig.vertex_count();
-    let mut count = vec![0usize; k];
-    for i in 0..v {
-        let row = rig.row(i);
-        let a = (0..k)
-            .max_by(|&x, &y| row[x].total_cmp(&row[y]))
-            .unwrap_or(0);
-        count[a] += 1;
-    }
-    outln!(
-        "{}: {} vertices ({} in the network's graph), {} handles, {:.0} ms",
-        mesh_path.display(),
-        v,
-        pred.graph_vertices,
-        k,
-        dt.as_secs_f64() * 1e3
-    );
-    outln!(
-        "handles used (argmax of ≥ 0.5 % of vertices): {}",
-        count
-            .iter()
-            .filter(|&&n| n as f32 >= 0.005 * v as f32)
-            .count()
-    );
-    for (h, (name, pos)) in rig.names.iter().zip(&rig.handles).enumerate() {
-        outln!(
-            "  {name:<16} at [{:7.3} {:7.3} {:7.3}], {:5.1} % of vertices",
-            pos.x,
-            pos.y,
-            pos.z,
-            count[h] as f32 * 100.0 / v.max(1) as f32
-        );
-    }
-    if let Some(out) = out {
-        let sparse: Vec<Vec<(usize, f32)>> = (0..v)
-            .map(|i| {
-                rig.row(i)
-                    .iter()
-                    .copied()
-                    .enumerate()
-                    .filter(|(_, w)| *w >= 1e-4)
-                    .collect()
-            })
-            .collect();
-        let json = serde_json::json!({
-            "mesh": mesh_path.display().to_string(),
-            "names": rig.names,
-            "handles": rig.handles.iter().map(|h| h.to_array()).collect::<Vec<_>>(),
-            "shape_feature": pred.shape_feature,
-            "weights": sparse,
-            "weights_note": "per vertex, [handle, weight] pairs with weight ≥ 1e-4 (renormalise after reading)",
-        });
-        tapmo::error::write_atomic(out, &serde_json::to_vec(&json)?)?;
-        outln!("wrote {}", out.display());
-    }
-    if let Some(png) = png {
-        let img = tapmo::render::rig_picture(
-            &c.mesh.positions,
-            &c.mesh.triangles,
-            &rig.weights,
-            &rig.handles,
-            512,
-        );
-        img.save_png(png)?;
-        outln!("wrote {}", png.display());
-    }
-    Ok(())
-}
-
-pub struct TrainArgs {
+#[derive(clap::Args)]
+pub struct HandlesArgs {
+    /// The data folder (holding quaternius/).
+    #[arg(long, env = "TAPMO_DATA")]
     pub data: PathBuf,
+    #[arg(long, default_value = "assets/models/handles.bpk")]
     pub out: PathBuf,
+    /// Total steps of the run (a resumed run continues to this count).
+    #[arg(long, default_value_t = 6000)]
     pub steps: usize,
+    /// Stop (with a checkpoint) after this many minutes of this invocation.
+    #[arg(long)]
     pub minutes: Option<f64>,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Train without the semantic-consistency term (for the ablation).
+    #[arg(long)]
     pub no_semantic: bool,
-    pub backend: tapmo::compute::Backend,
-    /// Only evaluate these weights on the validation characters.
+    /// Where the network trains: `cpu` (flex), or `wgpu` (GPU; needs a build with `--features wgpu`).
+    #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
+    pub device: DeviceArg,
+    /// Do not train: evaluate these weights on the validation characters and print the table.
+    #[arg(long)]
     pub eval_only: Option<PathBuf>,
-    /// Procedural characters added to the training and validation sets.
+    /// Also train on this many procedural characters (seeds 1…N; `tapmo data characters`).
+    #[arg(long, default_value_t = 0)]
     pub procedural: usize,
+    /// Also validate on this many procedural characters of seeds never trained on (from 1,000,000).
+    #[arg(long, default_value_t = 0)]
     pub procedural_validation: usize,
+    /// Also train on the motion data's template bodies (needs bandai/): slim, heavy and this many
+    /// seeded bodies of varied proportions (seeds 1…N, the cache's), posed by real Bandai frames.
+    #[arg(long, default_value_t = 0)]
     pub template_bodies: usize,
+    /// Also validate on this many template bodies of seeds never trained on (from 1,000,000).
+    #[arg(long, default_value_t = 0)]
     pub template_validation: usize,
 }
 
-pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
+pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // A fresh run's network; a resumed one keeps its checkpoint's (the shipped one has no global context).
     let config = HandleNetConfig::new();
@@ -185,7 +119,7 @@ pub fn train_handles(a: TrainArgs) -> anyhow::Result<()> {
     }
     let deadline = crate::cli::progress::deadline(a.minutes);
     let bar = crate::cli::progress::bar(a.steps as u64, "");
-    let device = tapmo::compute::device(a.backend)?;
+    let device = tapmo::compute::device(a.device.into())?;
     let t_train = Instant::now();
     let result = train(
         &train_set,
