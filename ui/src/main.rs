@@ -14,18 +14,7 @@ macro_rules! outln {
 }
 
 mod app;
-mod app_demo;
-mod app_files;
-mod app_project;
-mod app_takes;
-#[cfg(test)]
-mod app_tests;
 mod cli;
-mod dialogs;
-mod library;
-mod project;
-mod viewport;
-mod worker;
 
 use clap::Parser;
 

@@ -6,7 +6,7 @@ use eframe::egui_wgpu::{CallbackResources, CallbackTrait, ScreenDescriptor, wgpu
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::viewport::render::{Renderer, Scene, ViewportCallback, gpu_vertices};
+use crate::app::viewport::render::{Renderer, Scene, ViewportCallback, gpu_vertices};
 use tapmo::mesh::shapes;
 use tapmo::motion::HandleRig;
 
@@ -35,7 +35,7 @@ pub fn run(repeats: usize) -> anyhow::Result<()> {
     let vertices = Arc::new(gpu_vertices(&mesh, Some(&rig), &colors));
     let indices: Arc<Vec<u32>> = Arc::new(mesh.triangles.iter().flatten().copied().collect());
     let motion = super::swaying_motion(k, 60, 0.1, 0.0);
-    let mut camera = crate::viewport::OrbitCamera::default();
+    let mut camera = crate::app::viewport::OrbitCamera::default();
     if let Some(b) = mesh.bounds() {
         camera.frame(b.min, b.max);
     }

@@ -9,9 +9,21 @@ use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use crate::viewport::render::gpu_vertices;
-use crate::viewport::{GpuVertex, OrbitCamera, Scene, viewport_ui};
-use crate::worker::{Event, GenerateJob, Job, ModelPaths, Worker};
+mod demo;
+mod dialogs;
+mod document;
+mod files;
+mod library;
+mod project;
+mod takes;
+#[cfg(test)]
+mod tests;
+pub mod viewport;
+mod worker;
+
+use crate::app::viewport::render::gpu_vertices;
+use crate::app::viewport::{GpuVertex, OrbitCamera, Scene, viewport_ui};
+use crate::app::worker::{Event, GenerateJob, Job, ModelPaths, Worker};
 use tapmo::diffusion::animate::{BodyPreset, Keep, Segment};
 use tapmo::diffusion::sample::{SampleOptions, Sampler};
 use tapmo::mesh::Mesh;
@@ -46,7 +58,7 @@ pub fn run_with(bench_ui: bool, shots: Option<PathBuf>) -> anyhow::Result<()> {
             };
             let mut app = TapmoApp::new(cc, models);
             app.rt.bench_ui = bench_ui;
-            app.rt.demo = shots.map(crate::app_demo::Demo::new);
+            app.rt.demo = shots.map(crate::app::demo::Demo::new);
             Ok(Box::new(app))
         }),
     )
@@ -120,8 +132,8 @@ pub struct Runtime {
     /// The project file this document was opened from or saved to.
     pub project_path: Option<PathBuf>,
     /// A project being opened: applied when its character has loaded.
-    pub pending_project: Option<crate::project::Project>,
-    pub history: crate::project::History,
+    pub pending_project: Option<crate::app::document::Project>,
+    pub history: crate::app::document::History,
     /// Bumped by every change of `takes`.
     pub takes_revision: u64,
     /// The history state last autosaved, and when.
@@ -134,14 +146,14 @@ pub struct Runtime {
     pub saved_edits: Option<u64>,
     /// A file the user asked to open while takes were unsaved: waiting for their answer.
     pub confirm_open: Option<PathBuf>,
-    pub dialogs: crate::dialogs::Dialogs,
-    pub library: crate::library::Library,
+    pub dialogs: crate::app::dialogs::Dialogs,
+    pub library: crate::app::library::Library,
     /// Opens (or closes) the library section once (the scripted session shows it).
     pub open_library: Option<bool>,
     /// The UI thread's frames while the current generation runs.
-    pub generating_frames: Vec<crate::app_project::FrameSample>,
+    pub generating_frames: Vec<crate::app::project::FrameSample>,
     /// `tapmo bench ui`: frames while a take plays and no job runs (the baseline of the figures above).
-    pub idle_frames: Option<Vec<crate::app_project::FrameSample>>,
+    pub idle_frames: Option<Vec<crate::app::project::FrameSample>>,
     /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
     pub bench_ui: bool,
     /// The GPU is a software rasteriser (lavapipe, llvmpipe).
@@ -151,7 +163,7 @@ pub struct Runtime {
     /// The viewport's resolution scale this session (`tapmo bench ui` compares 1 and the reduced one).
     pub viewport_scale: Option<f32>,
     /// `tapmo bench ui --shots`: the scripted session that saves screenshots.
-    pub demo: Option<crate::app_demo::Demo>,
+    pub demo: Option<crate::app::demo::Demo>,
     /// Times the GPU mesh was rebuilt (tests: a generation's previews must not rebuild it).
     pub gpu_mesh_builds: u64,
     /// The GPU mesh for `(version, heatmap, selected handle)`.
@@ -230,7 +242,7 @@ impl TapmoApp {
             .unwrap_or_default();
         let mut real_gpu = false;
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
-            crate::viewport::install(rs);
+            crate::app::viewport::install(rs);
             use eframe::egui_wgpu::wgpu::DeviceType;
             let kind = rs.adapter.get_info().device_type;
             app.rt.software_gpu = kind == DeviceType::Cpu;
@@ -262,7 +274,7 @@ impl TapmoApp {
     pub fn open(&mut self, path: PathBuf) {
         if path
             .extension()
-            .is_some_and(|e| e == crate::project::EXTENSION || e == "autosave")
+            .is_some_and(|e| e == crate::app::document::EXTENSION || e == "autosave")
         {
             self.open_project(&path);
             return;
@@ -471,7 +483,7 @@ impl TapmoApp {
         let handle_matrices = match (self.shown_motion(), &self.rt.rig) {
             (Some(m), Some(rig))
                 if m.frame_count() > 0
-                    && rig.handle_count() <= crate::viewport::render::MAX_HANDLES =>
+                    && rig.handle_count() <= crate::app::viewport::render::MAX_HANDLES =>
             {
                 let f = ((self.rt.time * m.fps) as usize).min(m.frame_count() - 1);
                 m.frame(f)
@@ -850,7 +862,7 @@ fn heat(w: f32) -> [f32; 3] {
 
 impl eframe::App for TapmoApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        let sample = crate::app_project::FrameSample {
+        let sample = crate::app::project::FrameSample {
             interval_ms: ui.input(|i| i.unstable_dt) * 1e3,
             work_ms: frame.info().cpu_usage.map(|s| s * 1e3),
         };

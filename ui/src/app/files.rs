@@ -6,7 +6,7 @@ use eframe::egui;
 use std::path::PathBuf;
 
 use crate::app::TapmoApp;
-use crate::dialogs::{Purpose, export_name};
+use crate::app::dialogs::{Purpose, export_name};
 
 impl TapmoApp {
     /// Opens the native dialog for `purpose`, starting where the user last was.
@@ -60,7 +60,7 @@ impl TapmoApp {
             Purpose::OpenProject => self.request_open(path),
             Purpose::SaveProject => {
                 let path = if path.extension().is_none() {
-                    path.with_extension(crate::project::EXTENSION)
+                    path.with_extension(crate::app::document::EXTENSION)
                 } else {
                     path
                 };
@@ -157,7 +157,7 @@ impl TapmoApp {
             .on_hover_text("Choose a .glb, .gltf or .obj file (or drop one on the window)")
             .clicked()
         {
-            self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenCharacter);
+            self.dialog(ui.ctx(), crate::app::dialogs::Purpose::OpenCharacter);
         }
         let mut pick = egui::CollapsingHeader::new("Library")
             .open(self.rt.open_library.take())
@@ -204,9 +204,9 @@ impl TapmoApp {
 }
 
 /// The bundled characters as picture buttons, three to a row; returns the one clicked.
-fn library_ui(ui: &mut egui::Ui, library: &crate::library::Library) -> Option<PathBuf> {
+fn library_ui(ui: &mut egui::Ui, library: &crate::app::library::Library) -> Option<PathBuf> {
     let mut pick = None;
-    let side = crate::library::THUMB_PX as f32;
+    let side = crate::app::library::THUMB_PX as f32;
     egui::Grid::new("library")
         .spacing([6.0, 6.0])
         .show(ui, |ui| {

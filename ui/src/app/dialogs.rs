@@ -80,7 +80,7 @@ impl Dialogs {
                     .add_filter("All files", &["*"]),
                 Purpose::ExportTake => d.add_filter("glTF binary", &["glb"]),
                 Purpose::OpenProject | Purpose::SaveProject => {
-                    d.add_filter("TapMo project", &[crate::project::EXTENSION])
+                    d.add_filter("TapMo project", &[crate::app::document::EXTENSION])
                 }
             };
             if let Some(s) = &start {

@@ -114,8 +114,8 @@ struct Target {
     blit_group: wgpu::BindGroup,
 }
 
-const SHADER: &str = include_str!("../../../shaders/viewport.wgsl");
-const BLIT_SHADER: &str = include_str!("../../../shaders/blit.wgsl");
+const SHADER: &str = include_str!("../../../../shaders/viewport.wgsl");
+const BLIT_SHADER: &str = include_str!("../../../../shaders/blit.wgsl");
 
 fn grid_lines() -> Vec<GpuVertex> {
     let mut v = Vec::new();

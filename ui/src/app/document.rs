@@ -353,15 +353,14 @@ mod tests {
         let path = dir.path().join("shot.tapmo");
         project_of(100, dir.path()).save(&path).expect("first save");
         let exe = std::env::current_exe().expect("test binary");
+        // The child's test path follows this module wherever it moves: a stale path would match no
+        // test, so the child would save nothing and this test pass without testing anything.
+        let module = module_path!().split_once("::").map_or("", |(_, m)| m);
+        let child_test = format!("{module}::child_saves_projects_until_killed");
         let mut rng = tapmo::math::Rng(3);
         for round in 0..12 {
             let mut child = std::process::Command::new(&exe)
-                .args([
-                    "--exact",
-                    "project::tests::child_saves_projects_until_killed",
-                    "--test-threads",
-                    "1",
-                ])
+                .args(["--exact", &child_test, "--test-threads", "1"])
                 .env("TAPMO_SAVE_UNTIL_KILLED", &path)
                 .stdout(std::process::Stdio::null())
                 .stderr(std::process::Stdio::null())

@@ -2,8 +2,8 @@
 
 use eframe::egui;
 
+use crate::app::worker::Job;
 use crate::app::{Take, TapmoApp};
-use crate::worker::Job;
 use std::path::PathBuf;
 
 impl TapmoApp {
@@ -79,7 +79,7 @@ impl TapmoApp {
                 )
                 .clicked()
             {
-                self.dialog(ui.ctx(), crate::dialogs::Purpose::ExportTake);
+                self.dialog(ui.ctx(), crate::app::dialogs::Purpose::ExportTake);
             }
         });
         ui.checkbox(&mut self.export_all_takes, "Every take in the file")

@@ -8,7 +8,7 @@ use egui_kittest::kittest::Queryable;
 use std::time::{Duration, Instant};
 
 use crate::app::TapmoApp;
-use crate::worker::ModelPaths;
+use crate::app::worker::ModelPaths;
 use tapmo::diffusion::animate::BodyPreset;
 use tapmo::diffusion::{DenoiserConfig, DiffusionMeta, MotionDiffusion};
 
@@ -119,7 +119,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     for step in 0..5 {
         let m = h.state().rt.takes[0].motion.clone();
         h.state_mut()
-            .apply(crate::worker::Event::Preview(step, 5, m));
+            .apply(crate::app::worker::Event::Preview(step, 5, m));
         h.step();
     }
     assert_eq!(

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use crate::app::document::{FORMAT, Project, SavedRig, SavedTake, Snapshot, autosave_path};
+use crate::app::worker::Job;
 use crate::app::{Take, TapmoApp};
-use crate::project::{FORMAT, Project, SavedRig, SavedTake, Snapshot, autosave_path};
-use crate::worker::Job;
 
 /// How long after an edit the autosave waits at most.
 const AUTOSAVE_EVERY: Duration = Duration::from_secs(30);
@@ -85,7 +85,7 @@ impl TapmoApp {
             match self.project_target() {
                 Some(path) => self.save_project(&path),
                 None if !self.rt.dialogs.is_open() => {
-                    self.dialog(ctx, crate::dialogs::Purpose::SaveProject)
+                    self.dialog(ctx, crate::app::dialogs::Purpose::SaveProject)
                 }
                 None => {}
             }
@@ -263,14 +263,18 @@ impl TapmoApp {
             if ui.button("Save project").clicked() {
                 match self.project_target() {
                     Some(path) => self.save_project(&path),
-                    None if free => self.dialog(ui.ctx(), crate::dialogs::Purpose::SaveProject),
+                    None if free => {
+                        self.dialog(ui.ctx(), crate::app::dialogs::Purpose::SaveProject)
+                    }
                     None => {}
                 }
             }
             if ui.button("Open project").clicked() {
                 match self.project_target() {
                     Some(path) => self.request_open(path),
-                    None if free => self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenProject),
+                    None if free => {
+                        self.dialog(ui.ctx(), crate::app::dialogs::Purpose::OpenProject)
+                    }
                     None => {}
                 }
             }
@@ -281,10 +285,10 @@ impl TapmoApp {
                 .add_enabled(free, egui::Button::new("Save as…"))
                 .clicked()
             {
-                self.dialog(ui.ctx(), crate::dialogs::Purpose::SaveProject);
+                self.dialog(ui.ctx(), crate::app::dialogs::Purpose::SaveProject);
             }
             if ui.add_enabled(free, egui::Button::new("Open…")).clicked() {
-                self.dialog(ui.ctx(), crate::dialogs::Purpose::OpenProject);
+                self.dialog(ui.ctx(), crate::app::dialogs::Purpose::OpenProject);
             }
         });
         ui.horizontal(|ui| {
