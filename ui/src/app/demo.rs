@@ -7,7 +7,7 @@
 use eframe::egui;
 use std::path::PathBuf;
 
-use crate::app::TapmoApp;
+use super::state::{Script, TapmoApp};
 use tapmo::diffusion::animate::BodyPreset;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,16 +60,18 @@ fn shoot(ctx: &egui::Context, path: PathBuf) {
     ));
 }
 
+impl Script for Demo {
+    fn step(&mut self, app: &mut TapmoApp, ctx: &egui::Context) {
+        app.demo_step(self, ctx);
+    }
+}
+
 impl TapmoApp {
     /// One step of the scripted session; called every frame while a demo runs.
-    pub fn demo_step(&mut self, ctx: &egui::Context) {
+    fn demo_step(&mut self, demo: &mut Demo, ctx: &egui::Context) {
         ctx.request_repaint();
-        let Some(mut demo) = self.rt.demo.take() else {
-            return;
-        };
         if demo.settle > 0 {
             demo.settle -= 1;
-            self.rt.demo = Some(demo);
             return;
         }
         let next = match demo.stage {
@@ -159,6 +161,5 @@ impl TapmoApp {
             s => s,
         };
         demo.stage = next;
-        self.rt.demo = Some(demo);
     }
 }

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, Sender, channel};
 
+use super::document::EXTENSION;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Purpose {
     OpenCharacter,
@@ -80,7 +82,7 @@ impl Dialogs {
                     .add_filter("All files", &["*"]),
                 Purpose::ExportTake => d.add_filter("glTF binary", &["glb"]),
                 Purpose::OpenProject | Purpose::SaveProject => {
-                    d.add_filter("TapMo project", &[crate::app::document::EXTENSION])
+                    d.add_filter("TapMo project", &[EXTENSION])
                 }
             };
             if let Some(s) = &start {

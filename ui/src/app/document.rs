@@ -1,4 +1,5 @@
-//! Project files and edit history.
+//! The document, with nothing of the UI: the generation settings, the takes, the project file and the
+//! edit history.
 //!
 //! A project (`.tapmo`, JSON) holds the character's path (relative to the project's folder when it lies
 //! inside it), the rig the takes were made with (re-opening never re-predicts and so never changes the
@@ -11,9 +12,46 @@ use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-use crate::app::{Settings, Take};
 use tapmo::diffusion::animate::Keep;
 use tapmo::motion::{HandleMotion, HandleRig};
+
+/// Generation settings, kept with every take.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    pub prompt: String,
+    pub seconds: f32,
+    pub steps: usize,
+    pub guidance: f32,
+    pub seed: u64,
+    /// σ (frames) of the temporal filter on the result; 0 = off.
+    pub smoothing: f32,
+    /// Optimise mesh distortion away after sampling (ARAP on the character's own mesh).
+    pub fix_distortion: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            prompt: "a person walks forward".into(),
+            seconds: 4.0,
+            steps: 50,
+            guidance: 2.5,
+            seed: 1,
+            smoothing: tapmo::motion::smooth::DEFAULT_SIGMA,
+            fix_distortion: false,
+        }
+    }
+}
+
+/// One generation: its motion, with the settings and lock it was made with.
+#[derive(Clone)]
+pub struct Take {
+    pub name: String,
+    pub settings: Settings,
+    pub motion: HandleMotion,
+    pub locked: Option<Keep>,
+}
 
 pub const FORMAT: u32 = 1;
 pub const EXTENSION: &str = "tapmo";

@@ -1,14 +1,32 @@
-//! Files the user picks: the character panel (path, dialog, library, recent files), native dialogs for
-//! characters, exports and projects, and the question asked before opening another character would close
-//! takes that were never saved.
+//! Files the user picks: opening a character (or a project, through its character), the character panel
+//! (path, dialog, library, recent files), native dialogs for characters, exports and projects, and the
+//! question asked before opening another character would close takes that were never saved.
 
 use eframe::egui;
 use std::path::PathBuf;
 
-use crate::app::TapmoApp;
-use crate::app::dialogs::{Purpose, export_name};
+use super::dialogs::{Purpose, export_name};
+use super::document::EXTENSION;
+use super::library::{Library, THUMB_PX};
+use super::state::TapmoApp;
+use super::worker::Job;
 
 impl TapmoApp {
+    /// Opens a character, or a project (or its autosave) through its character.
+    pub fn open(&mut self, path: PathBuf) {
+        if path
+            .extension()
+            .is_some_and(|e| e == EXTENSION || e == "autosave")
+        {
+            self.open_project(&path);
+            return;
+        }
+        self.rt.status = format!("loading {}", path.display());
+        if let Some(w) = self.worker() {
+            w.submit(Job::Load(path));
+        }
+    }
+
     /// Opens the native dialog for `purpose`, starting where the user last was.
     pub fn dialog(&mut self, ctx: &egui::Context, purpose: Purpose) {
         let folder = |p: &Option<PathBuf>| p.as_ref().and_then(|p| p.parent().map(PathBuf::from));
@@ -60,7 +78,7 @@ impl TapmoApp {
             Purpose::OpenProject => self.request_open(path),
             Purpose::SaveProject => {
                 let path = if path.extension().is_none() {
-                    path.with_extension(crate::app::document::EXTENSION)
+                    path.with_extension(EXTENSION)
                 } else {
                     path
                 };
@@ -157,7 +175,7 @@ impl TapmoApp {
             .on_hover_text("Choose a .glb, .gltf or .obj file (or drop one on the window)")
             .clicked()
         {
-            self.dialog(ui.ctx(), crate::app::dialogs::Purpose::OpenCharacter);
+            self.dialog(ui.ctx(), Purpose::OpenCharacter);
         }
         let mut pick = egui::CollapsingHeader::new("Library")
             .open(self.rt.open_library.take())
@@ -204,9 +222,9 @@ impl TapmoApp {
 }
 
 /// The bundled characters as picture buttons, three to a row; returns the one clicked.
-fn library_ui(ui: &mut egui::Ui, library: &crate::app::library::Library) -> Option<PathBuf> {
+fn library_ui(ui: &mut egui::Ui, library: &Library) -> Option<PathBuf> {
     let mut pick = None;
-    let side = crate::app::library::THUMB_PX as f32;
+    let side = THUMB_PX as f32;
     egui::Grid::new("library")
         .spacing([6.0, 6.0])
         .show(ui, |ui| {

@@ -1,14 +1,15 @@
-//! The app's document operations: project save / open, undo / redo, autosave (see `project.rs` for the
-//! file format and the history).
+//! The document's operations on the app: project save / open, undo / redo and their shortcuts, autosave,
+//! and the Project panel (`document.rs` has the file format and the history).
 
 use eframe::egui;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::app::document::{FORMAT, Project, SavedRig, SavedTake, Snapshot, autosave_path};
-use crate::app::worker::Job;
-use crate::app::{Take, TapmoApp};
+use super::dialogs::Purpose;
+use super::document::{FORMAT, Project, SavedRig, SavedTake, Snapshot, Take, autosave_path};
+use super::state::TapmoApp;
+use super::worker::Job;
 
 /// How long after an edit the autosave waits at most.
 const AUTOSAVE_EVERY: Duration = Duration::from_secs(30);
@@ -84,9 +85,7 @@ impl TapmoApp {
         if save {
             match self.project_target() {
                 Some(path) => self.save_project(&path),
-                None if !self.rt.dialogs.is_open() => {
-                    self.dialog(ctx, crate::app::dialogs::Purpose::SaveProject)
-                }
+                None if !self.rt.dialogs.is_open() => self.dialog(ctx, Purpose::SaveProject),
                 None => {}
             }
         }
@@ -263,18 +262,14 @@ impl TapmoApp {
             if ui.button("Save project").clicked() {
                 match self.project_target() {
                     Some(path) => self.save_project(&path),
-                    None if free => {
-                        self.dialog(ui.ctx(), crate::app::dialogs::Purpose::SaveProject)
-                    }
+                    None if free => self.dialog(ui.ctx(), Purpose::SaveProject),
                     None => {}
                 }
             }
             if ui.button("Open project").clicked() {
                 match self.project_target() {
                     Some(path) => self.request_open(path),
-                    None if free => {
-                        self.dialog(ui.ctx(), crate::app::dialogs::Purpose::OpenProject)
-                    }
+                    None if free => self.dialog(ui.ctx(), Purpose::OpenProject),
                     None => {}
                 }
             }
@@ -285,10 +280,10 @@ impl TapmoApp {
                 .add_enabled(free, egui::Button::new("Save as…"))
                 .clicked()
             {
-                self.dialog(ui.ctx(), crate::app::dialogs::Purpose::SaveProject);
+                self.dialog(ui.ctx(), Purpose::SaveProject);
             }
             if ui.add_enabled(free, egui::Button::new("Open…")).clicked() {
-                self.dialog(ui.ctx(), crate::app::dialogs::Purpose::OpenProject);
+                self.dialog(ui.ctx(), Purpose::OpenProject);
             }
         });
         ui.horizontal(|ui| {
@@ -316,99 +311,5 @@ impl TapmoApp {
                 self.open_project(&auto);
             }
         });
-    }
-}
-
-/// One frame of the UI thread: the interval since the last frame (what the user sees) and the UI
-/// thread's own work in it (eframe's figure: building the UI, tessellating and submitting, without
-/// the wait for the GPU to hand out the next surface — on a software rasteriser that wait is where the
-/// drawing happens, on other cores).
-#[derive(Clone, Copy, Debug)]
-pub struct FrameSample {
-    pub interval_ms: f32,
-    pub work_ms: Option<f32>,
-}
-
-/// "longest L ms, median M ms" of some frame figures.
-fn spread(mut v: Vec<f32>) -> String {
-    if v.is_empty() {
-        return "n/a".into();
-    }
-    v.sort_by(f32::total_cmp);
-    format!(
-        "longest {:.1} ms, median {:.1} ms",
-        v[v.len() - 1],
-        v[v.len() / 2]
-    )
-}
-
-/// The figures of a run of frames, one line.
-fn frames_line(what: &str, frames: &[FrameSample], scale: f32, software_gpu: bool) -> String {
-    format!(
-        "UI frames {what}: interval {}; UI thread's work {}; {} frames (viewport at {:.0} % resolution{})",
-        spread(frames.iter().map(|f| f.interval_ms).collect()),
-        spread(frames.iter().filter_map(|f| f.work_ms).collect()),
-        frames.len(),
-        100.0 * scale,
-        if software_gpu { ", software GPU" } else { "" }
-    )
-}
-
-impl TapmoApp {
-    /// The UI thread's frame figures of the generation that just finished (status line and log; printed
-    /// by `tapmo bench ui`). The worker samples on its own thread, so these stay small.
-    pub fn report_frames(&mut self) {
-        let mut f = std::mem::take(&mut self.rt.generating_frames);
-        if f.len() < 2 {
-            return;
-        }
-        // The first interval spans the click that started the job.
-        f.remove(0);
-        let line = frames_line(
-            "while generating",
-            &f,
-            self.viewport_scale(),
-            self.rt.software_gpu,
-        );
-        tracing::info!("{line}");
-        if self.rt.bench_ui {
-            outln!("ui: {line}");
-        }
-    }
-
-    /// `tapmo bench ui`: one generation with the viewport at full resolution, one at this adapter's
-    /// reduced one (the same on a real GPU), then close.
-    pub fn bench_ui_step(&mut self, ctx: &egui::Context) {
-        let reduced = if self.rt.software_gpu { 0.5 } else { 1.0 };
-        if self.rt.rig.is_some() && !self.rt.generating {
-            match self.rt.takes.len() {
-                0 => {
-                    self.rt.viewport_scale = Some(1.0);
-                    self.generate();
-                }
-                1 => {
-                    self.rt.viewport_scale = Some(reduced);
-                    self.generate();
-                }
-                // The baseline: the same window playing the last take with no job running.
-                _ => {
-                    self.rt.playing = true;
-                    self.rt.viewport_scale = Some(1.0);
-                    let idle = self.rt.idle_frames.get_or_insert_with(Vec::new);
-                    if idle.len() > 60 {
-                        let line = frames_line(
-                            "while playing, no job",
-                            &idle[1..],
-                            1.0,
-                            self.rt.software_gpu,
-                        );
-                        outln!("ui: {line}");
-                        self.rt.bench_ui = false;
-                        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-                    }
-                }
-            }
-        }
-        ctx.request_repaint();
     }
 }

@@ -1,10 +1,12 @@
 //! The takes panel: every generation with its prompt, compare two side by side, delete, export.
 
 use eframe::egui;
-
-use crate::app::worker::Job;
-use crate::app::{Take, TapmoApp};
 use std::path::PathBuf;
+
+use super::dialogs::Purpose;
+use super::document::Take;
+use super::state::TapmoApp;
+use super::worker::Job;
 
 impl TapmoApp {
     pub(crate) fn takes_ui(&mut self, ui: &mut egui::Ui) {
@@ -79,7 +81,7 @@ impl TapmoApp {
                 )
                 .clicked()
             {
-                self.dialog(ui.ctx(), crate::app::dialogs::Purpose::ExportTake);
+                self.dialog(ui.ctx(), Purpose::ExportTake);
             }
         });
         ui.checkbox(&mut self.export_all_takes, "Every take in the file")

@@ -7,8 +7,8 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use std::time::{Duration, Instant};
 
-use crate::app::TapmoApp;
-use crate::app::worker::ModelPaths;
+use super::state::{TapmoApp, default_character};
+use super::worker::{Event, ModelPaths};
 use tapmo::diffusion::animate::BodyPreset;
 use tapmo::diffusion::{DenoiserConfig, DiffusionMeta, MotionDiffusion};
 
@@ -118,8 +118,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     let builds = h.state().rt.gpu_mesh_builds;
     for step in 0..5 {
         let m = h.state().rt.takes[0].motion.clone();
-        h.state_mut()
-            .apply(crate::app::worker::Event::Preview(step, 5, m));
+        h.state_mut().apply(Event::Preview(step, 5, m));
         h.step();
     }
     assert_eq!(
@@ -253,7 +252,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     assert_eq!(h.state().rt.takes.len(), 3, "redo restores it");
 
     // Opening another file with unsaved takes asks first; Cancel keeps them.
-    let casual = crate::app::default_character();
+    let casual = default_character();
     h.state_mut().request_open(casual.clone());
     h.step();
     h.step();

@@ -1,0 +1,91 @@
+//! `tapmo bench ui`: the UI thread's frame figures while generating and while a take plays with no job,
+//! printed and logged; the bench session generates twice (full and reduced viewport resolution), then
+//! closes the window.
+
+use eframe::egui;
+
+use super::state::{FrameSample, TapmoApp};
+
+/// "longest L ms, median M ms" of some frame figures.
+fn spread(mut v: Vec<f32>) -> String {
+    if v.is_empty() {
+        return "n/a".into();
+    }
+    v.sort_by(f32::total_cmp);
+    format!(
+        "longest {:.1} ms, median {:.1} ms",
+        v[v.len() - 1],
+        v[v.len() / 2]
+    )
+}
+
+/// The figures of a run of frames, one line.
+fn frames_line(what: &str, frames: &[FrameSample], scale: f32, software_gpu: bool) -> String {
+    format!(
+        "UI frames {what}: interval {}; UI thread's work {}; {} frames (viewport at {:.0} % resolution{})",
+        spread(frames.iter().map(|f| f.interval_ms).collect()),
+        spread(frames.iter().filter_map(|f| f.work_ms).collect()),
+        frames.len(),
+        100.0 * scale,
+        if software_gpu { ", software GPU" } else { "" }
+    )
+}
+
+impl TapmoApp {
+    /// The UI thread's frame figures of the generation that just finished (status line and log; printed
+    /// by `tapmo bench ui`). The worker samples on its own thread, so these stay small.
+    pub fn report_frames(&mut self) {
+        let mut f = std::mem::take(&mut self.rt.generating_frames);
+        if f.len() < 2 {
+            return;
+        }
+        // The first interval spans the click that started the job.
+        f.remove(0);
+        let line = frames_line(
+            "while generating",
+            &f,
+            self.viewport_scale(),
+            self.rt.software_gpu,
+        );
+        tracing::info!("{line}");
+        if self.rt.bench_ui {
+            outln!("ui: {line}");
+        }
+    }
+
+    /// `tapmo bench ui`: one generation with the viewport at full resolution, one at this adapter's
+    /// reduced one (the same on a real GPU), then close.
+    pub fn bench_ui_step(&mut self, ctx: &egui::Context) {
+        let reduced = if self.rt.software_gpu { 0.5 } else { 1.0 };
+        if self.rt.rig.is_some() && !self.rt.generating {
+            match self.rt.takes.len() {
+                0 => {
+                    self.rt.viewport_scale = Some(1.0);
+                    self.generate();
+                }
+                1 => {
+                    self.rt.viewport_scale = Some(reduced);
+                    self.generate();
+                }
+                // The baseline: the same window playing the last take with no job running.
+                _ => {
+                    self.rt.playing = true;
+                    self.rt.viewport_scale = Some(1.0);
+                    let idle = self.rt.idle_frames.get_or_insert_with(Vec::new);
+                    if idle.len() > 60 {
+                        let line = frames_line(
+                            "while playing, no job",
+                            &idle[1..],
+                            1.0,
+                            self.rt.software_gpu,
+                        );
+                        outln!("ui: {line}");
+                        self.rt.bench_ui = false;
+                        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                    }
+                }
+            }
+        }
+        ctx.request_repaint();
+    }
+}
