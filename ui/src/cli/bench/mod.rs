@@ -158,7 +158,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         sample(repeats)?;
     }
     if matches!(which, Which::All | Which::Viewport) {
-        crate::cli::bench::viewport::run(repeats)?;
+        viewport::run(repeats)?;
     }
     if matches!(which, Which::All | Which::Rig) {
         use tapmo::handles::{HandlePredictor, UpAxis};
