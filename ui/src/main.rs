@@ -13,30 +13,8 @@ macro_rules! outln {
     }};
 }
 
-mod animate_cmd;
 mod app;
-mod app_demo;
-mod app_files;
-mod app_project;
-mod app_takes;
-#[cfg(test)]
-mod app_tests;
-mod bench;
-mod bench_viewport;
-mod characters_cmd;
 mod cli;
-mod data_cmd;
-mod dialogs;
-mod diffusion_cmd;
-mod eval_cmd;
-mod fitting_cmd;
-mod handles_cmd;
-mod library;
-mod progress;
-mod project;
-mod tearing_cmd;
-mod viewport;
-mod worker;
 
 use clap::Parser;
 

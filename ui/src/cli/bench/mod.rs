@@ -8,6 +8,21 @@ use tapmo::export::{ExportOptions, glb_bytes};
 use tapmo::mesh::{Normalization, Topology, shapes};
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
 
+mod viewport;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    #[arg(value_enum, default_value_t = Which::All)]
+    pub which: Which,
+    /// Repetitions per measurement.
+    #[arg(long, default_value_t = 7)]
+    pub repeats: usize,
+    /// With `ui`: drive the app through heatmap, generation and a locked regeneration, saving
+    /// screenshots in this folder.
+    #[arg(long)]
+    pub shots: Option<std::path::PathBuf>,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Which {
     All,
@@ -48,7 +63,12 @@ fn time(repeats: usize, mut f: impl FnMut()) -> Duration {
     )
 }
 
-pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    let BenchArgs {
+        which,
+        repeats,
+        shots,
+    } = a;
     if matches!(which, Which::All | Which::Io) {
         let mesh = shapes::capsule(448, 448);
         let dir = tempfile_dir()?;
@@ -138,7 +158,7 @@ pub fn run(which: Which, repeats: usize, shots: Option<std::path::PathBuf>) -> a
         sample(repeats)?;
     }
     if matches!(which, Which::All | Which::Viewport) {
-        crate::bench_viewport::run(repeats)?;
+        viewport::run(repeats)?;
     }
     if matches!(which, Which::All | Which::Rig) {
         use tapmo::handles::{HandlePredictor, UpAxis};

@@ -1,0 +1,114 @@
+//! `tapmo data report`: the report of a built cache.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use tapmo::data::cache::{Cache, Split};
+
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    pub cache: PathBuf,
+}
+
+pub fn run(a: ReportArgs) -> anyhow::Result<()> {
+    outln!("{}", report_markdown(&Cache::open(&a.cache)?).trim_end());
+    Ok(())
+}
+
+/// The dataset report: clips and hours per source and split, captions, fit-error distribution.
+pub fn report_markdown(cache: &Cache) -> String {
+    use std::fmt::Write as _;
+    let ix = &cache.index;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\n| source | split | takes | windows | hours (windows) |\n|---|---|---:|---:|---:|"
+    );
+    let mut rows: BTreeMap<(String, Split), (std::collections::BTreeSet<String>, usize, usize)> =
+        BTreeMap::new();
+    for it in &ix.items {
+        let r = rows.entry((it.source.clone(), it.split)).or_default();
+        r.0.insert(it.take.clone());
+        r.1 += 1;
+        r.2 += it.frames;
+    }
+    for ((src, split), (takes, n, frames)) in &rows {
+        let _ = writeln!(
+            s,
+            "| {src} | {} | {} | {n} | {:.2} |",
+            split.name(),
+            takes.len(),
+            *frames as f64 / ix.fps as f64 / 3600.0
+        );
+    }
+    let total_frames: usize = ix.items.iter().map(|i| i.frames).sum();
+    let _ = writeln!(
+        s,
+        "\n{} windows, {} bodies, {:.2} h of motion (all bodies counted), built in {:.0} s",
+        ix.items.len(),
+        ix.bodies.len(),
+        total_frames as f64 / ix.fps as f64 / 3600.0,
+        ix.build.seconds
+    );
+    let caps: Vec<usize> = ix.items.iter().map(|i| i.captions.len()).collect();
+    let distinct: std::collections::BTreeSet<&String> =
+        ix.items.iter().flat_map(|i| &i.captions).collect();
+    let _ = writeln!(
+        s,
+        "captions per window: min {}, max {}, mean {:.2}; {} distinct captions",
+        caps.iter().min().unwrap_or(&0),
+        caps.iter().max().unwrap_or(&0),
+        caps.iter().sum::<usize>() as f64 / caps.len().max(1) as f64,
+        distinct.len()
+    );
+    let mut e: Vec<f32> = ix.items.iter().map(|i| i.fit_error_pct).collect();
+    e.sort_by(f32::total_cmp);
+    let q = |p: f64| {
+        e.get(((e.len().max(1) - 1) as f64 * p).round() as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let _ = writeln!(
+        s,
+        "fit error (mean vertex distance, % of height) per window: median {:.3}, p90 {:.3}, p99 {:.3}, max {:.3}",
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        q(1.0)
+    );
+    for src in ["bandai-1", "bandai-2", "quaternius"] {
+        let mut e: Vec<f32> = ix
+            .items
+            .iter()
+            .filter(|i| i.source == src)
+            .map(|i| i.fit_error_pct)
+            .collect();
+        if e.is_empty() {
+            continue;
+        }
+        e.sort_by(f32::total_cmp);
+        let _ = writeln!(
+            s,
+            "  {src}: median {:.3}, p90 {:.3}, max {:.3}",
+            e[e.len() / 2],
+            e[(e.len() - 1) * 9 / 10],
+            e[e.len() - 1]
+        );
+    }
+    let _ = writeln!(s, "\nten random takes and their captions (seeded):");
+    let mut takes: Vec<&tapmo::data::cache::Item> = Vec::new();
+    for it in &ix.items {
+        if takes.last().is_none_or(|l| l.take != it.take) {
+            takes.push(it);
+        }
+    }
+    let mut seed = 0x5eed_u64;
+    for _ in 0..10.min(takes.len()) {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let it = takes.swap_remove((seed >> 33) as usize % takes.len());
+        let _ = writeln!(s, "- {} — \"{}\"", it.take, it.captions.join("\" / \""));
+    }
+    s
+}

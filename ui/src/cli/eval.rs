@@ -1,0 +1,177 @@
+//! `tapmo eval`: the benchmark tables (the paper's Tables 1 and 2) and the per-prompt checks.
+
+use clap::ValueEnum;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use crate::cli::args::ClosingArg;
+use tapmo::data::cache::{Cache, Split};
+use tapmo::eval::Evaluator;
+use tapmo::eval::bench::{BenchData, BenchOptions, report};
+use tapmo::text::MiniLm;
+
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    #[arg(long)]
+    pub cache: PathBuf,
+    #[arg(long, value_enum, default_value_t = SplitArg::Test)]
+    pub split: SplitArg,
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// DDIM steps per sample.
+    #[arg(long, default_value_t = 50)]
+    pub steps: usize,
+    #[arg(long, default_value_t = 2.5)]
+    pub guidance: f32,
+    /// Use at most this many windows of the split (spread evenly).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Texts for MModality (20 samples each).
+    #[arg(long, default_value_t = 8)]
+    pub mmodality_texts: usize,
+    /// Motions per sampler batch.
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Damping of the ARAP refinement row (relative; larger keeps the motion closer to the sample).
+    #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().damping)]
+    pub refine_damping: f32,
+    /// Edge length change (fraction of rest) the ARAP refinement leaves alone.
+    #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().tolerance)]
+    pub refine_tolerance: f32,
+    /// Pull of the joint closing towards the network's own translations, per unit of handle mass
+    /// against per unit of overlap (small: joints closed hard).
+    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
+    pub joint_anchor: f64,
+    /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
+    #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
+    pub closing: ClosingArg,
+    /// Prompts per check in the per-prompt table (0: skip it).
+    #[arg(long, default_value_t = 6)]
+    pub prompts: usize,
+    /// Only the per-prompt checks, not Tables 1 and 2.
+    #[arg(long)]
+    pub prompts_only: bool,
+    /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Evaluator weights (default: the shipped assets/models/evaluator.bpk).
+    #[arg(long)]
+    pub evaluator: Option<PathBuf>,
+    /// Where the Markdown tables go.
+    #[arg(long, default_value = "eval.md")]
+    pub out: PathBuf,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SplitArg {
+    Validation,
+    Test,
+}
+
+impl From<SplitArg> for Split {
+    fn from(s: SplitArg) -> Self {
+        match s {
+            SplitArg::Validation => Self::Validation,
+            SplitArg::Test => Self::Test,
+        }
+    }
+}
+
+pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    let bench = BenchOptions {
+        split: a.split.into(),
+        repeats: a.repeats.max(1),
+        steps: a.steps,
+        guidance: a.guidance,
+        mmodality_texts: a.mmodality_texts,
+        mmodality_samples: 20,
+        limit: a.limit,
+        batch: a.batch,
+        seed: a.seed,
+        refine: tapmo::motion::adapt::AdaptOptions {
+            damping: a.refine_damping,
+            tolerance: a.refine_tolerance,
+            ..Default::default()
+        },
+        joint_anchor: a.joint_anchor,
+        joint_closing: a.closing.into(),
+    };
+    let device = burn::prelude::Device::flex();
+    let t0 = Instant::now();
+    let cache = Cache::open(&a.cache)?;
+    let model = tapmo::diffusion::MotionDiffusion::load(
+        &a.weights
+            .clone()
+            .unwrap_or_else(tapmo::diffusion::default_weights),
+        &device,
+    )?;
+    let encoder = MiniLm::load_default(&device)?;
+    let mut md = String::new();
+    if !a.prompts_only {
+        let evaluator = Evaluator::load(
+            &a.evaluator
+                .clone()
+                .unwrap_or_else(tapmo::eval::default_weights),
+            &device,
+        )?;
+        // An evaluator learns one cache's handles and bodies: on another it would score noise.
+        anyhow::ensure!(
+            tapmo::compute::same_statistics(
+                &evaluator.meta.mean,
+                &evaluator.meta.std,
+                &cache.index.mean,
+                &cache.index.std
+            ),
+            "the evaluator was trained on another cache (its feature statistics differ from {}'s): train one on this cache with `tapmo train evaluator --cache {} --out E.bpk` and pass `--evaluator E.bpk`, or use `--prompts-only`",
+            a.cache.display(),
+            a.cache.display()
+        );
+        let data = BenchData::load(&cache, &encoder, &bench)?;
+        eprintln!(
+            "{} windows of the {} split, {:.0} s to load",
+            data.len(),
+            bench.split.name(),
+            t0.elapsed().as_secs_f64()
+        );
+        let bar = crate::cli::progress::bar(0, " motions");
+        let scores =
+            tapmo::eval::bench::run(&data, &model, &evaluator, &cache, &bench, |done, total| {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+            })?;
+        bar.finish();
+        md += &report(&scores, &bench, data.len());
+    }
+    if a.prompts > 0 {
+        let options = tapmo::diffusion::sample::SampleOptions {
+            joint_anchor: bench.joint_anchor,
+            joint_closing: bench.joint_closing,
+            ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
+        };
+        use tapmo::eval::prompts::Phrasing;
+        for (phrasing, title) in [
+            (Phrasing::TestCaptions, "test-clip captions"),
+            (
+                Phrasing::HeldOut,
+                "held-out phrasings no training caption uses",
+            ),
+        ] {
+            let rows =
+                tapmo::eval::prompts::run(&cache, &model, &encoder, a.prompts, phrasing, &options)?;
+            md +=
+                &format!("\n### Per-prompt checks ({title}; characters kept out of training)\n\n");
+            md += &tapmo::eval::prompts::report(&rows, &options);
+        }
+    }
+    md += &format!(
+        "\n{:.1} min on this machine. Command: `{}`\n",
+        t0.elapsed().as_secs_f64() / 60.0,
+        std::env::args().collect::<Vec<_>>().join(" ")
+    );
+    outln!("{md}");
+    tapmo::error::write_atomic(&a.out, md.as_bytes())?;
+    eprintln!("tables in {}", a.out.display());
+    Ok(())
+}

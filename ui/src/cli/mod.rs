@@ -1,0 +1,72 @@
+//! Headless subcommands: the same engine as the app. Each command's file owns its clap arguments (their
+//! doc comments are its `--help`) and its `run`; a group (`train …`, `data …`, `convert …`) is a
+//! sub-enum in its own file.
+
+use clap::{Parser, Subcommand};
+
+mod animate;
+mod args;
+mod bake;
+mod bench;
+mod convert;
+mod data;
+mod eval;
+mod inspect;
+mod progress;
+mod rig;
+mod tearing;
+mod train;
+
+#[derive(Parser)]
+#[command(
+    name = "tapmo",
+    version,
+    about = "Animate rigless 3D characters from text. With no subcommand, opens the app."
+)]
+pub struct Args {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Print what a mesh file holds: vertices, faces, components, bounds, skeleton and clips.
+    Inspect(inspect::InspectArgs),
+    /// Convert a rigged character's clip to handles + a handle motion and export it as a skinned GLB.
+    Bake(bake::BakeArgs),
+    /// Predict control handles and skinning weights for any mesh (no rig needed).
+    Rig(rig::RigArgs),
+    /// Animate any mesh from text: predict handles, sample the motion, export a skinned, animated GLB.
+    Animate(animate::AnimateArgs),
+    /// Train a network.
+    #[command(subcommand)]
+    Train(train::TrainCommand),
+    /// Build and inspect the handle-motion datasets.
+    #[command(subcommand)]
+    Data(data::DataCommand),
+    /// Rebuild a shipped asset from its upstream files (see README: Rebuilding assets).
+    #[command(subcommand)]
+    Convert(convert::ConvertCommand),
+    /// Score the diffusion model and its baselines on a split of the cache (the paper's Tables 1 and 2).
+    Eval(eval::EvalArgs),
+    /// Animate every mesh of a folder with a few prompts and print the share of torn edges per
+    /// character and way of closing the joints, beside real skinned motion where the file has a clip.
+    Tearing(tearing::TearingArgs),
+    /// Measure the engine's speed and print medians.
+    Bench(bench::BenchArgs),
+}
+
+pub fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Inspect(a) => inspect::run(a),
+        Command::Bake(a) => bake::run(a),
+        Command::Rig(a) => rig::run(a),
+        Command::Animate(a) => animate::run(a),
+        Command::Train(c) => train::run(c),
+        Command::Data(c) => data::run(c),
+        Command::Convert(c) => convert::run(c),
+        Command::Eval(a) => eval::run(a),
+        Command::Tearing(a) => tearing::run(a),
+        Command::Bench(a) => bench::run(a),
+    }
+}

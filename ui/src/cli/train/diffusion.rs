@@ -1,0 +1,136 @@
+//! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use crate::cli::args::DeviceArg;
+use tapmo::data::cache::Cache;
+use tapmo::diffusion::DenoiserConfig;
+use tapmo::diffusion::train::{TrainData, TrainOptions, train};
+use tapmo::text::{MiniLm, TextEncoder};
+
+#[derive(clap::Args)]
+pub struct DiffusionArgs {
+    #[arg(long)]
+    pub cache: PathBuf,
+    #[arg(long, default_value = "assets/models/diffusion.bpk")]
+    pub out: PathBuf,
+    /// Total steps of the run (a resumed run continues to this count; the learning rate follows it).
+    #[arg(long, default_value_t = 20000)]
+    pub steps: usize,
+    /// Stop (with a checkpoint) after this many minutes of this invocation.
+    #[arg(long)]
+    pub minutes: Option<f64>,
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    #[arg(long, default_value_t = 128)]
+    pub d_model: usize,
+    #[arg(long, default_value_t = 4)]
+    pub layers: usize,
+    /// Frames per transformer token.
+    #[arg(long, default_value_t = 4)]
+    pub patch: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
+    pub device: DeviceArg,
+    /// Weight ν_h of the spring loss L_h on adjacent limb handles (0: off; the paper uses 0.001).
+    #[arg(long, default_value_t = 0.0)]
+    pub spring_weight: f32,
+    /// Weight ν_a of the adversarial loss L_a on driven arm vertices (0: off; the paper uses 0.1).
+    #[arg(long, default_value_t = 0.0)]
+    pub adversarial_weight: f32,
+    /// Start a new run from these weights (a fine-tune); a run with a checkpoint resumes instead.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Let `--init` weights trained on another cache (another rig, other bodies) start the run: the
+    /// network learns this cache's feature statistics from there, instead of being refused.
+    #[arg(long, requires = "init")]
+    pub init_from_other_cache: bool,
+    /// Peak learning rate (Adam; warm-up over 200 steps, then cosine decay to 10 %).
+    #[arg(long, default_value_t = 2e-4)]
+    pub learning_rate: f64,
+}
+
+pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
+    let device = tapmo::compute::device(a.device.into())?;
+    let losses = tapmo::diffusion::losses::LossWeights {
+        spring: a.spring_weight,
+        adversarial: a.adversarial_weight,
+    };
+    let t0 = Instant::now();
+    let (cache, encoder, data) = load_training(&a.cache)?;
+    eprintln!(
+        "\n{} training windows, {:.0} s to load and encode captions",
+        data.train_len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let config = DenoiserConfig::new()
+        .with_handles(cache.index.handle_count)
+        .with_d_model(a.d_model)
+        .with_layers(a.layers)
+        .with_d_ff(4 * a.d_model)
+        .with_patch(a.patch)
+        .with_text_dim(encoder.dim());
+    let options = TrainOptions {
+        steps: a.steps,
+        batch: a.batch,
+        seed: a.seed,
+        losses,
+        init: a.init.clone(),
+        init_from_other_cache: a.init_from_other_cache,
+        learning_rate: a.learning_rate,
+        ..Default::default()
+    };
+    if losses.spring > 0.0
+        && let Some(floor) = tapmo::diffusion::train::spring_of_data(&data)
+    {
+        eprintln!("L_h of the validation windows' own motions: {floor:.4}");
+    }
+    let deadline = crate::cli::progress::deadline(a.minutes);
+    let bar = crate::cli::progress::bar(a.steps as u64, "");
+    let history = train(&data, config, options, &a.out, deadline, &device, |p| {
+        bar.set_position(p.step as u64);
+        let val = p
+            .history
+            .last()
+            .and_then(|h| h.validation)
+            .map(|v| format!(", validation {v:.4}"))
+            .unwrap_or_default();
+        bar.set_message(format!("L_m {:.4}{val}", p.loss));
+    })?;
+    bar.finish();
+    let mut report = String::from(
+        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours | train L_h | L_a (denoiser) | L_a (discriminator) |\n|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    let every = (history.len() / 30).max(1);
+    let rows = history
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| i % every == 0 || *i + 1 == history.len())
+        .map(|(_, h)| h);
+    for h in rows {
+        let opt = |v: Option<f32>| v.map(|v| format!("{v:.4}")).unwrap_or("–".into());
+        report += &format!(
+            "| {} | {:.4} | {} | {:.2} | {} | {} | {} |\n",
+            h.step,
+            h.train,
+            opt(h.validation),
+            h.seconds / 3600.0,
+            opt(h.spring),
+            opt(h.adversarial),
+            opt(h.discriminator),
+        );
+    }
+    crate::cli::progress::publish_history(&a.out, &report)?;
+    Ok(())
+}
+
+/// The cache, the text encoder and the training windows with their captions encoded: where both
+/// trainers start.
+pub(super) fn load_training(path: &std::path::Path) -> anyhow::Result<(Cache, MiniLm, TrainData)> {
+    let cache = Cache::open(path)?;
+    let encoder = MiniLm::load_default(&burn::prelude::Device::flex())?;
+    let data = TrainData::load(&cache, &encoder, |m| eprint!("\r{m}   "))?;
+    Ok((cache, encoder, data))
+}
