@@ -29,6 +29,10 @@ pub struct FittingArgs {
     /// A seeded body of varied proportions instead of the slim template.
     #[arg(long)]
     pub body_seed: Option<u64>,
+    /// Also write a picture of the reference take ("raise both hands"): its real skin, the free fit
+    /// through the rig and the fit closed the sampler's way (rows), coloured by handle.
+    #[arg(long)]
+    pub sheet: Option<PathBuf>,
 }
 
 pub fn run(a: FittingArgs) -> anyhow::Result<()> {
@@ -69,6 +73,28 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
                 .with_anchor(HARD_ANCHOR),
         ),
     ];
+    if let Some(path) = &a.sheet {
+        let n = reference.clip.frame_count().min(120);
+        let window = tapmo::rig::Clip {
+            name: reference.id.clone(),
+            fps: reference.clip.fps,
+            frames: reference.clip.frames[..n].to_vec(),
+        };
+        let clip = retargeted_clip(&skin.skeleton, &window)?;
+        let posed = tapmo::bake::pose_clip(rest, skin, &clip);
+        let m = fit(rest, &rig, &posed, 20.0, FitOptions::default());
+        let closed = all.clone().with_anchor(DEFAULT_ANCHOR).project(&m, None);
+        let rows = [
+            posed.clone(),
+            drive_motion(rest, &rig, &m),
+            drive_motion(rest, &rig, &closed),
+        ];
+        sheet(&c.mesh, &rig, &rows, path)?;
+        outln!(
+            "wrote {} (rows: real skin, free fit, closed at anchor {DEFAULT_ANCHOR})",
+            path.display()
+        );
+    }
     // Posed frames once per take.
     let mut posed_takes = Vec::new();
     for take in takes.iter().step_by(a.take_every.max(1)) {
@@ -135,5 +161,52 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
         }
         outln!("{row}");
     }
+    Ok(())
+}
+
+/// Rows of posed frames (each `[frame][vertex]`), six columns across the take, coloured by handle.
+fn sheet(
+    mesh: &tapmo::mesh::Mesh,
+    rig: &tapmo::motion::HandleRig,
+    rows: &[Vec<Vec<glam::Vec3>>],
+    path: &std::path::Path,
+) -> anyhow::Result<()> {
+    let k = rig.handles.len();
+    let palette: Vec<[f32; 3]> = (0..k).map(tapmo::render::handle_color).collect();
+    let colors: Vec<[f32; 3]> = (0..mesh.vertex_count())
+        .map(|v| {
+            let mut c = [0.0f32; 3];
+            for (h, p) in palette.iter().enumerate() {
+                let w = rig.weights[v * k + h];
+                (0..3).for_each(|ch| c[ch] += w * p[ch]);
+            }
+            c
+        })
+        .collect();
+    let (cols, size) = (6, 200);
+    let mut img = tapmo::render::Image::new(cols * size, rows.len() * size, [40, 42, 48]);
+    let all: Vec<glam::Vec3> = rows.iter().flatten().flatten().copied().collect();
+    let b = tapmo::math::Aabb::from_points(&all).ok_or_else(|| anyhow::anyhow!("empty take"))?;
+    for (r, frames) in rows.iter().enumerate() {
+        let n = frames.len();
+        for col in 0..cols {
+            let f = col * n.saturating_sub(1) / (cols - 1);
+            let p = &frames[f];
+            let centre =
+                p.iter().copied().fold(glam::Vec3::ZERO, |a, b| a + b) / p.len().max(1) as f32;
+            let half = b.size() * 0.5;
+            let pic = tapmo::render::render(
+                p,
+                &mesh.triangles,
+                &colors,
+                &[],
+                tapmo::render::View::Front,
+                size,
+                &[centre - half, centre + half],
+            );
+            img.blit(&pic, col * size, r * size);
+        }
+    }
+    img.save_png(path)?;
     Ok(())
 }
