@@ -375,3 +375,47 @@ pub fn load_quaternius(
     }
     Ok((train, val))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::characters::{Kind, Options, generate};
+
+    #[test]
+    fn each_canonical_slot_is_one_part_and_the_clavicle_gets_its_own() {
+        let options = Options {
+            kind: Some(Kind::Humanoid),
+            vertices: Some(1500),
+        };
+        let p = generate(7, &options).unwrap();
+        let c = character_from(p.character, "procedural/h", "procedural", true, 12)
+            .unwrap()
+            .expect("a humanoid has a skeleton");
+        let mut seen = [0usize; semantics::SLOT_NAMES.len()];
+        c.part_slots
+            .iter()
+            .flatten()
+            .for_each(|&s| seen[s as usize] += 1);
+        assert!(seen.iter().all(|&n| n <= 1), "slots shared: {seen:?}");
+        // The part whose vertices the clavicle holds has no slot; the upper arm's part has slot 5.
+        let groups = group_joints(
+            &c.rig.skeleton,
+            &c.skin.joint_totals(c.rig.skeleton.len()),
+            30,
+        );
+        let part_named = |name: &str| {
+            (0..c.part_count)
+                .find(|&p| c.rig.skeleton.names[groups.joint_of_handle[p]] == name)
+                .expect(name)
+        };
+        assert_eq!(c.part_slots[part_named("UpperArm_L")], Some(5));
+        assert_eq!(c.part_slots[part_named("Shoulder_L")], None);
+        // The slot metric only counts vertices of the part holding the slot.
+        let slots = c.slots.as_ref().expect("a mapped skeleton");
+        for (v, s) in slots.iter().enumerate() {
+            if let Some(s) = s {
+                assert_eq!(c.part_slots[c.parts[v] as usize], Some(*s));
+            }
+        }
+    }
+}
