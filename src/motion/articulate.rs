@@ -80,6 +80,12 @@ pub enum Closing {
 impl Articulation {
     /// The joints of `rig` over its rest vertices `rest` (the rig's own space).
     pub fn new(rest: &[Vec3], rig: &HandleRig) -> Self {
+        Self::with_min_share(rest, rig, MIN_SHARE)
+    }
+
+    /// As [`Articulation::new`], counting a vertex as shared by two handles only where both weigh more
+    /// than `min_share`.
+    pub fn with_min_share(rest: &[Vec3], rig: &HandleRig, min_share: f32) -> Self {
         let k = rig.handle_count();
         let mut weight = vec![0.0f64; k * k];
         let mut pivot = vec![DVec3::ZERO; k * k];
@@ -89,7 +95,7 @@ impl Articulation {
             share.clear();
             for (h, &w) in rig.row(v).iter().enumerate() {
                 mass[h] += w as f64;
-                if w > MIN_SHARE {
+                if w > min_share {
                     share.push((h, w as f64));
                 }
             }

@@ -29,6 +29,10 @@ pub struct FittingArgs {
     /// A seeded body of varied proportions instead of the slim template.
     #[arg(long)]
     pub body_seed: Option<u64>,
+    /// Weights a vertex must have in both handles to count towards their joint (the sampler's 0.001
+    /// when left out); several give one table each.
+    #[arg(long, value_delimiter = ',')]
+    pub min_shares: Vec<f32>,
     /// Also write a picture of the reference take ("raise both hands"): its real skin, the free fit
     /// through the rig and the fit closed the sampler's way (rows), coloured by handle.
     #[arg(long)]
@@ -53,26 +57,15 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
     let height = c.mesh.height();
     let rig = predictor.predict(&c.mesh, tapmo::handles::UpAxis::Y)?.rig;
     let edges = tapmo::mesh::Topology::build(&c.mesh).edges_in_source();
-    let all = Articulation::new(rest, &rig);
-    let closings = [
-        (
-            "all joints, anchor 0.1",
-            all.clone().with_anchor(DEFAULT_ANCHOR),
-        ),
-        ("all joints, hard", all.clone().with_anchor(HARD_ANCHOR)),
-        (
-            "tree, anchor 0.1",
-            all.clone()
-                .with_closing(Closing::Tree)
-                .with_anchor(DEFAULT_ANCHOR),
-        ),
-        (
-            "tree, hard",
-            all.clone()
-                .with_closing(Closing::Tree)
-                .with_anchor(HARD_ANCHOR),
-        ),
-    ];
+    let min_shares = if a.min_shares.is_empty() {
+        vec![0.001]
+    } else {
+        a.min_shares.clone()
+    };
+    let joints: Vec<Articulation> = min_shares
+        .iter()
+        .map(|&ms| Articulation::with_min_share(rest, &rig, ms))
+        .collect();
     if let Some(path) = &a.sheet {
         let n = reference.clip.frame_count().min(120);
         let window = tapmo::rig::Clip {
@@ -83,15 +76,14 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
         let clip = retargeted_clip(&skin.skeleton, &window)?;
         let posed = tapmo::bake::pose_clip(rest, skin, &clip);
         let m = fit(rest, &rig, &posed, 20.0, FitOptions::default());
-        let closed = all.clone().with_anchor(DEFAULT_ANCHOR).project(&m, None);
-        let rows = [
-            posed.clone(),
-            drive_motion(rest, &rig, &m),
-            drive_motion(rest, &rig, &closed),
-        ];
+        let mut rows = vec![posed.clone(), drive_motion(rest, &rig, &m)];
+        for all in &joints {
+            let closed = all.clone().with_anchor(DEFAULT_ANCHOR).project(&m, None);
+            rows.push(drive_motion(rest, &rig, &closed));
+        }
         sheet(&c.mesh, &rig, &rows, path)?;
         outln!(
-            "wrote {} (rows: real skin, free fit, closed at anchor {DEFAULT_ANCHOR})",
+            "wrote {} (rows: real skin, free fit, closed at anchor {DEFAULT_ANCHOR} with min share {min_shares:?})",
             path.display()
         );
     }
@@ -121,47 +113,74 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
         weights.display(),
         100.0 * real
     );
-    let mut head = "| joint weight | fit error (% h) | joint gap (% h) | torn % |".to_string();
-    for (name, _) in &closings {
+    let mut head =
+        "| min share | joint weight | fit error (% h) | joint gap (% h) | torn % |".to_string();
+    for (name, _) in &closings(&joints[0]) {
         head += &format!(" {name}: error / torn |");
     }
     outln!("{head}");
-    outln!("|---|---|---|---|{}", "---|".repeat(closings.len()));
-    for &lambda in &a.joint_weights {
-        let options = FitOptions {
-            refine_iterations: a.refine,
-            joint_weight: lambda,
-        };
-        let mut sums = vec![0.0f32; 3 + 2 * closings.len()];
-        for posed in &posed_takes {
-            let m = fit(rest, &rig, posed, 20.0, options);
-            let d = drive_motion(rest, &rig, &m);
-            sums[0] += mean_vertex_distance(&d, posed) / height;
-            sums[1] += all.mean_gap(&m) / height;
-            sums[2] += torn_edges(&edges, rest, &d);
-            for (i, (_, art)) in closings.iter().enumerate() {
-                let dc = drive_motion(rest, &rig, &art.project(&m, None));
-                sums[3 + 2 * i] += mean_vertex_distance(&dc, posed) / height;
-                sums[4 + 2 * i] += torn_edges(&edges, rest, &dc);
+    outln!("|---|---|---|---|---|{}", "---|".repeat(4));
+    for (&ms, all) in min_shares.iter().zip(&joints) {
+        let closings = closings(all);
+        for &lambda in &a.joint_weights {
+            let options = FitOptions {
+                refine_iterations: a.refine,
+                joint_weight: lambda,
+            };
+            let mut sums = vec![0.0f32; 3 + 2 * closings.len()];
+            for posed in &posed_takes {
+                let m = fit(rest, &rig, posed, 20.0, options);
+                let d = drive_motion(rest, &rig, &m);
+                sums[0] += mean_vertex_distance(&d, posed) / height;
+                sums[1] += all.mean_gap(&m) / height;
+                sums[2] += torn_edges(&edges, rest, &d);
+                for (i, (_, art)) in closings.iter().enumerate() {
+                    let dc = drive_motion(rest, &rig, &art.project(&m, None));
+                    sums[3 + 2 * i] += mean_vertex_distance(&dc, posed) / height;
+                    sums[4 + 2 * i] += torn_edges(&edges, rest, &dc);
+                }
             }
-        }
-        let pct = |x: f32| 100.0 * x / posed_takes.len() as f32;
-        let mut row = format!(
-            "| {lambda} | {:.2} | {:.2} | {:.2} |",
-            pct(sums[0]),
-            pct(sums[1]),
-            pct(sums[2])
-        );
-        for i in 0..closings.len() {
-            row += &format!(
-                " {:.2} / {:.2} |",
-                pct(sums[3 + 2 * i]),
-                pct(sums[4 + 2 * i])
+            let pct = |x: f32| 100.0 * x / posed_takes.len() as f32;
+            let mut row = format!(
+                "| {ms} | {lambda} | {:.2} | {:.2} | {:.2} |",
+                pct(sums[0]),
+                pct(sums[1]),
+                pct(sums[2])
             );
+            for i in 0..closings.len() {
+                row += &format!(
+                    " {:.2} / {:.2} |",
+                    pct(sums[3 + 2 * i]),
+                    pct(sums[4 + 2 * i])
+                );
+            }
+            outln!("{row}");
         }
-        outln!("{row}");
     }
     Ok(())
+}
+
+/// The sampler's ways of closing the joints, named.
+fn closings(all: &Articulation) -> [(&'static str, Articulation); 4] {
+    [
+        (
+            "all joints, anchor 0.1",
+            all.clone().with_anchor(DEFAULT_ANCHOR),
+        ),
+        ("all joints, hard", all.clone().with_anchor(HARD_ANCHOR)),
+        (
+            "tree, anchor 0.1",
+            all.clone()
+                .with_closing(Closing::Tree)
+                .with_anchor(DEFAULT_ANCHOR),
+        ),
+        (
+            "tree, hard",
+            all.clone()
+                .with_closing(Closing::Tree)
+                .with_anchor(HARD_ANCHOR),
+        ),
+    ]
 }
 
 /// Rows of posed frames (each `[frame][vertex]`), six columns across the take, coloured by handle.
