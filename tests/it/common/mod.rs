@@ -1,8 +1,10 @@
 //! Helpers shared by the integration tests: where the data and the external tools are, and skipping.
-#![allow(dead_code)]
+#![allow(dead_code)] // each area uses a subset
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+pub mod tiny;
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -1,6 +1,6 @@
 //! Export → import round trips: what we write, we read back and it moves the same.
 
-mod common;
+use crate::common;
 
 use glam::{Mat3, Vec3};
 use tapmo::bake::{BakeOptions, bake};

@@ -1,6 +1,6 @@
 //! A real Bandai Namco BVH clip: loads, resamples to 20 fps, drives a skeleton; BVH write/read round trip.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use std::process::Command;

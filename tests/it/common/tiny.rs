@@ -1,5 +1,5 @@
 //! The tiny synthetic dataset cache and stand-in text encoder shared by the diffusion and evaluation tests.
-#![allow(clippy::unwrap_used, dead_code)] // fixture helpers; each test binary uses a subset
+#![allow(clippy::unwrap_used, dead_code)] // fixture helpers; each area uses a subset
 
 use tapmo::data::cache::{
     BodyEntry, BodyRig, BuildInfo, Cache, CacheWriter, INDEX_VERSION, Index, Item, Split,

@@ -12,9 +12,7 @@ use tapmo::diffusion::train::{TrainData, TrainOptions, train};
 use tapmo::motion::{Articulation, HandleMotion};
 use tapmo::text::TextEncoder;
 
-#[path = "common/tiny.rs"]
-mod tiny;
-use tiny::{K, WordHash, bar_rig, motion, tiny_cache, tiny_config};
+use crate::common::tiny::{K, WordHash, bar_rig, motion, tiny_cache, tiny_config};
 
 #[test]
 fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motions() {

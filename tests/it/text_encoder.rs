@@ -1,6 +1,6 @@
 //! The shipped text encoder against the Python reference, semantic sanity, caching and broken assets.
 
-mod common;
+use crate::common;
 
 use burn::prelude::Device;
 use tapmo::text::{CachedEncoder, MiniLm, TextEncoder, cosine};

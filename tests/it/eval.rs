@@ -13,9 +13,7 @@ use tapmo::eval::train::{TrainData, TrainOptions, train};
 use tapmo::eval::{Evaluator, EvaluatorConfig};
 use tapmo::text::{TextEncoder, cosine};
 
-#[path = "common/tiny.rs"]
-mod tiny;
-use tiny::{K, WordHash, motion, tiny_cache, tiny_config};
+use crate::common::tiny::{K, WordHash, motion, tiny_cache, tiny_config};
 
 fn untrained_model(cache: &tapmo::data::cache::Cache) -> MotionDiffusion {
     let config = tiny_config();

@@ -1,6 +1,6 @@
 //! `bake` on real characters: fit error table, Khronos validator, and Blender's evaluation of our files.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use std::process::Command;

@@ -1,6 +1,6 @@
 //! Every reader on a corpus of broken files: a typed error naming the file and the problem, never a panic.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use tapmo::Error;
