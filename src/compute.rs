@@ -125,13 +125,40 @@ pub fn load_meta<T: serde::de::DeserializeOwned>(
     rebuild: &str,
 ) -> Result<T> {
     let meta_path = path.with_extension("json");
-    let err = |problem: String| Error::Asset {
-        path: meta_path.clone(),
-        problem,
-        rebuild: rebuild.to_string(),
-    };
+    let err = |problem: String| meta_error(path, problem, rebuild);
     let text = std::fs::read_to_string(&meta_path).map_err(|e| err(format!("cannot read: {e}")))?;
     serde_json::from_str(&text).map_err(|e| err(format!("not {what} metadata: {e}")))
+}
+
+/// Loads a network written by [`save_with_meta`]: the `<path>.json` beside the burnpack as `T` (what
+/// names it in errors), the wrapper built from it by `build`, then the burnpack read into the module
+/// `net` picks out. Every loader of a `.bpk + .json` pair goes through here, so a missing, corrupt or
+/// foreign file of either kind is the same `Error::Asset` naming that file and `rebuild`.
+pub fn load_with_meta<T, W, M>(
+    path: &Path,
+    what: &str,
+    rebuild: &str,
+    build: impl FnOnce(T) -> Result<W>,
+    net: impl FnOnce(&mut W) -> &mut M,
+) -> Result<W>
+where
+    T: serde::de::DeserializeOwned,
+    M: ModuleSnapshot,
+{
+    let meta: T = load_meta(path, what, rebuild)?;
+    let mut wrapper = build(meta)?;
+    load_burnpack(net(&mut wrapper), path, None, rebuild)?;
+    Ok(wrapper)
+}
+
+/// The error [`load_meta`] gives for the `<path>.json` of a burnpack, for a loader that reads the JSON
+/// in two steps (an old layout upgraded first).
+pub fn meta_error(path: &Path, problem: String, rebuild: &str) -> Error {
+    Error::Asset {
+        path: path.with_extension("json"),
+        problem,
+        rebuild: rebuild.to_string(),
+    }
 }
 
 /// Where a training run keeps its checkpoint: `<out>.ckpt/` holding `model.bpk` (+ `.json`), `optim.bpk`

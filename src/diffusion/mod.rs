@@ -72,10 +72,8 @@ impl MotionDiffusion {
 
     /// Loads `<file>.bpk` and its `<file>.json` metadata.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
-        let meta: DiffusionMeta = crate::compute::load_meta(path, "diffusion", REBUILD)?;
-        let mut m = Self::new(meta, device)?;
-        crate::compute::load_burnpack(&mut m.net, path, None, REBUILD)?;
-        Ok(m)
+        let build = |meta| Self::new(meta, device);
+        crate::compute::load_with_meta(path, "diffusion", REBUILD, build, |m: &mut Self| &mut m.net)
     }
 
     pub fn save(&self, path: &Path) -> Result<()> {

@@ -60,10 +60,8 @@ impl Evaluator {
     }
 
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
-        let meta: EvaluatorMeta = crate::compute::load_meta(path, "evaluator", REBUILD)?;
-        let mut e = Self::new(meta, device)?;
-        crate::compute::load_burnpack(&mut e.net, path, None, REBUILD)?;
-        Ok(e)
+        let build = |meta| Self::new(meta, device);
+        crate::compute::load_with_meta(path, "evaluator", REBUILD, build, |e: &mut Self| &mut e.net)
     }
 
     pub fn save(&self, path: &Path) -> Result<()> {

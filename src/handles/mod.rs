@@ -80,23 +80,23 @@ impl HandlePredictor {
 
     /// Loads weights written by [`HandlePredictor::save`]; the config sits beside them as `<file>.json`.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
-        let mut meta: serde_json::Value =
-            crate::compute::load_meta(path, "network config", REBUILD)?;
-        // Configs written before the head saw the shape feature lack the switch.
-        if let Some(fields) = meta.as_object_mut() {
-            fields
-                .entry("global_context")
-                .or_insert(serde_json::Value::Bool(false));
-        }
-        let config: HandleNetConfig =
-            serde_json::from_value(meta).map_err(|e| crate::error::Error::Asset {
-                path: path.with_extension("json"),
-                problem: format!("not network config metadata: {e}"),
-                rebuild: REBUILD.to_string(),
+        let build = |mut meta: serde_json::Value| {
+            // Configs written before the head saw the shape feature lack the switch.
+            if let Some(fields) = meta.as_object_mut() {
+                fields
+                    .entry("global_context")
+                    .or_insert(serde_json::Value::Bool(false));
+            }
+            let config: HandleNetConfig = serde_json::from_value(meta).map_err(|e| {
+                crate::compute::meta_error(
+                    path,
+                    format!("not network config metadata: {e}"),
+                    REBUILD,
+                )
             })?;
-        let mut p = Self::new(config, device);
-        crate::compute::load_burnpack(&mut p.net, path, None, REBUILD)?;
-        Ok(p)
+            Ok(Self::new(config, device))
+        };
+        crate::compute::load_with_meta(path, "network config", REBUILD, build, |p| &mut p.net)
     }
 
     /// Writes the weights (burnpack) and the config (`<file>.json`), each atomically.
