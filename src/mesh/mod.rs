@@ -1,12 +1,12 @@
 //! Triangle meshes: the loaders (OBJ, glTF/GLB), topology on a welded copy, and normalisation for the networks.
 
-mod gltf_load;
+mod gltf;
 mod normalize;
 mod obj;
 pub mod shapes;
 mod topology;
 
-pub use gltf_load::{load_gltf, load_gltf_bytes};
+pub use self::gltf::{load_gltf, load_gltf_bytes};
 pub use normalize::Normalization;
 pub use obj::{load_obj, load_obj_bytes};
 pub use topology::Topology;
