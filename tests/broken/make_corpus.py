@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the corpus of broken files that tests/broken.rs feeds to every reader. Run from this folder."""
+"""Writes the corpus of broken files that tests/it/broken.rs feeds to every reader. Run from this folder."""
 import base64, json, struct
 
 def b64(data):
