@@ -191,6 +191,30 @@ pub fn load_optimizer(
         .map_err(|e| Error::format(&path, "optimizer state", e.to_string()))
 }
 
+/// The trainers' shared resume: when `<ckpt>/state.json` exists, the state, then the model (through
+/// `load_model`, given `<ckpt>/model.bpk`), then the optimizer state into `optim`; `None` (and `optim`
+/// untouched) when there is no checkpoint. `step` says where the state stands, for the log line.
+pub fn resume<S: serde::de::DeserializeOwned, W>(
+    ckpt: &Path,
+    load_model: impl FnOnce(&Path) -> Result<W>,
+    optim: &mut burn::optim::ModuleOptimizer,
+    step: impl FnOnce(&S) -> usize,
+) -> Result<Option<(S, W)>> {
+    let Some(state) = read_checkpoint_state::<S>(ckpt)? else {
+        return Ok(None);
+    };
+    let model = load_model(&ckpt.join("model.bpk"))?;
+    // burn's load consumes the optimizer; the one given is still fresh here, so its clone is cheap.
+    *optim = load_optimizer(optim.clone(), ckpt)?;
+    tracing::info!("resumed from {} at step {}", ckpt.display(), step(&state));
+    Ok(Some((state, model)))
+}
+
+/// Whether a trainer's deadline has passed (never, without one).
+pub fn past(deadline: Option<std::time::Instant>) -> bool {
+    deadline.is_some_and(|d| std::time::Instant::now() >= d)
+}
+
 /// Writes a checkpoint: the model (through `save_model`, given `<ckpt>/model.bpk`), the optimizer, then
 /// the state — last, so a folder whose state is readable holds a whole checkpoint. Each file is written
 /// through a temporary file and a rename.

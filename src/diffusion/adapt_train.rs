@@ -329,14 +329,15 @@ pub fn train_adaptation(
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = Normal::new(options.seed);
     let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    if let Some(st) = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)? {
-        model = MotionDiffusion::load(&ckpt.join("model.bpk"), &ad)?;
-        optim = crate::compute::load_optimizer(optim, &ckpt)?;
+    let load = |p: &Path| MotionDiffusion::load(p, &ad);
+    if let Some((st, m)) =
+        crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?
+    {
+        model = m;
         step = st.step;
         history = st.history;
         seconds = st.seconds;
         rng = Normal::new(st.seed_state);
-        tracing::info!("resumed from {} at step {step}", ckpt.display());
     }
     let k = model.meta.config.handles;
     let (templates, others): (Vec<&Example>, Vec<&Example>) = data
@@ -379,7 +380,7 @@ pub fn train_adaptation(
         (rng.uniform() * from.len() as f64) as usize % from.len().max(1)
     };
     while step < options.steps {
-        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+        if crate::compute::past(deadline) {
             break;
         }
         let ex: Vec<&Example> = (0..options.batch.max(1))

@@ -512,15 +512,15 @@ pub fn train(
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = Normal::new(options.seed);
     let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    let state = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)?;
-    if let Some(st) = &state {
-        model = MotionDiffusion::load(&ckpt.join("model.bpk"), &ad)?;
-        optim = crate::compute::load_optimizer(optim, &ckpt)?;
+    let load = |p: &Path| MotionDiffusion::load(p, &ad);
+    let resumed = crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?;
+    let resuming = resumed.is_some();
+    if let Some((st, m)) = resumed {
+        model = m;
         step = st.step;
-        history = st.history.clone();
+        history = st.history;
         seconds = st.seconds;
         rng = Normal::new(st.seed_state);
-        tracing::info!("resumed from {} at step {step}", ckpt.display());
     } else if let Some(init) = &options.init {
         let from = MotionDiffusion::load(init, &ad)?;
         if format!("{:?}", from.meta.config) != format!("{config:?}") {
@@ -550,7 +550,7 @@ pub fn train(
     }
     let on = options.losses;
     let mut adversary = if on.adversarial > 0.0 {
-        Some(Adversary::new(&config, &ckpt, state.is_some(), &ad)?)
+        Some(Adversary::new(&config, &ckpt, resuming, &ad)?)
     } else {
         None
     };
@@ -581,7 +581,7 @@ pub fn train(
     let mut window = Window::default();
     let cpu = Device::flex();
     while step < options.steps {
-        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+        if crate::compute::past(deadline) {
             break;
         }
         let b = options.batch.max(1);

@@ -230,12 +230,13 @@ pub fn train(
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = Normal::new(options.seed);
     let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    if let Some(st) = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)? {
-        model = Evaluator::load(&ckpt.join("model.bpk"), &ad)?;
-        optim = crate::compute::load_optimizer(optim, &ckpt)?;
+    let load = |p: &Path| Evaluator::load(p, &ad);
+    if let Some((st, m)) =
+        crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?
+    {
+        model = m;
         (step, history, seconds) = (st.step, st.history, st.seconds);
         rng = Normal::new(st.rng);
-        tracing::info!("resumed from {} at step {step}", ckpt.display());
     }
     let started = std::time::Instant::now();
     let base_seconds = seconds;
@@ -257,7 +258,7 @@ pub fn train(
         .len();
     let b = options.batch.clamp(2, takes.max(2));
     while step < options.steps {
-        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+        if crate::compute::past(deadline) {
             break;
         }
         let mut seen = HashSet::new();

@@ -324,13 +324,14 @@ pub fn train(
     let mut predictor = HandlePredictor::new(config.clone(), &device);
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let (mut step, mut rng, mut history) = (0, Rng(options.seed), Vec::new());
-    if let Some(st) = crate::compute::read_checkpoint_state::<CheckpointState>(&ckpt)? {
-        predictor = HandlePredictor::load(&ckpt.join("model.bpk"), &device)?;
-        optim = crate::compute::load_optimizer(optim, &ckpt)?;
+    let load = |p: &Path| HandlePredictor::load(p, &device);
+    if let Some((st, m)) =
+        crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?
+    {
+        predictor = m;
         step = st.step;
         rng = Rng(st.rng);
         history = st.history;
-        tracing::info!("resumed from {} at step {step}", ckpt.display());
     }
     let save = |predictor: &HandlePredictor,
                 optim: &ModuleOptimizer,
@@ -350,7 +351,7 @@ pub fn train(
     let mut window = StepLosses::default();
     let mut window_n = 0;
     while step < options.steps {
-        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+        if crate::compute::past(deadline) {
             break;
         }
         let c = if !real.is_empty() && !made.is_empty() {
