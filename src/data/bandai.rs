@@ -164,8 +164,11 @@ fn walk_dir(
     Ok(())
 }
 
+/// The standing take whose first frame is the template bodies' bind pose.
+pub const REFERENCE_TAKE: &str = "dataset-2_raise-up-both-hands_normal_001";
+
 /// Every labelled take of the archives under `data`, with the reference take whose first frame poses the
-/// template bodies (`data::build::REFERENCE_TAKE`, else the first take).
+/// template bodies ([`REFERENCE_TAKE`], else the first take).
 pub fn takes_and_reference(data: &Path) -> Result<(Vec<Take>, Take)> {
     let mut takes = Vec::new();
     for path in archives(data) {
@@ -173,7 +176,7 @@ pub fn takes_and_reference(data: &Path) -> Result<(Vec<Take>, Take)> {
     }
     let reference = takes
         .iter()
-        .find(|t| t.id == super::build::REFERENCE_TAKE)
+        .find(|t| t.id == REFERENCE_TAKE)
         .or(takes.first())
         .cloned()
         .ok_or_else(|| {

@@ -28,8 +28,7 @@ pub const MAX_FRAMES: usize = 196;
 pub const STRIDE: usize = 98;
 /// Captions kept per Bandai take.
 pub const CAPTIONS_PER_TAKE: usize = 6;
-/// The standing take whose first frame is the template bodies' bind pose.
-pub const REFERENCE_TAKE: &str = "dataset-2_raise-up-both-hands_normal_001";
+pub use super::bandai::REFERENCE_TAKE;
 /// `FitOptions::joint_weight` of `tapmo data build`: off. Measured on 35 takes (`docs/EVAL.md`, session 9):
 /// a joint weight of 10 closes the fitted joints (gap 40 → 2 % of height) but at 4 × the fit error
 /// (0.9 → 4.1 % of height), and once the sampler's own closing is applied the free fit tears less (2.9 %

@@ -58,6 +58,10 @@ pub struct FitOptions {
     pub refine_iterations: usize,
     /// λ: weight of the joints' gaps against the blended vertex error (0 = joints free, the paper's fit).
     pub joint_weight: f32,
+    /// The per-handle rigid fit weighs each vertex by its skinning weight to this power (1 = the paper's
+    /// conversion). A predicted rig's rows have long tails: at 1 a small handle's rotation follows the
+    /// many body vertices it holds a little of, not the limb it holds.
+    pub rotation_power: f32,
 }
 
 impl Default for FitOptions {
@@ -65,6 +69,7 @@ impl Default for FitOptions {
         Self {
             refine_iterations: 6,
             joint_weight: 0.0,
+            rotation_power: 1.0,
         }
     }
 }
@@ -170,7 +175,12 @@ impl<'a> Fitter<'a> {
             }
             let p: Vec<Vec3> = col.iter().map(|(v, _)| self.rest[*v as usize]).collect();
             let q: Vec<Vec3> = col.iter().map(|(v, _)| posed[*v as usize]).collect();
-            let w: Vec<f32> = col.iter().map(|(_, s)| *s).collect();
+            let power = self.options.rotation_power;
+            let w: Vec<f32> = if power == 1.0 {
+                col.iter().map(|(_, s)| *s).collect()
+            } else {
+                col.iter().map(|(_, s)| s.powf(power)).collect()
+            };
             let r = best_fit_rigid(&p, &q, &w, Some((prior, 1e-4)));
             rot.push(r.rotation);
             centre.push(r.apply(h[hk]));
@@ -462,6 +472,7 @@ mod tests {
             let options = FitOptions {
                 refine_iterations: 20,
                 joint_weight,
+                ..Default::default()
             };
             let m = fit(&rest, &rig, std::slice::from_ref(&posed), 20.0, options);
             art.gap(&m.frame(0))
@@ -472,5 +483,57 @@ mod tests {
             "the free fit reproduces the open joint: {free}"
         );
         assert!(held < 0.2 * free, "held {held} vs free {free}");
+    }
+
+    #[test]
+    fn a_higher_rotation_power_keeps_a_small_handle_on_its_limb() {
+        // The top handle holds the upper fifth of the bar and a 5 % tail everywhere else; the upper fifth
+        // turns 0.8 rad about its base, the rest stays put.
+        let rest: Vec<Vec3> = (0..101)
+            .flat_map(|i| {
+                let y = i as f32 / 100.0;
+                [Vec3::new(-0.05, y, 0.0), Vec3::new(0.05, y, 0.0)]
+            })
+            .collect();
+        let mut weights = Vec::new();
+        for p in &rest {
+            let s = if p.y > 0.8 { 0.95 } else { 0.05 };
+            weights.extend([1.0 - s, s]);
+        }
+        let handles = HandleRig::centroids(&rest, &weights, 2);
+        let rig = HandleRig {
+            names: vec!["root".into(), "top".into()],
+            handles,
+            weights,
+        };
+        let turn = Mat3::from_rotation_z(0.8);
+        let base = Vec3::new(0.0, 0.8, 0.0);
+        let posed: Vec<Vec3> = rest
+            .iter()
+            .map(|&p| {
+                if p.y > 0.8 {
+                    base + turn * (p - base)
+                } else {
+                    p
+                }
+            })
+            .collect();
+        let angle = |power: f32| {
+            let options = FitOptions {
+                refine_iterations: 0,
+                rotation_power: power,
+                ..Default::default()
+            };
+            let m = fit(&rest, &rig, std::slice::from_ref(&posed), 20.0, options);
+            let f = m.frame(0);
+            let r = f.root_rotation * f.local_rotation[1];
+            let x = r * Vec3::X;
+            x.y.atan2(x.x)
+        };
+        let (paper, sharp) = (angle(1.0), angle(4.0));
+        assert!(
+            (sharp - 0.8).abs() < 0.5 * (paper - 0.8).abs(),
+            "turn fitted at power 1: {paper:.3} rad, at power 4: {sharp:.3} rad (true 0.8)"
+        );
     }
 }

@@ -35,6 +35,9 @@ pub struct BuildArgs {
     /// apart, and a model trained on that learns torn motion).
     #[arg(long, default_value_t = tapmo::data::build::JOINT_WEIGHT)]
     pub joint_weight: f32,
+    /// Power of the skinning weight in the per-handle rigid fit (1 = the paper's conversion).
+    #[arg(long, default_value_t = 1.0)]
+    pub rotation_power: f32,
     /// Seeded template bodies of varied proportions; training takes play once on the slim or heavy
     /// body and once mirrored (captions' sides swapped) on one of these. 0 = every take on both.
     #[arg(long, default_value_t = tapmo::data::build::VARIED_BODIES)]
@@ -69,6 +72,7 @@ pub fn run(a: BuildArgs) -> anyhow::Result<()> {
         fit: tapmo::motion::FitOptions {
             refine_iterations: a.refine,
             joint_weight: a.joint_weight,
+            rotation_power: a.rotation_power,
         },
         command: std::env::args().collect::<Vec<_>>().join(" "),
         handle_weights: weights.display().to_string(),

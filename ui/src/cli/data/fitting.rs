@@ -33,6 +33,9 @@ pub struct FittingArgs {
     /// when left out); several give one table each.
     #[arg(long, value_delimiter = ',')]
     pub min_shares: Vec<f32>,
+    /// Powers of the skinning weight in the per-handle rigid fit (`FitOptions::rotation_power`).
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub rotation_powers: Vec<f32>,
     /// Also write a picture of the reference take ("raise both hands"): its real skin, the free fit
     /// through the rig and the fit closed the sampler's way (rows), coloured by handle.
     #[arg(long)]
@@ -75,7 +78,12 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
         };
         let clip = retargeted_clip(&skin.skeleton, &window)?;
         let posed = tapmo::bake::pose_clip(rest, skin, &clip);
-        let m = fit(rest, &rig, &posed, 20.0, FitOptions::default());
+        let options = FitOptions {
+            refine_iterations: a.refine,
+            joint_weight: a.joint_weights.first().copied().unwrap_or(0.0),
+            rotation_power: a.rotation_powers.first().copied().unwrap_or(1.0),
+        };
+        let m = fit(rest, &rig, &posed, 20.0, options);
         let mut rows = vec![posed.clone(), drive_motion(rest, &rig, &m)];
         for all in &joints {
             let closed = all.clone().with_anchor(DEFAULT_ANCHOR).project(&m, None);
@@ -114,18 +122,24 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
         100.0 * real
     );
     let mut head =
-        "| min share | joint weight | fit error (% h) | joint gap (% h) | torn % |".to_string();
+        "| min share | weight power | joint weight | fit error (% h) | joint gap (% h) | torn % |"
+            .to_string();
     for (name, _) in &closings(&joints[0]) {
         head += &format!(" {name}: error / torn |");
     }
     outln!("{head}");
-    outln!("|---|---|---|---|---|{}", "---|".repeat(4));
+    outln!("|---|---|---|---|---|---|{}", "---|".repeat(4));
     for (&ms, all) in min_shares.iter().zip(&joints) {
         let closings = closings(all);
-        for &lambda in &a.joint_weights {
+        for (&power, &lambda) in a
+            .rotation_powers
+            .iter()
+            .flat_map(|p| a.joint_weights.iter().map(move |l| (p, l)))
+        {
             let options = FitOptions {
                 refine_iterations: a.refine,
                 joint_weight: lambda,
+                rotation_power: power,
             };
             let mut sums = vec![0.0f32; 3 + 2 * closings.len()];
             for posed in &posed_takes {
@@ -142,7 +156,7 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
             }
             let pct = |x: f32| 100.0 * x / posed_takes.len() as f32;
             let mut row = format!(
-                "| {ms} | {lambda} | {:.2} | {:.2} | {:.2} |",
+                "| {ms} | {power} | {lambda} | {:.2} | {:.2} | {:.2} |",
                 pct(sums[0]),
                 pct(sums[1]),
                 pct(sums[2])
