@@ -157,7 +157,7 @@ pub fn template_bodies(
     use crate::data::cache::Split;
     let train: Vec<&crate::data::bandai::Take> = takes
         .iter()
-        .filter(|t| Split::of_take(&t.id) == Split::Train)
+        .filter(|t| Split::of_take(&t.id) == Split::Train && t.clip.frame_count() > 0)
         .collect();
     let mut shapes: Vec<Proportions> = Vec::new();
     if with_fixed {
@@ -173,7 +173,7 @@ pub fn template_bodies(
                 let mut poses = Vec::with_capacity(frames);
                 while poses.len() < frames && !train.is_empty() {
                     let t = train[rng.below(train.len())];
-                    let f = rng.below(t.clip.frame_count().max(1));
+                    let f = rng.below(t.clip.frame_count());
                     let one = crate::rig::Clip {
                         name: t.id.clone(),
                         fps: t.clip.fps,

@@ -60,7 +60,8 @@ pub struct FitOptions {
     pub joint_weight: f32,
     /// The per-handle rigid fit weighs each vertex by its skinning weight to this power (1 = the paper's
     /// conversion). A predicted rig's rows have long tails: at 1 a small handle's rotation follows the
-    /// many body vertices it holds a little of, not the limb it holds.
+    /// many body vertices it holds a little of, not the limb it holds. Higher powers lower the fit error
+    /// but tear more once the sampler closes the joints (`docs/EVAL.md`, session 10): 1 everywhere.
     pub rotation_power: f32,
 }
 

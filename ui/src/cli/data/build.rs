@@ -45,6 +45,11 @@ pub struct BuildArgs {
 }
 
 pub fn run(a: BuildArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        a.rotation_power.is_finite() && a.rotation_power > 0.0,
+        "--rotation-power {}: expected a positive power",
+        a.rotation_power
+    );
     let device = tapmo::compute::device(tapmo::compute::Backend::Cpu)?;
     let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);
     let predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;

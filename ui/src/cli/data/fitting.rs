@@ -30,7 +30,7 @@ pub struct FittingArgs {
     #[arg(long)]
     pub body_seed: Option<u64>,
     /// Weights a vertex must have in both handles to count towards their joint (the sampler's 0.001
-    /// when left out); several give one table each.
+    /// when left out); each gives its own rows.
     #[arg(long, value_delimiter = ',')]
     pub min_shares: Vec<f32>,
     /// Powers of the skinning weight in the per-handle rigid fit (`FitOptions::rotation_power`).
@@ -43,6 +43,24 @@ pub struct FittingArgs {
 }
 
 pub fn run(a: FittingArgs) -> anyhow::Result<()> {
+    for &ms in &a.min_shares {
+        anyhow::ensure!(
+            (0.0..1.0).contains(&ms),
+            "--min-shares {ms}: expected a weight from 0 up to (not including) 1"
+        );
+    }
+    for &p in &a.rotation_powers {
+        anyhow::ensure!(
+            p.is_finite() && p > 0.0,
+            "--rotation-powers {p}: expected a positive power"
+        );
+    }
+    for &l in &a.joint_weights {
+        anyhow::ensure!(
+            l.is_finite() && l >= 0.0,
+            "--joint-weights {l}: expected a weight ≥ 0"
+        );
+    }
     let (takes, reference) = takes_and_reference(&a.data)?;
     let device = tapmo::compute::device(tapmo::compute::Backend::Cpu)?;
     let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);

@@ -69,7 +69,14 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     )?);
     if a.template_bodies + a.template_validation > 0 {
         use tapmo::handles::data::{TEMPLATE_VALIDATION_SEED, template_bodies};
+        anyhow::ensure!(
+            (a.template_bodies as u64) < TEMPLATE_VALIDATION_SEED
+                && (a.template_validation as u64) < TEMPLATE_VALIDATION_SEED,
+            "--template-bodies / --template-validation: expected fewer than {TEMPLATE_VALIDATION_SEED} \
+             (training seeds must stay below the validation seeds)"
+        );
         let (takes, reference) = tapmo::data::bandai::takes_and_reference(&a.data)?;
+        // Real poses per body: enough to cover the takes' variety, few enough to keep memory small.
         let frames = 240;
         if a.template_bodies > 0 {
             let seeds = 1..1 + a.template_bodies as u64;
