@@ -36,6 +36,9 @@ pub struct FittingArgs {
     /// Powers of the skinning weight in the per-handle rigid fit (`FitOptions::rotation_power`).
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub rotation_powers: Vec<f32>,
+    /// Raise the predicted weights to this power (handle centres kept, as `tapmo tearing --sharpen`).
+    #[arg(long, default_value_t = 1.0)]
+    pub sharpen: f32,
     /// Also write a picture of the reference take ("raise both hands"): its real skin, the free fit
     /// through the rig and the fit closed the sampler's way (rows), coloured by handle.
     #[arg(long)]
@@ -55,6 +58,11 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
             "--rotation-powers {p}: expected a positive power"
         );
     }
+    anyhow::ensure!(
+        a.sharpen.is_finite() && a.sharpen > 0.0,
+        "--sharpen {}: expected a positive power",
+        a.sharpen
+    );
     for &l in &a.joint_weights {
         anyhow::ensure!(
             l.is_finite() && l >= 0.0,
@@ -76,7 +84,10 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
         .ok_or_else(|| anyhow::anyhow!("body without a skin"))?;
     let rest = &c.mesh.positions;
     let height = c.mesh.height();
-    let rig = predictor.predict(&c.mesh, tapmo::handles::UpAxis::Y)?.rig;
+    let mut rig = predictor.predict(&c.mesh, tapmo::handles::UpAxis::Y)?.rig;
+    if a.sharpen != 1.0 {
+        rig = rig.sharpened(a.sharpen);
+    }
     let edges = tapmo::mesh::Topology::build(&c.mesh).edges_in_source();
     let min_shares = if a.min_shares.is_empty() {
         vec![0.001]
