@@ -81,11 +81,12 @@ impl HandlePredictor {
     /// Loads weights written by [`HandlePredictor::save`]; the config sits beside them as `<file>.json`.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
         let build = |mut meta: serde_json::Value| {
-            // Configs written before the head saw the shape feature lack the switch.
+            // Configs written before the head saw the shape feature, or before sharpening, lack the fields.
             if let Some(fields) = meta.as_object_mut() {
                 fields
                     .entry("global_context")
                     .or_insert(serde_json::Value::Bool(false));
+                fields.entry("sharpen").or_insert(serde_json::json!(1.0));
             }
             let config: HandleNetConfig = serde_json::from_value(meta).map_err(|e| {
                 crate::compute::meta_error(
@@ -94,6 +95,13 @@ impl HandlePredictor {
                     REBUILD,
                 )
             })?;
+            if !(config.sharpen.is_finite() && config.sharpen > 0.0) {
+                return Err(crate::compute::meta_error(
+                    path,
+                    format!("sharpen {}: expected a positive power", config.sharpen),
+                    REBUILD,
+                ));
+            }
             Ok(Self::new(config, device))
         };
         crate::compute::load_with_meta(path, "network config", REBUILD, build, |p| &mut p.net)
@@ -162,12 +170,16 @@ impl HandlePredictor {
                 _ => format!("h{h:02}"),
             })
             .collect();
+        let mut rig = HandleRig {
+            names,
+            handles,
+            weights,
+        };
+        if self.config.sharpen != 1.0 {
+            rig = rig.sharpened(self.config.sharpen);
+        }
         Ok(Prediction {
-            rig: HandleRig {
-                names,
-                handles,
-                weights,
-            },
+            rig,
             shape_feature,
             graph_vertices: graph.vertex_count(),
         })

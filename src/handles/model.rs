@@ -27,6 +27,11 @@ pub struct HandleNetConfig {
     /// at the same normalised place on two bodies cannot be told apart. Off in configs written before.
     #[config(default = false)]
     pub global_context: bool,
+    /// Each predicted weight row raised to this power and renormalised, handle centres kept
+    /// (`HandleRig::sharpened`), in `predict`: everything that rigs through these weights (the dataset
+    /// build, `tapmo animate`, the app) sees the same rig. 1 in configs written before.
+    #[config(default = 1.0)]
+    pub sharpen: f32,
 }
 
 #[derive(Module, Debug)]

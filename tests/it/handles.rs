@@ -161,3 +161,38 @@ fn predictions_are_normalised_deterministic_and_work_on_any_mesh() {
     let r = p.predict(&two, UpAxis::Y).expect("pieces");
     assert_eq!(r.rig.vertex_count(), two.vertex_count());
 }
+
+#[test]
+fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
+    let device = Device::flex();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let plain = HandlePredictor::new(tiny_config(), &device);
+    let path = dir.path().join("h.bpk");
+    plain.save(&path).expect("save");
+    // The same weights with `"sharpen": 3` in their JSON rig every mesh 3× sharper, centres kept.
+    let json_path = path.with_extension("json");
+    let mut meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json_path).expect("json")).expect("parse");
+    meta["sharpen"] = serde_json::json!(3.0);
+    std::fs::write(&json_path, serde_json::to_vec(&meta).expect("write")).expect("write");
+    let sharp = HandlePredictor::load(&path, &device).expect("load");
+    let mesh = shapes::capsule(20, 12);
+    let a = plain.predict(&mesh, UpAxis::Y).expect("predict").rig;
+    let b = sharp.predict(&mesh, UpAxis::Y).expect("predict").rig;
+    let want = a.sharpened(3.0);
+    assert_eq!(b.handles, a.handles);
+    for (x, y) in b.weights.iter().zip(&want.weights) {
+        assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+    }
+    // Older configs have no field (1: unchanged); a power ≤ 0 names the file.
+    meta["sharpen"] = serde_json::json!(-1.0);
+    std::fs::write(&json_path, serde_json::to_vec(&meta).expect("write")).expect("write");
+    let err = HandlePredictor::load(&path, &device)
+        .err()
+        .expect("refused");
+    let text = err.to_string();
+    assert!(
+        text.contains("h.json") && text.contains("sharpen"),
+        "{text}"
+    );
+}
