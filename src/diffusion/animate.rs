@@ -23,6 +23,40 @@ pub struct Segment {
     pub seconds: f32,
 }
 
+/// The prompt-chain syntax of the app and `tapmo animate`: clips separated by " then ", each with an
+/// optional `@SECONDS` length — `"walk forward@4 then wave@2"`; a clip without one is `default_seconds`
+/// long.
+pub fn parse_chain(text: &str, default_seconds: f32) -> crate::error::Result<Vec<Segment>> {
+    let invalid = |what: String| crate::error::Error::invalid(format!("prompt '{text}'"), what);
+    let mut out = Vec::new();
+    for (i, part) in text.split(" then ").enumerate() {
+        let (prompt, seconds) = match part.rsplit_once('@') {
+            Some((p, secs)) if secs.trim().parse::<f32>().is_ok() => {
+                let seconds: f32 = secs.trim().parse().unwrap_or(0.0);
+                if !(seconds > 0.0 && seconds.is_finite()) {
+                    return Err(invalid(format!(
+                        "clip {}: the length after '@' must be a positive number of seconds",
+                        i + 1
+                    )));
+                }
+                (p.trim(), seconds)
+            }
+            _ => (part.trim(), default_seconds),
+        };
+        if prompt.is_empty() {
+            return Err(invalid(format!(
+                "clip {} is empty (clips are separated by \" then \")",
+                i + 1
+            )));
+        }
+        out.push(Segment {
+            prompt: prompt.to_string(),
+            seconds,
+        });
+    }
+    Ok(out)
+}
+
 /// A rig in the networks' normalised space (height 1, centred) with the way back to the mesh's space.
 pub struct NormalizedRig {
     pub rig: HandleRig,
@@ -399,6 +433,26 @@ pub fn preset_handles(rig: &HandleRig, preset: BodyPreset) -> Vec<usize> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn prompt_chains_split_on_then_with_optional_lengths() {
+        let c = parse_chain("walk forward@4 then  wave@2.5 then sit down", 6.0).unwrap();
+        let got: Vec<(&str, f32)> = c.iter().map(|s| (s.prompt.as_str(), s.seconds)).collect();
+        assert_eq!(
+            got,
+            [("walk forward", 4.0), ("wave", 2.5), ("sit down", 6.0)]
+        );
+        // An '@' that is not a length stays in the prompt.
+        assert_eq!(
+            parse_chain("mail@home", 3.0).unwrap()[0].prompt,
+            "mail@home"
+        );
+        for bad in ["walk then ", "walk@0", "run@-2", " then run", "jump@inf"] {
+            let e = parse_chain(bad, 6.0).expect_err(bad).to_string();
+            assert!(e.contains(bad), "{bad}: {e}");
+        }
+    }
+
     use super::*;
 
     /// Three handles: hips and chest on the axis (torso), one arm far out.

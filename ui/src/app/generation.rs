@@ -7,7 +7,6 @@ use std::sync::Arc;
 use super::document::Take;
 use super::state::{Runtime, TapmoApp};
 use super::worker::{Event, GenerateJob, Job};
-use tapmo::diffusion::animate::Segment;
 use tapmo::diffusion::sample::{SampleOptions, Sampler};
 
 impl TapmoApp {
@@ -33,19 +32,21 @@ impl TapmoApp {
             }
             _ => None,
         };
+        let segments = match tapmo::diffusion::animate::parse_chain(
+            &self.settings.prompt,
+            self.settings.seconds,
+        ) {
+            Ok(s) => s,
+            Err(e) => {
+                self.rt.error = Some(e.to_string());
+                return;
+            }
+        };
         let job = GenerateJob {
             mesh: mesh.clone(),
             rig: rig.clone(),
             shape_feature: shape.clone(),
-            segments: self
-                .settings
-                .prompt
-                .split(" then ")
-                .map(|p| Segment {
-                    prompt: p.trim().to_string(),
-                    seconds: self.settings.seconds,
-                })
-                .collect(),
+            segments,
             options: SampleOptions {
                 frames: 1,
                 steps: self.settings.steps,

@@ -22,7 +22,8 @@ pub struct AnimateArgs {
     /// An .obj, .gltf or .glb file.
     #[arg(long)]
     pub mesh: PathBuf,
-    /// What it should do. Repeat for a sequence; "PROMPT@SECONDS" sets one clip's length.
+    /// What it should do: clips separated by " then " (as in the app), or repeat --prompt for a sequence;
+    /// "PROMPT@SECONDS" sets one clip's length, e.g. "walk forward@4 then wave@2".
     #[arg(long, required = true)]
     pub prompt: Vec<String>,
     /// Length of each clip without an @SECONDS (at most 9.8 s; chain prompts for longer).
@@ -122,27 +123,6 @@ pub enum Bones {
     Handles,
 }
 
-/// `"walk forward@4"` → ("walk forward", 4 s); no suffix → the default length.
-pub fn parse_segment(s: &str, default_seconds: f32) -> anyhow::Result<Segment> {
-    match s.rsplit_once('@') {
-        Some((p, secs)) if secs.trim().parse::<f32>().is_ok() => {
-            let seconds: f32 = secs.trim().parse()?;
-            anyhow::ensure!(
-                seconds > 0.0 && seconds.is_finite(),
-                "prompt '{s}': the length after '@' must be a positive number of seconds"
-            );
-            Ok(Segment {
-                prompt: p.trim().to_string(),
-                seconds,
-            })
-        }
-        _ => Ok(Segment {
-            prompt: s.trim().to_string(),
-            seconds: default_seconds,
-        }),
-    }
-}
-
 /// Clips longer than the model's window, as chained clips of the same prompt (printing a note). The
 /// first clip may fill the window; a chained one shares [`OVERLAP`] frames of it with the clip before.
 fn fit_to_window(segments: Vec<Segment>, max_frames: usize) -> Vec<Segment> {
@@ -223,11 +203,10 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("rigging {}", a.mesh.display()))?;
     let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
     eprintln!("loaded and rigged in {:.2} s", t0.elapsed().as_secs_f64());
-    let segments: Vec<Segment> = a
-        .prompt
-        .iter()
-        .map(|p| parse_segment(p, a.seconds))
-        .collect::<anyhow::Result<_>>()?;
+    let mut segments: Vec<Segment> = Vec::new();
+    for p in &a.prompt {
+        segments.extend(tapmo::diffusion::animate::parse_chain(p, a.seconds)?);
+    }
     let segments = if a.base.is_some() {
         segments
     } else {
