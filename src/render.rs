@@ -200,6 +200,45 @@ fn hsv(h: f32, s: f32, v: f32) -> [f32; 3] {
     }
 }
 
+/// Every vertex's colour: the handles' colours ([`handle_color`]) blended by its weights (`V × k`).
+pub fn weight_colors(weights: &[f32], vertices: usize, k: usize) -> Vec<[f32; 3]> {
+    let palette: Vec<[f32; 3]> = (0..k).map(handle_color).collect();
+    (0..vertices)
+        .map(|v| {
+            let mut c = [0.0f32; 3];
+            for (w, p) in weights[v * k..(v + 1) * k].iter().zip(&palette) {
+                for ch in 0..3 {
+                    c[ch] += w * p[ch];
+                }
+            }
+            c
+        })
+        .collect()
+}
+
+/// One pose of a motion framed on its own centre, in a box of half-size `half` (the whole motion's
+/// bounds): the pictures of a contact sheet share one scale.
+pub fn render_centred(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    colors: &[[f32; 3]],
+    view: View,
+    size: usize,
+    half: Vec3,
+) -> Image {
+    let centre =
+        positions.iter().copied().fold(Vec3::ZERO, |a, b| a + b) / positions.len().max(1) as f32;
+    render(
+        positions,
+        triangles,
+        colors,
+        &[],
+        view,
+        size,
+        &[centre - half, centre + half],
+    )
+}
+
 /// Front and side views of a mesh coloured by its handle weights, with a dot per handle (root in red).
 pub fn rig_picture(
     positions: &[Vec3],
@@ -208,20 +247,7 @@ pub fn rig_picture(
     handles: &[Vec3],
     size: usize,
 ) -> Image {
-    let k = handles.len();
-    let palette: Vec<[f32; 3]> = (0..k).map(handle_color).collect();
-    let colors: Vec<[f32; 3]> = (0..positions.len())
-        .map(|v| {
-            let mut c = [0.0f32; 3];
-            for h in 0..k {
-                let w = weights[v * k + h];
-                for ch in 0..3 {
-                    c[ch] += w * palette[h][ch];
-                }
-            }
-            c
-        })
-        .collect();
+    let colors = weight_colors(weights, positions.len(), handles.len());
     let markers: Vec<Marker> = handles
         .iter()
         .enumerate()

@@ -167,6 +167,18 @@ fn walk_dir(
 /// The standing take whose first frame is the template bodies' bind pose.
 pub const REFERENCE_TAKE: &str = "dataset-2_raise-up-both-hands_normal_001";
 
+/// The [`REFERENCE_TAKE`] among `takes`, else the first one.
+pub fn reference_take<'a>(takes: impl IntoIterator<Item = &'a Take>) -> Option<&'a Take> {
+    let mut first = None;
+    for t in takes {
+        if t.id == REFERENCE_TAKE {
+            return Some(t);
+        }
+        first.get_or_insert(t);
+    }
+    first
+}
+
 /// Every labelled take of the archives under `data`, with the reference take whose first frame poses the
 /// template bodies ([`REFERENCE_TAKE`], else the first take).
 pub fn takes_and_reference(data: &Path) -> Result<(Vec<Take>, Take)> {
@@ -174,17 +186,12 @@ pub fn takes_and_reference(data: &Path) -> Result<(Vec<Take>, Take)> {
     for path in archives(data) {
         takes.extend(read_archive(&path)?.0);
     }
-    let reference = takes
-        .iter()
-        .find(|t| t.id == REFERENCE_TAKE)
-        .or(takes.first())
-        .cloned()
-        .ok_or_else(|| {
-            Error::invalid(
-                data.join("bandai").display().to_string(),
-                "no labelled Bandai takes (expected Bandai-Namco-Research-Motiondataset-1/2.tar.xz)",
-            )
-        })?;
+    let reference = reference_take(&takes).cloned().ok_or_else(|| {
+        Error::invalid(
+            data.join("bandai").display().to_string(),
+            "no labelled Bandai takes (expected Bandai-Namco-Research-Motiondataset-1/2.tar.xz)",
+        )
+    })?;
     Ok((takes, reference))
 }
 

@@ -28,7 +28,6 @@ pub const MAX_FRAMES: usize = 196;
 pub const STRIDE: usize = 98;
 /// Captions kept per Bandai take.
 pub const CAPTIONS_PER_TAKE: usize = 6;
-pub use super::bandai::REFERENCE_TAKE;
 /// `FitOptions::joint_weight` of `tapmo data build`: off. Measured on 35 takes (`docs/EVAL.md`, session 9):
 /// a joint weight of 10 closes the fitted joints (gap 40 → 2 % of height) but at 4 × the fit error
 /// (0.9 → 4.1 % of height), and once the sampler's own closing is applied the free fit tears less (2.9 %
@@ -293,11 +292,8 @@ pub fn build(
         }
     }
     let every = options.take_every.max(1);
-    let reference = takes
-        .iter()
-        .find(|(_, t)| t.id == REFERENCE_TAKE)
-        .or(takes.first())
-        .map(|(_, t)| t.clone())
+    let reference = super::bandai::reference_take(takes.iter().map(|(_, t)| t))
+        .cloned()
         .ok_or_else(|| Error::invalid("data build", "the archives hold no labelled takes"))?;
     let mut takes: Vec<(String, Take)> = takes.into_iter().step_by(every).collect();
     // 15 % of the takes are quick one-shot actions of 1–2 s: they hold their last pose to the minimum length.

@@ -107,11 +107,19 @@ pub fn procedural(seeds: std::ops::Range<u64>, max_neighbors: usize) -> Result<V
         }
         Ok(out)
     });
-    let mut out = Vec::with_capacity(seeds.len());
+    gathered(results, "procedural characters")
+}
+
+/// The characters each core made, in order; a core that panicked is an error naming `what`.
+fn gathered(
+    results: Vec<std::thread::Result<Result<Vec<Character>>>>,
+    what: &str,
+) -> Result<Vec<Character>> {
+    let mut out = Vec::new();
     for r in results {
-        let r: Result<Vec<Character>> = r.unwrap_or_else(|_| {
+        let r = r.unwrap_or_else(|_| {
             Err(crate::error::Error::invalid(
-                "procedural characters",
+                what,
                 "a generator thread panicked",
             ))
         });
@@ -195,17 +203,7 @@ pub fn template_bodies(
         }
         Ok(out)
     });
-    let mut out = Vec::with_capacity(shapes.len());
-    for r in results {
-        let r: Result<Vec<Character>> = r.unwrap_or_else(|_| {
-            Err(crate::error::Error::invalid(
-                "template bodies",
-                "a generator thread panicked",
-            ))
-        });
-        out.extend(r?);
-    }
-    Ok(out)
+    gathered(results, "template bodies")
 }
 
 /// A rigged character (loaded or made) for training; `None` when it has no skeleton.

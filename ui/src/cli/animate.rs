@@ -367,20 +367,18 @@ pub fn contact_sheet(
     let colors = vec![[0.75f32, 0.78, 0.85]; mesh.vertex_count()];
     let size = 256;
     let mut sheet = tapmo::render::Image::new(size * 4, size * 2, [40, 42, 48]);
+    let half = tapmo::math::Aabb::from_points(&all)
+        .context("empty motion")?
+        .size()
+        * 0.5;
     for (i, p) in posed.iter().enumerate() {
-        // Frame each picture on its own pose but with the size of the whole motion's bounds.
-        let centre = p.iter().copied().fold(glam::Vec3::ZERO, |a, b| a + b) / p.len().max(1) as f32;
-        let b = tapmo::math::Aabb::from_points(&all).context("empty motion")?;
-        let half = b.size() * 0.5;
-        let frame = [centre - half, centre + half];
-        let img = tapmo::render::render(
+        let img = tapmo::render::render_centred(
             p,
             &mesh.triangles,
             &colors,
-            &[],
             tapmo::render::View::Front,
             size,
-            &frame,
+            half,
         );
         sheet.blit(&img, (i % 4) * size, (i / 4) * size);
     }

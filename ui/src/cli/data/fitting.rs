@@ -233,18 +233,7 @@ fn sheet(
     rows: &[Vec<Vec<glam::Vec3>>],
     path: &std::path::Path,
 ) -> anyhow::Result<()> {
-    let k = rig.handles.len();
-    let palette: Vec<[f32; 3]> = (0..k).map(tapmo::render::handle_color).collect();
-    let colors: Vec<[f32; 3]> = (0..mesh.vertex_count())
-        .map(|v| {
-            let mut c = [0.0f32; 3];
-            for (h, p) in palette.iter().enumerate() {
-                let w = rig.weights[v * k + h];
-                (0..3).for_each(|ch| c[ch] += w * p[ch]);
-            }
-            c
-        })
-        .collect();
+    let colors = tapmo::render::weight_colors(&rig.weights, mesh.vertex_count(), rig.handles.len());
     let (cols, size) = (6, 200);
     let mut img = tapmo::render::Image::new(cols * size, rows.len() * size, [40, 42, 48]);
     let all: Vec<glam::Vec3> = rows.iter().flatten().flatten().copied().collect();
@@ -253,18 +242,13 @@ fn sheet(
         let n = frames.len();
         for col in 0..cols {
             let f = col * n.saturating_sub(1) / (cols - 1);
-            let p = &frames[f];
-            let centre =
-                p.iter().copied().fold(glam::Vec3::ZERO, |a, b| a + b) / p.len().max(1) as f32;
-            let half = b.size() * 0.5;
-            let pic = tapmo::render::render(
-                p,
+            let pic = tapmo::render::render_centred(
+                &frames[f],
                 &mesh.triangles,
                 &colors,
-                &[],
                 tapmo::render::View::Front,
                 size,
-                &[centre - half, centre + half],
+                b.size() * 0.5,
             );
             img.blit(&pic, col * size, r * size);
         }
