@@ -17,7 +17,7 @@ mod takes;
 
 pub use bones::{BoneTree, bone_names};
 pub use onto_skeleton::{SkeletonFit, clip_on_skeleton};
-pub use read::motion_from_export;
+pub use read::{ReadTake, TakeSource, motion_from_export, take_from_export};
 pub use skeletal::{export_skeletal_glb, skeletal_glb_bytes};
 pub use takes::{TakesReport, export_takes};
 

@@ -516,3 +516,91 @@ fn a_full_disk_leaves_the_previous_export_whole_and_says_so() {
         .collect();
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
+
+#[test]
+fn a_take_on_the_characters_own_skeleton_reads_back_through_the_rig() {
+    use glam::Quat;
+    use tapmo::characters::{Kind, Options, generate};
+    use tapmo::export::{TakeSource, take_from_export};
+    let p = generate(
+        7,
+        &Options {
+            kind: Some(Kind::Humanoid),
+            vertices: Some(2000),
+        },
+    )
+    .expect("builds");
+    let mesh = &p.character.mesh;
+    let srig = p.character.rig.as_ref().expect("rigged");
+    // A clip the skeleton makes: every joint turns a little more each frame.
+    let sk = &srig.skeleton;
+    let frames: Vec<Vec<tapmo::math::Transform>> = (0..12)
+        .map(|f| {
+            sk.rest_local
+                .iter()
+                .enumerate()
+                .map(|(j, t)| tapmo::math::Transform {
+                    rotation: Quat::from_rotation_z(0.02 * f as f32 * ((j % 3) as f32 - 1.0))
+                        * t.rotation,
+                    ..*t
+                })
+                .collect()
+        })
+        .collect();
+    let clip = tapmo::rig::Clip {
+        name: "wave".into(),
+        fps: 30.0,
+        frames,
+    };
+    let bytes =
+        tapmo::export::skeletal_glb_bytes(mesh, srig, std::slice::from_ref(&clip)).expect("writes");
+    let path = std::path::Path::new("own.glb");
+    let back = load_gltf_bytes(path, &bytes).expect("reload");
+    // The skin's own joint groups as the handle rig: they can hold the clip almost exactly.
+    let (rig, _) = tapmo::bake::handles_from_skin(&mesh.positions, srig, 30);
+    let take = take_from_export(path, &back, &mesh.positions, &rig).expect("refitted");
+    let TakeSource::Refitted {
+        clip: name,
+        mean_error,
+        ..
+    } = take.source
+    else {
+        panic!("a take on the own skeleton is not a handle take")
+    };
+    assert_eq!(name, "wave");
+    // The reader resamples clips to its own rate: compare with the clip as read.
+    let brig = back.rig.as_ref().expect("skinned");
+    let read_clip = &brig.clips[0];
+    let n = read_clip.frame_count();
+    assert_eq!(take.motion.frame_count(), n);
+    assert!(mean_error < 0.005, "mean error {mean_error}");
+    // The printed error is the truth: the handle motion lands where the skin puts the vertices.
+    // (The reader may order joints its own way: pose through the skin as read.)
+    let posed = tapmo::bake::pose_clip(&mesh.positions, brig, read_clip);
+    let last = drive(&mesh.positions, &rig, &take.motion.frame(n - 1));
+    let mean = last
+        .iter()
+        .zip(&posed[n - 1])
+        .map(|(a, b)| (*a - *b).length())
+        .sum::<f32>()
+        / last.len() as f32;
+    assert!(mean < 0.01 * mesh.height(), "{mean}");
+    // Split as the motion data is (global = the whole body's best rigid motion), which the sampler's
+    // lock reads: splitting it again changes nothing.
+    let again = tapmo::motion::canonical::canonicalize(&take.motion, &rig);
+    for (a, b) in again.data.iter().zip(&take.motion.data) {
+        assert!((a - b).abs() < 1e-3, "{a} vs {b}: not the canonical split");
+    }
+    // Another mesh is refused, naming the file and what differs.
+    let other = shapes::capsule(10, 8);
+    let err = take_from_export(
+        path,
+        &back,
+        &other.positions,
+        &HandleRig::banded(&other.positions, 4, 6.0),
+    )
+    .err()
+    .expect("another mesh")
+    .to_string();
+    assert!(err.contains("own.glb") && err.contains("vertices"), "{err}");
+}

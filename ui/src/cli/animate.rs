@@ -56,8 +56,9 @@ pub struct AnimateArgs {
     /// Keep these handles of --base and regenerate the rest.
     #[arg(long, value_enum)]
     pub lock: Option<LockArg>,
-    /// The take to edit: a GLB exported by TapMo from this character with `--bones handles`, or a
-    /// motion written by --save-motion.
+    /// The take to edit: a GLB of this character (TapMo's handle bones are read exactly; any other
+    /// skinned take of the same mesh, such as an export onto its own skeleton, is fitted with the rig and
+    /// the fit error printed), or a motion written by --save-motion.
     #[arg(long)]
     pub base: Option<PathBuf>,
     /// The GLB to write (atomically).
@@ -119,7 +120,7 @@ pub enum Bones {
     Auto,
     /// The character's own skeleton (an error for a mesh without one).
     Own,
-    /// TapMo's handle bones: exactly the motion shown, and a take `--base` can read back.
+    /// TapMo's handle bones: exactly the motion shown, and a take `--base` reads back exactly.
     Handles,
 }
 
@@ -225,8 +226,6 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let cancel = AtomicBool::new(false);
-    let t1 = Instant::now();
-    let bar = indicatif::ProgressBar::new((a.steps * segments.len()) as u64);
     let base = match (a.lock.map(BodyPreset::from), &a.base) {
         (Some(preset), Some(base_path)) => Some((
             read_base(base_path, &mesh.positions, &pred.rig)?,
@@ -238,6 +237,8 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         (None, Some(_)) => anyhow::bail!("--base needs --lock lower-body or upper-body"),
         (None, None) => None,
     };
+    let t1 = Instant::now();
+    let bar = indicatif::ProgressBar::new((a.steps * segments.len()) as u64);
     let job = OnMesh {
         shape_feature: &pred.shape_feature,
         nrig: &nrig,
@@ -315,7 +316,8 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The take to edit: a GLB/glTF exported by TapMo (from this character's rig), or a motion JSON
+/// The take to edit: a GLB/glTF of this character (TapMo's handle bones, read exactly, or any skinned
+/// take of the same mesh, such as an export onto its own skeleton, fitted with the rig), or a motion JSON
 /// written by `--save-motion`; in the mesh's units.
 fn read_base(
     path: &Path,
@@ -327,10 +329,25 @@ fn read_base(
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     if ext == "glb" || ext == "gltf" {
+        let t = Instant::now();
         let character = tapmo::mesh::load(path)?;
-        return Ok(tapmo::export::motion_from_export(
-            path, &character, rest, rig,
-        )?);
+        let take = tapmo::export::take_from_export(path, &character, rest, rig)?;
+        if let tapmo::export::TakeSource::Refitted {
+            clip,
+            joints,
+            mean_error,
+            worst_frame_error,
+        } = &take.source
+        {
+            outln!(
+                "base: '{clip}' on {joints} joints of {}, fitted with the rig's handles in {:.1} s: mean vertex error {:.2} % of height (worst frame {:.2} %)",
+                path.display(),
+                t.elapsed().as_secs_f64(),
+                mean_error * 100.0,
+                worst_frame_error * 100.0
+            );
+        }
+        return Ok(take.motion);
     }
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
