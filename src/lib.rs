@@ -19,6 +19,7 @@ pub mod math;
 pub mod mesh;
 pub mod motion;
 pub mod parallel;
+pub mod project;
 pub mod render;
 pub mod rig;
 #[cfg(feature = "ml")]

@@ -5,6 +5,7 @@ pub mod articulate;
 pub mod canonical;
 pub mod drive;
 pub mod handle_motion;
+pub mod lock;
 pub mod metrics;
 pub mod rotation;
 pub mod smooth;

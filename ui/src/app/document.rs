@@ -1,48 +1,13 @@
-//! The document, with nothing of the UI: the generation settings, the takes, the project file and the
-//! edit history.
-//!
-//! A project (`.tapmo`, JSON) holds the character's path (relative to the project's folder when it lies
-//! inside it), the rig the takes were made with (re-opening never re-predicts and so never changes the
-//! takes' meaning), every take with its settings and lock, the current take, and the prompt settings.
-//! Written through a temporary file and a rename, so a crash never leaves half a project.
+//! The document, with nothing of the UI: the takes, where autosaves go, and the edit history. The
+//! project file's format is the engine's (`tapmo::project`).
 //!
 //! [`History`] keeps snapshots of the document (settings, lock, takes) for undo and redo.
 
-use anyhow::Context;
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use tapmo::diffusion::animate::Keep;
-use tapmo::motion::{HandleMotion, HandleRig};
-
-/// Generation settings, kept with every take.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct Settings {
-    pub prompt: String,
-    pub seconds: f32,
-    pub steps: usize,
-    pub guidance: f32,
-    pub seed: u64,
-    /// σ (frames) of the temporal filter on the result; 0 = off.
-    pub smoothing: f32,
-    /// Optimise mesh distortion away after sampling (ARAP on the character's own mesh).
-    pub fix_distortion: bool,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Self {
-            prompt: "a person walks forward".into(),
-            seconds: 4.0,
-            steps: 50,
-            guidance: 2.5,
-            seed: 1,
-            smoothing: tapmo::motion::smooth::DEFAULT_SIGMA,
-            fix_distortion: false,
-        }
-    }
-}
+use tapmo::motion::HandleMotion;
+pub use tapmo::project::{EXTENSION, FORMAT, Project, SavedRig, SavedTake, Settings};
 
 /// One generation: its motion, with the settings and lock it was made with.
 #[derive(Clone)]
@@ -51,101 +16,6 @@ pub struct Take {
     pub settings: Settings,
     pub motion: HandleMotion,
     pub locked: Option<Keep>,
-}
-
-pub const FORMAT: u32 = 1;
-pub const EXTENSION: &str = "tapmo";
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct SavedRig {
-    pub rig: HandleRig,
-    pub shape_feature: Vec<f32>,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct SavedTake {
-    pub name: String,
-    pub settings: Settings,
-    pub locked: Option<Keep>,
-    pub motion: HandleMotion,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Project {
-    pub format: u32,
-    pub mesh: PathBuf,
-    pub rig: Option<SavedRig>,
-    pub takes: Vec<SavedTake>,
-    pub current: Option<usize>,
-    pub settings: Settings,
-    pub lock: Option<Keep>,
-}
-
-impl Project {
-    /// Writes the project; the mesh path is stored relative to the project's folder when inside it.
-    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
-        let mut p = self.clone();
-        if let Some(dir) = path.parent()
-            && let Ok(rel) = p.mesh.strip_prefix(dir)
-        {
-            p.mesh = rel.to_path_buf();
-        }
-        let json = serde_json::to_vec(&p).context("encoding the project")?;
-        tapmo::error::write_atomic(path, &json)?;
-        Ok(())
-    }
-
-    /// Reads and checks a project: every take must fit the saved rig, the current take must exist.
-    pub fn load(path: &Path) -> anyhow::Result<Self> {
-        let bytes =
-            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let mut p: Project = serde_json::from_slice(&bytes)
-            .with_context(|| format!("{} is not a TapMo project", path.display()))?;
-        anyhow::ensure!(
-            p.format == FORMAT,
-            "{}: project format {} (this TapMo reads format {FORMAT})",
-            path.display(),
-            p.format
-        );
-        if p.mesh.is_relative()
-            && let Some(dir) = path.parent()
-        {
-            p.mesh = dir.join(&p.mesh);
-        }
-        for (i, t) in p.takes.iter().enumerate() {
-            let stride = HandleMotion::stride(t.motion.handle_count);
-            anyhow::ensure!(
-                t.motion.data.len() % stride == 0 && t.motion.frame_count() > 0,
-                "{}: take {} ({}) has {} values, not whole frames of {stride}",
-                path.display(),
-                i + 1,
-                t.name,
-                t.motion.data.len()
-            );
-            if let Some(r) = &p.rig {
-                anyhow::ensure!(
-                    t.motion.handle_count == r.rig.handle_count(),
-                    "{}: take {} moves {} handles, the rig has {}",
-                    path.display(),
-                    i + 1,
-                    t.motion.handle_count,
-                    r.rig.handle_count()
-                );
-            }
-        }
-        if let Some(r) = &p.rig {
-            let k = r.rig.handle_count();
-            anyhow::ensure!(
-                k > 0 && r.rig.weights.len() % k == 0,
-                "{}: the rig's weights are not whole rows of {k} handles",
-                path.display()
-            );
-        }
-        if p.current.is_some_and(|c| c >= p.takes.len()) {
-            p.current = None;
-        }
-        Ok(p)
-    }
 }
 
 /// Where autosaves go: beside the project (`<name>.tapmo.autosave`), or in the user's data folder for a
@@ -260,7 +130,7 @@ impl History {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tapmo::diffusion::animate::BodyPreset;
+    use tapmo::motion::HandleRig;
 
     fn snap(seed: u64, rev: u64) -> Snapshot {
         Snapshot {
@@ -292,52 +162,6 @@ mod tests {
         // A new edit after undo drops the redo stack.
         assert!(h.commit(snap(9, 0)));
         assert!(!h.can_redo());
-    }
-
-    #[test]
-    fn projects_round_trip_and_bad_ones_are_refused_with_the_reason() {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let rig = HandleRig {
-            names: vec!["a".into(), "b".into()],
-            handles: vec![glam::Vec3::ZERO, glam::Vec3::Y],
-            weights: vec![1.0, 0.0, 0.0, 1.0],
-        };
-        let mut p = Project {
-            format: FORMAT,
-            mesh: dir.path().join("chars/hero.glb"),
-            rig: Some(SavedRig {
-                rig,
-                shape_feature: vec![0.5; 4],
-            }),
-            takes: vec![SavedTake {
-                name: "take 1".into(),
-                settings: Settings::default(),
-                locked: Some(BodyPreset::LowerBody.into()),
-                motion: HandleMotion::rest(2, 5, 20.0),
-            }],
-            current: Some(0),
-            settings: Settings::default(),
-            lock: None,
-        };
-        let path = dir.path().join("shot.tapmo");
-        p.save(&path).expect("save");
-        let text = std::fs::read_to_string(&path).expect("read");
-        assert!(
-            text.contains("\"chars/hero.glb\""),
-            "mesh stored relative: {text:.200}"
-        );
-        let back = Project::load(&path).expect("load");
-        assert_eq!(back.mesh, dir.path().join("chars/hero.glb"));
-        assert_eq!(back.takes[0].motion, p.takes[0].motion);
-        assert_eq!(back.takes[0].locked, Some(BodyPreset::LowerBody.into()));
-        // A take that does not fit the rig is refused, naming the take.
-        p.takes[0].motion = HandleMotion::rest(3, 5, 20.0);
-        p.save(&path).expect("save");
-        let err = Project::load(&path).expect_err("refused").to_string();
-        assert!(err.contains("take 1") && err.contains("3 handles"), "{err}");
-        std::fs::write(&path, b"{not json").expect("write");
-        let err = format!("{:#}", Project::load(&path).expect_err("refused"));
-        assert!(err.contains("not a TapMo project"), "{err}");
     }
 
     fn project_of(frames: usize, dir: &Path) -> Project {

@@ -1,0 +1,224 @@
+//! The project file (`.tapmo`, JSON): the character's path (relative to the project's folder when it lies
+//! inside it), the rig the takes were made with (re-opening never re-predicts and so never changes the
+//! takes' meaning), every take with its settings and lock, the current take, and the prompt settings.
+//! Written through a temporary file and a rename, so a crash never leaves half a project. The app's
+//! document keeps everything else (undo history, the takes in memory); this module is the format alone,
+//! so the reader can be fuzzed and tested without a UI.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result, read_file, write_atomic};
+use crate::motion::lock::Keep;
+use crate::motion::{HandleMotion, HandleRig};
+
+pub const FORMAT: u32 = 1;
+pub const EXTENSION: &str = "tapmo";
+
+/// Generation settings, kept with every take.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    pub prompt: String,
+    pub seconds: f32,
+    pub steps: usize,
+    pub guidance: f32,
+    pub seed: u64,
+    /// σ (frames) of the temporal filter on the result; 0 = off.
+    pub smoothing: f32,
+    /// Optimise mesh distortion away after sampling (ARAP on the character's own mesh).
+    pub fix_distortion: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            prompt: "a person walks forward".into(),
+            seconds: 4.0,
+            steps: 50,
+            guidance: 2.5,
+            seed: 1,
+            smoothing: crate::motion::smooth::DEFAULT_SIGMA,
+            fix_distortion: false,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SavedRig {
+    pub rig: HandleRig,
+    pub shape_feature: Vec<f32>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SavedTake {
+    pub name: String,
+    pub settings: Settings,
+    pub locked: Option<Keep>,
+    pub motion: HandleMotion,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Project {
+    pub format: u32,
+    pub mesh: PathBuf,
+    pub rig: Option<SavedRig>,
+    pub takes: Vec<SavedTake>,
+    pub current: Option<usize>,
+    pub settings: Settings,
+    pub lock: Option<Keep>,
+}
+
+impl Project {
+    /// Writes the project; the mesh path is stored relative to the project's folder when inside it.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let mut p = self.clone();
+        if let Some(dir) = path.parent()
+            && let Ok(rel) = p.mesh.strip_prefix(dir)
+        {
+            p.mesh = rel.to_path_buf();
+        }
+        let json = serde_json::to_vec(&p)
+            .map_err(|e| Error::invalid(format!("saving {}", path.display()), e.to_string()))?;
+        write_atomic(path, &json)
+    }
+
+    /// Reads and checks a project: every take must fit the saved rig, the current take must exist.
+    pub fn load(path: &Path) -> Result<Self> {
+        Self::from_bytes(path, &read_file(path)?)
+    }
+
+    /// [`Project::load`] of a file's bytes (`path` names it in errors and resolves the mesh path).
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Self> {
+        let bad = |element: &str, message: String| Error::format(path, element, message);
+        let mut p: Project = serde_json::from_slice(bytes)
+            .map_err(|e| bad("file", format!("not a TapMo project: {e}")))?;
+        if p.format != FORMAT {
+            return Err(bad(
+                "format",
+                format!(
+                    "project format {} (this TapMo reads format {FORMAT})",
+                    p.format
+                ),
+            ));
+        }
+        if p.mesh.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            p.mesh = dir.join(&p.mesh);
+        }
+        for (i, t) in p.takes.iter().enumerate() {
+            let element = format!("take {} ({})", i + 1, t.name);
+            let k = t.motion.handle_count;
+            let stride = HandleMotion::stride(k);
+            if k == 0 || t.motion.data.len() % stride != 0 || t.motion.frame_count() == 0 {
+                return Err(bad(
+                    &element,
+                    format!(
+                        "has {} values, not whole frames of {stride} ({k} handles)",
+                        t.motion.data.len()
+                    ),
+                ));
+            }
+            if !t.motion.fps.is_finite() || t.motion.fps <= 0.0 {
+                return Err(bad(
+                    &element,
+                    format!("plays at {} frames per second", t.motion.fps),
+                ));
+            }
+            if let Some(r) = &p.rig
+                && k != r.rig.handle_count()
+            {
+                return Err(bad(
+                    &element,
+                    format!("moves {k} handles, the rig has {}", r.rig.handle_count()),
+                ));
+            }
+        }
+        if let Some(r) = &p.rig {
+            r.rig
+                .validate(
+                    "the project's rig",
+                    r.rig.weights.len() / r.rig.handle_count().max(1),
+                )
+                .map_err(|e| bad("rig", e.to_string()))?;
+            if r.shape_feature.iter().any(|x| !x.is_finite()) {
+                return Err(bad(
+                    "rig",
+                    "the shape feature holds a non-finite value".into(),
+                ));
+            }
+        }
+        if p.current.is_some_and(|c| c >= p.takes.len()) {
+            p.current = None;
+        }
+        Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::lock::BodyPreset;
+
+    #[test]
+    fn projects_round_trip_and_bad_ones_are_refused_with_the_reason() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let rig = HandleRig {
+            names: vec!["a".into(), "b".into()],
+            handles: vec![glam::Vec3::ZERO, glam::Vec3::Y],
+            weights: vec![1.0, 0.0, 0.0, 1.0],
+        };
+        let mut p = Project {
+            format: FORMAT,
+            mesh: dir.path().join("chars/hero.glb"),
+            rig: Some(SavedRig {
+                rig,
+                shape_feature: vec![0.5; 4],
+            }),
+            takes: vec![SavedTake {
+                name: "take 1".into(),
+                settings: Settings::default(),
+                locked: Some(BodyPreset::LowerBody.into()),
+                motion: HandleMotion::rest(2, 5, 20.0),
+            }],
+            current: Some(0),
+            settings: Settings::default(),
+            lock: None,
+        };
+        let path = dir.path().join("shot.tapmo");
+        p.save(&path).expect("save");
+        let text = std::fs::read_to_string(&path).expect("read");
+        assert!(
+            text.contains("\"chars/hero.glb\""),
+            "mesh stored relative: {text:.200}"
+        );
+        let back = Project::load(&path).expect("load");
+        assert_eq!(back.mesh, dir.path().join("chars/hero.glb"));
+        assert_eq!(back.takes[0].motion, p.takes[0].motion);
+        assert_eq!(back.takes[0].locked, Some(BodyPreset::LowerBody.into()));
+        // A take that does not fit the rig is refused, naming the file and the take.
+        p.takes[0].motion = HandleMotion::rest(3, 5, 20.0);
+        p.save(&path).expect("save");
+        let err = Project::load(&path).expect_err("refused").to_string();
+        assert!(
+            err.contains("shot.tapmo") && err.contains("take 1") && err.contains("3 handles"),
+            "{err}"
+        );
+        // A motion of zero handles, a rig whose weights are not whole rows: refused, not a panic.
+        p.takes[0].motion = HandleMotion::rest(0, 5, 20.0);
+        p.save(&path).expect("save");
+        let err = Project::load(&path).expect_err("refused").to_string();
+        assert!(err.contains("0 handles"), "{err}");
+        p.takes.clear();
+        if let Some(r) = p.rig.as_mut() {
+            r.rig.weights.pop();
+        }
+        p.save(&path).expect("save");
+        let err = Project::load(&path).expect_err("refused").to_string();
+        assert!(err.contains("rig"), "{err}");
+        std::fs::write(&path, b"{not json").expect("write");
+        let err = Project::load(&path).expect_err("refused").to_string();
+        assert!(err.contains("not a TapMo project"), "{err}");
+    }
+}
