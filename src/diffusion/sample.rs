@@ -14,17 +14,19 @@ use crate::text::TextFeatures;
 /// Where the sampler closes the joints between handles that share vertices (`motion::articulate`), when
 /// a request gives its rig's [`Articulation`].
 ///
-/// `Final` is the default by measurement (`tapmo tearing`, `docs/EVAL.md`: unseen characters' median torn
-/// edges 31 % open, 14 % final, 17 % every step; every step was the worst on animals and robots: the
-/// network, fed closed joints at every step, answers with rotations it never made in training).
+/// `EveryStep` is the default by measurement (`tapmo tearing`, `docs/EVAL.md`, session 11): with the
+/// sharpened rig and the denoiser trained on its motions, unseen characters' median torn edges are 15.0 %
+/// open, 10.8 % final, 7.9 % every step (bundled 4.2 % every step, 6.3 % final). On the previous rig and
+/// model every step was the worst (17 % against 14 % final): fed closed joints it answered with
+/// rotations it never made in training; on motions closed the way its data now is, it does not.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Articulate {
     /// Never: the motion as the network makes it.
     Off,
     /// On the finished motion (after the temporal filter) and on each streamed preview.
-    #[default]
     Final,
     /// On x̂₀ at every denoising step, so later steps build on closed joints, and on the finished motion.
+    #[default]
     EveryStep,
 }
 

@@ -47,6 +47,8 @@ pub struct BenchOptions {
     /// The joint closing's pull towards the network's translations (`motion::articulate`).
     pub joint_anchor: f64,
     pub joint_closing: crate::motion::articulate::Closing,
+    /// Where the joints are closed ("Ours" rows and the per-prompt checks).
+    pub articulate: crate::diffusion::sample::Articulate,
 }
 
 impl Default for BenchOptions {
@@ -64,6 +66,7 @@ impl Default for BenchOptions {
             refine: AdaptOptions::default(),
             joint_anchor: crate::motion::articulate::DEFAULT_ANCHOR,
             joint_closing: Default::default(),
+            articulate: Default::default(),
         }
     }
 }
@@ -291,8 +294,8 @@ fn run_jobs(
         guidance: options.guidance,
         sampler: Sampler::Ddim,
         smoothing: 0.0,
-        // As shipped; the final closing comes after the filter, in `generate_repeat`.
-        articulate: SampleOptions::default().articulate,
+        // The final closing comes after the filter, in `generate_repeat`.
+        articulate: options.articulate,
         ..Default::default()
     };
     let cancel = AtomicBool::new(false);

@@ -424,8 +424,8 @@ pub fn run(
 /// The table in Markdown, then the prompts used.
 pub fn report(rows: &[Row], options: &SampleOptions) -> String {
     let mut s = format!(
-        "DDIM {} steps, guidance {}, seeds {}…; cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips |",
-        options.steps, options.guidance, options.seed
+        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?}; cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips |",
+        options.steps, options.guidance, options.seed, options.articulate
     );
     for c in CHARACTERS {
         s += &format!(" {} |", c.trim_end_matches(".glb"));

@@ -46,9 +46,9 @@ pub struct AnimateArgs {
     /// tearing, at some cost in motion fidelity (docs/EVAL.md).
     #[arg(long)]
     pub fix_distortion: bool,
-    /// Where the joints between handles that share vertices are closed: on the finished motion
-    /// (default), at every denoising step as well, or never (the network's raw translations).
-    #[arg(long, value_enum, default_value_t = ArticulateArg::Final)]
+    /// Where the joints between handles that share vertices are closed: on the finished motion, at
+    /// every denoising step as well, or never (the network's raw translations).
+    #[arg(long, value_enum, default_value_t = ArticulateArg::default_mode())]
     pub articulate: ArticulateArg,
     /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
     #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]

@@ -41,6 +41,15 @@ impl From<ArticulateArg> for Articulate {
 }
 
 impl ArticulateArg {
+    /// The sampler's default (`Articulate::default()`), so every command closes joints as the app does.
+    pub fn default_mode() -> Self {
+        match Articulate::default() {
+            Articulate::Off => Self::Off,
+            Articulate::Final => Self::Final,
+            Articulate::EveryStep => Self::EveryStep,
+        }
+    }
+
     /// The mode's name in a table.
     pub fn name(self) -> &'static str {
         match self {

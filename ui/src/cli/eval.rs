@@ -4,7 +4,7 @@ use clap::ValueEnum;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::cli::args::ClosingArg;
+use crate::cli::args::{ArticulateArg, ClosingArg};
 use tapmo::data::cache::{Cache, Split};
 use tapmo::eval::Evaluator;
 use tapmo::eval::bench::{BenchData, BenchOptions, report};
@@ -47,6 +47,9 @@ pub struct EvalArgs {
     /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
     #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
     pub closing: ClosingArg,
+    /// Where the joints between handles are closed: on the finished motion, or at every denoising step too.
+    #[arg(long, value_enum, default_value_t = ArticulateArg::default_mode())]
+    pub articulate: ArticulateArg,
     /// Prompts per check in the per-prompt table (0: skip it).
     #[arg(long, default_value_t = 6)]
     pub prompts: usize,
@@ -97,6 +100,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         },
         joint_anchor: a.joint_anchor,
         joint_closing: a.closing.into(),
+        articulate: a.articulate.into(),
     };
     let device = burn::prelude::Device::flex();
     let t0 = Instant::now();
@@ -148,6 +152,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         let options = tapmo::diffusion::sample::SampleOptions {
             joint_anchor: bench.joint_anchor,
             joint_closing: bench.joint_closing,
+            articulate: bench.articulate,
             ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
         };
         use tapmo::eval::prompts::Phrasing;
