@@ -104,6 +104,78 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
+    } else {
+        remove_stale_temporaries(&dir, &name);
     }
     result.map_err(werr)
+}
+
+/// Removes `.{name}.tmp-<pid>` files that a killed writer (power loss, `kill -9`) left beside the file: those
+/// of processes no longer running, or, where that cannot be told, older than an hour. Best effort: a
+/// file that cannot be removed stays.
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let prefix = format!(".{name}.tmp-");
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let ours = std::process::id();
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let Some(pid) = file_name
+            .to_str()
+            .and_then(|n| n.strip_prefix(&prefix))
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid != ours && !writer_may_be_running(pid, &entry.path()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+fn writer_may_be_running(pid: u32, tmp: &Path) -> bool {
+    let proc = Path::new("/proc");
+    if proc.is_dir() {
+        return proc.join(pid.to_string()).exists();
+    }
+    let age = std::fs::metadata(tmp)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok());
+    age.is_none_or(|a| a < std::time::Duration::from_secs(3600))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_write_clears_what_killed_writers_left_and_spares_a_live_one() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("shot.tapmo");
+        // A temporary of a process that cannot be running (pids stay far below this on every system),
+        // one of a live process (ourselves, as if a second window were saving), another file's.
+        let stale = dir.path().join(".shot.tapmo.tmp-4000000000");
+        let live = dir
+            .path()
+            .join(format!(".shot.tapmo.tmp-{}", std::process::id()));
+        let other = dir.path().join(".take.glb.tmp-4000000000");
+        for p in [&stale, &other] {
+            std::fs::write(p, b"half a file").expect("write");
+        }
+        write_atomic(&path, b"{}").expect("write");
+        assert_eq!(std::fs::read(&path).expect("read"), b"{}");
+        assert!(!stale.exists(), "the dead writer's temporary is removed");
+        assert!(
+            other.exists(),
+            "another file's temporary is left for its own writes"
+        );
+        assert!(!live.exists(), "our own temporary became the file");
+        // A live writer's temporary stays (pid 1 runs on every Unix; elsewhere it is young).
+        let running = dir.path().join(".shot.tapmo.tmp-1");
+        std::fs::write(&running, b"in progress").expect("write");
+        write_atomic(&path, b"{ }").expect("write");
+        assert!(running.exists(), "a running writer's temporary is kept");
+    }
 }
