@@ -21,7 +21,7 @@ fn tiny_config() -> HandleNetConfig {
 }
 
 /// A bending capsule with a 3-segment skin, exported by us and loaded back as a rigged character.
-fn bending_character(dir: &std::path::Path) -> Character {
+pub(crate) fn bending_character(dir: &std::path::Path) -> Character {
     let mesh = shapes::capsule(24, 12);
     let k = 3;
     let mut weights = vec![0.0f32; mesh.vertex_count() * k];

@@ -12,3 +12,4 @@ mod motion_data;
 mod quaternius;
 mod roundtrip;
 mod text_encoder;
+mod training_loop;

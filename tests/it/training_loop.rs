@@ -1,0 +1,465 @@
+//! The trainers' shared loop, end to end on tiny data: each trainer's numbers over a few steps (losses,
+//! history, checkpoint state, weights) printed as a digest to compare across changes and held to golden
+//! values; a run resumed half-way gives the weights of a straight run where the trainer's RNG allows it.
+#![allow(clippy::unwrap_used)] // fixture helpers outside #[test] functions
+
+use burn::prelude::Device;
+use std::path::{Path, PathBuf};
+
+use crate::common::tiny::{WordHash, tiny_cache, tiny_config};
+
+/// `<out>.ckpt/` (or the adaptation's) copied to `<to>`'s, to resume from it later.
+fn copy_checkpoint(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+    }
+}
+
+/// A JSON value with every `seconds` (wall-clock time) removed.
+fn timeless(mut v: serde_json::Value) -> serde_json::Value {
+    match &mut v {
+        serde_json::Value::Object(m) => {
+            m.remove("seconds");
+            for x in m.values_mut() {
+                *x = timeless(x.take());
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for x in a.iter_mut() {
+                *x = timeless(x.take());
+            }
+        }
+        _ => {}
+    }
+    v
+}
+
+/// The top-level keys of a JSON file in the order they are written.
+fn keys_in_order(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text).unwrap();
+    let mut keys: Vec<(usize, String)> = v
+        .keys()
+        .map(|k| (text.find(&format!("\"{k}\":")).unwrap(), k.clone()))
+        .collect();
+    keys.sort();
+    keys.into_iter().map(|(_, k)| k).collect()
+}
+
+fn json_file(path: &Path) -> serde_json::Value {
+    timeless(serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap())
+}
+
+/// FNV-1a of a network's tensors, names and values (a burnpack file also holds random parameter ids).
+fn weights<M: burn::store::ModuleSnapshot>(net: &M) -> String {
+    let h = net
+        .collect(None, None, false)
+        .iter()
+        .flat_map(|t| [t.name.as_bytes().to_vec(), t.to_bytes().unwrap().to_vec()])
+        .flatten()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+        });
+    format!("{h:016x}")
+}
+
+/// The weights written to `out`, hashed.
+fn out_weights(out: &Path) -> String {
+    let cpu = Device::flex();
+    let name = out.file_name().unwrap().to_string_lossy();
+    if name.starts_with('h') {
+        weights(
+            &tapmo::handles::HandlePredictor::load(out, &cpu)
+                .unwrap()
+                .net,
+        )
+    } else if name.starts_with('e') {
+        weights(&tapmo::eval::Evaluator::load(out, &cpu).unwrap().net)
+    } else {
+        weights(
+            &tapmo::diffusion::MotionDiffusion::load(out, &cpu)
+                .unwrap()
+                .net,
+        )
+    }
+}
+
+/// What a run leaves: its checkpoint state (timeless), the files of its checkpoint, and the weights
+/// written to `out` (hashed) with their metadata.
+fn leftovers(ckpt: &Path, out: &Path) -> serde_json::Value {
+    let mut files: Vec<String> = std::fs::read_dir(ckpt)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    serde_json::json!({
+        "state": json_file(&ckpt.join("state.json")),
+        "state_keys": keys_in_order(&ckpt.join("state.json")),
+        "checkpoint": files,
+        "out": out_weights(out),
+        "meta": json_file(&out.with_extension("json")),
+    })
+}
+
+fn print_digest(name: &str, v: &serde_json::Value) {
+    println!("DIGEST {name} {v}");
+}
+
+/// A number of a digest near its golden value (recorded before the trainers shared one loop; on
+/// another machine the last digits of the float sums may differ).
+fn golden(v: &serde_json::Value, expected: f64) {
+    let v = v.as_f64().unwrap();
+    assert!(
+        (v - expected).abs() <= 1e-4 * expected.abs(),
+        "{v} differs from the golden {expected}"
+    );
+}
+
+fn handles_runs(dir: &Path) -> Vec<serde_json::Value> {
+    use tapmo::handles::model::HandleNetConfig;
+    use tapmo::handles::train::{TrainOptions, train};
+    let chars = vec![crate::handles::bending_character(dir)];
+    let config = || {
+        HandleNetConfig::new()
+            .with_handles(4)
+            .with_widths(vec![8, 8, 16])
+            .with_head(vec![16])
+            .with_max_neighbors(6)
+    };
+    let options = TrainOptions {
+        steps: 60,
+        pairs_per_step: 64,
+        poses_per_step: 1,
+        checkpoint_every: 20,
+        learning_rate: 3e-3,
+        ..Default::default()
+    };
+    let device = Device::flex();
+    let (out, half) = (dir.join("h.bpk"), dir.join("h-half.bpk"));
+    // The networks start from burn's random initialisation: seeded, runs repeat bit for bit.
+    device.seed(1);
+    let mut losses = Vec::new();
+    let r = train(
+        &chars,
+        config(),
+        options.clone(),
+        &out,
+        None,
+        &device,
+        |p| {
+            losses.push(serde_json::to_value(p.losses).unwrap());
+            if p.step == 41 {
+                copy_checkpoint(
+                    &tapmo::compute::checkpoint_dir(&out),
+                    &tapmo::compute::checkpoint_dir(&half),
+                );
+            }
+        },
+    )
+    .unwrap();
+    let straight = serde_json::json!({
+        "steps": r.steps_done,
+        "losses": losses,
+        "history": r.history,
+        "left": leftovers(&tapmo::compute::checkpoint_dir(&out), &out),
+    });
+    let mut losses = Vec::new();
+    let r = train(&chars, config(), options, &half, None, &device, |p| {
+        losses.push(serde_json::to_value(p.losses).unwrap())
+    })
+    .unwrap();
+    let resumed = serde_json::json!({
+        "steps": r.steps_done,
+        "losses": losses,
+        "history": r.history,
+        "left": leftovers(&tapmo::compute::checkpoint_dir(&half), &half),
+    });
+    vec![straight, resumed]
+}
+
+fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
+    use tapmo::diffusion::adapt_train::{AdaptBodies, AdaptTrainOptions, train_adaptation};
+    use tapmo::diffusion::losses::LossWeights;
+    use tapmo::diffusion::train::{TrainData, TrainOptions, train};
+    let cache = tiny_cache(&dir.join("cache"));
+    let data = TrainData::load(&cache, &WordHash, |_| {}).unwrap();
+    let device = Device::flex();
+    let mut runs = Vec::new();
+    let options = TrainOptions {
+        steps: 12,
+        batch: 4,
+        learning_rate: 3e-3,
+        checkpoint_every: 5,
+        losses: LossWeights {
+            spring: 0.1,
+            adversarial: 0.1,
+        },
+        ..Default::default()
+    };
+    let (out, half) = (dir.join("d.bpk"), dir.join("d-half.bpk"));
+    device.seed(1);
+    let mut losses = Vec::new();
+    let h = train(
+        &data,
+        tiny_config(),
+        options.clone(),
+        &out,
+        None,
+        &device,
+        |p| {
+            losses.push(p.loss);
+            if p.step == 6 {
+                copy_checkpoint(
+                    &tapmo::compute::checkpoint_dir(&out),
+                    &tapmo::compute::checkpoint_dir(&half),
+                );
+            }
+        },
+    )
+    .unwrap();
+    runs.push(serde_json::json!({
+        "losses": losses,
+        "history": timeless(serde_json::to_value(&h).unwrap()),
+        "left": leftovers(&tapmo::compute::checkpoint_dir(&out), &out),
+    }));
+    let mut losses = Vec::new();
+    let h = train(&data, tiny_config(), options, &half, None, &device, |p| {
+        losses.push(p.loss)
+    })
+    .unwrap();
+    runs.push(serde_json::json!({
+        "losses": losses,
+        "history": timeless(serde_json::to_value(&h).unwrap()),
+        "left": leftovers(&tapmo::compute::checkpoint_dir(&half), &half),
+    }));
+
+    // The δ head on the model just trained.
+    let adapt = AdaptTrainOptions {
+        steps: 6,
+        batch: 2,
+        learning_rate: 1e-2,
+        frame_stride: 4,
+        checkpoint_every: 3,
+        ..Default::default()
+    };
+    let bodies = AdaptBodies::load(&cache, &data, adapt.arap).unwrap();
+    let (aout, ahalf) = (dir.join("a.bpk"), dir.join("a-half.bpk"));
+    let ckpt = tapmo::diffusion::adapt_train::checkpoint_dir;
+    let mut losses = Vec::new();
+    let r = train_adaptation(
+        &out,
+        &data,
+        &bodies,
+        adapt.clone(),
+        &aout,
+        None,
+        &device,
+        |p| {
+            losses.push(p.loss);
+            if p.step == 4 {
+                copy_checkpoint(&ckpt(&aout), &ckpt(&ahalf));
+            }
+        },
+    )
+    .unwrap();
+    runs.push(serde_json::json!({
+        "losses": losses,
+        "record": timeless(serde_json::to_value(&r).unwrap()),
+        "left": leftovers(&ckpt(&aout), &aout),
+    }));
+    let mut losses = Vec::new();
+    let r = train_adaptation(&out, &data, &bodies, adapt, &ahalf, None, &device, |p| {
+        losses.push(p.loss)
+    })
+    .unwrap();
+    runs.push(serde_json::json!({
+        "losses": losses,
+        "record": timeless(serde_json::to_value(&r).unwrap()),
+        "left": leftovers(&ckpt(&ahalf), &ahalf),
+    }));
+    runs
+}
+
+fn evaluator_runs(dir: &Path) -> Vec<serde_json::Value> {
+    use tapmo::eval::EvaluatorConfig;
+    use tapmo::eval::train::{TrainData, TrainOptions, train};
+    let cache = tiny_cache(&dir.join("cache"));
+    let config = || {
+        EvaluatorConfig::new()
+            .with_handles(crate::common::tiny::K)
+            .with_d_model(16)
+            .with_layers(1)
+            .with_heads(2)
+            .with_max_frames(48)
+            .with_text_dim(8)
+            .with_embed(8)
+            .with_dropout(0.0)
+    };
+    let mut data = TrainData::load(&cache, &WordHash, 48, |_| {}).unwrap();
+    // R-Precision needs 32 validation windows (else it is NaN, which a checkpoint cannot hold).
+    let windows = data.validation.len();
+    for i in windows..32 {
+        let e = &data.validation[i % windows];
+        let (x, take, captions) = (e.x.clone(), e.take + 1000 * i, e.captions.clone());
+        data.validation
+            .push(tapmo::eval::train::Example { x, take, captions });
+    }
+    let options = TrainOptions {
+        steps: 12,
+        batch: 6,
+        learning_rate: 3e-3,
+        checkpoint_every: 5,
+        ..Default::default()
+    };
+    let device = Device::flex();
+    let (out, half) = (dir.join("e.bpk"), dir.join("e-half.bpk"));
+    let mut runs = Vec::new();
+    device.seed(1);
+    let mut losses = Vec::new();
+    let h = train(&data, config(), options.clone(), &out, None, &device, |p| {
+        losses.push(p.loss);
+        if p.step == 6 {
+            copy_checkpoint(
+                &tapmo::compute::checkpoint_dir(&out),
+                &tapmo::compute::checkpoint_dir(&half),
+            );
+        }
+    })
+    .unwrap();
+    runs.push(serde_json::json!({
+        "losses": losses,
+        "history": timeless(serde_json::to_value(&h).unwrap()),
+        "left": leftovers(&tapmo::compute::checkpoint_dir(&out), &out),
+    }));
+    let mut losses = Vec::new();
+    let h = train(&data, config(), options, &half, None, &device, |p| {
+        losses.push(p.loss)
+    })
+    .unwrap();
+    runs.push(serde_json::json!({
+        "losses": losses,
+        "history": timeless(serde_json::to_value(&h).unwrap()),
+        "left": leftovers(&tapmo::compute::checkpoint_dir(&half), &half),
+    }));
+    runs
+}
+
+#[test]
+fn digest_handles() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs = handles_runs(dir.path());
+    print_digest("handles", &serde_json::Value::Array(runs.clone()));
+    let (straight, resumed) = (&runs[0], &runs[1]);
+    golden(&straight["history"][0][1]["total"], 3.321810722351074);
+    golden(&straight["losses"][59]["total"], 1.0963186025619507);
+    // Resumed half-way, the run ends with the weights and RNG of the straight one.
+    assert_eq!(straight["left"]["out"], resumed["left"]["out"]);
+    assert_eq!(
+        straight["left"]["state"]["rng"],
+        resumed["left"]["state"]["rng"]
+    );
+    assert_eq!(
+        straight["losses"].as_array().unwrap()[40..],
+        resumed["losses"].as_array().unwrap()[..]
+    );
+}
+
+#[test]
+fn digest_diffusion_and_adaptation() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs = diffusion_runs(dir.path());
+    print_digest("diffusion", &serde_json::Value::Array(runs.clone()));
+    let last = &runs[0]["history"][2];
+    golden(&last["validation"], 0.462080180644989);
+    golden(&last["train"], 0.4615945816040039);
+    golden(&last["adversarial"], 0.6986662149429321);
+    // A resumed run reseeds its RNG from the checkpoint where the straight one drew on: only the
+    // history before the resume is shared.
+    assert_eq!(runs[0]["history"][0], runs[1]["history"][0]);
+    let last = &runs[2]["record"]["history"][2];
+    golden(&last["train"], 0.052762046456336975);
+    golden(&last["validation"]["with_head"], 0.0001164690781525874);
+    assert_eq!(
+        runs[2]["record"]["history"][1],
+        runs[3]["record"]["history"][1]
+    );
+}
+
+#[test]
+fn digest_evaluator() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs = evaluator_runs(dir.path());
+    print_digest("evaluator", &serde_json::Value::Array(runs.clone()));
+    let (straight, resumed) = (&runs[0], &runs[1]);
+    golden(&straight["history"][2]["train"], 1.1948055028915405);
+    // The evaluator reseeds at every checkpoint: resumed half-way, it ends where the straight run does.
+    assert_eq!(straight["left"]["out"], resumed["left"]["out"]);
+    assert_eq!(straight["history"], resumed["history"]);
+    assert_eq!(
+        straight["losses"].as_array().unwrap()[5..],
+        resumed["losses"].as_array().unwrap()[..]
+    );
+}
+
+/// The checkpoint `assets/models/<name>` copied under `dir` beside its out file, and its state.
+fn shipped(name: &str, dir: &Path) -> (PathBuf, serde_json::Value) {
+    let from = crate::common::repo().join("assets/models").join(name);
+    let out = dir.join(name.trim_end_matches(".ckpt"));
+    copy_checkpoint(&from, &tapmo::compute::checkpoint_dir(&out));
+    let state = serde_json::from_slice(&std::fs::read(from.join("state.json")).unwrap()).unwrap();
+    (out, state)
+}
+
+/// Resumed at its own step count, a shipped checkpoint trains no step and is written back with its
+/// step and history.
+#[test]
+fn the_shipped_checkpoints_still_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let device = Device::flex();
+    let step = |s: &serde_json::Value| s["step"].as_u64().unwrap() as usize;
+    let check = |out: &Path, before: &serde_json::Value| {
+        let after = json_file(&tapmo::compute::checkpoint_dir(out).join("state.json"));
+        assert_eq!(after["step"], before["step"]);
+        assert_eq!(after["history"], timeless(before["history"].clone()));
+        assert!(out.is_file());
+    };
+
+    let (out, state) = shipped("handles.next.bpk.ckpt", dir.path());
+    let options = tapmo::handles::train::TrainOptions {
+        steps: step(&state),
+        ..serde_json::from_value(state["options"].clone()).unwrap()
+    };
+    let chars = vec![crate::handles::bending_character(dir.path())];
+    let config = tapmo::handles::model::HandleNetConfig::new();
+    let r =
+        tapmo::handles::train::train(&chars, config, options, &out, None, &device, |_| {}).unwrap();
+    assert_eq!(r.steps_done, step(&state));
+    check(&out, &state);
+    let after = json_file(&tapmo::compute::checkpoint_dir(&out).join("state.json"));
+    assert_eq!(after["rng"], state["rng"]);
+
+    let cache = tiny_cache(&dir.path().join("cache"));
+    let data = tapmo::diffusion::train::TrainData::load(&cache, &WordHash, |_| {}).unwrap();
+    let (out, state) = shipped("diffusion.bpk.ckpt", dir.path());
+    let options = tapmo::diffusion::train::TrainOptions {
+        steps: step(&state),
+        ..Default::default()
+    };
+    tapmo::diffusion::train::train(&data, tiny_config(), options, &out, None, &device, |_| {})
+        .unwrap();
+    check(&out, &state);
+
+    let config = tapmo::eval::EvaluatorConfig::new()
+        .with_handles(crate::common::tiny::K)
+        .with_text_dim(8);
+    let data = tapmo::eval::train::TrainData::load(&cache, &WordHash, 48, |_| {}).unwrap();
+    let (out, state) = shipped("evaluator.bpk.ckpt", dir.path());
+    let options = tapmo::eval::train::TrainOptions {
+        steps: step(&state),
+        ..Default::default()
+    };
+    tapmo::eval::train::train(&data, config, options, &out, None, &device, |_| {}).unwrap();
+    check(&out, &state);
+}
