@@ -161,87 +161,6 @@ pub fn meta_error(path: &Path, problem: String, rebuild: &str) -> Error {
     }
 }
 
-/// Where a training run keeps its checkpoint: `<out>.ckpt/` holding `model.bpk` (+ `.json`), `optim.bpk`
-/// and `state.json` (the trainer's own state: step, RNG, history).
-pub fn checkpoint_dir(out: &Path) -> std::path::PathBuf {
-    let mut p = out.as_os_str().to_owned();
-    p.push(".ckpt");
-    std::path::PathBuf::from(p)
-}
-
-/// The trainer state of a checkpoint, or `None` when there is no checkpoint to resume.
-pub fn read_checkpoint_state<T: serde::de::DeserializeOwned>(ckpt: &Path) -> Result<Option<T>> {
-    let path = ckpt.join("state.json");
-    if !path.is_file() {
-        return Ok(None);
-    }
-    serde_json::from_slice(&crate::error::read_file(&path)?)
-        .map(Some)
-        .map_err(|e| Error::format(&path, "checkpoint", e.to_string()))
-}
-
-/// The optimizer state of a checkpoint loaded into `optim`.
-pub fn load_optimizer(
-    optim: burn::optim::ModuleOptimizer,
-    ckpt: &Path,
-) -> Result<burn::optim::ModuleOptimizer> {
-    let path = ckpt.join("optim.bpk");
-    optim
-        .load(&path)
-        .map_err(|e| Error::format(&path, "optimizer state", e.to_string()))
-}
-
-/// The trainers' shared resume: when `<ckpt>/state.json` exists, the state, then the model (through
-/// `load_model`, given `<ckpt>/model.bpk`), then the optimizer state into `optim`; `None` (and `optim`
-/// untouched) when there is no checkpoint. `step` says where the state stands, for the log line.
-pub fn resume<S: serde::de::DeserializeOwned, W>(
-    ckpt: &Path,
-    load_model: impl FnOnce(&Path) -> Result<W>,
-    optim: &mut burn::optim::ModuleOptimizer,
-    step: impl FnOnce(&S) -> usize,
-) -> Result<Option<(S, W)>> {
-    let Some(state) = read_checkpoint_state::<S>(ckpt)? else {
-        return Ok(None);
-    };
-    let model = load_model(&ckpt.join("model.bpk"))?;
-    // burn's load consumes the optimizer; the one given is still fresh here, so its clone is cheap.
-    *optim = load_optimizer(optim.clone(), ckpt)?;
-    tracing::info!("resumed from {} at step {}", ckpt.display(), step(&state));
-    Ok(Some((state, model)))
-}
-
-/// Whether a trainer's deadline has passed (never, without one).
-pub fn past(deadline: Option<std::time::Instant>) -> bool {
-    deadline.is_some_and(|d| std::time::Instant::now() >= d)
-}
-
-/// Writes a checkpoint: the model (through `save_model`, given `<ckpt>/model.bpk`), the optimizer, then
-/// the state — last, so a folder whose state is readable holds a whole checkpoint. Each file is written
-/// through a temporary file and a rename.
-pub fn write_checkpoint<S: Serialize>(
-    ckpt: &Path,
-    save_model: impl FnOnce(&Path) -> Result<()>,
-    optim: &burn::optim::ModuleOptimizer,
-    state: &S,
-) -> Result<()> {
-    std::fs::create_dir_all(ckpt).map_err(|e| Error::Write {
-        path: ckpt.to_path_buf(),
-        source: e,
-    })?;
-    save_model(&ckpt.join("model.bpk"))?;
-    let tmp = ckpt.join("optim.bpk.tmp");
-    optim
-        .save(&tmp)
-        .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
-    std::fs::rename(&tmp, ckpt.join("optim.bpk")).map_err(|e| Error::Write {
-        path: ckpt.join("optim.bpk"),
-        source: e,
-    })?;
-    let json = serde_json::to_vec(state)
-        .map_err(|e| Error::invalid("saving the checkpoint state", e.to_string()))?;
-    crate::error::write_atomic(&ckpt.join("state.json"), &json)
-}
-
 /// Checks that a network's feature statistics (`mean`, `std`) have one value per frame feature.
 pub fn check_statistics(what: &str, mean: &[f32], std: &[f32], features: usize) -> Result<()> {
     if mean.len() != features || std.len() != features {
@@ -328,12 +247,6 @@ pub fn scalar(t: &burn::prelude::Tensor<1>) -> f32 {
         .ok()
         .and_then(|v| v.first().copied())
         .unwrap_or(f32::NAN)
-}
-
-/// The trainers' learning-rate factor at `step` of `steps`: cosine decay from 1 to 10 %.
-pub fn cosine_decay(step: usize, steps: usize) -> f64 {
-    let frac = step as f64 / steps.max(1) as f64;
-    0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())
 }
 
 #[cfg(test)]

@@ -23,5 +23,7 @@ pub mod render;
 pub mod rig;
 #[cfg(feature = "ml")]
 pub mod text;
+#[cfg(feature = "ml")]
+pub mod train_loop;
 
 pub use error::{Error, Result};

@@ -5,7 +5,7 @@
 //! non-template bodies (animals, robots, creatures), where distortion is worst. Resumable from
 //! `<out>.adapt.ckpt/`.
 
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -20,6 +20,7 @@ use crate::data::cache::Cache;
 use crate::error::{Error, Result};
 use crate::motion::adapt::{AdaptOptions, Adapter, edges_of};
 use crate::motion::{HandleFrame, HandleMotion};
+use crate::train_loop::{self, Progress, Step, Trainer, descend};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct AdaptTrainOptions {
@@ -82,12 +83,10 @@ pub struct AdaptationRecord {
     pub history: Vec<AdaptPoint>,
 }
 
+/// The trainer's part of a checkpoint.
 #[derive(Serialize, Deserialize)]
 struct CheckpointState {
-    step: usize,
     seed_state: u64,
-    history: Vec<AdaptPoint>,
-    seconds: f64,
 }
 
 pub fn checkpoint_dir(out: &Path) -> PathBuf {
@@ -304,94 +303,39 @@ pub fn validate(
     Ok(Some(v))
 }
 
-pub struct AdaptProgress<'a> {
-    pub step: usize,
-    pub steps: usize,
-    pub loss: f32,
-    pub history: &'a [AdaptPoint],
+/// The δ head's part of the training loop.
+struct AdaptTrainer<'a> {
+    model: MotionDiffusion,
+    rng: Normal,
+    data: &'a TrainData,
+    bodies: &'a AdaptBodies,
+    options: &'a AdaptTrainOptions,
+    templates: Vec<&'a Example>,
+    /// Non-template bodies, half of each batch.
+    others: Vec<&'a Example>,
+    device: Device,
 }
 
-/// Fine-tunes the δ head of the model at `base` and writes it, with its record, to `out`.
-#[allow(clippy::too_many_arguments)]
-pub fn train_adaptation(
-    base: &Path,
-    data: &TrainData,
-    bodies: &AdaptBodies,
-    options: AdaptTrainOptions,
-    out: &Path,
-    deadline: Option<std::time::Instant>,
-    device: &Device,
-    mut progress: impl FnMut(AdaptProgress<'_>),
-) -> Result<AdaptationRecord> {
-    let ad = device.clone().autodiff();
-    let ckpt = checkpoint_dir(out);
-    let mut model = MotionDiffusion::load(base, &ad)?;
-    let mut optim: ModuleOptimizer = AdamConfig::new().init();
-    let mut rng = Normal::new(options.seed);
-    let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    let load = |p: &Path| MotionDiffusion::load(p, &ad);
-    if let Some((st, m)) =
-        crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?
-    {
-        model = m;
-        step = st.step;
-        history = st.history;
-        seconds = st.seconds;
-        rng = Normal::new(st.seed_state);
-    }
-    let k = model.meta.config.handles;
-    let (templates, others): (Vec<&Example>, Vec<&Example>) = data
-        .train
-        .iter()
-        .partition(|e| e.body.starts_with("template"));
-    let started = std::time::Instant::now();
-    let base_seconds = seconds;
-    let cpu = Device::flex();
-    let eval_model = |m: &MotionDiffusion| MotionDiffusion {
-        net: m.net.valid(),
-        meta: m.meta.clone(),
-        device: cpu.clone(),
-    };
-    if history.is_empty() {
-        history.push(AdaptPoint {
-            step: 0,
-            train: None,
-            validation: validate(&eval_model(&model), data, bodies, &options)?,
-            seconds,
-        });
-    }
-    let save = |model: &MotionDiffusion,
-                optim: &ModuleOptimizer,
-                step: usize,
-                seed: u64,
-                history: &[AdaptPoint],
-                seconds: f64|
-     -> Result<()> {
-        let st = CheckpointState {
-            step,
-            seed_state: seed,
-            history: history.to_vec(),
-            seconds,
+impl Trainer for AdaptTrainer<'_> {
+    type Losses = f32;
+    type Point = AdaptPoint;
+    type State = CheckpointState;
+    const POINT_AT_START: bool = true;
+
+    fn step(&mut self, step: Step, optim: &mut ModuleOptimizer) -> Result<f32> {
+        let (options, rng) = (self.options, &mut self.rng);
+        let pick = |rng: &mut Normal, from: &[&'_ Example]| -> usize {
+            (rng.uniform() * from.len() as f64) as usize % from.len().max(1)
         };
-        crate::compute::write_checkpoint(&ckpt, |p| model.save(p), optim, &st)
-    };
-    let (mut window, mut window_n) = (0.0f32, 0usize);
-    let pick = |rng: &mut Normal, from: &[&'_ Example]| -> usize {
-        (rng.uniform() * from.len() as f64) as usize % from.len().max(1)
-    };
-    while step < options.steps {
-        if crate::compute::past(deadline) {
-            break;
-        }
         let ex: Vec<&Example> = (0..options.batch.max(1))
             .map(|i| {
-                let from = if i % 2 == 1 && !others.is_empty() {
-                    &others
+                let from = if i % 2 == 1 && !self.others.is_empty() {
+                    &self.others
                 } else {
-                    &templates
+                    &self.templates
                 };
-                let from = if from.is_empty() { &others } else { from };
-                from[pick(&mut rng, from)]
+                let from = if from.is_empty() { &self.others } else { from };
+                from[pick(rng, from)]
             })
             .collect();
         let caps: Vec<usize> = ex
@@ -405,57 +349,82 @@ pub fn train_adaptation(
             .map(|_| ((rng.uniform() * options.max_t as f64) as usize).min(TRAIN_STEPS - 1))
             .collect();
         let noise_seed = rng.uniform().to_bits();
-        let fwd = forward(&model, data, &ex, &caps, &t, noise_seed)?;
-        let labels = pseudo_labels(bodies, &ex, &fwd.motions, options.frame_stride)?;
-        let loss = label_loss(&fwd, &labels, k, &ad);
+        let fwd = forward(&self.model, self.data, &ex, &caps, &t, noise_seed)?;
+        let labels = pseudo_labels(self.bodies, &ex, &fwd.motions, options.frame_stride)?;
+        let k = self.model.meta.config.handles;
+        let loss = label_loss(&fwd, &labels, k, &self.device);
         let value = crate::compute::scalar(&loss);
-        let grads = GradientsParams::from_grads(loss.backward(), &model.net);
-        let lr = options.learning_rate * crate::compute::cosine_decay(step, options.steps);
-        model.net = optim.step(lr, model.net, grads);
-        step += 1;
-        window += value;
-        window_n += 1;
-        if step % options.checkpoint_every.max(1) == 0 || step == options.steps {
-            seconds = base_seconds + started.elapsed().as_secs_f64();
-            history.push(AdaptPoint {
-                step,
-                train: Some(window / window_n.max(1) as f32),
-                validation: validate(&eval_model(&model), data, bodies, &options)?,
-                seconds,
-            });
-            (window, window_n) = (0.0, 0);
-            save(
-                &model,
-                &optim,
-                step,
-                rng.uniform().to_bits(),
-                &history,
-                seconds,
-            )?;
-        }
-        progress(AdaptProgress {
-            step,
-            steps: options.steps,
-            loss: value,
-            history: &history,
-        });
+        descend(&mut self.model.net, loss, optim, step.lr);
+        Ok(value)
     }
-    seconds = base_seconds + started.elapsed().as_secs_f64();
-    save(
-        &model,
-        &optim,
-        step,
-        rng.uniform().to_bits(),
-        &history,
-        seconds,
-    )?;
-    let record = AdaptationRecord {
-        steps: step,
-        seconds,
-        options,
-        history,
+
+    fn point(&mut self, step: usize, window: &[f32], seconds: f64) -> Result<AdaptPoint> {
+        let validation = validate(
+            &self.model.for_inference(),
+            self.data,
+            self.bodies,
+            self.options,
+        )?;
+        Ok(AdaptPoint {
+            step,
+            train: (!window.is_empty())
+                .then(|| window.iter().fold(0.0f32, |s, l| s + l) / window.len() as f32),
+            validation,
+            seconds,
+        })
+    }
+
+    fn save(&mut self, path: &Path) -> Result<CheckpointState> {
+        let seed_state = self.rng.uniform().to_bits();
+        self.model.save(path)?;
+        Ok(CheckpointState { seed_state })
+    }
+
+    fn load(&mut self, path: &Path, state: CheckpointState) -> Result<()> {
+        self.model = MotionDiffusion::load(path, &self.device)?;
+        self.rng = Normal::new(state.seed_state);
+        Ok(())
+    }
+}
+
+/// Fine-tunes the δ head of the model at `base` and writes it, with its record, to `out`.
+#[allow(clippy::too_many_arguments)]
+pub fn train_adaptation(
+    base: &Path,
+    data: &TrainData,
+    bodies: &AdaptBodies,
+    options: AdaptTrainOptions,
+    out: &Path,
+    deadline: Option<std::time::Instant>,
+    device: &Device,
+    progress: impl FnMut(Progress<'_, f32, AdaptPoint>),
+) -> Result<AdaptationRecord> {
+    let ad = device.clone().autodiff();
+    let (templates, others) = data
+        .train
+        .iter()
+        .partition(|e| e.body.starts_with("template"));
+    let mut trainer = AdaptTrainer {
+        model: MotionDiffusion::load(base, &ad)?,
+        rng: Normal::new(options.seed),
+        data,
+        bodies,
+        options: &options,
+        templates,
+        others,
+        device: ad,
     };
-    let mut finished = eval_model(&model);
+    let (steps, every) = (options.steps, options.checkpoint_every);
+    let schedule = train_loop::Schedule::new(steps, options.learning_rate, every);
+    let ckpt = checkpoint_dir(out);
+    let run = train_loop::run(&mut trainer, &schedule, &ckpt, deadline, progress)?;
+    let mut finished = trainer.model.for_inference();
+    let record = AdaptationRecord {
+        steps: run.step,
+        seconds: run.seconds,
+        options,
+        history: run.history,
+    };
     finished.meta.adaptation = Some(record.clone());
     finished.save(out)?;
     Ok(record)

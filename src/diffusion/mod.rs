@@ -70,6 +70,15 @@ impl MotionDiffusion {
         &self.device
     }
 
+    /// The network without its autodiff graph, for the CPU: what validation reads and training writes.
+    pub(crate) fn for_inference(&self) -> Self {
+        Self {
+            net: self.net.valid(),
+            meta: self.meta.clone(),
+            device: Device::flex(),
+        }
+    }
+
     /// Loads `<file>.bpk` and its `<file>.json` metadata.
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
         let build = |meta| Self::new(meta, device);

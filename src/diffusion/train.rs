@@ -4,7 +4,7 @@
 //! `<out>.ckpt/` (the discriminator and its optimizer too); a validation loss at fixed noise levels is
 //! recorded at every checkpoint. A run may start from other weights (`init`), for fine-tunes.
 
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -17,6 +17,9 @@ use super::{DiffusionMeta, MotionDiffusion};
 use crate::data::cache::{Cache, Split};
 use crate::error::{Error, Result};
 use crate::text::{TextEncoder, TextFeatures};
+use crate::train_loop::{
+    self, Progress, Step, Trainer, Warmup, checkpoint_dir, descend, load_optimizer, save_optimizer,
+};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TrainOptions {
@@ -322,13 +325,11 @@ pub struct HistoryPoint {
     pub discriminator: Option<f32>,
 }
 
+/// The trainer's part of a checkpoint.
 #[derive(Serialize, Deserialize)]
 struct CheckpointState {
-    step: usize,
     seed_state: u64,
     options: TrainOptions,
-    history: Vec<HistoryPoint>,
-    seconds: f64,
 }
 
 /// Up to 64 validation windows spread evenly over the split (the same ones every time).
@@ -404,13 +405,6 @@ pub fn spring_of_data(data: &TrainData) -> Option<f32> {
     (n > 0).then(|| sum / n as f32)
 }
 
-pub struct Progress<'a> {
-    pub step: usize,
-    pub steps: usize,
-    pub loss: f32,
-    pub history: &'a [HistoryPoint],
-}
-
 /// Number of arm vertices per window the discriminator of L_a sees (the paper: 100).
 const ADVERSARIAL_VERTICES: usize = 32;
 
@@ -433,157 +427,56 @@ impl Adversary {
         // A run that turns L_a on part-way starts a fresh discriminator.
         if resume && file.is_file() {
             crate::compute::load_burnpack(&mut net, &file, None, "delete the checkpoint folder")?;
-            let o = ckpt.join(DISC_OPTIM_FILE);
-            optim = optim
-                .load(&o)
-                .map_err(|e| Error::format(&o, "optimizer state", e.to_string()))?;
+            optim = load_optimizer(optim, &ckpt.join(DISC_OPTIM_FILE))?;
         }
         Ok(Self { net, optim })
     }
 
     fn save(&self, ckpt: &Path) -> Result<()> {
-        std::fs::create_dir_all(ckpt).map_err(|e| Error::Write {
-            path: ckpt.to_path_buf(),
-            source: e,
-        })?;
         crate::compute::save_with_meta(
             &self.net,
             &"L_a discriminator",
             &ckpt.join(DISC_FILE),
             "discriminator",
         )?;
-        let tmp = ckpt.join("discriminator-optim.tmp");
-        self.optim
-            .save(&tmp)
-            .map_err(|e| Error::invalid("saving the optimizer", e.to_string()))?;
-        std::fs::rename(&tmp, ckpt.join(DISC_OPTIM_FILE)).map_err(|e| Error::Write {
-            path: ckpt.join(DISC_OPTIM_FILE),
-            source: e,
-        })
+        save_optimizer(&self.optim, &ckpt.join(DISC_OPTIM_FILE))
     }
 }
 
-/// Running means of the losses since the last history point.
-#[derive(Default)]
-struct Window {
-    motion: f64,
-    spring: f64,
-    adversarial: f64,
-    discriminator: f64,
-    n: usize,
+/// One step's losses (L_h's and L_a's zero while off).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepLosses {
+    pub motion: f32,
+    pub spring: f32,
+    pub adversarial: f32,
+    pub discriminator: f32,
 }
 
-impl Window {
-    fn point(&self, step: usize, on: LossWeights, seconds: f64) -> HistoryPoint {
-        let mean = |v: f64| (v / self.n.max(1) as f64) as f32;
-        HistoryPoint {
-            step,
-            train: mean(self.motion),
-            validation: None,
-            seconds,
-            spring: (on.spring > 0.0).then(|| mean(self.spring)),
-            adversarial: (on.adversarial > 0.0).then(|| mean(self.adversarial)),
-            discriminator: (on.adversarial > 0.0).then(|| mean(self.discriminator)),
-        }
-    }
+/// The denoiser's part of the training loop.
+struct DenoiserTrainer<'a> {
+    model: MotionDiffusion,
+    rng: Normal,
+    data: &'a TrainData,
+    options: &'a TrainOptions,
+    /// Present while L_a is on.
+    adversary: Option<Adversary>,
+    stats: losses::Stats,
+    schedule: Schedule,
+    ckpt: &'a Path,
+    device: Device,
 }
 
-/// Trains until `options.steps` or `deadline`, resuming from `<out>.ckpt/`; writes `out` at the end.
-pub fn train(
-    data: &TrainData,
-    config: DenoiserConfig,
-    options: TrainOptions,
-    out: &Path,
-    deadline: Option<std::time::Instant>,
-    device: &Device,
-    mut progress: impl FnMut(Progress<'_>),
-) -> Result<Vec<HistoryPoint>> {
-    let meta = DiffusionMeta {
-        config: config.clone(),
-        mean: data.mean.clone(),
-        std: data.std.clone(),
-        text_encoder: "all-MiniLM-L6-v2".into(),
-        max_text_tokens: data.max_tokens,
-        adaptation: None,
-    };
-    let ad = device.clone().autodiff();
-    let ckpt = crate::compute::checkpoint_dir(out);
-    let mut model = MotionDiffusion::new(meta.clone(), &ad)?;
-    let mut optim: ModuleOptimizer = AdamConfig::new().init();
-    let mut rng = Normal::new(options.seed);
-    let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    let load = |p: &Path| MotionDiffusion::load(p, &ad);
-    let resumed = crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?;
-    let resuming = resumed.is_some();
-    if let Some((st, m)) = resumed {
-        model = m;
-        step = st.step;
-        history = st.history;
-        seconds = st.seconds;
-        rng = Normal::new(st.seed_state);
-    } else if let Some(init) = &options.init {
-        let from = MotionDiffusion::load(init, &ad)?;
-        if format!("{:?}", from.meta.config) != format!("{config:?}") {
-            return Err(Error::invalid(
-                init.display().to_string(),
-                format!(
-                    "has another network size ({:?}); train with its --d-model, --layers and --patch",
-                    from.meta.config
-                ),
-            ));
-        }
-        if !options.init_from_other_cache
-            && !crate::compute::same_statistics(
-                &from.meta.mean,
-                &from.meta.std,
-                &meta.mean,
-                &meta.std,
-            )
-        {
-            return Err(Error::invalid(
-                init.display().to_string(),
-                "was trained on another cache (its feature statistics differ): pass --init-from-other-cache to fine-tune it onto this one",
-            ));
-        }
-        model.net = from.net;
-        tracing::info!("fine-tuning from {}", init.display());
-    }
-    let on = options.losses;
-    let mut adversary = if on.adversarial > 0.0 {
-        Some(Adversary::new(&config, &ckpt, resuming, &ad)?)
-    } else {
-        None
-    };
-    let stats = losses::Stats::new(&data.mean, &data.std, config.handles, &ad);
-    let schedule = Schedule::cosine(TRAIN_STEPS);
-    let started = std::time::Instant::now();
-    let base_seconds = seconds;
-    let save = |model: &MotionDiffusion,
-                optim: &ModuleOptimizer,
-                adversary: Option<&Adversary>,
-                step: usize,
-                seed: u64,
-                history: &[HistoryPoint],
-                seconds: f64|
-     -> Result<()> {
-        let st = CheckpointState {
-            step,
-            seed_state: seed,
-            options: options.clone(),
-            history: history.to_vec(),
-            seconds,
-        };
-        if let Some(a) = adversary {
-            a.save(&ckpt)?;
-        }
-        crate::compute::write_checkpoint(&ckpt, |p| model.save(p), optim, &st)
-    };
-    let mut window = Window::default();
-    let cpu = Device::flex();
-    while step < options.steps {
-        if crate::compute::past(deadline) {
-            break;
-        }
+impl Trainer for DenoiserTrainer<'_> {
+    type Losses = StepLosses;
+    type Point = HistoryPoint;
+    type State = CheckpointState;
+    // Short warm-up, then cosine decay to 10 %.
+    const WARMUP: Warmup = Warmup::Factor(200);
+    const CHECKPOINT_BEFORE_POINT: bool = true;
+
+    fn step(&mut self, step: Step, optim: &mut ModuleOptimizer) -> Result<StepLosses> {
+        let (data, options, rng, ad) = (self.data, self.options, &mut self.rng, &self.device);
+        let config = &self.model.meta.config;
         let b = options.batch.max(1);
         let ex: Vec<&Example> = (0..b)
             .map(|_| {
@@ -602,20 +495,19 @@ pub fn train(
         let t: Vec<usize> = (0..b)
             .map(|_| ((rng.uniform() * TRAIN_STEPS as f64) as usize).min(TRAIN_STEPS - 1))
             .collect();
-        let batch = make_batch(data, &ex, &caps, &dropped, model.net.patch());
+        let patch = self.model.net.patch();
+        let batch = make_batch(data, &ex, &caps, &dropped, patch);
         let mut noise = vec![0.0; batch.x0.len()];
         rng.fill(&mut noise);
-        let out = model.net.forward(noisy_input(
-            &schedule,
-            &batch,
-            &t,
-            &noise,
-            model.net.patch(),
-            &ad,
-        ));
-        let motion = motion_loss(out.x0.clone(), &batch, &ad);
-        window.motion += crate::compute::scalar(&motion) as f64;
+        let input = noisy_input(&self.schedule, &batch, &t, &noise, patch, ad);
+        let out = self.model.net.forward(input);
+        let motion = motion_loss(out.x0.clone(), &batch, ad);
+        let mut parts = StepLosses {
+            motion: crate::compute::scalar(&motion),
+            ..Default::default()
+        };
         let mut loss = motion;
+        let on = options.losses;
         let bodies: Vec<&BodyLossData> = if on.spring > 0.0 || on.adversarial > 0.0 {
             ex.iter()
                 .map(|e| {
@@ -627,104 +519,147 @@ pub fn train(
         } else {
             Vec::new()
         };
+        let stats = &self.stats;
         if on.spring > 0.0 {
             let spring =
-                losses::spring_loss(out.x0.clone(), batch_mask(&batch, &ad), &bodies, &stats);
-            window.spring += crate::compute::scalar(&spring) as f64;
+                losses::spring_loss(out.x0.clone(), batch_mask(&batch, ad), &bodies, stats);
+            parts.spring = crate::compute::scalar(&spring);
             loss = loss + spring * on.spring;
         }
-        let lr_factor = ((step + 1) as f64 / 200.0).min(1.0)
-            * crate::compute::cosine_decay(step, options.steps);
-        if let Some(adv) = adversary.as_mut() {
-            let sample = losses::sample_vertices(
-                &bodies,
-                config.handles,
-                ADVERSARIAL_VERTICES,
-                &mut rng,
-                &ad,
-            );
+        if let Some(adv) = self.adversary.as_mut() {
+            let sample =
+                losses::sample_vertices(&bodies, config.handles, ADVERSARIAL_VERTICES, rng, ad);
             let shape: Vec<f32> = ex.iter().flat_map(|e| e.shape.iter().copied()).collect();
-            let shape = Tensor::<2>::from_data(TensorData::new(shape, [b, config.shape_dim]), &ad);
-            let mask = batch_mask(&batch, &ad);
-            let real = losses::drive_sample(batch_x0(&batch, &ad), &sample, &bodies, &stats);
-            let fake = losses::drive_sample(out.x0.clone(), &sample, &bodies, &stats);
+            let shape = Tensor::<2>::from_data(TensorData::new(shape, [b, config.shape_dim]), ad);
+            let mask = batch_mask(&batch, ad);
+            let real = losses::drive_sample(batch_x0(&batch, ad), &sample, &bodies, stats);
+            let fake = losses::drive_sample(out.x0.clone(), &sample, &bodies, stats);
             // The discriminator's step, on a detached fake.
             let d_loss = losses::discriminator_loss(
                 adv.net.forward(real, &sample, mask.clone(), shape.clone()),
                 adv.net
                     .forward(fake.clone().detach(), &sample, mask.clone(), shape.clone()),
             );
-            window.discriminator += crate::compute::scalar(&d_loss) as f64;
-            let grads = GradientsParams::from_grads(d_loss.backward(), &adv.net);
-            let net = adv.net.clone();
-            let warm = ((step + 1) as f64 / 200.0).min(1.0);
-            adv.net = adv
-                .optim
-                .step(options.discriminator_learning_rate * warm, net, grads);
+            parts.discriminator = crate::compute::scalar(&d_loss);
+            let lr = options.discriminator_learning_rate * step.warm;
+            descend(&mut adv.net, d_loss, &mut adv.optim, lr);
             let g_loss = losses::generator_loss(adv.net.forward(fake, &sample, mask, shape));
-            window.adversarial += crate::compute::scalar(&g_loss) as f64;
+            parts.adversarial = crate::compute::scalar(&g_loss);
             loss = loss + g_loss * on.adversarial;
         }
-        let grads = GradientsParams::from_grads(loss.backward(), &model.net);
-        // Short warm-up, then cosine decay to 10 %.
-        let lr = options.learning_rate * lr_factor;
-        model.net = optim.step(lr, model.net, grads);
-        step += 1;
-        window.n += 1;
-        let value = (window.motion / window.n as f64) as f32;
-        let every = options.checkpoint_every.max(1);
-        if step % every == 0 || step == options.steps {
-            seconds = base_seconds + started.elapsed().as_secs_f64();
-            save(
-                &model,
-                &optim,
-                adversary.as_ref(),
-                step,
-                rng.uniform().to_bits(),
-                &history,
-                seconds,
-            )?;
-            let eval = MotionDiffusion {
-                net: model.net.valid(),
-                meta: model.meta.clone(),
-                device: cpu.clone(),
-            };
-            let mut point = window.point(step, on, seconds);
-            point.validation = validation_loss(&eval, data);
-            history.push(point);
-            window = Window::default();
-            save(
-                &model,
-                &optim,
-                adversary.as_ref(),
-                step,
-                rng.uniform().to_bits(),
-                &history,
-                seconds,
-            )?;
-        }
-        progress(Progress {
-            step,
-            steps: options.steps,
-            loss: value,
-            history: &history,
-        });
+        descend(&mut self.model.net, loss, optim, step.lr);
+        Ok(parts)
     }
-    seconds = base_seconds + started.elapsed().as_secs_f64();
-    save(
-        &model,
-        &optim,
-        adversary.as_ref(),
-        step,
-        rng.uniform().to_bits(),
-        &history,
-        seconds,
-    )?;
-    let final_model = MotionDiffusion {
-        net: model.net.valid(),
-        meta: model.meta.clone(),
-        device: cpu,
+
+    fn point(&mut self, step: usize, window: &[StepLosses], seconds: f64) -> Result<HistoryPoint> {
+        let on = self.options.losses;
+        Ok(HistoryPoint {
+            step,
+            train: mean(window, |l| l.motion),
+            validation: validation_loss(&self.model.for_inference(), self.data),
+            seconds,
+            spring: (on.spring > 0.0).then(|| mean(window, |l| l.spring)),
+            adversarial: (on.adversarial > 0.0).then(|| mean(window, |l| l.adversarial)),
+            discriminator: (on.adversarial > 0.0).then(|| mean(window, |l| l.discriminator)),
+        })
+    }
+
+    fn save(&mut self, path: &Path) -> Result<CheckpointState> {
+        let seed_state = self.rng.uniform().to_bits();
+        if let Some(a) = &self.adversary {
+            a.save(self.ckpt)?;
+        }
+        self.model.save(path)?;
+        let options = self.options.clone();
+        Ok(CheckpointState {
+            seed_state,
+            options,
+        })
+    }
+
+    fn load(&mut self, path: &Path, state: CheckpointState) -> Result<()> {
+        self.model = MotionDiffusion::load(path, &self.device)?;
+        self.rng = Normal::new(state.seed_state);
+        Ok(())
+    }
+
+    fn begin(&mut self, resumed: bool) -> Result<()> {
+        if !resumed && let Some(init) = &self.options.init {
+            let (meta, ad) = (&self.model.meta, &self.device);
+            let from = MotionDiffusion::load(init, ad)?;
+            if format!("{:?}", from.meta.config) != format!("{:?}", meta.config) {
+                return Err(Error::invalid(
+                    init.display().to_string(),
+                    format!(
+                        "has another network size ({:?}); train with its --d-model, --layers and --patch",
+                        from.meta.config
+                    ),
+                ));
+            }
+            if !self.options.init_from_other_cache
+                && !crate::compute::same_statistics(
+                    &from.meta.mean,
+                    &from.meta.std,
+                    &meta.mean,
+                    &meta.std,
+                )
+            {
+                return Err(Error::invalid(
+                    init.display().to_string(),
+                    "was trained on another cache (its feature statistics differ): pass --init-from-other-cache to fine-tune it onto this one",
+                ));
+            }
+            self.model.net = from.net;
+            tracing::info!("fine-tuning from {}", init.display());
+        }
+        if self.options.losses.adversarial > 0.0 {
+            let config = &self.model.meta.config;
+            self.adversary = Some(Adversary::new(config, self.ckpt, resumed, &self.device)?);
+        }
+        Ok(())
+    }
+}
+
+/// The mean of one loss over some steps, summed in f64.
+pub fn mean(window: &[StepLosses], loss: fn(&StepLosses) -> f32) -> f32 {
+    let sum = window.iter().fold(0.0f64, |s, l| s + loss(l) as f64);
+    (sum / window.len().max(1) as f64) as f32
+}
+
+/// Trains until `options.steps` or `deadline`, resuming from `<out>.ckpt/`; writes `out` at the end.
+pub fn train(
+    data: &TrainData,
+    config: DenoiserConfig,
+    options: TrainOptions,
+    out: &Path,
+    deadline: Option<std::time::Instant>,
+    device: &Device,
+    progress: impl FnMut(Progress<'_, StepLosses, HistoryPoint>),
+) -> Result<Vec<HistoryPoint>> {
+    let meta = DiffusionMeta {
+        config,
+        mean: data.mean.clone(),
+        std: data.std.clone(),
+        text_encoder: "all-MiniLM-L6-v2".into(),
+        max_text_tokens: data.max_tokens,
+        adaptation: None,
     };
-    final_model.save(out)?;
-    Ok(history)
+    let ad = device.clone().autodiff();
+    let ckpt = checkpoint_dir(out);
+    let mut trainer = DenoiserTrainer {
+        stats: losses::Stats::new(&data.mean, &data.std, meta.config.handles, &ad),
+        model: MotionDiffusion::new(meta, &ad)?,
+        rng: Normal::new(options.seed),
+        data,
+        options: &options,
+        adversary: None,
+        schedule: Schedule::cosine(TRAIN_STEPS),
+        ckpt: &ckpt,
+        device: ad,
+    };
+    let (steps, every) = (options.steps, options.checkpoint_every);
+    let schedule = train_loop::Schedule::new(steps, options.learning_rate, every);
+    let run = train_loop::run(&mut trainer, &schedule, &ckpt, deadline, progress)?;
+    trainer.model.for_inference().save(out)?;
+    Ok(run.history)
 }

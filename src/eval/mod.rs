@@ -59,6 +59,15 @@ impl Evaluator {
         })
     }
 
+    /// The network without its autodiff graph, for the CPU: what validation reads and training writes.
+    pub(crate) fn for_inference(&self) -> Self {
+        Self {
+            net: self.net.valid(),
+            meta: self.meta.clone(),
+            device: Device::flex(),
+        }
+    }
+
     pub fn load(path: &Path, device: &Device) -> Result<Self> {
         let build = |meta| Self::new(meta, device);
         crate::compute::load_with_meta(path, "evaluator", REBUILD, build, |e: &mut Self| &mut e.net)

@@ -3,7 +3,7 @@
 //! (sentence cosine > 0.9) are masked out. Resumable from `<out>.ckpt/`; validation R-Precision recorded
 //! at every checkpoint.
 
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use burn::tensor::activation::log_softmax;
 use serde::{Deserialize, Serialize};
@@ -16,6 +16,7 @@ use crate::data::cache::{Cache, Split};
 use crate::diffusion::schedule::Normal;
 use crate::error::{Error, Result};
 use crate::text::{TextEncoder, cosine};
+use crate::train_loop::{Progress, Schedule, Step, Trainer, Warmup, checkpoint_dir, descend};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TrainOptions {
@@ -170,13 +171,11 @@ pub struct HistoryPoint {
     pub seconds: f64,
 }
 
+/// The trainer's part of a checkpoint.
 #[derive(Serialize, Deserialize)]
 struct CheckpointState {
-    step: usize,
     rng: u64,
     options: TrainOptions,
-    history: Vec<HistoryPoint>,
-    seconds: f64,
 }
 
 /// Validation R-Precision (top-1, top-3) with each window's first caption.
@@ -201,11 +200,70 @@ pub fn validation_precision(ev: &Evaluator, data: &TrainData) -> Result<(f32, f3
     Ok((r[0], r[2]))
 }
 
-pub struct Progress<'a> {
-    pub step: usize,
-    pub steps: usize,
-    pub loss: f32,
-    pub history: &'a [HistoryPoint],
+/// The evaluator's part of the training loop.
+struct EvaluatorTrainer<'a> {
+    model: Evaluator,
+    rng: Normal,
+    data: &'a TrainData,
+    options: &'a TrainOptions,
+    /// Distinct takes of the training split, and the batch (one window per take).
+    takes: usize,
+    batch: usize,
+    device: Device,
+}
+
+impl Trainer for EvaluatorTrainer<'_> {
+    type Losses = f32;
+    type Point = HistoryPoint;
+    type State = CheckpointState;
+    const WARMUP: Warmup = Warmup::Rate(100);
+
+    fn step(&mut self, step: Step, optim: &mut ModuleOptimizer) -> Result<f32> {
+        let (data, rng) = (self.data, &mut self.rng);
+        let mut seen = HashSet::new();
+        let mut ex: Vec<&Example> = Vec::with_capacity(self.batch);
+        while ex.len() < self.batch && seen.len() < self.takes {
+            let e = &data.train[rng.index(data.train.len())];
+            if seen.insert(e.take) {
+                ex.push(e);
+            }
+        }
+        let caps: Vec<usize> = ex
+            .iter()
+            .map(|e| e.captions[rng.index(e.captions.len())])
+            .collect();
+        let t = self.options.temperature;
+        let loss = batch_loss(&self.model.net, data, &ex, &caps, t, &self.device);
+        let value = crate::compute::scalar(&loss);
+        descend(&mut self.model.net, loss, optim, step.lr);
+        Ok(value)
+    }
+
+    fn point(&mut self, step: usize, window: &[f32], seconds: f64) -> Result<HistoryPoint> {
+        let (top1, top3) = validation_precision(&self.model.for_inference(), self.data)?;
+        Ok(HistoryPoint {
+            step,
+            train: window.iter().fold(0.0f32, |s, l| s + l) / window.len().max(1) as f32,
+            top1,
+            top3,
+            seconds,
+        })
+    }
+
+    fn save(&mut self, path: &Path) -> Result<CheckpointState> {
+        let rng = self.rng.uniform().to_bits();
+        // Reseeded from what the checkpoint keeps: a resumed run draws what a straight one does.
+        self.rng = Normal::new(rng);
+        self.model.save(path)?;
+        let options = self.options.clone();
+        Ok(CheckpointState { rng, options })
+    }
+
+    fn load(&mut self, path: &Path, state: CheckpointState) -> Result<()> {
+        self.model = Evaluator::load(path, &self.device)?;
+        self.rng = Normal::new(state.rng);
+        Ok(())
+    }
 }
 
 /// Trains until `options.steps` or `deadline`, resuming from `<out>.ckpt/`; writes `out` at the end.
@@ -216,7 +274,7 @@ pub fn train(
     out: &Path,
     deadline: Option<std::time::Instant>,
     device: &Device,
-    mut progress: impl FnMut(Progress<'_>),
+    progress: impl FnMut(Progress<'_, f32, HistoryPoint>),
 ) -> Result<Vec<HistoryPoint>> {
     let meta = EvaluatorMeta {
         config,
@@ -225,99 +283,25 @@ pub fn train(
         text_encoder: "all-MiniLM-L6-v2".into(),
     };
     let ad = device.clone().autodiff();
-    let ckpt = crate::compute::checkpoint_dir(out);
-    let mut model = Evaluator::new(meta, &ad)?;
-    let mut optim: ModuleOptimizer = AdamConfig::new().init();
-    let mut rng = Normal::new(options.seed);
-    let (mut step, mut history, mut seconds) = (0usize, Vec::new(), 0.0f64);
-    let load = |p: &Path| Evaluator::load(p, &ad);
-    if let Some((st, m)) =
-        crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?
-    {
-        model = m;
-        (step, history, seconds) = (st.step, st.history, st.seconds);
-        rng = Normal::new(st.rng);
-    }
-    let started = std::time::Instant::now();
-    let base_seconds = seconds;
-    let cpu = Device::flex();
-    let valid_model = |model: &Evaluator| Evaluator {
-        net: model.net.valid(),
-        meta: model.meta.clone(),
-        device: cpu.clone(),
-    };
-    let save = |model: &Evaluator, optim: &ModuleOptimizer, st: &CheckpointState| -> Result<()> {
-        crate::compute::write_checkpoint(&ckpt, |p| model.save(p), optim, st)
-    };
-    let (mut window, mut window_n) = (0.0f32, 0usize);
     let takes = data
         .train
         .iter()
         .map(|e| e.take)
         .collect::<HashSet<_>>()
         .len();
-    let b = options.batch.clamp(2, takes.max(2));
-    while step < options.steps {
-        if crate::compute::past(deadline) {
-            break;
-        }
-        let mut seen = HashSet::new();
-        let mut ex: Vec<&Example> = Vec::with_capacity(b);
-        while ex.len() < b && seen.len() < takes {
-            let e = &data.train[rng.index(data.train.len())];
-            if seen.insert(e.take) {
-                ex.push(e);
-            }
-        }
-        let caps: Vec<usize> = ex
-            .iter()
-            .map(|e| e.captions[rng.index(e.captions.len())])
-            .collect();
-        let loss = batch_loss(&model.net, data, &ex, &caps, options.temperature, &ad);
-        let value = crate::compute::scalar(&loss);
-        let grads = GradientsParams::from_grads(loss.backward(), &model.net);
-        let warm = ((step + 1) as f64 / 100.0).min(1.0);
-        let lr = options.learning_rate * warm * crate::compute::cosine_decay(step, options.steps);
-        model.net = optim.step(lr, model.net, grads);
-        step += 1;
-        window += value;
-        window_n += 1;
-        if step % options.checkpoint_every.max(1) == 0 || step == options.steps {
-            seconds = base_seconds + started.elapsed().as_secs_f64();
-            let (top1, top3) = validation_precision(&valid_model(&model), data)?;
-            history.push(HistoryPoint {
-                step,
-                train: window / window_n.max(1) as f32,
-                top1,
-                top3,
-                seconds,
-            });
-            (window, window_n) = (0.0, 0);
-            let st = CheckpointState {
-                step,
-                rng: rng.uniform().to_bits(),
-                options: options.clone(),
-                history: history.clone(),
-                seconds,
-            };
-            save(&model, &optim, &st)?;
-            rng = Normal::new(st.rng);
-        }
-        progress(Progress {
-            step,
-            steps: options.steps,
-            loss: value,
-            history: &history,
-        });
-    }
-    let st = CheckpointState {
-        step,
-        rng: rng.uniform().to_bits(),
-        options: options.clone(),
-        history: history.clone(),
-        seconds: base_seconds + started.elapsed().as_secs_f64(),
+    let mut trainer = EvaluatorTrainer {
+        model: Evaluator::new(meta, &ad)?,
+        rng: Normal::new(options.seed),
+        data,
+        options: &options,
+        takes,
+        batch: options.batch.clamp(2, takes.max(2)),
+        device: ad,
     };
-    save(&model, &optim, &st)?;
-    valid_model(&model).save(out)?;
-    Ok(history)
+    let (steps, every) = (options.steps, options.checkpoint_every);
+    let schedule = Schedule::new(steps, options.learning_rate, every);
+    let ckpt = checkpoint_dir(out);
+    let run = crate::train_loop::run(&mut trainer, &schedule, &ckpt, deadline, progress)?;
+    trainer.model.for_inference().save(out)?;
+    Ok(run.history)
 }

@@ -16,7 +16,7 @@
 //!   of unmapped skeletons) to the free handle that already holds most of it, so no part is left without
 //!   a handle of its own.
 
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -26,6 +26,7 @@ use super::data::{Character, Rng};
 use super::model::{HandleNet, HandleNetConfig};
 use crate::error::{Error, Result};
 use crate::motion::best_fit_rigid;
+use crate::train_loop::{Progress, Schedule, Step, Trainer, checkpoint_dir, descend};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct LossWeights {
@@ -282,28 +283,77 @@ pub fn match_parts(c: &Character, w: &[f32], k: usize) -> Vec<usize> {
     out
 }
 
+/// The trainer's part of a checkpoint.
 #[derive(Serialize, Deserialize)]
 struct CheckpointState {
-    step: usize,
     rng: u64,
     options: TrainOptions,
     /// For reading only (the network's own config sits beside its weights): checkpoints of older
     /// configs must still resume.
     #[serde(default)]
     config: serde_json::Value,
-    history: Vec<(usize, StepLosses)>,
 }
 
-/// Progress of a run, handed to a callback every step.
-pub struct Progress<'a> {
-    pub step: usize,
-    pub steps: usize,
-    pub losses: StepLosses,
-    pub history: &'a [(usize, StepLosses)],
+/// The handle predictor's part of the training loop.
+struct HandleTrainer<'a> {
+    predictor: HandlePredictor,
+    rng: Rng,
+    characters: &'a [Character],
+    made: Vec<&'a Character>,
+    real: Vec<&'a Character>,
+    options: &'a TrainOptions,
+    device: Device,
+}
+
+impl Trainer for HandleTrainer<'_> {
+    type Losses = StepLosses;
+    type Point = (usize, StepLosses);
+    type State = CheckpointState;
+    const TIMED: bool = false;
+    const POINT_EVERY: Option<usize> = Some(50);
+
+    fn step(&mut self, step: Step, optim: &mut ModuleOptimizer) -> Result<StepLosses> {
+        let rng = &mut self.rng;
+        let c = if !self.real.is_empty() && !self.made.is_empty() {
+            if rng.f32() < self.options.real_fraction {
+                self.real[rng.below(self.real.len())]
+            } else {
+                self.made[rng.below(self.made.len())]
+            }
+        } else {
+            &self.characters[rng.below(self.characters.len())]
+        };
+        let p = &mut self.predictor;
+        let (loss, parts) = character_loss(&p.net, &p.config, c, rng, self.options, &self.device);
+        descend(&mut p.net, loss, optim, step.lr);
+        Ok(parts)
+    }
+
+    fn point(&mut self, step: usize, window: &[StepLosses], _: f64) -> Result<Self::Point> {
+        let mut sum = StepLosses::default();
+        window.iter().for_each(|l| sum += *l);
+        Ok((step, sum.scaled(1.0 / window.len() as f32)))
+    }
+
+    fn save(&mut self, path: &Path) -> Result<CheckpointState> {
+        self.predictor.save(path)?;
+        Ok(CheckpointState {
+            rng: self.rng.0,
+            options: self.options.clone(),
+            config: serde_json::to_value(&self.predictor.config).unwrap_or_default(),
+        })
+    }
+
+    fn load(&mut self, path: &Path, state: CheckpointState) -> Result<()> {
+        self.predictor = HandlePredictor::load(path, &self.device)?;
+        self.rng = Rng(state.rng);
+        Ok(())
+    }
 }
 
 /// Trains (resuming from `<out>.ckpt/` when it exists) until `options.steps` or `deadline`, writing a
-/// checkpoint every `checkpoint_every` steps and at the end.
+/// checkpoint every `checkpoint_every` steps and at the end; the history holds the mean losses of every
+/// 50 steps.
 pub fn train(
     characters: &[Character],
     config: HandleNetConfig,
@@ -311,96 +361,33 @@ pub fn train(
     out: &Path,
     deadline: Option<std::time::Instant>,
     device: &Device,
-    mut progress: impl FnMut(Progress<'_>),
+    progress: impl FnMut(Progress<'_, StepLosses, (usize, StepLosses)>),
 ) -> Result<TrainResult> {
     if characters.is_empty() {
         return Err(Error::invalid("train handles", "no training characters"));
     }
-    let (made, real): (Vec<&Character>, Vec<&Character>) = characters
+    let (made, real) = characters
         .iter()
         .partition(|c| c.pack == "procedural" || c.pack == "template");
     let device = device.clone().autodiff();
-    let ckpt = crate::compute::checkpoint_dir(out);
-    let mut predictor = HandlePredictor::new(config.clone(), &device);
-    let mut optim: ModuleOptimizer = AdamConfig::new().init();
-    let (mut step, mut rng, mut history) = (0, Rng(options.seed), Vec::new());
-    let load = |p: &Path| HandlePredictor::load(p, &device);
-    if let Some((st, m)) =
-        crate::compute::resume(&ckpt, load, &mut optim, |s: &CheckpointState| s.step)?
-    {
-        predictor = m;
-        step = st.step;
-        rng = Rng(st.rng);
-        history = st.history;
-    }
-    let save = |predictor: &HandlePredictor,
-                optim: &ModuleOptimizer,
-                step: usize,
-                rng: &Rng,
-                history: &[(usize, StepLosses)]|
-     -> Result<()> {
-        let st = CheckpointState {
-            step,
-            rng: rng.0,
-            options: options.clone(),
-            config: serde_json::to_value(&predictor.config).unwrap_or_default(),
-            history: history.to_vec(),
-        };
-        crate::compute::write_checkpoint(&ckpt, |p| predictor.save(p), optim, &st)
+    let mut trainer = HandleTrainer {
+        predictor: HandlePredictor::new(config, &device),
+        rng: Rng(options.seed),
+        characters,
+        made,
+        real,
+        options: &options,
+        device,
     };
-    let mut window = StepLosses::default();
-    let mut window_n = 0;
-    while step < options.steps {
-        if crate::compute::past(deadline) {
-            break;
-        }
-        let c = if !real.is_empty() && !made.is_empty() {
-            if rng.f32() < options.real_fraction {
-                real[rng.below(real.len())]
-            } else {
-                made[rng.below(made.len())]
-            }
-        } else {
-            &characters[rng.below(characters.len())]
-        };
-        let (loss, parts) = character_loss(
-            &predictor.net,
-            &predictor.config,
-            c,
-            &mut rng,
-            &options,
-            &device,
-        );
-        let grads = GradientsParams::from_grads(loss.backward(), &predictor.net);
-        // Cosine decay to 10 % of the base rate.
-        let lr = options.learning_rate * crate::compute::cosine_decay(step, options.steps);
-        predictor.net = optim.step(lr, predictor.net, grads);
-        step += 1;
-        window += parts;
-        window_n += 1;
-        if step % 50 == 0 {
-            history.push((step, window.scaled(1.0 / window_n as f32)));
-            window = StepLosses::default();
-            window_n = 0;
-        }
-        progress(Progress {
-            step,
-            steps: options.steps,
-            losses: parts,
-            history: &history,
-        });
-        if step % options.checkpoint_every.max(1) == 0 {
-            save(&predictor, &optim, step, &rng, &history)?;
-        }
-    }
-    save(&predictor, &optim, step, &rng, &history)?;
-    predictor.save(out)?;
-    let cpu = Device::flex();
-    let predictor = HandlePredictor::load(out, &cpu)?;
+    let (steps, every) = (options.steps, options.checkpoint_every);
+    let schedule = Schedule::new(steps, options.learning_rate, every);
+    let ckpt = checkpoint_dir(out);
+    let run = crate::train_loop::run(&mut trainer, &schedule, &ckpt, deadline, progress)?;
+    trainer.predictor.save(out)?;
     Ok(TrainResult {
-        predictor,
-        history,
-        steps_done: step,
+        predictor: HandlePredictor::load(out, &Device::flex())?,
+        history: run.history,
+        steps_done: run.step,
     })
 }
 

@@ -356,7 +356,7 @@ fn the_spring_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_tune_s
             "{p:?}"
         );
     }
-    let ckpt = tapmo::compute::checkpoint_dir(&out);
+    let ckpt = tapmo::train_loop::checkpoint_dir(&out);
     assert!(ckpt.join("discriminator.bpk").is_file());
     // Resuming brings the discriminator back and continues the count.
     let more = TrainOptions {

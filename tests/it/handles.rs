@@ -120,7 +120,7 @@ fn training_lowers_the_loss_and_finds_the_root() {
         "the first run's history is kept"
     );
     let state: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(tapmo::compute::checkpoint_dir(&out).join("state.json")).expect("state"),
+        &std::fs::read(tapmo::train_loop::checkpoint_dir(&out).join("state.json")).expect("state"),
     )
     .expect("json");
     assert_eq!(state["step"], 90);

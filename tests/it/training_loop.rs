@@ -1,6 +1,8 @@
 //! The trainers' shared loop, end to end on tiny data: each trainer's numbers over a few steps (losses,
 //! history, checkpoint state, weights) printed as a digest to compare across changes and held to golden
 //! values; a run resumed half-way gives the weights of a straight run where the trainer's RNG allows it.
+//! Before and after a change to the trainers, `cargo test training_loop::digest -- --nocapture
+//! --test-threads=1` and compare the DIGEST lines: the same numerics print the same lines.
 #![allow(clippy::unwrap_used)] // fixture helpers outside #[test] functions
 
 use burn::prelude::Device;
@@ -107,16 +109,6 @@ fn print_digest(name: &str, v: &serde_json::Value) {
     println!("DIGEST {name} {v}");
 }
 
-/// A number of a digest near its golden value (recorded before the trainers shared one loop; on
-/// another machine the last digits of the float sums may differ).
-fn golden(v: &serde_json::Value, expected: f64) {
-    let v = v.as_f64().unwrap();
-    assert!(
-        (v - expected).abs() <= 1e-4 * expected.abs(),
-        "{v} differs from the golden {expected}"
-    );
-}
-
 fn handles_runs(dir: &Path) -> Vec<serde_json::Value> {
     use tapmo::handles::model::HandleNetConfig;
     use tapmo::handles::train::{TrainOptions, train};
@@ -149,11 +141,11 @@ fn handles_runs(dir: &Path) -> Vec<serde_json::Value> {
         None,
         &device,
         |p| {
-            losses.push(serde_json::to_value(p.losses).unwrap());
+            losses.push(serde_json::to_value(p.window.last()).unwrap());
             if p.step == 41 {
                 copy_checkpoint(
-                    &tapmo::compute::checkpoint_dir(&out),
-                    &tapmo::compute::checkpoint_dir(&half),
+                    &tapmo::train_loop::checkpoint_dir(&out),
+                    &tapmo::train_loop::checkpoint_dir(&half),
                 );
             }
         },
@@ -163,18 +155,18 @@ fn handles_runs(dir: &Path) -> Vec<serde_json::Value> {
         "steps": r.steps_done,
         "losses": losses,
         "history": r.history,
-        "left": leftovers(&tapmo::compute::checkpoint_dir(&out), &out),
+        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&out), &out),
     });
     let mut losses = Vec::new();
     let r = train(&chars, config(), options, &half, None, &device, |p| {
-        losses.push(serde_json::to_value(p.losses).unwrap())
+        losses.push(serde_json::to_value(p.window.last()).unwrap())
     })
     .unwrap();
     let resumed = serde_json::json!({
         "steps": r.steps_done,
         "losses": losses,
         "history": r.history,
-        "left": leftovers(&tapmo::compute::checkpoint_dir(&half), &half),
+        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&half), &half),
     });
     vec![straight, resumed]
 }
@@ -209,11 +201,11 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
         None,
         &device,
         |p| {
-            losses.push(p.loss);
+            losses.push(tapmo::diffusion::train::mean(p.window, |l| l.motion));
             if p.step == 6 {
                 copy_checkpoint(
-                    &tapmo::compute::checkpoint_dir(&out),
-                    &tapmo::compute::checkpoint_dir(&half),
+                    &tapmo::train_loop::checkpoint_dir(&out),
+                    &tapmo::train_loop::checkpoint_dir(&half),
                 );
             }
         },
@@ -222,17 +214,17 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
     runs.push(serde_json::json!({
         "losses": losses,
         "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::compute::checkpoint_dir(&out), &out),
+        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&out), &out),
     }));
     let mut losses = Vec::new();
     let h = train(&data, tiny_config(), options, &half, None, &device, |p| {
-        losses.push(p.loss)
+        losses.push(tapmo::diffusion::train::mean(p.window, |l| l.motion))
     })
     .unwrap();
     runs.push(serde_json::json!({
         "losses": losses,
         "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::compute::checkpoint_dir(&half), &half),
+        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&half), &half),
     }));
 
     // The δ head on the model just trained.
@@ -257,7 +249,7 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
         None,
         &device,
         |p| {
-            losses.push(p.loss);
+            losses.push(*p.window.last().unwrap());
             if p.step == 4 {
                 copy_checkpoint(&ckpt(&aout), &ckpt(&ahalf));
             }
@@ -271,7 +263,7 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
     }));
     let mut losses = Vec::new();
     let r = train_adaptation(&out, &data, &bodies, adapt, &ahalf, None, &device, |p| {
-        losses.push(p.loss)
+        losses.push(*p.window.last().unwrap())
     })
     .unwrap();
     runs.push(serde_json::json!({
@@ -319,11 +311,11 @@ fn evaluator_runs(dir: &Path) -> Vec<serde_json::Value> {
     device.seed(1);
     let mut losses = Vec::new();
     let h = train(&data, config(), options.clone(), &out, None, &device, |p| {
-        losses.push(p.loss);
+        losses.push(*p.window.last().unwrap());
         if p.step == 6 {
             copy_checkpoint(
-                &tapmo::compute::checkpoint_dir(&out),
-                &tapmo::compute::checkpoint_dir(&half),
+                &tapmo::train_loop::checkpoint_dir(&out),
+                &tapmo::train_loop::checkpoint_dir(&half),
             );
         }
     })
@@ -331,17 +323,17 @@ fn evaluator_runs(dir: &Path) -> Vec<serde_json::Value> {
     runs.push(serde_json::json!({
         "losses": losses,
         "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::compute::checkpoint_dir(&out), &out),
+        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&out), &out),
     }));
     let mut losses = Vec::new();
     let h = train(&data, config(), options, &half, None, &device, |p| {
-        losses.push(p.loss)
+        losses.push(*p.window.last().unwrap())
     })
     .unwrap();
     runs.push(serde_json::json!({
         "losses": losses,
         "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::compute::checkpoint_dir(&half), &half),
+        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&half), &half),
     }));
     runs
 }
@@ -352,8 +344,6 @@ fn digest_handles() {
     let runs = handles_runs(dir.path());
     print_digest("handles", &serde_json::Value::Array(runs.clone()));
     let (straight, resumed) = (&runs[0], &runs[1]);
-    golden(&straight["history"][0][1]["total"], 3.321810722351074);
-    golden(&straight["losses"][59]["total"], 1.0963186025619507);
     // Resumed half-way, the run ends with the weights and RNG of the straight one.
     assert_eq!(straight["left"]["out"], resumed["left"]["out"]);
     assert_eq!(
@@ -371,16 +361,9 @@ fn digest_diffusion_and_adaptation() {
     let dir = tempfile::tempdir().unwrap();
     let runs = diffusion_runs(dir.path());
     print_digest("diffusion", &serde_json::Value::Array(runs.clone()));
-    let last = &runs[0]["history"][2];
-    golden(&last["validation"], 0.462080180644989);
-    golden(&last["train"], 0.4615945816040039);
-    golden(&last["adversarial"], 0.6986662149429321);
     // A resumed run reseeds its RNG from the checkpoint where the straight one drew on: only the
     // history before the resume is shared.
     assert_eq!(runs[0]["history"][0], runs[1]["history"][0]);
-    let last = &runs[2]["record"]["history"][2];
-    golden(&last["train"], 0.052762046456336975);
-    golden(&last["validation"]["with_head"], 0.0001164690781525874);
     assert_eq!(
         runs[2]["record"]["history"][1],
         runs[3]["record"]["history"][1]
@@ -393,7 +376,6 @@ fn digest_evaluator() {
     let runs = evaluator_runs(dir.path());
     print_digest("evaluator", &serde_json::Value::Array(runs.clone()));
     let (straight, resumed) = (&runs[0], &runs[1]);
-    golden(&straight["history"][2]["train"], 1.1948055028915405);
     // The evaluator reseeds at every checkpoint: resumed half-way, it ends where the straight run does.
     assert_eq!(straight["left"]["out"], resumed["left"]["out"]);
     assert_eq!(straight["history"], resumed["history"]);
@@ -407,7 +389,7 @@ fn digest_evaluator() {
 fn shipped(name: &str, dir: &Path) -> (PathBuf, serde_json::Value) {
     let from = crate::common::repo().join("assets/models").join(name);
     let out = dir.join(name.trim_end_matches(".ckpt"));
-    copy_checkpoint(&from, &tapmo::compute::checkpoint_dir(&out));
+    copy_checkpoint(&from, &tapmo::train_loop::checkpoint_dir(&out));
     let state = serde_json::from_slice(&std::fs::read(from.join("state.json")).unwrap()).unwrap();
     (out, state)
 }
@@ -420,7 +402,7 @@ fn the_shipped_checkpoints_still_resume() {
     let device = Device::flex();
     let step = |s: &serde_json::Value| s["step"].as_u64().unwrap() as usize;
     let check = |out: &Path, before: &serde_json::Value| {
-        let after = json_file(&tapmo::compute::checkpoint_dir(out).join("state.json"));
+        let after = json_file(&tapmo::train_loop::checkpoint_dir(out).join("state.json"));
         assert_eq!(after["step"], before["step"]);
         assert_eq!(after["history"], timeless(before["history"].clone()));
         assert!(out.is_file());
@@ -437,7 +419,7 @@ fn the_shipped_checkpoints_still_resume() {
         tapmo::handles::train::train(&chars, config, options, &out, None, &device, |_| {}).unwrap();
     assert_eq!(r.steps_done, step(&state));
     check(&out, &state);
-    let after = json_file(&tapmo::compute::checkpoint_dir(&out).join("state.json"));
+    let after = json_file(&tapmo::train_loop::checkpoint_dir(&out).join("state.json"));
     assert_eq!(after["rng"], state["rng"]);
 
     let cache = tiny_cache(&dir.path().join("cache"));
@@ -462,4 +444,45 @@ fn the_shipped_checkpoints_still_resume() {
     };
     tapmo::eval::train::train(&data, config, options, &out, None, &device, |_| {}).unwrap();
     check(&out, &state);
+}
+
+/// The digests near their golden values, recorded before the trainers shared one loop (on another
+/// machine the last digits of the float sums may differ). Computed by the digest tests in a process of
+/// their own: burn's seeded initialisation is process-wide, and the other tests of this binary
+/// initialise networks at the same time.
+#[test]
+fn the_digests_keep_their_golden_values() {
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["training_loop::digest", "--nocapture", "--test-threads=1"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&child.stdout);
+    assert!(child.status.success(), "{stdout}");
+    let digest = |name: &str| -> serde_json::Value {
+        let line = stdout
+            .lines()
+            .find_map(|l| l.split_once(&format!("DIGEST {name} ")))
+            .unwrap();
+        serde_json::from_str(line.1).unwrap()
+    };
+    let golden = |v: &serde_json::Value, expected: f64| {
+        let v = v.as_f64().unwrap();
+        assert!(
+            (v - expected).abs() <= 1e-4 * expected.abs(),
+            "{v} differs from the golden {expected}"
+        );
+    };
+    let h = digest("handles");
+    golden(&h[0]["history"][0][1]["total"], 3.321810722351074);
+    golden(&h[0]["losses"][59]["total"], 1.0963186025619507);
+    let d = digest("diffusion");
+    let last = &d[0]["history"][2];
+    golden(&last["validation"], 0.462080180644989);
+    golden(&last["train"], 0.4615945816040039);
+    golden(&last["adversarial"], 0.6986662149429321);
+    let last = &d[2]["record"]["history"][2];
+    golden(&last["train"], 0.052762046456336975);
+    golden(&last["validation"]["with_head"], 0.0001164690781525874);
+    let e = digest("evaluator");
+    golden(&e[0]["history"][2]["train"], 1.1948055028915405);
 }

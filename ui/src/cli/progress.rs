@@ -1,5 +1,7 @@
-//! What the training subcommands share: the progress-bar style, the `--minutes` deadline, and the
-//! history table written beside the weights.
+//! What the training subcommands share: the progress-bar style, the bar and `--minutes` deadline of a
+//! training run, and the history table written beside the weights.
+
+use tapmo::train_loop::Progress;
 
 /// A bar of `len` steps: `{bar} pos/len [elapsed < eta] message`; `unit` follows the count (may be empty).
 pub fn bar(len: u64, unit: &str) -> indicatif::ProgressBar {
@@ -12,9 +14,28 @@ pub fn bar(len: u64, unit: &str) -> indicatif::ProgressBar {
     bar
 }
 
-/// The moment a run given `--minutes` stops (with a checkpoint).
-pub fn deadline(minutes: Option<f64>) -> Option<std::time::Instant> {
-    minutes.map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0))
+/// Runs `train` to the moment a run given `--minutes` stops (with a checkpoint), with a bar of `steps`
+/// steps showing `message` of each progress report (when it gives one).
+pub fn train<L, P, R>(
+    steps: usize,
+    minutes: Option<f64>,
+    train: impl FnOnce(
+        Option<std::time::Instant>,
+        &mut dyn FnMut(Progress<'_, L, P>),
+    ) -> tapmo::Result<R>,
+    message: impl Fn(&Progress<'_, L, P>) -> Option<String>,
+) -> anyhow::Result<R> {
+    let deadline =
+        minutes.map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
+    let bar = bar(steps as u64, "");
+    let result = train(deadline, &mut |p| {
+        bar.set_position(p.step as u64);
+        if let Some(m) = message(&p) {
+            bar.set_message(m);
+        }
+    })?;
+    bar.finish();
+    Ok(result)
 }
 
 /// Prints a run's history table and writes it (atomically) to `<out>.history.md`.

@@ -72,22 +72,16 @@ pub fn run(a: AdaptationArgs) -> anyhow::Result<()> {
     } else {
         a.base.clone()
     };
-    let deadline = crate::cli::progress::deadline(a.minutes);
-    let bar = crate::cli::progress::bar(a.steps as u64, "");
-    let record = train_adaptation(
-        &base,
-        &data,
-        &bodies,
-        options,
-        &a.out,
-        deadline,
-        &device,
-        |p| {
-            bar.set_position(p.step as u64);
-            bar.set_message(format!("label MSE {:.4}", p.loss));
+    let record = crate::cli::progress::train(
+        a.steps,
+        a.minutes,
+        |deadline, report| {
+            train_adaptation(
+                &base, &data, &bodies, options, &a.out, deadline, &device, report,
+            )
         },
+        |p| Some(format!("label MSE {:.4}", p.window.last()?)),
     )?;
-    bar.finish();
     let mut report = String::from(
         "# δ head fine-tune (ARAP pseudo-labels)\n\nARAP energy per frame of validation x̂₀ (t = 100) without δ, \
          with the head's δ and with the pseudo-labels.\n\n\

@@ -87,19 +87,17 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
     {
         eprintln!("L_h of the validation windows' own motions: {floor:.4}");
     }
-    let deadline = crate::cli::progress::deadline(a.minutes);
-    let bar = crate::cli::progress::bar(a.steps as u64, "");
-    let history = train(&data, config, options, &a.out, deadline, &device, |p| {
-        bar.set_position(p.step as u64);
-        let val = p
-            .history
-            .last()
-            .and_then(|h| h.validation)
-            .map(|v| format!(", validation {v:.4}"))
-            .unwrap_or_default();
-        bar.set_message(format!("L_m {:.4}{val}", p.loss));
-    })?;
-    bar.finish();
+    let history = crate::cli::progress::train(
+        a.steps,
+        a.minutes,
+        |deadline, report| train(&data, config, options, &a.out, deadline, &device, report),
+        |p| {
+            let val = p.history.last().and_then(|h| h.validation);
+            let val = val.map(|v| format!(", validation {v:.4}"));
+            let motion = tapmo::diffusion::train::mean(p.window, |l| l.motion);
+            Some(format!("L_m {motion:.4}{}", val.unwrap_or_default()))
+        },
+    )?;
     let mut report = String::from(
         "# Diffusion training history\n\n| step | train L_m | validation L_m | hours | train L_h | L_a (denoiser) | L_a (discriminator) |\n|---:|---:|---:|---:|---:|---:|---:|\n",
     );

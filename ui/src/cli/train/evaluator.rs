@@ -48,18 +48,17 @@ pub fn run(a: EvaluatorArgs) -> anyhow::Result<()> {
         seed: a.seed,
         ..Default::default()
     };
-    let deadline = crate::cli::progress::deadline(a.minutes);
-    let bar = crate::cli::progress::bar(a.steps as u64, "");
-    let history = train(&data, config, options, &a.out, deadline, &device, |p| {
-        bar.set_position(p.step as u64);
-        let val = p
-            .history
-            .last()
-            .map(|h| format!(", validation R@1 {:.3} R@3 {:.3}", h.top1, h.top3))
-            .unwrap_or_default();
-        bar.set_message(format!("loss {:.4}{val}", p.loss));
-    })?;
-    bar.finish();
+    let history = crate::cli::progress::train(
+        a.steps,
+        a.minutes,
+        |deadline, report| train(&data, config, options, &a.out, deadline, &device, report),
+        |p| {
+            let val = p.history.last();
+            let val = val.map(|h| format!(", validation R@1 {:.3} R@3 {:.3}", h.top1, h.top3));
+            let loss = p.window.last()?;
+            Some(format!("loss {loss:.4}{}", val.unwrap_or_default()))
+        },
+    )?;
     let mut md = String::from(
         "# Evaluator training history\n\nValidation R-Precision over 32 candidates (first caption of each window).\n\n| step | train InfoNCE | val top-1 | val top-3 | hours |\n|---:|---:|---:|---:|---:|\n",
     );

@@ -124,28 +124,24 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     if a.no_semantic {
         options.weights.semantic = 0.0;
     }
-    let deadline = crate::cli::progress::deadline(a.minutes);
-    let bar = crate::cli::progress::bar(a.steps as u64, "");
     let device = tapmo::compute::device(a.device.into())?;
     let t_train = Instant::now();
-    let result = train(
-        &train_set,
-        config,
-        options,
-        &a.out,
-        deadline,
-        &device,
+    let result = crate::cli::progress::train(
+        a.steps,
+        a.minutes,
+        |deadline, report| {
+            train(
+                &train_set, config, options, &a.out, deadline, &device, report,
+            )
+        },
         |p| {
-            bar.set_position(p.step as u64);
-            if let Some((_, l)) = p.history.last() {
-                bar.set_message(format!(
-                    "loss {:.3} (s {:.3} p {:.3} r {:.3} sem {:.3})",
-                    l.total, l.skinning, l.pose, l.root, l.semantic
-                ));
-            }
+            let (_, l) = p.history.last()?;
+            Some(format!(
+                "loss {:.3} (s {:.3} p {:.3} r {:.3} sem {:.3})",
+                l.total, l.skinning, l.pose, l.root, l.semantic
+            ))
         },
     )?;
-    bar.finish();
     let (predictor, history, steps_done) = (result.predictor, result.history, result.steps_done);
     eprintln!(
         "trained to step {steps_done} in {:.1} min this run; weights in {}",
