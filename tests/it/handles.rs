@@ -21,7 +21,7 @@ fn tiny_config() -> HandleNetConfig {
 }
 
 /// A bending capsule with a 3-segment skin, exported by us and loaded back as a rigged character.
-fn bending_character(dir: &std::path::Path) -> Character {
+pub(crate) fn bending_character(dir: &std::path::Path) -> Character {
     let mesh = shapes::capsule(24, 12);
     let k = 3;
     let mut weights = vec![0.0f32; mesh.vertex_count() * k];
@@ -120,7 +120,7 @@ fn training_lowers_the_loss_and_finds_the_root() {
         "the first run's history is kept"
     );
     let state: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(tapmo::compute::checkpoint_dir(&out).join("state.json")).expect("state"),
+        &std::fs::read(tapmo::train_loop::checkpoint_dir(&out).join("state.json")).expect("state"),
     )
     .expect("json");
     assert_eq!(state["step"], 90);
