@@ -374,18 +374,7 @@ mod tests {
 
     use super::*;
 
-    /// Three handles: hips and chest on the axis (torso), one arm far out.
-    fn rig() -> HandleRig {
-        HandleRig {
-            names: vec!["hips".into(), "chest".into(), "arm".into()],
-            handles: vec![
-                Vec3::new(0.0, 0.0, 0.0),
-                Vec3::new(0.0, 0.15, 0.0),
-                Vec3::new(0.4, 0.2, 0.0),
-            ],
-            weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        }
-    }
+    use crate::motion::lock::three_handle_rig as rig;
 
     #[test]
     fn moving_a_frame_to_its_heading_and_back_is_the_identity() {

@@ -14,11 +14,10 @@ use crate::text::TextFeatures;
 /// Where the sampler closes the joints between handles that share vertices (`motion::articulate`), when
 /// a request gives its rig's [`Articulation`].
 ///
-/// `EveryStep` is the default by measurement (`tapmo tearing`, `docs/EVAL.md`, session 11): with the
-/// sharpened rig and the denoiser trained on its motions, unseen characters' median torn edges are 15.0 %
-/// open, 10.8 % final, 7.9 % every step (bundled 4.2 % every step, 6.3 % final). On the previous rig and
-/// model every step was the worst (17 % against 14 % final): fed closed joints it answered with
-/// rotations it never made in training; on motions closed the way its data now is, it does not.
+/// `EveryStep` is the default by measurement (`tapmo tearing`, `docs/EVAL.md`, session 11): unseen
+/// characters' median torn edges 15.0 % open, 10.8 % final, 7.9 % every step with the shipped rig and
+/// denoiser (bundled 6.3 % final, 4.2 % every step); the session-9 pair also drops to 7.9 % every step.
+/// With the session-7 rig and model every step had been the worst (17 % against 14 % final).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Articulate {
     /// Never: the motion as the network makes it.

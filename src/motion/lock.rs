@@ -87,27 +87,28 @@ pub fn handle_mask(k: usize, handles: &[usize]) -> Vec<bool> {
     m
 }
 
+/// Three handles for tests: hips and chest on the axis (torso), one arm far out.
+#[cfg(test)]
+pub(crate) fn three_handle_rig() -> HandleRig {
+    use glam::Vec3;
+    HandleRig {
+        names: vec!["hips".into(), "chest".into(), "arm".into()],
+        handles: vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.15, 0.0),
+            Vec3::new(0.4, 0.2, 0.0),
+        ],
+        weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::Vec3;
-
-    /// Three handles: hips and chest on the axis, one arm far out.
-    fn rig() -> HandleRig {
-        HandleRig {
-            names: vec!["hips".into(), "chest".into(), "arm".into()],
-            handles: vec![
-                Vec3::new(0.0, 0.0, 0.0),
-                Vec3::new(0.0, 0.15, 0.0),
-                Vec3::new(0.4, 0.2, 0.0),
-            ],
-            weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        }
-    }
 
     #[test]
     fn picked_handles_toggle_and_old_preset_locks_still_read() {
-        let r = rig();
+        let r = three_handle_rig();
         let k = Keep::Handles(vec![2, 1, 99, 1]);
         assert_eq!(k.handles(&r), vec![1, 2]);
         assert_eq!(k.toggled(&r, 1).handles(&r), vec![2]);
