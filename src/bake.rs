@@ -157,6 +157,7 @@ pub fn handles_from_skin(
             names,
             handles,
             weights,
+            blend: None,
         },
         groups,
     )

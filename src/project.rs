@@ -168,6 +168,7 @@ mod tests {
             names: vec!["a".into(), "b".into()],
             handles: vec![glam::Vec3::ZERO, glam::Vec3::Y],
             weights: vec![1.0, 0.0, 0.0, 1.0],
+            blend: None,
         };
         let mut p = Project {
             format: FORMAT,

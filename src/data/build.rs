@@ -172,9 +172,13 @@ fn make_body(
     let p = predictor.predict(&mesh, UpAxis::Y)?;
     let norm = Normalization::from_points(&mesh.positions);
     let rest_n = norm.apply(&mesh.positions);
+    // The cache holds one weight set per body: the blend, which the motion data has always been fitted
+    // through (pieces bound to one handle are a skinning choice, made again when a take is played).
     let hrig = HandleRig {
         handles: norm.apply(&p.rig.handles),
-        ..p.rig
+        weights: p.rig.blend.unwrap_or(p.rig.weights),
+        blend: None,
+        names: p.rig.names,
     };
     Ok(Body {
         entry: BodyEntry {

@@ -223,6 +223,7 @@ impl BodyRig {
                 names: (0..k).map(|h| format!("h{h:02}")).collect(),
                 handles,
                 weights,
+                blend: None,
             },
         })
     }

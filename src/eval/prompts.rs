@@ -178,6 +178,12 @@ impl Probe {
                 .iter()
                 .flat_map(|&v| body.rig.row(v).to_vec())
                 .collect(),
+            blend: body.rig.blend.as_ref().map(|_| {
+                chosen
+                    .iter()
+                    .flat_map(|&v| body.rig.blend_row(v).to_vec())
+                    .collect()
+            }),
         };
         Ok(Self {
             rest: chosen.iter().map(|&v| rest[v]).collect(),

@@ -215,6 +215,7 @@ mod tests {
             names: names.iter().map(|s| s.to_string()).collect(),
             handles: vec![Vec3::ZERO; names.len()],
             weights: Vec::new(),
+            blend: None,
         }
     }
 

@@ -80,6 +80,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         names,
         handles,
         weights: w.clone(),
+        blend: None,
     });
     let (mut gt, _) = handles_from_skin(&rest, &welded_rig(c), 30);
     gt.handles = HandleRig::centroids(&rest, &gt.weights, gt.handle_count());

@@ -8,6 +8,7 @@ pub mod data;
 pub mod eval;
 pub mod graph;
 pub mod model;
+pub mod pieces;
 pub mod train;
 
 pub use crate::rig::semantics;
@@ -53,11 +54,16 @@ pub struct Prediction {
     pub shape_feature: Vec<f32>,
     /// Vertices the network ran on (the proxy's, for a large mesh).
     pub graph_vertices: usize,
+    /// The separate pieces bound to one handle each.
+    pub pieces: pieces::PieceReport,
 }
 
 pub struct HandlePredictor {
     pub net: HandleNet,
     pub config: HandleNetConfig,
+    /// Separate pieces that one handle dominates follow it alone (`pieces`); `None`: the blend as
+    /// predicted.
+    pub pieces: Option<pieces::PieceOptions>,
     device: Device,
 }
 
@@ -70,6 +76,7 @@ impl HandlePredictor {
         Self {
             net: config.init(device),
             config,
+            pieces: Some(pieces::PieceOptions::default()),
             device: device.clone(),
         }
     }
@@ -174,14 +181,20 @@ impl HandlePredictor {
             names,
             handles,
             weights,
+            blend: None,
         };
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);
+        }
+        let mut pieces = pieces::PieceReport::default();
+        if let Some(options) = self.pieces {
+            (rig, pieces) = pieces::rigid_pieces(&topo, &rig, options);
         }
         Ok(Prediction {
             rig,
             shape_feature,
             graph_vertices: graph.vertex_count(),
+            pieces,
         })
     }
 }

@@ -93,7 +93,9 @@ impl Articulation {
         let mut share: Vec<(usize, f64)> = Vec::with_capacity(k);
         for (v, p) in rest.iter().enumerate().take(rig.vertex_count()) {
             share.clear();
-            for (h, &w) in rig.row(v).iter().enumerate() {
+            // The blend, not a skin that binds pieces rigidly: a mech's forearm plate and its upper
+            // arm share no vertex, but their handles still meet at the elbow.
+            for (h, &w) in rig.blend_row(v).iter().enumerate() {
                 mass[h] += w as f64;
                 if w > min_share {
                     share.push((h, w as f64));
@@ -389,6 +391,7 @@ mod tests {
             names: vec!["a".into(), "b".into(), "c".into()],
             handles,
             weights,
+            blend: None,
         };
         (rest, rig)
     }

@@ -16,12 +16,12 @@ use crate::math::Rigid;
 /// Handles holding less than this fraction of the total skin weight follow the global transform.
 pub const MIN_MASS: f32 = 1e-3;
 
-/// Each handle's share of the total skin weight.
+/// Each handle's share of the total (blended) weight.
 pub fn handle_masses(rig: &HandleRig) -> Vec<f32> {
     let k = rig.handle_count();
     let mut m = vec![0.0f64; k];
     for v in 0..rig.vertex_count() {
-        for (h, w) in rig.row(v).iter().enumerate() {
+        for (h, w) in rig.blend_row(v).iter().enumerate() {
             m[h] += *w as f64;
         }
     }

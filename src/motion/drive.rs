@@ -385,6 +385,7 @@ mod tests {
                 names: vec!["root".into(), "top".into()],
                 handles,
                 weights,
+                blend: None,
             },
         )
     }
@@ -506,6 +507,7 @@ mod tests {
             names: vec!["root".into(), "top".into()],
             handles,
             weights,
+            blend: None,
         };
         let turn = Mat3::from_rotation_z(0.8);
         let base = Vec3::new(0.0, 0.8, 0.0);

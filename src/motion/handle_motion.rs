@@ -25,8 +25,13 @@ pub struct HandleRig {
     pub names: Vec<String>,
     /// Rest centre of each handle, in the mesh's space; handle 0 is the root.
     pub handles: Vec<Vec3>,
-    /// `V × K`, row-major.
+    /// `V × K`, row-major: what each vertex follows (the skin).
     pub weights: Vec<f32>,
+    /// Where the skin binds separate pieces to one handle each (`handles::pieces`), the blended weights
+    /// it was made from, `V × K`: the joints between handles and their masses are found from these, as
+    /// the motion model learned them. `None`: the skin itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blend: Option<Vec<f32>>,
 }
 
 impl HandleRig {
@@ -41,6 +46,15 @@ impl HandleRig {
     pub fn row(&self, v: usize) -> &[f32] {
         let k = self.handle_count();
         &self.weights[v * k..(v + 1) * k]
+    }
+
+    /// Vertex `v`'s blended weights (see [`HandleRig::blend`]): the joints' and masses' source.
+    pub fn blend_row(&self, v: usize) -> &[f32] {
+        let k = self.handle_count();
+        match &self.blend {
+            Some(b) => &b[v * k..(v + 1) * k],
+            None => self.row(v),
+        }
     }
 
     /// Smooth horizontal bands along +Y, `k` handles from the top (`y = max`) down: a stand-in rig for
@@ -66,6 +80,7 @@ impl HandleRig {
             names: (0..k).map(|i| format!("h{i}")).collect(),
             handles,
             weights,
+            blend: None,
         }
     }
 
@@ -89,19 +104,23 @@ impl HandleRig {
     /// The same handles (centres unchanged, so motions keep their meaning) with each weight row raised
     /// to `power` and renormalised: > 1 narrows the bands where handles blend.
     pub fn sharpened(&self, power: f32) -> Self {
-        let k = self.handle_count();
-        let mut weights = self.weights.clone();
-        for row in weights.chunks_exact_mut(k.max(1)) {
-            let top = row.iter().copied().fold(0.0f32, f32::max);
-            if top <= 0.0 {
-                continue;
+        let k = self.handle_count().max(1);
+        let sharpen = |weights: &[f32]| {
+            let mut weights = weights.to_vec();
+            for row in weights.chunks_exact_mut(k) {
+                let top = row.iter().copied().fold(0.0f32, f32::max);
+                if top <= 0.0 {
+                    continue;
+                }
+                row.iter_mut().for_each(|w| *w = (*w / top).powf(power));
+                let s: f32 = row.iter().sum();
+                row.iter_mut().for_each(|w| *w /= s);
             }
-            row.iter_mut().for_each(|w| *w = (*w / top).powf(power));
-            let s: f32 = row.iter().sum();
-            row.iter_mut().for_each(|w| *w /= s);
-        }
+            weights
+        };
         Self {
-            weights,
+            weights: sharpen(&self.weights),
+            blend: self.blend.as_deref().map(sharpen),
             ..self.clone()
         }
     }
@@ -128,15 +147,32 @@ impl HandleRig {
                 format!("handle rig of {k} handles does not match {vertex_count} vertices"),
             ));
         }
+        if let Some(b) = &self.blend
+            && b.len() != self.weights.len()
+        {
+            return Err(Error::invalid(
+                context,
+                format!(
+                    "blended weights hold {} values, the skin {}: expected the same",
+                    b.len(),
+                    self.weights.len()
+                ),
+            ));
+        }
         for v in 0..vertex_count {
-            let s: f32 = self.row(v).iter().sum();
-            if (s - 1.0).abs() > 1e-3 || self.row(v).iter().any(|w| !w.is_finite() || *w < 0.0) {
-                return Err(Error::invalid(
-                    context,
-                    format!(
-                        "vertex {v}: weights sum to {s}: expected non-negative weights summing to 1"
-                    ),
-                ));
+            for (what, row) in [
+                ("weights", self.row(v)),
+                ("blended weights", self.blend_row(v)),
+            ] {
+                let s: f32 = row.iter().sum();
+                if (s - 1.0).abs() > 1e-3 || row.iter().any(|w| !w.is_finite() || *w < 0.0) {
+                    return Err(Error::invalid(
+                        context,
+                        format!(
+                            "vertex {v}: {what} sum to {s}: expected non-negative weights summing to 1"
+                        ),
+                    ));
+                }
             }
         }
         Ok(())

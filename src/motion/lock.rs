@@ -99,6 +99,7 @@ pub(crate) fn three_handle_rig() -> HandleRig {
             Vec3::new(0.4, 0.2, 0.0),
         ],
         weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        blend: None,
     }
 }
 

@@ -1,4 +1,5 @@
-//! Geometry figures of a motion: ARAP loss over mesh edges, vertex and handle speeds.
+//! Geometry figures of a motion: ARAP loss over mesh edges, torn edges, pieces that part, vertex and
+//! handle speeds.
 
 use glam::Vec3;
 
@@ -102,6 +103,27 @@ mod tests {
     use glam::{Mat3, Quat};
 
     #[test]
+    fn contacts_see_pieces_come_apart_and_ignore_one_piece() {
+        // Two pieces touching at x = 1 (a forearm and its hand), and a far piece that touches nothing.
+        let rest = vec![
+            Vec3::ZERO,
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.005, 0.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(9.0, 0.0, 0.0),
+        ];
+        let piece = [0, 0, 1, 1, 2];
+        let c = Contacts::new(&rest, &piece, 0.01);
+        assert_eq!(c.len(), 2, "vertex 1 with 2 and back");
+        let mut moved = rest.clone();
+        assert_eq!(c.parted(std::slice::from_ref(&moved), 0.05), 0.0);
+        moved[2].y += 0.2;
+        moved[3].y += 0.2;
+        assert_eq!(c.parted(&[rest.clone(), moved], 0.05), 0.5);
+        assert!(Contacts::new(&rest, &[0; 5], 0.01).is_empty());
+    }
+
+    #[test]
     fn rigid_motion_has_zero_arap_and_known_speed() {
         let rest = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
         let edges = [[0, 1], [1, 2], [0, 2]];
@@ -122,5 +144,80 @@ mod tests {
         // 0–1 at 0.7 is inside 1/1.5 ≈ 0.667; 1–2 at |(−0.7,1)|/√2 ≈ 0.86: none torn.
         assert_eq!(torn_edges(&edges, &rest, &shrunk), 0.0);
         assert!(s.iter().all(|v| (v - 20.0).abs() < 1e-4));
+    }
+}
+
+/// Where separate pieces of a mesh touch in the rest pose: one pair per vertex, its nearest vertex of
+/// another piece within the radius. Torn edges cannot see a hand that comes off its forearm when the
+/// two are separate pieces; these pairs can.
+#[derive(Clone, Debug, Default)]
+pub struct Contacts {
+    pairs: Vec<[u32; 2]>,
+}
+
+impl Contacts {
+    /// `piece` gives each vertex of `rest` its piece (connected component).
+    pub fn new(rest: &[Vec3], piece: &[u32], radius: f32) -> Self {
+        let mut pairs = Vec::new();
+        if radius <= 0.0 || !radius.is_finite() || rest.len() != piece.len() {
+            return Self { pairs };
+        }
+        let cell = |p: Vec3| (p / radius).floor().as_ivec3();
+        let mut grid: std::collections::HashMap<glam::IVec3, Vec<u32>> = Default::default();
+        for (v, p) in rest.iter().enumerate() {
+            grid.entry(cell(*p)).or_default().push(v as u32);
+        }
+        for (v, p) in rest.iter().enumerate() {
+            let c = cell(*p);
+            let mut best: Option<(f32, u32)> = None;
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        for &u in grid
+                            .get(&(c + glam::IVec3::new(dx, dy, dz)))
+                            .into_iter()
+                            .flatten()
+                        {
+                            if piece[u as usize] == piece[v] {
+                                continue;
+                            }
+                            let d = (rest[u as usize] - *p).length();
+                            if d <= radius && best.is_none_or(|(b, _)| d < b) {
+                                best = Some((d, u));
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some((_, u)) = best {
+                pairs.push([v as u32, u]);
+            }
+        }
+        Self { pairs }
+    }
+
+    pub fn len(&self) -> usize {
+        self.pairs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty()
+    }
+
+    /// The share of contacts that end more than `gap` apart (mean over frames): pieces come apart.
+    pub fn parted(&self, frames: &[Vec<Vec3>], gap: f32) -> f32 {
+        if self.pairs.is_empty() || frames.is_empty() {
+            return 0.0;
+        }
+        let apart: usize = frames
+            .iter()
+            .map(|f| {
+                self.pairs
+                    .iter()
+                    .filter(|[a, b]| (f[*a as usize] - f[*b as usize]).length() > gap)
+                    .count()
+            })
+            .sum();
+        apart as f32 / (self.pairs.len() * frames.len()) as f32
     }
 }

@@ -34,6 +34,7 @@ pub(crate) fn bending_character(dir: &std::path::Path) -> Character {
         names: vec!["Hips".into(), "Spine".into(), "Head".into()],
         handles,
         weights,
+        blend: None,
     };
     let mut motion = HandleMotion::new(k, 20.0);
     for f in 0..10 {

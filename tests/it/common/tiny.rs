@@ -84,6 +84,7 @@ pub fn bar_rig() -> (Vec<glam::Vec3>, HandleRig) {
         names: (0..K).map(|h| format!("h{h}")).collect(),
         handles,
         weights,
+        blend: None,
     };
     (rest, rig)
 }
@@ -94,6 +95,7 @@ pub fn tiny_cache(dir: &std::path::Path) -> Cache {
         names: (0..K).map(|h| format!("h{h}")).collect(),
         handles: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
         weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        blend: None,
     };
     let file = w
         .write_body(

@@ -169,6 +169,7 @@ mod tests {
             names: vec!["a".into(), "b".into()],
             handles: vec![glam::Vec3::ZERO, glam::Vec3::Y],
             weights: vec![1.0, 0.0, 0.0, 1.0],
+            blend: None,
         };
         Project {
             format: FORMAT,

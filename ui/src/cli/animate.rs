@@ -22,6 +22,8 @@ pub struct AnimateArgs {
     /// An .obj, .gltf or .glb file.
     #[arg(long)]
     pub mesh: PathBuf,
+    #[command(flatten)]
+    pub pieces: crate::cli::args::PiecesArgs,
     /// What it should do: clips separated by " then " (as in the app), or repeat --prompt for a sequence;
     /// "PROMPT@SECONDS" sets one clip's length, e.g. "walk forward@4 then wave@2".
     #[arg(long, required = true)]
@@ -196,7 +198,8 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
     );
     let device = Device::flex();
     let t0 = Instant::now();
-    let (model, predictor, encoder) = load_networks(a.weights.as_deref(), None, &device)?;
+    let (model, mut predictor, encoder) = load_networks(a.weights.as_deref(), None, &device)?;
+    a.pieces.apply(&mut predictor)?;
     let character = tapmo::mesh::load(&a.mesh)?;
     let mesh = &character.mesh;
     let pred = predictor
@@ -204,6 +207,9 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("rigging {}", a.mesh.display()))?;
     let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
     eprintln!("loaded and rigged in {:.2} s", t0.elapsed().as_secs_f64());
+    if let Some(line) = crate::cli::args::pieces_line(&pred.pieces) {
+        eprintln!("{line}");
+    }
     let mut segments: Vec<Segment> = Vec::new();
     for p in &a.prompt {
         segments.extend(tapmo::diffusion::animate::parse_chain(p, a.seconds)?);

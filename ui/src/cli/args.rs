@@ -78,3 +78,42 @@ impl From<ClosingArg> for Closing {
         }
     }
 }
+
+/// `--rigid-pieces` of the commands that rig a mesh.
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct PiecesArgs {
+    /// Bind every separate piece of the mesh (a prop, an armour plate, a fin) that one handle dominates
+    /// at least this much (its mean weight over the piece) to that handle alone; the joints between
+    /// handles still come from the blend. 0 keeps the predicted blend everywhere.
+    #[arg(long, default_value_t = tapmo::handles::pieces::PieceOptions::default().min_dominance)]
+    pub rigid_pieces: f32,
+}
+
+impl PiecesArgs {
+    /// Sets the predictor to bind pieces as asked.
+    pub fn apply(&self, predictor: &mut tapmo::handles::HandlePredictor) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&self.rigid_pieces),
+            "--rigid-pieces {}: expected a share from 0 (off) to 1",
+            self.rigid_pieces
+        );
+        predictor.pieces =
+            (self.rigid_pieces > 0.0).then(|| tapmo::handles::pieces::PieceOptions {
+                min_dominance: self.rigid_pieces,
+                ..Default::default()
+            });
+        Ok(())
+    }
+}
+
+/// What binding did to one mesh, for a log line; `None` when nothing was bound.
+pub fn pieces_line(report: &tapmo::handles::pieces::PieceReport) -> Option<String> {
+    (report.rigid > 0).then(|| {
+        format!(
+            "{} of {} separate pieces bound to one handle ({:.1} % of the vertices; --rigid-pieces 0 keeps the blend)",
+            report.rigid,
+            report.pieces,
+            100.0 * report.rigid_vertex_share
+        )
+    })
+}

@@ -12,6 +12,8 @@ use tapmo::handles::{HandlePredictor, UpAxis};
 pub struct RigArgs {
     /// An .obj, .gltf or .glb file.
     pub mesh: PathBuf,
+    #[command(flatten)]
+    pub pieces: crate::cli::args::PiecesArgs,
     /// Write handles, weights and the shape feature as JSON.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -44,10 +46,11 @@ impl From<UpArg> for UpAxis {
 pub fn run(a: RigArgs) -> anyhow::Result<()> {
     let (mesh_path, out, png) = (a.mesh.as_path(), a.out.as_deref(), a.png.as_deref());
     let device = Device::flex();
-    let p = match a.weights.as_deref() {
+    let mut p = match a.weights.as_deref() {
         Some(w) => HandlePredictor::load(w, &device)?,
         None => HandlePredictor::load_default(&device)?,
     };
+    a.pieces.apply(&mut p)?;
     let c = tapmo::mesh::load(mesh_path)?;
     let t = Instant::now();
     let pred = p
@@ -73,6 +76,9 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         k,
         dt.as_secs_f64() * 1e3
     );
+    if let Some(line) = crate::cli::args::pieces_line(&pred.pieces) {
+        outln!("{line}");
+    }
     outln!(
         "handles used (argmax of ≥ 0.5 % of vertices): {}",
         count

@@ -17,6 +17,11 @@ use tapmo::handles::UpAxis;
 use tapmo::motion::adapt::edges_of;
 use tapmo::motion::{drive_motion, torn_edges};
 
+/// Separate pieces touch where their vertices lie this close at rest (share of the height)…
+const CONTACT_RADIUS: f32 = 0.01;
+/// …and have parted where they end farther apart than this.
+const PARTED_GAP: f32 = 0.05;
+
 const DEFAULT_PROMPTS: [&str; 4] = [
     "a person walks forward",
     "a person raises the left hand above the head",
@@ -66,6 +71,8 @@ pub struct TearingArgs {
     /// Raise the predicted weights to this power (handle centres kept) before anything is measured.
     #[arg(long, default_value_t = 1.0)]
     pub sharpen: f32,
+    #[command(flatten)]
+    pub pieces: crate::cli::args::PiecesArgs,
 }
 
 /// Mesh files under `paths`, sorted.
@@ -114,6 +121,9 @@ struct Row {
     /// Per compared mode: how far the body moves apart from its global transform (% of height), per
     /// prompt: a closing that freezes the limbs would lower tearing by not moving.
     moved: Vec<Vec<f32>>,
+    /// Per compared mode: the share of contacts between separate pieces that part, per prompt; `None`
+    /// when the mesh is one piece. Then the characters' own clips.
+    parted: Option<(Vec<Vec<f32>>, Option<f32>)>,
     seconds: Vec<f64>,
 }
 
@@ -173,11 +183,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         a.prompt.clone()
     };
     let device = Device::flex();
-    let (model, predictor, encoder) = crate::cli::animate::load_networks(
+    let (model, mut predictor, encoder) = crate::cli::animate::load_networks(
         a.weights.as_deref(),
         a.handle_weights.as_deref(),
         &device,
     )?;
+    a.pieces.apply(&mut predictor)?;
     if let Some(dir) = &a.sheets {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
@@ -203,6 +214,20 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             }
             let edges = edges_of(&mesh.triangles);
             let rest = &mesh.positions;
+            if let Some(line) = crate::cli::args::pieces_line(&pred.pieces) {
+                eprintln!("{}: {line}", path.display());
+            }
+            let skin = &pred.rig;
+            let topo = tapmo::mesh::Topology::build(mesh);
+            let piece: Vec<u32> = topo
+                .welded_from_vertex
+                .iter()
+                .map(|&w| topo.component[w as usize])
+                .collect();
+            let contacts =
+                tapmo::motion::Contacts::new(rest, &piece, CONTACT_RADIUS * mesh.height());
+            let gap = PARTED_GAP * mesh.height();
+            let mut parted_real = None;
             // The first clip (6 s at most): the file's own motion, and that motion through the
             // predicted rig.
             let own = character
@@ -213,7 +238,8 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 Some(clip) => {
                     let mut clip = clip.clone();
                     clip.frames.truncate(120);
-                    let r = tapmo::bake::refit(&character, &clip, &pred.rig, Default::default())?;
+                    let r = tapmo::bake::refit(&character, &clip, skin, Default::default())?;
+                    parted_real = Some(contacts.parted(&r.reference, gap));
                     Some((
                         clip.name.clone(),
                         r.torn_reference,
@@ -227,10 +253,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let nrig = NormalizedRig::new(&pred.rig, rest);
             let mut generated = Vec::new();
             let mut moved = Vec::new();
+            let mut parted = Vec::new();
             let mut seconds = Vec::new();
             for (m, (_, articulate, refine)) in modes.iter().enumerate() {
                 let mut torn = Vec::new();
                 let mut moved_here = Vec::new();
+                let mut parted_here = Vec::new();
                 for (p, prompt) in prompts.iter().enumerate() {
                     let job = OnMesh {
                         shape_feature: &pred.shape_feature,
@@ -264,9 +292,10 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         |_, _| {},
                     )?;
                     seconds.push(t.elapsed().as_secs_f64());
-                    let frames = drive_motion(rest, &pred.rig, &motion);
+                    let frames = drive_motion(rest, skin, &motion);
                     torn.push(torn_edges(&edges, rest, &frames));
                     moved_here.push(body_motion(rest, &frames, mesh.height()));
+                    parted_here.push(contacts.parted(&frames, gap));
                     if m == 0
                         && let Some(dir) = &a.sheets
                     {
@@ -275,11 +304,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                             .map(|s| s.to_string_lossy().to_string())
                             .unwrap_or_default();
                         let sheet = dir.join(format!("{stem}-{p}.png"));
-                        crate::cli::animate::contact_sheet(mesh, &pred.rig, &motion, &sheet)?;
+                        crate::cli::animate::contact_sheet(mesh, skin, &motion, &sheet)?;
                     }
                 }
                 generated.push(torn);
                 moved.push(moved_here);
+                parted.push(parted_here);
             }
             Ok(Row {
                 name: path.display().to_string(),
@@ -287,6 +317,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 real,
                 generated,
                 moved,
+                parted: (!contacts.is_empty()).then_some((parted, parted_real)),
                 seconds,
             })
         })();
@@ -420,6 +451,44 @@ fn render(
             own.len(),
             median(own)
         );
+    }
+    let with: Vec<&Row> = rows.iter().filter(|r| r.parted.is_some()).collect();
+    if !with.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nPieces parted (of the {} characters made of separate pieces: the share of rest-pose contacts \
+             between pieces, within {:.0} % of height, that end more than {:.0} % of height apart, mean over \
+             frames and prompts; median / worst):",
+            with.len(),
+            100.0 * CONTACT_RADIUS,
+            100.0 * PARTED_GAP
+        );
+        let stat = |v: Vec<f32>| {
+            format!(
+                "{} / {} %",
+                pct(median(v.clone())),
+                pct(v.iter().copied().fold(0.0, f32::max))
+            )
+        };
+        for (m, (name, _, _)) in modes.iter().enumerate() {
+            let v = with
+                .iter()
+                .filter_map(|r| r.parted.as_ref().map(|p| mean(&p.0[m])))
+                .collect();
+            let _ = writeln!(s, "- {name}: {}", stat(v));
+        }
+        let own: Vec<f32> = with
+            .iter()
+            .filter_map(|r| r.parted.as_ref().and_then(|p| p.1))
+            .collect();
+        if !own.is_empty() {
+            let _ = writeln!(
+                s,
+                "- the characters' own clips ({}): {}",
+                own.len(),
+                stat(own)
+            );
+        }
     }
     let n = prompts.len().max(1);
     let _ = writeln!(

@@ -72,7 +72,9 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
     let (takes, reference) = takes_and_reference(&a.data)?;
     let device = tapmo::compute::device(tapmo::compute::Backend::Cpu)?;
     let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);
-    let predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;
+    let mut predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;
+    // As `data build` fits them: through the blend (a template body is one piece anyway).
+    predictor.pieces = None;
     let shape = match a.body_seed {
         Some(s) => Proportions::seeded(s),
         None => BodyShape::Slim.proportions(),
