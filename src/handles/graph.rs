@@ -164,17 +164,25 @@ pub fn weights_to_welded(
         w[v * k..(v + 1) * k].copy_from_slice(&graph_weights[g * k..(g + 1) * k]);
     }
     for _ in 0..smoothing_rounds {
-        let mut next = vec![0.0f32; n * k];
-        for v in 0..n {
-            let nb = topo.neighbors(v);
-            let inv = 1.0 / (nb.len() + 1) as f32;
-            for h in 0..k {
-                let mut s = w[v * k + h];
+        // Split over the cores: a 200k-vertex mesh's rounds are most of the transfer's time.
+        let parts = crate::parallel::split_over_cores(n, |range| {
+            let mut out = vec![0.0f32; range.len() * k];
+            for (row, v) in out.chunks_exact_mut(k).zip(range) {
+                let nb = topo.neighbors(v);
+                let inv = 1.0 / (nb.len() + 1) as f32;
+                row.copy_from_slice(&w[v * k..(v + 1) * k]);
                 for &u in nb {
-                    s += w[u as usize * k + h];
+                    row.iter_mut()
+                        .zip(&w[u as usize * k..(u as usize + 1) * k])
+                        .for_each(|(a, b)| *a += b);
                 }
-                next[v * k + h] = s * inv;
+                row.iter_mut().for_each(|a| *a *= inv);
             }
+            out
+        });
+        let mut next = Vec::with_capacity(n * k);
+        for part in parts {
+            next.extend(part.unwrap_or_else(|e| std::panic::resume_unwind(e)));
         }
         w = next;
     }
@@ -195,4 +203,267 @@ pub fn weights_to_mesh(mesh: &Mesh, topo: &Topology, welded: &[f32], k: usize) -
         out.extend_from_slice(&welded[w as usize * k..(w as usize + 1) * k]);
     }
     out
+}
+
+/// The skin's smoothing: the graph weights diffused over a distance of about `radius` (normalised
+/// units, height 1). A graph of more than [`COARSE_ABOVE`] vertices is diffused on a grid-clustered copy
+/// of about [`COARSE_VERTICES`] and carried back with a few rounds of averaging, so the cost does not grow
+/// with the square of the resolution.
+pub fn smooth_skin(graph: &MeshGraph, weights: &[f32], k: usize, radius: f32) -> Vec<f32> {
+    let g = graph.vertex_count();
+    let m = graph.max_neighbors;
+    let fine: Vec<Vec<u32>> = (0..g)
+        .map(|v| {
+            let mut a: Vec<u32> = graph.neighbors[v * m..(v + 1) * m]
+                .iter()
+                .copied()
+                .filter(|&u| u as usize != v)
+                .collect();
+            a.sort_unstable();
+            a.dedup();
+            a
+        })
+        .collect();
+    // The padded table keeps only the nearest neighbours of a fan's centre: make the edges mutual, or
+    // the Laplacian is not symmetric and conjugate gradients wander.
+    let mut fine = fine;
+    for v in 0..g {
+        for i in 0..fine[v].len() {
+            let u = fine[v][i] as usize;
+            if fine[u].binary_search(&(v as u32)).is_err() {
+                fine[u].push(v as u32);
+                fine[u].sort_unstable();
+            }
+        }
+    }
+    if g <= COARSE_ABOVE {
+        let t = hops_squared(&graph.positions, &fine, radius);
+        return diffuse(&fine, weights, k, t);
+    }
+    let (cluster, c) = cluster_vertices(&graph.positions, COARSE_VERTICES);
+    let mut centre = vec![Vec3::ZERO; c];
+    let mut count = vec![0f32; c];
+    let mut coarse_w = vec![0.0f32; c * k];
+    for (v, &cl) in cluster.iter().enumerate() {
+        let cl = cl as usize;
+        centre[cl] += graph.positions[v];
+        count[cl] += 1.0;
+        coarse_w[cl * k..(cl + 1) * k]
+            .iter_mut()
+            .zip(&weights[v * k..(v + 1) * k])
+            .for_each(|(a, b)| *a += b);
+    }
+    for cl in 0..c {
+        centre[cl] /= count[cl].max(1.0);
+        coarse_w[cl * k..(cl + 1) * k]
+            .iter_mut()
+            .for_each(|a| *a /= count[cl].max(1.0));
+    }
+    let mut coarse: Vec<Vec<u32>> = vec![Vec::new(); c];
+    for (v, a) in fine.iter().enumerate() {
+        for &u in a {
+            let (x, y) = (cluster[v], cluster[u as usize]);
+            if x != y {
+                coarse[x as usize].push(y);
+            }
+        }
+    }
+    for a in &mut coarse {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let t = hops_squared(&centre, &coarse, radius);
+    let smooth = diffuse(&coarse, &coarse_w, k, t);
+    let back: Vec<f32> = cluster
+        .iter()
+        .flat_map(|&cl| {
+            smooth[cl as usize * k..(cl as usize + 1) * k]
+                .iter()
+                .copied()
+        })
+        .collect();
+    smooth_on_graph(graph, &back, k, CARRY_BACK_ROUNDS)
+}
+
+const COARSE_ABOVE: usize = 1500;
+const COARSE_VERTICES: usize = 1000;
+/// Rounds of averaging that blur the clusters' steps once the weights are back on the graph.
+const CARRY_BACK_ROUNDS: usize = 3;
+
+/// The diffusion time (in hops²) that spreads about `radius` over a graph with these edges.
+fn hops_squared(positions: &[Vec3], adj: &[Vec<u32>], radius: f32) -> f32 {
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for (v, a) in adj.iter().enumerate() {
+        for &u in a {
+            sum += (positions[u as usize] - positions[v]).length() as f64;
+            n += 1;
+        }
+    }
+    if n == 0 || sum <= 0.0 {
+        return 0.0;
+    }
+    let hops = radius / (sum / n as f64) as f32;
+    0.25 * hops * hops
+}
+
+/// `rounds` of averaging each row of `weights` (`G × K`) with its graph neighbours (the padded table,
+/// so a vertex with few neighbours keeps more of itself); rows keep summing to what they summed to.
+pub fn smooth_on_graph(graph: &MeshGraph, weights: &[f32], k: usize, rounds: usize) -> Vec<f32> {
+    let m = graph.max_neighbors;
+    let mut w = weights.to_vec();
+    let mut next = vec![0.0f32; w.len()];
+    for _ in 0..rounds {
+        for v in 0..graph.vertex_count() {
+            let row = &mut next[v * k..(v + 1) * k];
+            row.fill(0.0);
+            for &u in &graph.neighbors[v * m..(v + 1) * m] {
+                let src = &w[u as usize * k..(u as usize + 1) * k];
+                row.iter_mut().zip(src).for_each(|(a, b)| *a += b);
+            }
+            row.iter_mut().for_each(|a| *a /= m as f32);
+        }
+        std::mem::swap(&mut w, &mut next);
+    }
+    w
+}
+
+/// Heat diffusion of `weights` (`n × K`) for time `t` (in hops²), one implicit step: solves
+/// `(I + t L) W = weights` with the Laplacian `L` of `adj` (unit edge weights) by conjugate gradients on
+/// all K columns at once. Rows keep their sums (the Laplacian's rows sum to 0).
+fn diffuse(adj: &[Vec<u32>], weights: &[f32], k: usize, t: f32) -> Vec<f32> {
+    let g = adj.len();
+    if t <= 0.0 || g == 0 {
+        return weights.to_vec();
+    }
+    let t = t as f64;
+    let apply = |x: &[f64], y: &mut [f64]| {
+        for v in 0..g {
+            let row = &mut y[v * k..(v + 1) * k];
+            let s = 1.0 + t * adj[v].len() as f64;
+            row.iter_mut()
+                .zip(&x[v * k..(v + 1) * k])
+                .for_each(|(r, a)| *r = a * s);
+            for &u in &adj[v] {
+                let xu = &x[u as usize * k..(u as usize + 1) * k];
+                row.iter_mut().zip(xu).for_each(|(r, a)| *r -= t * a);
+            }
+        }
+    };
+    let col_dot = |a: &[f64], c: &[f64]| {
+        let mut d = vec![0.0f64; k];
+        for (x, y) in a.chunks_exact(k).zip(c.chunks_exact(k)) {
+            d.iter_mut()
+                .zip(x.iter().zip(y))
+                .for_each(|(d, (x, y))| *d += x * y);
+        }
+        d
+    };
+    let b: Vec<f64> = weights.iter().map(|&w| w as f64).collect();
+    let mut x = b.clone();
+    let mut ax = vec![0.0f64; b.len()];
+    apply(&x, &mut ax);
+    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+    let mut p = r.clone();
+    let mut ap = vec![0.0f64; b.len()];
+    let mut rr = col_dot(&r, &r);
+    let stop: Vec<f64> = col_dot(&b, &b).iter().map(|n| n * 1e-8).collect();
+    for _ in 0..MAX_CG_ITERATIONS {
+        if rr.iter().zip(&stop).all(|(a, s)| a <= s) {
+            break;
+        }
+        apply(&p, &mut ap);
+        let pap = col_dot(&p, &ap);
+        let alpha: Vec<f64> = rr
+            .iter()
+            .zip(&pap)
+            .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
+            .collect();
+        for ((xs, rs), (ps, aps)) in x
+            .chunks_exact_mut(k)
+            .zip(r.chunks_exact_mut(k))
+            .zip(p.chunks_exact(k).zip(ap.chunks_exact(k)))
+        {
+            for h in 0..k {
+                xs[h] += alpha[h] * ps[h];
+                rs[h] -= alpha[h] * aps[h];
+            }
+        }
+        let next = col_dot(&r, &r);
+        let beta: Vec<f64> = next
+            .iter()
+            .zip(&rr)
+            .map(|(n, o)| if *o > 0.0 { n / o } else { 0.0 })
+            .collect();
+        for (ps, rs) in p.chunks_exact_mut(k).zip(r.chunks_exact(k)) {
+            for h in 0..k {
+                ps[h] = rs[h] + beta[h] * ps[h];
+            }
+        }
+        rr = next;
+    }
+    x.iter().map(|&v| v.max(0.0) as f32).collect()
+}
+
+const MAX_CG_ITERATIONS: usize = 200;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A strip of `n × 2` vertices along +X (spacing `1 / n`, height 1 overall), two handles: left of the
+    /// middle all handle 0, right of it all handle 1.
+    fn strip(n: usize) -> (MeshGraph, Vec<f32>) {
+        let mut positions = Vec::new();
+        let mut adjacency: Vec<Vec<u32>> = Vec::new();
+        let mut weights = Vec::new();
+        for i in 0..n {
+            for j in 0..2 {
+                let v = (i * 2 + j) as u32;
+                positions.push(Vec3::new(i as f32 / n as f32, j as f32 / n as f32, 0.0));
+                let mut a = vec![v ^ 1];
+                if i > 0 {
+                    a.push(v - 2);
+                }
+                if i + 1 < n {
+                    a.push(v + 2);
+                }
+                adjacency.push(a);
+                weights.extend(if i < n / 2 { [1.0, 0.0] } else { [0.0, 1.0] });
+            }
+        }
+        let normals = vec![Vec3::Z; positions.len()];
+        let g = positions.len() as u32;
+        (
+            MeshGraph::from_parts(positions, normals, &adjacency, 12, (0..g).collect()),
+            weights,
+        )
+    }
+
+    /// Where handle 1's weight first exceeds 0.05 and 0.95 along the strip (share of its length).
+    fn band(w: &[f32], n: usize) -> (f32, f32) {
+        let at = |x: f32| (0..n).find(|&i| w[i * 4 + 1] > x).unwrap_or(n) as f32 / n as f32;
+        (at(0.05), at(0.95))
+    }
+
+    #[test]
+    fn the_skin_spreads_about_the_radius_at_any_resolution_and_keeps_rows_whole() {
+        for n in [400usize, 3000] {
+            let (graph, w) = strip(n);
+            let s = smooth_skin(&graph, &w, 2, 0.1);
+            for row in s.chunks_exact(2) {
+                assert!(row.iter().all(|x| *x >= 0.0 && x.is_finite()));
+                assert!((row[0] + row[1] - 1.0).abs() < 1e-3, "{row:?}");
+            }
+            let (lo, hi) = band(&s, n);
+            // A hard step becomes a band around the middle a few radii wide, on the fine graph and on the
+            // clustered copy of the larger one alike.
+            assert!(lo < 0.5 && hi > 0.5, "n {n}: {lo}..{hi}");
+            let width = hi - lo;
+            assert!((0.1..0.6).contains(&width), "n {n}: band {width}");
+            // Far from the step nothing moves.
+            assert!(s[1] < 0.01 && s[(2 * n - 1) * 2 + 1] > 0.99);
+        }
+        let (graph, w) = strip(400);
+        assert_eq!(smooth_skin(&graph, &w, 2, 0.0), w);
+    }
 }

@@ -24,6 +24,15 @@ use crate::motion::HandleRig;
 use graph::{MAX_PROXY_VERTICES, MeshGraph, weights_to_mesh, weights_to_welded};
 use model::{HandleNet, HandleNetConfig};
 
+/// How far the skin spreads the predicted blend (normalised units: the mesh's height is 1). The
+/// predictor's sharpened blend puts handle boundaries in bands a few edges wide, where real rotations
+/// of a limb tear the mesh. Measured on 21 unseen Quaternius characters and the 7 bundled ones (their
+/// own clips refitted through the rig, `docs/EVAL.md` session 12): mean vertex error 1.49 % of height
+/// with the blend as the skin, 1.29 % at 0.2, 1.30 % at 0.3, 1.34 % at 0.45; the refit's torn edges
+/// worst 9.1 → 6.0 % at 0.3, a generated 2 s walk's median 2.1 → 0.3 %. 0.3: within 1 % of the lowest
+/// error, tearing less.
+pub const DEFAULT_SKIN_SMOOTHING: f32 = 0.3;
+
 pub const WEIGHTS_FILE: &str = "handles.bpk";
 const REBUILD: &str = "retrain it with `tapmo train handles --data ../shared/data --out assets/models/handles.bpk` (assets/models/MANIFEST.md)";
 
@@ -64,6 +73,9 @@ pub struct HandlePredictor {
     /// Separate pieces that one handle dominates follow it alone (`pieces`); `None`: the blend as
     /// predicted.
     pub pieces: Option<pieces::PieceOptions>,
+    /// The skin is the blend smoothed over the mesh this far (normalised units, height 1); 0: the skin
+    /// is the blend. See [`DEFAULT_SKIN_SMOOTHING`].
+    pub skin_smoothing: f32,
     device: Device,
 }
 
@@ -77,6 +89,7 @@ impl HandlePredictor {
             net: config.init(device),
             config,
             pieces: Some(pieces::PieceOptions::default()),
+            skin_smoothing: DEFAULT_SKIN_SMOOTHING,
             device: device.clone(),
         }
     }
@@ -185,6 +198,14 @@ impl HandlePredictor {
         };
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);
+        }
+        if self.skin_smoothing > 0.0 {
+            // The skin, not the blend: the joints and the motion model keep the weights they learned.
+            let sharp = HandleRig::sharpen_rows(&gw, k, self.config.sharpen);
+            let smooth = graph::smooth_skin(&graph, &sharp, k, self.skin_smoothing);
+            let skin = weights_to_welded(&topo, &graph, &smooth, k, 2);
+            let skin = weights_to_mesh(mesh, &topo, &skin, k);
+            rig.blend = Some(std::mem::replace(&mut rig.weights, skin));
         }
         let mut pieces = pieces::PieceReport::default();
         if let Some(options) = self.pieces {

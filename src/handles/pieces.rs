@@ -100,7 +100,7 @@ pub fn rigid_pieces(
         return (rig.clone(), report);
     }
     let blend = rig.blend.clone().unwrap_or_else(|| rig.weights.clone());
-    let mut weights = blend.clone();
+    let mut weights = rig.weights.clone();
     let mut rigid_vertices = 0usize;
     for (v, row) in weights.chunks_exact_mut(k).enumerate() {
         let c = topo.component[topo.welded_from_vertex[v] as usize] as usize;
@@ -205,6 +205,42 @@ mod tests {
             let rest_len = (rest[a] - rest[b]).length();
             assert!(((posed[a] - posed[b]).length() - rest_len).abs() < 1e-5);
         }
+    }
+
+    #[test]
+    fn bound_pieces_turn_about_where_they_touch() {
+        // A forearm-like piece over x ∈ [0, 1] and a hand-like piece just past it, touching at x ≈ 1.
+        let (mut rest, tris) = three_pieces();
+        rest.truncate(8);
+        for p in &mut rest[4..] {
+            p.x -= 0.99;
+        }
+        let tris = &tris[..8];
+        let mut weights = Vec::new();
+        for p in &rest {
+            let b = ((p.x - 0.3) / 1.4).clamp(0.0, 1.0);
+            weights.extend([1.0 - b, b]);
+        }
+        let soft = HandleRig {
+            names: vec!["forearm".into(), "hand".into()],
+            handles: HandleRig::centroids(&rest, &weights, 2),
+            weights,
+            blend: None,
+        };
+        let pivot = |rig: &HandleRig| Articulation::new(&rest, rig).joints()[0].pivot;
+        let options = PieceOptions {
+            min_dominance: 0.5,
+            max_vertex_share: 1.0,
+        };
+        let (bound, report) = rigid_pieces(&Topology::build_from(&rest, tris), &soft, options);
+        assert_eq!(report.rigid, 2);
+        let contact = Vec3::new(1.005, 0.0, 0.0);
+        assert!((pivot(&soft) - contact).length() > 0.2, "{}", pivot(&soft));
+        assert!(
+            (pivot(&bound) - contact).length() < 0.02,
+            "{}",
+            pivot(&bound)
+        );
     }
 
     #[test]

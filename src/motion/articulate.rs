@@ -61,6 +61,55 @@ pub struct Articulation {
     order: Vec<usize>,
 }
 
+/// Contacts are looked for within this share of the rest mesh's largest extent.
+const CONTACT_RADIUS: f32 = 0.015;
+
+/// Where the skin binds pieces to one handle each, two bound pieces meet where they touch, not at the
+/// centre of their handles' blended overlap (which for diffuse weights lies anywhere between them): a
+/// hand bound to its handle turns off its forearm about a pivot a hand's length away. Each joint with
+/// bound vertices of one handle touching vertices of the other (nearest rest vertex of another handle
+/// within [`CONTACT_RADIUS`]) gets the mean of those contacts as its pivot; its weight stays the blend's.
+/// On 14 unseen characters made of pieces (2 s walks) this takes the median share of contacts that part
+/// from 2.7 % to 1.8 % (1.0 % unbound), worst 38 → 25 %, tearing unchanged (`docs/EVAL.md`, session 12).
+fn pivots_at_contacts(rest: &[Vec3], rig: &HandleRig, joints: &mut [Joint]) {
+    let k = rig.handle_count();
+    let n = rig.vertex_count().min(rest.len());
+    let argmax = |row: &[f32]| {
+        (0..k)
+            .max_by(|&a, &b| row[a].total_cmp(&row[b]))
+            .unwrap_or(0)
+    };
+    let label: Vec<u32> = (0..n).map(|v| argmax(rig.row(v)) as u32).collect();
+    let bound: Vec<bool> = (0..n)
+        .map(|v| rig.row(v)[label[v] as usize] >= 1.0 && rig.blend_row(v) != rig.row(v))
+        .collect();
+    let (lo, hi) = rest[..n]
+        .iter()
+        .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
+    let extent = (hi - lo).max_element();
+    let contacts = super::metrics::Contacts::new(&rest[..n], &label, CONTACT_RADIUS * extent);
+    let mut sum = vec![(DVec3::ZERO, 0usize); k * k];
+    for &[v, u] in contacts.pairs() {
+        let (v, u) = (v as usize, u as usize);
+        if !(bound[v] || bound[u]) {
+            continue;
+        }
+        let (a, b) = (
+            label[v].min(label[u]) as usize,
+            label[v].max(label[u]) as usize,
+        );
+        let s = &mut sum[a * k + b];
+        s.0 += (rest[v] + rest[u]).as_dvec3() * 0.5;
+        s.1 += 1;
+    }
+    for j in joints.iter_mut() {
+        let (p, count) = sum[j.a * k + j.b];
+        if count > 0 {
+            j.pivot = (p / count as f64).as_vec3();
+        }
+    }
+}
+
 /// How a frame's joints are closed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Closing {
@@ -122,6 +171,9 @@ impl Articulation {
                     });
                 }
             }
+        }
+        if rig.blend.is_some() {
+            pivots_at_contacts(rest, rig, &mut joints);
         }
         let (parent, order) = spanning_tree(k, &joints);
         Self {

@@ -27,9 +27,9 @@ pub struct HandleRig {
     pub handles: Vec<Vec3>,
     /// `V × K`, row-major: what each vertex follows (the skin).
     pub weights: Vec<f32>,
-    /// Where the skin binds separate pieces to one handle each (`handles::pieces`), the blended weights
-    /// it was made from, `V × K`: the joints between handles and their masses are found from these, as
-    /// the motion model learned them. `None`: the skin itself.
+    /// Where the skin is not the predicted blend (smoothed further, separate pieces bound to one handle
+    /// each: `handles::pieces`), the blend it was made from, `V × K`: the joints between handles and
+    /// their masses are found from these, as the motion model learned them. `None`: the skin itself.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub blend: Option<Vec<f32>>,
 }
@@ -105,24 +105,27 @@ impl HandleRig {
     /// to `power` and renormalised: > 1 narrows the bands where handles blend.
     pub fn sharpened(&self, power: f32) -> Self {
         let k = self.handle_count().max(1);
-        let sharpen = |weights: &[f32]| {
-            let mut weights = weights.to_vec();
-            for row in weights.chunks_exact_mut(k) {
-                let top = row.iter().copied().fold(0.0f32, f32::max);
-                if top <= 0.0 {
-                    continue;
-                }
-                row.iter_mut().for_each(|w| *w = (*w / top).powf(power));
-                let s: f32 = row.iter().sum();
-                row.iter_mut().for_each(|w| *w /= s);
-            }
-            weights
-        };
+        let sharpen = |weights: &[f32]| Self::sharpen_rows(weights, k, power);
         Self {
             weights: sharpen(&self.weights),
             blend: self.blend.as_deref().map(sharpen),
             ..self.clone()
         }
+    }
+
+    /// `weights` (rows of `k`) each raised to `power` and renormalised.
+    pub fn sharpen_rows(weights: &[f32], k: usize, power: f32) -> Vec<f32> {
+        let mut weights = weights.to_vec();
+        for row in weights.chunks_exact_mut(k.max(1)) {
+            let top = row.iter().copied().fold(0.0f32, f32::max);
+            if top <= 0.0 {
+                continue;
+            }
+            row.iter_mut().for_each(|w| *w = (*w / top).powf(power));
+            let s: f32 = row.iter().sum();
+            row.iter_mut().for_each(|w| *w /= s);
+        }
+        weights
     }
 
     /// Per handle, the vertices it moves and their weights (sparse columns).

@@ -200,6 +200,11 @@ impl Contacts {
         self.pairs.len()
     }
 
+    /// `[vertex, its nearest vertex of another piece]`.
+    pub fn pairs(&self) -> &[[u32; 2]] {
+        &self.pairs
+    }
+
     pub fn is_empty(&self) -> bool {
         self.pairs.is_empty()
     }

@@ -167,7 +167,9 @@ fn predictions_are_normalised_deterministic_and_work_on_any_mesh() {
 fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
     let device = Device::flex();
     let dir = tempfile::tempdir().expect("tempdir");
-    let plain = HandlePredictor::new(tiny_config(), &device);
+    let mut plain = HandlePredictor::new(tiny_config(), &device);
+    // The sharpening applies to the blend; the skin's smoothing is tested below.
+    plain.skin_smoothing = 0.0;
     let path = dir.path().join("h.bpk");
     plain.save(&path).expect("save");
     // The same weights with `"sharpen": 3` in their JSON rig every mesh 3× sharper, centres kept.
@@ -176,7 +178,8 @@ fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
         serde_json::from_slice(&std::fs::read(&json_path).expect("json")).expect("parse");
     meta["sharpen"] = serde_json::json!(3.0);
     std::fs::write(&json_path, serde_json::to_vec(&meta).expect("write")).expect("write");
-    let sharp = HandlePredictor::load(&path, &device).expect("load");
+    let mut sharp = HandlePredictor::load(&path, &device).expect("load");
+    sharp.skin_smoothing = 0.0;
     let mesh = shapes::capsule(20, 12);
     let a = plain.predict(&mesh, UpAxis::Y).expect("predict").rig;
     let b = sharp.predict(&mesh, UpAxis::Y).expect("predict").rig;
@@ -195,5 +198,44 @@ fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
     assert!(
         text.contains("h.json") && text.contains("sharpen"),
         "{text}"
+    );
+}
+
+#[test]
+fn the_skin_is_the_blend_smoothed_and_the_joints_keep_the_blend() {
+    let device = Device::flex();
+    let mut p = HandlePredictor::new(tiny_config(), &device);
+    let mesh = shapes::capsule(20, 12);
+    let skinned = p.predict(&mesh, UpAxis::Y).expect("predict").rig;
+    p.skin_smoothing = 0.0;
+    let blended = p.predict(&mesh, UpAxis::Y).expect("predict").rig;
+    assert_eq!(blended.blend, None);
+    assert_eq!(skinned.blend.as_deref(), Some(&blended.weights[..]));
+    assert_eq!(skinned.handles, blended.handles);
+    skinned
+        .validate("capsule", mesh.vertex_count())
+        .expect("valid skin");
+    // Smoother: the weights change less along the mesh's edges.
+    let variation = |w: &[f32]| -> f32 {
+        let k = skinned.handle_count();
+        tapmo::motion::adapt::edges_of(&mesh.triangles)
+            .iter()
+            .map(|[a, b]| {
+                (0..k)
+                    .map(|h| (w[*a as usize * k + h] - w[*b as usize * k + h]).abs())
+                    .sum::<f32>()
+            })
+            .sum()
+    };
+    assert!(
+        variation(&skinned.weights) < 0.8 * variation(&blended.weights),
+        "{} vs {}",
+        variation(&skinned.weights),
+        variation(&blended.weights)
+    );
+    // The joints between handles are the blend's.
+    assert_eq!(
+        tapmo::motion::Articulation::new(&mesh.positions, &skinned).joints(),
+        tapmo::motion::Articulation::new(&mesh.positions, &blended).joints()
     );
 }

@@ -23,7 +23,7 @@ pub struct AnimateArgs {
     #[arg(long)]
     pub mesh: PathBuf,
     #[command(flatten)]
-    pub pieces: crate::cli::args::PiecesArgs,
+    pub skin: crate::cli::args::SkinArgs,
     /// What it should do: clips separated by " then " (as in the app), or repeat --prompt for a sequence;
     /// "PROMPT@SECONDS" sets one clip's length, e.g. "walk forward@4 then wave@2".
     #[arg(long, required = true)]
@@ -199,7 +199,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
     let device = Device::flex();
     let t0 = Instant::now();
     let (model, mut predictor, encoder) = load_networks(a.weights.as_deref(), None, &device)?;
-    a.pieces.apply(&mut predictor)?;
+    a.skin.apply(&mut predictor)?;
     let character = tapmo::mesh::load(&a.mesh)?;
     let mesh = &character.mesh;
     let pred = predictor

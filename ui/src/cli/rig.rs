@@ -13,7 +13,7 @@ pub struct RigArgs {
     /// An .obj, .gltf or .glb file.
     pub mesh: PathBuf,
     #[command(flatten)]
-    pub pieces: crate::cli::args::PiecesArgs,
+    pub skin: crate::cli::args::SkinArgs,
     /// Write handles, weights and the shape feature as JSON.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -50,7 +50,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         Some(w) => HandlePredictor::load(w, &device)?,
         None => HandlePredictor::load_default(&device)?,
     };
-    a.pieces.apply(&mut p)?;
+    a.skin.apply(&mut p)?;
     let c = tapmo::mesh::load(mesh_path)?;
     let t = Instant::now();
     let pred = p

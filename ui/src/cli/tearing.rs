@@ -17,7 +17,7 @@ use tapmo::handles::UpAxis;
 use tapmo::motion::adapt::edges_of;
 use tapmo::motion::{drive_motion, torn_edges};
 
-/// Separate pieces touch where their vertices lie this close at rest (share of the height)…
+/// Separate pieces touch where their vertices lie this close at rest (share of the largest extent)…
 const CONTACT_RADIUS: f32 = 0.01;
 /// …and have parted where they end farther apart than this.
 const PARTED_GAP: f32 = 0.05;
@@ -72,7 +72,7 @@ pub struct TearingArgs {
     #[arg(long, default_value_t = 1.0)]
     pub sharpen: f32,
     #[command(flatten)]
-    pub pieces: crate::cli::args::PiecesArgs,
+    pub skin: crate::cli::args::SkinArgs,
 }
 
 /// Mesh files under `paths`, sorted.
@@ -188,7 +188,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         a.handle_weights.as_deref(),
         &device,
     )?;
-    a.pieces.apply(&mut predictor)?;
+    a.skin.apply(&mut predictor)?;
     if let Some(dir) = &a.sheets {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
@@ -224,9 +224,13 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 .iter()
                 .map(|&w| topo.component[w as usize])
                 .collect();
-            let contacts =
-                tapmo::motion::Contacts::new(rest, &piece, CONTACT_RADIUS * mesh.height());
-            let gap = PARTED_GAP * mesh.height();
+            // In units of the largest extent: a fish or a long-necked dinosaur is several heights long.
+            let extent = mesh
+                .bounds()
+                .map(|b| (b.max - b.min).max_element())
+                .unwrap_or(1.0);
+            let contacts = tapmo::motion::Contacts::new(rest, &piece, CONTACT_RADIUS * extent);
+            let gap = PARTED_GAP * extent;
             let mut parted_real = None;
             // The first clip (6 s at most): the file's own motion, and that motion through the
             // predicted rig.
@@ -324,14 +328,26 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         match row {
             Ok(r) => {
                 eprintln!(
-                    "{}: {}",
+                    "{}: {}{}",
                     r.name,
                     modes
                         .iter()
                         .zip(&r.generated)
                         .map(|((n, _, _), t)| format!("{n} {} %", pct(mean(t))))
                         .collect::<Vec<_>>()
-                        .join(", ")
+                        .join(", "),
+                    match &r.parted {
+                        Some((p, own)) => format!(
+                            "; pieces parted {} %{}",
+                            p.iter()
+                                .map(|x| pct(mean(x)))
+                                .collect::<Vec<_>>()
+                                .join(" / "),
+                            own.map(|o| format!(", own clip {} %", pct(o)))
+                                .unwrap_or_default()
+                        ),
+                        None => String::new(),
+                    }
                 );
                 rows.push(r);
             }
@@ -457,7 +473,7 @@ fn render(
         let _ = writeln!(
             s,
             "\nPieces parted (of the {} characters made of separate pieces: the share of rest-pose contacts \
-             between pieces, within {:.0} % of height, that end more than {:.0} % of height apart, mean over \
+             between pieces, within {:.0} % of the largest extent, that end more than {:.0} % of it apart, mean over \
              frames and prompts; median / worst):",
             with.len(),
             100.0 * CONTACT_RADIUS,

@@ -73,8 +73,9 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
     let device = tapmo::compute::device(tapmo::compute::Backend::Cpu)?;
     let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);
     let mut predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;
-    // As `data build` fits them: through the blend (a template body is one piece anyway).
+    // As `data build` fits them: through the blend.
     predictor.pieces = None;
+    predictor.skin_smoothing = 0.0;
     let shape = match a.body_seed {
         Some(s) => Proportions::seeded(s),
         None => BodyShape::Slim.proportions(),
