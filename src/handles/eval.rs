@@ -22,6 +22,12 @@ pub struct CharacterMetrics {
     pub pose_fit: f32,
     /// The same with the ground-truth skinning's handles.
     pub pose_fit_gt: f32,
+    /// The same with the skin `predict` makes (sharpened, smoothed, separate pieces bound).
+    pub pose_fit_skin: f32,
+    /// Torn edges (%) that refit adds to the poses' own.
+    pub torn_skin: f32,
+    /// The same fit with the whole mesh as one rigid piece (the floor any rig must beat).
+    pub one_piece: f32,
     /// Vertex-weighted purity of the argmax handles against ground-truth parts.
     pub purity: f32,
     pub nmi: f32,
@@ -75,11 +81,54 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         let m = fit(&rest, rig, &frames, 20.0, FitOptions::default());
         mean_vertex_distance(&drive_motion(&rest, rig, &m), &frames) * 100.0
     };
+    let fit_and_tear = |rig: &HandleRig| -> (f32, f32) {
+        if frames.is_empty() {
+            return (0.0, 0.0);
+        }
+        let m = fit(&rest, rig, &frames, 20.0, FitOptions::default());
+        let driven = drive_motion(&rest, rig, &m);
+        let edges = &c.topo.edges;
+        (
+            mean_vertex_distance(&driven, &frames) * 100.0,
+            (crate::motion::torn_edges(edges, &rest, &driven)
+                - crate::motion::torn_edges(edges, &rest, &frames))
+            .max(0.0)
+                * 100.0,
+        )
+    };
     let names = (0..k).map(|h| format!("h{h}")).collect();
     let pose_fit = fit_error(&HandleRig {
         names,
-        handles,
+        handles: handles.clone(),
         weights: w.clone(),
+        blend: None,
+    });
+    // The skin `predict` makes from the same output (sharpened, smoothed, pieces bound), against the
+    // same poses, with the torn edges its refit adds.
+    let shipped = {
+        let blend = HandleRig {
+            names: (0..k).map(|h| format!("h{h}")).collect(),
+            handles: handles.clone(),
+            weights: w.clone(),
+            blend: None,
+        }
+        .sharpened(p.config.sharpen);
+        let mut rig = blend.clone();
+        if let Some(skin) = p.smoothed_skin(&c.topo, &c.graph, &gw) {
+            rig.weights = skin;
+            rig.blend = Some(blend.weights.clone());
+        }
+        if let Some(options) = p.pieces {
+            let topo = crate::mesh::Topology::build_from(&c.topo.positions, &c.topo.triangles);
+            rig = super::pieces::rigid_pieces(&topo, &rig, options).0;
+        }
+        rig
+    };
+    let (pose_fit_skin, torn_skin) = fit_and_tear(&shipped);
+    let one_piece = fit_error(&HandleRig {
+        names: vec!["all".into()],
+        handles: vec![handles[0]],
+        weights: vec![1.0; v],
         blend: None,
     });
     let (mut gt, _) = handles_from_skin(&rest, &welded_rig(c), 30);
@@ -125,6 +174,9 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         root_distance_extent,
         pose_fit,
         pose_fit_gt,
+        pose_fit_skin,
+        torn_skin,
+        one_piece,
         purity,
         nmi,
         slot_agreement,
@@ -171,17 +223,20 @@ fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
 /// Markdown table of metrics, with means over all, humanoid and other characters.
 pub fn table(rows: &[CharacterMetrics]) -> String {
     let mut s = String::from(
-        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit GT (% h) | purity | NMI | slot agreement | handles used |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | handles used |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let slot = |x: Option<f32>| x.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
     for r in rows {
         s += &format!(
-            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
+            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
             r.name,
             r.root_distance,
             r.root_distance_extent,
             r.pose_fit,
+            r.pose_fit_skin,
+            r.torn_skin,
             r.pose_fit_gt,
+            r.one_piece,
             r.purity,
             r.nmi,
             slot(r.slot_agreement),
@@ -211,13 +266,39 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
         let mean = |f: &dyn Fn(&CharacterMetrics) -> f32| g.iter().map(|r| f(r)).sum::<f32>() / n;
         let slots: Vec<f32> = g.iter().filter_map(|r| r.slot_agreement).collect();
         let slot_mean = (!slots.is_empty()).then(|| slots.iter().sum::<f32>() / slots.len() as f32);
+        let median = |f: &dyn Fn(&CharacterMetrics) -> f32| {
+            let mut v: Vec<f32> = g.iter().map(|r| f(r)).collect();
+            v.sort_by(f32::total_cmp);
+            let n = v.len();
+            if n % 2 == 1 {
+                v[n / 2]
+            } else {
+                0.5 * (v[n / 2 - 1] + v[n / 2])
+            }
+        };
         s += &format!(
-            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.1} |\n",
+            "| **median, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | |\n",
+            g.len(),
+            median(&|r| r.root_distance),
+            median(&|r| r.root_distance_extent),
+            median(&|r| r.pose_fit),
+            median(&|r| r.pose_fit_skin),
+            median(&|r| r.torn_skin),
+            median(&|r| r.pose_fit_gt),
+            median(&|r| r.one_piece),
+            median(&|r| r.purity),
+            median(&|r| r.nmi),
+        );
+        s += &format!(
+            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.1} |\n",
             g.len(),
             mean(&|r| r.root_distance),
             mean(&|r| r.root_distance_extent),
             mean(&|r| r.pose_fit),
+            mean(&|r| r.pose_fit_skin),
+            mean(&|r| r.torn_skin),
             mean(&|r| r.pose_fit_gt),
+            mean(&|r| r.one_piece),
             mean(&|r| r.purity),
             mean(&|r| r.nmi),
             slot(slot_mean),

@@ -160,6 +160,24 @@ impl HandlePredictor {
     }
 
     /// Handles, weights and shape feature for any mesh.
+    /// The smoothed skin over the welded vertices of `topo` from the network's output `gw` on `graph`
+    /// (sharpened, diffused over [`HandlePredictor::skin_smoothing`], carried to the welded mesh);
+    /// `None` when smoothing is off.
+    pub fn smoothed_skin(
+        &self,
+        topo: &Topology,
+        graph: &MeshGraph,
+        gw: &[f32],
+    ) -> Option<Vec<f32>> {
+        if self.skin_smoothing <= 0.0 {
+            return None;
+        }
+        let k = self.config.handles;
+        let sharp = HandleRig::sharpen_rows(gw, k, self.config.sharpen);
+        let smooth = graph::smooth_skin(graph, &sharp, k, self.skin_smoothing);
+        Some(weights_to_welded(topo, graph, &smooth, k, 2))
+    }
+
     pub fn predict(&self, mesh: &Mesh, up: UpAxis) -> Result<Prediction> {
         if mesh.vertex_count() == 0 {
             return Err(Error::invalid("rig", "the mesh has no vertices"));
@@ -199,11 +217,8 @@ impl HandlePredictor {
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);
         }
-        if self.skin_smoothing > 0.0 {
+        if let Some(skin) = self.smoothed_skin(&topo, &graph, &gw) {
             // The skin, not the blend: the joints and the motion model keep the weights they learned.
-            let sharp = HandleRig::sharpen_rows(&gw, k, self.config.sharpen);
-            let smooth = graph::smooth_skin(&graph, &sharp, k, self.skin_smoothing);
-            let skin = weights_to_welded(&topo, &graph, &smooth, k, 2);
             let skin = weights_to_mesh(mesh, &topo, &skin, k);
             rig.blend = Some(std::mem::replace(&mut rig.weights, skin));
         }
