@@ -239,3 +239,41 @@ fn the_skin_is_the_blend_smoothed_and_the_joints_keep_the_blend() {
         tapmo::motion::Articulation::new(&mesh.positions, &blended).joints()
     );
 }
+
+/// The core promise on a character made of pieces: the shipped rig holds the Crab's own clip without
+/// tearing it (`docs/EVAL.md`, session 12: refit torn 1.6 % with the blend as the skin, 0.6 % with the
+/// skin `predict` makes).
+#[test]
+fn the_shipped_skin_holds_a_real_clip_better_than_the_blend() {
+    let path = tapmo::assets::assets_dir().join("characters/Crab.glb");
+    let character = tapmo::mesh::load(&path).expect("the bundled Crab loads");
+    let mut clip = character
+        .rig
+        .as_ref()
+        .and_then(|r| r.clips.iter().find(|c| c.frame_count() > 1))
+        .expect("the Crab has a clip")
+        .clone();
+    clip.frames.truncate(120);
+    let mut p =
+        HandlePredictor::load_default(&Device::flex()).expect("the shipped predictor loads");
+    let refit = |p: &HandlePredictor| {
+        let rig = p.predict(&character.mesh, UpAxis::Y).expect("predicts").rig;
+        tapmo::bake::refit(&character, &clip, &rig, Default::default()).expect("refits")
+    };
+    let skin = refit(&p);
+    p.pieces = None;
+    p.skin_smoothing = 0.0;
+    let blend = refit(&p);
+    assert!(
+        skin.torn_fit < 0.01 && skin.torn_fit < 0.6 * blend.torn_fit,
+        "torn {} with the skin, {} with the blend",
+        skin.torn_fit,
+        blend.torn_fit
+    );
+    assert!(
+        skin.mean_error < blend.mean_error,
+        "error {} with the skin, {} with the blend",
+        skin.mean_error,
+        blend.mean_error
+    );
+}
