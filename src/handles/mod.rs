@@ -33,6 +33,48 @@ use model::{HandleNet, HandleNetConfig};
 /// error, tearing less.
 pub const DEFAULT_SKIN_SMOOTHING: f32 = 0.3;
 
+/// How `predict` makes the skin from the network's blend: the two choices an artist may want to undo
+/// for one character (a skirt that must follow both legs, a mesh that should stay as sharp as predicted).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SkinOptions {
+    /// Bind each separate piece that one handle dominates at least this much to that handle (0: off).
+    pub rigid_pieces: f32,
+    /// Smooth the blend over this share of the height (0: off).
+    pub smoothing: f32,
+}
+
+impl Default for SkinOptions {
+    fn default() -> Self {
+        Self {
+            rigid_pieces: pieces::PieceOptions::default().min_dominance,
+            smoothing: DEFAULT_SKIN_SMOOTHING,
+        }
+    }
+}
+
+impl SkinOptions {
+    /// Refuses values out of range, naming the setting.
+    pub fn validate(&self) -> Result<()> {
+        if !(0.0..=1.0).contains(&self.rigid_pieces) {
+            return Err(Error::invalid(
+                "rigid pieces",
+                format!("{}: expected a share from 0 (off) to 1", self.rigid_pieces),
+            ));
+        }
+        if !(0.0..=2.0).contains(&self.smoothing) {
+            return Err(Error::invalid(
+                "skin smoothing",
+                format!(
+                    "{}: expected a distance from 0 (off) to 2 heights",
+                    self.smoothing
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 pub const WEIGHTS_FILE: &str = "handles.bpk";
 const REBUILD: &str = "retrain it with `tapmo train handles --data ../shared/data --out assets/models/handles.bpk` (assets/models/MANIFEST.md)";
 
@@ -159,7 +201,17 @@ impl HandlePredictor {
         (w, f)
     }
 
-    /// Handles, weights and shape feature for any mesh.
+    /// Makes the skin as `skin` says from now on.
+    pub fn set_skin(&mut self, skin: SkinOptions) -> Result<()> {
+        skin.validate()?;
+        self.skin_smoothing = skin.smoothing;
+        self.pieces = (skin.rigid_pieces > 0.0).then(|| pieces::PieceOptions {
+            min_dominance: skin.rigid_pieces,
+            ..Default::default()
+        });
+        Ok(())
+    }
+
     /// The smoothed skin over the welded vertices of `topo` from the network's output `gw` on `graph`
     /// (sharpened, diffused over [`HandlePredictor::skin_smoothing`], carried to the welded mesh);
     /// `None` when smoothing is off.
@@ -178,6 +230,7 @@ impl HandlePredictor {
         Some(weights_to_welded(topo, graph, &smooth, k, 2))
     }
 
+    /// Handles, weights (the skin, with the blend it was made from) and shape feature for any mesh.
     pub fn predict(&self, mesh: &Mesh, up: UpAxis) -> Result<Prediction> {
         if mesh.vertex_count() == 0 {
             return Err(Error::invalid("rig", "the mesh has no vertices"));

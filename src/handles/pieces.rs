@@ -43,8 +43,9 @@ pub struct PieceReport {
     pub rigid_vertex_share: f32,
 }
 
-/// `rig` (weights per vertex of the mesh `topo` was built from) with every dominated piece bound to its dominant handle, the
-/// blended weights kept as [`HandleRig::blend`]. Handle centres are kept, so motions keep their meaning.
+/// `rig` (weights per vertex of the mesh `topo` was built from) with every dominated piece bound to its
+/// dominant handle, the blended weights kept as [`HandleRig::blend`]. Handle centres are kept, so
+/// motions keep their meaning.
 pub fn rigid_pieces(
     topo: &Topology,
     rig: &HandleRig,

@@ -122,7 +122,7 @@ impl TapmoApp {
                     self.rt.history.reset(self.snapshot());
                     // Rig right away: everything else needs the handles.
                     if !rigged && let Some(w) = self.worker() {
-                        w.submit(Job::Predict(mesh));
+                        w.submit(Job::Predict(mesh, self.skin));
                     }
                 }
                 Event::Loaded(path, Err(e)) => {
@@ -131,6 +131,12 @@ impl TapmoApp {
                 }
                 Event::Predicted(Ok(p)) => {
                     self.rt.status = format!("{} handles predicted", p.rig.handle_count());
+                    if p.pieces.rigid > 0 {
+                        self.rt.status += &format!(
+                            "; {} of {} separate pieces bound to one handle",
+                            p.pieces.rigid, p.pieces.pieces
+                        );
+                    }
                     self.rt.rig = Some(Arc::new(p.rig));
                     self.rt.shape_feature = Some(Arc::new(p.shape_feature));
                     self.rt.version += 1;

@@ -1,4 +1,5 @@
-//! The Rig panel: handle count, heatmap, the handle shown, predicting again; wireframe, grid, follow.
+//! The Rig panel: handle count, heatmap, the handle shown, predicting again, how the skin is made;
+//! wireframe, grid, follow.
 
 use eframe::egui;
 
@@ -34,10 +35,41 @@ impl TapmoApp {
                             ui.selectable_value(&mut self.rt.selected_handle, Some(h), n);
                         }
                     });
-                if ui.button("Predict handles again").clicked()
-                    && let (Some(w), Some(m)) = (self.worker(), &self.rt.mesh)
-                {
-                    w.submit(Job::Predict(m.clone()));
+                let mut again = false;
+                ui.horizontal(|ui| {
+                    again |= ui.button("Predict handles again").clicked();
+                    // Either choice rigs again when changed: the skin is made while predicting.
+                    ui.menu_button("Skin…", |ui| {
+                        let mut bind = self.skin.rigid_pieces > 0.0;
+                        again |= ui
+                            .checkbox(&mut bind, "Bind separate pieces")
+                            .on_hover_text(
+                                "A prop, plate or fin that one handle dominates follows that handle alone",
+                            )
+                            .changed();
+                        self.skin.rigid_pieces = if bind {
+                            tapmo::handles::SkinOptions::default().rigid_pieces
+                        } else {
+                            0.0
+                        };
+                        let slider = ui
+                            .add(
+                                egui::Slider::new(&mut self.skin.smoothing, 0.0..=0.6)
+                                    .text("skin smoothing")
+                                    .fixed_decimals(2),
+                            )
+                            .on_hover_text(
+                                "How far the skin spreads the predicted weights (share of the height; 0: as predicted)",
+                            );
+                        again |= slider.drag_stopped() || (slider.changed() && !slider.dragged());
+                        if ui.button("Defaults").clicked() {
+                            again |= self.skin != tapmo::handles::SkinOptions::default();
+                            self.skin = Default::default();
+                        }
+                    });
+                });
+                if again && let (Some(w), Some(m)) = (self.worker(), &self.rt.mesh) {
+                    w.submit(Job::Predict(m.clone(), self.skin));
                 }
             }
         }

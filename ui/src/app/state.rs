@@ -96,6 +96,8 @@ pub struct TapmoApp {
     pub camera: OrbitCamera,
     pub settings: Settings,
     pub heatmap: bool,
+    /// How the skin is made from the predicted weights (the Rig panel; applied when rigging).
+    pub skin: tapmo::handles::SkinOptions,
     pub wireframe: bool,
     pub grid: bool,
     pub speed: f32,
@@ -126,6 +128,7 @@ impl Default for TapmoApp {
             camera: OrbitCamera::default(),
             settings: Settings::default(),
             heatmap: false,
+            skin: Default::default(),
             wireframe: false,
             grid: true,
             speed: 1.0,

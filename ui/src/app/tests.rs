@@ -97,6 +97,26 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.snapshot("viewport_heatmap");
     h.state_mut().heatmap = false;
 
+    // The skin's choices rig the character again: Casual's hair, hands and shoes are separate pieces,
+    // bound to one handle each by default and blended once binding is off.
+    assert!(
+        h.state().rt.status.contains("bound to one handle"),
+        "{}",
+        h.state().rt.status
+    );
+    h.get_by_label("Skin…").click();
+    h.run();
+    h.get_by_label("Bind separate pieces").click();
+    step_until(&mut h, "the rig without bound pieces", 120, |a| {
+        a.skin.rigid_pieces == 0.0 && a.rt.status.ends_with("handles predicted")
+    });
+    h.get_by_label("Skin…").click();
+    h.run();
+    h.get_by_label("Bind separate pieces").click();
+    step_until(&mut h, "the rig with bound pieces again", 120, |a| {
+        a.rt.status.contains("bound to one handle")
+    });
+
     // Type a prompt and generate: previews stream in, a take appears.
     let prompt = h.get_by_label("What should it do? (\"… then …\" chains clips)");
     prompt.focus();

@@ -39,7 +39,8 @@ pub struct GenerateJob {
 
 pub enum Job {
     Load(PathBuf),
-    Predict(Arc<Mesh>),
+    /// Rig the mesh, making the skin as asked.
+    Predict(Arc<Mesh>, tapmo::handles::SkinOptions),
     Generate(Box<GenerateJob>),
     /// Takes (name, motion) into one GLB, one animation each: on the handle bones, or fitted onto the
     /// character's own skeleton (`onto`).
@@ -59,7 +60,7 @@ impl Job {
     pub fn failed(&self, message: String) -> Event {
         match self {
             Job::Load(path) => Event::Loaded(path.clone(), Err(message)),
-            Job::Predict(_) => Event::Predicted(Err(message)),
+            Job::Predict(..) => Event::Predicted(Err(message)),
             Job::Generate(_) => Event::Generated(Err(message)),
             Job::Export { .. } => Event::Exported(Err(message)),
         }
@@ -92,7 +93,7 @@ struct Models {
 }
 
 impl Models {
-    fn predictor(&mut self) -> Result<&HandlePredictor, String> {
+    fn predictor(&mut self) -> Result<&mut HandlePredictor, String> {
         if self.predictor.is_none() {
             let p = match &self.paths.handles {
                 Some(p) => HandlePredictor::load(p, &self.device),
@@ -102,7 +103,7 @@ impl Models {
             self.predictor = Some(p);
         }
         self.predictor
-            .as_ref()
+            .as_mut()
             .ok_or_else(|| "no handle predictor".into())
     }
 
@@ -201,10 +202,11 @@ fn run(models: &mut Models, job: Job, cancel: &AtomicBool, send: &dyn Fn(Event))
                 .map_err(|e| e.to_string());
             send(Event::Loaded(path, r));
         }
-        Job::Predict(mesh) => {
-            let r = models
-                .predictor()
-                .and_then(|p| p.predict(&mesh, UpAxis::Y).map_err(|e| e.to_string()));
+        Job::Predict(mesh, skin) => {
+            let r = models.predictor().and_then(|p| {
+                p.set_skin(skin).map_err(|e| e.to_string())?;
+                p.predict(&mesh, UpAxis::Y).map_err(|e| e.to_string())
+            });
             send(Event::Predicted(r));
         }
         Job::Generate(g) => {
@@ -305,7 +307,7 @@ mod tests {
         let rig = Arc::new(HandleRig::banded(&mesh.positions, 2, 4.0));
         let load = Job::Load("a.glb".into()).failed("boom".into());
         assert!(matches!(load, Event::Loaded(p, Err(e)) if p.ends_with("a.glb") && e == "boom"));
-        let predict = Job::Predict(mesh.clone()).failed("boom".into());
+        let predict = Job::Predict(mesh.clone(), Default::default()).failed("boom".into());
         assert!(matches!(predict, Event::Predicted(Err(_))));
         let export = Job::Export {
             path: "t.glb".into(),

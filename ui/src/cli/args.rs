@@ -86,34 +86,23 @@ pub struct SkinArgs {
     /// Bind every separate piece of the mesh (a prop, an armour plate, a fin) that one handle dominates
     /// at least this much (its mean weight over the piece) to that handle alone; the joints between
     /// handles still come from the blend. 0 keeps the predicted blend everywhere.
-    #[arg(long, default_value_t = tapmo::handles::pieces::PieceOptions::default().min_dominance)]
+    #[arg(long, default_value_t = tapmo::handles::SkinOptions::default().rigid_pieces)]
     pub rigid_pieces: f32,
     /// How far the skin spreads the predicted weights (share of the mesh's height); 0 skins with the
     /// predicted blend itself.
-    #[arg(long, default_value_t = tapmo::handles::DEFAULT_SKIN_SMOOTHING)]
+    #[arg(long, default_value_t = tapmo::handles::SkinOptions::default().smoothing)]
     pub skin_smoothing: f32,
 }
 
 impl SkinArgs {
     /// Sets the predictor to make the skin as asked.
     pub fn apply(&self, predictor: &mut tapmo::handles::HandlePredictor) -> anyhow::Result<()> {
-        anyhow::ensure!(
-            (0.0..=1.0).contains(&self.rigid_pieces),
-            "--rigid-pieces {}: expected a share from 0 (off) to 1",
-            self.rigid_pieces
-        );
-        anyhow::ensure!(
-            (0.0..=2.0).contains(&self.skin_smoothing),
-            "--skin-smoothing {}: expected a distance from 0 (off) to 2 mesh heights",
-            self.skin_smoothing
-        );
-        predictor.skin_smoothing = self.skin_smoothing;
-        predictor.pieces =
-            (self.rigid_pieces > 0.0).then(|| tapmo::handles::pieces::PieceOptions {
-                min_dominance: self.rigid_pieces,
-                ..Default::default()
-            });
-        Ok(())
+        predictor
+            .set_skin(tapmo::handles::SkinOptions {
+                rigid_pieces: self.rigid_pieces,
+                smoothing: self.skin_smoothing,
+            })
+            .map_err(|e| anyhow::anyhow!("--rigid-pieces / --skin-smoothing: {e}"))
     }
 }
 
