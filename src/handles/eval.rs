@@ -267,14 +267,7 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
         let slots: Vec<f32> = g.iter().filter_map(|r| r.slot_agreement).collect();
         let slot_mean = (!slots.is_empty()).then(|| slots.iter().sum::<f32>() / slots.len() as f32);
         let median = |f: &dyn Fn(&CharacterMetrics) -> f32| {
-            let mut v: Vec<f32> = g.iter().map(|r| f(r)).collect();
-            v.sort_by(f32::total_cmp);
-            let n = v.len();
-            if n % 2 == 1 {
-                v[n / 2]
-            } else {
-                0.5 * (v[n / 2 - 1] + v[n / 2])
-            }
+            crate::math::median(g.iter().map(|r| f(r)).collect())
         };
         s += &format!(
             "| **median, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | |\n",

@@ -14,6 +14,7 @@ use crate::cli::args::{ArticulateArg, ClosingArg};
 use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
 use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
+use tapmo::math::median;
 use tapmo::motion::adapt::edges_of;
 use tapmo::motion::{drive_motion, torn_edges};
 
@@ -146,19 +147,6 @@ fn body_motion(rest: &[glam::Vec3], frames: &[Vec<glam::Vec3>], height: f32) -> 
 
 fn pct(x: f32) -> String {
     format!("{:.1}", 100.0 * x)
-}
-
-fn median(mut v: Vec<f32>) -> f32 {
-    if v.is_empty() {
-        return f32::NAN;
-    }
-    v.sort_by(f32::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 fn mean(v: &[f32]) -> f32 {
