@@ -120,7 +120,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         }
         if let Some(options) = p.pieces {
             let topo = crate::mesh::Topology::build_from(&c.topo.positions, &c.topo.triangles);
-            rig = super::pieces::rigid_pieces(&topo, &rig, options).0;
+            rig = super::pieces::rigid_pieces(&topo, rig, options).0;
         }
         rig
     };

@@ -277,7 +277,7 @@ impl HandlePredictor {
         }
         let mut pieces = pieces::PieceReport::default();
         if let Some(options) = self.pieces {
-            (rig, pieces) = pieces::rigid_pieces(&topo, &rig, options);
+            (rig, pieces) = pieces::rigid_pieces(&topo, rig, options);
         }
         Ok(Prediction {
             rig,

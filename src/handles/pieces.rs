@@ -48,7 +48,7 @@ pub struct PieceReport {
 /// motions keep their meaning.
 pub fn rigid_pieces(
     topo: &Topology,
-    rig: &HandleRig,
+    mut rig: HandleRig,
     options: PieceOptions,
 ) -> (HandleRig, PieceReport) {
     let k = rig.handle_count();
@@ -58,7 +58,7 @@ pub fn rigid_pieces(
         ..Default::default()
     };
     if n < 2 || k == 0 || rig.vertex_count() != topo.welded_from_vertex.len() {
-        return (rig.clone(), report);
+        return (rig, report);
     }
     // Mean weight per piece over its welded vertices (a seam's duplicates count once).
     let welded = topo.positions.len();
@@ -98,12 +98,14 @@ pub fn rigid_pieces(
         }
     }
     if report.rigid == 0 {
-        return (rig.clone(), report);
+        return (rig, report);
     }
-    let blend = rig.blend.clone().unwrap_or_else(|| rig.weights.clone());
-    let mut weights = rig.weights.clone();
+    let vertices = rig.vertex_count();
+    if rig.blend.is_none() {
+        rig.blend = Some(rig.weights.clone());
+    }
     let mut rigid_vertices = 0usize;
-    for (v, row) in weights.chunks_exact_mut(k).enumerate() {
+    for (v, row) in rig.weights.chunks_exact_mut(k).enumerate() {
         let c = topo.component[topo.welded_from_vertex[v] as usize] as usize;
         if let Some(h) = owner[c] {
             row.iter_mut().for_each(|x| *x = 0.0);
@@ -111,16 +113,8 @@ pub fn rigid_pieces(
             rigid_vertices += 1;
         }
     }
-    report.rigid_vertex_share = rigid_vertices as f32 / rig.vertex_count().max(1) as f32;
-    (
-        HandleRig {
-            names: rig.names.clone(),
-            handles: rig.handles.clone(),
-            weights,
-            blend: Some(blend),
-        },
-        report,
-    )
+    report.rigid_vertex_share = rigid_vertices as f32 / vertices.max(1) as f32;
+    (rig, report)
 }
 
 #[cfg(test)]
@@ -174,7 +168,7 @@ mod tests {
             min_dominance: 0.7,
             max_vertex_share: 1.0,
         };
-        let (bound, report) = rigid_pieces(&topo, &soft, options);
+        let (bound, report) = rigid_pieces(&topo, soft.clone(), options);
         assert_eq!((report.pieces, report.rigid), (3, 2));
         assert!((report.rigid_vertex_share - 8.0 / 12.0).abs() < 1e-6);
         // Piece 0 is handle 0's, piece 2 handle 1's, the middle piece keeps its blend.
@@ -192,7 +186,7 @@ mod tests {
             Articulation::new(&rest, &soft).joints()
         );
         // Binding twice changes nothing.
-        assert_eq!(rigid_pieces(&topo, &bound, options).0, bound);
+        assert_eq!(rigid_pieces(&topo, bound.clone(), options).0, bound);
         // A bound piece moves rigidly when the handles turn apart: its edges keep their lengths.
         let world = [
             Rigid::IDENTITY,
@@ -233,7 +227,8 @@ mod tests {
             min_dominance: 0.5,
             max_vertex_share: 1.0,
         };
-        let (bound, report) = rigid_pieces(&Topology::build_from(&rest, tris), &soft, options);
+        let (bound, report) =
+            rigid_pieces(&Topology::build_from(&rest, tris), soft.clone(), options);
         assert_eq!(report.rigid, 2);
         let contact = Vec3::new(1.005, 0.0, 0.0);
         assert!((pivot(&soft) - contact).length() > 0.2, "{}", pivot(&soft));
@@ -254,7 +249,7 @@ mod tests {
             weights: soft.weights[..8].to_vec(),
             ..soft.clone()
         };
-        let (same, report) = rigid_pieces(&one, &first, PieceOptions::default());
+        let (same, report) = rigid_pieces(&one, first.clone(), PieceOptions::default());
         assert_eq!((report.pieces, report.rigid), (1, 0));
         assert_eq!(same, first);
         // Pieces over the size limit stay blended however dominated.
@@ -263,7 +258,7 @@ mod tests {
             min_dominance: 0.5,
             max_vertex_share: 0.2,
         };
-        let (same, report) = rigid_pieces(&topo, &soft, options);
+        let (same, report) = rigid_pieces(&topo, soft.clone(), options);
         assert_eq!(report.rigid, 0);
         assert_eq!(same.blend, None);
     }
@@ -274,7 +269,7 @@ mod tests {
         let topo = Topology::build_from(&rest, &tris);
         let (mut bound, _) = rigid_pieces(
             &topo,
-            &rig(&rest),
+            rig(&rest),
             PieceOptions {
                 min_dominance: 0.7,
                 max_vertex_share: 1.0,

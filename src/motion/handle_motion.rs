@@ -107,21 +107,27 @@ impl HandleRig {
         let k = self.handle_count().max(1);
         let sharpen = |weights: &[f32]| Self::sharpen_rows(weights, k, power);
         Self {
+            names: self.names.clone(),
+            handles: self.handles.clone(),
             weights: sharpen(&self.weights),
             blend: self.blend.as_deref().map(sharpen),
-            ..self.clone()
         }
     }
 
     /// `weights` (rows of `k`) each raised to `power` and renormalised.
     pub fn sharpen_rows(weights: &[f32], k: usize, power: f32) -> Vec<f32> {
         let mut weights = weights.to_vec();
+        // The shipped power is 2: `powi` is several times faster than `powf` on a 200k-vertex mesh.
+        let whole = (power.fract() == 0.0 && power.abs() < 64.0).then_some(power as i32);
         for row in weights.chunks_exact_mut(k.max(1)) {
             let top = row.iter().copied().fold(0.0f32, f32::max);
             if top <= 0.0 {
                 continue;
             }
-            row.iter_mut().for_each(|w| *w = (*w / top).powf(power));
+            match whole {
+                Some(n) => row.iter_mut().for_each(|w| *w = (*w / top).powi(n)),
+                None => row.iter_mut().for_each(|w| *w = (*w / top).powf(power)),
+            }
             let s: f32 = row.iter().sum();
             row.iter_mut().for_each(|w| *w /= s);
         }
