@@ -118,7 +118,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
             rig.weights = skin;
             rig.blend = Some(blend.weights.clone());
         }
-        if let Some(options) = p.pieces {
+        if let Some(options) = p.skin().pieces() {
             let topo = crate::mesh::Topology::build_from(&c.topo.positions, &c.topo.triangles);
             rig = super::pieces::rigid_pieces(&topo, rig, options).0;
         }

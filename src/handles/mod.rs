@@ -54,6 +54,20 @@ impl Default for SkinOptions {
 }
 
 impl SkinOptions {
+    /// The skin is the blend as predicted: no piece bound, no smoothing.
+    pub const BLEND: Self = Self {
+        rigid_pieces: 0.0,
+        smoothing: 0.0,
+    };
+
+    /// How pieces are bound, `None` when binding is off.
+    pub fn pieces(&self) -> Option<pieces::PieceOptions> {
+        (self.rigid_pieces > 0.0).then(|| pieces::PieceOptions {
+            min_dominance: self.rigid_pieces,
+            ..Default::default()
+        })
+    }
+
     /// Refuses values out of range, naming the setting.
     pub fn validate(&self) -> Result<()> {
         if !(0.0..=1.0).contains(&self.rigid_pieces) {
@@ -112,12 +126,9 @@ pub struct Prediction {
 pub struct HandlePredictor {
     pub net: HandleNet,
     pub config: HandleNetConfig,
-    /// Separate pieces that one handle dominates follow it alone (`pieces`); `None`: the blend as
-    /// predicted.
-    pub pieces: Option<pieces::PieceOptions>,
-    /// The skin is the blend smoothed over the mesh this far (normalised units, height 1); 0: the skin
-    /// is the blend. See [`DEFAULT_SKIN_SMOOTHING`].
-    pub skin_smoothing: f32,
+    /// How `predict` makes the skin from the blend (set through [`HandlePredictor::set_skin`], which
+    /// checks it).
+    skin: SkinOptions,
     device: Device,
 }
 
@@ -130,8 +141,7 @@ impl HandlePredictor {
         Self {
             net: config.init(device),
             config,
-            pieces: Some(pieces::PieceOptions::default()),
-            skin_smoothing: DEFAULT_SKIN_SMOOTHING,
+            skin: SkinOptions::default(),
             device: device.clone(),
         }
     }
@@ -204,16 +214,16 @@ impl HandlePredictor {
     /// Makes the skin as `skin` says from now on.
     pub fn set_skin(&mut self, skin: SkinOptions) -> Result<()> {
         skin.validate()?;
-        self.skin_smoothing = skin.smoothing;
-        self.pieces = (skin.rigid_pieces > 0.0).then(|| pieces::PieceOptions {
-            min_dominance: skin.rigid_pieces,
-            ..Default::default()
-        });
+        self.skin = skin;
         Ok(())
     }
 
+    pub fn skin(&self) -> SkinOptions {
+        self.skin
+    }
+
     /// The smoothed skin over the welded vertices of `topo` from the network's output `gw` on `graph`
-    /// (sharpened, diffused over [`HandlePredictor::skin_smoothing`], carried to the welded mesh);
+    /// (sharpened, diffused over [`SkinOptions::smoothing`], carried to the welded mesh);
     /// `None` when smoothing is off.
     pub fn smoothed_skin(
         &self,
@@ -221,12 +231,12 @@ impl HandlePredictor {
         graph: &MeshGraph,
         gw: &[f32],
     ) -> Option<Vec<f32>> {
-        if self.skin_smoothing <= 0.0 {
+        if self.skin.smoothing <= 0.0 {
             return None;
         }
         let k = self.config.handles;
         let sharp = HandleRig::sharpen_rows(gw, k, self.config.sharpen);
-        let smooth = graph::smooth_skin(graph, &sharp, k, self.skin_smoothing);
+        let smooth = graph::smooth_skin(graph, &sharp, k, self.skin.smoothing);
         Some(weights_to_welded(topo, graph, &smooth, k, 2))
     }
 
@@ -276,7 +286,7 @@ impl HandlePredictor {
             rig.blend = Some(std::mem::replace(&mut rig.weights, skin));
         }
         let mut pieces = pieces::PieceReport::default();
-        if let Some(options) = self.pieces {
+        if let Some(options) = self.skin.pieces() {
             (rig, pieces) = pieces::rigid_pieces(&topo, rig, options);
         }
         Ok(Prediction {

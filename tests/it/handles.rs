@@ -8,7 +8,7 @@ use tapmo::handles::data::{Character, Rng, load_character};
 use tapmo::handles::eval::evaluate;
 use tapmo::handles::model::HandleNetConfig;
 use tapmo::handles::train::{TrainOptions, character_loss, train};
-use tapmo::handles::{HandlePredictor, UpAxis};
+use tapmo::handles::{HandlePredictor, SkinOptions, UpAxis};
 use tapmo::mesh::shapes;
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
 
@@ -169,7 +169,12 @@ fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut plain = HandlePredictor::new(tiny_config(), &device);
     // The sharpening applies to the blend; the skin's smoothing is tested below.
-    plain.skin_smoothing = 0.0;
+    plain
+        .set_skin(SkinOptions {
+            smoothing: 0.0,
+            ..Default::default()
+        })
+        .unwrap();
     let path = dir.path().join("h.bpk");
     plain.save(&path).expect("save");
     // The same weights with `"sharpen": 3` in their JSON rig every mesh 3× sharper, centres kept.
@@ -179,7 +184,12 @@ fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
     meta["sharpen"] = serde_json::json!(3.0);
     std::fs::write(&json_path, serde_json::to_vec(&meta).expect("write")).expect("write");
     let mut sharp = HandlePredictor::load(&path, &device).expect("load");
-    sharp.skin_smoothing = 0.0;
+    sharp
+        .set_skin(SkinOptions {
+            smoothing: 0.0,
+            ..Default::default()
+        })
+        .unwrap();
     let mesh = shapes::capsule(20, 12);
     let a = plain.predict(&mesh, UpAxis::Y).expect("predict").rig;
     let b = sharp.predict(&mesh, UpAxis::Y).expect("predict").rig;
@@ -207,7 +217,11 @@ fn the_skin_is_the_blend_smoothed_and_the_joints_keep_the_blend() {
     let mut p = HandlePredictor::new(tiny_config(), &device);
     let mesh = shapes::capsule(20, 12);
     let skinned = p.predict(&mesh, UpAxis::Y).expect("predict").rig;
-    p.skin_smoothing = 0.0;
+    p.set_skin(SkinOptions {
+        smoothing: 0.0,
+        ..Default::default()
+    })
+    .unwrap();
     let blended = p.predict(&mesh, UpAxis::Y).expect("predict").rig;
     assert_eq!(blended.blend, None);
     assert_eq!(skinned.blend.as_deref(), Some(&blended.weights[..]));
@@ -261,8 +275,7 @@ fn the_shipped_skin_holds_a_real_clip_better_than_the_blend() {
         tapmo::bake::refit(&character, &clip, &rig, Default::default()).expect("refits")
     };
     let skin = refit(&p);
-    p.pieces = None;
-    p.skin_smoothing = 0.0;
+    p.set_skin(SkinOptions::BLEND).unwrap();
     let blend = refit(&p);
     assert!(
         skin.torn_fit < 0.01 && skin.torn_fit < 0.6 * blend.torn_fit,

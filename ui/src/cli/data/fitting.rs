@@ -74,8 +74,7 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
     let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);
     let mut predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;
     // As `data build` fits them: through the blend.
-    predictor.pieces = None;
-    predictor.skin_smoothing = 0.0;
+    predictor.set_skin(tapmo::handles::SkinOptions::BLEND)?;
     let shape = match a.body_seed {
         Some(s) => Proportions::seeded(s),
         None => BodyShape::Slim.proportions(),
