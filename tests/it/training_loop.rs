@@ -19,6 +19,27 @@ fn copy_checkpoint(from: &Path, to: &Path) {
     }
 }
 
+/// A run straight to the end that copies its checkpoint (`ckpt` of its output) beside itself at step
+/// `copy_at`, then a run resumed from that copy: each run's losses and result. `run(out, on_step)`
+/// trains into `out` and calls `on_step(step, loss)` after each step.
+fn straight_and_resumed<R>(
+    (out, half): (&Path, &Path),
+    copy_at: usize,
+    ckpt: fn(&Path) -> PathBuf,
+    mut run: impl FnMut(&Path, &mut dyn FnMut(usize, serde_json::Value)) -> R,
+) -> [(Vec<serde_json::Value>, R); 2] {
+    let mut losses = Vec::new();
+    let straight = run(out, &mut |step, loss| {
+        losses.push(loss);
+        if step == copy_at {
+            copy_checkpoint(&ckpt(out), &ckpt(half));
+        }
+    });
+    let straight_losses = std::mem::take(&mut losses);
+    let resumed = run(half, &mut |_, loss| losses.push(loss));
+    [(straight_losses, straight), (losses, resumed)]
+}
+
 /// A JSON value with every `seconds` (wall-clock time) removed.
 fn timeless(mut v: serde_json::Value) -> serde_json::Value {
     match &mut v {
@@ -132,43 +153,30 @@ fn handles_runs(dir: &Path) -> Vec<serde_json::Value> {
     let (out, half) = (dir.join("h.bpk"), dir.join("h-half.bpk"));
     // The networks start from burn's random initialisation: seeded, runs repeat bit for bit.
     device.seed(1);
-    let mut losses = Vec::new();
-    let r = train(
-        &chars,
-        config(),
-        options.clone(),
-        &out,
-        None,
-        &device,
-        |p| {
-            losses.push(serde_json::to_value(p.window.last()).unwrap());
-            if p.step == 41 {
-                copy_checkpoint(
-                    &tapmo::train_loop::checkpoint_dir(&out),
-                    &tapmo::train_loop::checkpoint_dir(&half),
-                );
-            }
-        },
-    )
-    .unwrap();
-    let straight = serde_json::json!({
-        "steps": r.steps_done,
-        "losses": losses,
-        "history": r.history,
-        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&out), &out),
+    let ckpt = tapmo::train_loop::checkpoint_dir;
+    let runs = straight_and_resumed((&out, &half), 41, ckpt, |path, on_step| {
+        train(
+            &chars,
+            config(),
+            options.clone(),
+            path,
+            None,
+            &device,
+            |p| on_step(p.step, serde_json::to_value(p.window.last()).unwrap()),
+        )
+        .unwrap()
     });
-    let mut losses = Vec::new();
-    let r = train(&chars, config(), options, &half, None, &device, |p| {
-        losses.push(serde_json::to_value(p.window.last()).unwrap())
-    })
-    .unwrap();
-    let resumed = serde_json::json!({
-        "steps": r.steps_done,
-        "losses": losses,
-        "history": r.history,
-        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&half), &half),
-    });
-    vec![straight, resumed]
+    runs.into_iter()
+        .zip([&out, &half])
+        .map(|((losses, r), path)| {
+            serde_json::json!({
+                "steps": r.steps_done,
+                "losses": losses,
+                "history": r.history,
+                "left": leftovers(&ckpt(path), path),
+            })
+        })
+        .collect()
 }
 
 fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
@@ -192,40 +200,29 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
     };
     let (out, half) = (dir.join("d.bpk"), dir.join("d-half.bpk"));
     device.seed(1);
-    let mut losses = Vec::new();
-    let h = train(
-        &data,
-        tiny_config(),
-        options.clone(),
-        &out,
-        None,
-        &device,
-        |p| {
-            losses.push(tapmo::diffusion::train::mean(p.window, |l| l.motion));
-            if p.step == 6 {
-                copy_checkpoint(
-                    &tapmo::train_loop::checkpoint_dir(&out),
-                    &tapmo::train_loop::checkpoint_dir(&half),
-                );
-            }
-        },
-    )
-    .unwrap();
-    runs.push(serde_json::json!({
-        "losses": losses,
-        "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&out), &out),
-    }));
-    let mut losses = Vec::new();
-    let h = train(&data, tiny_config(), options, &half, None, &device, |p| {
-        losses.push(tapmo::diffusion::train::mean(p.window, |l| l.motion))
-    })
-    .unwrap();
-    runs.push(serde_json::json!({
-        "losses": losses,
-        "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&half), &half),
-    }));
+    let ckpt = tapmo::train_loop::checkpoint_dir;
+    let pair = straight_and_resumed((&out, &half), 6, ckpt, |path, on_step| {
+        train(
+            &data,
+            tiny_config(),
+            options.clone(),
+            path,
+            None,
+            &device,
+            |p| {
+                let loss = tapmo::diffusion::train::mean(p.window, |l| l.motion);
+                on_step(p.step, serde_json::json!(loss))
+            },
+        )
+        .unwrap()
+    });
+    for ((losses, h), path) in pair.into_iter().zip([&out, &half]) {
+        runs.push(serde_json::json!({
+            "losses": losses,
+            "history": timeless(serde_json::to_value(&h).unwrap()),
+            "left": leftovers(&ckpt(path), path),
+        }));
+    }
 
     // The δ head on the model just trained.
     let adapt = AdaptTrainOptions {
@@ -239,38 +236,26 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
     let bodies = AdaptBodies::load(&cache, &data, adapt.arap).unwrap();
     let (aout, ahalf) = (dir.join("a.bpk"), dir.join("a-half.bpk"));
     let ckpt = tapmo::diffusion::adapt_train::checkpoint_dir;
-    let mut losses = Vec::new();
-    let r = train_adaptation(
-        &out,
-        &data,
-        &bodies,
-        adapt.clone(),
-        &aout,
-        None,
-        &device,
-        |p| {
-            losses.push(*p.window.last().unwrap());
-            if p.step == 4 {
-                copy_checkpoint(&ckpt(&aout), &ckpt(&ahalf));
-            }
-        },
-    )
-    .unwrap();
-    runs.push(serde_json::json!({
-        "losses": losses,
-        "record": timeless(serde_json::to_value(&r).unwrap()),
-        "left": leftovers(&ckpt(&aout), &aout),
-    }));
-    let mut losses = Vec::new();
-    let r = train_adaptation(&out, &data, &bodies, adapt, &ahalf, None, &device, |p| {
-        losses.push(*p.window.last().unwrap())
-    })
-    .unwrap();
-    runs.push(serde_json::json!({
-        "losses": losses,
-        "record": timeless(serde_json::to_value(&r).unwrap()),
-        "left": leftovers(&ckpt(&ahalf), &ahalf),
-    }));
+    let pair = straight_and_resumed((&aout, &ahalf), 4, ckpt, |path, on_step| {
+        train_adaptation(
+            &out,
+            &data,
+            &bodies,
+            adapt.clone(),
+            path,
+            None,
+            &device,
+            |p| on_step(p.step, serde_json::json!(*p.window.last().unwrap())),
+        )
+        .unwrap()
+    });
+    for ((losses, r), path) in pair.into_iter().zip([&aout, &ahalf]) {
+        runs.push(serde_json::json!({
+            "losses": losses,
+            "record": timeless(serde_json::to_value(&r).unwrap()),
+            "left": leftovers(&ckpt(path), path),
+        }));
+    }
     runs
 }
 
@@ -309,32 +294,20 @@ fn evaluator_runs(dir: &Path) -> Vec<serde_json::Value> {
     let (out, half) = (dir.join("e.bpk"), dir.join("e-half.bpk"));
     let mut runs = Vec::new();
     device.seed(1);
-    let mut losses = Vec::new();
-    let h = train(&data, config(), options.clone(), &out, None, &device, |p| {
-        losses.push(*p.window.last().unwrap());
-        if p.step == 6 {
-            copy_checkpoint(
-                &tapmo::train_loop::checkpoint_dir(&out),
-                &tapmo::train_loop::checkpoint_dir(&half),
-            );
-        }
-    })
-    .unwrap();
-    runs.push(serde_json::json!({
-        "losses": losses,
-        "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&out), &out),
-    }));
-    let mut losses = Vec::new();
-    let h = train(&data, config(), options, &half, None, &device, |p| {
-        losses.push(*p.window.last().unwrap())
-    })
-    .unwrap();
-    runs.push(serde_json::json!({
-        "losses": losses,
-        "history": timeless(serde_json::to_value(&h).unwrap()),
-        "left": leftovers(&tapmo::train_loop::checkpoint_dir(&half), &half),
-    }));
+    let ckpt = tapmo::train_loop::checkpoint_dir;
+    let pair = straight_and_resumed((&out, &half), 6, ckpt, |path, on_step| {
+        train(&data, config(), options.clone(), path, None, &device, |p| {
+            on_step(p.step, serde_json::json!(*p.window.last().unwrap()))
+        })
+        .unwrap()
+    });
+    for ((losses, h), path) in pair.into_iter().zip([&out, &half]) {
+        runs.push(serde_json::json!({
+            "losses": losses,
+            "history": timeless(serde_json::to_value(&h).unwrap()),
+            "left": leftovers(&ckpt(path), path),
+        }));
+    }
     runs
 }
 
