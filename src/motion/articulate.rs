@@ -83,6 +83,11 @@ fn pivots_at_contacts(rest: &[Vec3], rig: &HandleRig, joints: &mut [Joint]) {
     let bound: Vec<bool> = (0..n)
         .map(|v| rig.row(v)[label[v] as usize] >= 1.0 && rig.blend_row(v) != rig.row(v))
         .collect();
+    // Every rig carries a blend now (the skin is smoothed): a mesh in one piece has nothing bound, and
+    // the contact search over all its vertices would find nothing to keep — on every generation.
+    if !bound.contains(&true) {
+        return;
+    }
     let (lo, hi) = rest[..n]
         .iter()
         .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
