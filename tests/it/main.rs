@@ -8,6 +8,7 @@ mod bvh;
 mod diffusion;
 mod eval;
 mod handles;
+mod kill;
 mod motion_data;
 mod quaternius;
 mod roundtrip;

@@ -137,3 +137,56 @@ fn rig_writes_json_and_picture_with_the_shipped_weights() {
     assert_eq!(v["weights"].as_array().map(|a| a.len()), Some(480));
     assert!(std::fs::read(&png).expect("png").starts_with(b"\x89PNG"));
 }
+
+#[test]
+fn a_generation_killed_midway_leaves_the_take_it_would_replace() {
+    let models = [
+        tapmo::handles::default_weights(),
+        tapmo::diffusion::default_weights(),
+    ];
+    if let Some(m) = models.iter().find(|m| !m.is_file()) {
+        eprintln!(
+            "SKIP a_generation_killed_midway_leaves_the_take_it_would_replace: {} not built yet",
+            m.display()
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let obj = dir.path().join("capsule.obj");
+    std::fs::write(
+        &obj,
+        tapmo::mesh::shapes::to_obj(&tapmo::mesh::shapes::capsule(30, 16)),
+    )
+    .expect("write");
+    let take = dir.path().join("take.glb");
+    let animate = || {
+        let mut c = tapmo();
+        c.arg("animate")
+            .arg("--mesh")
+            .arg(&obj)
+            .args(["--prompt", "a person walks forward", "--seconds", "2"])
+            .args(["--steps", "10", "--out"])
+            .arg(&take)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null());
+        c
+    };
+    let t0 = std::time::Instant::now();
+    assert!(animate().status().expect("runs").success());
+    let whole = std::time::Instant::now() - t0;
+    let before = std::fs::read(&take).expect("the first take");
+    // Killed at points spread over a whole run (loading, rigging, sampling): the take on disk is the
+    // one it would have replaced, byte for byte, or a whole new one.
+    for i in 0..6 {
+        let mut child = animate().spawn().expect("spawn");
+        std::thread::sleep(whole.mul_f64(0.1 + 0.15 * i as f64));
+        child.kill().expect("kill -9");
+        let _ = child.wait();
+        let now = std::fs::read(&take).expect("the take is still there");
+        assert!(
+            now == before || tapmo::mesh::load(&take).is_ok_and(|c| c.rig.is_some()),
+            "after a kill at {:.0} % of a run the take is neither the old one nor a whole new one",
+            (10 + 15 * i)
+        );
+    }
+}

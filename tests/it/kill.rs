@@ -1,0 +1,115 @@
+//! `kill -9` while a project is being written (the app's autosave and Save both go through
+//! `Project::save`): the file on disk is always a whole project, the one before or the one being
+//! written, and the temporaries the killed writers leave are cleared by the next save.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use tapmo::motion::{HandleMotion, HandleRig};
+use tapmo::project::{FORMAT, Project, SavedRig, SavedTake, Settings};
+
+/// The environment variable that turns [`writer_child`] into a writer of this project path.
+const CHILD: &str = "TAPMO_KILL_TEST_WRITER";
+
+/// A project of a few megabytes (a 12k-vertex rig, three 6 s takes), so a save takes long enough to be
+/// killed in the middle of it; `generation` goes into the settings' seed.
+fn project(generation: u64) -> Project {
+    let mesh = tapmo::mesh::shapes::capsule(120, 100);
+    let k = 30;
+    let rig = HandleRig::banded(&mesh.positions, k, 4.0);
+    let take = |i: usize| SavedTake {
+        name: format!("take {i}"),
+        settings: Settings::default(),
+        locked: None,
+        motion: HandleMotion::rest(k, 120, 20.0),
+    };
+    Project {
+        format: FORMAT,
+        mesh: "hero.glb".into(),
+        rig: Some(SavedRig {
+            rig,
+            shape_feature: vec![0.25; 64],
+        }),
+        takes: (0..3).map(take).collect(),
+        current: Some(0),
+        settings: Settings {
+            seed: generation,
+            ..Settings::default()
+        },
+        lock: None,
+    }
+}
+
+#[test]
+#[ignore = "the writer that a_project_killed_mid_save_is_always_whole runs as a child process"]
+fn writer_child() {
+    let Some(path) = std::env::var_os(CHILD) else {
+        return;
+    };
+    let mut p = project(1);
+    for generation in 1.. {
+        p.settings.seed = generation;
+        p.save(Path::new(&path)).expect("save");
+    }
+}
+
+fn temporaries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("read dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect()
+}
+
+#[test]
+fn a_project_killed_mid_save_is_always_whole() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("shot.tapmo");
+    let t0 = Instant::now();
+    project(0).save(&path).expect("first save");
+    // Kills are timed in saves, so a debug build (slower saves) is tested as hard as a release one.
+    let save = t0.elapsed();
+    let exe = std::env::current_exe().expect("the test binary");
+    let mut generations = Vec::new();
+    // Kills spread over the child's first five saves: some land in the encoding, some in the write.
+    for i in 0..12u64 {
+        let mut child = std::process::Command::new(&exe)
+            .args([
+                "kill::writer_child",
+                "--exact",
+                "--ignored",
+                "--test-threads=1",
+            ])
+            .env(CHILD, &path)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn the writer");
+        let started = Instant::now();
+        std::thread::sleep(Duration::from_millis(100) + save.mul_f64(0.3 + 0.45 * i as f64));
+        child.kill().expect("kill -9"); // SIGKILL on Unix
+        let status = child.wait().expect("reap");
+        assert!(!status.success(), "the writer ended on its own: {status}");
+        let p = Project::load(&path).unwrap_or_else(|e| {
+            panic!(
+                "after a kill at {:?} the project is broken: {e}",
+                started.elapsed()
+            )
+        });
+        assert_eq!(p.takes.len(), 3);
+        generations.push(p.settings.seed);
+    }
+    // The writers got through whole saves between the kills, so the test did kill real writes.
+    assert!(
+        generations.iter().any(|&g| g > 1),
+        "no save finished before a kill: {generations:?}"
+    );
+    let left = temporaries(dir.path());
+    eprintln!(
+        "generations on disk after each kill: {generations:?}; temporaries left by killed writers: {left:?}"
+    );
+    project(99).save(&path).expect("a save after the kills");
+    assert_eq!(temporaries(dir.path()), Vec::<String>::new());
+    assert_eq!(Project::load(&path).expect("load").settings.seed, 99);
+}
