@@ -40,6 +40,7 @@ pub struct Character {
     pub slots: Option<Vec<Option<u8>>>,
     /// The root joint in normalised space.
     pub root: Vec3,
+    pub root_joint: usize,
     pub rig: SkeletalRig,
     /// Skin over welded vertices.
     pub skin: SkinWeights,
@@ -55,6 +56,44 @@ impl Character {
             .skinning_matrices(local, &self.inverse_bind);
         let posed = linear_blend_skinning(&self.topo.positions, &self.skin, &m);
         self.norm.apply(&posed)
+    }
+
+    /// The same character bound in another rest pose (`local`, a pose of its skeleton): its mesh posed
+    /// by its own skin becomes the rest mesh, renormalised; the skin, the parts and the slots stay, and
+    /// the clips still pose it (their frames are whole joint poses).
+    pub fn rebound(&self, local: Vec<Transform>, suffix: &str) -> Character {
+        let m = self
+            .rig
+            .skeleton
+            .skinning_matrices(&local, &self.inverse_bind);
+        let mut topo = self.topo.clone();
+        topo.positions = linear_blend_skinning(&self.topo.positions, &self.skin, &m);
+        topo.normals = crate::mesh::Mesh::compute_normals(&topo.positions, &topo.triangles);
+        let mut rig = self.rig.clone();
+        rig.skeleton.rest_local = local;
+        let norm = Normalization::from_points(&topo.positions);
+        let graph = MeshGraph::build(&topo, &norm, usize::MAX, self.graph.max_neighbors);
+        let root_world = rig.skeleton.rest_world_from_joint()[self.root_joint]
+            .w_axis
+            .truncate();
+        Character {
+            name: format!("{}{suffix}", self.name),
+            pack: self.pack.clone(),
+            humanoid: self.humanoid,
+            root: norm.normalized_from_world(root_world),
+            root_joint: self.root_joint,
+            inverse_bind: rig.skeleton.inverse_bind(),
+            topo,
+            norm,
+            graph,
+            parts: self.parts.clone(),
+            part_count: self.part_count,
+            part_weights: self.part_weights.clone(),
+            part_slots: self.part_slots.clone(),
+            slots: self.slots.clone(),
+            rig,
+            skin: self.skin.clone(),
+        }
     }
 
     /// A random pose: a clip frame, or the rest pose, with random rotations of some joints.
@@ -90,6 +129,29 @@ pub fn load_character(
     let c = crate::mesh::load(path)?;
     let pack = rel.split('/').next().unwrap_or("");
     character_from(c, rel, pack, humanoid, max_neighbors)
+}
+
+/// Names of the variants [`arms_lowered`] makes end so.
+pub const ARMS_LOWERED: &str = "~arms-lowered";
+
+/// Every humanoid of `set` whose skeleton names both arms, re-bound with its arms lowered by a seeded
+/// amount (`rest_pose::lowering_of`), as new characters named `<name>~arms-lowered`.
+pub fn arms_lowered(set: &[Character]) -> Result<Vec<Character>> {
+    let results = crate::parallel::split_over_cores(set.len(), |range| {
+        let lowered: Vec<Character> = set[range]
+            .iter()
+            .filter(|c| c.humanoid)
+            .filter_map(|c| {
+                let local = super::rest_pose::arms_lowered(
+                    &c.rig.skeleton,
+                    super::rest_pose::lowering_of(&c.name),
+                )?;
+                Some(c.rebound(local, ARMS_LOWERED))
+            })
+            .collect();
+        Ok(lowered)
+    });
+    gathered(results, "arms-lowered characters")
 }
 
 /// Procedural validation characters have seeds from here on; training ones stay below it.
@@ -319,7 +381,8 @@ pub fn character_from(
             .collect()
     });
     let rest_world = rig.skeleton.rest_world_from_joint();
-    let root = norm.normalized_from_world(rest_world[groups.joint_of_handle[0]].w_axis.truncate());
+    let root_joint = groups.joint_of_handle[0];
+    let root = norm.normalized_from_world(rest_world[root_joint].w_axis.truncate());
     let inverse_bind = rig.skeleton.inverse_bind();
     Ok(Some(Character {
         name: rel.to_string(),
@@ -334,6 +397,7 @@ pub fn character_from(
         part_slots,
         slots,
         root,
+        root_joint,
         rig,
         skin,
         inverse_bind,

@@ -33,6 +33,9 @@ pub struct CharacterMetrics {
     pub nmi: f32,
     /// Fraction of slot-labelled vertices whose argmax handle is their slot (mapped skeletons only).
     pub slot_agreement: Option<f32>,
+    /// The same over the arms' slots alone (upper arms, forearms, hands): whether an arm follows its own
+    /// handles or the chest's and the thighs'.
+    pub arm_agreement: Option<f32>,
     /// Handles that are the argmax of at least 0.5 % of the vertices.
     pub handles_used: usize,
 }
@@ -146,18 +149,22 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         .sum::<usize>() as f32
         / v.max(1) as f32;
     let nmi = nmi(&joint, k, parts, v);
-    let slot_agreement = c.slots.as_ref().map(|slots| {
-        let (mut hit, mut n) = (0, 0);
-        for (i, s) in slots.iter().enumerate() {
-            if let Some(s) = s {
-                n += 1;
-                if argmax[i] == *s as usize {
-                    hit += 1;
+    let agreement = |of: &dyn Fn(u8) -> bool| {
+        c.slots.as_ref().and_then(|slots| {
+            let (mut hit, mut n) = (0, 0);
+            for (i, s) in slots.iter().enumerate() {
+                if let Some(s) = s.filter(|&s| of(s)) {
+                    n += 1;
+                    if argmax[i] == s as usize {
+                        hit += 1;
+                    }
                 }
             }
-        }
-        hit as f32 / n.max(1) as f32
-    });
+            (n > 0).then(|| hit as f32 / n as f32)
+        })
+    };
+    let slot_agreement = agreement(&|_| true);
+    let arm_agreement = agreement(&|s| (5..=10).contains(&s));
     let mut count = vec![0usize; k];
     for &a in &argmax {
         count[a] += 1;
@@ -180,6 +187,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         purity,
         nmi,
         slot_agreement,
+        arm_agreement,
         handles_used,
     }
 }
@@ -223,12 +231,12 @@ fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
 /// Markdown table of metrics, with means over all, humanoid and other characters.
 pub fn table(rows: &[CharacterMetrics]) -> String {
     let mut s = String::from(
-        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | handles used |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | arm slots | handles used |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let slot = |x: Option<f32>| x.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
     for r in rows {
         s += &format!(
-            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
+            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} |\n",
             r.name,
             r.root_distance,
             r.root_distance_extent,
@@ -240,23 +248,25 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             r.purity,
             r.nmi,
             slot(r.slot_agreement),
+            slot(r.arm_agreement),
             r.handles_used
         );
     }
     let made = |r: &&CharacterMetrics| r.pack == "procedural" || r.pack == "template";
-    let groups: [(&str, Vec<&CharacterMetrics>); 6] = [
-        ("all", rows.iter().collect()),
-        ("humanoid", rows.iter().filter(|r| r.humanoid).collect()),
-        ("other", rows.iter().filter(|r| !r.humanoid).collect()),
-        ("Quaternius", rows.iter().filter(|r| !made(r)).collect()),
-        (
-            "procedural",
-            rows.iter().filter(|r| r.pack == "procedural").collect(),
-        ),
-        (
-            "template bodies",
-            rows.iter().filter(|r| r.pack == "template").collect(),
-        ),
+    // The re-bound variants have a group of their own, so the other groups compare with older tables.
+    let lowered = |r: &&CharacterMetrics| r.name.ends_with(super::data::ARMS_LOWERED);
+    let as_bound: Vec<&CharacterMetrics> = rows.iter().filter(|r| !lowered(r)).collect();
+    let of = |f: &dyn Fn(&&CharacterMetrics) -> bool| {
+        as_bound.iter().copied().filter(|r| f(r)).collect()
+    };
+    let groups: [(&str, Vec<&CharacterMetrics>); 7] = [
+        ("all", as_bound.clone()),
+        ("humanoid", of(&|r| r.humanoid)),
+        ("other", of(&|r| !r.humanoid)),
+        ("Quaternius", of(&|r| !made(r))),
+        ("procedural", of(&|r| r.pack == "procedural")),
+        ("template bodies", of(&|r| r.pack == "template")),
+        ("arms lowered", rows.iter().filter(lowered).collect()),
     ];
     for (label, g) in groups {
         if g.is_empty() {
@@ -264,13 +274,15 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
         }
         let n = g.len() as f32;
         let mean = |f: &dyn Fn(&CharacterMetrics) -> f32| g.iter().map(|r| f(r)).sum::<f32>() / n;
-        let slots: Vec<f32> = g.iter().filter_map(|r| r.slot_agreement).collect();
-        let slot_mean = (!slots.is_empty()).then(|| slots.iter().sum::<f32>() / slots.len() as f32);
+        let mean_of = |f: &dyn Fn(&CharacterMetrics) -> Option<f32>| {
+            let x: Vec<f32> = g.iter().filter_map(|r| f(r)).collect();
+            (!x.is_empty()).then(|| x.iter().sum::<f32>() / x.len() as f32)
+        };
         let median = |f: &dyn Fn(&CharacterMetrics) -> f32| {
             crate::math::median(g.iter().map(|r| f(r)).collect())
         };
         s += &format!(
-            "| **median, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | |\n",
+            "| **median, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | | |\n",
             g.len(),
             median(&|r| r.root_distance),
             median(&|r| r.root_distance_extent),
@@ -283,7 +295,7 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             median(&|r| r.nmi),
         );
         s += &format!(
-            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.1} |\n",
+            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1} |\n",
             g.len(),
             mean(&|r| r.root_distance),
             mean(&|r| r.root_distance_extent),
@@ -294,7 +306,8 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             mean(&|r| r.one_piece),
             mean(&|r| r.purity),
             mean(&|r| r.nmi),
-            slot(slot_mean),
+            slot(mean_of(&|r| r.slot_agreement)),
+            slot(mean_of(&|r| r.arm_agreement)),
             mean(&|r| r.handles_used as f32)
         );
     }

@@ -9,6 +9,7 @@ pub mod eval;
 pub mod graph;
 pub mod model;
 pub mod pieces;
+pub mod rest_pose;
 pub mod train;
 
 pub use crate::rig::semantics;

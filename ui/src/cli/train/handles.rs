@@ -49,6 +49,10 @@ pub struct HandlesArgs {
     /// Also validate on this many template bodies of seeds never trained on (from 1,000,000).
     #[arg(long, default_value_t = 0)]
     pub template_validation: usize,
+    /// Also train and validate on every humanoid re-bound with its arms lowered (from an A-pose to
+    /// hanging), as meshes modelled with their arms down come.
+    #[arg(long)]
+    pub arms_lowered: bool,
 }
 
 pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
@@ -98,6 +102,21 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
             frames,
             config.max_neighbors,
         )?);
+    }
+    if a.arms_lowered {
+        use tapmo::handles::data::arms_lowered;
+        let t = match a.eval_only {
+            Some(_) => Vec::new(),
+            None => arms_lowered(&train_set)?,
+        };
+        let v = arms_lowered(&val_set)?;
+        eprintln!(
+            "{} training and {} validation humanoids re-bound with their arms lowered",
+            t.len(),
+            v.len()
+        );
+        train_set.extend(t);
+        val_set.extend(v);
     }
     anyhow::ensure!(
         !train_set.is_empty(),
