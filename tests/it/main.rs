@@ -5,10 +5,10 @@ mod common;
 
 mod broken;
 mod bvh;
+mod crash;
 mod diffusion;
 mod eval;
 mod handles;
-mod kill;
 mod motion_data;
 mod quaternius;
 mod roundtrip;

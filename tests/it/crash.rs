@@ -1,6 +1,7 @@
-//! `kill -9` while a project is being written (the app's autosave and Save both go through
-//! `Project::save`): the file on disk is always a whole project, the one before or the one being
-//! written, and the temporaries the killed writers leave are cleared by the next save.
+//! Crashes and a full disk while a project is being written (the app's autosave and Save both go through
+//! `Project::save`): after `kill -9` the file on disk is always a whole project, the one before or the
+//! one being written, and the temporaries the killed writers leave are cleared by the next save; a disk
+//! that fills up mid-write is an error naming the file, and the old project stays as it was.
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -76,7 +77,7 @@ fn a_project_killed_mid_save_is_always_whole() {
     for i in 0..12u64 {
         let mut child = std::process::Command::new(&exe)
             .args([
-                "kill::writer_child",
+                "crash::writer_child",
                 "--exact",
                 "--ignored",
                 "--test-threads=1",
@@ -112,4 +113,74 @@ fn a_project_killed_mid_save_is_always_whole() {
     project(99).save(&path).expect("a save after the kills");
     assert_eq!(temporaries(dir.path()), Vec::<String>::new());
     assert_eq!(Project::load(&path).expect("load").settings.seed, 99);
+}
+
+/// The environment variable that makes [`full_disk_child`] try one save of a large project there.
+const FULL_CHILD: &str = "TAPMO_FULL_DISK_TEST_WRITER";
+
+#[test]
+#[ignore = "the writer that a_save_onto_a_full_disk_fails_and_keeps_the_old_project runs as a child process"]
+fn full_disk_child() {
+    let Some(path) = std::env::var_os(FULL_CHILD) else {
+        return;
+    };
+    match project(7).save(Path::new(&path)) {
+        Ok(()) => std::process::exit(0),
+        Err(e) => {
+            eprintln!("SAVE FAILED: {e}");
+            std::process::exit(3);
+        }
+    }
+}
+
+#[test]
+fn a_save_onto_a_full_disk_fails_and_keeps_the_old_project() {
+    // The disk fills up in the middle of the write: the child may write at most 64 KiB per file
+    // (RLIMIT_FSIZE, with SIGXFSZ ignored so the write fails with an error instead of killing it).
+    if std::process::Command::new("prlimit")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        eprintln!(
+            "SKIP a_save_onto_a_full_disk_fails_and_keeps_the_old_project: prlimit (util-linux) is not installed"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("shot.tapmo");
+    let mut small = project(0);
+    small.takes.truncate(0);
+    small.current = None;
+    small.rig = None;
+    small.save(&path).expect("a small first save");
+    let before = std::fs::read(&path).expect("read");
+    let exe = std::env::current_exe().expect("the test binary");
+    let out = std::process::Command::new("sh")
+        .arg("-c")
+        .arg("trap '' XFSZ; exec prlimit --fsize=65536 \"$0\" crash::full_disk_child --exact --ignored --test-threads=1 --nocapture")
+        .arg(&exe)
+        .env(FULL_CHILD, &path)
+        .output()
+        .expect("run the writer");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "the save did not fail as expected: {err}"
+    );
+    assert!(
+        err.contains("shot.tapmo") && err.contains("unchanged"),
+        "the error names neither the file nor that it was kept: {err}"
+    );
+    assert_eq!(
+        std::fs::read(&path).expect("read"),
+        before,
+        "the old project changed"
+    );
+    assert_eq!(
+        temporaries(dir.path()),
+        Vec::<String>::new(),
+        "a partial temporary was left"
+    );
 }
