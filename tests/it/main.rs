@@ -5,9 +5,9 @@ mod common;
 
 mod broken;
 mod bvh;
-mod crash;
 mod diffusion;
 mod eval;
+mod full_disk;
 mod handles;
 mod motion_data;
 mod quaternius;

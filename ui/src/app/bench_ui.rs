@@ -1,6 +1,7 @@
 //! `tapmo bench ui`: the UI thread's frame figures while generating and while a take plays with no job,
-//! printed and logged; the bench session generates twice (full and reduced viewport resolution), then
-//! closes the window.
+//! printed and logged, and the resident memory across its generations; the bench session generates at
+//! full and at reduced viewport resolution (`--generations N`: N times, alternating), then closes the
+//! window.
 
 use eframe::egui;
 
@@ -54,38 +55,71 @@ impl TapmoApp {
     }
 
     /// `tapmo bench ui`: one generation with the viewport at full resolution, one at this adapter's
-    /// reduced one (the same on a real GPU), then close.
+    /// reduced one (the same on a real GPU), more up to `--generations` alternating the two, then the
+    /// resident memory after the first and the last, the idle baseline, and close.
     pub fn bench_ui_step(&mut self, ctx: &egui::Context) {
         let reduced = if self.rt.software_gpu { 0.5 } else { 1.0 };
         if self.rt.rig.is_some() && !self.rt.generating {
-            match self.rt.takes.len() {
-                0 => {
-                    self.rt.viewport_scale = Some(1.0);
-                    self.generate();
-                }
-                1 => {
-                    self.rt.viewport_scale = Some(reduced);
-                    self.generate();
-                }
+            let done = self.rt.takes.len();
+            if done > 0 && self.rt.bench_memory.last().is_none_or(|m| m.0 != done) {
+                self.rt.bench_memory.push((done, resident_bytes()));
+            }
+            if done < self.rt.bench_generations {
+                self.rt.viewport_scale = Some(if done.is_multiple_of(2) { 1.0 } else { reduced });
+                self.generate();
+            } else {
                 // The baseline: the same window playing the last take with no job running.
-                _ => {
-                    self.rt.playing = true;
-                    self.rt.viewport_scale = Some(1.0);
-                    let idle = self.rt.idle_frames.get_or_insert_with(Vec::new);
-                    if idle.len() > 60 {
-                        let line = frames_line(
-                            "while playing, no job",
-                            &idle[1..],
-                            1.0,
-                            self.rt.software_gpu,
-                        );
-                        outln!("ui: {line}");
-                        self.rt.bench_ui = false;
-                        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-                    }
+                self.rt.playing = true;
+                self.rt.viewport_scale = Some(1.0);
+                let idle = self.rt.idle_frames.get_or_insert_with(Vec::new);
+                if idle.len() > 60 {
+                    let line = frames_line(
+                        "while playing, no job",
+                        &idle[1..],
+                        1.0,
+                        self.rt.software_gpu,
+                    );
+                    outln!("ui: {line}");
+                    outln!("ui: {}", memory_line(&self.rt.bench_memory, &self.rt.takes));
+                    self.rt.bench_ui = false;
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
                 }
             }
         }
         ctx.request_repaint();
     }
+}
+
+/// The process's resident memory now (Linux `VmRSS`; 0 where unknown).
+fn resident_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Resident memory after the first and the last generation, beside what the takes themselves hold.
+fn memory_line(memory: &[(usize, u64)], takes: &[std::sync::Arc<super::document::Take>]) -> String {
+    let mb = |b: u64| b as f64 / (1 << 20) as f64;
+    let (Some(first), Some(last)) = (memory.first(), memory.last()) else {
+        return "resident memory: not measured".into();
+    };
+    let held: usize = takes.iter().map(|t| t.motion.data.len() * 4).sum();
+    let per_take = held as f64 / takes.len().max(1) as f64;
+    format!(
+        "resident memory after generation {}: {:.0} MB, after generation {}: {:.0} MB ({:+.1} MB; the {} takes \
+         hold {:.2} MB of motion, so {:+.1} MB is not the takes')",
+        first.0,
+        mb(first.1),
+        last.0,
+        mb(last.1),
+        mb(last.1) - mb(first.1),
+        takes.len(),
+        mb(held as u64),
+        mb(last.1) - mb(first.1) - mb((per_take * (last.0 - first.0) as f64) as u64),
+    )
 }

@@ -42,7 +42,8 @@ pub fn autosave_path(project: Option<&Path>) -> PathBuf {
 pub struct Snapshot {
     pub settings: Settings,
     pub lock: Option<Keep>,
-    pub takes: Vec<Take>,
+    /// The takes themselves are shared with the document and the other snapshots.
+    pub takes: Vec<std::sync::Arc<Take>>,
     pub current: Option<usize>,
     /// Changes with every edit of `takes`, so a snapshot is compared without comparing motions.
     pub takes_revision: u64,

@@ -104,6 +104,7 @@ impl TapmoApp {
                         dialogs: std::mem::take(&mut self.rt.dialogs),
                         library: std::mem::take(&mut self.rt.library),
                         bench_ui: self.rt.bench_ui,
+                        bench_generations: self.rt.bench_generations,
                         software_gpu: self.rt.software_gpu,
                         viewport_scale: self.rt.viewport_scale,
                         demo: self.rt.demo.take(),
@@ -152,12 +153,12 @@ impl TapmoApp {
                     self.report_frames();
                     self.rt.preview = None;
                     let n = self.rt.takes.len() + 1;
-                    self.rt.takes.push(Take {
+                    self.rt.takes.push(Arc::new(Take {
                         name: format!("take {n}"),
                         settings: self.settings.clone(),
                         motion: m,
                         locked: self.lock.clone(),
-                    });
+                    }));
                     self.rt.current = Some(self.rt.takes.len() - 1);
                     self.rt.takes_revision += 1;
                     self.rt.time = 0.0;

@@ -36,12 +36,13 @@ use viewport::viewport_ui;
 use worker::{ModelPaths, Worker};
 
 pub fn run() -> anyhow::Result<()> {
-    run_with(false, None)
+    run_with(None, None)
 }
 
-/// Opens the app; `bench_ui` makes it generate once, print the UI frame figures and close; `shots`
-/// runs the scripted session of `demo.rs` instead, saving screenshots there.
-pub fn run_with(bench_ui: bool, shots: Option<PathBuf>) -> anyhow::Result<()> {
+/// Opens the app; `bench_ui` (a number of generations, at least 2) makes it generate, print the UI
+/// frame figures and the resident memory, and close; `shots` runs the scripted session of `demo.rs`
+/// instead, saving screenshots there.
+pub fn run_with(bench_ui: Option<usize>, shots: Option<PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -63,7 +64,8 @@ pub fn run_with(bench_ui: bool, shots: Option<PathBuf>) -> anyhow::Result<()> {
                 handles: std::env::var_os("TAPMO_HANDLES").map(PathBuf::from),
             };
             let mut app = TapmoApp::new(cc, models);
-            app.rt.bench_ui = bench_ui;
+            app.rt.bench_ui = bench_ui.is_some();
+            app.rt.bench_generations = bench_ui.unwrap_or(0).max(2);
             app.rt.demo = shots.map(|dir| -> Box<dyn Script> { Box::new(demo::Demo::new(dir)) });
             Ok(Box::new(app))
         }),

@@ -196,11 +196,13 @@ impl TapmoApp {
         self.rt.takes = p
             .takes
             .into_iter()
-            .map(|t| Take {
-                name: t.name,
-                settings: t.settings,
-                motion: t.motion,
-                locked: t.locked,
+            .map(|t| {
+                Arc::new(Take {
+                    name: t.name,
+                    settings: t.settings,
+                    motion: t.motion,
+                    locked: t.locked,
+                })
             })
             .collect();
         self.rt.current = p.current;

@@ -26,7 +26,9 @@ pub struct Runtime {
     /// The character's own skeleton and skin, when it arrived rigged (exports can keep them).
     pub skeleton: Option<Arc<tapmo::rig::SkeletalRig>>,
     pub shape_feature: Option<Arc<Vec<f32>>>,
-    pub takes: Vec<Take>,
+    /// Shared with the undo history's snapshots, which copy the pointers, not the motions (copies made
+    /// the n-th generation add n takes' worth of memory).
+    pub takes: Vec<Arc<Take>>,
     pub current: Option<usize>,
     /// A take shown beside the current one (both play together).
     pub compare: Option<usize>,
@@ -68,8 +70,12 @@ pub struct Runtime {
     pub generating_frames: Vec<FrameSample>,
     /// `tapmo bench ui`: frames while a take plays and no job runs (the baseline of the figures above).
     pub idle_frames: Option<Vec<FrameSample>>,
-    /// `tapmo bench ui`: generate once when rigged, print the frame figures, close.
+    /// `tapmo bench ui`: generate when rigged, print the frame figures, close.
     pub bench_ui: bool,
+    /// `tapmo bench ui --generations N`: how many generations the session makes (at least 2).
+    pub bench_generations: usize,
+    /// Resident memory after each of those generations: `(takes, bytes)`.
+    pub bench_memory: Vec<(usize, u64)>,
     /// The GPU is a software rasteriser (lavapipe, llvmpipe).
     pub software_gpu: bool,
     /// Where the networks run (shown in the Generate button's tooltip).

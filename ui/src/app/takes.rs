@@ -106,18 +106,18 @@ impl TapmoApp {
         };
         let chosen: Vec<&Take> = if self.export_all_takes {
             // The current take first: Blender makes the first animation the active action.
-            std::iter::once(&self.rt.takes[i])
+            std::iter::once(&*self.rt.takes[i])
                 .chain(
                     self.rt
                         .takes
                         .iter()
                         .enumerate()
                         .filter(|(j, _)| *j != i)
-                        .map(|(_, t)| t),
+                        .map(|(_, t)| &**t),
                 )
                 .collect()
         } else {
-            vec![&self.rt.takes[i]]
+            vec![&*self.rt.takes[i]]
         };
         let job = Job::Export {
             path: PathBuf::from(self.export_path.trim()),
@@ -142,7 +142,7 @@ impl TapmoApp {
     /// The compared take, if one is chosen and differs from the current one.
     pub fn compared(&self) -> Option<&Take> {
         let j = self.rt.compare.filter(|&j| Some(j) != self.rt.current)?;
-        self.rt.takes.get(j)
+        self.rt.takes.get(j).map(|t| &**t)
     }
 
     /// Handle transforms of the compared take at the current time (looping over its own length),

@@ -21,6 +21,10 @@ pub struct BenchArgs {
     /// screenshots in this folder.
     #[arg(long)]
     pub shots: Option<std::path::PathBuf>,
+    /// With `ui`: generations in the one app session (a soak: the resident memory after the first and
+    /// the last is printed). The first two are at full and at reduced viewport resolution.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(2..=1000))]
+    pub generations: u32,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -68,6 +72,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         which,
         repeats,
         shots,
+        generations,
     } = a;
     if matches!(which, Which::All | Which::Io) {
         let mesh = shapes::capsule(448, 448);
@@ -152,7 +157,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         if let Some(dir) = &shots {
             std::fs::create_dir_all(dir)?;
         }
-        return crate::app::run_with(true, shots);
+        return crate::app::run_with(Some(generations as usize), shots);
     }
     if matches!(which, Which::All | Which::Sample) {
         sample(repeats)?;
