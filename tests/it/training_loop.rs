@@ -381,19 +381,22 @@ fn the_shipped_checkpoints_still_resume() {
         assert!(out.is_file());
     };
 
-    let (out, state) = shipped("handles.bpk.ckpt", dir.path());
-    let options = tapmo::handles::train::TrainOptions {
-        steps: step(&state),
-        ..serde_json::from_value(state["options"].clone()).unwrap()
-    };
-    let chars = vec![crate::handles::bending_character(dir.path())];
-    let config = tapmo::handles::model::HandleNetConfig::new();
-    let r =
-        tapmo::handles::train::train(&chars, config, options, &out, None, &device, |_| {}).unwrap();
-    assert_eq!(r.steps_done, step(&state));
-    check(&out, &state);
-    let after = json_file(&tapmo::train_loop::checkpoint_dir(&out).join("state.json"));
-    assert_eq!(after["rng"], state["rng"]);
+    // The shipped predictor and session 13's candidate (`handles.next`).
+    for name in ["handles.bpk.ckpt", "handles.next.bpk.ckpt"] {
+        let (out, state) = shipped(name, dir.path());
+        let options = tapmo::handles::train::TrainOptions {
+            steps: step(&state),
+            ..serde_json::from_value(state["options"].clone()).unwrap()
+        };
+        let chars = vec![crate::handles::bending_character(dir.path())];
+        let config = tapmo::handles::model::HandleNetConfig::new();
+        let r = tapmo::handles::train::train(&chars, config, options, &out, None, &device, |_| {})
+            .unwrap();
+        assert_eq!(r.steps_done, step(&state), "{name}");
+        check(&out, &state);
+        let after = json_file(&tapmo::train_loop::checkpoint_dir(&out).join("state.json"));
+        assert_eq!(after["rng"], state["rng"], "{name}");
+    }
 
     let cache = tiny_cache(&dir.path().join("cache"));
     let data = tapmo::diffusion::train::TrainData::load(&cache, &WordHash, |_| {}).unwrap();
