@@ -480,4 +480,71 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn a_character_rebound_with_its_arms_lowered_moves_its_arms_only() {
+        let options = Options {
+            kind: Some(Kind::Humanoid),
+            vertices: Some(1500),
+        };
+        let p = generate(11, &options).unwrap();
+        let c = character_from(p.character, "procedural/h", "procedural", true, 12)
+            .unwrap()
+            .expect("a skeleton");
+        // Re-bound in its own rest pose it is itself.
+        let same = c.rebound(c.rig.skeleton.rest_local.clone(), "~same");
+        let moved = |a: &Character, b: &Character, v: usize| {
+            (a.topo.positions[v] - b.topo.positions[v]).length()
+        };
+        assert!((0..c.topo.vertex_count()).all(|v| moved(&c, &same, v) < 1e-4));
+        assert!((same.root - c.root).length() < 1e-4);
+        let local = super::super::rest_pose::arms_lowered(&c.rig.skeleton, 1.0).expect("arms");
+        let low = c.rebound(local, ARMS_LOWERED);
+        assert_eq!(low.name, "procedural/h~arms-lowered");
+        assert_eq!(
+            (low.part_count, low.graph.vertex_count()),
+            (c.part_count, c.graph.vertex_count())
+        );
+        let slots = c.slots.as_ref().expect("mapped");
+        let (mut hands, mut feet) = (Vec::new(), Vec::new());
+        for (v, s) in slots.iter().enumerate() {
+            match s {
+                Some(7) | Some(10) => hands.push(moved(&c, &low, v)),
+                Some(13) | Some(16) => feet.push(moved(&c, &low, v)),
+                _ => {}
+            }
+        }
+        let height = c
+            .norm
+            .world_from_normalized(glam::Vec3::Y)
+            .distance(c.norm.world_from_normalized(glam::Vec3::ZERO));
+        assert!(!hands.is_empty() && !feet.is_empty());
+        assert!(feet.iter().all(|&d| d < 1e-4 * height), "a foot moved");
+        // The generator's arms start anywhere from a T-pose to hanging: the hands come down or stay.
+        let mean_y = |c: &Character| {
+            let ys: Vec<f32> = (0..slots.len())
+                .filter(|&v| matches!(slots[v], Some(7) | Some(10)))
+                .map(|v| c.topo.positions[v].y)
+                .collect();
+            ys.iter().sum::<f32>() / ys.len() as f32
+        };
+        assert!(
+            mean_y(&low) <= mean_y(&c) + 1e-3 * height,
+            "the hands went up"
+        );
+        // Its clips still pose it: a clip frame gives the same mesh from either rest pose, up to blending.
+        if let Some(f) = c.rig.clips.first().and_then(|cl| cl.frames.first()) {
+            let (pa, pb) = (c.pose(f), low.pose(f));
+            let worst = (0..pa.len())
+                .map(|v| {
+                    (c.norm.world_from_normalized(pa[v]) - low.norm.world_from_normalized(pb[v]))
+                        .length()
+                })
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst < 0.05 * height,
+                "a clip frame poses the two differently by {worst}"
+            );
+        }
+    }
 }

@@ -1,8 +1,8 @@
 //! Rest poses the training characters do not come in. Nearly every rigged character the predictor
 //! learns from stands in a T- or A-pose, so a mesh modelled with its arms hanging along the body (the
 //! Knight) puts its arms where the training bodies had hips and thighs, and the network gives them to the
-//! thigh handles. Re-binding a humanoid with its arms lowered (`data::Character::rebound`) shows it arms
-//! in that place.
+//! thigh handles. Re-binding a humanoid with its arms lowered (`data::Character::rebound`) shows the network
+//! arms in that place.
 
 use glam::{Quat, Vec3};
 
