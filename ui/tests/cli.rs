@@ -99,6 +99,17 @@ fn inspect_bake_and_rig_a_generated_character() {
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
 }
 
+/// A 480-vertex capsule written as OBJ into `dir`.
+fn capsule_obj(dir: &std::path::Path) -> std::path::PathBuf {
+    let obj = dir.join("capsule.obj");
+    std::fs::write(
+        &obj,
+        tapmo::mesh::shapes::to_obj(&tapmo::mesh::shapes::capsule(30, 16)),
+    )
+    .expect("write");
+    obj
+}
+
 #[test]
 fn rig_writes_json_and_picture_with_the_shipped_weights() {
     let weights = tapmo::handles::default_weights();
@@ -110,12 +121,7 @@ fn rig_writes_json_and_picture_with_the_shipped_weights() {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
-    let obj = dir.path().join("capsule.obj");
-    std::fs::write(
-        &obj,
-        tapmo::mesh::shapes::to_obj(&tapmo::mesh::shapes::capsule(30, 16)),
-    )
-    .expect("write");
+    let obj = capsule_obj(dir.path());
     let (json, png) = (dir.path().join("rig.json"), dir.path().join("rig.png"));
     let out = tapmo()
         .arg("rig")
@@ -152,12 +158,7 @@ fn a_generation_killed_midway_leaves_the_take_it_would_replace() {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
-    let obj = dir.path().join("capsule.obj");
-    std::fs::write(
-        &obj,
-        tapmo::mesh::shapes::to_obj(&tapmo::mesh::shapes::capsule(30, 16)),
-    )
-    .expect("write");
+    let obj = capsule_obj(dir.path());
     let take = dir.path().join("take.glb");
     let animate = || {
         let mut c = tapmo();

@@ -62,7 +62,9 @@ impl TapmoApp {
         if self.rt.rig.is_some() && !self.rt.generating {
             let done = self.rt.takes.len();
             if done > 0 && self.rt.bench_memory.last().is_none_or(|m| m.0 != done) {
-                self.rt.bench_memory.push((done, resident_bytes()));
+                self.rt
+                    .bench_memory
+                    .push((done, crate::cli::bench::process_memory_bytes("VmRSS")));
             }
             if done < self.rt.bench_generations {
                 self.rt.viewport_scale = Some(if done.is_multiple_of(2) { 1.0 } else { reduced });
@@ -88,18 +90,6 @@ impl TapmoApp {
         }
         ctx.request_repaint();
     }
-}
-
-/// The process's resident memory now (Linux `VmRSS`; 0 where unknown).
-fn resident_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmRSS:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
-        })
-        .map_or(0, |kb| kb * 1024)
 }
 
 /// Resident memory after the first and the last generation, beside what the takes themselves hold.

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 mod animate;
 mod args;
 mod bake;
-mod bench;
+pub(crate) mod bench;
 mod convert;
 mod data;
 mod eval;

@@ -236,18 +236,19 @@ fn scale(repeats: usize) -> anyhow::Result<()> {
         predict.as_secs_f64(),
         export.as_secs_f64(),
         size / 1_000_000,
-        peak_memory_bytes() as f64 / 1e9
+        process_memory_bytes("VmHWM") as f64 / 1e9
     );
     Ok(())
 }
 
-/// The process's peak resident memory (Linux `VmHWM`; 0 where unknown).
-fn peak_memory_bytes() -> u64 {
+/// One memory figure of this process from Linux's `/proc/self/status` (`"VmHWM"`: peak resident,
+/// `"VmRSS"`: resident now), in bytes; 0 where unknown.
+pub(crate) fn process_memory_bytes(field: &str) -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
             s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
+                .find(|l| l.strip_prefix(field).is_some_and(|r| r.starts_with(':')))
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
         })
         .map_or(0, |kb| kb * 1024)
