@@ -40,6 +40,26 @@ fn straight_and_resumed<R>(
     [(straight_losses, straight), (losses, resumed)]
 }
 
+/// The digest of each run of a pair: its losses, its result under `key` (wall-clock times removed) and
+/// what it left beside its output (`outs`, in the pair's order).
+fn digests<R: serde::Serialize>(
+    pair: [(Vec<serde_json::Value>, R); 2],
+    outs: [&Path; 2],
+    ckpt: fn(&Path) -> PathBuf,
+    key: &str,
+) -> Vec<serde_json::Value> {
+    pair.into_iter()
+        .zip(outs)
+        .map(|((losses, r), path)| {
+            let mut digest = serde_json::Map::new();
+            digest.insert("losses".into(), serde_json::Value::Array(losses));
+            digest.insert(key.into(), timeless(serde_json::to_value(&r).unwrap()));
+            digest.insert("left".into(), leftovers(&ckpt(path), path));
+            serde_json::Value::Object(digest)
+        })
+        .collect()
+}
+
 /// A JSON value with every `seconds` (wall-clock time) removed.
 fn timeless(mut v: serde_json::Value) -> serde_json::Value {
     match &mut v {
@@ -216,13 +236,7 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
         )
         .unwrap()
     });
-    for ((losses, h), path) in pair.into_iter().zip([&out, &half]) {
-        runs.push(serde_json::json!({
-            "losses": losses,
-            "history": timeless(serde_json::to_value(&h).unwrap()),
-            "left": leftovers(&ckpt(path), path),
-        }));
-    }
+    runs.extend(digests(pair, [&out, &half], ckpt, "history"));
 
     // The δ head on the model just trained.
     let adapt = AdaptTrainOptions {
@@ -249,13 +263,7 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
         )
         .unwrap()
     });
-    for ((losses, r), path) in pair.into_iter().zip([&aout, &ahalf]) {
-        runs.push(serde_json::json!({
-            "losses": losses,
-            "record": timeless(serde_json::to_value(&r).unwrap()),
-            "left": leftovers(&ckpt(path), path),
-        }));
-    }
+    runs.extend(digests(pair, [&aout, &ahalf], ckpt, "record"));
     runs
 }
 
@@ -292,7 +300,6 @@ fn evaluator_runs(dir: &Path) -> Vec<serde_json::Value> {
     };
     let device = Device::flex();
     let (out, half) = (dir.join("e.bpk"), dir.join("e-half.bpk"));
-    let mut runs = Vec::new();
     device.seed(1);
     let ckpt = tapmo::train_loop::checkpoint_dir;
     let pair = straight_and_resumed((&out, &half), 6, ckpt, |path, on_step| {
@@ -301,14 +308,7 @@ fn evaluator_runs(dir: &Path) -> Vec<serde_json::Value> {
         })
         .unwrap()
     });
-    for ((losses, h), path) in pair.into_iter().zip([&out, &half]) {
-        runs.push(serde_json::json!({
-            "losses": losses,
-            "history": timeless(serde_json::to_value(&h).unwrap()),
-            "left": leftovers(&ckpt(path), path),
-        }));
-    }
-    runs
+    digests(pair, [&out, &half], ckpt, "history")
 }
 
 #[test]
