@@ -174,7 +174,7 @@ fn a_generation_killed_midway_leaves_the_take_it_would_replace() {
     };
     let t0 = std::time::Instant::now();
     assert!(animate().status().expect("runs").success());
-    let whole = std::time::Instant::now() - t0;
+    let whole = t0.elapsed();
     let before = std::fs::read(&take).expect("the first take");
     // Killed at points spread over a whole run (loading, rigging, sampling): the take on disk is the
     // one it would have replaced, byte for byte, or a whole new one.
