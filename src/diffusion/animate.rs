@@ -134,6 +134,7 @@ pub fn generate_on_mesh(
         Articulation::new(&job.nrig.norm.apply(job.positions), rig)
             .with_anchor(options.joint_anchor)
             .with_closing(options.joint_closing)
+            .with_limit(options.joint_limit)
     });
     let kept = job
         .keep

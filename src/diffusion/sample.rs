@@ -55,6 +55,9 @@ pub struct SampleOptions {
     pub joint_anchor: f64,
     /// How the joints are closed.
     pub joint_closing: crate::motion::articulate::Closing,
+    /// Most a handle may turn against its neighbour in the joint tree before the joints are closed,
+    /// radians (`motion::articulate::Articulation::limit_bends`); `None`: no limit.
+    pub joint_limit: Option<f32>,
 }
 
 impl Default for SampleOptions {
@@ -70,6 +73,7 @@ impl Default for SampleOptions {
             articulate: Articulate::default(),
             joint_anchor: crate::motion::articulate::DEFAULT_ANCHOR,
             joint_closing: Default::default(),
+            joint_limit: crate::motion::articulate::DEFAULT_LIMIT,
         }
     }
 }

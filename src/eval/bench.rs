@@ -47,6 +47,8 @@ pub struct BenchOptions {
     /// The joint closing's pull towards the network's translations (`motion::articulate`).
     pub joint_anchor: f64,
     pub joint_closing: crate::motion::articulate::Closing,
+    /// The joint closing's bend limit (`diffusion::sample::SampleOptions::joint_limit`).
+    pub joint_limit: Option<f32>,
     /// Where the joints are closed ("Ours" rows and the per-prompt checks).
     pub articulate: crate::diffusion::sample::Articulate,
 }
@@ -66,6 +68,7 @@ impl Default for BenchOptions {
             refine: AdaptOptions::default(),
             joint_anchor: crate::motion::articulate::DEFAULT_ANCHOR,
             joint_closing: Default::default(),
+            joint_limit: crate::motion::articulate::DEFAULT_LIMIT,
             articulate: Default::default(),
         }
     }
@@ -209,7 +212,8 @@ impl BenchData {
                     adapter: Adapter::new(&rig.rest, &edges, &rig.rig, options.refine),
                     joints: Articulation::new(&rig.rest, &rig.rig)
                         .with_anchor(options.joint_anchor)
-                        .with_closing(options.joint_closing),
+                        .with_closing(options.joint_closing)
+                        .with_limit(options.joint_limit),
                     edges,
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),

@@ -317,7 +317,8 @@ pub fn run(
         let (entry, rig) = cache.body(id)?;
         let joints = crate::motion::Articulation::new(&rig.rest, &rig.rig)
             .with_anchor(options.joint_anchor)
-            .with_closing(options.joint_closing);
+            .with_closing(options.joint_closing)
+            .with_limit(options.joint_limit);
         bodies.push((entry.shape_feature.clone(), Probe::new(&rig)?, joints));
     }
     let mut rows = Vec::new();

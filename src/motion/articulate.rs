@@ -18,7 +18,7 @@
 //! With a small anchor, where the pairs form a tree this is "translations follow from rotations, the root
 //! free" exactly; where the weights overlap in loops, it is the least-squares compromise.
 
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Mat3, Vec3};
 
 use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
 
@@ -28,6 +28,9 @@ use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
 /// 0.07 → 0.52: the network's rotations are too noisy to carry the motion alone); at 0.1 it keeps it
 /// (0.97, FID 0.14) and still takes unseen tearing from 31 % to 14 %.
 pub const DEFAULT_ANCHOR: f64 = 0.1;
+
+/// The bend limit sampling uses unless told otherwise (`Articulation::with_limit`).
+pub const DEFAULT_LIMIT: Option<f32> = None;
 
 /// An anchor that closes the joints almost exactly.
 pub const HARD_ANCHOR: f64 = 1e-3;
@@ -55,6 +58,8 @@ pub struct Articulation {
     mass: Vec<f64>,
     anchor: f64,
     closing: Closing,
+    /// Most a handle may turn relative to its parent in the joint tree (radians); `None`: no limit.
+    limit: Option<f32>,
     /// The strongest joints as a tree from handle 0 (maximum spanning tree of the overlaps): per handle,
     /// its parent and the pivot they share; handles in a tree order (parents first).
     parent: Vec<Option<(usize, Vec3)>>,
@@ -187,6 +192,7 @@ impl Articulation {
             mass,
             anchor: DEFAULT_ANCHOR,
             closing: Closing::default(),
+            limit: None,
             parent,
             order,
         }
@@ -223,7 +229,7 @@ impl Articulation {
             let mut r = frame.local_rotation[k];
             if bone.length() > 1e-4 && aim.length() > 1e-4 {
                 let swing = glam::Quat::from_rotation_arc(bone.normalize(), aim.normalize());
-                r = glam::Mat3::from_quat(swing) * r;
+                r = Mat3::from_quat(swing) * r;
             }
             out.local_rotation[k] = r;
             // L_k(pivot) = carried.
@@ -236,6 +242,94 @@ impl Articulation {
     pub fn with_anchor(mut self, anchor: f64) -> Self {
         self.anchor = anchor.max(0.0);
         self
+    }
+
+    /// The same joints, with each handle's turn relative to its parent in the joint tree held to at most
+    /// `limit` radians before the joints are closed (see [`Articulation::limit_bends`]); `None` or a
+    /// non-finite or negative value: no limit.
+    pub fn with_limit(mut self, limit: Option<f32>) -> Self {
+        self.limit = limit.filter(|l| l.is_finite() && *l >= 0.0);
+        self
+    }
+
+    /// Every bend of every frame of `motion` in degrees, with the weight of its joint (`Joint::weight`,
+    /// the vertices the two handles share: a handle that holds almost nothing may spin freely). Feed
+    /// [`weighted_quantile`].
+    pub fn weighted_bends(&self, motion: &HandleMotion) -> Vec<(f32, f32)> {
+        let weight: Vec<f32> = (0..self.handles.len())
+            .map(|k| {
+                self.parent[k]
+                    .and_then(|(q, _)| {
+                        let (a, b) = (q.min(k), q.max(k));
+                        self.joints.iter().find(|j| (j.a, j.b) == (a, b))
+                    })
+                    .map_or(0.0, |j| j.weight)
+            })
+            .collect();
+        (0..motion.frame_count())
+            .flat_map(|f| {
+                self.bends(&motion.frame(f))
+                    .into_iter()
+                    .zip(&weight)
+                    .filter_map(|(b, &w)| b.map(|b| (b.to_degrees(), w)))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    /// Per handle, the angle in radians between its rotation and its parent's in the joint tree (`None`
+    /// for handles without a parent): how far the joint between them bends.
+    pub fn bends(&self, frame: &HandleFrame) -> Vec<Option<f32>> {
+        (0..self.handles.len())
+            .map(|k| {
+                let (q, _) = self.parent[k]?;
+                let relative = frame.local_rotation[q].transpose() * frame.local_rotation[k];
+                Some(
+                    glam::Quat::from_mat3(&relative)
+                        .normalize()
+                        .angle_between(glam::Quat::IDENTITY),
+                )
+            })
+            .collect()
+    }
+
+    /// Down the joint tree, every bend beyond the limit is turned back to it (slerp of the relative
+    /// rotation towards none), and the handles below follow with their own bends kept: a long neck
+    /// or tail whose every joint folds a little too far then curls less instead of tearing. Handles with
+    /// `fixed[k]` keep their rotation. Whether any rotation changed.
+    ///
+    /// Why a limit: on characters far from the motion data (a sauropod 4.5 heights long) the network
+    /// turns neighbouring handles up to 180° apart, and no translation closes a joint bent so far on
+    /// diffuse weights; real motion through the same rigs bends far less (`tapmo tearing`, bends).
+    pub fn limit_bends(&self, frame: &mut HandleFrame, fixed: &[bool]) -> bool {
+        let Some(limit) = self.limit else {
+            return false;
+        };
+        let is_fixed = |h: usize| fixed.get(h).copied().unwrap_or(false);
+        let original = frame.local_rotation.clone();
+        let mut changed = false;
+        for &k in &self.order {
+            let Some((q, _)) = self.parent[k] else {
+                continue;
+            };
+            if is_fixed(k) {
+                continue;
+            }
+            let relative =
+                glam::Quat::from_mat3(&(original[q].transpose() * original[k])).normalize();
+            let angle = relative.angle_between(glam::Quat::IDENTITY);
+            let relative = if angle > limit {
+                glam::Quat::IDENTITY.slerp(relative, limit / angle)
+            } else {
+                relative
+            };
+            let turned = frame.local_rotation[q] * Mat3::from_quat(relative);
+            if angle > limit || frame.local_rotation[q] != original[q] {
+                frame.local_rotation[k] = turned;
+                changed = true;
+            }
+        }
+        changed
     }
 
     /// Only the joints of the tree are closed: each handle meets its parent, and the weak overlaps that
@@ -355,11 +449,18 @@ impl Articulation {
             }
             let start = out.data.len();
             out.data.extend_from_slice(motion.frame_slice(f));
+            let mut frame = motion.frame(f);
+            if self.limit_bends(&mut frame, &fixed) {
+                for h in (0..k).filter(|&h| !fixed[h]) {
+                    out.data[start + 3 * k + 6 * h..start + 3 * k + 6 * h + 6]
+                        .copy_from_slice(&super::rotation::rot6_from_mat3(frame.local_rotation[h]));
+                }
+            }
             match self.closing {
                 Closing::Translations | Closing::Tree => {
                     // Only the translations change: copy them into the original row, so rotations and
                     // the global transform keep their exact values (no 6D → matrix → 6D round trip).
-                    let projected = self.project_frame(&motion.frame(f), &fixed);
+                    let projected = self.project_frame(&frame, &fixed);
                     for h in 0..k {
                         if !fixed[h] {
                             out.data[start + 3 * h..start + 3 * h + 3]
@@ -368,7 +469,7 @@ impl Articulation {
                     }
                 }
                 Closing::Swing => {
-                    let swung = self.swing_frame(&motion.frame(f), &fixed);
+                    let swung = self.swing_frame(&frame, &fixed);
                     for h in 0..k {
                         if !fixed[h] {
                             out.data[start + 3 * h..start + 3 * h + 3]
@@ -393,6 +494,24 @@ impl Articulation {
         }
         (0..n).map(|f| self.gap(&motion.frame(f))).sum::<f32>() / n as f32
     }
+}
+
+/// The value below which the share `q` of the total weight of `samples` (value, weight) lies; 0 when
+/// they weigh nothing. Sorts `samples`.
+pub fn weighted_quantile(samples: &mut [(f32, f32)], q: f32) -> f32 {
+    let total: f32 = samples.iter().map(|s| s.1).sum();
+    if !(total > 0.0) {
+        return 0.0;
+    }
+    samples.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut below = 0.0;
+    for &(value, w) in samples.iter() {
+        below += w;
+        if below >= q * total {
+            return value;
+        }
+    }
+    samples.last().map_or(0.0, |s| s.0)
 }
 
 /// Maximum spanning tree of the joints from handle 0 (Prim): per handle its parent and their pivot, and
@@ -426,7 +545,6 @@ fn spanning_tree(k: usize, joints: &[Joint]) -> (Vec<Option<(usize, Vec3)>>, Vec
 mod tests {
     use super::*;
     use crate::motion::drive;
-    use glam::Mat3;
 
     /// A bar along +X of 41 vertices, three handles blending smoothly: left, middle, right.
     fn bar() -> (Vec<Vec3>, HandleRig) {
@@ -556,6 +674,59 @@ mod tests {
         let mut m = HandleMotion::new(3, 20.0);
         m.push_frame(&frame);
         assert!(art.mean_gap(&art.project(&m, None)) < 0.02 * art.gap(&frame));
+    }
+
+    #[test]
+    fn a_bend_beyond_the_limit_is_turned_back_and_the_handles_below_follow() {
+        let (rest, rig) = bar();
+        let art = Articulation::new(&rest, &rig).with_limit(Some(1.0));
+        assert_eq!(art.parent[1].map(|p| p.0), Some(0));
+        assert_eq!(art.parent[2].map(|p| p.0), Some(1));
+        // The middle handle folds 1.6 rad off the left one; the right one bends 0.3 further.
+        let mut frame = HandleFrame::rest(3);
+        frame.local_rotation[1] = Mat3::from_rotation_z(1.6);
+        frame.local_rotation[2] = Mat3::from_rotation_z(1.9);
+        let bent = |f: &HandleFrame| {
+            art.bends(f)
+                .iter()
+                .map(|b| b.unwrap_or(0.0))
+                .collect::<Vec<_>>()
+        };
+        let before = bent(&frame);
+        assert!(
+            (before[1] - 1.6).abs() < 1e-4 && (before[2] - 0.3).abs() < 1e-4,
+            "{before:?}"
+        );
+        let mut limited = frame.clone();
+        assert!(art.limit_bends(&mut limited, &[]));
+        let after = bent(&limited);
+        assert!(
+            (after[1] - 1.0).abs() < 1e-4,
+            "held to the limit: {after:?}"
+        );
+        assert!(
+            (after[2] - 0.3).abs() < 1e-4,
+            "its own bend kept: {after:?}"
+        );
+        assert_eq!(limited.local_rotation[0], Mat3::IDENTITY);
+        // Within the limit nothing changes, bit for bit.
+        let mut small = HandleFrame::rest(3);
+        small.local_rotation[2] = Mat3::from_rotation_z(0.9);
+        let kept = small.clone();
+        assert!(!art.limit_bends(&mut small, &[]));
+        assert_eq!(small, kept);
+        // A locked handle keeps its rotation; the one below it is held against it.
+        let mut locked = frame.clone();
+        art.limit_bends(&mut locked, &[false, true, false]);
+        assert_eq!(locked.local_rotation[1], frame.local_rotation[1]);
+        // Through `project`: the rotations written back, the joints then closed.
+        let mut m = HandleMotion::new(3, 20.0);
+        m.push_frame(&frame);
+        let p = art.project(&m, None);
+        assert!((bent(&p.frame(0))[1] - 1.0).abs() < 1e-3);
+        // Without a limit the rotations are kept.
+        let free = Articulation::new(&rest, &rig).project(&m, None);
+        assert_eq!(free.frame(0).local_rotation, m.frame(0).local_rotation);
     }
 
     #[test]

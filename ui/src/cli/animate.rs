@@ -55,6 +55,9 @@ pub struct AnimateArgs {
     /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
     #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
     pub joint_anchor: f64,
+    /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
+    #[arg(long, default_value_t = crate::cli::args::JointLimit::default_limit())]
+    pub joint_limit: crate::cli::args::JointLimit,
     /// Keep these handles of --base and regenerate the rest.
     #[arg(long, value_enum)]
     pub lock: Option<LockArg>,
@@ -229,6 +232,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         adaptation: false,
         articulate: a.articulate.into(),
         joint_anchor: a.joint_anchor,
+        joint_limit: a.joint_limit.radians(),
         ..Default::default()
     };
     let cancel = AtomicBool::new(false);

@@ -79,6 +79,48 @@ impl From<ClosingArg> for Closing {
     }
 }
 
+/// `--joint-limit`: most a handle may turn against its neighbour in the joint tree, in degrees, or
+/// `off`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimit(pub Option<f32>);
+
+impl JointLimit {
+    /// The sampler's default (`motion::articulate::DEFAULT_LIMIT`).
+    pub fn default_limit() -> Self {
+        Self(tapmo::motion::articulate::DEFAULT_LIMIT)
+    }
+
+    /// In radians, as `SampleOptions::joint_limit` takes it.
+    pub fn radians(self) -> Option<f32> {
+        self.0
+    }
+}
+
+impl std::fmt::Display for JointLimit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(r) => write!(f, "{}", (r.to_degrees() * 10.0).round() / 10.0),
+            None => f.write_str("off"),
+        }
+    }
+}
+
+impl std::str::FromStr for JointLimit {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.eq_ignore_ascii_case("off") || s.eq_ignore_ascii_case("none") {
+            return Ok(Self(None));
+        }
+        match s.parse::<f32>() {
+            Ok(d) if (0.0..=180.0).contains(&d) => Ok(Self(Some(d.to_radians()))),
+            _ => Err(format!(
+                "expected degrees from 0 to 180, or \"off\", not {s:?}"
+            )),
+        }
+    }
+}
+
 /// `--rigid-pieces` and `--skin-smoothing` of the commands that rig a mesh: how the skin is made from
 /// the predicted weights.
 #[derive(clap::Args, Clone, Copy, Debug)]

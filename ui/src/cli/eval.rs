@@ -47,6 +47,9 @@ pub struct EvalArgs {
     /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
     #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
     pub closing: ClosingArg,
+    /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
+    #[arg(long, default_value_t = crate::cli::args::JointLimit::default_limit())]
+    pub joint_limit: crate::cli::args::JointLimit,
     /// Where the joints between handles are closed: on the finished motion, or at every denoising step too.
     #[arg(long, value_enum, default_value_t = ArticulateArg::default_mode())]
     pub articulate: ArticulateArg,
@@ -100,6 +103,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         },
         joint_anchor: a.joint_anchor,
         joint_closing: a.closing.into(),
+        joint_limit: a.joint_limit.radians(),
         articulate: a.articulate.into(),
     };
     let device = burn::prelude::Device::flex();
@@ -152,6 +156,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         let options = tapmo::diffusion::sample::SampleOptions {
             joint_anchor: bench.joint_anchor,
             joint_closing: bench.joint_closing,
+            joint_limit: bench.joint_limit,
             articulate: bench.articulate,
             ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
         };

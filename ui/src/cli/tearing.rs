@@ -16,7 +16,7 @@ use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
 use tapmo::math::median;
 use tapmo::motion::adapt::edges_of;
-use tapmo::motion::{drive_motion, torn_edges};
+use tapmo::motion::{Articulation, HandleMotion, drive_motion, torn_edges};
 
 /// Separate pieces touch where their vertices lie this close at rest (share of the largest extent)…
 const CONTACT_RADIUS: f32 = 0.01;
@@ -69,6 +69,9 @@ pub struct TearingArgs {
     /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
     #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
     pub closing: ClosingArg,
+    /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
+    #[arg(long, default_value_t = crate::cli::args::JointLimit::default_limit())]
+    pub joint_limit: crate::cli::args::JointLimit,
     /// Raise the predicted weights to this power (handle centres kept) before anything is measured.
     #[arg(long, default_value_t = 1.0)]
     pub sharpen: f32,
@@ -125,7 +128,16 @@ struct Row {
     /// Per compared mode: the share of contacts between separate pieces that part, per prompt; `None`
     /// when the mesh is one piece. Then the characters' own clips.
     parted: Option<(Vec<Vec<f32>>, Option<f32>)>,
+    /// How far joined handles turn against each other ([`bend_p95`]): per compared mode per prompt, then
+    /// the own clip's refit.
+    bends: (Vec<Vec<f32>>, Option<f32>),
     seconds: Vec<f64>,
+}
+
+/// The 95th percentile of how far a handle turns against its parent in the joint tree, over frames and
+/// joints weighted by the vertices they share (degrees): what a bend limit would cut.
+fn bend_p95(joints: &Articulation, motion: &HandleMotion) -> f32 {
+    tapmo::motion::articulate::weighted_quantile(&mut joints.weighted_bends(motion), 0.95)
 }
 
 /// How much the body bends: per frame, the mean distance of the posed vertices from the rest mesh moved
@@ -220,6 +232,8 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let contacts = tapmo::motion::Contacts::new(rest, &piece, CONTACT_RADIUS * extent);
             let gap = PARTED_GAP * extent;
             let mut parted_real = None;
+            let joints = Articulation::new(rest, skin);
+            let mut bends_real = None;
             // The first clip (6 s at most): the file's own motion, and that motion through the
             // predicted rig.
             let own = character
@@ -232,6 +246,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     clip.frames.truncate(120);
                     let r = tapmo::bake::refit(&character, &clip, skin, Default::default())?;
                     parted_real = Some(contacts.parted(&r.reference, gap));
+                    bends_real = Some(bend_p95(&joints, &r.motion));
                     Some((
                         clip.name.clone(),
                         r.torn_reference,
@@ -246,11 +261,13 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let mut generated = Vec::new();
             let mut moved = Vec::new();
             let mut parted = Vec::new();
+            let mut bends = Vec::new();
             let mut seconds = Vec::new();
             for (m, (_, articulate, refine)) in modes.iter().enumerate() {
                 let mut torn = Vec::new();
                 let mut moved_here = Vec::new();
                 let mut parted_here = Vec::new();
+                let mut bends_here = Vec::new();
                 for (p, prompt) in prompts.iter().enumerate() {
                     let job = OnMesh {
                         shape_feature: &pred.shape_feature,
@@ -267,6 +284,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         articulate: *articulate,
                         joint_anchor: a.joint_anchor,
                         joint_closing: a.closing.into(),
+                        joint_limit: a.joint_limit.radians(),
                         ..Default::default()
                     };
                     let seg = [Segment {
@@ -288,6 +306,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     torn.push(torn_edges(&edges, rest, &frames));
                     moved_here.push(body_motion(rest, &frames, mesh.height()));
                     parted_here.push(contacts.parted(&frames, gap));
+                    bends_here.push(bend_p95(&joints, &motion));
                     if m == 0
                         && let Some(dir) = &a.sheets
                     {
@@ -302,6 +321,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 generated.push(torn);
                 moved.push(moved_here);
                 parted.push(parted_here);
+                bends.push(bends_here);
             }
             Ok(Row {
                 name: path.display().to_string(),
@@ -310,13 +330,14 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 generated,
                 moved,
                 parted: (!contacts.is_empty()).then_some((parted, parted_real)),
+                bends: (bends, bends_real),
                 seconds,
             })
         })();
         match row {
             Ok(r) => {
                 eprintln!(
-                    "{}: {}{}",
+                    "{}: {}{}{}",
                     r.name,
                     modes
                         .iter()
@@ -324,6 +345,19 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         .map(|((n, _, _), t)| format!("{n} {} %", pct(mean(t))))
                         .collect::<Vec<_>>()
                         .join(", "),
+                    format!(
+                        "; bends {}°{}",
+                        r.bends
+                            .0
+                            .iter()
+                            .map(|x| format!("{:.0}", mean(x)))
+                            .collect::<Vec<_>>()
+                            .join(" / "),
+                        r.bends
+                            .1
+                            .map(|b| format!(", own clip {b:.0}°"))
+                            .unwrap_or_default()
+                    ),
                     match &r.parted {
                         Some((p, own)) => format!(
                             "; pieces parted {} %{}",
@@ -361,11 +395,15 @@ fn render(
     let _ = writeln!(
         s,
         "Torn edges (% of triangle edges beyond ×1.5 or ÷1.5 of rest length, mean over frames); \
-         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; joints closed: {}.\n",
+         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; bend limit {}; joints closed: {}.\n",
         prompts.len(),
         a.seconds,
         a.steps,
         a.seed,
+        match a.joint_limit.0 {
+            Some(_) => format!("{}°", a.joint_limit),
+            None => "off".into(),
+        },
         modes
             .iter()
             .map(|m| m.0.as_str())
@@ -493,6 +531,31 @@ fn render(
                 stat(own)
             );
         }
+    }
+    let _ = writeln!(
+        s,
+        "\nBends (how far a handle turns against its parent in the joint tree, degrees: 95th percentile over \
+         frames and joints; median / worst over characters of the mean over prompts):"
+    );
+    let stat = |v: Vec<f32>| {
+        format!(
+            "{:.0} / {:.0}°",
+            median(v.clone()),
+            v.iter().copied().fold(0.0, f32::max)
+        )
+    };
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v = rows.iter().map(|r| mean(&r.bends.0[m])).collect();
+        let _ = writeln!(s, "- {name}: {}", stat(v));
+    }
+    let own: Vec<f32> = rows.iter().filter_map(|r| r.bends.1).collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips, refitted ({}): {}",
+            own.len(),
+            stat(own)
+        );
     }
     let n = prompts.len().max(1);
     let _ = writeln!(

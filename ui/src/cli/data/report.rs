@@ -11,8 +11,42 @@ pub struct ReportArgs {
 }
 
 pub fn run(a: ReportArgs) -> anyhow::Result<()> {
-    outln!("{}", report_markdown(&Cache::open(&a.cache)?).trim_end());
+    let cache = Cache::open(&a.cache)?;
+    outln!("{}", report_markdown(&cache).trim_end());
+    outln!("{}", bends_markdown(&cache)?.trim_end());
     Ok(())
+}
+
+/// How far the training motions bend each joint of their bodies' rigs (`Articulation::weighted_bends`),
+/// per source: the reference for the sampler's bend limit.
+pub fn bends_markdown(cache: &Cache) -> anyhow::Result<String> {
+    use std::fmt::Write as _;
+    use tapmo::motion::articulate::{Articulation, weighted_quantile};
+    let mut joints: BTreeMap<String, Articulation> = BTreeMap::new();
+    let mut by_source: BTreeMap<String, Vec<(f32, f32)>> = BTreeMap::new();
+    for it in cache.items(Split::Train) {
+        if !joints.contains_key(&it.body) {
+            let (_, body) = cache.body(&it.body)?;
+            joints.insert(it.body.clone(), Articulation::new(&body.rest, &body.rig));
+        }
+        let bends = joints[&it.body].weighted_bends(&cache.motion(it));
+        by_source
+            .entry(it.source.clone())
+            .or_default()
+            .extend(bends);
+    }
+    let mut s = String::from(
+        "\nbends of the training motions (how far a handle turns against its parent in the joint tree, \
+         degrees, over frames and joints weighted by the vertices they share):\n",
+    );
+    for (src, mut b) in by_source {
+        let q: Vec<String> = [0.5, 0.9, 0.95, 0.99, 0.999]
+            .iter()
+            .map(|&p| format!("p{} {:.0}", p * 100.0, weighted_quantile(&mut b, p)))
+            .collect();
+        let _ = writeln!(s, "  {src}: {}", q.join(", "));
+    }
+    Ok(s)
 }
 
 /// The dataset report: clips and hours per source and split, captions, fit-error distribution.
