@@ -28,6 +28,23 @@ pub struct Settings {
     pub smoothing: f32,
     /// Optimise mesh distortion away after sampling (ARAP on the character's own mesh).
     pub fix_distortion: bool,
+    /// Most a handle may turn against its neighbour in the joint tree, degrees
+    /// (`diffusion::sample::SampleOptions::joint_limit`); 180 or more: no limit. Projects saved before
+    /// the limit existed read as 180: their takes were made without one.
+    #[serde(default = "Settings::no_limit")]
+    pub joint_limit_deg: f32,
+}
+
+impl Settings {
+    fn no_limit() -> f32 {
+        180.0
+    }
+
+    /// [`Settings::joint_limit_deg`] as the sampler takes it (radians; `None`: no limit).
+    pub fn joint_limit(&self) -> Option<f32> {
+        let d = self.joint_limit_deg;
+        (d.is_finite() && d < 180.0).then(|| d.max(0.0).to_radians())
+    }
 }
 
 impl Default for Settings {
@@ -40,6 +57,8 @@ impl Default for Settings {
             seed: 1,
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
             fix_distortion: false,
+            joint_limit_deg: crate::motion::articulate::DEFAULT_LIMIT
+                .map_or(180.0, f32::to_degrees),
         }
     }
 }
@@ -221,5 +240,28 @@ mod tests {
         std::fs::write(&path, b"{not json").expect("write");
         let err = Project::load(&path).expect_err("refused").to_string();
         assert!(err.contains("not a TapMo project"), "{err}");
+    }
+
+    #[test]
+    fn settings_saved_before_the_joint_limit_read_as_no_limit() {
+        let old: Settings = serde_json::from_str(r#"{"prompt": "a person waves", "seed": 3}"#)
+            .expect("old settings");
+        assert_eq!(old.joint_limit_deg, 180.0);
+        assert_eq!(old.joint_limit(), None);
+        assert_eq!(old.steps, Settings::default().steps);
+        let new = Settings::default();
+        let back: Settings =
+            serde_json::from_str(&serde_json::to_string(&new).expect("json")).expect("back");
+        assert_eq!(back, new);
+        let same = match (new.joint_limit(), crate::motion::articulate::DEFAULT_LIMIT) {
+            (Some(a), Some(b)) => (a - b).abs() < 1e-6,
+            (a, b) => a == b,
+        };
+        assert!(same, "the app's default is the sampler's");
+        let low = Settings {
+            joint_limit_deg: -5.0,
+            ..Settings::default()
+        };
+        assert_eq!(low.joint_limit(), Some(0.0));
     }
 }

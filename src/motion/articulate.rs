@@ -29,8 +29,14 @@ use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
 /// (0.97, FID 0.14) and still takes unseen tearing from 31 % to 14 %.
 pub const DEFAULT_ANCHOR: f64 = 0.1;
 
-/// The bend limit sampling uses unless told otherwise (`Articulation::with_limit`).
-pub const DEFAULT_LIMIT: Option<f32> = None;
+/// The bend limit sampling uses unless told otherwise (`Articulation::with_limit`): 75°. Chosen by
+/// measurement (`tapmo tearing --joint-limit off|90|75|60`, `docs/EVAL.md`, session 14) on 25 training
+/// characters (animals, enemies, fish: torn median 1.6 → 0.9 %, worst 26.0 → 18.4 %) and the 7 bundled
+/// ones (median 2.2 → 0.5 %; Casual's worst prompt 7.4 → 0.5 %, Adventurer's 6.0 → 0.7 %: the raised
+/// hand no longer curls into a blade), with the per-prompt checks unchanged; the training motions bend
+/// a joint further in 3 % of the joint-frames (`tapmo data report`). 60° tears less still but slows
+/// runs, and cuts more of the real knees and elbows.
+pub const DEFAULT_LIMIT: Option<f32> = Some(75.0 * std::f32::consts::PI / 180.0);
 
 /// An anchor that closes the joints almost exactly.
 pub const HARD_ANCHOR: f64 = 1e-3;
@@ -231,6 +237,11 @@ impl Articulation {
                 let swing = glam::Quat::from_rotation_arc(bone.normalize(), aim.normalize());
                 r = Mat3::from_quat(swing) * r;
             }
+            // The swing may bend further than the network did: held to the limit against the parent.
+            if let Some(limit) = self.limit {
+                let parent = out.local_rotation[q];
+                r = parent * Mat3::from_quat(clamp_turn(parent.transpose() * r, limit));
+            }
             out.local_rotation[k] = r;
             // L_k(pivot) = carried.
             out.local_translation[k] = carried - r * (pivot - h) - h;
@@ -283,12 +294,9 @@ impl Articulation {
         (0..self.handles.len())
             .map(|k| {
                 let (q, _) = self.parent[k]?;
-                let relative = frame.local_rotation[q].transpose() * frame.local_rotation[k];
-                Some(
-                    glam::Quat::from_mat3(&relative)
-                        .normalize()
-                        .angle_between(glam::Quat::IDENTITY),
-                )
+                Some(turn_angle(
+                    frame.local_rotation[q].transpose() * frame.local_rotation[k],
+                ))
             })
             .collect()
     }
@@ -315,16 +323,10 @@ impl Articulation {
             if is_fixed(k) {
                 continue;
             }
-            let relative =
-                glam::Quat::from_mat3(&(original[q].transpose() * original[k])).normalize();
-            let angle = relative.angle_between(glam::Quat::IDENTITY);
-            let relative = if angle > limit {
-                glam::Quat::IDENTITY.slerp(relative, limit / angle)
-            } else {
-                relative
-            };
-            let turned = frame.local_rotation[q] * Mat3::from_quat(relative);
-            if angle > limit || frame.local_rotation[q] != original[q] {
+            let relative = original[q].transpose() * original[k];
+            let beyond = turn_angle(relative) > limit;
+            let turned = frame.local_rotation[q] * Mat3::from_quat(clamp_turn(relative, limit));
+            if beyond || frame.local_rotation[q] != original[q] {
                 frame.local_rotation[k] = turned;
                 changed = true;
             }
@@ -493,6 +495,24 @@ impl Articulation {
             return 0.0;
         }
         (0..n).map(|f| self.gap(&motion.frame(f))).sum::<f32>() / n as f32
+    }
+}
+
+/// The angle of rotation `r` (radians, 0–π).
+fn turn_angle(r: Mat3) -> f32 {
+    glam::Quat::from_mat3(&r)
+        .normalize()
+        .angle_between(glam::Quat::IDENTITY)
+}
+
+/// Rotation `r` turned back along its own axis to at most `limit` radians.
+fn clamp_turn(r: Mat3, limit: f32) -> glam::Quat {
+    let q = glam::Quat::from_mat3(&r).normalize();
+    let angle = q.angle_between(glam::Quat::IDENTITY);
+    if angle > limit {
+        glam::Quat::IDENTITY.slerp(q, limit / angle)
+    } else {
+        q
     }
 }
 

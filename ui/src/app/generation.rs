@@ -55,6 +55,7 @@ impl TapmoApp {
                 sampler: Sampler::Ddim,
                 smoothing: self.settings.smoothing,
                 adaptation: false,
+                joint_limit: self.settings.joint_limit(),
                 ..Default::default()
             },
             lock,

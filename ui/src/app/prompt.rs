@@ -19,16 +19,39 @@ impl TapmoApp {
             egui::Slider::new(&mut self.settings.smoothing, 0.0..=3.0).text("smoothing (frames)"),
         )
         .on_hover_text("Temporal filter on the generated motion; 0 keeps the raw sample");
-        ui.checkbox(&mut self.settings.fix_distortion, "fix distortion")
-            .on_hover_text(
-                "After sampling, move the handles so the mesh keeps its edge lengths \
-                 (as-rigid-as-possible): removes tearing on unusual characters, but also flattens \
-                 the motion a little; locked handles are not touched",
-            );
+        ui.add(
+            egui::Slider::new(&mut self.settings.joint_limit_deg, 30.0..=180.0)
+                .text("joint limit (°)")
+                .custom_formatter(|d, _| {
+                    if d >= 180.0 {
+                        "off".into()
+                    } else {
+                        format!("{d:.0}")
+                    }
+                })
+                .custom_parser(|s| {
+                    if s.trim().eq_ignore_ascii_case("off") {
+                        Some(180.0)
+                    } else {
+                        s.trim().parse().ok()
+                    }
+                }),
+        )
+        .on_hover_text(
+            "How far a handle may turn against its neighbour: lower keeps unusual characters \
+             from folding and tearing, higher lets limbs bend further; off: as the network makes it",
+        );
+        // One row for both: the panel must keep the export options in view on an 800-pixel window.
         ui.horizontal(|ui| {
             let label = ui.label("seed");
             ui.add(egui::DragValue::new(&mut self.settings.seed))
                 .labelled_by(label.id);
+            ui.checkbox(&mut self.settings.fix_distortion, "fix distortion")
+                .on_hover_text(
+                    "After sampling, move the handles so the mesh keeps its edge lengths \
+                     (as-rigid-as-possible): removes tearing on unusual characters, but also \
+                     flattens the motion a little; locked handles are not touched",
+                );
         });
         ui.horizontal(|ui| {
             ui.label("Keep:");

@@ -44,7 +44,15 @@ pub fn bends_markdown(cache: &Cache) -> anyhow::Result<String> {
             .iter()
             .map(|&p| format!("p{} {:.0}", p * 100.0, weighted_quantile(&mut b, p)))
             .collect();
-        let _ = writeln!(s, "  {src}: {}", q.join(", "));
+        let total: f32 = b.iter().map(|x| x.1).sum::<f32>().max(1e-9);
+        let beyond: Vec<String> = [60.0f32, 75.0, 90.0, 120.0]
+            .iter()
+            .map(|&d| {
+                let w: f32 = b.iter().filter(|x| x.0 > d).map(|x| x.1).sum();
+                format!("{:.1} % beyond {d:.0}°", 100.0 * w / total)
+            })
+            .collect();
+        let _ = writeln!(s, "  {src}: {}; {}", q.join(", "), beyond.join(", "));
     }
     Ok(s)
 }
