@@ -237,9 +237,10 @@ pub fn parse_bvh(path: &Path, text: &str, units: BvhUnits) -> Result<Bvh> {
             "Frame Time {frame_time}: expected a positive number of seconds, at most 10"
         )));
     }
-    if frame_time as f64 * frames as f64 > 24.0 * 3600.0 {
+    if frame_time as f64 * frames as f64 > super::MAX_CLIP_SECONDS as f64 {
         return Err(tk.err(format!(
-            "{frames} frames of {frame_time} s: expected a clip of at most 24 hours"
+            "{frames} frames of {frame_time} s: expected a clip of at most {} hours",
+            super::MAX_CLIP_SECONDS / 3600.0
         )));
     }
     let per_frame: usize = channels.iter().map(Vec::len).sum();

@@ -15,6 +15,10 @@ use crate::math::Transform;
 /// Clips are sampled at this rate everywhere in the project.
 pub const FPS: f32 = 20.0;
 
+/// The longest clip a file may hold (seconds): resampling allocates a pose per 1/20 s, so a tiny file
+/// keyed at years would ask for terabytes. Every reader (BVH, glTF) refuses longer ones.
+pub const MAX_CLIP_SECONDS: f32 = 24.0 * 3600.0;
+
 /// Joints in topological order: a parent always comes before its children.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Skeleton {

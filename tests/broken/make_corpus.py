@@ -107,6 +107,9 @@ def skinned(joint_value, times=(0.0, 1.0)):
     }
 write_json("joint_out_of_range.gltf", skinned(5))
 write_json("animation_times_decreasing.gltf", skinned(0, times=(1.0, 0.0)))
+# Found by fuzzing: keys at -146,432 s asked for 40 hours of frames (two minutes to bake).
+write_json("animation_times_negative.gltf", skinned(0, times=(-146432.0, 0.0)))
+write_json("animation_times_too_long.gltf", skinned(0, times=(0.0, 1.0e9)))
 
 open("empty.obj", "w").write("")
 open("comments_only.obj", "w").write("# nothing here\no thing\n")

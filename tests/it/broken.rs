@@ -21,6 +21,14 @@ const EXPECTED: &[(&str, &str)] = &[
         "animation 0 channel 0: targets node 2 of 2",
     ),
     ("animation_times_decreasing.gltf", "increasing"),
+    (
+        "animation_times_negative.gltf",
+        "animation 'a' channel 0: key times from -146432 s to 0 s: expected times from 0 to 24 hours",
+    ),
+    (
+        "animation_times_too_long.gltf",
+        "key times from 0 s to 1000000000 s: expected times from 0 to 24 hours",
+    ),
     ("bad_channel.bvh", "Wrotation"),
     ("bad_json.gltf", "invalid"),
     ("bad_number.obj", "line 2"),

@@ -8,7 +8,9 @@ use std::path::Path;
 
 use super::fmt_err;
 use crate::error::Result;
-use crate::rig::{Channel, ChannelValues, Clip, FPS, Interpolation, Skeleton, sample_clip};
+use crate::rig::{
+    Channel, ChannelValues, Clip, FPS, Interpolation, MAX_CLIP_SECONDS, Skeleton, sample_clip,
+};
 
 pub(super) fn clips(
     path: &Path,
@@ -37,6 +39,20 @@ pub(super) fn clips(
                     path,
                     &element,
                     "key times must be finite and increasing",
+                ));
+            }
+            // Sampling allocates a frame per 1/20 s from the first key to the last: a 1.5 kB file
+            // keyed at −146,432 s took two minutes to bake (found by fuzzing).
+            if let (Some(&first), Some(&last)) = (times.first(), times.last())
+                && (first < 0.0 || last > MAX_CLIP_SECONDS)
+            {
+                return Err(fmt_err(
+                    path,
+                    &element,
+                    format!(
+                        "key times from {first} s to {last} s: expected times from 0 to {} hours",
+                        MAX_CLIP_SECONDS / 3600.0
+                    ),
                 ));
             }
             let interpolation = match ch.sampler().interpolation() {
