@@ -29,17 +29,13 @@ pub struct Settings {
     /// Optimise mesh distortion away after sampling (ARAP on the character's own mesh).
     pub fix_distortion: bool,
     /// Most a handle may turn against its neighbour in the joint tree, degrees
-    /// (`diffusion::sample::SampleOptions::joint_limit`); 180 or more: no limit. Projects saved before
-    /// the limit existed read as 180: their takes were made without one.
-    #[serde(default = "Settings::no_limit")]
+    /// (`diffusion::sample::SampleOptions::joint_limit`); 180 or more: no limit. Missing (settings
+    /// saved before session 14, in the app's preferences or a project), it reads as today's default,
+    /// like every field here: the next generation gets it. (Takes made before were made without one.)
     pub joint_limit_deg: f32,
 }
 
 impl Settings {
-    fn no_limit() -> f32 {
-        180.0
-    }
-
     /// [`Settings::joint_limit_deg`] as the sampler takes it (radians; `None`: no limit).
     pub fn joint_limit(&self) -> Option<f32> {
         let d = self.joint_limit_deg;
@@ -243,12 +239,16 @@ mod tests {
     }
 
     #[test]
-    fn settings_saved_before_the_joint_limit_read_as_no_limit() {
+    fn settings_saved_before_the_joint_limit_get_the_default_and_180_is_off() {
         let old: Settings = serde_json::from_str(r#"{"prompt": "a person waves", "seed": 3}"#)
             .expect("old settings");
-        assert_eq!(old.joint_limit_deg, 180.0);
-        assert_eq!(old.joint_limit(), None);
+        assert_eq!(old.joint_limit_deg, Settings::default().joint_limit_deg);
         assert_eq!(old.steps, Settings::default().steps);
+        let off = Settings {
+            joint_limit_deg: 180.0,
+            ..Settings::default()
+        };
+        assert_eq!(off.joint_limit(), None);
         let new = Settings::default();
         let back: Settings =
             serde_json::from_str(&serde_json::to_string(&new).expect("json")).expect("back");

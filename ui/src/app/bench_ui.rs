@@ -46,10 +46,10 @@ impl TapmoApp {
             "while generating",
             &f,
             self.viewport_scale(),
-            self.rt.software_gpu,
+            self.session.software_gpu,
         );
         tracing::info!("{line}");
-        if self.rt.bench_ui {
+        if self.session.bench_ui {
             outln!("ui: {line}");
         }
     }
@@ -58,32 +58,36 @@ impl TapmoApp {
     /// reduced one (the same on a real GPU), more up to `--generations` alternating the two, then the
     /// resident memory after the first and the last, the idle baseline, and close.
     pub fn bench_ui_step(&mut self, ctx: &egui::Context) {
-        let reduced = if self.rt.software_gpu { 0.5 } else { 1.0 };
+        let reduced = if self.session.software_gpu { 0.5 } else { 1.0 };
         if self.rt.rig.is_some() && !self.rt.generating {
             let done = self.rt.takes.len();
-            if done > 0 && self.rt.bench_memory.last().is_none_or(|m| m.0 != done) {
-                self.rt
+            if done > 0 && self.session.bench_memory.last().is_none_or(|m| m.0 != done) {
+                self.session
                     .bench_memory
                     .push((done, crate::cli::bench::process_memory_bytes("VmRSS")));
             }
-            if done < self.rt.bench_generations {
-                self.rt.viewport_scale = Some(if done.is_multiple_of(2) { 1.0 } else { reduced });
+            if done < self.session.bench_generations {
+                self.session.viewport_scale =
+                    Some(if done.is_multiple_of(2) { 1.0 } else { reduced });
                 self.generate();
             } else {
                 // The baseline: the same window playing the last take with no job running.
                 self.rt.playing = true;
-                self.rt.viewport_scale = Some(1.0);
+                self.session.viewport_scale = Some(1.0);
                 let idle = self.rt.idle_frames.get_or_insert_with(Vec::new);
                 if idle.len() > 60 {
                     let line = frames_line(
                         "while playing, no job",
                         &idle[1..],
                         1.0,
-                        self.rt.software_gpu,
+                        self.session.software_gpu,
                     );
                     outln!("ui: {line}");
-                    outln!("ui: {}", memory_line(&self.rt.bench_memory, &self.rt.takes));
-                    self.rt.bench_ui = false;
+                    outln!(
+                        "ui: {}",
+                        memory_line(&self.session.bench_memory, &self.rt.takes)
+                    );
+                    self.session.bench_ui = false;
                     ctx.send_viewport_cmd(egui::ViewportCommand::Close);
                 }
             }

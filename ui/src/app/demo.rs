@@ -143,8 +143,8 @@ impl TapmoApp {
                 Stage::Library
             }
             Stage::Library
-                if !self.rt.library.thumbs.is_empty()
-                    && self.rt.library.thumbs.values().all(Option::is_some) =>
+                if !self.session.library.thumbs.is_empty()
+                    && self.session.library.thumbs.values().all(Option::is_some) =>
             {
                 demo.settle = 5;
                 Stage::LibraryShot

@@ -56,7 +56,7 @@ impl TapmoApp {
         };
         let ctx = ctx.clone();
         if let Err(why) = self
-            .rt
+            .session
             .dialogs
             .show(purpose, start, move || ctx.request_repaint())
         {
@@ -66,7 +66,7 @@ impl TapmoApp {
 
     /// Acts on the answer of a dialog that closed.
     pub fn dialog_answer(&mut self) {
-        let Some((purpose, Some(path))) = self.rt.dialogs.poll() else {
+        let Some((purpose, Some(path))) = self.session.dialogs.poll() else {
             return;
         };
         match purpose {
@@ -171,7 +171,7 @@ impl TapmoApp {
             }
         });
         if ui
-            .add_enabled(!self.rt.dialogs.is_open(), egui::Button::new("Open…"))
+            .add_enabled(!self.session.dialogs.is_open(), egui::Button::new("Open…"))
             .on_hover_text("Choose a .glb, .gltf or .obj file (or drop one on the window)")
             .clicked()
         {
@@ -180,8 +180,8 @@ impl TapmoApp {
         let mut pick = egui::CollapsingHeader::new("Library")
             .open(self.rt.open_library.take())
             .show(ui, |ui| {
-                self.rt.library.update(ui.ctx());
-                library_ui(ui, &self.rt.library)
+                self.session.library.update(ui.ctx());
+                library_ui(ui, &self.session.library)
             })
             .body_returned
             .flatten();

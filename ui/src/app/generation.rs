@@ -91,24 +91,17 @@ impl TapmoApp {
                     }
                     let mesh = Arc::new(c.mesh);
                     let pending = self.rt.pending_project.take();
+                    // A new document: everything of the last character goes, the counters that key
+                    // caches keep counting, and the session (worker, dialogs, …) is not touched.
                     self.rt = Runtime {
-                        worker: self.rt.worker.take(),
                         mesh_path: Some(path.clone()),
                         mesh: Some(mesh.clone()),
                         skeleton: c.rig.map(Arc::new),
-                        inference: self.rt.inference,
                         version: self.rt.version + 1,
                         status: std::mem::take(&mut self.rt.status),
                         project_path: self.rt.project_path.take(),
                         takes_revision: self.rt.takes_revision + 1,
                         edits: self.rt.edits,
-                        dialogs: std::mem::take(&mut self.rt.dialogs),
-                        library: std::mem::take(&mut self.rt.library),
-                        bench_ui: self.rt.bench_ui,
-                        bench_generations: self.rt.bench_generations,
-                        software_gpu: self.rt.software_gpu,
-                        viewport_scale: self.rt.viewport_scale,
-                        demo: self.rt.demo.take(),
                         ..Default::default()
                     };
                     self.recent.retain(|p| p != &path);

@@ -64,9 +64,10 @@ pub fn run_with(bench_ui: Option<usize>, shots: Option<PathBuf>) -> anyhow::Resu
                 handles: std::env::var_os("TAPMO_HANDLES").map(PathBuf::from),
             };
             let mut app = TapmoApp::new(cc, models);
-            app.rt.bench_ui = bench_ui.is_some();
-            app.rt.bench_generations = bench_ui.unwrap_or(0).max(2);
-            app.rt.demo = shots.map(|dir| -> Box<dyn Script> { Box::new(demo::Demo::new(dir)) });
+            app.session.bench_ui = bench_ui.is_some();
+            app.session.bench_generations = bench_ui.unwrap_or(0).max(2);
+            app.session.demo =
+                shots.map(|dir| -> Box<dyn Script> { Box::new(demo::Demo::new(dir)) });
             Ok(Box::new(app))
         }),
     )
@@ -86,16 +87,16 @@ impl TapmoApp {
             viewport::install(rs);
             use eframe::egui_wgpu::wgpu::DeviceType;
             let kind = rs.adapter.get_info().device_type;
-            app.rt.software_gpu = kind == DeviceType::Cpu;
+            app.session.software_gpu = kind == DeviceType::Cpu;
             real_gpu = matches!(
                 kind,
                 DeviceType::DiscreteGpu | DeviceType::IntegratedGpu | DeviceType::VirtualGpu
             );
         }
-        app.rt.inference = tapmo::compute::inference_backend(real_gpu);
-        tracing::info!("networks run on {}", app.rt.inference.label());
+        app.session.inference = tapmo::compute::inference_backend(real_gpu);
+        tracing::info!("networks run on {}", app.session.inference.label());
         let ctx = cc.egui_ctx.clone();
-        app.rt.worker = Some(Worker::spawn(models, app.rt.inference, move || {
+        app.session.worker = Some(Worker::spawn(models, app.session.inference, move || {
             ctx.request_repaint()
         }));
         let start = app
@@ -135,10 +136,10 @@ impl eframe::App for TapmoApp {
             idle.push(sample);
         }
         self.poll();
-        if let Some(mut demo) = self.rt.demo.take() {
+        if let Some(mut demo) = self.session.demo.take() {
             demo.step(self, ui.ctx());
-            self.rt.demo = Some(demo);
-        } else if self.rt.bench_ui {
+            self.session.demo = Some(demo);
+        } else if self.session.bench_ui {
             self.bench_ui_step(ui.ctx());
         }
         let dt = ui.input(|i| i.stable_dt).min(0.1);

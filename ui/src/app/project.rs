@@ -85,7 +85,7 @@ impl TapmoApp {
         if save {
             match self.project_target() {
                 Some(path) => self.save_project(&path),
-                None if !self.rt.dialogs.is_open() => self.dialog(ctx, Purpose::SaveProject),
+                None if !self.session.dialogs.is_open() => self.dialog(ctx, Purpose::SaveProject),
                 None => {}
             }
         }
@@ -163,7 +163,7 @@ impl TapmoApp {
                     .unwrap_or_else(|| path.to_path_buf());
                 self.project_field = target.display().to_string();
                 self.rt.project_path = Some(target);
-                if let Some(w) = self.rt.worker.as_ref() {
+                if let Some(w) = self.session.worker.as_ref() {
                     w.submit(Job::Load(mesh));
                 }
             }
@@ -260,7 +260,7 @@ impl TapmoApp {
                 .labelled_by(label.id);
         });
         ui.horizontal(|ui| {
-            let free = !self.rt.dialogs.is_open();
+            let free = !self.session.dialogs.is_open();
             if ui.button("Save project").clicked() {
                 match self.project_target() {
                     Some(path) => self.save_project(&path),
@@ -277,7 +277,7 @@ impl TapmoApp {
             }
         });
         ui.horizontal(|ui| {
-            let free = !self.rt.dialogs.is_open();
+            let free = !self.session.dialogs.is_open();
             if ui
                 .add_enabled(free, egui::Button::new("Save as…"))
                 .clicked()

@@ -93,7 +93,7 @@ impl TapmoApp {
                 .add_enabled(self.rt.rig.is_some(), egui::Button::new("Generate"))
                 .on_hover_text(format!(
                     "the networks run on the {}",
-                    self.rt.inference.label()
+                    self.session.inference.label()
                 ))
                 .clicked()
             {

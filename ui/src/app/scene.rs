@@ -61,7 +61,7 @@ impl TapmoApp {
     /// rasteriser gained only ≈ 10 % of the UI frame time (`tapmo bench ui`) for a visibly softer picture,
     /// so full resolution is the default everywhere; the benchmark still compares both.
     pub fn viewport_scale(&self) -> f32 {
-        self.rt.viewport_scale.unwrap_or(1.0)
+        self.session.viewport_scale.unwrap_or(1.0)
     }
 
     fn vertex_colors(&self, mesh: &Mesh) -> Vec<[f32; 3]> {

@@ -1,5 +1,5 @@
-//! The app's state: `TapmoApp` (what persists between runs and the document being edited) and its
-//! `Runtime` (what is loaded now). Saved fields (`#[serde(default)]`) persist between runs; runtime state is
+//! The app's state: `TapmoApp` (what persists between runs and the document being edited), its
+//! `Runtime` (what is loaded now) and its `Session` (what lasts while the app runs). Saved fields (`#[serde(default)]`) persist between runs; runtime state is
 //! `#[serde(skip)]`. All heavy work runs on the [`Worker`]; the UI thread only polls its events.
 
 use eframe::egui;
@@ -19,7 +19,6 @@ use tapmo::motion::{HandleMotion, HandleRig};
 /// What is loaded now.
 #[derive(Default)]
 pub struct Runtime {
-    pub worker: Option<Worker>,
     pub mesh_path: Option<PathBuf>,
     pub mesh: Option<Arc<Mesh>>,
     pub rig: Option<Arc<HandleRig>>,
@@ -62,14 +61,31 @@ pub struct Runtime {
     pub saved_edits: Option<u64>,
     /// A file the user asked to open while takes were unsaved: waiting for their answer.
     pub confirm_open: Option<PathBuf>,
-    pub dialogs: Dialogs,
-    pub library: Library,
     /// Opens (or closes) the library section once (the scripted session shows it).
     pub open_library: Option<bool>,
     /// The UI thread's frames while the current generation runs.
     pub generating_frames: Vec<FrameSample>,
     /// `tapmo bench ui`: frames while a take plays and no job runs (the baseline of the figures above).
     pub idle_frames: Option<Vec<FrameSample>>,
+    /// Times the GPU mesh was rebuilt (tests: a generation's previews must not rebuild it).
+    pub gpu_mesh_builds: u64,
+    /// The GPU mesh for `(version, heatmap, selected handle)`.
+    #[allow(clippy::type_complexity)]
+    pub gpu_cache: Option<(
+        (u64, bool, Option<usize>),
+        Arc<Vec<GpuVertex>>,
+        Arc<Vec<u32>>,
+    )>,
+}
+
+/// What lasts the whole app session, whatever character is open: the worker and where it runs, the
+/// dialogs and library, and how `tapmo bench ui` drives the session. Opening a character rebuilds
+/// [`Runtime`] and leaves this alone.
+#[derive(Default)]
+pub struct Session {
+    pub worker: Option<Worker>,
+    pub dialogs: Dialogs,
+    pub library: Library,
     /// `tapmo bench ui`: generate when rigged, print the frame figures, close.
     pub bench_ui: bool,
     /// `tapmo bench ui --generations N`: how many generations the session makes (at least 2).
@@ -84,15 +100,6 @@ pub struct Runtime {
     pub viewport_scale: Option<f32>,
     /// `tapmo bench ui --shots`: the scripted session that saves screenshots.
     pub demo: Option<Box<dyn Script>>,
-    /// Times the GPU mesh was rebuilt (tests: a generation's previews must not rebuild it).
-    pub gpu_mesh_builds: u64,
-    /// The GPU mesh for `(version, heatmap, selected handle)`.
-    #[allow(clippy::type_complexity)]
-    pub gpu_cache: Option<(
-        (u64, bool, Option<usize>),
-        Arc<Vec<GpuVertex>>,
-        Arc<Vec<u32>>,
-    )>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -125,6 +132,8 @@ pub struct TapmoApp {
     pub project_field: String,
     #[serde(skip)]
     pub rt: Runtime,
+    #[serde(skip)]
+    pub session: Session,
 }
 
 impl Default for TapmoApp {
@@ -148,6 +157,7 @@ impl Default for TapmoApp {
             export_bvh: false,
             project_field: String::new(),
             rt: Runtime::default(),
+            session: Session::default(),
         }
     }
 }
@@ -159,7 +169,7 @@ pub fn default_character() -> PathBuf {
 
 impl TapmoApp {
     pub(crate) fn worker(&self) -> Option<&Worker> {
-        self.rt.worker.as_ref()
+        self.session.worker.as_ref()
     }
 }
 

@@ -76,7 +76,7 @@ impl TapmoApp {
             }
             if ui
                 .add_enabled(
-                    can && !self.rt.dialogs.is_open(),
+                    can && !self.session.dialogs.is_open(),
                     egui::Button::new("Export as…"),
                 )
                 .clicked()

@@ -319,7 +319,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         "nothing unsaved to ask about"
     );
     // Opening another character keeps what the app runs its networks on (the Generate tooltip says it).
-    h2.state_mut().rt.inference = tapmo::compute::Backend::Wgpu;
+    h2.state_mut().session.inference = tapmo::compute::Backend::Wgpu;
     h2.state_mut()
         .open(tapmo::assets::assets_dir().join("characters/Horse.glb"));
     step_until(&mut h2, "the horse", 120, |a| {
@@ -329,5 +329,5 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
                 .as_ref()
                 .is_some_and(|p| p.ends_with("Horse.glb"))
     });
-    assert_eq!(h2.state().rt.inference, tapmo::compute::Backend::Wgpu);
+    assert_eq!(h2.state().session.inference, tapmo::compute::Backend::Wgpu);
 }
