@@ -520,7 +520,8 @@ fn clamp_turn(r: Mat3, limit: f32) -> glam::Quat {
 /// they weigh nothing. Sorts `samples`.
 pub fn weighted_quantile(samples: &mut [(f32, f32)], q: f32) -> f32 {
     let total: f32 = samples.iter().map(|s| s.1).sum();
-    if !(total > 0.0) {
+    // NaN weights count as nothing.
+    if total.is_nan() || total <= 0.0 {
         return 0.0;
     }
     samples.sort_by(|x, y| x.0.total_cmp(&y.0));

@@ -336,8 +336,20 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         })();
         match row {
             Ok(r) => {
+                let bends = r
+                    .bends
+                    .0
+                    .iter()
+                    .map(|x| format!("{:.0}", mean(x)))
+                    .collect::<Vec<_>>()
+                    .join(" / ");
+                let own_bends = r
+                    .bends
+                    .1
+                    .map(|b| format!(", own clip {b:.0}°"))
+                    .unwrap_or_default();
                 eprintln!(
-                    "{}: {}{}{}",
+                    "{}: {}; bends {bends}°{own_bends}{}",
                     r.name,
                     modes
                         .iter()
@@ -345,19 +357,6 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         .map(|((n, _, _), t)| format!("{n} {} %", pct(mean(t))))
                         .collect::<Vec<_>>()
                         .join(", "),
-                    format!(
-                        "; bends {}°{}",
-                        r.bends
-                            .0
-                            .iter()
-                            .map(|x| format!("{:.0}", mean(x)))
-                            .collect::<Vec<_>>()
-                            .join(" / "),
-                        r.bends
-                            .1
-                            .map(|b| format!(", own clip {b:.0}°"))
-                            .unwrap_or_default()
-                    ),
                     match &r.parted {
                         Some((p, own)) => format!(
                             "; pieces parted {} %{}",
