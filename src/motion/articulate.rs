@@ -302,13 +302,13 @@ impl Articulation {
     }
 
     /// Down the joint tree, every bend beyond the limit is turned back to it (slerp of the relative
-    /// rotation towards none), and the handles below follow with their own bends kept: a long neck
-    /// or tail whose every joint folds a little too far then curls less instead of tearing. Handles with
+    /// rotation towards none), and the handles below follow with their own bends kept. Handles with
     /// `fixed[k]` keep their rotation. Whether any rotation changed.
     ///
-    /// Why a limit: on characters far from the motion data (a sauropod 4.5 heights long) the network
-    /// turns neighbouring handles up to 180° apart, and no translation closes a joint bent so far on
-    /// diffuse weights; real motion through the same rigs bends far less (`tapmo tearing`, bends).
+    /// Why a limit: where a character tears, the network turns neighbouring handles far further apart
+    /// than real motion through the same rig (`tapmo tearing`, bends: the Manta ray 165° against its
+    /// own clip's 77°, a raised hand 120°+ off its forearm, curling into a blade), and no translation
+    /// closes a joint bent that far on blended weights.
     pub fn limit_bends(&self, frame: &mut HandleFrame, fixed: &[bool]) -> bool {
         let Some(limit) = self.limit else {
             return false;
