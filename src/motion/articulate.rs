@@ -33,9 +33,10 @@ pub const DEFAULT_ANCHOR: f64 = 0.1;
 /// measurement (`tapmo tearing --joint-limit off|90|75|60`, `docs/EVAL.md`, session 14) on 25 training
 /// characters (animals, enemies, fish: torn median 1.6 → 0.9 %, worst 26.0 → 18.4 %) and the 7 bundled
 /// ones (median 2.2 → 0.5 %; Casual's worst prompt 7.4 → 0.5 %, Adventurer's 6.0 → 0.7 %: the raised
-/// hand no longer curls into a blade), with the per-prompt checks unchanged; the training motions bend
-/// a joint further in 3 % of the joint-frames (`tapmo data report`). 60° tears less still but slows
-/// runs, and cuts more of the real knees and elbows.
+/// hand no longer curls into a blade), the per-prompt checks as good or better; the cost, in the
+/// evaluator's space: R-Precision top-3 0.953 → 0.844, FID 0.219 → 0.316 (any limit, even 120°, costs
+/// as much). The training motions bend a joint further in 2.8–5.4 % of the joint-frames (`tapmo data
+/// report`). 60° tears less still but slows runs, and cuts more of the real knees and elbows.
 pub const DEFAULT_LIMIT: Option<f32> = Some(75.0 * std::f32::consts::PI / 180.0);
 
 /// An anchor that closes the joints almost exactly.
