@@ -63,7 +63,10 @@ pub fn run_with(bench_ui: Option<usize>, shots: Option<PathBuf>) -> anyhow::Resu
                 diffusion: std::env::var_os("TAPMO_DIFFUSION").map(PathBuf::from),
                 handles: std::env::var_os("TAPMO_HANDLES").map(PathBuf::from),
             };
-            let mut app = TapmoApp::new(cc, models);
+            // A benchmark or the scripted session starts from the defaults, not the user's last
+            // session (a preference saved long ago changed what the screenshots show), and saves none.
+            let scripted = bench_ui.is_some() || shots.is_some();
+            let mut app = TapmoApp::new(cc, models, !scripted);
             app.session.bench_ui = bench_ui.is_some();
             app.session.bench_generations = bench_ui.unwrap_or(0).max(2);
             app.session.demo =
@@ -75,13 +78,16 @@ pub fn run_with(bench_ui: Option<usize>, shots: Option<PathBuf>) -> anyhow::Resu
 }
 
 impl TapmoApp {
-    /// The app in its window: the saved preferences back, the viewport's renderer installed, the worker
-    /// started on the best device for the networks, the last character (or the bundled one) opening.
-    pub fn new(cc: &eframe::CreationContext<'_>, models: ModelPaths) -> Self {
+    /// The app in its window: the saved preferences back (with `preferences`), the viewport's renderer
+    /// installed, the worker started on the best device for the networks, the last character (or the
+    /// bundled one) opening.
+    pub fn new(cc: &eframe::CreationContext<'_>, models: ModelPaths, preferences: bool) -> Self {
         let mut app: TapmoApp = cc
             .storage
+            .filter(|_| preferences)
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
             .unwrap_or_default();
+        app.session.preferences = preferences;
         let mut real_gpu = false;
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             viewport::install(rs);
@@ -211,6 +217,8 @@ impl eframe::App for TapmoApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        eframe::set_value(storage, eframe::APP_KEY, self);
+        if self.session.preferences {
+            eframe::set_value(storage, eframe::APP_KEY, self);
+        }
     }
 }

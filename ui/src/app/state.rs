@@ -100,6 +100,9 @@ pub struct Session {
     pub viewport_scale: Option<f32>,
     /// `tapmo bench ui --shots`: the scripted session that saves screenshots.
     pub demo: Option<Box<dyn Script>>,
+    /// The user's preferences were read at start and are saved on exit (not in a benchmark or the
+    /// scripted session).
+    pub preferences: bool,
 }
 
 #[derive(Serialize, Deserialize)]

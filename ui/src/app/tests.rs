@@ -65,7 +65,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     let mut h = Harness::builder()
         .with_size(eframe::egui::vec2(1280.0, 800.0))
         .wgpu()
-        .build_eframe(|cc| TapmoApp::new(cc, paths));
+        .build_eframe(|cc| TapmoApp::new(cc, paths, false));
     step_until(&mut h, "the bundled character and its rig", 120, |a| {
         a.rt.rig.is_some()
     });
@@ -292,7 +292,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     let mut h2 = Harness::builder()
         .with_size(eframe::egui::vec2(1280.0, 800.0))
         .wgpu()
-        .build_eframe(|cc| TapmoApp::new(cc, paths2));
+        .build_eframe(|cc| TapmoApp::new(cc, paths2, false));
     step_until(&mut h2, "the second app's character", 120, |a| {
         a.rt.rig.is_some()
     });
