@@ -453,8 +453,12 @@ impl Articulation {
             let start = out.data.len();
             out.data.extend_from_slice(motion.frame_slice(f));
             let mut frame = motion.frame(f);
-            if self.limit_bends(&mut frame, &fixed) {
-                for h in (0..k).filter(|&h| !fixed[h]) {
+            let unlimited = self.limit.map(|_| frame.local_rotation.clone());
+            if self.limit_bends(&mut frame, &fixed)
+                && let Some(unlimited) = unlimited
+            {
+                // Only the turned handles: the others keep their exact 6D values, as below.
+                for h in (0..k).filter(|&h| frame.local_rotation[h] != unlimited[h]) {
                     out.data[start + 3 * k + 6 * h..start + 3 * k + 6 * h + 6]
                         .copy_from_slice(&super::rotation::rot6_from_mat3(frame.local_rotation[h]));
                 }
@@ -746,6 +750,8 @@ mod tests {
         m.push_frame(&frame);
         let p = art.project(&m, None);
         assert!((bent(&p.frame(0))[1] - 1.0).abs() < 1e-3);
+        // The root, not turned, keeps its 6D values exactly.
+        assert_eq!(p.frame_slice(0)[9..15], m.frame_slice(0)[9..15]);
         // Without a limit the rotations are kept.
         let free = Articulation::new(&rest, &rig).project(&m, None);
         assert_eq!(free.frame(0).local_rotation, m.frame(0).local_rotation);
