@@ -131,10 +131,7 @@ pub fn generate_on_mesh(
 ) -> Result<HandleMotion> {
     let rig = &job.nrig.rig;
     let articulation = (options.articulate != super::sample::Articulate::Off).then(|| {
-        Articulation::new(&job.nrig.norm.apply(job.positions), rig)
-            .with_anchor(options.joint_anchor)
-            .with_closing(options.joint_closing)
-            .with_limit(options.joint_limit)
+        Articulation::configured(&job.nrig.norm.apply(job.positions), rig, &options.joints)
     });
     let kept = job
         .keep

@@ -51,13 +51,8 @@ pub struct SampleOptions {
     pub adaptation: bool,
     /// Closing the joints between handles (needs the request's articulation).
     pub articulate: Articulate,
-    /// How strongly the closing keeps the network's own translations (`motion::articulate::DEFAULT_ANCHOR`).
-    pub joint_anchor: f64,
-    /// How the joints are closed.
-    pub joint_closing: crate::motion::articulate::Closing,
-    /// Most a handle may turn against its neighbour in the joint tree before the joints are closed,
-    /// radians (`motion::articulate::Articulation::limit_bends`); `None`: no limit.
-    pub joint_limit: Option<f32>,
+    /// How the joints are closed: anchor, closing, bend limit.
+    pub joints: crate::motion::articulate::JointOptions,
 }
 
 impl Default for SampleOptions {
@@ -71,9 +66,7 @@ impl Default for SampleOptions {
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
             adaptation: false,
             articulate: Articulate::default(),
-            joint_anchor: crate::motion::articulate::DEFAULT_ANCHOR,
-            joint_closing: Default::default(),
-            joint_limit: crate::motion::articulate::DEFAULT_LIMIT,
+            joints: Default::default(),
         }
     }
 }

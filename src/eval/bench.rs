@@ -44,11 +44,8 @@ pub struct BenchOptions {
     pub seed: u64,
     /// The ARAP refinement of the "Ours + ARAP refinement" row.
     pub refine: AdaptOptions,
-    /// The joint closing's pull towards the network's translations (`motion::articulate`).
-    pub joint_anchor: f64,
-    pub joint_closing: crate::motion::articulate::Closing,
-    /// The joint closing's bend limit (`diffusion::sample::SampleOptions::joint_limit`).
-    pub joint_limit: Option<f32>,
+    /// How the joints are closed (`motion::articulate`).
+    pub joints: crate::motion::articulate::JointOptions,
     /// Where the joints are closed ("Ours" rows and the per-prompt checks).
     pub articulate: crate::diffusion::sample::Articulate,
 }
@@ -66,9 +63,7 @@ impl Default for BenchOptions {
             batch: 32,
             seed: 1,
             refine: AdaptOptions::default(),
-            joint_anchor: crate::motion::articulate::DEFAULT_ANCHOR,
-            joint_closing: Default::default(),
-            joint_limit: crate::motion::articulate::DEFAULT_LIMIT,
+            joints: Default::default(),
             articulate: Default::default(),
         }
     }
@@ -210,10 +205,7 @@ impl BenchData {
                 id.to_string(),
                 Body {
                     adapter: Adapter::new(&rig.rest, &edges, &rig.rig, options.refine),
-                    joints: Articulation::new(&rig.rest, &rig.rig)
-                        .with_anchor(options.joint_anchor)
-                        .with_closing(options.joint_closing)
-                        .with_limit(options.joint_limit),
+                    joints: Articulation::configured(&rig.rest, &rig.rig, &options.joints),
                     edges,
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),

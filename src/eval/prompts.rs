@@ -315,10 +315,7 @@ pub fn run(
     let mut bodies = Vec::new();
     for id in CHARACTERS {
         let (entry, rig) = cache.body(id)?;
-        let joints = crate::motion::Articulation::new(&rig.rest, &rig.rig)
-            .with_anchor(options.joint_anchor)
-            .with_closing(options.joint_closing)
-            .with_limit(options.joint_limit);
+        let joints = crate::motion::Articulation::configured(&rig.rest, &rig.rig, &options.joints);
         bodies.push((entry.shape_feature.clone(), Probe::new(&rig)?, joints));
     }
     let mut rows = Vec::new();

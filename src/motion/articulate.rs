@@ -45,6 +45,28 @@ pub const HARD_ANCHOR: f64 = 1e-3;
 /// Weights below this do not count as a share (the predictor's rows are dense, with long tiny tails).
 const MIN_SHARE: f32 = 1e-3;
 
+/// How the joints are closed: what sampling, the benchmark and the commands pass to
+/// [`Articulation::configured`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointOptions {
+    /// Pull towards the model's own translations ([`DEFAULT_ANCHOR`]).
+    pub anchor: f64,
+    pub closing: Closing,
+    /// Most a handle may turn against its parent in the joint tree, radians
+    /// ([`Articulation::limit_bends`]); `None`: no limit.
+    pub limit: Option<f32>,
+}
+
+impl Default for JointOptions {
+    fn default() -> Self {
+        Self {
+            anchor: DEFAULT_ANCHOR,
+            closing: Closing::default(),
+            limit: DEFAULT_LIMIT,
+        }
+    }
+}
+
 /// Where two handles meet.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
@@ -147,6 +169,14 @@ impl Articulation {
     /// The joints of `rig` over its rest vertices `rest` (the rig's own space).
     pub fn new(rest: &[Vec3], rig: &HandleRig) -> Self {
         Self::with_min_share(rest, rig, MIN_SHARE)
+    }
+
+    /// The joints of `rig`, closed as `options` say.
+    pub fn configured(rest: &[Vec3], rig: &HandleRig, options: &JointOptions) -> Self {
+        Self::new(rest, rig)
+            .with_anchor(options.anchor)
+            .with_closing(options.closing)
+            .with_limit(options.limit)
     }
 
     /// As [`Articulation::new`], counting a vertex as shared by two handles only where both weigh more

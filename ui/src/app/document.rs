@@ -37,6 +37,52 @@ pub fn autosave_path(project: Option<&Path>) -> PathBuf {
     }
 }
 
+/// Where an autosave left by an earlier session goes when this session first autosaves to the same
+/// place (`autosave.previous.tapmo`, `shot.tapmo.previous.autosave`): a crash, then a new session that
+/// autosaves before the user recovers, must not replace the work the crash left behind.
+pub fn previous_autosave_path(autosave: &Path) -> PathBuf {
+    let name = autosave
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match name.rsplit_once('.') {
+        Some((stem, ext)) => format!("{stem}.previous.{ext}"),
+        None => format!("{name}.previous"),
+    };
+    autosave.with_file_name(name)
+}
+
+/// The project a recovered autosave belongs to: `shot.tapmo` for `shot.tapmo.autosave` (or its
+/// `.previous.autosave`), `None` for the autosave of a project never saved, and the file itself for
+/// anything else.
+pub fn project_of_autosave(path: &Path) -> Option<PathBuf> {
+    let unsaved = autosave_path(None);
+    if path == unsaved || path == previous_autosave_path(&unsaved) {
+        return None;
+    }
+    let s = path.to_str()?;
+    let project = s
+        .strip_suffix(".previous.autosave")
+        .or_else(|| s.strip_suffix(".autosave"))
+        .unwrap_or(s);
+    Some(PathBuf::from(project))
+}
+
+/// Before this session's first autosave to `autosave`: an autosave already there was left by another
+/// session, so it is moved to [`previous_autosave_path`] (replacing an older one) and that path
+/// returned. `written` holds the autosaves this session made.
+pub fn set_aside_earlier_autosave(
+    autosave: &Path,
+    written: &mut std::collections::HashSet<PathBuf>,
+) -> std::io::Result<Option<PathBuf>> {
+    if !written.insert(autosave.to_path_buf()) || !autosave.is_file() {
+        return Ok(None);
+    }
+    let previous = previous_autosave_path(autosave);
+    std::fs::rename(autosave, &previous)?;
+    Ok(Some(previous))
+}
+
 /// The parts of the app undo and redo restore.
 #[derive(Clone)]
 pub struct Snapshot {
@@ -132,6 +178,43 @@ impl History {
 mod tests {
     use super::*;
     use tapmo::motion::HandleRig;
+
+    /// A crash leaves an autosave; the next session's first autosave to the same place moves it aside
+    /// (once: its own later autosaves replace each other), and either copy recovers to its project.
+    #[test]
+    fn an_earlier_sessions_autosave_is_set_aside_once_and_recovers_to_its_project() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let project = dir.path().join("shot.tapmo");
+        let auto = autosave_path(Some(&project));
+        let previous = previous_autosave_path(&auto);
+        assert_eq!(previous, dir.path().join("shot.tapmo.previous.autosave"));
+        std::fs::write(&auto, b"the crashed session's work").expect("write");
+        let mut written = std::collections::HashSet::new();
+        let moved = set_aside_earlier_autosave(&auto, &mut written).expect("moved");
+        assert_eq!(moved.as_deref(), Some(previous.as_path()));
+        assert!(!auto.exists());
+        std::fs::write(&auto, b"this session").expect("write");
+        assert_eq!(
+            set_aside_earlier_autosave(&auto, &mut written).expect("ok"),
+            None
+        );
+        assert_eq!(std::fs::read(&auto).expect("read"), b"this session");
+        assert_eq!(
+            std::fs::read(&previous).expect("read"),
+            b"the crashed session's work"
+        );
+        assert_eq!(project_of_autosave(&auto), Some(project.clone()));
+        assert_eq!(project_of_autosave(&previous), Some(project.clone()));
+        assert_eq!(project_of_autosave(&project), Some(project.clone()));
+        // A project never saved: recovered, it is still unsaved (saving asks where).
+        let unsaved = autosave_path(None);
+        assert_eq!(
+            previous_autosave_path(&unsaved).file_name(),
+            Some(std::ffi::OsStr::new("autosave.previous.tapmo"))
+        );
+        assert_eq!(project_of_autosave(&unsaved), None);
+        assert_eq!(project_of_autosave(&previous_autosave_path(&unsaved)), None);
+    }
 
     fn snap(seed: u64, rev: u64) -> Snapshot {
         Snapshot {

@@ -55,7 +55,10 @@ impl TapmoApp {
                 sampler: Sampler::Ddim,
                 smoothing: self.settings.smoothing,
                 adaptation: false,
-                joint_limit: self.settings.joint_limit(),
+                joints: tapmo::motion::articulate::JointOptions {
+                    limit: self.settings.joint_limit(),
+                    ..Default::default()
+                },
                 ..Default::default()
             },
             lock,

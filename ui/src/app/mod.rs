@@ -36,13 +36,19 @@ use viewport::viewport_ui;
 use worker::{ModelPaths, Worker};
 
 pub fn run() -> anyhow::Result<()> {
-    run_with(None, None)
+    run_with(None, None, None)
 }
 
 /// Opens the app; `bench_ui` (a number of generations, at least 2) makes it generate, print the UI
 /// frame figures and the resident memory, and close; `shots` runs the scripted session of `demo.rs`
 /// instead, saving screenshots there.
-pub fn run_with(bench_ui: Option<usize>, shots: Option<PathBuf>) -> anyhow::Result<()> {
+/// The app in its window, as `tapmo bench ui` drives it: `bench_ui` generations, or the scripted
+/// session saving screenshots in `shots`, autosaving every `autosave_every` (`None`: never).
+pub fn run_with(
+    bench_ui: Option<usize>,
+    shots: Option<PathBuf>,
+    autosave_every: Option<std::time::Duration>,
+) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -68,6 +74,9 @@ pub fn run_with(bench_ui: Option<usize>, shots: Option<PathBuf>) -> anyhow::Resu
             let scripted = bench_ui.is_some() || shots.is_some();
             let mut app = TapmoApp::new(cc, models, !scripted);
             app.session.bench_ui = bench_ui.is_some();
+            if scripted {
+                app.session.autosave_every = autosave_every;
+            }
             app.session.bench_generations = bench_ui.unwrap_or(0).max(2);
             app.session.demo =
                 shots.map(|dir| -> Box<dyn Script> { Box::new(demo::Demo::new(dir)) });
@@ -88,6 +97,7 @@ impl TapmoApp {
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
             .unwrap_or_default();
         app.session.preferences = preferences;
+        app.session.autosave_every = preferences.then_some(project::AUTOSAVE_EVERY);
         let mut real_gpu = false;
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             viewport::install(rs);

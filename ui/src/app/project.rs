@@ -7,12 +7,15 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::dialogs::Purpose;
-use super::document::{FORMAT, Project, SavedRig, SavedTake, Snapshot, Take, autosave_path};
+use super::document::{
+    FORMAT, Project, SavedRig, SavedTake, Snapshot, Take, autosave_path, previous_autosave_path,
+    project_of_autosave, set_aside_earlier_autosave,
+};
 use super::state::TapmoApp;
 use super::worker::Job;
 
 /// How long after an edit the autosave waits at most.
-const AUTOSAVE_EVERY: Duration = Duration::from_secs(30);
+pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(30);
 
 impl TapmoApp {
     pub fn snapshot(&self) -> Snapshot {
@@ -155,14 +158,14 @@ impl TapmoApp {
                 self.rt.status = format!("opening {}", path.display());
                 let mesh = p.mesh.clone();
                 self.rt.pending_project = Some(p);
-                // An autosave is a recovered copy: saving goes to the project it came from.
-                let target = path
-                    .to_str()
-                    .and_then(|s| s.strip_suffix(".autosave"))
-                    .map(PathBuf::from)
-                    .unwrap_or_else(|| path.to_path_buf());
-                self.project_field = target.display().to_string();
-                self.rt.project_path = Some(target);
+                // An autosave is a recovered copy: saving goes to the project it came from, or, for a
+                // project never saved, asks where.
+                let target = project_of_autosave(path);
+                self.project_field = target
+                    .as_ref()
+                    .map(|t| t.display().to_string())
+                    .unwrap_or_default();
+                self.rt.project_path = target;
                 if let Some(w) = self.session.worker.as_ref() {
                     w.submit(Job::Load(mesh));
                 }
@@ -215,8 +218,11 @@ impl TapmoApp {
 
     /// Writes the autosave copy when there were edits since the last one and a while has passed.
     pub fn autosave(&mut self) {
+        let Some(every) = self.session.autosave_every else {
+            return;
+        };
         let due = match self.rt.autosaved {
-            Some((edits, at)) => edits != self.rt.edits && at.elapsed() >= AUTOSAVE_EVERY,
+            Some((edits, at)) => edits != self.rt.edits && at.elapsed() >= every,
             None => {
                 self.rt.autosaved = Some((self.rt.edits, Instant::now()));
                 false
@@ -233,6 +239,25 @@ impl TapmoApp {
         }
         self.rt.autosaved = Some((self.rt.edits, Instant::now()));
         let path = autosave_path(self.rt.project_path.as_deref());
+        match set_aside_earlier_autosave(&path, &mut self.session.autosaves_written) {
+            Ok(Some(previous)) => {
+                self.rt.status = format!(
+                    "an earlier session's autosave is kept as {}",
+                    previous.display()
+                );
+            }
+            Ok(None) => {}
+            Err(e) => {
+                // Writing over it would lose that session's work: this session does not autosave there.
+                self.rt.error = Some(format!(
+                    "{} was left by an earlier session and cannot be moved aside ({e}); autosave is off \
+                     until it is recovered or removed.",
+                    path.display()
+                ));
+                self.session.autosave_every = None;
+                return;
+            }
+        }
         if let Some(p) = self.to_project() {
             // Encoding and writing every take is tens of milliseconds with a few takes: not on the
             // UI thread.
@@ -311,6 +336,19 @@ impl TapmoApp {
                     .clicked()
             {
                 self.open_project(&auto);
+            }
+            let previous = previous_autosave_path(&auto);
+            if previous.is_file()
+                && ui
+                    .button("Recover earlier session")
+                    .on_hover_text(format!(
+                        "The autosave an earlier session left (it crashed or was closed before \
+                         saving): {}",
+                        previous.display()
+                    ))
+                    .clicked()
+            {
+                self.open_project(&previous);
             }
         });
     }

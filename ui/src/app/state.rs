@@ -103,6 +103,12 @@ pub struct Session {
     /// The user's preferences were read at start and are saved on exit (not in a benchmark or the
     /// scripted session).
     pub preferences: bool,
+    /// How often the document is autosaved while it changes; `None`: never (a benchmark or the
+    /// scripted session must not replace the user's autosave unless asked to).
+    pub autosave_every: Option<std::time::Duration>,
+    /// The autosave files this session wrote (an autosave found anywhere else was left by another
+    /// session and is kept: `document::set_aside_earlier_autosave`).
+    pub autosaves_written: std::collections::HashSet<PathBuf>,
 }
 
 #[derive(Serialize, Deserialize)]

@@ -52,12 +52,8 @@ pub struct AnimateArgs {
     /// every denoising step as well, or never (the network's raw translations).
     #[arg(long, value_enum, default_value_t = ArticulateArg::default_mode())]
     pub articulate: ArticulateArg,
-    /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
-    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
-    pub joint_anchor: f64,
-    /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
-    #[arg(long, default_value_t = crate::cli::args::JointLimit::default_limit())]
-    pub joint_limit: crate::cli::args::JointLimit,
+    #[command(flatten)]
+    pub joints: crate::cli::args::JointArgs,
     /// Keep these handles of --base and regenerate the rest.
     #[arg(long, value_enum)]
     pub lock: Option<LockArg>,
@@ -231,8 +227,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         smoothing: a.smooth,
         adaptation: false,
         articulate: a.articulate.into(),
-        joint_anchor: a.joint_anchor,
-        joint_limit: a.joint_limit.radians(),
+        joints: a.joints.options(),
         ..Default::default()
     };
     let cancel = AtomicBool::new(false);

@@ -60,8 +60,33 @@ impl ArticulateArg {
     }
 }
 
-/// `--closing` of `tapmo eval` and `tapmo tearing`: how the joints are closed.
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+/// How the joints between handles are closed: the same three flags on `animate`, `eval` and `tearing`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct JointArgs {
+    /// Pull of the joint closing towards the network's own translations, per unit of handle mass
+    /// against per unit of overlap (small: joints closed hard).
+    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
+    pub joint_anchor: f64,
+    /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
+    #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
+    pub closing: ClosingArg,
+    /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
+    #[arg(long, default_value_t = JointLimit::default_limit())]
+    pub joint_limit: JointLimit,
+}
+
+impl JointArgs {
+    pub fn options(&self) -> tapmo::motion::articulate::JointOptions {
+        tapmo::motion::articulate::JointOptions {
+            anchor: self.joint_anchor,
+            closing: self.closing.into(),
+            limit: self.joint_limit.radians(),
+        }
+    }
+}
+
+/// `--closing`: how the joints are closed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ClosingArg {
     Translations,
     Swing,
@@ -90,7 +115,7 @@ impl JointLimit {
         Self(tapmo::motion::articulate::DEFAULT_LIMIT)
     }
 
-    /// In radians, as `SampleOptions::joint_limit` takes it.
+    /// In radians, as `JointOptions::limit` takes it.
     pub fn radians(self) -> Option<f32> {
         self.0
     }

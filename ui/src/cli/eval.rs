@@ -4,7 +4,7 @@ use clap::ValueEnum;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::cli::args::{ArticulateArg, ClosingArg};
+use crate::cli::args::ArticulateArg;
 use tapmo::data::cache::{Cache, Split};
 use tapmo::eval::Evaluator;
 use tapmo::eval::bench::{BenchData, BenchOptions, report};
@@ -40,16 +40,8 @@ pub struct EvalArgs {
     /// Edge length change (fraction of rest) the ARAP refinement leaves alone.
     #[arg(long, default_value_t = tapmo::motion::adapt::AdaptOptions::default().tolerance)]
     pub refine_tolerance: f32,
-    /// Pull of the joint closing towards the network's own translations, per unit of handle mass
-    /// against per unit of overlap (small: joints closed hard).
-    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
-    pub joint_anchor: f64,
-    /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
-    #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
-    pub closing: ClosingArg,
-    /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
-    #[arg(long, default_value_t = crate::cli::args::JointLimit::default_limit())]
-    pub joint_limit: crate::cli::args::JointLimit,
+    #[command(flatten)]
+    pub joints: crate::cli::args::JointArgs,
     /// Where the joints between handles are closed: on the finished motion, or at every denoising step too.
     #[arg(long, value_enum, default_value_t = ArticulateArg::default_mode())]
     pub articulate: ArticulateArg,
@@ -101,9 +93,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             tolerance: a.refine_tolerance,
             ..Default::default()
         },
-        joint_anchor: a.joint_anchor,
-        joint_closing: a.closing.into(),
-        joint_limit: a.joint_limit.radians(),
+        joints: a.joints.options(),
         articulate: a.articulate.into(),
     };
     let device = burn::prelude::Device::flex();
@@ -154,9 +144,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     }
     if a.prompts > 0 {
         let options = tapmo::diffusion::sample::SampleOptions {
-            joint_anchor: bench.joint_anchor,
-            joint_closing: bench.joint_closing,
-            joint_limit: bench.joint_limit,
+            joints: bench.joints,
             articulate: bench.articulate,
             ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
         };

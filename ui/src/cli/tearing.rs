@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use crate::cli::args::{ArticulateArg, ClosingArg};
+use crate::cli::args::ArticulateArg;
 use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
 use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
@@ -63,15 +63,8 @@ pub struct TearingArgs {
     /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
     #[arg(long)]
     pub weights: Option<PathBuf>,
-    /// Pull of the joint closing towards the network's own translations (small: joints closed hard).
-    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_ANCHOR)]
-    pub joint_anchor: f64,
-    /// How the joints are closed: re-solving translations, or swinging each handle about its joint.
-    #[arg(long, value_enum, default_value_t = ClosingArg::Translations)]
-    pub closing: ClosingArg,
-    /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
-    #[arg(long, default_value_t = crate::cli::args::JointLimit::default_limit())]
-    pub joint_limit: crate::cli::args::JointLimit,
+    #[command(flatten)]
+    pub joints: crate::cli::args::JointArgs,
     /// Raise the predicted weights to this power (handle centres kept) before anything is measured.
     #[arg(long, default_value_t = 1.0)]
     pub sharpen: f32,
@@ -282,9 +275,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         steps: a.steps,
                         seed: a.seed + p as u64,
                         articulate: *articulate,
-                        joint_anchor: a.joint_anchor,
-                        joint_closing: a.closing.into(),
-                        joint_limit: a.joint_limit.radians(),
+                        joints: a.joints.options(),
                         ..Default::default()
                     };
                     let seg = [Segment {
@@ -399,8 +390,8 @@ fn render(
         a.seconds,
         a.steps,
         a.seed,
-        match a.joint_limit.0 {
-            Some(_) => format!("{}°", a.joint_limit),
+        match a.joints.joint_limit.0 {
+            Some(_) => format!("{}°", a.joints.joint_limit),
             None => "off".into(),
         },
         modes

@@ -25,6 +25,21 @@ pub struct BenchArgs {
     /// the last is printed). The first two are at full and at reduced viewport resolution.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(2..=1000))]
     pub generations: u32,
+    /// With `ui`: autosave as the app does, every this many seconds (0: after every edit), to the
+    /// app's autosave file (`$XDG_DATA_HOME/tapmo/autosave.tapmo`). Without it a benchmark never
+    /// autosaves, so it cannot replace the user's own autosave.
+    #[arg(long, value_name = "SECONDS", value_parser = autosave_seconds)]
+    pub autosave_every: Option<Duration>,
+}
+
+fn autosave_seconds(s: &str) -> Result<Duration, String> {
+    let secs: f64 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number of seconds"))?;
+    if !(0.0..=3600.0).contains(&secs) {
+        return Err(format!("{secs} s: expected 0 to 3600 seconds"));
+    }
+    Ok(Duration::from_secs_f64(secs))
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -73,6 +88,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         repeats,
         shots,
         generations,
+        autosave_every,
     } = a;
     if matches!(which, Which::All | Which::Io) {
         let mesh = shapes::capsule(448, 448);
@@ -157,7 +173,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         if let Some(dir) = &shots {
             std::fs::create_dir_all(dir)?;
         }
-        return crate::app::run_with(Some(generations as usize), shots);
+        return crate::app::run_with(Some(generations as usize), shots, autosave_every);
     }
     if matches!(which, Which::All | Which::Sample) {
         sample(repeats)?;
