@@ -228,7 +228,6 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         adaptation: false,
         articulate: a.articulate.into(),
         joints: a.joints.options(),
-        ..Default::default()
     };
     let cancel = AtomicBool::new(false);
     let base = match (a.lock.map(BodyPreset::from), &a.base) {
