@@ -41,9 +41,8 @@ pub fn run() -> anyhow::Result<()> {
 
 /// Opens the app; `bench_ui` (a number of generations, at least 2) makes it generate, print the UI
 /// frame figures and the resident memory, and close; `shots` runs the scripted session of `demo.rs`
-/// instead, saving screenshots there.
-/// The app in its window, as `tapmo bench ui` drives it: `bench_ui` generations, or the scripted
-/// session saving screenshots in `shots`, autosaving every `autosave_every` (`None`: never).
+/// instead, saving screenshots there. Either autosaves every `autosave_every` (`None`: never); the
+/// app itself (both `None`) autosaves as the user's app does.
 pub fn run_with(
     bench_ui: Option<usize>,
     shots: Option<PathBuf>,

@@ -251,7 +251,7 @@ impl TapmoApp {
                 // Writing over it would lose that session's work: this session does not autosave there.
                 self.rt.error = Some(format!(
                     "{} was left by an earlier session and cannot be moved aside ({e}); autosave is off \
-                     until it is recovered or removed.",
+                     for this session so as not to write over it.",
                     path.display()
                 ));
                 self.session.autosave_every = None;
