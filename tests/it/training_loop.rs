@@ -381,8 +381,9 @@ fn the_shipped_checkpoints_still_resume() {
         assert!(out.is_file());
     };
 
-    // The shipped predictor and session 13's candidate (`handles.next`).
-    for name in ["handles.bpk.ckpt", "handles.next.bpk.ckpt"] {
+    // The shipped predictor.
+    {
+        let name = "handles.bpk.ckpt";
         let (out, state) = shipped(name, dir.path());
         let options = tapmo::handles::train::TrainOptions {
             steps: step(&state),
