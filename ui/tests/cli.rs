@@ -144,17 +144,24 @@ fn rig_writes_json_and_picture_with_the_shipped_weights() {
     assert!(std::fs::read(&png).expect("png").starts_with(b"\x89PNG"));
 }
 
-#[test]
-fn a_generation_killed_midway_leaves_the_take_it_would_replace() {
+/// Whether the shipped handle predictor and diffusion model are there; prints why `test` skips if not.
+fn shipped_models_or_skip(test: &str) -> bool {
     let models = [
         tapmo::handles::default_weights(),
         tapmo::diffusion::default_weights(),
     ];
-    if let Some(m) = models.iter().find(|m| !m.is_file()) {
-        eprintln!(
-            "SKIP a_generation_killed_midway_leaves_the_take_it_would_replace: {} not built yet",
-            m.display()
-        );
+    match models.iter().find(|m| !m.is_file()) {
+        Some(m) => {
+            eprintln!("SKIP {test}: {} not built yet", m.display());
+            false
+        }
+        None => true,
+    }
+}
+
+#[test]
+fn a_generation_killed_midway_leaves_the_take_it_would_replace() {
+    if !shipped_models_or_skip("a_generation_killed_midway_leaves_the_take_it_would_replace") {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
@@ -277,12 +284,7 @@ fn wait_until(what: &str, secs: u64, mut done: impl FnMut() -> bool) {
 #[test]
 fn the_app_killed_while_generating_or_autosaving_leaves_whole_autosaves() {
     let test = "the_app_killed_while_generating_or_autosaving_leaves_whole_autosaves";
-    let models = [
-        tapmo::handles::default_weights(),
-        tapmo::diffusion::default_weights(),
-    ];
-    if let Some(m) = models.iter().find(|m| !m.is_file()) {
-        eprintln!("SKIP {test}: {} not built yet", m.display());
+    if !shipped_models_or_skip(test) {
         return;
     }
     let xvfb = Command::new("xvfb-run")
