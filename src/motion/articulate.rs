@@ -39,6 +39,14 @@ pub const DEFAULT_ANCHOR: f64 = 0.1;
 /// report`). 60° tears less still but slows runs, and cuts more of the real knees and elbows.
 pub const DEFAULT_LIMIT: Option<f32> = Some(75.0 * std::f32::consts::PI / 180.0);
 
+/// How hard a joint of the tree between bound pieces closes, in units of the anchor's pull on its lighter
+/// handle ([`Articulation::with_floor`]): 100, nearly exact. Measured (`tapmo tearing --joint-floor 0|10|100`,
+/// `docs/EVAL.md`, session 16) on the 21 unseen and 7 bundled characters: joints opened worst 24.3 → 8.6 →
+/// 7.9 % (Stan 14.8 → 0.2, Enemy_2Legs 15.1 → 0.0), torn median 0.7 → 0.8 → 0.7 %, worst 11.9 % each,
+/// bending kept (10.8 %). Applied to every joint of the tree instead, it tore the one-piece meshes (torn
+/// median 0.7 → 1.7 %, every dinosaur worse).
+pub const DEFAULT_FLOOR: f64 = 100.0;
+
 /// An anchor that closes the joints almost exactly.
 pub const HARD_ANCHOR: f64 = 1e-3;
 
@@ -55,6 +63,10 @@ pub struct JointOptions {
     /// Most a handle may turn against its parent in the joint tree, radians
     /// ([`Articulation::limit_bends`]); `None`: no limit.
     pub limit: Option<f32>,
+    /// Each joint of the joint tree between bound pieces pulls at least this many times as hard as the
+    /// anchor does on its lighter handle ([`DEFAULT_FLOOR`], [`Articulation::with_floor`]); 0: by the
+    /// overlap's own weight.
+    pub floor: f64,
 }
 
 impl Default for JointOptions {
@@ -63,6 +75,7 @@ impl Default for JointOptions {
             anchor: DEFAULT_ANCHOR,
             closing: Closing::default(),
             limit: DEFAULT_LIMIT,
+            floor: DEFAULT_FLOOR,
         }
     }
 }
@@ -76,6 +89,8 @@ pub struct Joint {
     pub weight: f32,
     /// The overlap's centre in rest space.
     pub pivot: Vec3,
+    /// Where bound pieces touch: the pivot is their contact ([`pivots_at_contacts`]).
+    pub bound: bool,
 }
 
 /// The joints of one rig, ready to project many frames.
@@ -89,6 +104,8 @@ pub struct Articulation {
     closing: Closing,
     /// Most a handle may turn relative to its parent in the joint tree (radians); `None`: no limit.
     limit: Option<f32>,
+    /// See [`JointOptions::floor`].
+    floor: f64,
     /// The strongest joints as a tree from handle 0 (maximum spanning tree of the overlaps): per handle,
     /// its parent and the pivot they share; handles in a tree order (parents first).
     parent: Vec<Option<(usize, Vec3)>>,
@@ -145,6 +162,7 @@ fn pivots_at_contacts(rest: &[Vec3], rig: &HandleRig, joints: &mut [Joint]) {
         let (p, count) = sum[j.a * k + j.b];
         if count > 0 {
             j.pivot = (p / count as f64).as_vec3();
+            j.bound = true;
         }
     }
 }
@@ -177,6 +195,7 @@ impl Articulation {
             .with_anchor(options.anchor)
             .with_closing(options.closing)
             .with_limit(options.limit)
+            .with_floor(options.floor)
     }
 
     /// As [`Articulation::new`], counting a vertex as shared by two handles only where both weigh more
@@ -215,6 +234,7 @@ impl Articulation {
                         b,
                         weight: w as f32,
                         pivot: (pivot[a * k + b] / w).as_vec3(),
+                        bound: false,
                     });
                 }
             }
@@ -230,6 +250,7 @@ impl Articulation {
             anchor: DEFAULT_ANCHOR,
             closing: Closing::default(),
             limit: None,
+            floor: 0.0,
             parent,
             order,
         }
@@ -284,6 +305,34 @@ impl Articulation {
     pub fn with_anchor(mut self, anchor: f64) -> Self {
         self.anchor = anchor.max(0.0);
         self
+    }
+
+    /// The same joints, with each joint of the tree between bound pieces ([`Joint::bound`]) pulling at
+    /// least `floor` × the anchor's pull on its lighter handle: where the skin binds pieces whole, two
+    /// handles share only the blend's thin seam, the anchor outweighs it, and the piece keeps the
+    /// network's translation and floats off its neighbour. Joints within one piece keep their overlap's
+    /// weight: there a hard closing tears the diffuse blend.
+    pub fn with_floor(mut self, floor: f64) -> Self {
+        self.floor = if floor.is_finite() {
+            floor.max(0.0)
+        } else {
+            0.0
+        };
+        self
+    }
+
+    /// The pull with which `j` closes: its overlap, or the floor where it is a joint of the tree
+    /// between bound pieces.
+    fn pull(&self, j: &Joint) -> f64 {
+        let w = j.weight as f64;
+        let in_tree = self.parent[j.b].is_some_and(|(p, _)| p == j.a)
+            || self.parent[j.a].is_some_and(|(p, _)| p == j.b);
+        if self.floor > 0.0 && in_tree && j.bound {
+            let lighter = self.mass[j.a].min(self.mass[j.b]).max(1.0);
+            w.max(self.floor * self.anchor * lighter)
+        } else {
+            w
+        }
     }
 
     /// The same joints, with each handle's turn relative to its parent in the joint tree held to at most
@@ -435,7 +484,7 @@ impl Articulation {
             (frame.local_rotation[h] * (x - c) + c).as_dvec3()
         };
         for j in &self.joints {
-            let w = j.weight as f64;
+            let w = self.pull(j);
             // Want u_a + τ_a = u_b + τ_b.
             let (ua, ub) = (rotated(j.a, j.pivot), rotated(j.b, j.pivot));
             let (ia, ib) = (index[j.a], index[j.b]);
@@ -835,5 +884,59 @@ mod tests {
         assert_eq!(p.frame(0).local_translation[0], frame.local_translation[0]);
         assert_ne!(p.frame(1).local_translation[0], frame.local_translation[0]);
         assert_eq!(p.frame_slice(1)[9..], m.frame_slice(1)[9..]);
+    }
+
+    #[test]
+    fn the_floor_holds_bound_pieces_together_and_leaves_a_blended_joint_alone() {
+        // Two pieces, x in [0, 1] and [1.01, 2], each bound whole to its handle; the blend they came
+        // from crosses over sharply at x = 1, so the handles share a thin seam.
+        let rest: Vec<Vec3> = (0..=20)
+            .map(|i| Vec3::X * (i as f32 * 0.05))
+            .chain((0..=20).map(|i| Vec3::X * (1.01 + i as f32 * 0.0495)))
+            .collect();
+        let mut weights = Vec::new();
+        let mut blend = Vec::new();
+        for (v, p) in rest.iter().enumerate() {
+            let b = 1.0 / (1.0 + (-(p.x - 1.005) / 0.02).exp());
+            blend.extend([1.0 - b, b]);
+            weights.extend(if v <= 20 { [1.0, 0.0] } else { [0.0, 1.0] });
+        }
+        let rig = HandleRig {
+            names: vec!["a".into(), "b".into()],
+            handles: HandleRig::centroids(&rest, &weights, 2),
+            weights,
+            blend: Some(blend),
+        };
+        let plain = Articulation::new(&rest, &rig);
+        assert!(plain.joints()[0].bound, "the pivot is the pieces' contact");
+        let floored = plain.clone().with_floor(DEFAULT_FLOOR);
+        // The network throws the second piece off sideways.
+        let mut frame = HandleFrame::rest(2);
+        frame.local_translation[1] = Vec3::new(0.0, 0.3, 0.0);
+        let open = plain.gap(&frame);
+        let (anchored, held) = (
+            plain.gap(&plain.project_frame(&frame, &[])),
+            floored.gap(&floored.project_frame(&frame, &[])),
+        );
+        assert!(
+            anchored > 0.5 * open,
+            "the anchor keeps the piece off: {open} → {anchored}"
+        );
+        assert!(
+            held < 0.02 * open,
+            "the floor closes the seam: {open} → {held}"
+        );
+        // A blended joint (the smooth bar) closes by its overlap alone, floor or not.
+        let (rest, rig) = bar();
+        let art = Articulation::new(&rest, &rig);
+        assert!(art.joints().iter().all(|j| !j.bound));
+        let mut frame = HandleFrame::rest(3);
+        frame.local_translation[2] = Vec3::new(0.4, -0.3, 0.0);
+        assert_eq!(
+            art.project_frame(&frame, &[]),
+            art.clone()
+                .with_floor(DEFAULT_FLOOR)
+                .project_frame(&frame, &[])
+        );
     }
 }

@@ -97,53 +97,157 @@ pub fn mean_vertex_distance(a: &[Vec<Vec3>], b: &[Vec<Vec3>]) -> f32 {
     if n == 0 { 0.0 } else { (sum / n as f64) as f32 }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use glam::{Mat3, Quat};
+/// Where the handles of the joint tree meet on the mesh, and whether their two sides stay together.
+///
+/// Per joint (a handle and its parent in [`super::Articulation::tree`]), pairs of rest vertices, one on
+/// each side (each vertex's side is its strongest handle): the mesh edges that cross from one side to
+/// the other, and each vertex's nearest vertex of the other side within a radius (separate pieces
+/// share no edge). A joint has *opened* in a frame when every pair has grown by more than a gap: the
+/// two sides have come apart. A bend opens one side of a joint and closes the other, so its closest
+/// pair stays put; a shin plate hanging beside its knee, or a limb sliding off its socket, moves every
+/// pair. Torn edges cannot see that where the two sides are separate pieces, and [`Contacts`] counts
+/// the open side of every bend.
+#[derive(Clone, Debug, Default)]
+pub struct Seams {
+    joints: Vec<Seam>,
+}
 
-    #[test]
-    fn contacts_see_pieces_come_apart_and_ignore_one_piece() {
-        // Two pieces touching at x = 1 (a forearm and its hand), and a far piece that touches nothing.
-        let rest = vec![
-            Vec3::ZERO,
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(1.005, 0.0, 0.0),
-            Vec3::new(2.0, 0.0, 0.0),
-            Vec3::new(9.0, 0.0, 0.0),
-        ];
-        let piece = [0, 0, 1, 1, 2];
-        let c = Contacts::new(&rest, &piece, 0.01);
-        assert_eq!(c.len(), 2, "vertex 1 with 2 and back");
-        let mut moved = rest.clone();
-        assert_eq!(c.parted(std::slice::from_ref(&moved), 0.05), 0.0);
-        moved[2].y += 0.2;
-        moved[3].y += 0.2;
-        assert_eq!(c.parted(&[rest.clone(), moved], 0.05), 0.5);
-        assert!(Contacts::new(&rest, &[0; 5], 0.01).is_empty());
+/// One joint's `[child, parent]` handles and its pairs `[child-side vertex, parent-side vertex]` with
+/// their rest distance.
+type Seam = ([usize; 2], Vec<([u32; 2], f32)>);
+
+/// A joint needs this many pairs to count: a handle that holds a few stray vertices is no limb.
+const MIN_SEAM_PAIRS: usize = 3;
+
+impl Seams {
+    /// `side[v]`: the strongest handle of rest vertex `v`; `tree[k]`: handle `k`'s parent (and pivot);
+    /// `edges`: the mesh's edges.
+    pub fn new(
+        rest: &[Vec3],
+        edges: &[[u32; 2]],
+        side: &[u32],
+        tree: &[Option<(usize, Vec3)>],
+        radius: f32,
+    ) -> Self {
+        let mut out = Self::default();
+        if radius <= 0.0 || !radius.is_finite() || rest.len() != side.len() {
+            return out;
+        }
+        let k = tree.len();
+        let joined = |x: usize, y: usize| {
+            (x < k && tree[x].is_some_and(|(p, _)| p == y))
+                || (y < k && tree[y].is_some_and(|(p, _)| p == x))
+        };
+        let cell = |p: Vec3| (p / radius).floor().as_ivec3();
+        let mut grid: std::collections::HashMap<glam::IVec3, Vec<u32>> = Default::default();
+        for (v, p) in rest.iter().enumerate() {
+            grid.entry(cell(*p)).or_default().push(v as u32);
+        }
+        // Per child handle: its pairs, child side first.
+        let mut pairs: Vec<Vec<[u32; 2]>> = vec![Vec::new(); k];
+        let is_child_of = |x: usize, y: usize| x < k && tree[x].is_some_and(|(p, _)| p == y);
+        for &[u, v] in edges {
+            let (Some(&x), Some(&y)) = (side.get(u as usize), side.get(v as usize)) else {
+                continue;
+            };
+            let (x, y) = (x as usize, y as usize);
+            if is_child_of(x, y) {
+                pairs[x].push([u, v]);
+            } else if is_child_of(y, x) {
+                pairs[y].push([v, u]);
+            }
+        }
+        // Each vertex with its nearest vertex on every joined side.
+        let mut best: Vec<(usize, f32, u32)> = Vec::new();
+        for (v, p) in rest.iter().enumerate() {
+            let x = side[v] as usize;
+            best.clear();
+            let c = cell(*p);
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        for &u in grid
+                            .get(&(c + glam::IVec3::new(dx, dy, dz)))
+                            .into_iter()
+                            .flatten()
+                        {
+                            let y = side[u as usize] as usize;
+                            if y == x || !joined(x, y) {
+                                continue;
+                            }
+                            let d = (rest[u as usize] - *p).length();
+                            if d > radius {
+                                continue;
+                            }
+                            match best.iter_mut().find(|b| b.0 == y) {
+                                Some(b) if d < b.1 => *b = (y, d, u),
+                                Some(_) => {}
+                                None => best.push((y, d, u)),
+                            }
+                        }
+                    }
+                }
+            }
+            for &(y, _, u) in &best {
+                if is_child_of(x, y) {
+                    pairs[x].push([v as u32, u]);
+                } else {
+                    pairs[y].push([u, v as u32]);
+                }
+            }
+        }
+        for (child, mut list) in pairs.into_iter().enumerate() {
+            list.sort_unstable();
+            list.dedup();
+            if list.len() >= MIN_SEAM_PAIRS
+                && let Some((parent, _)) = tree[child]
+            {
+                let with_rest = list
+                    .into_iter()
+                    .map(|[a, b]| ([a, b], (rest[a as usize] - rest[b as usize]).length()))
+                    .collect();
+                out.joints.push(([child, parent], with_rest));
+            }
+        }
+        out
     }
 
-    #[test]
-    fn rigid_motion_has_zero_arap_and_known_speed() {
-        let rest = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
-        let edges = [[0, 1], [1, 2], [0, 2]];
-        let r = Mat3::from_quat(Quat::from_rotation_y(0.8));
-        let frames: Vec<Vec<Vec3>> = (0..5)
-            .map(|i| rest.iter().map(|p| r * *p + Vec3::Z * i as f32).collect())
-            .collect();
-        assert!(arap_loss(&edges, &rest, &frames) < 1e-10);
-        let stretched = vec![vec![Vec3::ZERO, Vec3::X * 2.0, Vec3::Y]];
-        // Edge 0–1 grows by 1, edge 1–2 from √2 to √5.
-        let expect = 1.0 + (5f32.sqrt() - 2f32.sqrt()).powi(2);
-        assert!((arap_loss(&edges, &rest, &stretched) - expect).abs() < 1e-5);
-        let s = vertex_speeds(&frames, 20.0);
-        assert_eq!(torn_edges(&edges, &rest, &frames), 0.0);
-        // Edge 0–1 doubles (torn), 1–2 grows by √5/√2 ≈ 1.58 (torn), 0–2 stays: 2 of 3.
-        assert!((torn_edges(&edges, &rest, &stretched) - 2.0 / 3.0).abs() < 1e-6);
-        let shrunk = vec![vec![Vec3::ZERO, Vec3::X * 0.7, Vec3::Y]];
-        // 0–1 at 0.7 is inside 1/1.5 ≈ 0.667; 1–2 at |(−0.7,1)|/√2 ≈ 0.86: none torn.
-        assert_eq!(torn_edges(&edges, &rest, &shrunk), 0.0);
-        assert!(s.iter().all(|v| (v - 20.0).abs() < 1e-4));
+    /// The joints that have a seam, as `[child, parent]` handles.
+    pub fn joints(&self) -> impl Iterator<Item = [usize; 2]> + '_ {
+        self.joints.iter().map(|j| j.0)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.joints.is_empty()
+    }
+
+    /// Per joint (in [`Seams::joints`] order), the share of frames in which every pair has grown by
+    /// more than `gap`.
+    pub fn opened_per_joint(&self, frames: &[Vec<Vec3>], gap: f32) -> Vec<f32> {
+        self.joints
+            .iter()
+            .map(|(_, pairs)| {
+                let open = frames
+                    .iter()
+                    .filter(|f| {
+                        pairs.iter().all(|([a, b], rest)| {
+                            (f[*a as usize] - f[*b as usize]).length() - rest > gap
+                        })
+                    })
+                    .count();
+                open as f32 / frames.len().max(1) as f32
+            })
+            .collect()
+    }
+
+    /// The share of joint-frames opened ([`Seams::opened_per_joint`] averaged over joints; 0 without
+    /// joints).
+    pub fn opened(&self, frames: &[Vec<Vec3>], gap: f32) -> f32 {
+        let per = self.opened_per_joint(frames, gap);
+        if per.is_empty() {
+            return 0.0;
+        }
+        per.iter().sum::<f32>() / per.len() as f32
     }
 }
 
@@ -224,5 +328,115 @@ impl Contacts {
             })
             .sum();
         apart as f32 / (self.pairs.len() * frames.len()) as f32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Mat3, Quat};
+
+    #[test]
+    fn contacts_see_pieces_come_apart_and_ignore_one_piece() {
+        // Two pieces touching at x = 1 (a forearm and its hand), and a far piece that touches nothing.
+        let rest = vec![
+            Vec3::ZERO,
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.005, 0.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(9.0, 0.0, 0.0),
+        ];
+        let piece = [0, 0, 1, 1, 2];
+        let c = Contacts::new(&rest, &piece, 0.01);
+        assert_eq!(c.len(), 2, "vertex 1 with 2 and back");
+        let mut moved = rest.clone();
+        assert_eq!(c.parted(std::slice::from_ref(&moved), 0.05), 0.0);
+        moved[2].y += 0.2;
+        moved[3].y += 0.2;
+        assert_eq!(c.parted(&[rest.clone(), moved], 0.05), 0.5);
+        assert!(Contacts::new(&rest, &[0; 5], 0.01).is_empty());
+    }
+
+    #[test]
+    fn rigid_motion_has_zero_arap_and_known_speed() {
+        let rest = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        let edges = [[0, 1], [1, 2], [0, 2]];
+        let r = Mat3::from_quat(Quat::from_rotation_y(0.8));
+        let frames: Vec<Vec<Vec3>> = (0..5)
+            .map(|i| rest.iter().map(|p| r * *p + Vec3::Z * i as f32).collect())
+            .collect();
+        assert!(arap_loss(&edges, &rest, &frames) < 1e-10);
+        let stretched = vec![vec![Vec3::ZERO, Vec3::X * 2.0, Vec3::Y]];
+        // Edge 0–1 grows by 1, edge 1–2 from √2 to √5.
+        let expect = 1.0 + (5f32.sqrt() - 2f32.sqrt()).powi(2);
+        assert!((arap_loss(&edges, &rest, &stretched) - expect).abs() < 1e-5);
+        let s = vertex_speeds(&frames, 20.0);
+        assert_eq!(torn_edges(&edges, &rest, &frames), 0.0);
+        // Edge 0–1 doubles (torn), 1–2 grows by √5/√2 ≈ 1.58 (torn), 0–2 stays: 2 of 3.
+        assert!((torn_edges(&edges, &rest, &stretched) - 2.0 / 3.0).abs() < 1e-6);
+        let shrunk = vec![vec![Vec3::ZERO, Vec3::X * 0.7, Vec3::Y]];
+        // 0–1 at 0.7 is inside 1/1.5 ≈ 0.667; 1–2 at |(−0.7,1)|/√2 ≈ 0.86: none torn.
+        assert_eq!(torn_edges(&edges, &rest, &shrunk), 0.0);
+        assert!(s.iter().all(|v| (v - 20.0).abs() < 1e-4));
+    }
+
+    #[test]
+    fn seams_open_when_a_limb_comes_off_not_when_it_bends() {
+        // A forearm (handle 1, x in 0..1, three vertices around its wrist) and a hand (handle 2, a
+        // separate piece from x = 1.005), joined in the tree 0 ← 1 ← 2.
+        let rest: Vec<Vec3> = (0..=10)
+            .map(|i| Vec3::new(i as f32 * 0.1, 0.0, 0.0))
+            .chain((0..=10).map(|i| Vec3::new(1.005 + i as f32 * 0.05, 0.0, 0.0)))
+            .chain((0..3).map(|i| Vec3::new(1.0, 0.01 * i as f32 - 0.01, 0.0)))
+            .collect();
+        let mut side = vec![1u32; 11];
+        side.extend([2u32; 11]);
+        side.extend([1u32; 3]);
+        let tree = vec![None, Some((0, Vec3::ZERO)), Some((1, Vec3::X))];
+        let s = Seams::new(&rest, &[], &side, &tree, 0.02);
+        assert_eq!(s.joints().collect::<Vec<_>>(), vec![[2, 1]]);
+        // The hand turns 90° about the wrist: its far end swings away, the wrist stays shut.
+        let wrist = Vec3::new(1.0, 0.0, 0.0);
+        let r = Mat3::from_quat(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
+        let bent: Vec<Vec3> = rest
+            .iter()
+            .zip(&side)
+            .map(|(p, &h)| if h == 2 { wrist + r * (*p - wrist) } else { *p })
+            .collect();
+        assert_eq!(s.opened(std::slice::from_ref(&bent), 0.05), 0.0);
+        // The hand slides 0.1 off the wrist: opened in that one frame of two.
+        let off: Vec<Vec3> = rest
+            .iter()
+            .zip(&side)
+            .map(|(p, &h)| if h == 2 { *p + Vec3::Y * 0.1 } else { *p })
+            .collect();
+        assert_eq!(s.opened(&[bent, off], 0.05), 0.5);
+        assert!(Seams::new(&rest, &[], &side, &[None, None, None], 0.02).is_empty());
+        // One piece: the edge across the wrist is a pair even where vertices lie farther apart than
+        // the radius, and what counts is how much it grows.
+        let rest = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        let edges = [[0, 1], [1, 2], [0, 1]];
+        let tree = vec![None, Some((0, Vec3::X))];
+        let s = Seams::new(&rest, &edges, &[0, 0, 1], &tree, 0.02);
+        assert_eq!(
+            s.joints().count(),
+            0,
+            "one edge is fewer than {MIN_SEAM_PAIRS} pairs"
+        );
+        let rest: Vec<Vec3> = (0..4).map(|i| Vec3::X * i as f32).collect();
+        let pull = |d: f32| {
+            vec![
+                rest[0],
+                rest[1],
+                rest[2] + Vec3::X * d,
+                rest[3] + Vec3::X * d,
+            ]
+        };
+        // Three distinct pairs (an edge listed twice or backwards counts once).
+        let edges = [[1, 2], [2, 1], [0, 2], [1, 3]];
+        let s = Seams::new(&rest, &edges, &[0, 0, 1, 1], &tree, 0.02);
+        assert_eq!(s.joints().count(), 1);
+        assert_eq!(s.opened(&[pull(0.04)], 0.05), 0.0);
+        assert_eq!(s.opened(&[pull(0.06)], 0.05), 1.0);
     }
 }

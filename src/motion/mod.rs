@@ -14,7 +14,8 @@ pub use articulate::Articulation;
 pub use drive::{FitOptions, Fitter, blend, drive, drive_motion, fit};
 pub use handle_motion::{HandleFrame, HandleMotion, HandleRig};
 pub use metrics::{
-    Contacts, TORN_RATIO, arap_loss, mean_vertex_distance, point_speeds, torn_edges, vertex_speeds,
+    Contacts, Seams, TORN_RATIO, arap_loss, mean_vertex_distance, point_speeds, torn_edges,
+    vertex_speeds,
 };
 pub use rotation::{
     Rot6, best_fit_rigid, mat3_from_rot6, quat_from_rot6, rot6_from_mat3, rot6_from_quat,

@@ -94,7 +94,12 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         reddish > 50,
         "the root handle's red shows ({reddish} pixels)"
     );
-    h.snapshot("viewport_heatmap");
+    // lavapipe rasterizes the 3D viewport a pixel differently on different CPUs (1 pixel of 1,024,000
+    // on an AMD EPYC against the machine that made the snapshot): a few pixels may differ.
+    h.snapshot_options(
+        "viewport_heatmap",
+        &egui_kittest::SnapshotOptions::new().max_failed_pixels(8),
+    );
     h.state_mut().heatmap = false;
 
     // The skin's choices rig the character again: Casual's hair, hands and shoes are separate pieces,

@@ -378,6 +378,21 @@ pub fn contact_sheet(
     motion: &HandleMotion,
     path: &Path,
 ) -> anyhow::Result<()> {
+    let colors = vec![SHEET_GREY; mesh.vertex_count()];
+    contact_sheet_coloured(mesh, rig, motion, &colors, path)
+}
+
+/// The contact sheet's clay colour.
+pub const SHEET_GREY: [f32; 3] = [0.75, 0.78, 0.85];
+
+/// As [`contact_sheet`], each vertex in its own colour.
+pub fn contact_sheet_coloured(
+    mesh: &tapmo::mesh::Mesh,
+    rig: &tapmo::motion::HandleRig,
+    motion: &HandleMotion,
+    colors: &[[f32; 3]],
+    path: &Path,
+) -> anyhow::Result<()> {
     let n = motion.frame_count();
     let picks: Vec<usize> = (0..8).map(|i| i * n.saturating_sub(1) / 7).collect();
     let posed: Vec<Vec<glam::Vec3>> = picks
@@ -385,7 +400,6 @@ pub fn contact_sheet(
         .map(|&f| drive(&mesh.positions, rig, &motion.frame(f)))
         .collect();
     let all: Vec<glam::Vec3> = posed.iter().flatten().copied().collect();
-    let colors = vec![[0.75f32, 0.78, 0.85]; mesh.vertex_count()];
     let size = 256;
     let mut sheet = tapmo::render::Image::new(size * 4, size * 2, [40, 42, 48]);
     let half = tapmo::math::Aabb::from_points(&all)
@@ -396,7 +410,7 @@ pub fn contact_sheet(
         let img = tapmo::render::render_centred(
             p,
             &mesh.triangles,
-            &colors,
+            colors,
             tapmo::render::View::Front,
             size,
             half,

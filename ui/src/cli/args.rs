@@ -73,6 +73,10 @@ pub struct JointArgs {
     /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
     #[arg(long, default_value_t = JointLimit::default_limit())]
     pub joint_limit: JointLimit,
+    /// Each joint of the handles' tree where bound pieces touch pulls at least this many times as hard
+    /// as the anchor on its lighter handle (0: by the vertices the two handles share).
+    #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_FLOOR)]
+    pub joint_floor: f64,
 }
 
 impl JointArgs {
@@ -81,6 +85,7 @@ impl JointArgs {
             anchor: self.joint_anchor,
             closing: self.closing.into(),
             limit: self.joint_limit.radians(),
+            floor: self.joint_floor,
         }
     }
 }

@@ -1,7 +1,9 @@
 //! `tapmo tearing`: animate every mesh of a folder with a few prompts and print how much of each mesh
 //! tears — the share of triangle edges whose length leaves [1/1.5, 1.5] of the rest length, averaged over
 //! frames — for each way of closing the joints between handles, beside the character's own clip where
-//! the file has one (real skinned motion, and that clip refitted through the predicted rig).
+//! the file has one (real skinned motion, and that clip refitted through the predicted rig); and the
+//! joints of the handles' tree that open (`motion::Seams`), which torn edges cannot see where the two
+//! sides are separate pieces.
 
 use anyhow::Context;
 use burn::prelude::Device;
@@ -22,6 +24,8 @@ use tapmo::motion::{Articulation, HandleMotion, drive_motion, torn_edges};
 const CONTACT_RADIUS: f32 = 0.01;
 /// …and have parted where they end farther apart than this.
 const PARTED_GAP: f32 = 0.05;
+/// The two sides of a joint of the handles' tree pair up within this share of the largest extent…
+const SEAM_RADIUS: f32 = 0.01;
 
 const DEFAULT_PROMPTS: [&str; 4] = [
     "a person walks forward",
@@ -70,6 +74,10 @@ pub struct TearingArgs {
     pub sharpen: f32,
     #[command(flatten)]
     pub skin: crate::cli::args::SkinArgs,
+    /// A joint of the handles' tree has opened where even its closest pair of rest-pose neighbours, one
+    /// on each side, ends farther apart than this share of the largest extent.
+    #[arg(long, default_value_t = 0.03)]
+    pub seam_gap: f32,
 }
 
 /// Mesh files under `paths`, sorted.
@@ -124,7 +132,17 @@ struct Row {
     /// How far joined handles turn against each other ([`bend_p95`]): per compared mode per prompt, then
     /// the own clip's refit.
     bends: (Vec<Vec<f32>>, Option<f32>),
+    /// `None` when no joint has a seam.
+    opened: Option<Opened>,
     seconds: Vec<f64>,
+}
+
+/// The share of the joint tree's joints opened ([`tapmo::motion::Seams`]).
+struct Opened {
+    /// Per compared mode, per prompt.
+    generated: Vec<Vec<f32>>,
+    /// The own clip as skinned, and refitted through the predicted rig.
+    own: Option<(f32, f32)>,
 }
 
 /// The 95th percentile of how far a handle turns against its parent in the joint tree, over frames and
@@ -166,6 +184,11 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         a.seconds
     );
     anyhow::ensure!(a.steps > 0, "--steps must be at least 1");
+    anyhow::ensure!(
+        a.seam_gap > 0.0 && a.seam_gap.is_finite(),
+        "--seam-gap must be a positive share of the extent, not {}",
+        a.seam_gap
+    );
     anyhow::ensure!(
         !a.articulate.is_empty(),
         "--articulate needs at least one mode"
@@ -227,6 +250,23 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let mut parted_real = None;
             let joints = Articulation::new(rest, skin);
             let mut bends_real = None;
+            let side: Vec<u32> = (0..rest.len())
+                .map(|v| {
+                    let row = skin.row(v);
+                    (0..row.len())
+                        .max_by(|&x, &y| row[x].total_cmp(&row[y]))
+                        .unwrap_or(0) as u32
+                })
+                .collect();
+            let seams = tapmo::motion::Seams::new(
+                rest,
+                &edges,
+                &side,
+                &joints.tree(),
+                SEAM_RADIUS * extent,
+            );
+            let seam_gap = a.seam_gap * extent;
+            let mut opened_real = None;
             // The first clip (6 s at most): the file's own motion, and that motion through the
             // predicted rig.
             let own = character
@@ -240,6 +280,10 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     let r = tapmo::bake::refit(&character, &clip, skin, Default::default())?;
                     parted_real = Some(contacts.parted(&r.reference, gap));
                     bends_real = Some(bend_p95(&joints, &r.motion));
+                    opened_real = Some((
+                        seams.opened(&r.reference, seam_gap),
+                        seams.opened(&drive_motion(rest, skin, &r.motion), seam_gap),
+                    ));
                     Some((
                         clip.name.clone(),
                         r.torn_reference,
@@ -255,12 +299,14 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let mut moved = Vec::new();
             let mut parted = Vec::new();
             let mut bends = Vec::new();
+            let mut opened = Vec::new();
             let mut seconds = Vec::new();
             for (m, (_, articulate, refine)) in modes.iter().enumerate() {
                 let mut torn = Vec::new();
                 let mut moved_here = Vec::new();
                 let mut parted_here = Vec::new();
                 let mut bends_here = Vec::new();
+                let mut opened_here = Vec::new();
                 for (p, prompt) in prompts.iter().enumerate() {
                     let job = OnMesh {
                         shape_feature: &pred.shape_feature,
@@ -298,6 +344,24 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     moved_here.push(body_motion(rest, &frames, mesh.height()));
                     parted_here.push(contacts.parted(&frames, gap));
                     bends_here.push(bend_p95(&joints, &motion));
+                    let per_joint = seams.opened_per_joint(&frames, seam_gap);
+                    opened_here.push(seams.opened(&frames, seam_gap));
+                    let worst = seams
+                        .joints()
+                        .zip(&per_joint)
+                        .max_by(|x, y| x.1.total_cmp(y.1))
+                        .filter(|(_, share)| **share > 0.0);
+                    if m == 0
+                        && let Some((j, share)) = worst
+                    {
+                        eprintln!(
+                            "{} \"{prompt}\": joint {}–{} open in {} % of frames",
+                            path.display(),
+                            j[0],
+                            j[1],
+                            pct(*share)
+                        );
+                    }
                     if m == 0
                         && let Some(dir) = &a.sheets
                     {
@@ -306,13 +370,25 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                             .map(|s| s.to_string_lossy().to_string())
                             .unwrap_or_default();
                         let sheet = dir.join(format!("{stem}-{p}.png"));
-                        crate::cli::animate::contact_sheet(mesh, skin, &motion, &sheet)?;
+                        // The joint that opened most: its child side orange, its parent side blue.
+                        let colors: Vec<[f32; 3]> = side
+                            .iter()
+                            .map(|&h| match worst {
+                                Some((j, _)) if h as usize == j[0] => [0.95, 0.55, 0.2],
+                                Some((j, _)) if h as usize == j[1] => [0.35, 0.55, 0.95],
+                                _ => crate::cli::animate::SHEET_GREY,
+                            })
+                            .collect();
+                        crate::cli::animate::contact_sheet_coloured(
+                            mesh, skin, &motion, &colors, &sheet,
+                        )?;
                     }
                 }
                 generated.push(torn);
                 moved.push(moved_here);
                 parted.push(parted_here);
                 bends.push(bends_here);
+                opened.push(opened_here);
             }
             Ok(Row {
                 name: path.display().to_string(),
@@ -322,6 +398,10 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 moved,
                 parted: (!contacts.is_empty()).then_some((parted, parted_real)),
                 bends: (bends, bends_real),
+                opened: (!seams.is_empty()).then_some(Opened {
+                    generated: opened,
+                    own: opened_real,
+                }),
                 seconds,
             })
         })();
@@ -339,8 +419,22 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     .1
                     .map(|b| format!(", own clip {b:.0}°"))
                     .unwrap_or_default();
+                let opened = match &r.opened {
+                    Some(o) => format!(
+                        "; joints opened {} %{}",
+                        o.generated
+                            .iter()
+                            .map(|x| pct(mean(x)))
+                            .collect::<Vec<_>>()
+                            .join(" / "),
+                        o.own
+                            .map(|(o, f)| format!(", own clip {} %, refit {} %", pct(o), pct(f)))
+                            .unwrap_or_default()
+                    ),
+                    None => String::new(),
+                };
                 eprintln!(
-                    "{}: {}; bends {bends}°{own_bends}{}",
+                    "{}: {}; bends {bends}°{own_bends}{opened}{}",
                     r.name,
                     modes
                         .iter()
@@ -409,10 +503,10 @@ fn render(
     }
     let _ = write!(
         s,
-        " worst prompt ({}) |\n|---|---|---|---|---|---|",
+        " worst prompt ({0}) | joints opened ({0}) |\n|---|---|---|---|---|---|",
         modes[0].0
     );
-    for _ in 0..=modes.len() {
+    for _ in 0..=modes.len() + 1 {
         s.push_str("---|");
     }
     s.push('\n');
@@ -431,7 +525,12 @@ fn render(
             let _ = write!(s, " {} |", pct(mean(t)));
         }
         let worst = r.generated[0].iter().copied().fold(0.0, f32::max);
-        let _ = writeln!(s, " {} |", pct(worst));
+        let opened = r
+            .opened
+            .as_ref()
+            .map(|o| pct(mean(&o.generated[0])))
+            .unwrap_or_else(|| "—".into());
+        let _ = writeln!(s, " {} | {opened} |", pct(worst));
     }
     let col = |f: &dyn Fn(&Row) -> Option<f32>| -> (String, String) {
         let v: Vec<f32> = rows.iter().filter_map(f).collect();
@@ -458,10 +557,11 @@ fn render(
         }
         let _ = writeln!(
             s,
-            " {} |",
+            " {} | {} |",
             sel(col(&|r| Some(
                 r.generated[0].iter().copied().fold(0.0, f32::max)
-            )))
+            ))),
+            sel(col(&|r| r.opened.as_ref().map(|o| mean(&o.generated[0]))))
         );
     }
     let _ = writeln!(
@@ -521,6 +621,43 @@ fn render(
                 stat(own)
             );
         }
+    }
+    let with: Vec<&Row> = rows.iter().filter(|r| r.opened.is_some()).collect();
+    let _ = writeln!(
+        s,
+        "\nJoints opened (of the {} characters whose joint tree has seams: the share of its joints whose two \
+         sides — the mesh edges across and rest-pose neighbours within {:.0} % of the largest extent — have all \
+         grown by more than {:.0} % of it, mean over frames and prompts; median / worst over characters):",
+        with.len(),
+        100.0 * SEAM_RADIUS,
+        100.0 * a.seam_gap
+    );
+    let stat = |v: Vec<f32>| {
+        format!(
+            "{} / {} %",
+            pct(median(v.clone())),
+            pct(v.iter().copied().fold(0.0, f32::max))
+        )
+    };
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v = with
+            .iter()
+            .filter_map(|r| r.opened.as_ref().map(|o| mean(&o.generated[m])))
+            .collect();
+        let _ = writeln!(s, "- {name}: {}", stat(v));
+    }
+    let own: Vec<(f32, f32)> = with
+        .iter()
+        .filter_map(|r| r.opened.as_ref().and_then(|o| o.own))
+        .collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips ({}): {}; refitted through the predicted rig: {}",
+            own.len(),
+            stat(own.iter().map(|o| o.0).collect()),
+            stat(own.iter().map(|o| o.1).collect())
+        );
     }
     let _ = writeln!(
         s,
