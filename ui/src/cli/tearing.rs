@@ -74,8 +74,8 @@ pub struct TearingArgs {
     pub sharpen: f32,
     #[command(flatten)]
     pub skin: crate::cli::args::SkinArgs,
-    /// A joint of the handles' tree has opened where even its closest pair of rest-pose neighbours, one
-    /// on each side, ends farther apart than this share of the largest extent.
+    /// A joint of the handles' tree has opened where every pair across it (mesh edges, and rest-pose
+    /// neighbours on separate pieces) has grown by more than this share of the largest extent.
     #[arg(long, default_value_t = 0.03)]
     pub seam_gap: f32,
 }
