@@ -138,11 +138,7 @@ impl Seams {
             (x < k && tree[x].is_some_and(|(p, _)| p == y))
                 || (y < k && tree[y].is_some_and(|(p, _)| p == x))
         };
-        let cell = |p: Vec3| (p / radius).floor().as_ivec3();
-        let mut grid: std::collections::HashMap<glam::IVec3, Vec<u32>> = Default::default();
-        for (v, p) in rest.iter().enumerate() {
-            grid.entry(cell(*p)).or_default().push(v as u32);
-        }
+        let grid = Grid::new(rest, radius);
         // Per child handle: its pairs, child side first.
         let mut pairs: Vec<Vec<[u32; 2]>> = vec![Vec::new(); k];
         let is_child_of = |x: usize, y: usize| x < k && tree[x].is_some_and(|(p, _)| p == y);
@@ -162,30 +158,19 @@ impl Seams {
         for (v, p) in rest.iter().enumerate() {
             let x = side[v] as usize;
             best.clear();
-            let c = cell(*p);
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        for &u in grid
-                            .get(&(c + glam::IVec3::new(dx, dy, dz)))
-                            .into_iter()
-                            .flatten()
-                        {
-                            let y = side[u as usize] as usize;
-                            if y == x || !joined(x, y) {
-                                continue;
-                            }
-                            let d = (rest[u as usize] - *p).length();
-                            if d > radius {
-                                continue;
-                            }
-                            match best.iter_mut().find(|b| b.0 == y) {
-                                Some(b) if d < b.1 => *b = (y, d, u),
-                                Some(_) => {}
-                                None => best.push((y, d, u)),
-                            }
-                        }
-                    }
+            for u in grid.near(*p) {
+                let y = side[u as usize] as usize;
+                if y == x || !joined(x, y) {
+                    continue;
+                }
+                let d = (rest[u as usize] - *p).length();
+                if d > radius {
+                    continue;
+                }
+                match best.iter_mut().find(|b| b.0 == y) {
+                    Some(b) if d < b.1 => *b = (y, d, u),
+                    Some(_) => {}
+                    None => best.push((y, d, u)),
                 }
             }
             for &(y, _, u) in &best {
@@ -251,6 +236,44 @@ impl Seams {
     }
 }
 
+/// Points binned into cubes of one radius: every point within the radius of `p` lies in the 27 cubes
+/// around it ([`Grid::near`]).
+struct Grid {
+    size: f32,
+    cells: std::collections::HashMap<glam::IVec3, Vec<u32>>,
+}
+
+impl Grid {
+    fn new(points: &[Vec3], radius: f32) -> Self {
+        let mut grid = Self {
+            size: radius,
+            cells: Default::default(),
+        };
+        for (v, p) in points.iter().enumerate() {
+            grid.cells.entry(grid.cell(*p)).or_default().push(v as u32);
+        }
+        grid
+    }
+
+    fn cell(&self, p: Vec3) -> glam::IVec3 {
+        (p / self.size).floor().as_ivec3()
+    }
+
+    /// The points in the cubes around `p` (a superset of those within the radius).
+    fn near(&self, p: Vec3) -> impl Iterator<Item = u32> + '_ {
+        let c = self.cell(p);
+        (-1..=1)
+            .flat_map(|dz| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| (dx, dy, dz))))
+            .flat_map(move |(dx, dy, dz)| {
+                self.cells
+                    .get(&(c + glam::IVec3::new(dx, dy, dz)))
+                    .into_iter()
+                    .flatten()
+                    .copied()
+            })
+    }
+}
+
 /// Where separate pieces of a mesh touch in the rest pose: one pair per vertex, its nearest vertex of
 /// another piece within the radius. Torn edges cannot see a hand that comes off its forearm when the
 /// two are separate pieces; these pairs can.
@@ -266,31 +289,16 @@ impl Contacts {
         if radius <= 0.0 || !radius.is_finite() || rest.len() != piece.len() {
             return Self { pairs };
         }
-        let cell = |p: Vec3| (p / radius).floor().as_ivec3();
-        let mut grid: std::collections::HashMap<glam::IVec3, Vec<u32>> = Default::default();
+        let grid = Grid::new(rest, radius);
         for (v, p) in rest.iter().enumerate() {
-            grid.entry(cell(*p)).or_default().push(v as u32);
-        }
-        for (v, p) in rest.iter().enumerate() {
-            let c = cell(*p);
             let mut best: Option<(f32, u32)> = None;
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        for &u in grid
-                            .get(&(c + glam::IVec3::new(dx, dy, dz)))
-                            .into_iter()
-                            .flatten()
-                        {
-                            if piece[u as usize] == piece[v] {
-                                continue;
-                            }
-                            let d = (rest[u as usize] - *p).length();
-                            if d <= radius && best.is_none_or(|(b, _)| d < b) {
-                                best = Some((d, u));
-                            }
-                        }
-                    }
+            for u in grid.near(*p) {
+                if piece[u as usize] == piece[v] {
+                    continue;
+                }
+                let d = (rest[u as usize] - *p).length();
+                if d <= radius && best.is_none_or(|(b, _)| d < b) {
+                    best = Some((d, u));
                 }
             }
             if let Some((_, u)) = best {

@@ -168,6 +168,15 @@ fn body_motion(rest: &[glam::Vec3], frames: &[Vec<glam::Vec3>], height: f32) -> 
     (100.0 * sum / n.max(1) as f64) as f32 / height.max(1e-9)
 }
 
+/// "median / worst %" of shares 0–1.
+fn median_worst(v: Vec<f32>) -> String {
+    format!(
+        "{} / {} %",
+        pct(median(v.clone())),
+        pct(v.iter().copied().fold(0.0, f32::max))
+    )
+}
+
 fn pct(x: f32) -> String {
     format!("{:.1}", 100.0 * x)
 }
@@ -595,19 +604,12 @@ fn render(
             100.0 * CONTACT_RADIUS,
             100.0 * PARTED_GAP
         );
-        let stat = |v: Vec<f32>| {
-            format!(
-                "{} / {} %",
-                pct(median(v.clone())),
-                pct(v.iter().copied().fold(0.0, f32::max))
-            )
-        };
         for (m, (name, _, _)) in modes.iter().enumerate() {
             let v = with
                 .iter()
                 .filter_map(|r| r.parted.as_ref().map(|p| mean(&p.0[m])))
                 .collect();
-            let _ = writeln!(s, "- {name}: {}", stat(v));
+            let _ = writeln!(s, "- {name}: {}", median_worst(v));
         }
         let own: Vec<f32> = with
             .iter()
@@ -618,7 +620,7 @@ fn render(
                 s,
                 "- the characters' own clips ({}): {}",
                 own.len(),
-                stat(own)
+                median_worst(own)
             );
         }
     }
@@ -632,19 +634,12 @@ fn render(
         100.0 * SEAM_RADIUS,
         100.0 * a.seam_gap
     );
-    let stat = |v: Vec<f32>| {
-        format!(
-            "{} / {} %",
-            pct(median(v.clone())),
-            pct(v.iter().copied().fold(0.0, f32::max))
-        )
-    };
     for (m, (name, _, _)) in modes.iter().enumerate() {
         let v = with
             .iter()
             .filter_map(|r| r.opened.as_ref().map(|o| mean(&o.generated[m])))
             .collect();
-        let _ = writeln!(s, "- {name}: {}", stat(v));
+        let _ = writeln!(s, "- {name}: {}", median_worst(v));
     }
     let own: Vec<(f32, f32)> = with
         .iter()
@@ -655,8 +650,8 @@ fn render(
             s,
             "- the characters' own clips ({}): {}; refitted through the predicted rig: {}",
             own.len(),
-            stat(own.iter().map(|o| o.0).collect()),
-            stat(own.iter().map(|o| o.1).collect())
+            median_worst(own.iter().map(|o| o.0).collect()),
+            median_worst(own.iter().map(|o| o.1).collect())
         );
     }
     let _ = writeln!(
