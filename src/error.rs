@@ -96,6 +96,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    // Before the write, not after: whoever sees the new file (a watcher, a test) then also sees the
+    // dead writers' leftovers gone, even if this process dies the moment after the rename.
+    remove_stale_temporaries(&dir, &name);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -110,8 +113,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
-    } else {
-        remove_stale_temporaries(&dir, &name);
     }
     result.map_err(werr)
 }
@@ -143,7 +144,14 @@ fn remove_stale_temporaries(dir: &Path, name: &str) {
 fn writer_may_be_running(pid: u32, tmp: &Path) -> bool {
     let proc = Path::new("/proc");
     if proc.is_dir() {
-        return proc.join(pid.to_string()).exists();
+        // A killed process nobody has reaped yet (its parent gone, an init that does not reap, as
+        // in some containers) still has its /proc entry: a zombie writes nothing.
+        return match std::fs::read_to_string(proc.join(pid.to_string()).join("stat")) {
+            Ok(stat) => !stat
+                .rsplit_once(')')
+                .is_some_and(|(_, rest)| rest.trim_start().starts_with(['Z', 'X'])),
+            Err(_) => false,
+        };
     }
     let age = std::fs::metadata(tmp)
         .and_then(|m| m.modified())
@@ -183,5 +191,34 @@ mod tests {
         std::fs::write(&running, b"in progress").expect("write");
         write_atomic(&path, b"{ }").expect("write");
         assert!(running.exists(), "a running writer's temporary is kept");
+    }
+
+    /// A writer killed and not yet reaped is a zombie: its /proc entry stays, its temporary goes.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn an_unreaped_killed_writer_counts_as_gone() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut child = std::process::Command::new("sh")
+            .args(["-c", "exit 0"])
+            .spawn()
+            .expect("sh");
+        let pid = child.id();
+        let t = std::time::Instant::now();
+        let zombie = || {
+            std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
+                s.rsplit_once(')')
+                    .is_some_and(|(_, r)| r.trim_start().starts_with('Z'))
+            })
+        };
+        while !zombie() {
+            assert!(t.elapsed().as_secs() < 10, "sh did not exit");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        let left = dir.path().join(format!(".shot.tapmo.tmp-{pid}"));
+        std::fs::write(&left, b"half a file").expect("write");
+        write_atomic(&dir.path().join("shot.tapmo"), b"{}").expect("write");
+        let gone = !left.exists();
+        let _ = child.wait();
+        assert!(gone, "a zombie's temporary is removed");
     }
 }
