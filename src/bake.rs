@@ -158,6 +158,7 @@ pub fn handles_from_skin(
             handles,
             weights,
             blend: None,
+            chains: Vec::new(),
         },
         groups,
     )

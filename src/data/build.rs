@@ -179,6 +179,7 @@ fn make_body(
         weights: p.rig.blend.unwrap_or(p.rig.weights),
         blend: None,
         names: p.rig.names,
+        chains: Vec::new(),
     };
     Ok(Body {
         entry: BodyEntry {

@@ -224,6 +224,7 @@ impl BodyRig {
                 handles,
                 weights,
                 blend: None,
+                chains: Vec::new(),
             },
         })
     }

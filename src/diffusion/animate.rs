@@ -130,19 +130,35 @@ pub fn generate_on_mesh(
     mut on_step: impl FnMut(usize, StepPreview<'_>),
 ) -> Result<HandleMotion> {
     let rig = &job.nrig.rig;
-    let articulation = (options.articulate != super::sample::Articulate::Off).then(|| {
-        Articulation::configured(&job.nrig.norm.apply(job.positions), rig, &options.joints)
-    });
+    let rest = job.nrig.norm.apply(job.positions);
+    // The sampler closes the joints of the rig the network knows; the chains come in at the end.
+    let network_rig = crate::handles::chains::folded(&rest, rig);
+    let articulation = (options.articulate != super::sample::Articulate::Off)
+        .then(|| Articulation::configured(&rest, &network_rig, &options.joints));
     let kept = job
         .keep
         .map(|(_, keep)| keep.handles(rig))
         .unwrap_or_default();
+    // Each chain shares its tip's turn, and the joints close again over the chain: for every preview
+    // and for the result.
+    let fixed = handle_mask(rig.handle_count(), &kept);
+    let chained =
+        (!rig.chains.is_empty()).then(|| Articulation::configured(&rest, rig, &options.joints));
+    let chain_pass = |m: &HandleMotion, keep: Option<&[bool]>| match (&chained, &articulation) {
+        (None, _) => None,
+        (Some(a), Some(_)) => Some(a.project(m, keep)),
+        (Some(_), None) => Some(crate::motion::chains::spread_motion(&rig.chains, m, &fixed)),
+    };
+    let mut on_step = |i: usize, p: StepPreview<'_>| match chain_pass(p.x0, None) {
+        Some(x0) => on_step(i, StepPreview { x0: &x0, ..p }),
+        None => on_step(i, p),
+    };
     let motion = match job.keep {
         None => generate(
             model,
             encoder,
             job.shape_feature,
-            rig,
+            &network_rig,
             articulation.as_ref(),
             segments,
             options,
@@ -183,8 +199,20 @@ pub fn generate_on_mesh(
             sample(model, &cond, Some(&lock), &opts, cancel, |p| on_step(0, p))?
         }
     };
+    // Kept handles keep their translations, as in the sampler's lock.
+    let s = HandleMotion::stride(rig.handle_count());
+    let keep: Vec<bool> = (0..if kept.is_empty() {
+        0
+    } else {
+        motion.frame_count() * s
+    })
+        .map(|i| {
+            let c = i % s;
+            c < 3 * fixed.len() && fixed[c / 3]
+        })
+        .collect();
+    let motion = chain_pass(&motion, (!kept.is_empty()).then_some(&keep[..])).unwrap_or(motion);
     let motion = if job.refine {
-        let fixed = handle_mask(rig.handle_count(), &kept);
         refine_on_mesh(&motion, job.nrig, job.positions, job.triangles, &fixed)
     } else {
         motion

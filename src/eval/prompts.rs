@@ -184,6 +184,7 @@ impl Probe {
                     .flat_map(|&v| body.rig.blend_row(v).to_vec())
                     .collect()
             }),
+            chains: Vec::new(),
         };
         Ok(Self {
             rest: chosen.iter().map(|&v| rest[v]).collect(),

@@ -216,6 +216,7 @@ mod tests {
             handles: vec![Vec3::ZERO; names.len()],
             weights: Vec::new(),
             blend: None,
+            chains: Vec::new(),
         }
     }
 

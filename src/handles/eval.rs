@@ -105,8 +105,9 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         handles: handles.clone(),
         weights: w.clone(),
         blend: None,
+        chains: Vec::new(),
     });
-    // The skin `predict` makes from the same output (sharpened, smoothed, pieces bound), against the
+    // The skin `predict` makes from the same output (sharpened, smoothed, chained, pieces bound), against the
     // same poses, with the torn edges its refit adds.
     let shipped = {
         let blend = HandleRig {
@@ -114,12 +115,16 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
             handles: handles.clone(),
             weights: w.clone(),
             blend: None,
+            chains: Vec::new(),
         }
         .sharpened(p.config.sharpen);
         let mut rig = blend.clone();
         if let Some(skin) = p.smoothed_skin(&c.topo, &c.graph, &gw) {
             rig.weights = skin;
             rig.blend = Some(blend.weights.clone());
+        }
+        if p.skin().chains {
+            rig = super::chains::split_long_parts(&rest, rig, Default::default());
         }
         if let Some(options) = p.skin().pieces() {
             let topo = crate::mesh::Topology::build_from(&c.topo.positions, &c.topo.triangles);
@@ -133,6 +138,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         handles: vec![handles[0]],
         weights: vec![1.0; v],
         blend: None,
+        chains: Vec::new(),
     });
     let (mut gt, _) = handles_from_skin(&rest, &welded_rig(c), 30);
     gt.handles = HandleRig::centroids(&rest, &gt.weights, gt.handle_count());

@@ -4,6 +4,7 @@
 //! `semantics.rs` the canonical body parts, `data.rs` the training characters, `train.rs` the losses and
 //! the training loop, `eval.rs` the validation metrics.
 
+pub mod chains;
 pub mod data;
 pub mod eval;
 pub mod graph;
@@ -43,6 +44,9 @@ pub struct SkinOptions {
     pub rigid_pieces: f32,
     /// Smooth the blend over this share of the height (0: off).
     pub smoothing: f32,
+    /// Give each long part (a neck, a tail) that one handle holds a chain over unused handles
+    /// ([`chains`]).
+    pub chains: bool,
 }
 
 impl Default for SkinOptions {
@@ -50,15 +54,17 @@ impl Default for SkinOptions {
         Self {
             rigid_pieces: pieces::PieceOptions::default().min_dominance,
             smoothing: DEFAULT_SKIN_SMOOTHING,
+            chains: true,
         }
     }
 }
 
 impl SkinOptions {
-    /// The skin is the blend as predicted: no piece bound, no smoothing.
+    /// The skin is the blend as predicted: no piece bound, no smoothing, no chains.
     pub const BLEND: Self = Self {
         rigid_pieces: 0.0,
         smoothing: 0.0,
+        chains: false,
     };
 
     /// How pieces are bound, `None` when binding is off.
@@ -277,6 +283,7 @@ impl HandlePredictor {
             handles,
             weights,
             blend: None,
+            chains: Vec::new(),
         };
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);
@@ -285,6 +292,10 @@ impl HandlePredictor {
             // The skin, not the blend: the joints and the motion model keep the weights they learned.
             let skin = weights_to_mesh(mesh, &topo, &skin, k);
             rig.blend = Some(std::mem::replace(&mut rig.weights, skin));
+        }
+        if self.skin.chains {
+            // Before binding pieces: a tail made its own piece is split, not bound whole.
+            rig = chains::split_long_parts(&mesh.positions, rig, chains::ChainOptions::default());
         }
         let mut pieces = pieces::PieceReport::default();
         if let Some(options) = self.skin.pieces() {

@@ -156,6 +156,7 @@ mod tests {
             handles: HandleRig::centroids(rest, &weights, 2),
             weights,
             blend: None,
+            chains: Vec::new(),
         }
     }
 
@@ -221,6 +222,7 @@ mod tests {
             handles: HandleRig::centroids(&rest, &weights, 2),
             weights,
             blend: None,
+            chains: Vec::new(),
         };
         let pivot = |rig: &HandleRig| Articulation::new(&rest, rig).joints()[0].pivot;
         let options = PieceOptions {

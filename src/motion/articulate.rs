@@ -47,6 +47,10 @@ pub const DEFAULT_LIMIT: Option<f32> = Some(75.0 * std::f32::consts::PI / 180.0)
 /// median 0.7 → 1.7 %, every dinosaur worse).
 pub const DEFAULT_FLOOR: f64 = 100.0;
 
+/// A chain's handles are anchored this much of the anchor: enough to keep the solve well posed, not
+/// enough to pull against the joints (see `project_frame`).
+const CHAIN_ANCHOR: f64 = 1e-3;
+
 /// An anchor that closes the joints almost exactly.
 pub const HARD_ANCHOR: f64 = 1e-3;
 
@@ -110,6 +114,8 @@ pub struct Articulation {
     /// its parent and the pivot they share; handles in a tree order (parents first).
     parent: Vec<Option<(usize, Vec3)>>,
     order: Vec<usize>,
+    /// The rig's chains: their turns are spread before the bends are limited.
+    chains: Vec<super::chains::Chain>,
 }
 
 /// Contacts are looked for within this share of the rest mesh's largest extent.
@@ -253,6 +259,7 @@ impl Articulation {
             floor: 0.0,
             parent,
             order,
+            chains: rig.chains.clone(),
         }
     }
 
@@ -285,7 +292,8 @@ impl Articulation {
             let bone = frame.local_rotation[k] * (h - pivot);
             let aim = target - carried;
             let mut r = frame.local_rotation[k];
-            if bone.length() > 1e-4 && aim.length() > 1e-4 {
+            // A chain's handles have no translation of the network's to aim at (see `project_frame`).
+            if !self.in_chain(k) && bone.length() > 1e-4 && aim.length() > 1e-4 {
                 let swing = glam::Quat::from_rotation_arc(bone.normalize(), aim.normalize());
                 r = Mat3::from_quat(swing) * r;
             }
@@ -299,6 +307,10 @@ impl Articulation {
             out.local_translation[k] = carried - r * (pivot - h) - h;
         }
         out
+    }
+
+    fn in_chain(&self, h: usize) -> bool {
+        self.chains.iter().any(|c| c.handles.contains(&h))
     }
 
     /// The same joints with another pull towards the model's translations (see [`DEFAULT_ANCHOR`]).
@@ -475,7 +487,10 @@ impl Articulation {
         let mut a = vec![0.0f64; n * n];
         let mut rhs = vec![DVec3::ZERO; n];
         for (i, &h) in free.iter().enumerate() {
-            let m = self.anchor * self.mass[h].max(1.0);
+            // A chain's handles: the network's translations were made for one handle where the chain
+            // now has several (and for unused ones before), so the joints place them, barely anchored.
+            let share = if self.in_chain(h) { CHAIN_ANCHOR } else { 1.0 };
+            let m = share * self.anchor * self.mass[h].max(1.0);
             a[i * n + i] += m;
             rhs[i] += frame.local_translation[h].as_dvec3() * m;
         }
@@ -532,8 +547,10 @@ impl Articulation {
             let start = out.data.len();
             out.data.extend_from_slice(motion.frame_slice(f));
             let mut frame = motion.frame(f);
-            let unlimited = self.limit.map(|_| frame.local_rotation.clone());
-            if self.limit_bends(&mut frame, &fixed)
+            let unlimited = (self.limit.is_some() || !self.chains.is_empty())
+                .then(|| frame.local_rotation.clone());
+            let spread = super::chains::spread_turns(&self.chains, &mut frame, &fixed, self.limit);
+            if (self.limit_bends(&mut frame, &fixed) || spread)
                 && let Some(unlimited) = unlimited
             {
                 // Only the turned handles: the others keep their exact 6D values, as below.
@@ -672,6 +689,7 @@ mod tests {
             handles,
             weights,
             blend: None,
+            chains: Vec::new(),
         };
         (rest, rig)
     }
@@ -906,6 +924,7 @@ mod tests {
             handles: HandleRig::centroids(&rest, &weights, 2),
             weights,
             blend: Some(blend),
+            chains: Vec::new(),
         };
         let plain = Articulation::new(&rest, &rig);
         assert!(plain.joints()[0].bound, "the pivot is the pieces' contact");

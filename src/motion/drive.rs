@@ -386,6 +386,7 @@ mod tests {
                 handles,
                 weights,
                 blend: None,
+                chains: Vec::new(),
             },
         )
     }
@@ -508,6 +509,7 @@ mod tests {
             handles,
             weights,
             blend: None,
+            chains: Vec::new(),
         };
         let turn = Mat3::from_rotation_z(0.8);
         let base = Vec3::new(0.0, 0.8, 0.0);

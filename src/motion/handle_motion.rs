@@ -32,6 +32,10 @@ pub struct HandleRig {
     /// their masses are found from these, as the motion model learned them. `None`: the skin itself.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub blend: Option<Vec<f32>>,
+    /// Long parts moved by a run of handles ([`super::chains`]): each frame spreads the tip's turn
+    /// along its chain.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub chains: Vec<super::chains::Chain>,
 }
 
 impl HandleRig {
@@ -81,6 +85,7 @@ impl HandleRig {
             handles,
             weights,
             blend: None,
+            chains: Vec::new(),
         }
     }
 
@@ -111,6 +116,7 @@ impl HandleRig {
             handles: self.handles.clone(),
             weights: sharpen(&self.weights),
             blend: self.blend.as_deref().map(sharpen),
+            chains: self.chains.clone(),
         }
     }
 
@@ -167,6 +173,19 @@ impl HandleRig {
                     self.weights.len()
                 ),
             ));
+        }
+        for (c, chain) in self.chains.iter().enumerate() {
+            let inside = chain.parent < k && chain.handles.iter().all(|&h| h < k);
+            if !inside || chain.handles.is_empty() || chain.handles.contains(&chain.parent) {
+                return Err(Error::invalid(
+                    context,
+                    format!(
+                        "chain {c} (parent {}, handles {:?}): expected one or more handles below {k}, \
+                         none of them its parent",
+                        chain.parent, chain.handles
+                    ),
+                ));
+            }
         }
         for v in 0..vertex_count {
             for (what, row) in [

@@ -73,8 +73,18 @@ pub fn preset_handles(rig: &HandleRig, preset: BodyPreset) -> Vec<usize> {
             None => rig.handles[h].y < root_y,
         }
     };
+    // A chain's handles go with its tip (the predicted handle): whatever slots its free handles had.
+    let k = rig.handle_count();
+    let mut goes_with: Vec<usize> = (0..k).collect();
+    for chain in &rig.chains {
+        if let Some(&tip) = chain.handles.last().filter(|&&t| t < k) {
+            for &h in chain.handles.iter().filter(|&&h| h < k) {
+                goes_with[h] = tip;
+            }
+        }
+    }
     (0..rig.handle_count())
-        .filter(|&h| lower(h) == (preset == BodyPreset::LowerBody))
+        .filter(|&h| lower(goes_with[h]) == (preset == BodyPreset::LowerBody))
         .collect()
 }
 
@@ -100,6 +110,7 @@ pub(crate) fn three_handle_rig() -> HandleRig {
         ],
         weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         blend: None,
+        chains: Vec::new(),
     }
 }
 

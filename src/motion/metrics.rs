@@ -55,6 +55,33 @@ pub fn torn_edges(edges: &[[u32; 2]], rest: &[Vec3], frames: &[Vec<Vec3>]) -> f3
     torn as f32 / (counted * frames.len()) as f32
 }
 
+/// Per vertex, the share of `frames` in which one of its edges is torn (as in [`torn_edges`]): where a
+/// motion tears, to paint it and to name the part it tears at.
+pub fn torn_vertices(edges: &[[u32; 2]], rest: &[Vec3], frames: &[Vec<Vec3>]) -> Vec<f32> {
+    let len = |p: &[Vec3], e: &[u32; 2]| (p[e[0] as usize] - p[e[1] as usize]).length();
+    let mut share = vec![0.0f32; rest.len()];
+    if frames.is_empty() {
+        return share;
+    }
+    let rest_len: Vec<f32> = edges.iter().map(|e| len(rest, e)).collect();
+    let mut torn_now = vec![false; rest.len()];
+    for f in frames {
+        torn_now.fill(false);
+        for (e, r) in edges.iter().zip(&rest_len) {
+            if *r > 1e-9 && !(1.0 / TORN_RATIO..=TORN_RATIO).contains(&(len(f, e) / r)) {
+                torn_now[e[0] as usize] = true;
+                torn_now[e[1] as usize] = true;
+            }
+        }
+        for (s, t) in share.iter_mut().zip(&torn_now) {
+            *s += f32::from(u8::from(*t));
+        }
+    }
+    let n = frames.len() as f32;
+    share.iter_mut().for_each(|s| *s /= n);
+    share
+}
+
 /// Mean vertex speed (units per second) between consecutive frames; one value per frame gap.
 pub fn vertex_speeds(frames: &[Vec<Vec3>], fps: f32) -> Vec<f32> {
     frames
@@ -386,6 +413,12 @@ mod tests {
         // 0–1 at 0.7 is inside 1/1.5 ≈ 0.667; 1–2 at |(−0.7,1)|/√2 ≈ 0.86: none torn.
         assert_eq!(torn_edges(&edges, &rest, &shrunk), 0.0);
         assert!(s.iter().all(|v| (v - 20.0).abs() < 1e-4));
+        // Vertex 1 is on both torn edges of the stretched frame, 0 and 2 on one each; over the rigid
+        // frames and the stretched one, each is torn in 1 frame of 6.
+        let mut both = frames.clone();
+        both.push(stretched[0].clone());
+        assert_eq!(torn_vertices(&edges, &rest, &both), vec![1.0 / 6.0; 3]);
+        assert_eq!(torn_vertices(&edges, &rest, &frames), vec![0.0; 3]);
     }
 
     #[test]

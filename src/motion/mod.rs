@@ -3,6 +3,7 @@
 pub mod adapt;
 pub mod articulate;
 pub mod canonical;
+pub mod chains;
 pub mod drive;
 pub mod handle_motion;
 pub mod lock;
@@ -11,11 +12,12 @@ pub mod rotation;
 pub mod smooth;
 
 pub use articulate::Articulation;
+pub use chains::Chain;
 pub use drive::{FitOptions, Fitter, blend, drive, drive_motion, fit};
 pub use handle_motion::{HandleFrame, HandleMotion, HandleRig};
 pub use metrics::{
     Contacts, Seams, TORN_RATIO, arap_loss, mean_vertex_distance, point_speeds, torn_edges,
-    vertex_speeds,
+    torn_vertices, vertex_speeds,
 };
 pub use rotation::{
     Rot6, best_fit_rigid, mat3_from_rot6, quat_from_rot6, rot6_from_mat3, rot6_from_quat,

@@ -35,6 +35,7 @@ pub(crate) fn bending_character(dir: &std::path::Path) -> Character {
         handles,
         weights,
         blend: None,
+        chains: Vec::new(),
     };
     let mut motion = HandleMotion::new(k, 20.0);
     for f in 0..10 {
@@ -172,6 +173,7 @@ fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
     plain
         .set_skin(SkinOptions {
             smoothing: 0.0,
+            chains: false,
             ..Default::default()
         })
         .unwrap();
@@ -187,6 +189,7 @@ fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
     sharp
         .set_skin(SkinOptions {
             smoothing: 0.0,
+            chains: false,
             ..Default::default()
         })
         .unwrap();
@@ -216,9 +219,16 @@ fn the_skin_is_the_blend_smoothed_and_the_joints_keep_the_blend() {
     let device = Device::flex();
     let mut p = HandlePredictor::new(tiny_config(), &device);
     let mesh = shapes::capsule(20, 12);
+    // Chains change the handles themselves: tested in `handles::chains` and on the Apatosaurus below.
+    p.set_skin(SkinOptions {
+        chains: false,
+        ..Default::default()
+    })
+    .unwrap();
     let skinned = p.predict(&mesh, UpAxis::Y).expect("predict").rig;
     p.set_skin(SkinOptions {
         smoothing: 0.0,
+        chains: false,
         ..Default::default()
     })
     .unwrap();
@@ -288,5 +298,60 @@ fn the_shipped_skin_holds_a_real_clip_better_than_the_blend() {
         "error {} with the skin, {} with the blend",
         skin.mean_error,
         blend.mean_error
+    );
+}
+
+/// Chains on a bundled character: the shipped rig gives the T-rex's tail and head (each one handle
+/// from the body out) a chain, and its own clip refitted through the rig tears less and lands closer
+/// (`docs/EVAL.md`, session 17: refit torn 6.0 → 3.2 %, error 1.73 → 1.29 % of height); humanoids get
+/// none.
+#[test]
+fn a_long_tail_gets_a_chain_and_holds_the_characters_own_clip_better() {
+    let path = tapmo::assets::assets_dir().join("characters/Trex.glb");
+    let character = tapmo::mesh::load(&path).expect("the bundled Trex loads");
+    let mut clip = character
+        .rig
+        .as_ref()
+        .and_then(|r| r.clips.iter().find(|c| c.frame_count() > 1))
+        .expect("the Trex has a clip")
+        .clone();
+    clip.frames.truncate(120);
+    let mut p =
+        HandlePredictor::load_default(&Device::flex()).expect("the shipped predictor loads");
+    let chained = p.predict(&character.mesh, UpAxis::Y).expect("predicts").rig;
+    assert!(
+        chained.chains.len() >= 2 && chained.chains.iter().all(|c| c.handles.len() >= 3),
+        "chains {:?}",
+        chained.chains
+    );
+    chained
+        .validate("Trex", character.mesh.vertex_count())
+        .expect("a valid rig");
+    p.set_skin(SkinOptions {
+        chains: false,
+        ..Default::default()
+    })
+    .unwrap();
+    let single = p.predict(&character.mesh, UpAxis::Y).expect("predicts").rig;
+    assert!(single.chains.is_empty());
+    let refit =
+        |rig| tapmo::bake::refit(&character, &clip, rig, Default::default()).expect("refits");
+    let (with, without) = (refit(&chained), refit(&single));
+    assert!(
+        with.torn_fit < 0.8 * without.torn_fit && with.mean_error < without.mean_error,
+        "torn {} / error {} with chains, {} / {} without",
+        with.torn_fit,
+        with.mean_error,
+        without.torn_fit,
+        without.mean_error
+    );
+    let casual = tapmo::mesh::load(&tapmo::assets::assets_dir().join("characters/Casual.glb"))
+        .expect("the bundled Casual loads");
+    p.set_skin(SkinOptions::default()).unwrap();
+    let rig = p.predict(&casual.mesh, UpAxis::Y).expect("predicts").rig;
+    assert!(
+        rig.chains.is_empty(),
+        "a humanoid gets no chain: {:?}",
+        rig.chains
     );
 }

@@ -85,6 +85,7 @@ pub fn bar_rig() -> (Vec<glam::Vec3>, HandleRig) {
         handles,
         weights,
         blend: None,
+        chains: Vec::new(),
     };
     (rest, rig)
 }
@@ -96,6 +97,7 @@ pub fn tiny_cache(dir: &std::path::Path) -> Cache {
         handles: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
         weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         blend: None,
+        chains: Vec::new(),
     };
     let file = w
         .write_body(

@@ -254,6 +254,7 @@ mod tests {
             handles: vec![glam::Vec3::ZERO, glam::Vec3::Y],
             weights: vec![1.0, 0.0, 0.0, 1.0],
             blend: None,
+            chains: Vec::new(),
         };
         Project {
             format: FORMAT,

@@ -52,6 +52,12 @@ impl TapmoApp {
                         } else {
                             0.0
                         };
+                        again |= ui
+                            .checkbox(&mut self.skin.chains, "Chains for long parts")
+                            .on_hover_text(
+                                "A neck, tail or tentacle that one handle holds gets a chain of handles that shares its bend",
+                            )
+                            .changed();
                         let slider = ui
                             .add(
                                 egui::Slider::new(&mut self.skin.smoothing, 0.0..=0.6)

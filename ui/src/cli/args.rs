@@ -151,8 +151,8 @@ impl std::str::FromStr for JointLimit {
     }
 }
 
-/// `--rigid-pieces` and `--skin-smoothing` of the commands that rig a mesh: how the skin is made from
-/// the predicted weights.
+/// `--rigid-pieces`, `--skin-smoothing` and `--no-chains` of the commands that rig a mesh: how the skin
+/// is made from the predicted weights.
 #[derive(clap::Args, Clone, Copy, Debug)]
 pub struct SkinArgs {
     /// Bind every separate piece of the mesh (a prop, an armour plate, a fin) that one handle dominates
@@ -164,6 +164,10 @@ pub struct SkinArgs {
     /// predicted blend itself.
     #[arg(long, default_value_t = tapmo::handles::SkinOptions::default().smoothing)]
     pub skin_smoothing: f32,
+    /// Leave long parts (a neck, a tail) that one handle holds as one piece, instead of giving each a
+    /// chain of handles that shares its bend.
+    #[arg(long)]
+    pub no_chains: bool,
 }
 
 impl SkinArgs {
@@ -173,6 +177,7 @@ impl SkinArgs {
             .set_skin(tapmo::handles::SkinOptions {
                 rigid_pieces: self.rigid_pieces,
                 smoothing: self.skin_smoothing,
+                chains: !self.no_chains,
             })
             .map_err(|e| anyhow::anyhow!("--rigid-pieces / --skin-smoothing: {e}"))
     }

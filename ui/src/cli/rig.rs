@@ -95,6 +95,19 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
             count[h] as f32 * 100.0 / v.max(1) as f32
         );
     }
+    for chain in &rig.chains {
+        let name = |h: usize| rig.names.get(h).cloned().unwrap_or_default();
+        outln!(
+            "chain from {}: {} (--no-chains keeps it one handle)",
+            name(chain.parent),
+            chain
+                .handles
+                .iter()
+                .map(|&h| name(h))
+                .collect::<Vec<_>>()
+                .join(" → ")
+        );
+    }
     if let Some(out) = out {
         let sparse: Vec<Vec<(usize, f32)>> = (0..v)
             .map(|i| {
@@ -109,6 +122,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         let json = serde_json::json!({
             "mesh": mesh_path.display().to_string(),
             "names": rig.names,
+            "chains": rig.chains,
             "handles": rig.handles.iter().map(|h| h.to_array()).collect::<Vec<_>>(),
             "shape_feature": pred.shape_feature,
             "weights": sparse,

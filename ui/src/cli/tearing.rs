@@ -18,7 +18,7 @@ use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
 use tapmo::math::median;
 use tapmo::motion::adapt::edges_of;
-use tapmo::motion::{Articulation, HandleMotion, drive_motion, torn_edges};
+use tapmo::motion::{Articulation, HandleMotion, drive_motion, torn_edges, torn_vertices};
 
 /// Separate pieces touch where their vertices lie this close at rest (share of the largest extent)…
 const CONTACT_RADIUS: f32 = 0.01;
@@ -26,6 +26,9 @@ const CONTACT_RADIUS: f32 = 0.01;
 const PARTED_GAP: f32 = 0.05;
 /// The two sides of a joint of the handles' tree pair up within this share of the largest extent…
 const SEAM_RADIUS: f32 = 0.01;
+
+/// A generated motion tearing at least this share of edges gets a log line naming where it tears.
+const TORN_NAMED: f32 = 0.01;
 
 const DEFAULT_PROMPTS: [&str; 4] = [
     "a person walks forward",
@@ -166,6 +169,20 @@ fn body_motion(rest: &[glam::Vec3], frames: &[Vec<glam::Vec3>], height: f32) -> 
         }
     }
     (100.0 * sum / n.max(1) as f64) as f32 / height.max(1e-9)
+}
+
+/// The handle whose vertices (by strongest weight, `side`) carry most of the torn vertex-frames, and
+/// that share of all of them; `None` where nothing tore.
+fn tears_most_at(torn_at: &[f32], side: &[u32], handles: usize) -> Option<(usize, f32)> {
+    let mut per = vec![0.0f64; handles];
+    for (&t, &h) in torn_at.iter().zip(side) {
+        if let Some(p) = per.get_mut(h as usize) {
+            *p += t as f64;
+        }
+    }
+    let total: f64 = per.iter().sum();
+    let (h, most) = per.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    (total > 0.0).then(|| (h, (*most / total) as f32))
 }
 
 /// "median / worst %" of shares 0–1.
@@ -349,7 +366,24 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     )?;
                     seconds.push(t.elapsed().as_secs_f64());
                     let frames = drive_motion(rest, skin, &motion);
-                    torn.push(torn_edges(&edges, rest, &frames));
+                    let torn_here = torn_edges(&edges, rest, &frames);
+                    torn.push(torn_here);
+                    let torn_at = torn_vertices(&edges, rest, &frames);
+                    if m == 0
+                        && torn_here >= TORN_NAMED
+                        && let Some((h, share)) =
+                            tears_most_at(&torn_at, &side, skin.handle_count())
+                    {
+                        eprintln!(
+                            "{} \"{prompt}\": {} % torn, most at {} ({} % of the torn vertex-frames)",
+                            path.display(),
+                            pct(torn_here),
+                            skin.names
+                                .get(h)
+                                .map_or_else(|| format!("h{h:02}"), Clone::clone),
+                            pct(share)
+                        );
+                    }
                     moved_here.push(body_motion(rest, &frames, mesh.height()));
                     parted_here.push(contacts.parted(&frames, gap));
                     bends_here.push(bend_p95(&joints, &motion));
@@ -379,13 +413,20 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                             .map(|s| s.to_string_lossy().to_string())
                             .unwrap_or_default();
                         let sheet = dir.join(format!("{stem}-{p}.png"));
-                        // The joint that opened most: its child side orange, its parent side blue.
+                        // The joint that opened most: its child side orange, its parent side blue;
+                        // over it, red where edges tear (full red when torn in half the frames).
                         let colors: Vec<[f32; 3]> = side
                             .iter()
-                            .map(|&h| match worst {
-                                Some((j, _)) if h as usize == j[0] => [0.95, 0.55, 0.2],
-                                Some((j, _)) if h as usize == j[1] => [0.35, 0.55, 0.95],
-                                _ => crate::cli::animate::SHEET_GREY,
+                            .zip(&torn_at)
+                            .map(|(&h, &t)| {
+                                let base = match worst {
+                                    Some((j, _)) if h as usize == j[0] => [0.95, 0.55, 0.2],
+                                    Some((j, _)) if h as usize == j[1] => [0.35, 0.55, 0.95],
+                                    _ => crate::cli::animate::SHEET_GREY,
+                                };
+                                let a = (2.0 * t).min(1.0);
+                                let red = [0.9, 0.1, 0.1];
+                                std::array::from_fn(|c| base[c] * (1.0 - a) + red[c] * a)
                             })
                             .collect();
                         crate::cli::animate::contact_sheet_coloured(
@@ -693,4 +734,22 @@ fn render(
         let _ = writeln!(s, "- {name}: {:.2} s", median(t));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tears_most_at;
+
+    #[test]
+    fn the_part_that_tears_most_is_named_with_its_share() {
+        // Handle 0's vertices tear in 1.2 frames' worth in all, handle 1's in 1.0; handle 2 has none.
+        let side = [0, 0, 1, 1];
+        let (h, share) = tears_most_at(&[1.0, 0.2, 0.5, 0.5], &side, 3).expect("something tore");
+        assert_eq!(h, 0);
+        assert!((share - 1.2 / 2.2).abs() < 1e-6);
+        let (h, share) = tears_most_at(&[0.0, 0.2, 0.5, 0.5], &side, 3).expect("tore");
+        assert_eq!(h, 1);
+        assert!((share - 1.0 / 1.2).abs() < 1e-6);
+        assert_eq!(tears_most_at(&[0.0; 4], &side, 3), None);
+    }
 }
