@@ -132,7 +132,7 @@ pub fn generate_on_mesh(
     let rig = &job.nrig.rig;
     let rest = job.nrig.norm.apply(job.positions);
     // The sampler closes the joints of the rig the network knows; the chains come in at the end.
-    let network_rig = crate::handles::chains::folded(&rest, rig);
+    let network_rig = crate::handles::chains::folded(rig);
     let articulation = (options.articulate != super::sample::Articulate::Off)
         .then(|| Articulation::configured(&rest, &network_rig, &options.joints));
     let kept = job

@@ -143,11 +143,11 @@ pub fn split_long_parts(rest: &[Vec3], mut rig: HandleRig, options: ChainOptions
 }
 
 /// `rig` as the motion model knows it: each chain folded back into its tip (the chain's weights summed
-/// into the tip's column, skin and blend, and the tip's centre their centroid), no chains. Sampling
+/// into the tip's column, skin and blend; the tip kept its centre), no chains. Sampling
 /// closes the joints of this rig, so a chain changes how the mesh bends, not what the network makes;
 /// measured on the eight chained characters of `docs/EVAL.md` (session 17), closing the chained rig at
 /// every step instead changed the sampled motions and tore more.
-pub fn folded(rest: &[Vec3], rig: &HandleRig) -> HandleRig {
+pub fn folded(rig: &HandleRig) -> HandleRig {
     if rig.chains.is_empty() {
         return rig.clone();
     }
@@ -170,13 +170,6 @@ pub fn folded(rest: &[Vec3], rig: &HandleRig) -> HandleRig {
     fold(&mut out.weights);
     if let Some(blend) = out.blend.as_mut() {
         fold(blend);
-    }
-    let source = out.blend.as_deref().unwrap_or(&out.weights);
-    let centres = HandleRig::centroids(rest, source, k);
-    for &tip in rig.chains.iter().filter_map(|c| c.handles.last()) {
-        if tip < k {
-            out.handles[tip] = centres[tip];
-        }
     }
     out
 }
@@ -269,7 +262,7 @@ impl Part {
 }
 
 /// Shares the tip handle's weight (skin and blend) out along `part` between `handles` (base to tip),
-/// after clearing what the unused ones held; handle centres recomputed for the chain.
+/// after clearing what the unused ones held; the segments' centres are their new centroids.
 fn split(rest: &[Vec3], rig: &mut HandleRig, part: &Part, handles: &[usize]) {
     let k = rig.handle_count();
     let tip = handles[handles.len() - 1];
@@ -303,9 +296,11 @@ fn split(rest: &[Vec3], rig: &mut HandleRig, part: &Part, handles: &[usize]) {
     if let Some(blend) = rig.blend.as_mut() {
         share(blend);
     }
+    // New centres for the segments only: the tip keeps the centre the network's motion was made
+    // about, so that the rig folded back is the one sampling knows (`folded`).
     let source = rig.blend.as_deref().unwrap_or(&rig.weights);
     let centres = HandleRig::centroids(rest, source, k);
-    for &h in handles {
+    for &h in &handles[..segments - 1] {
         rig.handles[h] = centres[h];
     }
 }
@@ -404,7 +399,12 @@ mod tests {
             split.row(near_tip)[3] > 0.99,
             "the tip handle holds the tip"
         );
-        assert!(split.handles[1].x < split.handles[4].x && split.handles[4].x < split.handles[3].x);
+        let x: Vec<f32> = [1, 2, 4, 5].iter().map(|&h| split.handles[h].x).collect();
+        assert!(
+            x.windows(2).all(|w| w[0] < w[1]),
+            "segments base to tip: {x:?}"
+        );
+        assert_eq!(split.handles[3], rig.handles[3], "the tip keeps its centre");
         // Too few unused handles for a chain, or a part too short: unchanged.
         let short = ChainOptions {
             min_length: 0.9,
@@ -412,12 +412,11 @@ mod tests {
         };
         assert_eq!(split_long_parts(&rest, rig.clone(), short), rig);
         // Folded back, the chain is the one tail handle again, weights as before.
-        let back = folded(&rest, &split);
+        let back = folded(&split);
         assert!(back.chains.is_empty());
         for (a, b) in back.weights.iter().zip(&rig.weights) {
             assert!((a - b).abs() < 1e-5, "{a} vs {b}");
         }
-        assert!(back.handles[3].distance(rig.handles[3]) < 1e-4);
     }
 
     #[test]

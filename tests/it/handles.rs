@@ -303,7 +303,7 @@ fn the_shipped_skin_holds_a_real_clip_better_than_the_blend() {
 
 /// Chains on a bundled character: the shipped rig gives the T-rex's tail and head (each one handle
 /// from the body out) a chain, and its own clip refitted through the rig tears less and lands closer
-/// (`docs/EVAL.md`, session 17: refit torn 6.0 → 3.2 %, error 1.73 → 1.29 % of height); humanoids get
+/// (`docs/EVAL.md`, session 17: refit torn 6.0 → 3.4 %, error 1.73 → 1.33 % of height); humanoids get
 /// none.
 #[test]
 fn a_long_tail_gets_a_chain_and_holds_the_characters_own_clip_better() {
