@@ -201,17 +201,12 @@ pub fn generate_on_mesh(
     };
     // Kept handles keep their translations, as in the sampler's lock.
     let s = HandleMotion::stride(rig.handle_count());
-    let keep: Vec<bool> = (0..if kept.is_empty() {
-        0
-    } else {
-        motion.frame_count() * s
-    })
-        .map(|i| {
-            let c = i % s;
-            c < 3 * fixed.len() && fixed[c / 3]
-        })
-        .collect();
-    let motion = chain_pass(&motion, (!kept.is_empty()).then_some(&keep[..])).unwrap_or(motion);
+    let keep: Option<Vec<bool>> = (!kept.is_empty()).then(|| {
+        (0..motion.frame_count() * s)
+            .map(|i| i % s < 3 * fixed.len() && fixed[(i % s) / 3])
+            .collect()
+    });
+    let motion = chain_pass(&motion, keep.as_deref()).unwrap_or(motion);
     let motion = if job.refine {
         refine_on_mesh(&motion, job.nrig, job.positions, job.triangles, &fixed)
     } else {

@@ -15,6 +15,7 @@
 //! is a part that does not hang off the body (both its ends near the rest of it).
 
 use glam::{DMat3, DVec3, Vec3};
+use std::borrow::Cow;
 
 use crate::motion::{Chain, HandleRig};
 use crate::rig::semantics::SLOT_NAMES;
@@ -147,9 +148,10 @@ pub fn split_long_parts(rest: &[Vec3], mut rig: HandleRig, options: ChainOptions
 /// closes the joints of this rig, so a chain changes how the mesh bends, not what the network makes;
 /// measured on the eight chained characters of `docs/EVAL.md` (session 17), closing the chained rig at
 /// every step instead changed the sampled motions and tore more.
-pub fn folded(rig: &HandleRig) -> HandleRig {
+pub fn folded(rig: &HandleRig) -> Cow<'_, HandleRig> {
     if rig.chains.is_empty() {
-        return rig.clone();
+        // Most rigs: no copy of a large mesh's weights on every generation.
+        return Cow::Borrowed(rig);
     }
     let k = rig.handle_count();
     let mut out = rig.clone();
@@ -171,7 +173,7 @@ pub fn folded(rig: &HandleRig) -> HandleRig {
     if let Some(blend) = out.blend.as_mut() {
         fold(blend);
     }
-    out
+    Cow::Owned(out)
 }
 
 /// Mean rest position of the vertices that follow another handle most.
