@@ -130,6 +130,10 @@ pub fn generate_on_mesh(
     mut on_step: impl FnMut(usize, StepPreview<'_>),
 ) -> Result<HandleMotion> {
     let rig = &job.nrig.rig;
+    let options = &SampleOptions {
+        articulate: options.articulate.for_rig(!rig.chains.is_empty()),
+        ..options.clone()
+    };
     let rest = job.nrig.norm.apply(job.positions);
     // The sampler closes the joints of the rig the network knows; the chains come in at the end.
     let network_rig = crate::handles::chains::folded(rig);

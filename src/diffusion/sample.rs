@@ -18,6 +18,13 @@ use crate::text::TextFeatures;
 /// characters' median torn edges 15.0 % open, 10.8 % final, 7.9 % every step with the shipped rig and
 /// denoiser (bundled 6.3 % final, 4.2 % every step); the session-9 pair also drops to 7.9 % every step.
 /// With the session-7 rig and model every step had been the worst (17 % against 14 % final).
+///
+/// `Auto` (the default since session 19) is every step, except on a rig with chains (a neck or tail that
+/// one handle holds in the network's rig, [`crate::handles::chains`]): there the closing at every step
+/// runs away — a long part turned about its middle needs translations far outside any the network
+/// learned to stay attached, it builds on them, and the Apatosaurus spins and stands up (9.2 % torn;
+/// closed at the end, 2.9 %). Measured over three seeds on the 8 unseen characters with chains: mean
+/// torn 2.37 → 1.37 %, worst 8.2 → 3.0 % (`docs/EVAL.md`, session 19).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Articulate {
     /// Never: the motion as the network makes it.
@@ -25,8 +32,27 @@ pub enum Articulate {
     /// On the finished motion (after the temporal filter) and on each streamed preview.
     Final,
     /// On x̂₀ at every denoising step, so later steps build on closed joints, and on the finished motion.
-    #[default]
     EveryStep,
+    /// [`Articulate::EveryStep`], or [`Articulate::Final`] for a rig with chains ([`Articulate::for_rig`]).
+    #[default]
+    Auto,
+}
+
+impl Articulate {
+    /// The mode for a rig: resolves [`Articulate::Auto`] by whether the rig has chains.
+    pub fn for_rig(self, has_chains: bool) -> Self {
+        match self {
+            Self::Auto if has_chains => Self::Final,
+            Self::Auto => Self::EveryStep,
+            other => other,
+        }
+    }
+
+    /// Whether x̂₀ is closed at every step (an unresolved `Auto` counts as every step: the sampler's own
+    /// rigs, the motion data's bodies, carry no chains).
+    fn every_step(self) -> bool {
+        matches!(self, Self::EveryStep | Self::Auto)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -341,7 +367,7 @@ pub fn sample_raw(
             // x̂₀ with closed joints, in motion units; `None` when this step leaves x̂₀ as it is.
             let mut closed: Option<Vec<f32>> = None;
             if let Some(a) = articulation
-                && (options.articulate == Articulate::EveryStep || (i == 0 && on_step.is_some()))
+                && (options.articulate.every_step() || (i == 0 && on_step.is_some()))
             {
                 let mut m = HandleMotion {
                     handle_count: cfg.handles,
@@ -351,7 +377,7 @@ pub fn sample_raw(
                 keep_locked(&mut m.data, &locks[i]);
                 let mask = locks[i].as_ref().map(|(_, mask, _)| *mask);
                 let m = a.project(&m, mask);
-                if options.articulate == Articulate::EveryStep {
+                if options.articulate.every_step() {
                     x0[..r.frames * f].copy_from_slice(&model.normalize(&m.data));
                 }
                 closed = Some(m.data);

@@ -355,3 +355,70 @@ fn a_long_tail_gets_a_chain_and_holds_the_characters_own_clip_better() {
         rig.chains
     );
 }
+
+/// The default closing of the joints: every denoising step on a rig without chains, the finished
+/// motion only on one with chains (where closing every step runs away: `docs/EVAL.md`, session 19) —
+/// the shipped networks on the bundled Trex and Casual, two short generations each, compared exactly.
+#[test]
+fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
+    use std::sync::atomic::AtomicBool;
+    use tapmo::diffusion::MotionDiffusion;
+    use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
+    use tapmo::diffusion::sample::{Articulate, SampleOptions};
+
+    let device = Device::flex();
+    let model = MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)
+        .expect("the shipped denoiser loads");
+    let encoder =
+        tapmo::text::MiniLm::load_default(&device).expect("the shipped text encoder loads");
+    let predictor = HandlePredictor::load_default(&device).expect("the shipped predictor loads");
+    let segments = [Segment {
+        prompt: "a person walks forward".into(),
+        seconds: 1.0,
+    }];
+    for (name, chained) in [("Trex", true), ("Casual", false)] {
+        let path = tapmo::assets::assets_dir().join(format!("characters/{name}.glb"));
+        let mesh = tapmo::mesh::load(&path)
+            .expect("a bundled character loads")
+            .mesh;
+        let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
+        assert_eq!(!pred.rig.chains.is_empty(), chained, "{name}'s chains");
+        let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
+        let job = OnMesh {
+            shape_feature: &pred.shape_feature,
+            nrig: &nrig,
+            positions: &mesh.positions,
+            triangles: &mesh.triangles,
+            keep: None,
+            refine: false,
+        };
+        let generate = |articulate| {
+            let options = SampleOptions {
+                steps: 4,
+                articulate,
+                ..Default::default()
+            };
+            let cancel = AtomicBool::new(false);
+            generate_on_mesh(
+                &model,
+                &encoder,
+                &job,
+                &segments,
+                &options,
+                &cancel,
+                |_, _| {},
+            )
+            .expect("generates")
+            .data
+        };
+        assert_eq!(Articulate::default(), Articulate::Auto);
+        let (auto, final_, every) = (
+            generate(Articulate::Auto),
+            generate(Articulate::Final),
+            generate(Articulate::EveryStep),
+        );
+        assert_ne!(final_, every, "{name}: the two closings differ");
+        let expected = if chained { &final_ } else { &every };
+        assert_eq!(&auto, expected, "{name}: the default closing");
+    }
+}

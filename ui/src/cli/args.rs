@@ -28,6 +28,8 @@ pub enum ArticulateArg {
     Off,
     Final,
     EveryStep,
+    /// Every step, or final on a rig with chains (the default).
+    Auto,
 }
 
 impl From<ArticulateArg> for Articulate {
@@ -36,6 +38,7 @@ impl From<ArticulateArg> for Articulate {
             ArticulateArg::Off => Self::Off,
             ArticulateArg::Final => Self::Final,
             ArticulateArg::EveryStep => Self::EveryStep,
+            ArticulateArg::Auto => Self::Auto,
         }
     }
 }
@@ -47,6 +50,7 @@ impl ArticulateArg {
             Articulate::Off => Self::Off,
             Articulate::Final => Self::Final,
             Articulate::EveryStep => Self::EveryStep,
+            Articulate::Auto => Self::Auto,
         }
     }
 
@@ -56,6 +60,7 @@ impl ArticulateArg {
             ArticulateArg::Off => "off",
             ArticulateArg::Final => "final",
             ArticulateArg::EveryStep => "every step",
+            ArticulateArg::Auto => "auto",
         }
     }
 }

@@ -56,7 +56,7 @@ pub struct TearingArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// The ways of closing the joints to compare (the first is the one the contact sheets show).
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [ArticulateArg::Final, ArticulateArg::EveryStep, ArticulateArg::Off])]
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [ArticulateArg::Auto, ArticulateArg::EveryStep, ArticulateArg::Final, ArticulateArg::Off])]
     pub articulate: Vec<ArticulateArg>,
     /// Also run the distortion fix (slow: seconds per motion) as its own column.
     #[arg(long)]
