@@ -372,6 +372,7 @@ fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
     let encoder =
         tapmo::text::MiniLm::load_default(&device).expect("the shipped text encoder loads");
     let predictor = HandlePredictor::load_default(&device).expect("the shipped predictor loads");
+    assert_eq!(Articulate::default(), Articulate::Auto);
     let segments = [Segment {
         prompt: "a person walks forward".into(),
         seconds: 1.0,
@@ -411,7 +412,6 @@ fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
             .expect("generates")
             .data
         };
-        assert_eq!(Articulate::default(), Articulate::Auto);
         let (auto, final_, every) = (
             generate(Articulate::Auto),
             generate(Articulate::Final),
