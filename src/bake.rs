@@ -159,6 +159,7 @@ pub fn handles_from_skin(
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         },
         groups,
     )

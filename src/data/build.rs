@@ -180,6 +180,7 @@ fn make_body(
         blend: None,
         names: p.rig.names,
         chains: Vec::new(),
+        skeleton_joints: Vec::new(),
     };
     Ok(Body {
         entry: BodyEntry {

@@ -225,6 +225,7 @@ impl BodyRig {
                 weights,
                 blend: None,
                 chains: Vec::new(),
+                skeleton_joints: Vec::new(),
             },
         })
     }

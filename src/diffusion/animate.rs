@@ -72,6 +72,12 @@ impl NormalizedRig {
         Self {
             rig: HandleRig {
                 handles: norm.apply(&rig_in_mesh.handles),
+                skeleton_joints: (rig_in_mesh.skeleton_joints.iter())
+                    .map(|j| crate::motion::SkeletonJoint {
+                        pivot: norm.normalized_from_world(j.pivot),
+                        ..*j
+                    })
+                    .collect(),
                 ..rig_in_mesh.clone()
             },
             norm,
@@ -148,10 +154,21 @@ pub fn generate_on_mesh(
     let fixed = handle_mask(rig.handle_count(), &kept);
     let chained =
         (!rig.chains.is_empty()).then(|| Articulation::configured(&rest, rig, &options.joints));
-    let chain_pass = |m: &HandleMotion, keep: Option<&[bool]>| match (&chained, &articulation) {
-        (None, _) => None,
-        (Some(a), Some(_)) => Some(a.project(m, keep)),
-        (Some(_), None) => Some(crate::motion::chains::spread_motion(&rig.chains, m, &fixed)),
+    // A rig carrying the character's own skin closes at its skeleton's joints last, so the skeleton
+    // can follow the motion the app shows.
+    let skeletal = (options.articulate != super::sample::Articulate::Off)
+        .then(|| Articulation::at_skeleton(&rest, rig, &options.joints))
+        .flatten();
+    let chain_pass = |m: &HandleMotion, keep: Option<&[bool]>| {
+        let chained = match (&chained, &articulation) {
+            (None, _) => None,
+            (Some(a), Some(_)) => Some(a.project(m, keep)),
+            (Some(_), None) => Some(crate::motion::chains::spread_motion(&rig.chains, m, &fixed)),
+        };
+        match (&skeletal, chained) {
+            (Some(s), c) => Some(s.project(c.as_ref().unwrap_or(m), keep)),
+            (None, c) => c,
+        }
     };
     let mut on_step = |i: usize, p: StepPreview<'_>| match chain_pass(p.x0, None) {
         Some(x0) => on_step(i, StepPreview { x0: &x0, ..p }),

@@ -185,6 +185,7 @@ impl Probe {
                     .collect()
             }),
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         Ok(Self {
             rest: chosen.iter().map(|&v| rest[v]).collect(),

@@ -217,6 +217,7 @@ mod tests {
             weights: Vec::new(),
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         }
     }
 

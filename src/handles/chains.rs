@@ -365,6 +365,7 @@ mod tests {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         (rest, rig)
     }
@@ -443,6 +444,7 @@ mod tests {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         assert!(is_limb_slot(6));
         assert_eq!(

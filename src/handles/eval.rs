@@ -106,6 +106,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         weights: w.clone(),
         blend: None,
         chains: Vec::new(),
+        skeleton_joints: Vec::new(),
     });
     // The skin `predict` makes from the same output (sharpened, smoothed, chained, pieces bound), against the
     // same poses, with the torn edges its refit adds.
@@ -116,6 +117,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
             weights: w.clone(),
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         }
         .sharpened(p.config.sharpen);
         let mut rig = blend.clone();
@@ -139,6 +141,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         weights: vec![1.0; v],
         blend: None,
         chains: Vec::new(),
+        skeleton_joints: Vec::new(),
     });
     let (mut gt, _) = handles_from_skin(&rest, &welded_rig(c), 30);
     gt.handles = HandleRig::centroids(&rest, &gt.weights, gt.handle_count());

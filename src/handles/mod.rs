@@ -9,6 +9,7 @@ pub mod data;
 pub mod eval;
 pub mod graph;
 pub mod model;
+pub mod own_skin;
 pub mod pieces;
 pub mod rest_pose;
 pub mod train;
@@ -23,6 +24,7 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::mesh::{Mesh, Normalization, Topology};
 use crate::motion::HandleRig;
+use crate::rig::SkeletalRig;
 use graph::{MAX_PROXY_VERTICES, MeshGraph, weights_to_mesh, weights_to_welded};
 use model::{HandleNet, HandleNetConfig};
 
@@ -47,6 +49,9 @@ pub struct SkinOptions {
     /// Give each long part (a neck, a tail) that one handle holds a chain over unused handles
     /// ([`chains`]).
     pub chains: bool,
+    /// When a rigged character is skinned with its own weights, each joint carried onto a handle
+    /// ([`own_skin`], [`HandlePredictor::predict_character`]).
+    pub own_skin: own_skin::OwnSkin,
 }
 
 impl Default for SkinOptions {
@@ -55,16 +60,19 @@ impl Default for SkinOptions {
             rigid_pieces: pieces::PieceOptions::default().min_dominance,
             smoothing: DEFAULT_SKIN_SMOOTHING,
             chains: true,
+            own_skin: own_skin::OwnSkin::Segmented,
         }
     }
 }
 
 impl SkinOptions {
-    /// The skin is the blend as predicted: no piece bound, no smoothing, no chains.
+    /// The skin is the blend as predicted: no piece bound, no smoothing, no chains, not the
+    /// character's own.
     pub const BLEND: Self = Self {
         rigid_pieces: 0.0,
         smoothing: 0.0,
         chains: false,
+        own_skin: own_skin::OwnSkin::Never,
     };
 
     /// How pieces are bound, `None` when binding is off.
@@ -128,6 +136,9 @@ pub struct Prediction {
     pub graph_vertices: usize,
     /// The separate pieces bound to one handle each.
     pub pieces: pieces::PieceReport,
+    /// For a rigged character ([`HandlePredictor::predict_character`]): how its joints went onto the
+    /// handles, or (`used` false) how rigid its skin is where it was not used.
+    pub own_skin: Option<own_skin::OwnSkinReport>,
 }
 
 pub struct HandlePredictor {
@@ -284,6 +295,7 @@ impl HandlePredictor {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);
@@ -306,6 +318,34 @@ impl HandlePredictor {
             shape_feature,
             graph_vertices: graph.vertex_count(),
             pieces,
+            own_skin: None,
         })
+    }
+
+    /// As [`HandlePredictor::predict`], and a rigged character (`own`: its skeleton and skin) is skinned
+    /// with its own weights where [`SkinOptions::own_skin`] says: each joint goes to the handle that
+    /// holds most of it and the motion closes at the skeleton's joints, so the artist's weights deform
+    /// the mesh and its skeleton carries the motion out. [`Prediction::own_skin`] says what was done.
+    pub fn predict_character(
+        &self,
+        mesh: &Mesh,
+        own: Option<&SkeletalRig>,
+        up: UpAxis,
+    ) -> Result<Prediction> {
+        let mut p = self.predict(mesh, up)?;
+        let Some(own) = own else { return Ok(p) };
+        let rigid = own_skin::rigid_share(&own.skin);
+        if !self.skin.own_skin.takes(rigid) {
+            p.own_skin = Some(own_skin::OwnSkinReport {
+                rigid,
+                ..Default::default()
+            });
+        } else if let Some((rig, report)) = own_skin::onto_handles(p.rig.clone(), own) {
+            // Pieces are the artist's to bind: their own skin already says what is rigid.
+            p.rig = rig;
+            p.pieces = pieces::PieceReport::default();
+            p.own_skin = Some(report);
+        }
+        Ok(p)
     }
 }

@@ -157,6 +157,7 @@ mod tests {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         }
     }
 
@@ -223,6 +224,7 @@ mod tests {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         let pivot = |rig: &HandleRig| Articulation::new(&rest, rig).joints()[0].pivot;
         let options = PieceOptions {

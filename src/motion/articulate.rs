@@ -118,6 +118,10 @@ pub struct Articulation {
     chains: Vec<super::chains::Chain>,
 }
 
+/// How much harder a skeleton's joint pulls than the anchor, per unit of its lighter handle's mass:
+/// closed to a ten-thousandth of the gap the network left.
+const SKELETON_PULL: f64 = 1e4;
+
 /// Contacts are looked for within this share of the rest mesh's largest extent.
 const CONTACT_RADIUS: f32 = 0.015;
 
@@ -261,6 +265,85 @@ impl Articulation {
             order,
             chains: rig.chains.clone(),
         }
+    }
+
+    /// The joints of a rig that carries its character's own skin ([`HandleRig::skeleton_joints`]) over
+    /// its rest vertices `rest`: each joint of the skeleton between two handles, closed hard at its bind
+    /// position, so that the character's skeleton can follow the motion exactly; and where pieces of the
+    /// skin touch across handles that the skeleton leaves apart (a body and legs hung side by side from
+    /// an unskinned root, an IK foot), the joint of their contact, as hard, so that they stay together.
+    /// Those only join what the skeleton's joints leave unconnected: no loop, so every joint closes. No
+    /// bend limit, no chains: this closes a motion already closed and limited on the blend's joints.
+    /// `None` for a rig without skeleton joints.
+    pub fn at_skeleton(rest: &[Vec3], rig: &HandleRig, options: &JointOptions) -> Option<Self> {
+        if rig.skeleton_joints.is_empty() {
+            return None;
+        }
+        let k = rig.handle_count();
+        let mut mass = vec![0.0f64; k];
+        for v in 0..rig.vertex_count() {
+            for (m, &w) in mass.iter_mut().zip(rig.row(v)) {
+                *m += w as f64;
+            }
+        }
+        let hard = |a: usize, b: usize| {
+            (SKELETON_PULL * options.anchor.max(1e-6) * mass[a].min(mass[b]).max(1.0)) as f32
+        };
+        // Which handles are joined already (union–find over the joints taken).
+        let mut group: Vec<usize> = (0..k).collect();
+        fn find(group: &mut [usize], mut h: usize) -> usize {
+            while group[h] != h {
+                group[h] = group[group[h]];
+                h = group[h];
+            }
+            h
+        }
+        let mut joints: Vec<Joint> = Vec::new();
+        for s in &rig.skeleton_joints {
+            let (a, b) = (s.parent.min(s.child), s.parent.max(s.child));
+            // One pivot per pair of handles: the first, nearest the root (parents come first).
+            if a == b || b >= k || joints.iter().any(|j| (j.a, j.b) == (a, b)) {
+                continue;
+            }
+            let (ga, gb) = (find(&mut group, a), find(&mut group, b));
+            group[ga] = gb;
+            joints.push(Joint {
+                a,
+                b,
+                weight: hard(a, b),
+                pivot: s.pivot,
+                bound: false,
+            });
+        }
+        let mut contacts: Vec<Joint> = Self::new(rest, rig)
+            .joints
+            .into_iter()
+            .filter(|j| j.bound)
+            .collect();
+        contacts.sort_by(|x, y| y.weight.total_cmp(&x.weight));
+        for j in contacts {
+            let (ga, gb) = (find(&mut group, j.a), find(&mut group, j.b));
+            if ga != gb {
+                group[ga] = gb;
+                joints.push(Joint {
+                    weight: hard(j.a, j.b),
+                    ..j
+                });
+            }
+        }
+        let (parent, order) = spanning_tree(k, &joints);
+        Some(Self {
+            handles: rig.handles.clone(),
+            joints,
+            mass,
+            anchor: options.anchor.max(0.0),
+            closing: Closing::Translations,
+            limit: None,
+            floor: 0.0,
+            parent,
+            order,
+            chains: Vec::new(),
+        })
     }
 
     /// The same joints closed another way.
@@ -690,6 +773,7 @@ mod tests {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         (rest, rig)
     }
@@ -925,6 +1009,7 @@ mod tests {
             weights,
             blend: Some(blend),
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         let plain = Articulation::new(&rest, &rig);
         assert!(plain.joints()[0].bound, "the pivot is the pieces' contact");

@@ -387,6 +387,7 @@ mod tests {
                 weights,
                 blend: None,
                 chains: Vec::new(),
+                skeleton_joints: Vec::new(),
             },
         )
     }
@@ -510,6 +511,7 @@ mod tests {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         let turn = Mat3::from_rotation_z(0.8);
         let base = Vec3::new(0.0, 0.8, 0.0);

@@ -36,6 +36,20 @@ pub struct HandleRig {
     /// along its chain.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub chains: Vec<super::chains::Chain>,
+    /// Where a rigged character's own skeleton joins two handles (its skin carried onto the handles,
+    /// `handles::own_skin`): the motion's joints close there at the end
+    /// ([`super::Articulation::at_skeleton`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub skeleton_joints: Vec<SkeletonJoint>,
+}
+
+/// A joint of a character's own skeleton between the handle its parent's skin follows and the one
+/// its own skin follows, at the joint's bind position (the rig's space).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SkeletonJoint {
+    pub parent: usize,
+    pub child: usize,
+    pub pivot: Vec3,
 }
 
 impl HandleRig {
@@ -86,6 +100,7 @@ impl HandleRig {
             weights,
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         }
     }
 
@@ -117,6 +132,7 @@ impl HandleRig {
             weights: sharpen(&self.weights),
             blend: self.blend.as_deref().map(sharpen),
             chains: self.chains.clone(),
+            skeleton_joints: self.skeleton_joints.clone(),
         }
     }
 
@@ -183,6 +199,18 @@ impl HandleRig {
                         "chain {c} (parent {}, handles {:?}): expected one or more handles below {k}, \
                          none of them its parent",
                         chain.parent, chain.handles
+                    ),
+                ));
+            }
+        }
+        for (i, j) in self.skeleton_joints.iter().enumerate() {
+            if j.parent >= k || j.child >= k || j.parent == j.child || !j.pivot.is_finite() {
+                return Err(Error::invalid(
+                    context,
+                    format!(
+                        "skeleton joint {i} (handles {} and {} at {:?}): expected two different \
+                         handles below {k} and a finite position",
+                        j.parent, j.child, j.pivot
                     ),
                 ));
             }

@@ -111,6 +111,7 @@ pub(crate) fn three_handle_rig() -> HandleRig {
         weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         blend: None,
         chains: Vec::new(),
+        skeleton_joints: Vec::new(),
     }
 }
 

@@ -1,6 +1,7 @@
 //! The handle predictor with a tiny network on tiny meshes: training lowers the loss, weights are
 //! normalised, handle 0 goes to the root, prediction is deterministic, any mesh can be rigged.
 
+use crate::common;
 use burn::prelude::Device;
 use glam::{Mat3, Vec3};
 use tapmo::export::{ExportOptions, glb_bytes};
@@ -36,6 +37,7 @@ pub(crate) fn bending_character(dir: &std::path::Path) -> Character {
         weights,
         blend: None,
         chains: Vec::new(),
+        skeleton_joints: Vec::new(),
     };
     let mut motion = HandleMotion::new(k, 20.0);
     for f in 0..10 {
@@ -421,4 +423,113 @@ fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
         let expected = if chained { &final_ } else { &every };
         assert_eq!(&auto, expected, "{name}: the default closing");
     }
+}
+
+/// A rigged character skinned with its own weights (`handles::own_skin`): by default only one made of
+/// rigid parts — the bundled Knight as it is (30 % of its vertices on one joint alone) keeps the
+/// predicted weights, made of rigid parts (each vertex bound to its heaviest joint) its own; and on the
+/// cyberpunk pack's Enemy_Large (held out of training; skipped without the data) the skeleton, fitted to
+/// the motion the app shows, follows it far closer on its own skin than on the predicted one (the ten
+/// segmented characters of `docs/EVAL.md`, session 20: 0.8–6.6 → 0.0–1.2 % of height).
+#[test]
+fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion() {
+    use std::sync::atomic::AtomicBool;
+    use tapmo::diffusion::MotionDiffusion;
+    use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
+    use tapmo::diffusion::sample::SampleOptions;
+    use tapmo::handles::own_skin::OwnSkin;
+
+    let device = Device::flex();
+    let mut predictor =
+        HandlePredictor::load_default(&device).expect("the shipped predictor loads");
+    assert_eq!(OwnSkin::default(), OwnSkin::Segmented);
+    let path = tapmo::assets::assets_dir().join("characters/KnightCharacter.glb");
+    let knight = tapmo::mesh::load(&path).expect("the bundled Knight loads");
+    let smooth = knight.rig.clone().expect("rigged");
+    let mut segmented = smooth.clone();
+    segmented.skin = tapmo::rig::SkinWeights::new();
+    for v in 0..knight.mesh.vertex_count() {
+        let heaviest = smooth.skin.influences(v).max_by(|a, b| a.1.total_cmp(&b.1));
+        segmented.skin.push(heaviest.map(|(j, _)| (j, 1.0)), 0);
+    }
+    let predict = |p: &HandlePredictor, mesh: &tapmo::mesh::Mesh, own| {
+        let pred = p
+            .predict_character(mesh, Some(own), UpAxis::Y)
+            .expect("predicts");
+        pred.rig
+            .validate("character", mesh.vertex_count())
+            .expect("a valid rig");
+        pred
+    };
+    let plain = predict(&predictor, &knight.mesh, &smooth);
+    assert!(plain.own_skin.is_some_and(|o| !o.used && o.rigid < 0.5));
+    assert!(plain.rig.skeleton_joints.is_empty());
+    let own = predict(&predictor, &knight.mesh, &segmented);
+    assert!(own.own_skin.is_some_and(|o| o.used && o.rigid == 1.0));
+    assert!(!own.rig.skeleton_joints.is_empty());
+
+    let Some(data) = common::data_or_skip("a_segmented_character_keeps_its_own_skin") else {
+        return;
+    };
+    let enemy = tapmo::mesh::load(&data.join("quaternius/cyberpunk_pack/Enemy_Large.glb"))
+        .expect("the Enemy_Large loads");
+    let skeletal = enemy.rig.as_ref().expect("rigged");
+    let model = MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)
+        .expect("the shipped denoiser loads");
+    let encoder =
+        tapmo::text::MiniLm::load_default(&device).expect("the shipped text encoder loads");
+    let segments = [Segment {
+        prompt: "a person walks forward".into(),
+        seconds: 1.0,
+    }];
+    // The skeleton's fit to the motion, share of the height.
+    let mut fit = |choice: OwnSkin| {
+        predictor
+            .set_skin(SkinOptions {
+                own_skin: choice,
+                ..Default::default()
+            })
+            .unwrap();
+        let pred = predict(&predictor, &enemy.mesh, skeletal);
+        let nrig = NormalizedRig::new(&pred.rig, &enemy.mesh.positions);
+        let job = OnMesh {
+            shape_feature: &pred.shape_feature,
+            nrig: &nrig,
+            positions: &enemy.mesh.positions,
+            triangles: &enemy.mesh.triangles,
+            keep: None,
+            refine: false,
+        };
+        let options = SampleOptions {
+            steps: 10,
+            ..Default::default()
+        };
+        let motion = generate_on_mesh(
+            &model,
+            &encoder,
+            &job,
+            &segments,
+            &options,
+            &AtomicBool::new(false),
+            |_, _| {},
+        )
+        .expect("generates");
+        let (_, fit) = tapmo::export::clip_on_skeleton(
+            &enemy.mesh.positions,
+            skeletal,
+            &pred.rig,
+            &motion,
+            "walk",
+        )
+        .expect("fits");
+        (pred.own_skin.is_some_and(|o| o.used), fit.mean)
+    };
+    let (used, own) = fit(OwnSkin::Segmented);
+    let (_, predicted) = fit(OwnSkin::Never);
+    assert!(used, "the Enemy_Large is made of rigid parts");
+    assert!(
+        own < 0.002 && own < 0.1 * predicted,
+        "the skeleton misses the motion by {own} of the height on its own skin, {predicted} on the \
+         predicted one"
+    );
 }

@@ -86,6 +86,7 @@ pub fn bar_rig() -> (Vec<glam::Vec3>, HandleRig) {
         weights,
         blend: None,
         chains: Vec::new(),
+        skeleton_joints: Vec::new(),
     };
     (rest, rig)
 }
@@ -98,6 +99,7 @@ pub fn tiny_cache(dir: &std::path::Path) -> Cache {
         weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         blend: None,
         chains: Vec::new(),
+        skeleton_joints: Vec::new(),
     };
     let file = w
         .write_body(

@@ -255,6 +255,7 @@ mod tests {
             weights: vec![1.0, 0.0, 0.0, 1.0],
             blend: None,
             chains: Vec::new(),
+            skeleton_joints: Vec::new(),
         };
         Project {
             format: FORMAT,

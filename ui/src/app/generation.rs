@@ -120,7 +120,7 @@ impl TapmoApp {
                     self.rt.history.reset(self.snapshot());
                     // Rig right away: everything else needs the handles.
                     if !rigged && let Some(w) = self.worker() {
-                        w.submit(Job::Predict(mesh, self.skin));
+                        w.submit(Job::Predict(mesh, self.rt.skeleton.clone(), self.skin));
                     }
                 }
                 Event::Loaded(path, Err(e)) => {
@@ -129,6 +129,12 @@ impl TapmoApp {
                 }
                 Event::Predicted(Ok(p)) => {
                     self.rt.status = format!("{} handles predicted", p.rig.handle_count());
+                    if let Some(own) = p.own_skin.filter(|o| o.used) {
+                        self.rt.status += &format!(
+                            "; its own skin: {} joints onto {} handles",
+                            own.joints, own.handles
+                        );
+                    }
                     if p.pieces.rigid > 0 {
                         self.rt.status += &format!(
                             "; {} of {} separate pieces bound to one handle",

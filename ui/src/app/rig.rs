@@ -58,6 +58,29 @@ impl TapmoApp {
                                 "A neck, tail or tentacle that one handle holds gets a chain of handles that shares its bend",
                             )
                             .changed();
+                        ui.add_enabled_ui(self.rt.skeleton.is_some(), |ui| {
+                            use tapmo::handles::own_skin::OwnSkin;
+                            ui.label("The character's own skin")
+                                .on_disabled_hover_text("This character has no skin of its own");
+                            for (choice, label, hover) in [
+                                (
+                                    OwnSkin::Segmented,
+                                    "Where it is made of rigid parts",
+                                    "A mech or robot keeps its artist's weights; a smoothly skinned character the predicted ones",
+                                ),
+                                (
+                                    OwnSkin::Always,
+                                    "Always",
+                                    "Each joint follows the handle that holds most of it, and the motion closes at its joints",
+                                ),
+                                (OwnSkin::Never, "Never", "The predicted weights, as for an unrigged mesh"),
+                            ] {
+                                again |= ui
+                                    .radio_value(&mut self.skin.own_skin, choice, label)
+                                    .on_hover_text(hover)
+                                    .changed();
+                            }
+                        });
                         let slider = ui
                             .add(
                                 egui::Slider::new(&mut self.skin.smoothing, 0.0..=0.6)
@@ -75,7 +98,7 @@ impl TapmoApp {
                     });
                 });
                 if again && let (Some(w), Some(m)) = (self.worker(), &self.rt.mesh) {
-                    w.submit(Job::Predict(m.clone(), self.skin));
+                    w.submit(Job::Predict(m.clone(), self.rt.skeleton.clone(), self.skin));
                 }
             }
         }

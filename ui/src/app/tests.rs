@@ -121,6 +121,25 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     step_until(&mut h, "the rig with bound pieces again", 120, |a| {
         a.rt.status.contains("bound to one handle")
     });
+    // Casual's own skin blends its parts, so by default the predicted one is kept; asked, its own
+    // skin goes onto the handles, with its joints.
+    assert!(!h.state().rt.status.contains("its own skin"));
+    h.get_by_label("Skin…").click();
+    h.run();
+    h.get_by_label("Always").click();
+    step_until(&mut h, "the rig on Casual's own skin", 120, |a| {
+        a.rt.status.contains("its own skin")
+            && a.rt
+                .rig
+                .as_ref()
+                .is_some_and(|r| !r.skeleton_joints.is_empty())
+    });
+    h.get_by_label("Skin…").click();
+    h.run();
+    h.get_by_label("Where it is made of rigid parts").click();
+    step_until(&mut h, "the rig on the predicted skin again", 120, |a| {
+        a.rt.status.contains("bound to one handle") && !a.rt.status.contains("its own skin")
+    });
 
     // Type a prompt and generate: previews stream in, a take appears.
     let prompt = h.get_by_label("What should it do? (\"… then …\" chains clips)");

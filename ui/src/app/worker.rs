@@ -40,7 +40,12 @@ pub struct GenerateJob {
 pub enum Job {
     Load(PathBuf),
     /// Rig the mesh, making the skin as asked.
-    Predict(Arc<Mesh>, tapmo::handles::SkinOptions),
+    /// The mesh, its own skeleton and skin if it has them, and how to make the skin.
+    Predict(
+        Arc<Mesh>,
+        Option<Arc<tapmo::rig::SkeletalRig>>,
+        tapmo::handles::SkinOptions,
+    ),
     Generate(Box<GenerateJob>),
     /// Takes (name, motion) into one GLB, one animation each: on the handle bones, or fitted onto the
     /// character's own skeleton (`onto`).
@@ -202,10 +207,11 @@ fn run(models: &mut Models, job: Job, cancel: &AtomicBool, send: &dyn Fn(Event))
                 .map_err(|e| e.to_string());
             send(Event::Loaded(path, r));
         }
-        Job::Predict(mesh, skin) => {
+        Job::Predict(mesh, own, skin) => {
             let r = models.predictor().and_then(|p| {
                 p.set_skin(skin).map_err(|e| e.to_string())?;
-                p.predict(&mesh, UpAxis::Y).map_err(|e| e.to_string())
+                p.predict_character(&mesh, own.as_deref(), UpAxis::Y)
+                    .map_err(|e| e.to_string())
             });
             send(Event::Predicted(r));
         }
@@ -307,7 +313,7 @@ mod tests {
         let rig = Arc::new(HandleRig::banded(&mesh.positions, 2, 4.0));
         let load = Job::Load("a.glb".into()).failed("boom".into());
         assert!(matches!(load, Event::Loaded(p, Err(e)) if p.ends_with("a.glb") && e == "boom"));
-        let predict = Job::Predict(mesh.clone(), Default::default()).failed("boom".into());
+        let predict = Job::Predict(mesh.clone(), None, Default::default()).failed("boom".into());
         assert!(matches!(predict, Event::Predicted(Err(_))));
         let export = Job::Export {
             path: "t.glb".into(),

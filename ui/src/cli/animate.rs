@@ -202,11 +202,17 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
     let character = tapmo::mesh::load(&a.mesh)?;
     let mesh = &character.mesh;
     let pred = predictor
-        .predict(mesh, UpAxis::Y)
+        .predict_character(mesh, character.rig.as_ref(), UpAxis::Y)
         .with_context(|| format!("rigging {}", a.mesh.display()))?;
     let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
     eprintln!("loaded and rigged in {:.2} s", t0.elapsed().as_secs_f64());
-    if let Some(line) = crate::cli::args::pieces_line(&pred.pieces) {
+    for line in [
+        crate::cli::args::own_skin_line(pred.own_skin.as_ref()),
+        crate::cli::args::pieces_line(&pred.pieces),
+    ]
+    .into_iter()
+    .flatten()
+    {
         eprintln!("{line}");
     }
     let mut segments: Vec<Segment> = Vec::new();

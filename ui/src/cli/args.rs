@@ -173,6 +173,30 @@ pub struct SkinArgs {
     /// chain of handles that shares its bend.
     #[arg(long)]
     pub no_chains: bool,
+    /// When a rigged character is skinned with its own weights (each of its joints carried onto a
+    /// handle, the motion closed at its joints) instead of the predicted ones: where it is made of
+    /// rigid parts (≥ 85 % of its vertices bound to one joint alone), always, or never.
+    #[arg(long, value_enum, default_value_t = OwnSkinArg::Segmented)]
+    pub own_skin: OwnSkinArg,
+}
+
+/// `--own-skin`: see [`tapmo::handles::own_skin::OwnSkin`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OwnSkinArg {
+    /// Where the character is made of rigid parts (the default).
+    Segmented,
+    Always,
+    Never,
+}
+
+impl From<OwnSkinArg> for tapmo::handles::own_skin::OwnSkin {
+    fn from(a: OwnSkinArg) -> Self {
+        match a {
+            OwnSkinArg::Segmented => Self::Segmented,
+            OwnSkinArg::Always => Self::Always,
+            OwnSkinArg::Never => Self::Never,
+        }
+    }
 }
 
 impl SkinArgs {
@@ -183,9 +207,32 @@ impl SkinArgs {
                 rigid_pieces: self.rigid_pieces,
                 smoothing: self.skin_smoothing,
                 chains: !self.no_chains,
+                own_skin: self.own_skin.into(),
             })
             .map_err(|e| anyhow::anyhow!("--rigid-pieces / --skin-smoothing: {e}"))
     }
+}
+
+/// How a rigged character's own skin went onto its handles, or why it was not used, for a log line;
+/// `None` for a mesh without a skin.
+pub fn own_skin_line(report: Option<&tapmo::handles::own_skin::OwnSkinReport>) -> Option<String> {
+    report.map(|r| {
+        if r.used {
+            format!(
+                "skinned with its own weights: {} joints onto {} handles ({:.0} % of its vertices on one joint alone; --own-skin never uses the predicted weights)",
+                r.joints,
+                r.handles,
+                100.0 * r.rigid
+            )
+        } else if r.rigid >= tapmo::handles::own_skin::SEGMENTED {
+            "skinned with the predicted weights, as asked (--own-skin never)".to_string()
+        } else {
+            format!(
+                "skinned with the predicted weights: its own skin blends its parts ({:.0} % of its vertices on one joint alone; --own-skin always uses it)",
+                100.0 * r.rigid
+            )
+        }
+    })
 }
 
 /// What binding did to one mesh, for a log line; `None` when nothing was bound.

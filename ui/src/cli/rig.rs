@@ -54,7 +54,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
     let c = tapmo::mesh::load(mesh_path)?;
     let t = Instant::now();
     let pred = p
-        .predict(&c.mesh, a.up.into())
+        .predict_character(&c.mesh, c.rig.as_ref(), a.up.into())
         .with_context(|| format!("rigging {}", mesh_path.display()))?;
     let dt = t.elapsed();
     let rig = &pred.rig;
@@ -76,7 +76,13 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         k,
         dt.as_secs_f64() * 1e3
     );
-    if let Some(line) = crate::cli::args::pieces_line(&pred.pieces) {
+    for line in [
+        crate::cli::args::own_skin_line(pred.own_skin.as_ref()),
+        crate::cli::args::pieces_line(&pred.pieces),
+    ]
+    .into_iter()
+    .flatten()
+    {
         outln!("{line}");
     }
     outln!(

@@ -249,14 +249,20 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let character = tapmo::mesh::load(path)?;
             let mesh = &character.mesh;
             let mut pred = predictor
-                .predict(mesh, UpAxis::Y)
+                .predict_character(mesh, character.rig.as_ref(), UpAxis::Y)
                 .with_context(|| format!("rigging {}", path.display()))?;
             if a.sharpen != 1.0 {
                 pred.rig = pred.rig.sharpened(a.sharpen);
             }
             let edges = edges_of(&mesh.triangles);
             let rest = &mesh.positions;
-            if let Some(line) = crate::cli::args::pieces_line(&pred.pieces) {
+            for line in [
+                crate::cli::args::own_skin_line(pred.own_skin.as_ref()),
+                crate::cli::args::pieces_line(&pred.pieces),
+            ]
+            .into_iter()
+            .flatten()
+            {
                 eprintln!("{}: {line}", path.display());
             }
             let skin = &pred.rig;

@@ -1,0 +1,321 @@
+//! A rigged character's own skin carried onto its handles: each of its joints is given to the handle
+//! that holds most of that joint's vertices, a vertex follows its joints' handles with the artist's
+//! weights, and the motion closes at the skeleton's joints.
+//!
+//! The predicted weights blend across space, so a mech's body in one piece is shared by four handles
+//! and bends where the artist made it rigid, and its own skeleton, fitted to that on export, cannot
+//! follow (the cyberpunk enemies' fits missed the handle motion by 3–7 % of their height). With the
+//! artist's weights every part the skeleton holds rigid moves rigidly and every bend is at a joint the
+//! artist placed. The predicted blend stays in the rig ([`HandleRig::blend`]): the joints between
+//! handles and the motion model keep what they learned.
+//!
+//! A joint that no handle holds a clear majority of follows the part it hangs on: taken by its
+//! leaning alone, an enemy's eye spread over four handles took a thigh's motion and swung out of its
+//! socket.
+//!
+//! By default ([`OwnSkin::Segmented`]) only where the character is made of rigid parts. Measured on the
+//! 28 characters of `docs/EVAL.md` (session 20, `tapmo tearing`, 4 prompts × 6 s): on the ten whose
+//! skin binds ≥ 85 % of the vertices to one joint alone (mechs, robots) torn edges 0.0–1.8 → 0.0–0.1 %
+//! and the exported skeleton follows the motion to 0.0–1.2 % of height (from 0.8–6.6 %), the meshes
+//! bending as much as before; on every character (`--own-skin always`) torn median 0.7 → 0.1 %, worst
+//! 3.6 → 1.3 %, but the motion stiffens (mean distance from a rigid pose 8.0 → 5.0 % of height, real
+//! clips 6.8 %): Casual barely walks, so smoothly skinned characters keep the predicted blend.
+
+use crate::motion::{HandleRig, SkeletonJoint};
+use crate::rig::SkeletalRig;
+
+/// When a rigged character is skinned with its own weights.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum OwnSkin {
+    /// Where its skin binds at least [`SEGMENTED`] of the vertices to one joint alone.
+    #[default]
+    Segmented,
+    Always,
+    Never,
+}
+
+/// The share of vertices bound to one joint alone above which a character counts as made of rigid
+/// parts (the mechs and robots of our set: 90–100 %; the next, the Crab, 77 %).
+pub const SEGMENTED: f32 = 0.85;
+
+impl OwnSkin {
+    /// Whether a skin of which `rigid` of the vertices follow one joint alone is used.
+    pub fn takes(self, rigid: f32) -> bool {
+        match self {
+            OwnSkin::Segmented => rigid >= SEGMENTED,
+            OwnSkin::Always => true,
+            OwnSkin::Never => false,
+        }
+    }
+}
+
+/// The share of the vertices that `skin` binds to one joint alone (≥ 99 %).
+pub fn rigid_share(skin: &crate::rig::SkinWeights) -> f32 {
+    let n = skin.vertex_count();
+    let rigid = (0..n)
+        .filter(|&v| skin.influences(v).any(|(_, w)| w >= 0.99))
+        .count();
+    rigid as f32 / n.max(1) as f32
+}
+
+/// The share of a joint's skin that its handle must hold in the prediction for the joint to take it.
+const CLEAR_MAJORITY: f64 = 0.5;
+
+/// What [`onto_handles`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OwnSkinReport {
+    /// Whether the rig took the character's own skin.
+    pub used: bool,
+    /// Joints that carry skin.
+    pub joints: usize,
+    /// Handles that got at least one joint.
+    pub handles: usize,
+    /// The share of the vertices that the character's skin binds to one joint alone (≥ 99 %).
+    pub rigid: f32,
+    /// The share of the skin that lies, in the predicted weights, on the handle its joint went to: how
+    /// well the predicted handles and the skeleton's parts agree (1: each joint's vertices follow one
+    /// handle in the prediction already).
+    pub agreement: f32,
+}
+
+/// The rig with `own`'s skin (per vertex of the same mesh) as its skin: joint j's weight goes to the
+/// handle with the largest share of j's skin under the rig's current skin, and every joint of the
+/// skeleton between two such handles becomes one of the rig's [`HandleRig::skeleton_joints`]. `None`
+/// when the skin is for another mesh or names joints the skeleton lacks.
+pub fn onto_handles(mut rig: HandleRig, own: &SkeletalRig) -> Option<(HandleRig, OwnSkinReport)> {
+    let (skin, skeleton) = (&own.skin, &own.skeleton);
+    let k = rig.handle_count();
+    let v_count = rig.vertex_count();
+    let joint_count = skeleton.len();
+    let named = (0..skin.vertex_count())
+        .all(|v| skin.influences(v).all(|(j, _)| (j as usize) < joint_count));
+    if skin.vertex_count() != v_count || k == 0 || !named {
+        return None;
+    }
+    // Each joint's skin over the handles.
+    let mut mass = vec![0.0f64; joint_count * k];
+    for v in 0..v_count {
+        let row = rig.row(v);
+        for (j, s) in skin.influences(v) {
+            let m = &mut mass[j as usize * k..(j as usize + 1) * k];
+            for (x, &w) in m.iter_mut().zip(row) {
+                *x += (s * w) as f64;
+            }
+        }
+    }
+    let mut handle_of: Vec<Option<usize>> = mass
+        .chunks(k)
+        .map(|m| {
+            m.iter()
+                .enumerate()
+                .filter(|(_, x)| **x > 0.0)
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map(|(h, _)| h)
+        })
+        .collect();
+    // A joint that no handle holds a clear majority of (an eye the prediction spreads over four
+    // handles) would take the motion of whichever part it leans to and swing out of its socket: it
+    // follows the part it hangs on instead — the nearest joint above with a handle, or, under an
+    // unskinned root, the heaviest of the topmost joints.
+    let total = |j: usize| mass[j * k..(j + 1) * k].iter().sum::<f64>();
+    let share = |j: usize, h: usize| mass[j * k + h] / total(j).max(1e-12);
+    let above = |handle_of: &[Option<usize>], j: usize| {
+        let mut up = skeleton.parents[j].filter(|&p| p < j);
+        while let Some(p) = up.filter(|&p| handle_of[p].is_none()) {
+            up = skeleton.parents[p].filter(|&q| q < p);
+        }
+        up
+    };
+    let heaviest_top = (0..joint_count)
+        .filter(|&j| handle_of[j].is_some() && above(&handle_of, j).is_none())
+        .max_by(|&a, &b| total(a).total_cmp(&total(b)));
+    for j in 0..joint_count {
+        let Some(h) = handle_of[j] else { continue };
+        if share(j, h) >= CLEAR_MAJORITY {
+            continue;
+        }
+        let host = above(&handle_of, j).or(heaviest_top.filter(|&t| t != j));
+        if let Some(host) = host {
+            handle_of[j] = handle_of[host];
+        }
+    }
+    let mut weights = vec![0.0f32; v_count * k];
+    for v in 0..v_count {
+        let out = &mut weights[v * k..(v + 1) * k];
+        for (j, s) in skin.influences(v) {
+            if let Some(h) = handle_of[j as usize] {
+                out[h] += s;
+            }
+        }
+        let sum: f32 = out.iter().sum();
+        if sum > 0.0 {
+            out.iter_mut().for_each(|w| *w /= sum);
+        } else {
+            out.copy_from_slice(rig.row(v));
+        }
+    }
+    // A joint meets the nearest joint above it that has a handle (joints between without skin follow
+    // it rigidly) at its bind position.
+    let bind = skeleton.rest_world_from_joint();
+    let mut skeleton_joints = Vec::new();
+    for j in 0..joint_count {
+        let Some(child) = handle_of[j] else { continue };
+        let mut up = skeleton.parents[j].filter(|&p| p < j);
+        while let Some(p) = up {
+            if handle_of[p].is_some() {
+                break;
+            }
+            up = skeleton.parents[p].filter(|&q| q < p);
+        }
+        let Some(parent) = up.and_then(|p| handle_of[p]) else {
+            continue;
+        };
+        if parent != child {
+            skeleton_joints.push(SkeletonJoint {
+                parent,
+                child,
+                pivot: bind[j].w_axis.truncate(),
+            });
+        }
+    }
+    let mut used = vec![false; k];
+    handle_of.iter().flatten().for_each(|&h| used[h] = true);
+    let (agree, total) =
+        handle_of
+            .iter()
+            .zip(mass.chunks(k))
+            .fold((0.0f64, 0.0f64), |(a, t), (h, m)| match h {
+                Some(h) => (a + m[*h], t + m.iter().sum::<f64>()),
+                None => (a, t),
+            });
+    let report = OwnSkinReport {
+        used: true,
+        joints: handle_of.iter().filter(|h| h.is_some()).count(),
+        handles: used.iter().filter(|&&u| u).count(),
+        agreement: if total > 0.0 {
+            (agree / total) as f32
+        } else {
+            0.0
+        },
+        rigid: rigid_share(skin),
+    };
+    let blend = std::mem::replace(&mut rig.weights, weights);
+    rig.blend.get_or_insert(blend);
+    rig.skeleton_joints = skeleton_joints;
+    Some((rig, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Transform;
+    use crate::rig::{Skeleton, SkinWeights};
+    use glam::Vec3;
+
+    /// Four vertices in a row along +X; the predicted rig blends two handles smoothly, the own skin has
+    /// joints `root` (no skin) → `left` → `mid` (no skin) → `right`, cut between the middle vertices.
+    fn setup() -> (HandleRig, SkeletalRig) {
+        let rig = HandleRig {
+            names: vec!["a".into(), "b".into(), "c".into()],
+            handles: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            weights: vec![
+                0.9, 0.1, 0.0, //
+                0.6, 0.4, 0.0, //
+                0.4, 0.6, 0.0, //
+                0.1, 0.9, 0.0,
+            ],
+            blend: None,
+            chains: Vec::new(),
+            skeleton_joints: Vec::new(),
+        };
+        let at = |x: f32| Transform {
+            translation: Vec3::new(x, 0.0, 0.0),
+            ..Transform::IDENTITY
+        };
+        let skeleton = Skeleton {
+            names: ["root", "left", "mid", "right"].map(String::from).to_vec(),
+            parents: vec![None, Some(0), Some(1), Some(2)],
+            rest_local: vec![at(0.0), at(0.5), at(0.5), at(0.5)],
+        };
+        let mut skin = SkinWeights::new();
+        for v in 0..4 {
+            skin.push([(if v < 2 { 1 } else { 3 }, 1.0)], 0);
+        }
+        (
+            rig,
+            SkeletalRig {
+                skeleton,
+                skin,
+                clips: Vec::new(),
+            },
+        )
+    }
+
+    #[test]
+    fn each_joint_goes_whole_to_the_handle_holding_most_of_it_and_meets_its_parent_at_its_head() {
+        let (rig, own) = setup();
+        let predicted = rig.weights.clone();
+        let (rig, report) = onto_handles(rig, &own).expect("same mesh");
+        assert_eq!(
+            rig.weights,
+            vec![1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0]
+        );
+        assert_eq!(rig.blend.as_deref(), Some(&predicted[..]));
+        assert_eq!((report.joints, report.handles), (2, 2));
+        assert!((report.agreement - 0.75).abs() < 1e-6, "{report:?}");
+        // `right` meets `left` across the skinless `mid`, at its own head (x = 1.5).
+        assert_eq!(
+            rig.skeleton_joints,
+            vec![SkeletonJoint {
+                parent: 0,
+                child: 1,
+                pivot: Vec3::new(1.5, 0.0, 0.0)
+            }]
+        );
+    }
+
+    #[test]
+    fn the_rig_checks_its_skeleton_joints() {
+        let (rig, own) = setup();
+        let (mut rig, _) = onto_handles(rig, &own).expect("same mesh");
+        rig.validate("test", 4).expect("a valid rig");
+        rig.skeleton_joints[0].child = 3;
+        let e = rig
+            .validate("test", 4)
+            .expect_err("handle 3 of 3")
+            .to_string();
+        assert!(e.contains("skeleton joint 0"), "{e}");
+    }
+
+    #[test]
+    fn the_motion_closes_at_the_skeletons_joint() {
+        use crate::motion::{Articulation, HandleFrame};
+        let (rig, own) = setup();
+        let (rig, _) = onto_handles(rig, &own).expect("same mesh");
+        let rest: Vec<Vec3> = (0..4).map(|i| Vec3::new(i as f32, 0.0, 0.0)).collect();
+        let a = Articulation::at_skeleton(&rest, &rig, &Default::default()).expect("one joint");
+        let mut f = HandleFrame::rest(3);
+        f.local_rotation[1] = glam::Mat3::from_rotation_z(0.7);
+        f.local_translation[1] = Vec3::new(0.2, -0.3, 0.1);
+        let closed = a.project_frame(&f, &[]);
+        let at = |h: usize| {
+            let c = rig.handles[h];
+            closed.local_rotation[h] * (Vec3::new(1.5, 0.0, 0.0) - c)
+                + c
+                + closed.local_translation[h]
+        };
+        assert!((at(0) - at(1)).length() < 1e-3, "{} vs {}", at(0), at(1));
+        assert_eq!(
+            closed.local_rotation, f.local_rotation,
+            "rotations are kept"
+        );
+    }
+
+    #[test]
+    fn a_skin_of_another_mesh_is_refused() {
+        let (rig, mut own) = setup();
+        own.skin = SkinWeights::new();
+        own.skin.push([(0, 1.0)], 0);
+        assert!(onto_handles(rig, &own).is_none());
+    }
+}
