@@ -72,10 +72,6 @@ pub struct OwnSkinReport {
     pub handles: usize,
     /// The share of the vertices that the character's skin binds to one joint alone (≥ 99 %).
     pub rigid: f32,
-    /// The share of the skin that lies, in the predicted weights, on the handle its joint went to: how
-    /// well the predicted handles and the skeleton's parts agree (1: each joint's vertices follow one
-    /// handle in the prediction already).
-    pub agreement: f32,
 }
 
 /// The rig with `own`'s skin (per vertex of the same mesh) as its skin: joint j's weight goes to the
@@ -160,14 +156,7 @@ pub fn onto_handles(mut rig: HandleRig, own: &SkeletalRig) -> Option<(HandleRig,
     let mut skeleton_joints = Vec::new();
     for j in 0..joint_count {
         let Some(child) = handle_of[j] else { continue };
-        let mut up = skeleton.parents[j].filter(|&p| p < j);
-        while let Some(p) = up {
-            if handle_of[p].is_some() {
-                break;
-            }
-            up = skeleton.parents[p].filter(|&q| q < p);
-        }
-        let Some(parent) = up.and_then(|p| handle_of[p]) else {
+        let Some(parent) = above(&handle_of, j).and_then(|p| handle_of[p]) else {
             continue;
         };
         if parent != child {
@@ -180,23 +169,10 @@ pub fn onto_handles(mut rig: HandleRig, own: &SkeletalRig) -> Option<(HandleRig,
     }
     let mut used = vec![false; k];
     handle_of.iter().flatten().for_each(|&h| used[h] = true);
-    let (agree, total) =
-        handle_of
-            .iter()
-            .zip(mass.chunks(k))
-            .fold((0.0f64, 0.0f64), |(a, t), (h, m)| match h {
-                Some(h) => (a + m[*h], t + m.iter().sum::<f64>()),
-                None => (a, t),
-            });
     let report = OwnSkinReport {
         used: true,
         joints: handle_of.iter().filter(|h| h.is_some()).count(),
         handles: used.iter().filter(|&&u| u).count(),
-        agreement: if total > 0.0 {
-            (agree / total) as f32
-        } else {
-            0.0
-        },
         rigid: rigid_share(skin),
     };
     let blend = std::mem::replace(&mut rig.weights, weights);
@@ -262,7 +238,7 @@ mod tests {
         );
         assert_eq!(rig.blend.as_deref(), Some(&predicted[..]));
         assert_eq!((report.joints, report.handles), (2, 2));
-        assert!((report.agreement - 0.75).abs() < 1e-6, "{report:?}");
+        assert!(report.used && report.rigid == 1.0, "{report:?}");
         // `right` meets `left` across the skinless `mid`, at its own head (x = 1.5).
         assert_eq!(
             rig.skeleton_joints,
@@ -271,6 +247,23 @@ mod tests {
                 child: 1,
                 pivot: Vec3::new(1.5, 0.0, 0.0)
             }]
+        );
+    }
+
+    #[test]
+    fn a_joint_no_handle_holds_a_majority_of_follows_the_joint_above_it() {
+        let (mut rig, own) = setup();
+        // The right half leans to handle 2 (0.45) but no handle holds half of it.
+        rig.weights[6..].copy_from_slice(&[0.3, 0.25, 0.45, 0.3, 0.25, 0.45]);
+        let (rig, _) = onto_handles(rig, &own).expect("same mesh");
+        assert!(
+            rig.weights.chunks(3).all(|w| w == [1.0, 0.0, 0.0]),
+            "{:?}",
+            rig.weights
+        );
+        assert!(
+            rig.skeleton_joints.is_empty(),
+            "one handle, no joint between two"
         );
     }
 
