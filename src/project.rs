@@ -185,7 +185,11 @@ mod tests {
             weights: vec![1.0, 0.0, 0.0, 1.0],
             blend: None,
             chains: Vec::new(),
-            skeleton_joints: Vec::new(),
+            skeleton_joints: vec![crate::motion::SkeletonJoint {
+                parent: 0,
+                child: 1,
+                pivot: glam::Vec3::new(0.0, 0.5, 0.0),
+            }],
         };
         let mut p = Project {
             format: FORMAT,
@@ -215,6 +219,20 @@ mod tests {
         assert_eq!(back.mesh, dir.path().join("chars/hero.glb"));
         assert_eq!(back.takes[0].motion, p.takes[0].motion);
         assert_eq!(back.takes[0].locked, Some(BodyPreset::LowerBody.into()));
+        assert_eq!(
+            back.rig.as_ref().map(|r| &r.rig),
+            p.rig.as_ref().map(|r| &r.rig)
+        );
+        // A joint of the character's skeleton between handles the rig lacks: refused, naming it.
+        if let Some(r) = p.rig.as_mut() {
+            r.rig.skeleton_joints[0].child = 2;
+        }
+        p.save(&path).expect("save");
+        let err = Project::load(&path).expect_err("refused").to_string();
+        assert!(err.contains("skeleton joint 0"), "{err}");
+        if let Some(r) = p.rig.as_mut() {
+            r.rig.skeleton_joints[0].child = 1;
+        }
         // A take that does not fit the rig is refused, naming the file and the take.
         p.takes[0].motion = HandleMotion::rest(3, 5, 20.0);
         p.save(&path).expect("save");
