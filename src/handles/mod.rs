@@ -340,9 +340,8 @@ impl HandlePredictor {
                 rigid,
                 ..Default::default()
             });
-        } else if let Some((rig, report)) = own_skin::onto_handles(p.rig.clone(), own) {
+        } else if let Some(report) = own_skin::onto_handles(&mut p.rig, own) {
             // Pieces are the artist's to bind: their own skin already says what is rigid.
-            p.rig = rig;
             p.pieces = pieces::PieceReport::default();
             p.own_skin = Some(report);
         }

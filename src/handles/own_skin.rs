@@ -76,9 +76,9 @@ pub struct OwnSkinReport {
 
 /// The rig with `own`'s skin (per vertex of the same mesh) as its skin: joint j's weight goes to the
 /// handle with the largest share of j's skin under the rig's current skin, and every joint of the
-/// skeleton between two such handles becomes one of the rig's [`HandleRig::skeleton_joints`]. `None`
-/// when the skin is for another mesh or names joints the skeleton lacks.
-pub fn onto_handles(mut rig: HandleRig, own: &SkeletalRig) -> Option<(HandleRig, OwnSkinReport)> {
+/// skeleton between two such handles becomes one of the rig's [`HandleRig::skeleton_joints`]. `None`,
+/// the rig untouched, when the skin is for another mesh or names joints the skeleton lacks.
+pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinReport> {
     let (skin, skeleton) = (&own.skin, &own.skeleton);
     let k = rig.handle_count();
     let v_count = rig.vertex_count();
@@ -178,7 +178,7 @@ pub fn onto_handles(mut rig: HandleRig, own: &SkeletalRig) -> Option<(HandleRig,
     let blend = std::mem::replace(&mut rig.weights, weights);
     rig.blend.get_or_insert(blend);
     rig.skeleton_joints = skeleton_joints;
-    Some((rig, report))
+    Some(report)
 }
 
 #[cfg(test)]
@@ -229,9 +229,9 @@ mod tests {
 
     #[test]
     fn each_joint_goes_whole_to_the_handle_holding_most_of_it_and_meets_its_parent_at_its_head() {
-        let (rig, own) = setup();
+        let (mut rig, own) = setup();
         let predicted = rig.weights.clone();
-        let (rig, report) = onto_handles(rig, &own).expect("same mesh");
+        let report = onto_handles(&mut rig, &own).expect("same mesh");
         assert_eq!(
             rig.weights,
             vec![1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0]
@@ -255,7 +255,7 @@ mod tests {
         let (mut rig, own) = setup();
         // The right half leans to handle 2 (0.45) but no handle holds half of it.
         rig.weights[6..].copy_from_slice(&[0.3, 0.25, 0.45, 0.3, 0.25, 0.45]);
-        let (rig, _) = onto_handles(rig, &own).expect("same mesh");
+        onto_handles(&mut rig, &own).expect("same mesh");
         assert!(
             rig.weights.chunks(3).all(|w| w == [1.0, 0.0, 0.0]),
             "{:?}",
@@ -269,8 +269,8 @@ mod tests {
 
     #[test]
     fn the_rig_checks_its_skeleton_joints() {
-        let (rig, own) = setup();
-        let (mut rig, _) = onto_handles(rig, &own).expect("same mesh");
+        let (mut rig, own) = setup();
+        onto_handles(&mut rig, &own).expect("same mesh");
         rig.validate("test", 4).expect("a valid rig");
         rig.skeleton_joints[0].child = 3;
         let e = rig
@@ -283,8 +283,8 @@ mod tests {
     #[test]
     fn the_motion_closes_at_the_skeletons_joint() {
         use crate::motion::{Articulation, HandleFrame};
-        let (rig, own) = setup();
-        let (rig, _) = onto_handles(rig, &own).expect("same mesh");
+        let (mut rig, own) = setup();
+        onto_handles(&mut rig, &own).expect("same mesh");
         let rest: Vec<Vec3> = (0..4).map(|i| Vec3::new(i as f32, 0.0, 0.0)).collect();
         let a = Articulation::at_skeleton(&rest, &rig, &Default::default()).expect("one joint");
         let mut f = HandleFrame::rest(3);
@@ -309,6 +309,8 @@ mod tests {
         let (rig, mut own) = setup();
         own.skin = SkinWeights::new();
         own.skin.push([(0, 1.0)], 0);
-        assert!(onto_handles(rig, &own).is_none());
+        let mut untouched = rig.clone();
+        assert!(onto_handles(&mut untouched, &own).is_none());
+        assert_eq!(untouched, rig);
     }
 }

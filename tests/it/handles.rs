@@ -363,22 +363,12 @@ fn a_long_tail_gets_a_chain_and_holds_the_characters_own_clip_better() {
 /// the shipped networks on the bundled Trex and Casual, two short generations each, compared exactly.
 #[test]
 fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
-    use std::sync::atomic::AtomicBool;
-    use tapmo::diffusion::MotionDiffusion;
-    use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
     use tapmo::diffusion::sample::{Articulate, SampleOptions};
 
     let device = Device::flex();
-    let model = MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)
-        .expect("the shipped denoiser loads");
-    let encoder =
-        tapmo::text::MiniLm::load_default(&device).expect("the shipped text encoder loads");
+    let (model, encoder) = shipped_motion_networks(&device);
     let predictor = HandlePredictor::load_default(&device).expect("the shipped predictor loads");
     assert_eq!(Articulate::default(), Articulate::Auto);
-    let segments = [Segment {
-        prompt: "a person walks forward".into(),
-        seconds: 1.0,
-    }];
     for (name, chained) in [("Trex", true), ("Casual", false)] {
         let path = tapmo::assets::assets_dir().join(format!("characters/{name}.glb"));
         let mesh = tapmo::mesh::load(&path)
@@ -386,33 +376,13 @@ fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
             .mesh;
         let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
         assert_eq!(!pred.rig.chains.is_empty(), chained, "{name}'s chains");
-        let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
-        let job = OnMesh {
-            shape_feature: &pred.shape_feature,
-            nrig: &nrig,
-            positions: &mesh.positions,
-            triangles: &mesh.triangles,
-            keep: None,
-            refine: false,
-        };
         let generate = |articulate| {
             let options = SampleOptions {
                 steps: 4,
                 articulate,
                 ..Default::default()
             };
-            let cancel = AtomicBool::new(false);
-            generate_on_mesh(
-                &model,
-                &encoder,
-                &job,
-                &segments,
-                &options,
-                &cancel,
-                |_, _| {},
-            )
-            .expect("generates")
-            .data
+            walk(&model, &encoder, &pred, &mesh, &options).data
         };
         let (auto, final_, every) = (
             generate(Articulate::Auto),
@@ -425,6 +395,45 @@ fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
     }
 }
 
+/// The shipped denoiser and text encoder.
+fn shipped_motion_networks(
+    device: &Device,
+) -> (tapmo::diffusion::MotionDiffusion, tapmo::text::MiniLm) {
+    let model =
+        tapmo::diffusion::MotionDiffusion::load(&tapmo::diffusion::default_weights(), device)
+            .expect("the shipped denoiser loads");
+    let encoder =
+        tapmo::text::MiniLm::load_default(device).expect("the shipped text encoder loads");
+    (model, encoder)
+}
+
+/// A one-second "a person walks forward" on `mesh` through its prediction, as the app generates it.
+fn walk(
+    model: &tapmo::diffusion::MotionDiffusion,
+    encoder: &tapmo::text::MiniLm,
+    pred: &tapmo::handles::Prediction,
+    mesh: &tapmo::mesh::Mesh,
+    options: &tapmo::diffusion::sample::SampleOptions,
+) -> HandleMotion {
+    use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
+    let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
+    let job = OnMesh {
+        shape_feature: &pred.shape_feature,
+        nrig: &nrig,
+        positions: &mesh.positions,
+        triangles: &mesh.triangles,
+        keep: None,
+        refine: false,
+    };
+    let segments = [Segment {
+        prompt: "a person walks forward".into(),
+        seconds: 1.0,
+    }];
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    generate_on_mesh(model, encoder, &job, &segments, options, &cancel, |_, _| {})
+        .expect("generates")
+}
+
 /// A rigged character skinned with its own weights (`handles::own_skin`): by default only one made of
 /// rigid parts — the bundled Knight as it is (30 % of its vertices on one joint alone) keeps the
 /// predicted weights, made of rigid parts (each vertex bound to its heaviest joint) its own; and on the
@@ -433,9 +442,6 @@ fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
 /// segmented characters of `docs/EVAL.md`, session 20: 0.8–6.6 → 0.0–1.2 % of height).
 #[test]
 fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion() {
-    use std::sync::atomic::AtomicBool;
-    use tapmo::diffusion::MotionDiffusion;
-    use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
     use tapmo::diffusion::sample::SampleOptions;
     use tapmo::handles::own_skin::OwnSkin;
 
@@ -474,14 +480,7 @@ fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion(
     let enemy = tapmo::mesh::load(&data.join("quaternius/cyberpunk_pack/Enemy_Large.glb"))
         .expect("the Enemy_Large loads");
     let skeletal = enemy.rig.as_ref().expect("rigged");
-    let model = MotionDiffusion::load(&tapmo::diffusion::default_weights(), &device)
-        .expect("the shipped denoiser loads");
-    let encoder =
-        tapmo::text::MiniLm::load_default(&device).expect("the shipped text encoder loads");
-    let segments = [Segment {
-        prompt: "a person walks forward".into(),
-        seconds: 1.0,
-    }];
+    let (model, encoder) = shipped_motion_networks(&device);
     // The skeleton's fit to the motion, share of the height.
     let mut fit = |choice: OwnSkin| {
         predictor
@@ -491,29 +490,11 @@ fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion(
             })
             .unwrap();
         let pred = predict(&predictor, &enemy.mesh, skeletal);
-        let nrig = NormalizedRig::new(&pred.rig, &enemy.mesh.positions);
-        let job = OnMesh {
-            shape_feature: &pred.shape_feature,
-            nrig: &nrig,
-            positions: &enemy.mesh.positions,
-            triangles: &enemy.mesh.triangles,
-            keep: None,
-            refine: false,
-        };
         let options = SampleOptions {
             steps: 10,
             ..Default::default()
         };
-        let motion = generate_on_mesh(
-            &model,
-            &encoder,
-            &job,
-            &segments,
-            &options,
-            &AtomicBool::new(false),
-            |_, _| {},
-        )
-        .expect("generates");
+        let motion = walk(&model, &encoder, &pred, &enemy.mesh, &options);
         let (_, fit) = tapmo::export::clip_on_skeleton(
             &enemy.mesh.positions,
             skeletal,

@@ -206,13 +206,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("rigging {}", a.mesh.display()))?;
     let nrig = NormalizedRig::new(&pred.rig, &mesh.positions);
     eprintln!("loaded and rigged in {:.2} s", t0.elapsed().as_secs_f64());
-    for line in [
-        crate::cli::args::own_skin_line(pred.own_skin.as_ref()),
-        crate::cli::args::pieces_line(&pred.pieces),
-    ]
-    .into_iter()
-    .flatten()
-    {
+    for line in crate::cli::args::skin_lines(&pred) {
         eprintln!("{line}");
     }
     let mut segments: Vec<Segment> = Vec::new();

@@ -213,9 +213,19 @@ impl SkinArgs {
     }
 }
 
+/// The log lines on how a prediction made its skin: the character's own skin, the pieces bound.
+pub fn skin_lines(pred: &tapmo::handles::Prediction) -> impl Iterator<Item = String> {
+    [
+        own_skin_line(pred.own_skin.as_ref()),
+        pieces_line(&pred.pieces),
+    ]
+    .into_iter()
+    .flatten()
+}
+
 /// How a rigged character's own skin went onto its handles, or why it was not used, for a log line;
 /// `None` for a mesh without a skin.
-pub fn own_skin_line(report: Option<&tapmo::handles::own_skin::OwnSkinReport>) -> Option<String> {
+fn own_skin_line(report: Option<&tapmo::handles::own_skin::OwnSkinReport>) -> Option<String> {
     report.map(|r| {
         if r.used {
             format!(
@@ -236,7 +246,7 @@ pub fn own_skin_line(report: Option<&tapmo::handles::own_skin::OwnSkinReport>) -
 }
 
 /// What binding did to one mesh, for a log line; `None` when nothing was bound.
-pub fn pieces_line(report: &tapmo::handles::pieces::PieceReport) -> Option<String> {
+fn pieces_line(report: &tapmo::handles::pieces::PieceReport) -> Option<String> {
     (report.rigid > 0).then(|| {
         format!(
             "{} of {} separate pieces bound to one handle ({:.1} % of the vertices; --rigid-pieces 0 keeps the blend)",

@@ -76,13 +76,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         k,
         dt.as_secs_f64() * 1e3
     );
-    for line in [
-        crate::cli::args::own_skin_line(pred.own_skin.as_ref()),
-        crate::cli::args::pieces_line(&pred.pieces),
-    ]
-    .into_iter()
-    .flatten()
-    {
+    for line in crate::cli::args::skin_lines(&pred) {
         outln!("{line}");
     }
     outln!(

@@ -256,13 +256,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             }
             let edges = edges_of(&mesh.triangles);
             let rest = &mesh.positions;
-            for line in [
-                crate::cli::args::own_skin_line(pred.own_skin.as_ref()),
-                crate::cli::args::pieces_line(&pred.pieces),
-            ]
-            .into_iter()
-            .flatten()
-            {
+            for line in crate::cli::args::skin_lines(&pred) {
                 eprintln!("{}: {line}", path.display());
             }
             let skin = &pred.rig;
