@@ -42,15 +42,21 @@ pub struct EdgeConv {
 }
 
 impl EdgeConv {
-    /// `x`: `[V, C]`; `neighbors`: `[V·M]` flat indices. Returns `[V, W]`.
-    fn forward(&self, x: Tensor<2>, neighbors: Tensor<1, Int>, m: usize) -> Tensor<2> {
-        let [v, _] = x.dims();
+    /// `x`: `[V, C]`; `slots[s]`: `[V]`, each vertex's neighbour in slot `s`. Returns `[V, W]`.
+    fn forward(&self, x: Tensor<2>, slots: &[Tensor<1, Int>]) -> Tensor<2> {
         let a = self.center.forward(x.clone());
         let b = self.neighbor.forward(x);
-        let w = a.dims()[1];
-        let bj = b.select(0, neighbors).reshape([v, m, w]);
-        let e = relu(a.unsqueeze_dim::<3>(1) + bj);
-        self.norm.forward(e.max_dim(1).reshape([v, w]))
+        // max_j relu(a_i + b_j) = relu(a_i + max_j b_j) (both are monotone), so the V × M × W tensor of
+        // edges is never made: one V × W gather per neighbour slot, folded by maximum, written
+        // max(m, y) = y + relu(m − y) (exact where m ≤ y, else within the rounding of m − y): burn-flex's
+        // `max_pair` and `max_dim` over the middle axis are each 5–7× slower than these three plain
+        // element-wise passes, and were most of the rig's time (`tapmo bench rig`).
+        let mut bj = b.clone().select(0, slots[0].clone());
+        for slot in &slots[1..] {
+            let y = b.clone().select(0, slot.clone());
+            bj = y.clone() + relu(bj - y);
+        }
+        self.norm.forward(relu(a + bj))
     }
 }
 
@@ -113,9 +119,14 @@ impl HandleNet {
         m: usize,
     ) -> HandleNetOutput {
         let mut x = features;
+        let v = x.dims()[0];
+        let by_slot = neighbors.reshape([v, m]).swap_dims(0, 1);
+        let slots: Vec<Tensor<1, Int>> = (0..m)
+            .map(|s| by_slot.clone().slice([s..s + 1, 0..v]).reshape([v]))
+            .collect();
         let mut levels = Vec::new();
         for conv in &self.convs {
-            x = conv.forward(x, neighbors.clone(), m);
+            x = conv.forward(x, &slots);
             levels.push(x.clone());
         }
         let [v, f] = x.dims();
@@ -132,5 +143,65 @@ impl HandleNet {
             weights: softmax(self.out.forward(h), 1),
             shape_feature,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The edge convolution as the paper writes it: every edge's ReLU, then the maximum over the edges.
+    fn by_edges(conv: &EdgeConv, x: Tensor<2>, neighbors: Tensor<1, Int>, m: usize) -> Tensor<2> {
+        let [v, _] = x.dims();
+        let a = conv.center.forward(x.clone());
+        let b = conv.neighbor.forward(x);
+        let w = a.dims()[1];
+        let e = relu(a.unsqueeze_dim::<3>(1) + b.select(0, neighbors).reshape([v, m, w]));
+        conv.norm.forward(e.max_dim(1).reshape([v, w]))
+    }
+
+    #[test]
+    fn the_folded_edge_convolution_is_the_maximum_over_edges() {
+        let device = Device::flex();
+        let net = HandleNetConfig::new().init(&device);
+        let (v, m) = (300usize, 12usize);
+        let x = Tensor::<2>::random(
+            [v, 6],
+            burn::tensor::Distribution::Normal(0.0, 1.0),
+            &device,
+        );
+        // Rows as the graph pads them: self first, then neighbours, short rows repeating self.
+        let nb: Vec<i64> = (0..v * m)
+            .map(|i| {
+                let (row, slot) = (i / m, i % m);
+                if slot == 0 || slot > 1 + row % 9 {
+                    row as i64
+                } else {
+                    ((row * 31 + slot * 17) % v) as i64
+                }
+            })
+            .collect();
+        let nb = Tensor::<1, Int>::from_data(TensorData::new(nb, [v * m]), &device);
+        let out = net.forward(x.clone(), nb.clone(), m);
+        let mut levels = vec![x];
+        for conv in &net.convs {
+            let next = by_edges(conv, levels[levels.len() - 1].clone(), nb.clone(), m);
+            levels.push(next);
+        }
+        let mut h = Tensor::cat(levels[1..].to_vec(), 1);
+        for lin in &net.head {
+            h = relu(lin.forward(h));
+        }
+        let want = softmax(net.out.forward(h), 1).into_data().to_vec::<f32>();
+        let got = out.weights.into_data().to_vec::<f32>();
+        let (want, got) = (want.unwrap_or_default(), got.unwrap_or_default());
+        assert_eq!(want.len(), v * 30);
+        assert_eq!(got.len(), want.len());
+        let worst = want
+            .iter()
+            .zip(&got)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
+        assert!(worst < 1e-5, "weights differ by {worst}");
     }
 }
