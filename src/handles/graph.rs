@@ -131,7 +131,11 @@ fn cluster_vertices(points: &[Vec3], target: usize) -> (Vec<u32>, usize) {
     // would give a proxy much smaller than the target.
     let mut cell = extent / (target as f32).sqrt();
     loop {
-        let mut map = std::collections::HashMap::new();
+        let mut map: std::collections::HashMap<_, u32, foldhash::fast::FixedState> =
+            std::collections::HashMap::with_capacity_and_hasher(
+                target * 2,
+                foldhash::fast::FixedState::default(),
+            );
         let ids: Vec<u32> = points
             .iter()
             .map(|p| {

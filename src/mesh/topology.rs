@@ -1,6 +1,7 @@
 //! Topology on a welded copy of a mesh: coincident vertices merged (the mapping kept), unique edges, vertex
 //! adjacency (CSR), connected components and area-weighted normals.
 
+use foldhash::fast::FixedState;
 use glam::Vec3;
 use std::collections::HashMap;
 
@@ -41,14 +42,7 @@ impl Topology {
             }
         }
         let n = welded.len();
-        let mut edges: Vec<[u32; 2]> = Vec::with_capacity(tris.len() * 3);
-        for t in &tris {
-            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-                edges.push([a.min(b), a.max(b)]);
-            }
-        }
-        edges.sort_unstable();
-        edges.dedup();
+        let edges = sorted_edges(n, &tris);
 
         let mut degree = vec![0u32; n + 1];
         for e in &edges {
@@ -113,6 +107,43 @@ impl Topology {
     }
 }
 
+/// The triangles' edges `[a, b]` (`a < b`), each once, in lexicographic order: bucketed by `a` (a
+/// counting sort) and each short bucket sorted, not the whole 6-per-vertex list (the sort was a third
+/// of building a 200k-vertex mesh's topology).
+fn sorted_edges(n: usize, tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
+    let halves = || {
+        tris.iter().flat_map(|t| {
+            [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])].map(|(a, b)| (a.min(b), a.max(b)))
+        })
+    };
+    let mut start = vec![0usize; n + 1];
+    for (a, _) in halves() {
+        start[a as usize + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut other = vec![0u32; start[n]];
+    for (a, b) in halves() {
+        other[fill[a as usize]] = b;
+        fill[a as usize] += 1;
+    }
+    let mut edges = Vec::with_capacity(start[n] / 2 + 1);
+    for a in 0..n {
+        let bucket = &mut other[start[a]..start[a + 1]];
+        bucket.sort_unstable();
+        let mut last = None;
+        for &b in bucket.iter() {
+            if last != Some(b) {
+                edges.push([a as u32, b]);
+                last = Some(b);
+            }
+        }
+    }
+    edges
+}
+
 fn weld(positions: &[Vec3]) -> (Vec<Vec3>, Vec<u32>) {
     let Some(b) = Aabb::from_points(positions) else {
         return (Vec::new(), Vec::new());
@@ -123,7 +154,9 @@ fn weld(positions: &[Vec3]) -> (Vec<Vec3>, Vec<u32>) {
     } else {
         1.0
     };
-    let mut map: HashMap<[i64; 3], u32> = HashMap::with_capacity(positions.len());
+    // foldhash, not SipHash: the keys are our own grid cells, and hashing was most of the weld's time.
+    let mut map: HashMap<[i64; 3], u32, FixedState> =
+        HashMap::with_capacity_and_hasher(positions.len(), FixedState::default());
     let mut welded = Vec::new();
     let mut from = Vec::with_capacity(positions.len());
     for p in positions {
@@ -186,6 +219,24 @@ mod tests {
         ];
         let t = vec![[0, 1, 2], [0, 5, 3], [4, 2, 0], [6, 7, 8]];
         (p, t)
+    }
+
+    #[test]
+    fn edges_come_once_each_in_order_as_a_sort_gives_them() {
+        // Triangles with shared, repeated and reversed edges over scattered vertices.
+        let n = 97u32;
+        let tris: Vec<[u32; 3]> = (0..400u32)
+            .map(|i| [(i * 7) % n, (i * 13 + 5) % n, (i * 29 + 11) % n])
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        let mut want: Vec<[u32; 2]> = tris
+            .iter()
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .map(|(a, b)| [a.min(b), a.max(b)])
+            .collect();
+        want.sort_unstable();
+        want.dedup();
+        assert_eq!(sorted_edges(n as usize, &tris), want);
     }
 
     #[test]

@@ -147,6 +147,11 @@ impl HandleRig {
                 continue;
             }
             match whole {
+                // Squared inline: `powi` is a libcall that keeps the loop from vectorising.
+                Some(2) => row.iter_mut().for_each(|w| {
+                    let x = *w / top;
+                    *w = x * x
+                }),
                 Some(n) => row.iter_mut().for_each(|w| *w = (*w / top).powi(n)),
                 None => row.iter_mut().for_each(|w| *w = (*w / top).powf(power)),
             }
