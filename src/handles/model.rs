@@ -192,8 +192,10 @@ mod tests {
         for lin in &net.head {
             h = relu(lin.forward(h));
         }
-        let want = softmax(net.out.forward(h), 1).into_data().to_vec::<f32>();
-        let got = out.weights.into_data().to_vec::<f32>();
+        let want = softmax(net.out.forward(h), 1)
+            .into_data()
+            .try_to_vec::<f32>();
+        let got = out.weights.into_data().try_to_vec::<f32>();
         let (want, got) = (want.unwrap_or_default(), got.unwrap_or_default());
         assert_eq!(want.len(), v * 30);
         assert_eq!(got.len(), want.len());
