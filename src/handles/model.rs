@@ -49,8 +49,8 @@ impl EdgeConv {
         // max_j relu(a_i + b_j) = relu(a_i + max_j b_j) (both are monotone), so the V × M × W tensor of
         // edges is never made: one V × W gather per neighbour slot, folded by maximum, written
         // max(m, y) = y + relu(m − y) (exact where m ≤ y, else within the rounding of m − y): burn-flex's
-        // `max_pair` and `max_dim` over the middle axis are each 5–7× slower than these three plain
-        // element-wise passes, and were most of the rig's time (`tapmo bench rig`).
+        // `max_pair` and `max_dim` over the middle axis are each 6–7× slower than these three plain
+        // element-wise passes; with the M-fold gather they were a third of the rig's time.
         let mut bj = b.clone().select(0, slots[0].clone());
         for slot in &slots[1..] {
             let y = b.clone().select(0, slot.clone());
