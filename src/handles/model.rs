@@ -129,7 +129,7 @@ impl HandleNet {
             x = conv.forward(x, &slots);
             levels.push(x.clone());
         }
-        let [v, f] = x.dims();
+        let f = x.dims()[1];
         let pooled = x.max_dim(0);
         if self.global_context {
             levels.push(pooled.clone().expand([v, f]));

@@ -44,23 +44,9 @@ impl Topology {
         let n = welded.len();
         let edges = sorted_edges(n, &tris);
 
-        let mut degree = vec![0u32; n + 1];
-        for e in &edges {
-            degree[e[0] as usize + 1] += 1;
-            degree[e[1] as usize + 1] += 1;
-        }
-        for i in 0..n {
-            degree[i + 1] += degree[i];
-        }
-        let offsets = degree;
-        let mut fill = offsets.clone();
-        let mut adjacency = vec![0u32; edges.len() * 2];
-        for e in &edges {
-            for (a, b) in [(e[0], e[1]), (e[1], e[0])] {
-                adjacency[fill[a as usize] as usize] = b;
-                fill[a as usize] += 1;
-            }
-        }
+        let (offsets, adjacency) = bucketed(n, || {
+            edges.iter().flat_map(|e| [(e[0], e[1]), (e[1], e[0])])
+        });
 
         let (component, component_count) = components(n, &edges);
         let normals = Mesh::compute_normals(&welded, &tris)
@@ -107,31 +93,18 @@ impl Topology {
     }
 }
 
-/// The triangles' edges `[a, b]` (`a < b`), each once, in lexicographic order: bucketed by `a` (a
-/// counting sort) and each short bucket sorted, not the whole 6-per-vertex list (the sort was a third
-/// of building a 200k-vertex mesh's topology).
+/// The triangles' edges `[a, b]` (`a < b`), each once, in lexicographic order: bucketed by `a` and
+/// each short bucket sorted, not the whole 6-per-vertex list (the sort was a third of building a
+/// 200k-vertex mesh's topology).
 fn sorted_edges(n: usize, tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
-    let halves = || {
+    let (start, mut other) = bucketed(n, || {
         tris.iter().flat_map(|t| {
             [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])].map(|(a, b)| (a.min(b), a.max(b)))
         })
-    };
-    let mut start = vec![0usize; n + 1];
-    for (a, _) in halves() {
-        start[a as usize + 1] += 1;
-    }
-    for i in 0..n {
-        start[i + 1] += start[i];
-    }
-    let mut fill = start.clone();
-    let mut other = vec![0u32; start[n]];
-    for (a, b) in halves() {
-        other[fill[a as usize]] = b;
-        fill[a as usize] += 1;
-    }
-    let mut edges = Vec::with_capacity(start[n] / 2 + 1);
+    });
+    let mut edges = Vec::with_capacity(other.len() / 2 + 1);
     for a in 0..n {
-        let bucket = &mut other[start[a]..start[a + 1]];
+        let bucket = &mut other[start[a] as usize..start[a + 1] as usize];
         bucket.sort_unstable();
         let mut last = None;
         for &b in bucket.iter() {
@@ -142,6 +115,28 @@ fn sorted_edges(n: usize, tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
         }
     }
     edges
+}
+
+/// A counting sort of `(key, value)` pairs by key (`key < n`) into CSR form: `(offsets, values)`, the
+/// values of key `k` at `values[offsets[k]..offsets[k + 1]]` in the order `pairs` gave them.
+fn bucketed<I: Iterator<Item = (u32, u32)>>(
+    n: usize,
+    pairs: impl Fn() -> I,
+) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = vec![0u32; n + 1];
+    for (k, _) in pairs() {
+        offsets[k as usize + 1] += 1;
+    }
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill = offsets.clone();
+    let mut values = vec![0u32; offsets[n] as usize];
+    for (k, v) in pairs() {
+        values[fill[k as usize] as usize] = v;
+        fill[k as usize] += 1;
+    }
+    (offsets, values)
 }
 
 fn weld(positions: &[Vec3]) -> (Vec<Vec3>, Vec<u32>) {
