@@ -2,6 +2,7 @@
 //! with per-vertex features and a padded neighbour table (self first, then up to M−1 mesh neighbours).
 
 use glam::Vec3;
+use std::sync::{Arc, OnceLock};
 
 use crate::mesh::{Mesh, Normalization, Topology, unit_or_up};
 
@@ -18,11 +19,36 @@ pub struct MeshGraph {
     pub max_neighbors: usize,
     /// For every welded vertex of the source mesh, its graph vertex.
     pub graph_from_welded: Vec<u32>,
+    /// The network units' neighbour tables for one list of reaches, made on first use: a training
+    /// character's graph serves thousands of steps.
+    tables: OnceLock<(Vec<f32>, Arc<Vec<Vec<u32>>>)>,
 }
 
 impl MeshGraph {
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
+    }
+
+    /// One `V × M` neighbour table per network unit, by its reach ([`super::reach::reach_table`]; an
+    /// empty list: every unit on the mesh's rings).
+    pub fn unit_tables(&self, reach: &[f32]) -> Arc<Vec<Vec<u32>>> {
+        let make = || {
+            let tables = if reach.is_empty() {
+                vec![self.neighbors.clone()]
+            } else {
+                reach
+                    .iter()
+                    .map(|&r| super::reach::reach_table(self, r))
+                    .collect()
+            };
+            (reach.to_vec(), Arc::new(tables))
+        };
+        let (key, tables) = self.tables.get_or_init(make);
+        if key.as_slice() == reach {
+            tables.clone()
+        } else {
+            make().1
+        }
     }
 
     /// Per-vertex input features `[x, y, z, nx, ny, nz]`, row-major.
@@ -117,6 +143,7 @@ impl MeshGraph {
             neighbors,
             max_neighbors: m,
             graph_from_welded,
+            tables: OnceLock::new(),
         }
     }
 }

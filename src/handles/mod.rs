@@ -11,6 +11,7 @@ pub mod graph;
 pub mod model;
 pub mod own_skin;
 pub mod pieces;
+pub mod reach;
 pub mod rest_pose;
 pub mod train;
 
@@ -154,6 +155,19 @@ pub fn default_weights() -> PathBuf {
     crate::assets::models_dir().join(WEIGHTS_FILE)
 }
 
+/// The graph's neighbour tables for the network's units (by their reach), as index tensors.
+fn unit_tensors(graph: &MeshGraph, reach: &[f32], device: &Device) -> Vec<Tensor<1, Int>> {
+    let len = graph.vertex_count() * graph.max_neighbors;
+    graph
+        .unit_tables(reach)
+        .iter()
+        .map(|t| {
+            let t: Vec<i64> = t.iter().map(|&i| i as i64).collect();
+            Tensor::<1, Int>::from_data(TensorData::new(t, [len]), device)
+        })
+        .collect()
+}
+
 impl HandlePredictor {
     pub fn new(config: HandleNetConfig, device: &Device) -> Self {
         Self {
@@ -177,6 +191,7 @@ impl HandlePredictor {
                     .entry("global_context")
                     .or_insert(serde_json::Value::Bool(false));
                 fields.entry("sharpen").or_insert(serde_json::json!(1.0));
+                fields.entry("reach").or_insert(serde_json::json!([]));
             }
             let config: HandleNetConfig = serde_json::from_value(meta).map_err(|e| {
                 crate::compute::meta_error(
@@ -189,6 +204,19 @@ impl HandlePredictor {
                 return Err(crate::compute::meta_error(
                     path,
                     format!("sharpen {}: expected a positive power", config.sharpen),
+                    REBUILD,
+                ));
+            }
+            let units = config.widths.len();
+            if !(config.reach.is_empty() || config.reach.len() == units)
+                || config.reach.iter().any(|r| !(r.is_finite() && *r >= 0.0))
+            {
+                return Err(crate::compute::meta_error(
+                    path,
+                    format!(
+                        "reach {:?}: expected none or {units} non-negative distances, one per unit",
+                        config.reach
+                    ),
                     REBUILD,
                 ));
             }
@@ -210,12 +238,8 @@ impl HandlePredictor {
     pub fn run_graph(&self, graph: &MeshGraph) -> (Vec<f32>, Vec<f32>) {
         let v = graph.vertex_count();
         let feats = Tensor::<2>::from_data(TensorData::new(graph.features(), [v, 6]), &self.device);
-        let nb: Vec<i64> = graph.neighbors.iter().map(|&i| i as i64).collect();
-        let nb = Tensor::<1, Int>::from_data(
-            TensorData::new(nb, [v * graph.max_neighbors]),
-            &self.device,
-        );
-        let out = self.net.forward(feats, nb, graph.max_neighbors);
+        let tables = unit_tensors(graph, &self.config.reach, &self.device);
+        let out = self.net.forward(feats, &tables, graph.max_neighbors);
         let w = out
             .weights
             .into_data()

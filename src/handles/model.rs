@@ -32,6 +32,11 @@ pub struct HandleNetConfig {
     /// build, `tapmo animate`, the app) sees the same rig. 1 in configs written before.
     #[config(default = 1.0)]
     pub sharpen: f32,
+    /// Each unit's reach along the surface, in heights (`handles::reach`): its neighbours come from the
+    /// geodesic shell `r / 2 … r`, 0 for the mesh's own ring. Empty (configs written before): every unit
+    /// on the ring.
+    #[config(default = "vec![]")]
+    pub reach: Vec<f32>,
 }
 
 #[derive(Module, Debug)]
@@ -111,22 +116,26 @@ impl HandleNetConfig {
 }
 
 impl HandleNet {
-    /// `features`: `[V, 6]` normalised positions and normals; `neighbors`: `[V·M]`.
+    /// `features`: `[V, 6]` normalised positions and normals; `tables`: each `[V·M]`, one per unit, or
+    /// one that every unit shares.
     pub fn forward(
         &self,
         features: Tensor<2>,
-        neighbors: Tensor<1, Int>,
+        tables: &[Tensor<1, Int>],
         m: usize,
     ) -> HandleNetOutput {
         let mut x = features;
         let v = x.dims()[0];
-        let by_slot = neighbors.reshape([v, m]).swap_dims(0, 1);
-        let slots: Vec<Tensor<1, Int>> = (0..m)
-            .map(|s| by_slot.clone().slice([s..s + 1, 0..v]).reshape([v]))
-            .collect();
+        let slots_of = |t: &Tensor<1, Int>| -> Vec<Tensor<1, Int>> {
+            let by_slot = t.clone().reshape([v, m]).swap_dims(0, 1);
+            (0..m)
+                .map(|s| by_slot.clone().slice([s..s + 1, 0..v]).reshape([v]))
+                .collect()
+        };
+        let slots: Vec<Vec<Tensor<1, Int>>> = tables.iter().map(slots_of).collect();
         let mut levels = Vec::new();
-        for conv in &self.convs {
-            x = conv.forward(x, &slots);
+        for (i, conv) in self.convs.iter().enumerate() {
+            x = conv.forward(x, &slots[i.min(slots.len() - 1)]);
             levels.push(x.clone());
         }
         let f = x.dims()[1];
@@ -170,21 +179,25 @@ mod tests {
             burn::tensor::Distribution::Normal(0.0, 1.0),
             &device,
         );
-        // Rows as the graph pads them: self first, then neighbours, short rows repeating self.
-        let nb: Vec<i64> = (0..v * m)
-            .map(|i| {
-                let (row, slot) = (i / m, i % m);
-                if slot == 0 || slot > 1 + row % 9 {
-                    row as i64
-                } else {
-                    ((row * 31 + slot * 17) % v) as i64
-                }
-            })
-            .collect();
-        let nb = Tensor::<1, Int>::from_data(TensorData::new(nb, [v * m]), &device);
-        let out = net.forward(x.clone(), nb.clone(), m);
+        // Rows as the graph pads them: self first, then neighbours, short rows repeating self; one
+        // table per unit, as units of different reach have.
+        let table = |salt: usize| {
+            let nb: Vec<i64> = (0..v * m)
+                .map(|i| {
+                    let (row, slot) = (i / m, i % m);
+                    if slot == 0 || slot > 1 + (row + salt) % 9 {
+                        row as i64
+                    } else {
+                        ((row * (31 + salt) + slot * 17) % v) as i64
+                    }
+                })
+                .collect();
+            Tensor::<1, Int>::from_data(TensorData::new(nb, [v * m]), &device)
+        };
+        let tables: Vec<Tensor<1, Int>> = (0..net.convs.len()).map(|u| table(7 * u)).collect();
+        let out = net.forward(x.clone(), &tables, m);
         let mut levels = vec![x];
-        for conv in &net.convs {
+        for (conv, nb) in net.convs.iter().zip(&tables) {
             let next = by_edges(conv, levels[levels.len() - 1].clone(), nb.clone(), m);
             levels.push(next);
         }

@@ -127,9 +127,8 @@ pub fn character_loss(
     let v = g.vertex_count();
     let k = config.handles;
     let feats = Tensor::<2>::from_data(TensorData::new(g.features(), [v, 6]), device);
-    let nb: Vec<i64> = g.neighbors.iter().map(|&i| i as i64).collect();
-    let nb = Tensor::<1, Int>::from_data(TensorData::new(nb, [v * g.max_neighbors]), device);
-    let w = net.forward(feats, nb, g.max_neighbors).weights;
+    let tables = super::unit_tensors(g, &config.reach, device);
+    let w = net.forward(feats, &tables, g.max_neighbors).weights;
     let lw = &options.weights;
     let eps = 1e-6;
     let log_w = w.clone().clamp_min(eps).log();
@@ -357,6 +356,7 @@ impl Trainer for HandleTrainer<'_> {
 pub fn train(
     characters: &[Character],
     config: HandleNetConfig,
+    init: Option<&Path>,
     options: TrainOptions,
     out: &Path,
     deadline: Option<std::time::Instant>,
@@ -370,8 +370,34 @@ pub fn train(
         .iter()
         .partition(|c| c.pack == "procedural" || c.pack == "template");
     let device = device.clone().autodiff();
+    let predictor = match init {
+        // Another network's weights under this config: only what the weights do not hold may differ
+        // (the units' reach, the sharpening at prediction).
+        Some(path) => {
+            let mut p = HandlePredictor::load(path, &device)?;
+            let same = |c: &HandleNetConfig| {
+                (
+                    c.handles,
+                    c.widths.clone(),
+                    c.head.clone(),
+                    c.max_neighbors,
+                    c.global_context,
+                )
+            };
+            if same(&p.config) != same(&config) {
+                return Err(Error::invalid(
+                    path.display().to_string(),
+                    "--init: its network's layers differ from the run's (handles, widths, head, \
+                     neighbours, global context)",
+                ));
+            }
+            p.config = config;
+            p
+        }
+        None => HandlePredictor::new(config, &device),
+    };
     let mut trainer = HandleTrainer {
-        predictor: HandlePredictor::new(config, &device),
+        predictor,
         rng: Rng(options.seed),
         characters,
         made,

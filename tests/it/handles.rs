@@ -87,6 +87,7 @@ fn training_lowers_the_loss_and_finds_the_root() {
     let r = train(
         &chars,
         tiny_config(),
+        None,
         options.clone(),
         &out,
         None,
@@ -116,7 +117,17 @@ fn training_lowers_the_loss_and_finds_the_root() {
         steps: 90,
         ..options
     };
-    let r2 = train(&chars, tiny_config(), more, &out, None, &device, |_| {}).expect("resume");
+    let r2 = train(
+        &chars,
+        tiny_config(),
+        None,
+        more,
+        &out,
+        None,
+        &device,
+        |_| {},
+    )
+    .expect("resume");
     assert_eq!(r2.steps_done, 90);
     assert_eq!(
         r2.history.last().map(|h| h.0),
@@ -214,6 +225,90 @@ fn the_configs_sharpening_travels_with_the_weights_and_a_bad_one_is_refused() {
         text.contains("h.json") && text.contains("sharpen"),
         "{text}"
     );
+}
+
+#[test]
+fn the_units_reach_travels_with_the_weights_and_init_keeps_the_layers() {
+    let device = Device::flex();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let plain = HandlePredictor::new(tiny_config(), &device);
+    let path = dir.path().join("h.bpk");
+    plain.save(&path).expect("save");
+    let json_path = path.with_extension("json");
+    let mut meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json_path).expect("json")).expect("parse");
+    let mesh = shapes::capsule(30, 16);
+    let rig_of = |p: &HandlePredictor| p.predict(&mesh, UpAxis::Y).expect("predict").rig.weights;
+    // A config written before the field: every unit on the mesh's rings, as before.
+    meta.as_object_mut().expect("object").remove("reach");
+    std::fs::write(&json_path, serde_json::to_vec(&meta).expect("write")).expect("write");
+    let old = HandlePredictor::load(&path, &device).expect("load");
+    assert!(old.config.reach.is_empty());
+    assert_eq!(rig_of(&old), rig_of(&plain));
+    // The same weights reaching along the surface see other neighbours, so they rig differently.
+    meta["reach"] = serde_json::json!([0.0, 0.1, 0.3]);
+    std::fs::write(&json_path, serde_json::to_vec(&meta).expect("write")).expect("write");
+    let far = HandlePredictor::load(&path, &device).expect("load");
+    assert_eq!(far.config.reach, vec![0.0, 0.1, 0.3]);
+    let (a, b) = (rig_of(&plain), rig_of(&far));
+    let moved = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f32, f32::max);
+    assert!(moved > 1e-4, "the reach changed nothing ({moved})");
+    assert_eq!(rig_of(&far), b, "deterministic");
+    // One reach per unit, none negative; the error names the file.
+    for bad in [
+        serde_json::json!([0.0, 0.1]),
+        serde_json::json!([0.0, -0.1, 0.3]),
+    ] {
+        meta["reach"] = bad;
+        std::fs::write(&json_path, serde_json::to_vec(&meta).expect("write")).expect("write");
+        let text = HandlePredictor::load(&path, &device)
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(text.contains("h.json") && text.contains("reach"), "{text}");
+    }
+    // `--init` starts from weights whose layers match the run's; other layers are refused by name.
+    let chars = vec![bending_character(dir.path())];
+    let options = TrainOptions {
+        steps: 2,
+        pairs_per_step: 64,
+        poses_per_step: 1,
+        ..Default::default()
+    };
+    plain.save(&path).expect("save");
+    let wider = tiny_config().with_widths(vec![8, 8, 8]);
+    let out = dir.path().join("run.bpk");
+    let err = train(
+        &chars,
+        wider,
+        Some(&path),
+        options.clone(),
+        &out,
+        None,
+        &device,
+        |_| {},
+    )
+    .err()
+    .expect("refused");
+    assert!(err.to_string().contains("h.bpk"), "{err}");
+    let reaching = tiny_config().with_reach(vec![0.0, 0.1, 0.3]);
+    let r = train(
+        &chars,
+        reaching,
+        Some(&path),
+        options,
+        &out,
+        None,
+        &device,
+        |_| {},
+    )
+    .expect("train from init");
+    assert_eq!(r.steps_done, 2);
+    assert_eq!(r.predictor.config.reach, vec![0.0, 0.1, 0.3]);
 }
 
 #[test]

@@ -178,6 +178,7 @@ fn handles_runs(dir: &Path) -> Vec<serde_json::Value> {
         train(
             &chars,
             config(),
+            None,
             options.clone(),
             path,
             None,
@@ -391,8 +392,17 @@ fn the_shipped_checkpoints_still_resume() {
         };
         let chars = vec![crate::handles::bending_character(dir.path())];
         let config = tapmo::handles::model::HandleNetConfig::new();
-        let r = tapmo::handles::train::train(&chars, config, options, &out, None, &device, |_| {})
-            .unwrap();
+        let r = tapmo::handles::train::train(
+            &chars,
+            config,
+            None,
+            options,
+            &out,
+            None,
+            &device,
+            |_| {},
+        )
+        .unwrap();
         assert_eq!(r.steps_done, step(&state), "{name}");
         check(&out, &state);
         let after = json_file(&tapmo::train_loop::checkpoint_dir(&out).join("state.json"));

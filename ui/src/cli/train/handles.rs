@@ -53,12 +53,32 @@ pub struct HandlesArgs {
     /// hanging), as meshes modelled with their arms down come.
     #[arg(long)]
     pub arms_lowered: bool,
+    /// Start a fresh run (step 0, new optimiser) from these weights instead of a random network; the
+    /// layers must match, the units' `--reach` may differ.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Each network unit's reach along the surface, in body heights, comma-separated (one per unit, 0 for
+    /// the mesh's own ring): neighbours drawn from the geodesic shell between half the reach and the
+    /// reach. Not given: a fresh network on its rings, an `--init` network with its own.
+    #[arg(long, value_delimiter = ',')]
+    pub reach: Option<Vec<f32>>,
 }
 
 pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // A fresh run's network; a resumed one keeps its checkpoint's (the shipped one has no global context).
-    let config = HandleNetConfig::new();
+    let mut config = match &a.init {
+        Some(init) => HandlePredictor::load(init, &Device::flex())?.config,
+        None => HandleNetConfig::new(),
+    };
+    if let Some(reach) = &a.reach {
+        anyhow::ensure!(
+            reach.len() == config.widths.len() && reach.iter().all(|r| r.is_finite() && *r >= 0.0),
+            "--reach {reach:?}: expected {} non-negative distances (body heights), one per unit",
+            config.widths.len()
+        );
+        config.reach = reach.clone();
+    }
     let (mut train_set, mut val_set) = load_quaternius(&a.data, config.max_neighbors)
         .with_context(|| format!("loading {}", a.data.display()))?;
     use tapmo::handles::data::{PROCEDURAL_VALIDATION_SEED, procedural};
@@ -150,7 +170,14 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
         a.minutes,
         |deadline, report| {
             train(
-                &train_set, config, options, &a.out, deadline, &device, report,
+                &train_set,
+                config,
+                a.init.as_deref(),
+                options,
+                &a.out,
+                deadline,
+                &device,
+                report,
             )
         },
         |p| {
