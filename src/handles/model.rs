@@ -1,5 +1,6 @@
 //! The Mesh Handle Predictor network: three EdgeConv units over the mesh graph, a per-vertex head with a
-//! softmax over K handles, and the shape feature f_φ (max-pool of the last unit).
+//! softmax over K handles, and the shape feature f_φ (max-pool of the last unit). Each unit has its own
+//! neighbour table: the mesh's ring, or vertices further along the surface (`reach`, `handles::reach`).
 //!
 //! EdgeConv's `MLP([x_i, x_j − x_i]) = W₁x_i + W₂(x_j − x_i) + b` is computed as `A x_i + B x_j + b` with
 //! `A = W₁ − W₂`, `B = W₂`, so the linear maps run once per vertex instead of once per edge. Each unit is
