@@ -21,8 +21,11 @@ pub struct MeshGraph {
     pub graph_from_welded: Vec<u32>,
     /// The network units' neighbour tables for one list of reaches, made on first use: a training
     /// character's graph serves thousands of steps.
-    tables: OnceLock<(Vec<f32>, Arc<Vec<Vec<u32>>>)>,
+    tables: OnceLock<(Vec<f32>, UnitTables)>,
 }
+
+/// One `V × M` neighbour table per network unit.
+pub type UnitTables = Arc<Vec<Vec<u32>>>;
 
 impl MeshGraph {
     pub fn vertex_count(&self) -> usize {
@@ -31,7 +34,7 @@ impl MeshGraph {
 
     /// One `V × M` neighbour table per network unit, by its reach ([`super::reach::reach_table`]; an
     /// empty list: every unit on the mesh's rings).
-    pub fn unit_tables(&self, reach: &[f32]) -> Arc<Vec<Vec<u32>>> {
+    pub fn unit_tables(&self, reach: &[f32]) -> UnitTables {
         let make = || {
             let tables = if reach.is_empty() {
                 vec![self.neighbors.clone()]

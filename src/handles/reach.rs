@@ -1,12 +1,13 @@
 //! Neighbour tables that reach further along the surface than a vertex's own ring.
 //!
-//! Three edge convolutions over the mesh's edges see three rings around a vertex — on a 5,000-vertex body
-//! about 4 % of its height — so the network told the parts apart by where a vertex sits in the normalised
-//! box, not by the shape around it: an arm hanging beside the body sat where training bodies had thighs,
-//! and became thigh. A unit with reach `r` takes its neighbours from the geodesic shell between `r / 2`
-//! and `r` (shortest paths over the mesh's edges, so a hanging hand does not see the thigh it touches in
-//! space), spread apart by farthest-point picking: the same `M` slots, the same cost per unit, and a
-//! receptive field of `r₁ + r₂ + …` of the height.
+//! Three edge convolutions over the mesh's edges see three rings around a vertex — on a 5,000-vertex
+//! body a few hundredths of its height — so the network tells the parts apart mostly by where a vertex
+//! sits in the normalised box, not by the shape around it: an arm hanging beside the body sits where
+//! training bodies have thighs, and becomes thigh. A unit with reach `r` takes its neighbours from the
+//! geodesic shell between `r / 2` and `r` (shortest paths over the mesh's edges, so a hanging hand does
+//! not see the thigh it touches in space), spread apart by farthest-point picking: the same `M` slots,
+//! the same cost per unit, and a receptive field of `r₁ + r₂ + …` of the height. (Session 22's candidate
+//! with it did not fix the Knight's hanging arms: `docs/EVAL.md`.)
 
 use glam::Vec3;
 use std::cmp::Reverse;

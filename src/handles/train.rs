@@ -353,10 +353,21 @@ impl Trainer for HandleTrainer<'_> {
 /// Trains (resuming from `<out>.ckpt/` when it exists) until `options.steps` or `deadline`, writing a
 /// checkpoint every `checkpoint_every` steps and at the end; the history holds the mean losses of every
 /// 50 steps.
+/// Where a run's network starts (a resumed run starts from its checkpoint either way).
+pub enum Start<'a> {
+    /// A random network of this config.
+    Fresh(HandleNetConfig),
+    /// The weights of another run under this config: only what the weights do not hold may differ
+    /// (the units' reach, the sharpening at prediction).
+    Init {
+        weights: &'a Path,
+        config: HandleNetConfig,
+    },
+}
+
 pub fn train(
     characters: &[Character],
-    config: HandleNetConfig,
-    init: Option<&Path>,
+    start: Start<'_>,
     options: TrainOptions,
     out: &Path,
     deadline: Option<std::time::Instant>,
@@ -370,12 +381,10 @@ pub fn train(
         .iter()
         .partition(|c| c.pack == "procedural" || c.pack == "template");
     let device = device.clone().autodiff();
-    let predictor = match init {
-        // Another network's weights under this config: only what the weights do not hold may differ
-        // (the units' reach, the sharpening at prediction).
-        Some(path) => {
-            let mut p = HandlePredictor::load(path, &device)?;
-            let same = |c: &HandleNetConfig| {
+    let predictor = match start {
+        Start::Init { weights, config } => {
+            let mut p = HandlePredictor::load(weights, &device)?;
+            let layers = |c: &HandleNetConfig| {
                 (
                     c.handles,
                     c.widths.clone(),
@@ -384,9 +393,9 @@ pub fn train(
                     c.global_context,
                 )
             };
-            if same(&p.config) != same(&config) {
+            if layers(&p.config) != layers(&config) {
                 return Err(Error::invalid(
-                    path.display().to_string(),
+                    weights.display().to_string(),
                     "--init: its network's layers differ from the run's (handles, widths, head, \
                      neighbours, global context)",
                 ));
@@ -394,7 +403,7 @@ pub fn train(
             p.config = config;
             p
         }
-        None => HandlePredictor::new(config, &device),
+        Start::Fresh(config) => HandlePredictor::new(config, &device),
     };
     let mut trainer = HandleTrainer {
         predictor,

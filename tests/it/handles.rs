@@ -8,7 +8,7 @@ use tapmo::export::{ExportOptions, glb_bytes};
 use tapmo::handles::data::{Character, Rng, load_character};
 use tapmo::handles::eval::evaluate;
 use tapmo::handles::model::HandleNetConfig;
-use tapmo::handles::train::{TrainOptions, character_loss, train};
+use tapmo::handles::train::{Start, TrainOptions, character_loss, train};
 use tapmo::handles::{HandlePredictor, SkinOptions, UpAxis};
 use tapmo::mesh::shapes;
 use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
@@ -86,8 +86,7 @@ fn training_lowers_the_loss_and_finds_the_root() {
     let out = dir.path().join("tiny.bpk");
     let r = train(
         &chars,
-        tiny_config(),
-        None,
+        Start::Fresh(tiny_config()),
         options.clone(),
         &out,
         None,
@@ -119,8 +118,7 @@ fn training_lowers_the_loss_and_finds_the_root() {
     };
     let r2 = train(
         &chars,
-        tiny_config(),
-        None,
+        Start::Fresh(tiny_config()),
         more,
         &out,
         None,
@@ -284,8 +282,10 @@ fn the_units_reach_travels_with_the_weights_and_init_keeps_the_layers() {
     let out = dir.path().join("run.bpk");
     let err = train(
         &chars,
-        wider,
-        Some(&path),
+        Start::Init {
+            weights: &path,
+            config: wider,
+        },
         options.clone(),
         &out,
         None,
@@ -298,8 +298,10 @@ fn the_units_reach_travels_with_the_weights_and_init_keeps_the_layers() {
     let reaching = tiny_config().with_reach(vec![0.0, 0.1, 0.3]);
     let r = train(
         &chars,
-        reaching,
-        Some(&path),
+        Start::Init {
+            weights: &path,
+            config: reaching,
+        },
         options,
         &out,
         None,

@@ -177,8 +177,7 @@ fn handles_runs(dir: &Path) -> Vec<serde_json::Value> {
     let runs = straight_and_resumed((&out, &half), 41, ckpt, |path, on_step| {
         train(
             &chars,
-            config(),
-            None,
+            tapmo::handles::train::Start::Fresh(config()),
             options.clone(),
             path,
             None,
@@ -394,8 +393,7 @@ fn the_shipped_checkpoints_still_resume() {
         let config = tapmo::handles::model::HandleNetConfig::new();
         let r = tapmo::handles::train::train(
             &chars,
-            config,
-            None,
+            tapmo::handles::train::Start::Fresh(config),
             options,
             &out,
             None,

@@ -10,7 +10,7 @@ use tapmo::handles::HandlePredictor;
 use tapmo::handles::data::load_quaternius;
 use tapmo::handles::eval::{evaluate, table};
 use tapmo::handles::model::HandleNetConfig;
-use tapmo::handles::train::{TrainOptions, train};
+use tapmo::handles::train::{Start, TrainOptions, train};
 
 #[derive(clap::Args)]
 pub struct HandlesArgs {
@@ -171,8 +171,10 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
         |deadline, report| {
             train(
                 &train_set,
-                config,
-                a.init.as_deref(),
+                match a.init.as_deref() {
+                    Some(weights) => Start::Init { weights, config },
+                    None => Start::Fresh(config),
+                },
                 options,
                 &a.out,
                 deadline,
