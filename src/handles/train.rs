@@ -350,9 +350,6 @@ impl Trainer for HandleTrainer<'_> {
     }
 }
 
-/// Trains (resuming from `<out>.ckpt/` when it exists) until `options.steps` or `deadline`, writing a
-/// checkpoint every `checkpoint_every` steps and at the end; the history holds the mean losses of every
-/// 50 steps.
 /// Where a run's network starts (a resumed run starts from its checkpoint either way).
 pub enum Start<'a> {
     /// A random network of this config.
@@ -365,6 +362,9 @@ pub enum Start<'a> {
     },
 }
 
+/// Trains (resuming from `<out>.ckpt/` when it exists) until `options.steps` or `deadline`, writing a
+/// checkpoint every `checkpoint_every` steps and at the end; the history holds the mean losses of every
+/// 50 steps.
 pub fn train(
     characters: &[Character],
     start: Start<'_>,
