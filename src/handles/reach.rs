@@ -60,9 +60,9 @@ struct Patches {
     centre: Vec<Vec3>,
     /// Each patch's member nearest its centre: where a shell's slot points.
     representative: Vec<u32>,
-    /// CSR adjacency of the patches, with the distance between their centres.
-    offsets: Vec<usize>,
-    adjacent: Vec<(u32, f32)>,
+    /// CSR adjacency of the patches.
+    offsets: Vec<u32>,
+    adjacent: Vec<u32>,
 }
 
 impl Patches {
@@ -70,37 +70,16 @@ impl Patches {
         let (n, m) = (graph.vertex_count(), graph.max_neighbors);
         let p = &graph.positions;
         let key = |v: usize| (p[v] / cell).floor().as_ivec3();
-        // Union–find over the edges inside one cell.
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn root(parent: &mut [u32], mut v: u32) -> u32 {
-            while parent[v as usize] != v {
-                parent[v as usize] = parent[parent[v as usize] as usize];
-                v = parent[v as usize];
-            }
-            v
-        }
-        for v in 0..n {
-            for &u in &graph.neighbors[v * m + 1..(v + 1) * m] {
-                if u as usize != v && key(u as usize) == key(v) {
-                    let (a, b) = (root(&mut parent, v as u32), root(&mut parent, u));
-                    if a != b {
-                        parent[a.max(b) as usize] = a.min(b);
-                    }
-                }
-            }
-        }
-        let mut id = vec![u32::MAX; n];
-        let mut of_vertex = vec![0u32; n];
-        let mut count = 0u32;
-        for v in 0..n {
-            let r = root(&mut parent, v as u32) as usize;
-            if id[r] == u32::MAX {
-                id[r] = count;
-                count += 1;
-            }
-            of_vertex[v] = id[r];
-        }
-        let c = count as usize;
+        // Patches: the components of the edges inside one cell.
+        let inside: Vec<[u32; 2]> = (0..n)
+            .flat_map(|v| {
+                graph.neighbors[v * m + 1..(v + 1) * m]
+                    .iter()
+                    .filter(move |&&u| u as usize != v && key(u as usize) == key(v))
+                    .map(move |&u| [v as u32, u])
+            })
+            .collect();
+        let (of_vertex, c) = crate::mesh::components(n, &inside);
         let mut sum = vec![Vec3::ZERO; c];
         let mut size = vec![0u32; c];
         for v in 0..n {
@@ -128,17 +107,7 @@ impl Patches {
         }
         pairs.sort_unstable();
         pairs.dedup();
-        let mut offsets = vec![0usize; c + 1];
-        pairs
-            .iter()
-            .for_each(|&(a, _)| offsets[a as usize + 1] += 1);
-        for i in 0..c {
-            offsets[i + 1] += offsets[i];
-        }
-        let adjacent = pairs
-            .iter()
-            .map(|&(a, b)| (b, (centre[a as usize] - centre[b as usize]).length()))
-            .collect();
+        let (offsets, adjacent) = crate::mesh::bucketed(c, || pairs.iter().copied());
         Self {
             of_vertex,
             centre,
@@ -185,8 +154,9 @@ impl Search {
             }
             self.settled.push((u, d));
             let u = u as usize;
-            for &(w, len) in &patches.adjacent[patches.offsets[u]..patches.offsets[u + 1]] {
-                let nd = d + len;
+            let (lo, hi) = (patches.offsets[u] as usize, patches.offsets[u + 1] as usize);
+            for &w in &patches.adjacent[lo..hi] {
+                let nd = d + (patches.centre[u] - patches.centre[w as usize]).length();
                 if nd <= radius && nd < self.dist[w as usize] {
                     if self.dist[w as usize].is_infinite() {
                         self.touched.push(w);

@@ -10,6 +10,9 @@ pub use self::gltf::{load_gltf, load_gltf_bytes};
 pub use normalize::Normalization;
 pub use obj::{load_obj, load_obj_bytes};
 pub use topology::Topology;
+// For the handle network's patches (`handles::reach`).
+#[cfg(feature = "ml")]
+pub(crate) use topology::{bucketed, components};
 
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};

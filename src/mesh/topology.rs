@@ -119,7 +119,7 @@ fn sorted_edges(n: usize, tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
 
 /// A counting sort of `(key, value)` pairs by key (`key < n`) into CSR form: `(offsets, values)`, the
 /// values of key `k` at `values[offsets[k]..offsets[k + 1]]` in the order `pairs` gave them.
-fn bucketed<I: Iterator<Item = (u32, u32)>>(
+pub(crate) fn bucketed<I: Iterator<Item = (u32, u32)>>(
     n: usize,
     pairs: impl Fn() -> I,
 ) -> (Vec<u32>, Vec<u32>) {
@@ -166,7 +166,9 @@ fn weld(positions: &[Vec3]) -> (Vec<Vec3>, Vec<u32>) {
     (welded, from)
 }
 
-fn components(n: usize, edges: &[[u32; 2]]) -> (Vec<u32>, usize) {
+/// The connected components of `n` vertices joined by `edges`: each vertex's component (numbered in
+/// the order of their first vertices) and their count.
+pub(crate) fn components(n: usize, edges: &[[u32; 2]]) -> (Vec<u32>, usize) {
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn find(parent: &mut [u32], mut x: u32) -> u32 {
         while parent[x as usize] != x {
