@@ -22,6 +22,8 @@ pub struct MeshGraph {
     /// The network units' neighbour tables for one list of reaches, made on first use: a training
     /// character's graph serves thousands of steps.
     tables: OnceLock<(Vec<f32>, UnitTables)>,
+    /// [`super::intrinsic::intrinsic_features`], made on first use.
+    intrinsic: OnceLock<Arc<Vec<f32>>>,
 }
 
 /// One `V × M` neighbour table per network unit.
@@ -54,13 +56,24 @@ impl MeshGraph {
         }
     }
 
-    /// Per-vertex input features `[x, y, z, nx, ny, nz]`, row-major.
-    pub fn features(&self) -> Vec<f32> {
-        self.positions
-            .iter()
-            .zip(&self.normals)
-            .flat_map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z])
-            .collect()
+    /// Per-vertex input features `[x, y, z, nx, ny, nz]`, then the first `intrinsic` of the
+    /// features that do not change as the body bends ([`super::intrinsic`]); row-major.
+    pub fn features(&self, intrinsic: usize) -> Vec<f32> {
+        let k = super::intrinsic::INTRINSIC_FEATURES;
+        let intrinsic = intrinsic.min(k);
+        let own = (intrinsic > 0).then(|| {
+            self.intrinsic
+                .get_or_init(|| Arc::new(super::intrinsic::intrinsic_features(self)))
+                .clone()
+        });
+        let mut out = Vec::with_capacity(self.positions.len() * (6 + intrinsic));
+        for (v, (p, n)) in self.positions.iter().zip(&self.normals).enumerate() {
+            out.extend([p.x, p.y, p.z, n.x, n.y, n.z]);
+            if let Some(own) = &own {
+                out.extend_from_slice(&own[v * k..v * k + intrinsic]);
+            }
+        }
+        out
     }
 
     /// Builds the graph of a welded mesh, clustering it first when it has more than `max_vertices`.
@@ -147,6 +160,7 @@ impl MeshGraph {
             max_neighbors: m,
             graph_from_welded,
             tables: OnceLock::new(),
+            intrinsic: OnceLock::new(),
         }
     }
 }

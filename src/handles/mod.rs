@@ -8,6 +8,7 @@ pub mod chains;
 pub mod data;
 pub mod eval;
 pub mod graph;
+pub mod intrinsic;
 pub mod model;
 pub mod own_skin;
 pub mod pieces;
@@ -192,6 +193,7 @@ impl HandlePredictor {
                     .or_insert(serde_json::Value::Bool(false));
                 fields.entry("sharpen").or_insert(serde_json::json!(1.0));
                 fields.entry("reach").or_insert(serde_json::json!([]));
+                fields.entry("intrinsic").or_insert(serde_json::json!(0));
             }
             let config: HandleNetConfig = serde_json::from_value(meta).map_err(|e| {
                 crate::compute::meta_error(
@@ -220,6 +222,17 @@ impl HandlePredictor {
                     REBUILD,
                 ));
             }
+            if config.intrinsic > intrinsic::INTRINSIC_FEATURES {
+                return Err(crate::compute::meta_error(
+                    path,
+                    format!(
+                        "intrinsic {}: expected at most {} features",
+                        config.intrinsic,
+                        intrinsic::INTRINSIC_FEATURES
+                    ),
+                    REBUILD,
+                ));
+            }
             Ok(Self::new(config, device))
         };
         crate::compute::load_with_meta(path, "network config", REBUILD, build, |p| &mut p.net)
@@ -237,7 +250,11 @@ impl HandlePredictor {
     /// Runs the network on a graph: `(V × K weights, shape feature)`.
     pub fn run_graph(&self, graph: &MeshGraph) -> (Vec<f32>, Vec<f32>) {
         let v = graph.vertex_count();
-        let feats = Tensor::<2>::from_data(TensorData::new(graph.features(), [v, 6]), &self.device);
+        let f = self.config.input_features();
+        let feats = Tensor::<2>::from_data(
+            TensorData::new(graph.features(self.config.intrinsic), [v, f]),
+            &self.device,
+        );
         let tables = unit_tensors(graph, &self.config.reach, &self.device);
         let out = self.net.forward(feats, &tables, graph.max_neighbors);
         let w = out

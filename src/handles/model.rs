@@ -38,6 +38,11 @@ pub struct HandleNetConfig {
     /// on the ring.
     #[config(default = "vec![]")]
     pub reach: Vec<f32>,
+    /// How many of the features that do not change as the body bends each vertex also gets
+    /// (`handles::intrinsic`: how far along the surface from the body's middle, from the ground; the
+    /// first N of them). 0 in configs written before.
+    #[config(default = 0)]
+    pub intrinsic: usize,
 }
 
 #[derive(Module, Debug)]
@@ -84,7 +89,7 @@ pub struct HandleNetOutput {
 
 impl HandleNetConfig {
     pub fn init(&self, device: &Device) -> HandleNet {
-        let mut c = 6;
+        let mut c = self.input_features();
         let mut convs = Vec::new();
         for &w in &self.widths {
             convs.push(EdgeConv {
@@ -111,14 +116,47 @@ impl HandleNetConfig {
         }
     }
 
+    /// Features per vertex the network reads ([`super::graph::MeshGraph::features`]).
+    pub fn input_features(&self) -> usize {
+        6 + self.intrinsic
+    }
+
     pub fn shape_feature_dim(&self) -> usize {
         self.widths.last().copied().unwrap_or(0)
     }
 }
 
 impl HandleNet {
-    /// `features`: `[V, 6]` normalised positions and normals; `tables`: each `[V·M]`, one per unit, or
-    /// one that every unit shares.
+    /// The same network reading `extra` more features per vertex, which it starts by ignoring (their
+    /// input weights zero): a run can begin from weights trained without them.
+    pub fn with_more_inputs(mut self, extra: usize) -> Self {
+        if extra == 0 {
+            return self;
+        }
+        let widen = |lin: &mut Linear| {
+            let w = lin.weight.val();
+            let [_, out] = w.dims();
+            let zeros = Tensor::<2>::zeros([extra, out], &w.device());
+            // A leaf of its own: on a training device the concatenation is a node of the graph.
+            lin.weight = burn::module::Param::from_tensor(Tensor::cat(vec![w, zeros], 0).detach());
+        };
+        if let Some(first) = self.convs.first_mut() {
+            widen(&mut first.center);
+            widen(&mut first.neighbor);
+        }
+        self
+    }
+
+    /// Features per vertex the first unit reads.
+    pub fn input_features(&self) -> usize {
+        self.convs
+            .first()
+            .map(|c| c.center.weight.val().dims()[0])
+            .unwrap_or(0)
+    }
+
+    /// `features`: `[V, F]` normalised positions and normals, then any intrinsic features; `tables`:
+    /// each `[V·M]`, one per unit, or one that every unit shares.
     pub fn forward(
         &self,
         features: Tensor<2>,

@@ -60,6 +60,11 @@ pub struct TrainOptions {
     /// Share of steps drawn from the real (non-procedural) characters when both kinds are given.
     #[serde(default = "default_real_fraction")]
     pub real_fraction: f32,
+    /// Each step's input positions stretched per axis by up to this share and moved up or down by up
+    /// to half of it (heights), the losses kept on the true ones: where a vertex sits in the box then says less
+    /// about its part, so the network leans on the shape (0: off, as in runs before).
+    #[serde(default)]
+    pub position_jitter: f32,
 }
 
 fn default_real_fraction() -> f32 {
@@ -78,6 +83,7 @@ impl Default for TrainOptions {
             checkpoint_every: 200,
             weights: LossWeights::default(),
             real_fraction: default_real_fraction(),
+            position_jitter: 0.0,
         }
     }
 }
@@ -126,7 +132,23 @@ pub fn character_loss(
     let g = &c.graph;
     let v = g.vertex_count();
     let k = config.handles;
-    let feats = Tensor::<2>::from_data(TensorData::new(g.features(), [v, 6]), device);
+    let f = config.input_features();
+    let mut input = g.features(config.intrinsic);
+    let j = options.position_jitter;
+    if j > 0.0 {
+        // Drawn apart from the step's own stream: the pairs and poses stay those of an unstretched run.
+        let mut jr = Rng(rng.0 ^ 0x9E37_79B9_7F4A_7C15);
+        let scale: [f32; 3] = std::array::from_fn(|_| 1.0 + jr.range(-j, j));
+        // Up and down only: left and right are the sign of x about the centred body's midline.
+        let lift = jr.range(-j, j) * 0.5;
+        for row in input.chunks_exact_mut(f) {
+            for a in 0..3 {
+                row[a] *= scale[a];
+            }
+            row[1] += lift;
+        }
+    }
+    let feats = Tensor::<2>::from_data(TensorData::new(input, [v, f]), device);
     let tables = super::unit_tensors(g, &config.reach, device);
     let w = net.forward(feats, &tables, g.max_neighbors).weights;
     let lw = &options.weights;
@@ -355,7 +377,8 @@ pub enum Start<'a> {
     /// A random network of this config.
     Fresh(HandleNetConfig),
     /// The weights of another run under this config: only what the weights do not hold may differ
-    /// (the units' reach, the sharpening at prediction).
+    /// (the units' reach, the sharpening at prediction), and the config may add the intrinsic
+    /// features, which the network starts by ignoring ([`HandleNet::with_more_inputs`]).
     Init {
         weights: &'a Path,
         config: HandleNetConfig,
@@ -400,6 +423,19 @@ pub fn train(
                      neighbours, global context)",
                 ));
             }
+            let extra = config
+                .input_features()
+                .checked_sub(p.config.input_features());
+            let Some(extra) = extra else {
+                return Err(Error::invalid(
+                    weights.display().to_string(),
+                    format!(
+                        "--init: its network reads {} intrinsic features, the run's would read {}",
+                        p.config.intrinsic, config.intrinsic
+                    ),
+                ));
+            };
+            p.net = p.net.with_more_inputs(extra);
             p.config = config;
             p
         }

@@ -314,6 +314,88 @@ fn the_units_reach_travels_with_the_weights_and_init_keeps_the_layers() {
 }
 
 #[test]
+fn a_network_given_the_intrinsic_features_starts_as_it_was_and_learns_to_read_them() {
+    let device = Device::flex();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let plain = HandlePredictor::new(tiny_config(), &device);
+    let path = dir.path().join("h.bpk");
+    plain.save(&path).expect("save");
+    let mesh = shapes::capsule(30, 16);
+    let rig_of = |p: &HandlePredictor| p.predict(&mesh, UpAxis::Y).expect("predict").rig.weights;
+    // The zero input weights the new features start with leave the rig as it was.
+    let mut widened = HandlePredictor::load(&path, &device).expect("load");
+    widened.net = widened
+        .net
+        .with_more_inputs(tapmo::handles::intrinsic::INTRINSIC_FEATURES);
+    widened.config.intrinsic = tapmo::handles::intrinsic::INTRINSIC_FEATURES;
+    assert_eq!(widened.net.input_features(), 10);
+    let (a, b) = (rig_of(&plain), rig_of(&widened));
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-6, "widening moved the weights by {worst}");
+    // A run from the plain weights keeps the wider first unit, and saves and loads with it; its
+    // inputs stretched each step, its losses stay finite.
+    let chars = vec![bending_character(dir.path())];
+    let options = TrainOptions {
+        steps: 3,
+        pairs_per_step: 64,
+        poses_per_step: 1,
+        position_jitter: 0.2,
+        ..Default::default()
+    };
+    let out = dir.path().join("run.bpk");
+    let r = train(
+        &chars,
+        Start::Init {
+            weights: &path,
+            config: tiny_config().with_intrinsic(tapmo::handles::intrinsic::INTRINSIC_FEATURES),
+        },
+        options.clone(),
+        &out,
+        None,
+        &device,
+        |_| {},
+    )
+    .expect("train from plain weights");
+    assert_eq!(r.predictor.config.intrinsic, 4);
+    let loss = |jitter: f32| {
+        let o = TrainOptions {
+            position_jitter: jitter,
+            ..options.clone()
+        };
+        let p = &r.predictor;
+        character_loss(&p.net, &p.config, &chars[0], &mut Rng(5), &o, &device)
+            .1
+            .total
+    };
+    let (still, stretched) = (loss(0.0), loss(0.2));
+    assert!(still.is_finite() && stretched.is_finite());
+    assert_ne!(still, stretched, "the stretched inputs changed nothing");
+    let loaded = HandlePredictor::load(&out, &device).expect("load");
+    assert_eq!(loaded.net.input_features(), 10);
+    assert_eq!(rig_of(&loaded), rig_of(&r.predictor));
+    // A network that reads them cannot start a run that would not give them.
+    let err = train(
+        &chars,
+        Start::Init {
+            weights: &out,
+            config: tiny_config(),
+        },
+        options,
+        &dir.path().join("back.bpk"),
+        None,
+        &device,
+        |_| {},
+    )
+    .err()
+    .expect("refused");
+    assert!(err.to_string().contains("run.bpk"), "{err}");
+}
+
+#[test]
 fn the_skin_is_the_blend_smoothed_and_the_joints_keep_the_blend() {
     let device = Device::flex();
     let mut p = HandlePredictor::new(tiny_config(), &device);

@@ -62,6 +62,16 @@ pub struct HandlesArgs {
     /// reach. Not given: a fresh network on its rings, an `--init` network with its own.
     #[arg(long, value_delimiter = ',')]
     pub reach: Option<Vec<f32>>,
+    /// Give each vertex the features that do not change as the body bends (how far along the surface
+    /// from the body's middle, and from everywhere on average); an `--init` network without them
+    /// starts by ignoring them.
+    #[arg(long)]
+    pub intrinsic: bool,
+    /// Stretch each step's input positions per axis by up to this share (and move them up or down by
+    /// up to half of it, in heights), the losses kept on the true positions, so the network tells parts apart by
+    /// their shape more than by where they sit in the box (0: off).
+    #[arg(long, default_value_t = 0.0)]
+    pub position_jitter: f32,
 }
 
 pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
@@ -78,6 +88,9 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
             config.widths.len()
         );
         config.reach = reach.clone();
+    }
+    if a.intrinsic {
+        config.intrinsic = tapmo::handles::intrinsic::INTRINSIC_FEATURES;
     }
     let (mut train_set, mut val_set) = load_quaternius(&a.data, config.max_neighbors)
         .with_context(|| format!("loading {}", a.data.display()))?;
@@ -155,9 +168,15 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
         outln!("{}", table(&rows));
         return Ok(());
     }
+    anyhow::ensure!(
+        (0.0..0.9).contains(&a.position_jitter),
+        "--position-jitter {}: expected a share from 0 (off) to below 0.9",
+        a.position_jitter
+    );
     let mut options = TrainOptions {
         steps: a.steps,
         seed: a.seed,
+        position_jitter: a.position_jitter,
         ..Default::default()
     };
     if a.no_semantic {
