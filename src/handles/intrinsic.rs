@@ -171,8 +171,9 @@ impl Surface {
     }
 }
 
-/// Links that make one piece of the graph (Borůvka's rounds: each group of joined pieces linked by its
-/// shortest gap to another group, until one group is left).
+/// Links that make one piece of the graph (Borůvka's rounds: each group of joined pieces but the largest
+/// linked by its shortest gap to another group, until one group is left; the largest is reached from the
+/// others, and its vertices, most of the graph, are never searched from).
 fn joining_links(p: &[Vec3], edges: &[[u32; 2]]) -> Vec<[u32; 2]> {
     let n = p.len();
     let mut links: Vec<[u32; 2]> = Vec::new();
@@ -182,11 +183,17 @@ fn joining_links(p: &[Vec3], edges: &[[u32; 2]]) -> Vec<[u32; 2]> {
         if count <= 1 {
             return links;
         }
+        let mut size = vec![0usize; count];
+        group.iter().for_each(|&g| size[g as usize] += 1);
+        let largest = (0..count).max_by_key(|&g| size[g]).unwrap_or(0) as u32;
         // Each vertex's nearest vertex of another group, split over the cores.
         let nearest = crate::parallel::split_over_cores(n, |range| {
             range
                 .map(|v| {
                     let mut best = (f32::INFINITY, u32::MAX);
+                    if group[v] == largest {
+                        return best;
+                    }
                     for (u, q) in p.iter().enumerate() {
                         if group[u] != group[v] {
                             let d = (*q - p[v]).length_squared();
