@@ -57,9 +57,14 @@ impl MeshGraph {
     }
 
     /// Per-vertex input features `[x, y, z, nx, ny, nz]`, then the first `intrinsic` of the
-    /// features that do not change as the body bends ([`super::intrinsic`]); row-major.
+    /// features that change little as the body bends ([`super::intrinsic`]); row-major.
     pub fn features(&self, intrinsic: usize) -> Vec<f32> {
         let k = super::intrinsic::INTRINSIC_FEATURES;
+        // Configs are checked where they are loaded and trained.
+        debug_assert!(
+            intrinsic <= k,
+            "{intrinsic} intrinsic features asked, {k} exist"
+        );
         let intrinsic = intrinsic.min(k);
         let own = (intrinsic > 0).then(|| {
             self.intrinsic

@@ -1,5 +1,7 @@
-//! Features of a vertex that do not change when the body bends: how far along the surface it lies
-//! from the body's middle, and how far on average from everywhere else.
+//! Features of a vertex that change little when the body bends: how far along the surface it lies from
+//! the body's middle, how far on average from everywhere else, how far from the ground. (The distance in
+//! heights scales with the posed body's height, and the ground moves when a foot lifts or the body
+//! kneels; the rest are distances along the surface, which bending keeps.)
 //!
 //! Positions and normals say where a vertex sits in the normalised box, and three edge convolutions see
 //! only its neighbourhood, so an arm hanging beside the body, where the training bodies have hips and
@@ -217,12 +219,17 @@ fn joining_links(p: &[Vec3], edges: &[[u32; 2]]) -> Vec<[u32; 2]> {
                 v += 1;
             }
         }
+        let before = links.len();
         links.extend(
             shortest
                 .iter()
                 .filter(|(d, _)| d.is_finite())
                 .map(|&(_, l)| l),
         );
+        if links.len() == before {
+            // No gap was measurable (coordinates that overflow): the pieces stay apart.
+            return links;
+        }
     }
 }
 
@@ -302,6 +309,11 @@ mod tests {
         let f = intrinsic_features(&graph);
         assert_eq!(f.len(), graph.vertex_count() * INTRINSIC_FEATURES);
         assert!(f.iter().all(|x| x.is_finite()));
+        // Every vertex is reached (an unreached one would read 0 from the middle): one piece at last.
+        let at_zero = (0..graph.vertex_count())
+            .filter(|&v| f[v * INTRINSIC_FEATURES] == 0.0)
+            .count();
+        assert_eq!(at_zero, 1, "only the middle is at distance 0");
         let at = |p: Vec3, column: usize| {
             let v = nearest(&graph, norm.apply(&[p])[0]);
             f[v * INTRINSIC_FEATURES + column]

@@ -1,6 +1,7 @@
 //! The Mesh Handle Predictor (paper §3.1): any mesh → K handles, skinning weights and a shape feature.
 //!
 //! `model.rs` is the network, `graph.rs` the mesh graph (with a clustered proxy for large meshes),
+//! `reach.rs` and `intrinsic.rs` what the network may see beyond a vertex's ring and position,
 //! `semantics.rs` the canonical body parts, `data.rs` the training characters, `train.rs` the losses and
 //! the training loop, `eval.rs` the validation metrics.
 

@@ -38,9 +38,9 @@ pub struct HandleNetConfig {
     /// on the ring.
     #[config(default = "vec![]")]
     pub reach: Vec<f32>,
-    /// How many of the features that do not change as the body bends each vertex also gets
-    /// (`handles::intrinsic`: how far along the surface from the body's middle, from the ground; the
-    /// first N of them). 0 in configs written before.
+    /// How many of the features that change little as the body bends each vertex also gets, the first
+    /// N of `handles::intrinsic`'s (distance along the surface from the body's middle, scaled and in
+    /// heights; average distance; distance from the ground). 0 in configs written before.
     #[config(default = 0)]
     pub intrinsic: usize,
 }

@@ -61,7 +61,7 @@ pub struct TrainOptions {
     #[serde(default = "default_real_fraction")]
     pub real_fraction: f32,
     /// Each step's input positions stretched per axis by up to this share and moved up or down by up
-    /// to half of it (heights), the losses kept on the true ones: where a vertex sits in the box then says less
+    /// to half of it (heights; the normals left as they are), the losses kept on the true ones: where a vertex sits in the box then says less
     /// about its part, so the network leans on the shape (0: off, as in runs before).
     #[serde(default)]
     pub position_jitter: f32,
@@ -137,7 +137,7 @@ pub fn character_loss(
     let j = options.position_jitter;
     if j > 0.0 {
         // Drawn apart from the step's own stream: the pairs and poses stay those of an unstretched run.
-        let mut jr = Rng(rng.0 ^ 0x9E37_79B9_7F4A_7C15);
+        let mut jr = Rng(rng.0 ^ 0xD1B5_4A32_D192_ED03);
         let scale: [f32; 3] = std::array::from_fn(|_| 1.0 + jr.range(-j, j));
         // Up and down only: left and right are the sign of x about the centred body's midline.
         let lift = jr.range(-j, j) * 0.5;
@@ -403,6 +403,18 @@ pub fn train(
     let (made, real) = characters
         .iter()
         .partition(|c| c.pack == "procedural" || c.pack == "template");
+    let most = super::intrinsic::INTRINSIC_FEATURES;
+    if let Start::Fresh(c) | Start::Init { config: c, .. } = &start
+        && c.intrinsic > most
+    {
+        return Err(Error::invalid(
+            "train handles",
+            format!(
+                "intrinsic {}: expected at most {most} features",
+                c.intrinsic
+            ),
+        ));
+    }
     let device = device.clone().autodiff();
     let predictor = match start {
         Start::Init { weights, config } => {

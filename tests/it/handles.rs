@@ -392,7 +392,11 @@ fn a_network_given_the_intrinsic_features_starts_as_it_was_and_learns_to_read_th
     )
     .err()
     .expect("refused");
-    assert!(err.to_string().contains("run.bpk"), "{err}");
+    let err = err.to_string();
+    assert!(
+        err.contains("run.bpk") && err.contains("intrinsic"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -62,14 +62,15 @@ pub struct HandlesArgs {
     /// reach. Not given: a fresh network on its rings, an `--init` network with its own.
     #[arg(long, value_delimiter = ',')]
     pub reach: Option<Vec<f32>>,
-    /// Give each vertex the features that do not change as the body bends (how far along the surface
-    /// from the body's middle, and from everywhere on average); an `--init` network without them
-    /// starts by ignoring them.
-    #[arg(long)]
-    pub intrinsic: bool,
+    /// Give each vertex the first N (1–4; 4 when the flag has no value) of the features that change
+    /// little as the body bends: distance along the surface from the body's middle (scaled, then in
+    /// heights), average distance to everywhere, distance from the ground. An `--init` network without
+    /// them starts by ignoring them.
+    #[arg(long, num_args = 0..=1, default_missing_value = "4")]
+    pub intrinsic: Option<usize>,
     /// Stretch each step's input positions per axis by up to this share (and move them up or down by
-    /// up to half of it, in heights), the losses kept on the true positions, so the network tells parts apart by
-    /// their shape more than by where they sit in the box (0: off).
+    /// up to half of it, in heights), the losses kept on the true positions, so the network tells
+    /// parts apart by their shape more than by where they sit in the box (0: off).
     #[arg(long, default_value_t = 0.0)]
     pub position_jitter: f32,
 }
@@ -89,8 +90,13 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
         );
         config.reach = reach.clone();
     }
-    if a.intrinsic {
-        config.intrinsic = tapmo::handles::intrinsic::INTRINSIC_FEATURES;
+    if let Some(n) = a.intrinsic {
+        let most = tapmo::handles::intrinsic::INTRINSIC_FEATURES;
+        anyhow::ensure!(
+            (1..=most).contains(&n),
+            "--intrinsic {n}: expected 1 to {most} features"
+        );
+        config.intrinsic = n;
     }
     let (mut train_set, mut val_set) = load_quaternius(&a.data, config.max_neighbors)
         .with_context(|| format!("loading {}", a.data.display()))?;
