@@ -238,24 +238,17 @@ mod tests {
     use super::*;
     use crate::mesh::{Mesh, Normalization, Topology, shapes};
 
-    /// A capsule of radius `r` from `a` to `b`, appended to `mesh` as a piece of its own.
-    fn add_piece(mesh: &mut Mesh, a: Vec3, b: Vec3, r: f32) {
-        let piece = shapes::capsule(16, 12);
+    /// A capsule of radius `r` from `a` to `b`, a piece of its own.
+    fn piece(a: Vec3, b: Vec3, r: f32) -> Mesh {
+        let mut piece = shapes::capsule(16, 12);
         let axis = b - a;
         let side = axis.any_orthonormal_vector();
         let front = axis.normalize().cross(side);
-        let offset = mesh.positions.len() as u32;
         // The capsule stands from y = 1 (its top, at `a`) down to y = 0 (at `b`), radius up to 0.25.
-        mesh.positions.extend(
-            piece
-                .positions
-                .iter()
-                .map(|q| a + axis * (1.0 - q.y) + (side * q.x + front * q.z) * (r / 0.25)),
-        );
-        mesh.normals.extend(piece.normals.iter().copied());
-        mesh.uvs.extend(piece.uvs.iter().copied());
-        mesh.triangles
-            .extend(piece.triangles.iter().map(|t| t.map(|i| i + offset)));
+        for q in &mut piece.positions {
+            *q = a + axis * (1.0 - q.y) + (side * q.x + front * q.z) * (r / 0.25);
+        }
+        piece
     }
 
     fn nearest(graph: &MeshGraph, at: Vec3) -> usize {
@@ -272,37 +265,14 @@ mod tests {
     fn a_hanging_hand_is_far_from_the_middle_and_pieces_are_joined() {
         // A torso, a shoulder and an arm hanging beside the torso, each its own piece touching the
         // next, and a separate ball under the torso that touches nothing.
-        let mut mesh = shapes::capsule(16, 12);
-        mesh.positions.clear();
-        mesh.normals.clear();
-        mesh.uvs.clear();
-        mesh.triangles.clear();
-        add_piece(
-            &mut mesh,
-            Vec3::new(0.0, 1.0, 0.0),
-            Vec3::new(0.0, 0.2, 0.0),
-            0.15,
-        );
-        add_piece(
-            &mut mesh,
-            Vec3::new(0.0, 0.95, 0.0),
-            Vec3::new(0.3, 0.95, 0.0),
-            0.05,
-        );
-        add_piece(
-            &mut mesh,
-            Vec3::new(0.3, 0.95, 0.0),
-            Vec3::new(0.3, 0.3, 0.0),
-            0.05,
-        );
-        add_piece(
-            &mut mesh,
-            Vec3::new(0.0, 0.1, 0.0),
-            Vec3::new(0.0, 0.05, 0.0),
-            0.03,
-        );
-        let n = mesh.triangles.len();
-        mesh.groups[0].triangles = 0..n;
+        let mut mesh = piece(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.2, 0.0), 0.15);
+        for (a, b, r) in [
+            (Vec3::new(0.0, 0.95, 0.0), Vec3::new(0.3, 0.95, 0.0), 0.05),
+            (Vec3::new(0.3, 0.95, 0.0), Vec3::new(0.3, 0.3, 0.0), 0.05),
+            (Vec3::new(0.0, 0.1, 0.0), Vec3::new(0.0, 0.05, 0.0), 0.03),
+        ] {
+            mesh.append(piece(a, b, r));
+        }
         let topo = Topology::build(&mesh);
         let norm = Normalization::from_points(&topo.positions);
         let graph = MeshGraph::build(&topo, &norm, 5000, 12);

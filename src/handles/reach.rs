@@ -231,18 +231,12 @@ mod tests {
     fn far_neighbours_lie_in_the_geodesic_shell_and_stay_on_their_piece() {
         // Two separate capsules side by side: no shell crosses the gap between them.
         let mut mesh = shapes::capsule(24, 16);
-        let other = shapes::capsule(24, 16);
-        let offset = mesh.positions.len() as u32;
-        mesh.positions.extend(
-            other
-                .positions
-                .iter()
-                .map(|p| *p + Vec3::new(0.7, 0.0, 0.0)),
-        );
-        mesh.normals.extend(other.normals.iter().copied());
-        mesh.uvs.extend(other.uvs.iter().copied());
-        mesh.triangles
-            .extend(other.triangles.iter().map(|t| t.map(|i| i + offset)));
+        let mut other = shapes::capsule(24, 16);
+        other
+            .positions
+            .iter_mut()
+            .for_each(|p| *p += Vec3::new(0.7, 0.0, 0.0));
+        mesh.append(other);
         let topo = Topology::build(&mesh);
         let norm = Normalization::from_points(&topo.positions);
         let graph = MeshGraph::build(&topo, &norm, usize::MAX, 12);
