@@ -160,6 +160,7 @@ pub fn handles_from_skin(
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         },
         groups,
     )

@@ -190,6 +190,11 @@ mod tests {
                 child: 1,
                 pivot: glam::Vec3::new(0.0, 0.5, 0.0),
             }],
+            rest_turns: vec![crate::motion::RestTurn {
+                handle: 1,
+                turn: glam::Mat3::from_rotation_z(0.5),
+                pivot: glam::Vec3::new(0.0, 0.5, 0.0),
+            }],
         };
         let mut p = Project {
             format: FORMAT,
@@ -232,6 +237,14 @@ mod tests {
         assert!(err.contains("skeleton joint 0"), "{err}");
         if let Some(r) = p.rig.as_mut() {
             r.rig.skeleton_joints[0].child = 1;
+            // A rest turn that is not a rotation: refused, naming it.
+            r.rig.rest_turns[0].turn = glam::Mat3::from_diagonal(glam::Vec3::splat(2.0));
+        }
+        p.save(&path).expect("save");
+        let err = Project::load(&path).expect_err("refused").to_string();
+        assert!(err.contains("rest turn 0"), "{err}");
+        if let Some(r) = p.rig.as_mut() {
+            r.rig.rest_turns[0].turn = glam::Mat3::IDENTITY;
         }
         // A take that does not fit the rig is refused, naming the file and the take.
         p.takes[0].motion = HandleMotion::rest(3, 5, 20.0);

@@ -181,6 +181,7 @@ fn make_body(
         names: p.rig.names,
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
+        rest_turns: Vec::new(),
     };
     Ok(Body {
         entry: BodyEntry {

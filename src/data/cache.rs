@@ -226,6 +226,7 @@ impl BodyRig {
                 blend: None,
                 chains: Vec::new(),
                 skeleton_joints: Vec::new(),
+                rest_turns: Vec::new(),
             },
         })
     }

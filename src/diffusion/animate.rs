@@ -78,6 +78,12 @@ impl NormalizedRig {
                         ..*j
                     })
                     .collect(),
+                rest_turns: (rig_in_mesh.rest_turns.iter())
+                    .map(|t| crate::motion::RestTurn {
+                        pivot: norm.normalized_from_world(t.pivot),
+                        ..*t
+                    })
+                    .collect(),
                 ..rig_in_mesh.clone()
             },
             norm,
@@ -152,8 +158,14 @@ pub fn generate_on_mesh(
     // Each chain shares its tip's turn, and the joints close again over the chain: for every preview
     // and for the result.
     let fixed = handle_mask(rig.handle_count(), &kept);
-    let chained =
-        (!rig.chains.is_empty()).then(|| Articulation::configured(&rest, rig, &options.joints));
+    // Bends are held to the limit where the motion model made them, at its bodies' rest: after a rig's
+    // rest turns (an arm hanging 45° below theirs), the same raise bends further from this rest.
+    let turned = !rig.rest_turns.is_empty();
+    let unlimited_if_turned = |a: Articulation| if turned { a.with_limit(None) } else { a };
+    let chained = (!rig.chains.is_empty())
+        .then(|| unlimited_if_turned(Articulation::configured(&rest, rig, &options.joints)));
+    let turn_closing = (turned && options.articulate != super::sample::Articulate::Off)
+        .then(|| Articulation::configured(&rest, &network_rig, &options.joints).with_limit(None));
     // A rig carrying the character's own skin closes at its skeleton's joints last, so the skeleton
     // can follow the motion the app shows.
     let skeletal = (options.articulate != super::sample::Articulate::Off)
@@ -170,7 +182,20 @@ pub fn generate_on_mesh(
             (None, c) => c,
         }
     };
-    let mut on_step = |i: usize, p: StepPreview<'_>| match chain_pass(p.x0, None) {
+    // A rig whose limbs rest otherwise than the motion data's turns them first (`RestTurn`), then
+    // closes the joints that the turn opened.
+    let turn_pass = |m: &HandleMotion, keep: Option<&[bool]>| {
+        if rig.rest_turns.is_empty() {
+            return chain_pass(m, keep);
+        }
+        let turned = crate::motion::RestTurn::onto(&rig.rest_turns, &rig.handles, m, false);
+        let closed = match &turn_closing {
+            Some(a) => a.project(&turned, keep),
+            None => turned,
+        };
+        Some(chain_pass(&closed, keep).unwrap_or(closed))
+    };
+    let mut on_step = |i: usize, p: StepPreview<'_>| match turn_pass(p.x0, None) {
         Some(x0) => on_step(i, StepPreview { x0: &x0, ..p }),
         None => on_step(i, p),
     };
@@ -205,7 +230,13 @@ pub fn generate_on_mesh(
                     "no handles are kept: pick some, or use a preset",
                 ));
             }
-            let base = to_network_units(base, &job.nrig.norm);
+            // The take as the motion model made it, before this rig's rest turns.
+            let base = crate::motion::RestTurn::onto(
+                &rig.rest_turns,
+                &rig.handles,
+                &to_network_units(base, &job.nrig.norm),
+                true,
+            );
             let text = encoder.encode(&seg.prompt)?;
             let opts = SampleOptions {
                 frames: base.frame_count().min(model.meta.config.max_frames),
@@ -227,7 +258,7 @@ pub fn generate_on_mesh(
             .map(|i| i % s < 3 * fixed.len() && fixed[(i % s) / 3])
             .collect()
     });
-    let motion = chain_pass(&motion, keep.as_deref()).unwrap_or(motion);
+    let motion = turn_pass(&motion, keep.as_deref()).unwrap_or(motion);
     let motion = if job.refine {
         refine_on_mesh(&motion, job.nrig, job.positions, job.triangles, &fixed)
     } else {

@@ -186,6 +186,7 @@ impl Probe {
             }),
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         Ok(Self {
             rest: chosen.iter().map(|&v| rest[v]).collect(),

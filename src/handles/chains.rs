@@ -366,6 +366,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         (rest, rig)
     }
@@ -445,6 +446,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         assert!(is_limb_slot(6));
         assert_eq!(

@@ -36,14 +36,22 @@ pub struct CharacterMetrics {
     /// The same over the arms' slots alone (upper arms, forearms, hands): whether an arm follows its own
     /// handles or the chest's and the thighs'.
     pub arm_agreement: Option<f32>,
+    /// Per canonical slot (`semantics::SLOT_NAMES`, the tail excluded), the share of its part's
+    /// vertices whose argmax handle is the slot's; `None` where the character has no such part.
+    pub per_slot: Vec<Option<f32>>,
     /// Handles that are the argmax of at least 0.5 % of the vertices.
     pub handles_used: usize,
+    /// Why the limbs were not laid along the surface (`handles::limbs`); `None` when they were or
+    /// laying them is off.
+    pub limbs_not_laid: Option<String>,
+    /// Whether they were.
+    pub limbs_laid: bool,
 }
 
 /// Evaluates on one character with up to `poses` clip frames (evenly spread over its clips).
 pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMetrics {
     let k = p.config.handles;
-    let (gw, _) = p.run_graph(&c.graph);
+    let (gw, _, limbs) = p.graph_weights(&c.graph);
     let w = weights_to_welded(&c.topo, &c.graph, &gw, k, 2);
     let rest = c.norm.apply(&c.topo.positions);
     let v = rest.len();
@@ -107,6 +115,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         blend: None,
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
+        rest_turns: Vec::new(),
     });
     // The skin `predict` makes from the same output (sharpened, smoothed, chained, pieces bound), against the
     // same poses, with the torn edges its refit adds.
@@ -118,6 +127,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         }
         .sharpened(p.config.sharpen);
         let mut rig = blend.clone();
@@ -142,6 +152,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         blend: None,
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
+        rest_turns: Vec::new(),
     });
     let (mut gt, _) = handles_from_skin(&rest, &welded_rig(c), 30);
     gt.handles = HandleRig::centroids(&rest, &gt.weights, gt.handle_count());
@@ -173,6 +184,9 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         })
     };
     let slot_agreement = agreement(&|_| true);
+    let per_slot = (0..PER_SLOT as u8)
+        .map(|slot| agreement(&|s| s == slot))
+        .collect();
     let arm_agreement = agreement(&|s| (5..=10).contains(&s));
     let mut count = vec![0usize; k];
     for &a in &argmax {
@@ -197,7 +211,10 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         nmi,
         slot_agreement,
         arm_agreement,
+        per_slot,
         handles_used,
+        limbs_laid: !limbs.limbs.is_empty(),
+        limbs_not_laid: limbs.not_laid,
     }
 }
 
@@ -238,14 +255,41 @@ fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
 }
 
 /// Markdown table of metrics, with means over all, humanoid and other characters.
+/// The slots [`CharacterMetrics::per_slot`] covers: the torso's, the arms' and the legs'.
+const PER_SLOT: usize = 17;
+
+/// Each canonical slot's mean share of its part (over the characters that have the part), and how
+/// many characters reach 0.8 on it: the rig-quality issue's goal is every slot at 0.8.
+pub fn slot_table(rows: &[CharacterMetrics]) -> String {
+    let mut s =
+        String::from("| slot | mean share of its part | characters ≥ 0.8 |\n|---|---|---|\n");
+    for slot in 0..PER_SLOT {
+        let x: Vec<f32> = rows
+            .iter()
+            .filter_map(|r| r.per_slot.get(slot).copied().flatten())
+            .collect();
+        if x.is_empty() {
+            continue;
+        }
+        s += &format!(
+            "| {} | {:.3} | {} of {} |\n",
+            crate::rig::semantics::SLOT_NAMES[slot],
+            x.iter().sum::<f32>() / x.len() as f32,
+            x.iter().filter(|&&a| a >= 0.8).count(),
+            x.len()
+        );
+    }
+    s
+}
+
 pub fn table(rows: &[CharacterMetrics]) -> String {
     let mut s = String::from(
-        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | arm slots | handles used |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | arm slots | handles used | limbs laid |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let slot = |x: Option<f32>| x.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
     for r in rows {
         s += &format!(
-            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} |\n",
+            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |\n",
             r.name,
             r.root_distance,
             r.root_distance_extent,
@@ -258,7 +302,8 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             r.nmi,
             slot(r.slot_agreement),
             slot(r.arm_agreement),
-            r.handles_used
+            r.handles_used,
+            if r.limbs_laid { "yes" } else { "—" }
         );
     }
     let made = |r: &&CharacterMetrics| r.pack == "procedural" || r.pack == "template";
@@ -291,7 +336,7 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             crate::math::median(g.iter().map(|r| f(r)).collect())
         };
         s += &format!(
-            "| **median, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | | |\n",
+            "| **median, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | | | |\n",
             g.len(),
             median(&|r| r.root_distance),
             median(&|r| r.root_distance_extent),
@@ -304,7 +349,7 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             median(&|r| r.nmi),
         );
         s += &format!(
-            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1} |\n",
+            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1} | {} |\n",
             g.len(),
             mean(&|r| r.root_distance),
             mean(&|r| r.root_distance_extent),
@@ -317,7 +362,8 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             mean(&|r| r.nmi),
             slot(mean_of(&|r| r.slot_agreement)),
             slot(mean_of(&|r| r.arm_agreement)),
-            mean(&|r| r.handles_used as f32)
+            mean(&|r| r.handles_used as f32),
+            g.iter().filter(|r| r.limbs_laid).count()
         );
     }
     s

@@ -24,6 +24,8 @@ pub struct MeshGraph {
     tables: OnceLock<(Vec<f32>, UnitTables)>,
     /// [`super::intrinsic::intrinsic_features`], made on first use.
     intrinsic: OnceLock<Arc<Vec<f32>>>,
+    /// The graph's edges with the links that join its pieces, made on first use.
+    surface: OnceLock<Arc<super::intrinsic::Surface>>,
 }
 
 /// One `V × M` neighbour table per network unit.
@@ -56,6 +58,21 @@ impl MeshGraph {
         }
     }
 
+    /// [`super::intrinsic::intrinsic_features`] (`V × INTRINSIC_FEATURES`), made on first use.
+    pub fn intrinsic(&self) -> Arc<Vec<f32>> {
+        self.intrinsic
+            .get_or_init(|| Arc::new(super::intrinsic::intrinsic_features(self)))
+            .clone()
+    }
+
+    /// The graph's edges with their lengths and the links that join its separate pieces, made on
+    /// first use.
+    pub fn surface(&self) -> Arc<super::intrinsic::Surface> {
+        self.surface
+            .get_or_init(|| Arc::new(super::intrinsic::Surface::of(self)))
+            .clone()
+    }
+
     /// Per-vertex input features `[x, y, z, nx, ny, nz]`, then the first `intrinsic` of the
     /// features that change little as the body bends ([`super::intrinsic`]); row-major.
     pub fn features(&self, intrinsic: usize) -> Vec<f32> {
@@ -66,11 +83,7 @@ impl MeshGraph {
             "{intrinsic} intrinsic features asked, {k} exist"
         );
         let intrinsic = intrinsic.min(k);
-        let own = (intrinsic > 0).then(|| {
-            self.intrinsic
-                .get_or_init(|| Arc::new(super::intrinsic::intrinsic_features(self)))
-                .clone()
-        });
+        let own = (intrinsic > 0).then(|| self.intrinsic());
         let mut out = Vec::with_capacity(self.positions.len() * (6 + intrinsic));
         for (v, (p, n)) in self.positions.iter().zip(&self.normals).enumerate() {
             out.extend([p.x, p.y, p.z, n.x, n.y, n.z]);
@@ -166,6 +179,7 @@ impl MeshGraph {
             graph_from_welded,
             tables: OnceLock::new(),
             intrinsic: OnceLock::new(),
+            surface: OnceLock::new(),
         }
     }
 }

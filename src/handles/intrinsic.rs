@@ -35,7 +35,7 @@ pub fn intrinsic_features(graph: &MeshGraph) -> Vec<f32> {
     if n == 0 {
         return Vec::new();
     }
-    let surface = Surface::of(graph);
+    let surface = graph.surface();
     let sources = spread_sources(&graph.positions, SOURCES.min(n));
     let runs = crate::parallel::split_over_cores(sources.len(), |range| {
         range
@@ -100,14 +100,15 @@ fn spread_sources(p: &[Vec3], count: usize) -> Vec<u32> {
 }
 
 /// The graph's edges with their lengths (CSR), and the links that join its separate pieces.
-struct Surface {
+#[derive(Debug)]
+pub struct Surface {
     offsets: Vec<u32>,
     adjacent: Vec<u32>,
     length: Vec<f32>,
 }
 
 impl Surface {
-    fn of(graph: &MeshGraph) -> Self {
+    pub(super) fn of(graph: &MeshGraph) -> Self {
         let (n, m) = (graph.vertex_count(), graph.max_neighbors);
         let p = &graph.positions;
         let mut edges: Vec<[u32; 2]> = (0..n)
@@ -138,9 +139,14 @@ impl Surface {
         }
     }
 
+    /// The vertices `v` is linked to: its edges, and the links across gaps.
+    pub fn adjacent(&self, v: usize) -> &[u32] {
+        &self.adjacent[self.offsets[v] as usize..self.offsets[v + 1] as usize]
+    }
+
     /// Shortest-path distances from the nearest of `sources` (every vertex is reached: the pieces are
     /// joined).
-    fn distances_from(&self, sources: &[u32]) -> Vec<f32> {
+    pub fn distances_from(&self, sources: &[u32]) -> Vec<f32> {
         let n = self.offsets.len() - 1;
         let mut dist = vec![f32::INFINITY; n];
         let mut heap = BinaryHeap::new();
@@ -236,20 +242,9 @@ fn joining_links(p: &[Vec3], edges: &[[u32; 2]]) -> Vec<[u32; 2]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{Mesh, Normalization, Topology, shapes};
+    use crate::mesh::{Normalization, Topology};
 
-    /// A capsule of radius `r` from `a` to `b`, a piece of its own.
-    fn piece(a: Vec3, b: Vec3, r: f32) -> Mesh {
-        let mut piece = shapes::capsule(16, 12);
-        let axis = b - a;
-        let side = axis.any_orthonormal_vector();
-        let front = axis.normalize().cross(side);
-        // The capsule stands from y = 1 (its top, at `a`) down to y = 0 (at `b`), radius up to 0.25.
-        for q in &mut piece.positions {
-            *q = a + axis * (1.0 - q.y) + (side * q.x + front * q.z) * (r / 0.25);
-        }
-        piece
-    }
+    use crate::mesh::shapes::capsule_between as piece;
 
     fn nearest(graph: &MeshGraph, at: Vec3) -> usize {
         (0..graph.vertex_count())

@@ -10,6 +10,7 @@ pub mod data;
 pub mod eval;
 pub mod graph;
 pub mod intrinsic;
+pub mod limbs;
 pub mod model;
 pub mod own_skin;
 pub mod pieces;
@@ -55,6 +56,12 @@ pub struct SkinOptions {
     /// When a rigged character is skinned with its own weights, each joint carried onto a handle
     /// ([`own_skin`], [`HandlePredictor::predict_character`]).
     pub own_skin: own_skin::OwnSkin,
+    /// Lay the limb slots along the arms and legs of a body built like a humanoid, found along the
+    /// surface ([`limbs`]), before anything else is made from the network's weights. Off by default:
+    /// the shipped motion model turns arms as its A-pose training bodies' arms turn, which folds
+    /// arms that hang at rest across the body once they follow their own handles (`docs/EVAL.md`,
+    /// session 24).
+    pub limbs: bool,
 }
 
 impl Default for SkinOptions {
@@ -64,18 +71,20 @@ impl Default for SkinOptions {
             smoothing: DEFAULT_SKIN_SMOOTHING,
             chains: true,
             own_skin: own_skin::OwnSkin::Segmented,
+            limbs: false,
         }
     }
 }
 
 impl SkinOptions {
     /// The skin is the blend as predicted: no piece bound, no smoothing, no chains, not the
-    /// character's own.
+    /// character's own, the limbs not laid.
     pub const BLEND: Self = Self {
         rigid_pieces: 0.0,
         smoothing: 0.0,
         chains: false,
         own_skin: own_skin::OwnSkin::Never,
+        limbs: false,
     };
 
     /// How pieces are bound, `None` when binding is off.
@@ -142,6 +151,8 @@ pub struct Prediction {
     /// For a rigged character ([`HandlePredictor::predict_character`]): how its joints went onto the
     /// handles, or (`used` false) how rigid its skin is where it was not used.
     pub own_skin: Option<own_skin::OwnSkinReport>,
+    /// The limbs laid along the surface ([`limbs`]).
+    pub limbs: limbs::LimbReport,
 }
 
 pub struct HandlePredictor {
@@ -271,6 +282,18 @@ impl HandlePredictor {
         (w, f)
     }
 
+    /// The network's weights on a graph with the limbs laid when [`SkinOptions::limbs`] says:
+    /// `(V × K weights, shape feature, what was laid)`. The shape feature is the network's own.
+    pub fn graph_weights(&self, graph: &MeshGraph) -> (Vec<f32>, Vec<f32>, limbs::LimbReport) {
+        let (mut w, f) = self.run_graph(graph);
+        let report = if self.skin.limbs && w.iter().all(|x| x.is_finite()) {
+            limbs::lay_limbs(graph, &mut w, self.config.handles)
+        } else {
+            limbs::LimbReport::default()
+        };
+        (w, f, report)
+    }
+
     /// Makes the skin as `skin` says from now on.
     pub fn set_skin(&mut self, skin: SkinOptions) -> Result<()> {
         skin.validate()?;
@@ -313,7 +336,7 @@ impl HandlePredictor {
         topo.normals.iter_mut().for_each(|n| *n = rot * *n);
         let norm = Normalization::from_points(&topo.positions);
         let graph = MeshGraph::build(&topo, &norm, MAX_PROXY_VERTICES, self.config.max_neighbors);
-        let (gw, shape_feature) = self.run_graph(&graph);
+        let (gw, shape_feature, limbs) = self.graph_weights(&graph);
         if gw.len() != graph.vertex_count() * k || gw.iter().any(|x| !x.is_finite()) {
             return Err(Error::invalid(
                 "rig",
@@ -331,6 +354,19 @@ impl HandlePredictor {
                 _ => format!("h{h:02}"),
             })
             .collect();
+        // The arms' turns to the motion data's rest, in the mesh's space (`rot` is a rotation).
+        let from_graph = |p: Vec3| rot.transpose() * norm.world_from_normalized(p);
+        let rest_turns = (limbs.arm_turns.iter())
+            .flat_map(|&(limb, turn, pivot)| {
+                let turn = rot.transpose() * turn * rot;
+                let pivot = from_graph(pivot);
+                limb.slots().map(|handle| crate::motion::RestTurn {
+                    handle,
+                    turn,
+                    pivot,
+                })
+            })
+            .collect();
         let mut rig = HandleRig {
             names,
             handles,
@@ -338,6 +374,7 @@ impl HandlePredictor {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns,
         };
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);
@@ -361,6 +398,7 @@ impl HandlePredictor {
             graph_vertices: graph.vertex_count(),
             pieces,
             own_skin: None,
+            limbs,
         })
     }
 
@@ -383,6 +421,8 @@ impl HandlePredictor {
                 ..Default::default()
             });
         } else if let Some(report) = own_skin::onto_handles(&mut p.rig, own) {
+            // The artist's joints carry the limbs now, as they rest.
+            p.rig.rest_turns.clear();
             // Pieces are the artist's to bind: their own skin already says what is rigid.
             p.pieces = pieces::PieceReport::default();
             p.own_skin = Some(report);

@@ -203,6 +203,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         let at = |x: f32| Transform {
             translation: Vec3::new(x, 0.0, 0.0),

@@ -158,6 +158,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         }
     }
 
@@ -225,6 +226,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         let pivot = |rig: &HandleRig| Articulation::new(&rest, rig).joints()[0].pivot;
         let options = PieceOptions {

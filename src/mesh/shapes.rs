@@ -48,6 +48,21 @@ pub fn capsule(rings: usize, segments: usize) -> Mesh {
     }
 }
 
+/// A [`capsule`] of radius up to `r` from `a` (its top) to `b`: a limb or a torso of a test body, a
+/// piece of its own.
+pub fn capsule_between(a: Vec3, b: Vec3, r: f32) -> Mesh {
+    let mut piece = capsule(16, 12);
+    let axis = b - a;
+    let side = axis.normalize().any_orthonormal_vector();
+    let front = axis.normalize().cross(side);
+    // The capsule stands from y = 1 (its top) down to y = 0, radius up to 0.25.
+    for q in &mut piece.positions {
+        *q = a + axis * (1.0 - q.y) + (side * q.x + front * q.z) * (r / 0.25);
+    }
+    piece.normals = Mesh::compute_normals(&piece.positions, &piece.triangles);
+    piece
+}
+
 /// Writes a mesh as OBJ text (positions, UVs, normals, faces).
 pub fn to_obj(mesh: &Mesh) -> String {
     use std::fmt::Write;

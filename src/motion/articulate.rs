@@ -774,6 +774,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         (rest, rig)
     }
@@ -1010,6 +1011,7 @@ mod tests {
             blend: Some(blend),
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         let plain = Articulation::new(&rest, &rig);
         assert!(plain.joints()[0].bound, "the pivot is the pieces' contact");

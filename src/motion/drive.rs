@@ -388,6 +388,7 @@ mod tests {
                 blend: None,
                 chains: Vec::new(),
                 skeleton_joints: Vec::new(),
+                rest_turns: Vec::new(),
             },
         )
     }
@@ -512,6 +513,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         let turn = Mat3::from_rotation_z(0.8);
         let base = Vec3::new(0.0, 0.8, 0.0);

@@ -41,6 +41,61 @@ pub struct HandleRig {
     /// ([`super::Articulation::at_skeleton`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub skeleton_joints: Vec<SkeletonJoint>,
+    /// Handles of a limb that rests otherwise than the motion data's bodies' (`handles::limbs`: an arm
+    /// hanging, or held out in a T-pose, where they hold theirs at 45°): a motion's rotation of such a
+    /// handle is made for the data's rest, so it applies after the turn that takes this rest there
+    /// ([`RestTurn::onto`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rest_turns: Vec<RestTurn>,
+}
+
+/// One handle's turn from its character's rest to the motion data's (about `pivot`, where its limb
+/// meets the body; the rig's space).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RestTurn {
+    pub handle: usize,
+    pub turn: Mat3,
+    pub pivot: Vec3,
+}
+
+impl RestTurn {
+    /// `motion` (made for the data's rest) as it moves this rig: each turned handle's rotation `R`
+    /// becomes `R C`, and its translation keeps the turn about the pivot rather than the handle's centre
+    /// (`τ + R (C − I)(h − p)`); `inverse` undoes it (a take on this rig back to the data's rest).
+    pub fn onto(
+        turns: &[RestTurn],
+        handles: &[Vec3],
+        motion: &HandleMotion,
+        inverse: bool,
+    ) -> HandleMotion {
+        if turns.is_empty() {
+            return motion.clone();
+        }
+        let mut out = HandleMotion::new(motion.handle_count, motion.fps);
+        for f in 0..motion.frame_count() {
+            let mut frame = motion.frame(f);
+            for t in turns {
+                let (Some(h), Some(r)) =
+                    (handles.get(t.handle), frame.local_rotation.get(t.handle))
+                else {
+                    continue;
+                };
+                let arm = *h - t.pivot;
+                let r = *r;
+                if inverse {
+                    // R' = R C, τ' = τ + R (C − I) arm  ⇒  R = R' Cᵀ, τ = τ' − R (C − I) arm.
+                    let plain = r * t.turn.transpose();
+                    frame.local_rotation[t.handle] = plain;
+                    frame.local_translation[t.handle] -= plain * (t.turn * arm - arm);
+                } else {
+                    frame.local_rotation[t.handle] = r * t.turn;
+                    frame.local_translation[t.handle] += r * (t.turn * arm - arm);
+                }
+            }
+            out.push_frame(&frame);
+        }
+        out
+    }
 }
 
 /// A joint of a character's own skeleton between the handle its parent's skin follows and the one
@@ -101,6 +156,7 @@ impl HandleRig {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         }
     }
 
@@ -133,6 +189,7 @@ impl HandleRig {
             blend: self.blend.as_deref().map(sharpen),
             chains: self.chains.clone(),
             skeleton_joints: self.skeleton_joints.clone(),
+            rest_turns: self.rest_turns.clone(),
         }
     }
 
@@ -216,6 +273,21 @@ impl HandleRig {
                         "skeleton joint {i} (handles {} and {} at {:?}): expected two different \
                          handles below {k} and a finite position",
                         j.parent, j.child, j.pivot
+                    ),
+                ));
+            }
+        }
+        for (i, t) in self.rest_turns.iter().enumerate() {
+            let rotation = t.turn.is_finite()
+                && (t.turn * t.turn.transpose()).abs_diff_eq(Mat3::IDENTITY, 1e-3)
+                && t.turn.determinant() > 0.0;
+            if t.handle >= k || !t.pivot.is_finite() || !rotation {
+                return Err(Error::invalid(
+                    context,
+                    format!(
+                        "rest turn {i} (handle {}): expected a handle below {k}, a rotation and a \
+                         finite pivot",
+                        t.handle
                     ),
                 ));
             }
@@ -379,6 +451,42 @@ impl HandleMotion {
 mod tests {
     use super::*;
     use glam::Quat;
+
+    #[test]
+    fn a_rest_turn_turns_about_its_pivot_and_undoes() {
+        // Two handles; handle 1 (an arm) is turned 45° about z around the point (0.1, 1, 0).
+        let handles = [Vec3::ZERO, Vec3::new(0.3, 0.8, 0.0)];
+        let turn = RestTurn {
+            handle: 1,
+            turn: Mat3::from_rotation_z(std::f32::consts::FRAC_PI_4),
+            pivot: Vec3::new(0.1, 1.0, 0.0),
+        };
+        let mut m = HandleMotion::rest(2, 2, 20.0);
+        let mut frame = HandleFrame::rest(2);
+        frame.local_rotation[1] = Mat3::from_rotation_x(0.7);
+        frame.local_translation[1] = Vec3::new(0.0, 0.1, 0.2);
+        m.push_frame(&frame);
+        let turned = RestTurn::onto(&[turn], &handles, &m, false);
+        // At rest the pivot stays put and the handle's centre swings about it.
+        let w = turned.frame(0).world_rigids(&handles);
+        assert!(w[1].apply(turn.pivot).abs_diff_eq(turn.pivot, 1e-5));
+        let swung = turn.pivot + turn.turn * (handles[1] - turn.pivot);
+        assert!(w[1].apply(handles[1]).abs_diff_eq(swung, 1e-5));
+        assert_eq!(w[0], turned.frame(0).world_rigids(&handles)[0]);
+        // A moved frame: the motion's own rotation applies after the turn.
+        let (plain, moved) = (
+            m.frame(2).world_rigids(&handles),
+            turned.frame(2).world_rigids(&handles),
+        );
+        let p = Vec3::new(0.5, 0.4, -0.2);
+        let pre = turn.pivot + turn.turn * (p - turn.pivot);
+        assert!(moved[1].apply(p).abs_diff_eq(plain[1].apply(pre), 1e-5));
+        // And undone, the motion is the one it was.
+        let back = RestTurn::onto(&[turn], &handles, &turned, true);
+        for (a, b) in back.data.iter().zip(&m.data) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
 
     #[test]
     fn layout_round_trips() {

@@ -112,6 +112,7 @@ pub(crate) fn three_handle_rig() -> HandleRig {
         blend: None,
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
+        rest_turns: Vec::new(),
     }
 }
 

@@ -38,6 +38,7 @@ pub(crate) fn bending_character(dir: &std::path::Path) -> Character {
         blend: None,
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
+        rest_turns: Vec::new(),
     };
     let mut motion = HandleMotion::new(k, 20.0);
     for f in 0..10 {
@@ -696,4 +697,73 @@ fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion(
         "the skeleton misses the motion by {own} of the height on its own skin, {predicted} on the \
          predicted one"
     );
+}
+
+/// A body of separate touching pieces standing on y = 0 (Y-up): torso, head, two legs, two arms
+/// hanging beside the torso.
+fn hanging_arms_body() -> tapmo::mesh::Mesh {
+    let piece = shapes::capsule_between;
+    let mut mesh = piece(Vec3::new(0.0, 0.95, 0.0), Vec3::new(0.0, 0.5, 0.0), 0.12);
+    mesh.append(piece(
+        Vec3::new(0.0, 1.15, 0.0),
+        Vec3::new(0.0, 0.96, 0.0),
+        0.09,
+    ));
+    for side in [1.0, -1.0] {
+        mesh.append(piece(
+            Vec3::new(side * 0.07, 0.52, 0.0),
+            Vec3::new(side * 0.07, 0.0, 0.0),
+            0.05,
+        ));
+        mesh.append(piece(
+            Vec3::new(side * 0.13, 0.88, 0.0),
+            Vec3::new(side * 0.2, 0.35, 0.0),
+            0.04,
+        ));
+    }
+    mesh
+}
+
+#[test]
+fn laid_limbs_turn_hanging_arms_to_the_motion_datas_rest_in_the_meshs_own_space() {
+    let device = Device::flex();
+    let mut p = HandlePredictor::new(tiny_config().with_handles(30), &device);
+    let mesh = hanging_arms_body();
+    // Off by default: the network's weights, no turns.
+    let plain = p.predict(&mesh, UpAxis::Y).expect("predict");
+    assert!(plain.limbs.limbs.is_empty() && plain.rig.rest_turns.is_empty());
+    p.set_skin(SkinOptions {
+        limbs: true,
+        ..Default::default()
+    })
+    .unwrap();
+    let laid = p.predict(&mesh, UpAxis::Y).expect("predict");
+    assert_eq!(laid.limbs.limbs.len(), 4, "{:?}", laid.limbs.not_laid);
+    laid.rig
+        .validate("rig", mesh.vertex_count())
+        .expect("a valid rig");
+    let turned: Vec<usize> = laid.rig.rest_turns.iter().map(|t| t.handle).collect();
+    assert_eq!(turned, [5, 6, 7, 8, 9, 10], "both arms' slots");
+    // The hanging left arm (+x) turns outward, up towards the data's 45°: about +z.
+    let left = laid.rig.rest_turns[0];
+    let (axis, angle) = glam::Quat::from_mat3(&left.turn).to_axis_angle();
+    assert!(
+        axis.z > 0.9 && (0.2..0.9).contains(&angle),
+        "{axis} {angle}"
+    );
+    assert!(left.pivot.x > 0.0 && left.pivot.y > 0.6, "{}", left.pivot);
+    // The same body modelled Z-up: the turns come back in its own space.
+    let to_z_up = Mat3::from_rotation_x(std::f32::consts::FRAC_PI_2);
+    let mut z_up = mesh.clone();
+    z_up.positions.iter_mut().for_each(|q| *q = to_z_up * *q);
+    z_up.normals.iter_mut().for_each(|n| *n = to_z_up * *n);
+    let rotated = p.predict(&z_up, UpAxis::Z).expect("predict");
+    let again = rotated.rig.rest_turns[0];
+    assert!(
+        again.pivot.abs_diff_eq(to_z_up * left.pivot, 1e-3),
+        "{} vs {}",
+        again.pivot,
+        left.pivot
+    );
+    assert!((again.turn - to_z_up * left.turn * to_z_up.transpose()).abs_diff_eq(Mat3::ZERO, 1e-3));
 }

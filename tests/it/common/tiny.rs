@@ -87,6 +87,7 @@ pub fn bar_rig() -> (Vec<glam::Vec3>, HandleRig) {
         blend: None,
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
+        rest_turns: Vec::new(),
     };
     (rest, rig)
 }
@@ -100,6 +101,7 @@ pub fn tiny_cache(dir: &std::path::Path) -> Cache {
         blend: None,
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
+        rest_turns: Vec::new(),
     };
     let file = w
         .write_body(

@@ -256,6 +256,7 @@ mod tests {
             blend: None,
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
         };
         Project {
             format: FORMAT,

@@ -129,6 +129,10 @@ impl TapmoApp {
                 }
                 Event::Predicted(Ok(p)) => {
                     self.rt.status = format!("{} handles predicted", p.rig.handle_count());
+                    if !p.limbs.limbs.is_empty() {
+                        self.rt.status +=
+                            "; arms and legs laid along the limbs found on its surface";
+                    }
                     if let Some(own) = p.own_skin.filter(|o| o.used) {
                         self.rt.status += &format!(
                             "; its own skin: {} joints onto {} handles",

@@ -53,6 +53,12 @@ impl TapmoApp {
                             0.0
                         };
                         again |= ui
+                            .checkbox(&mut self.skin.limbs, "Limbs found on the surface")
+                            .on_hover_text(
+                                "On a body built like a humanoid, the arms' and legs' handles follow its limbs, found along the surface, whatever its proportions",
+                            )
+                            .changed();
+                        again |= ui
                             .checkbox(&mut self.skin.chains, "Chains for long parts")
                             .on_hover_text(
                                 "A neck, tail or tentacle that one handle holds gets a chain of handles that shares its bend",

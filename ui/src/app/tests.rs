@@ -113,13 +113,36 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.run();
     h.get_by_label("Bind separate pieces").click();
     step_until(&mut h, "the rig without bound pieces", 120, |a| {
-        a.skin.rigid_pieces == 0.0 && a.rt.status.ends_with("handles predicted")
+        a.skin.rigid_pieces == 0.0
+            && a.rt.status.contains("handles predicted")
+            && !a.rt.status.contains("bound to one handle")
     });
     h.get_by_label("Skin…").click();
     h.run();
     h.get_by_label("Bind separate pieces").click();
     step_until(&mut h, "the rig with bound pieces again", 120, |a| {
         a.rt.status.contains("bound to one handle")
+    });
+    // Casual is built like a humanoid: asked, its limbs are found on its surface and laid.
+    h.get_by_label("Skin…").click();
+    h.run();
+    h.get_by_label("Limbs found on the surface").click();
+    step_until(&mut h, "the rig with its limbs laid", 120, |a| {
+        a.skin.limbs && a.rt.status.contains("arms and legs laid")
+    });
+    assert!(
+        h.state()
+            .rt
+            .rig
+            .as_ref()
+            .is_some_and(|r| !r.rest_turns.is_empty()),
+        "its T-posed arms turn to the motion data's rest"
+    );
+    h.get_by_label("Skin…").click();
+    h.run();
+    h.get_by_label("Limbs found on the surface").click();
+    step_until(&mut h, "the rig with the network's limbs again", 120, |a| {
+        !a.skin.limbs && !a.rt.status.contains("arms and legs laid")
     });
     // Casual's own skin blends its parts, so by default the predicted one is kept; asked, its own
     // skin goes onto the handles, with its joints.

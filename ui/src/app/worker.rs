@@ -74,7 +74,7 @@ impl Job {
 
 pub enum Event {
     Loaded(PathBuf, Result<Box<Character>, String>),
-    Predicted(Result<Prediction, String>),
+    Predicted(Result<Box<Prediction>, String>),
     /// `(step, steps)` of the running generation and its x̂₀ in the mesh's units.
     Preview(usize, usize, HandleMotion),
     Generated(Result<HandleMotion, String>),
@@ -211,6 +211,7 @@ fn run(models: &mut Models, job: Job, cancel: &AtomicBool, send: &dyn Fn(Event))
             let r = models.predictor().and_then(|p| {
                 p.set_skin(skin).map_err(|e| e.to_string())?;
                 p.predict_character(&mesh, own.as_deref(), UpAxis::Y)
+                    .map(Box::new)
                     .map_err(|e| e.to_string())
             });
             send(Event::Predicted(r));

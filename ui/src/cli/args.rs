@@ -178,6 +178,12 @@ pub struct SkinArgs {
     /// rigid parts (≥ 85 % of its vertices bound to one joint alone), always, or never.
     #[arg(long, value_enum, default_value_t = OwnSkinArg::Segmented)]
     pub own_skin: OwnSkinArg,
+    /// On a body built like a humanoid (two legs to the ground, a pair of arms), lay the arms' and legs'
+    /// handles along the limbs found on its surface, whatever its proportions or pose. Off by default:
+    /// the shipped motion model folds arms that hang at rest across the body once they follow their
+    /// own handles.
+    #[arg(long)]
+    pub limbs: bool,
 }
 
 /// `--own-skin`: see [`tapmo::handles::own_skin::OwnSkin`].
@@ -208,6 +214,7 @@ impl SkinArgs {
                 smoothing: self.skin_smoothing,
                 chains: !self.no_chains,
                 own_skin: self.own_skin.into(),
+                limbs: self.limbs,
             })
             .map_err(|e| anyhow::anyhow!("--rigid-pieces / --skin-smoothing: {e}"))
     }
@@ -216,11 +223,55 @@ impl SkinArgs {
 /// The log lines on how a prediction made its skin: the character's own skin, the pieces bound.
 pub fn skin_lines(pred: &tapmo::handles::Prediction) -> impl Iterator<Item = String> {
     [
+        limbs_line(&pred.limbs),
         own_skin_line(pred.own_skin.as_ref()),
         pieces_line(&pred.pieces),
     ]
     .into_iter()
     .flatten()
+}
+
+/// The limbs laid along a humanoid's surface, for a log line; `None` when none were.
+fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
+    if let Some(why) = &report.not_laid {
+        return Some(format!(
+            "limbs not laid, the network's weights kept: not built like a humanoid ({why})"
+        ));
+    }
+    (!report.limbs.is_empty()).then(|| {
+        let limbs: Vec<String> = report
+            .limbs
+            .iter()
+            .map(|(limb, b)| {
+                format!(
+                    "{limb:?} {:.2} → {:.2} h ({} vertices)",
+                    b.root_distance,
+                    b.tip_distance,
+                    b.vertices.len()
+                )
+            })
+            .collect();
+        let turns: Vec<String> = report
+            .arm_turns
+            .iter()
+            .map(|(limb, turn, _)| {
+                let (axis, angle) = glam::Quat::from_mat3(turn).to_axis_angle();
+                format!(
+                    "{limb:?} {:.0}° about [{:.2} {:.2} {:.2}]",
+                    angle.to_degrees(),
+                    axis.x,
+                    axis.y,
+                    axis.z
+                )
+            })
+            .collect();
+        format!(
+            "limbs laid along the surface: {}; {:.1} % of the weight moved; arms turned to the motion data's rest: {}",
+            limbs.join(", "),
+            report.moved * 100.0,
+            if turns.is_empty() { "none".to_string() } else { turns.join(", ") }
+        )
+    })
 }
 
 /// How a rigged character's own skin went onto its handles, or why it was not used, for a log line;

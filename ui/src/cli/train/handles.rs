@@ -8,7 +8,7 @@ use std::time::Instant;
 use crate::cli::args::DeviceArg;
 use tapmo::handles::HandlePredictor;
 use tapmo::handles::data::load_quaternius;
-use tapmo::handles::eval::{evaluate, table};
+use tapmo::handles::eval::{evaluate, slot_table, table};
 use tapmo::handles::model::HandleNetConfig;
 use tapmo::handles::train::{Start, TrainOptions, train};
 
@@ -73,6 +73,15 @@ pub struct HandlesArgs {
     /// parts apart by their shape more than by where they sit in the box (0: off).
     #[arg(long, default_value_t = 0.0)]
     pub position_jitter: f32,
+    /// Validate with the limbs' handles laid along the limbs found on a humanoid's surface (`tapmo rig
+    /// --limbs`), instead of the network's own weights.
+    #[arg(long)]
+    pub limbs: bool,
+    /// Do not train: print where each ground-truth slot of the training humanoids lies along the limbs
+    /// found on their surface (share of the way from the limb's root to its tip, in twentieths), which
+    /// is where `handles::limbs` puts the elbows, wrists, knees and ankles.
+    #[arg(long)]
+    pub limb_profile: bool,
 }
 
 pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
@@ -168,10 +177,23 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
         val_set.len(),
         t0.elapsed().as_secs_f32()
     );
+    if a.limb_profile {
+        outln!("{}", limb_profile(&train_set));
+        return Ok(());
+    }
     if let Some(weights) = &a.eval_only {
-        let p = HandlePredictor::load(weights, &Device::flex())?;
+        let mut p = HandlePredictor::load(weights, &Device::flex())?;
+        lay_limbs(&mut p, a.limbs)?;
+
         let rows: Vec<_> = val_set.iter().map(|c| evaluate(&p, c, 24)).collect();
         outln!("{}", table(&rows));
+        let humanoids: Vec<_> = rows.iter().filter(|r| r.humanoid).cloned().collect();
+        outln!("humanoids, by slot:\n{}", slot_table(&humanoids));
+        for r in rows.iter().filter(|r| r.humanoid) {
+            if let Some(why) = &r.limbs_not_laid {
+                eprintln!("limbs not laid on {}: {why}", r.name);
+            }
+        }
         return Ok(());
     }
     anyhow::ensure!(
@@ -215,7 +237,9 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
             ))
         },
     )?;
-    let (predictor, history, steps_done) = (result.predictor, result.history, result.steps_done);
+    let (mut predictor, history, steps_done) =
+        (result.predictor, result.history, result.steps_done);
+    lay_limbs(&mut predictor, a.limbs)?;
     eprintln!(
         "trained to step {steps_done} in {:.1} min this run; weights in {}",
         t_train.elapsed().as_secs_f64() / 60.0,
@@ -241,4 +265,124 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     tapmo::error::write_atomic(&path, report.as_bytes())?;
     eprintln!("wrote {}", path.display());
     Ok(())
+}
+
+/// Lays the limbs for `--limbs`.
+fn lay_limbs(p: &mut HandlePredictor, on: bool) -> anyhow::Result<()> {
+    p.set_skin(tapmo::handles::SkinOptions {
+        limbs: on,
+        ..p.skin()
+    })?;
+    Ok(())
+}
+
+/// `--limb-profile`: per limb kind and twentieth of the way along it, the vertices of the training
+/// humanoids by ground-truth slot.
+fn limb_profile(set: &[tapmo::handles::data::Character]) -> String {
+    use std::fmt::Write;
+    use tapmo::handles::limbs::{Limb, distance_from_middle, humanoid_limbs};
+    const COLUMNS: [&str; 6] = ["upper", "middle", "end", "torso", "other limb", "no slot"];
+    // [arm, leg][twentieth][column]
+    let mut counts = [[[0usize; 6]; 20]; 2];
+    // The torso's vertices by height, -0.5 to 2.5 in tenths: hips … head, a limb's slot, none.
+    let mut torso = [[0usize; 7]; 30];
+    // The template bodies' (the motion data's A-pose) limbs' directions, summed.
+    let mut directions = [glam::Vec3::ZERO; 4];
+    let (mut humanoids, mut found) = (0, 0);
+    for c in set.iter().filter(|c| c.humanoid) {
+        let Some(slots) = &c.slots else { continue };
+        humanoids += 1;
+        let Ok(limbs) = humanoid_limbs(&c.graph) else {
+            continue;
+        };
+        found += 1;
+        let distance = distance_from_middle(&c.graph);
+        let mut welded_of: Vec<Vec<usize>> = vec![Vec::new(); c.graph.vertex_count()];
+        for (w, &g) in c.graph.graph_from_welded.iter().enumerate() {
+            welded_of[g as usize].push(w);
+        }
+        let mut in_limb = vec![false; c.graph.vertex_count()];
+        for (_, b) in &limbs {
+            b.vertices.iter().for_each(|&v| in_limb[v as usize] = true);
+        }
+        let ring_height = |b: &tapmo::handles::limbs::Branch| b.root_height(&c.graph, &distance);
+        let crotch = 0.5 * (ring_height(&limbs[2].1) + ring_height(&limbs[3].1));
+        let shoulders = 0.5 * (ring_height(&limbs[0].1) + ring_height(&limbs[1].1));
+        for (g, welded) in welded_of.iter().enumerate() {
+            if in_limb[g] {
+                continue;
+            }
+            let s = (c.graph.positions[g].y - crotch) / (shoulders - crotch).max(1e-6);
+            let bin = ((s + 0.5) * 10.0).clamp(0.0, 29.0) as usize;
+            for &w in welded {
+                let column = match slots[w].map(usize::from) {
+                    Some(s @ 0..=4) => s,
+                    Some(5..=16) => 5,
+                    _ => 6,
+                };
+                torso[bin][column] += 1;
+            }
+        }
+        for (limb, branch) in &limbs {
+            if c.pack == "template" {
+                directions[*limb as usize] += branch.direction(*limb, &c.graph, &distance);
+            }
+            let kind = matches!(limb, Limb::LegL | Limb::LegR) as usize;
+            let own = limb.slots();
+            for &g in &branch.vertices {
+                let t = (distance[g as usize] - branch.root_distance) / branch.span.max(1e-6);
+                let twentieth = ((t * 20.0) as usize).min(19);
+                for &w in &welded_of[g as usize] {
+                    let column = match slots[w].map(usize::from) {
+                        Some(s) => own.iter().position(|&o| o == s).unwrap_or(match s {
+                            0..=4 => 3,
+                            5..=16 => 4,
+                            _ => 5,
+                        }),
+                        None => 5,
+                    };
+                    counts[kind][twentieth][column] += 1;
+                }
+            }
+        }
+    }
+    let mut out = format!("limbs found on {found} of {humanoids} training humanoids with slots\n");
+    let _ = writeln!(
+        out,
+        "directions at rest on the template bodies (arm L, arm R, leg L, leg R): {:?}",
+        directions.map(|d| d.normalize_or_zero())
+    );
+    let _ = writeln!(
+        out,
+        "\n| torso: height from crotch (0) to shoulders (1) | hips | spine | chest | neck | head | limb | no slot |\n|---|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for (i, row) in torso.iter().enumerate() {
+        let cells: Vec<String> = row.iter().map(|n| n.to_string()).collect();
+        let _ = writeln!(
+            out,
+            "| {:.1}–{:.1} | {} |",
+            i as f32 / 10.0 - 0.5,
+            (i + 1) as f32 / 10.0 - 0.5,
+            cells.join(" | ")
+        );
+    }
+    for (kind, name) in ["arm", "leg"].iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "\n| {name}: share of the way | {} |",
+            COLUMNS.join(" | ")
+        );
+        let _ = writeln!(out, "|---|{}", "---:|".repeat(COLUMNS.len()));
+        for (i, row) in counts[kind].iter().enumerate() {
+            let cells: Vec<String> = row.iter().map(|n| n.to_string()).collect();
+            let _ = writeln!(
+                out,
+                "| {:.2}–{:.2} | {} |",
+                i as f32 / 20.0,
+                (i + 1) as f32 / 20.0,
+                cells.join(" | ")
+            );
+        }
+    }
+    out
 }
