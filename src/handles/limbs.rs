@@ -22,9 +22,9 @@ use super::intrinsic::INTRINSIC_FEATURES;
 const MIN_BRANCH: f32 = 0.06;
 /// A limb is at least this long (heights).
 const MIN_LIMB: f32 = 0.1;
-/// Two feet stand at least this far apart across the body (heights; feet together under a long coat
-/// are 0.04 apart); the two legs of one side of a four-legged body stand one behind the other.
-const SIDE_BY_SIDE: f32 = 0.02;
+/// A body deeper (front to back) than this many heights lies along its length: a dinosaur's or a
+/// quadruped's, whatever pairs of branches it has.
+const MOST_DEPTH: f32 = 1.0;
 /// A foot's tip is this close to the lowest vertex (heights).
 const FOOT_HEIGHT: f32 = 0.1;
 /// Two limbs are a pair when they meet the body this close to the same distance from its middle
@@ -345,9 +345,20 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
     if graph.vertex_count() == 0 {
         return Err("no vertices".into());
     }
+    let p = &graph.positions;
+    let (front, back) = p
+        .iter()
+        .fold((f32::MIN, f32::MAX), |(a, b), q| (a.max(q.z), b.min(q.z)));
+    let height = p.iter().map(|q| q.y).fold(f32::MIN, f32::max)
+        - p.iter().map(|q| q.y).fold(f32::MAX, f32::min);
+    if front - back > MOST_DEPTH * height {
+        return Err(format!(
+            "{:.1} heights long front to back: not upright",
+            (front - back) / height.max(1e-6)
+        ));
+    }
     let surface = graph.surface();
     let all = branches(distance, |v| surface.adjacent(v));
-    let p = &graph.positions;
     let lowest = p.iter().map(|q| q.y).fold(f32::INFINITY, f32::min);
     let tip = |b: &Branch| p[b.tip as usize];
     let (feet, rest): (Vec<Branch>, Vec<Branch>) = all
@@ -387,14 +398,6 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
     } else {
         (*b, *a)
     };
-    // Two legs of one side of a four-legged body are one behind the other.
-    if tip(a).x - tip(b).x < SIDE_BY_SIDE {
-        return Err(format!(
-            "{} limbs end on the ground ({} h long), the two longest not side by side",
-            feet.len(),
-            lengths()
-        ));
-    }
     // Left is +x (the slots' convention, the body facing +Z); the arms are off the middle between the
     // feet.
     let middle = 0.5 * (tip(a).x + tip(b).x);
@@ -640,14 +643,22 @@ mod tests {
         let shin = nearest(&graph, norm.apply(&[Vec3::new(0.07, 0.3, 0.0)])[0]);
         assert!((w[shin * k + 11] - 1.0).abs() < 1e-5);
 
-        // Four legs: not a humanoid, the weights stay as they were.
-        let four = [
-            Vec3::new(0.07, 0.0, 0.15),
-            Vec3::new(-0.07, 0.0, 0.15),
-            Vec3::new(0.07, 0.0, -0.15),
-            Vec3::new(-0.07, 0.0, -0.15),
-        ];
-        let (graph, _) = graph_of(&body(Vec3::new(0.4, 0.7, 0.0), &four));
+        // Four legs under a body shorter than it is tall (so that it is the legs that say so): not a
+        // humanoid, the weights stay as they were.
+        let mut four = piece(
+            Vec3::new(0.0, 0.55, 0.22),
+            Vec3::new(0.0, 0.55, -0.22),
+            0.15,
+        );
+        four.append(piece(
+            Vec3::new(0.0, 0.8, 0.3),
+            Vec3::new(0.0, 0.6, 0.22),
+            0.08,
+        ));
+        for (x, z) in [(0.08, 0.15), (-0.08, 0.15), (0.08, -0.15), (-0.08, -0.15)] {
+            four.append(piece(Vec3::new(x, 0.5, z), Vec3::new(x, 0.0, z), 0.05));
+        }
+        let (graph, _) = graph_of(&four);
         let n = graph.vertex_count();
         let mut w = vec![0.0f32; n * k];
         (0..n).for_each(|v| w[v * k + 11] = 1.0);
@@ -659,5 +670,10 @@ mod tests {
         });
         assert!(why.contains("end on the ground"), "{why}");
         assert_eq!(w, before);
+        // Stretched to three times its length, it lies along it.
+        let mut long = four.clone();
+        long.positions.iter_mut().for_each(|q| q.z *= 3.0);
+        let why = humanoid_limbs(&graph_of(&long).0).expect_err("not a humanoid");
+        assert!(why.contains("not upright"), "{why}");
     }
 }
