@@ -254,7 +254,6 @@ fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
     (mi / denom) as f32
 }
 
-/// Markdown table of metrics, with means over all, humanoid and other characters.
 /// The slots [`CharacterMetrics::per_slot`] covers: the torso's, the arms' and the legs'.
 const PER_SLOT: usize = 17;
 
@@ -282,6 +281,7 @@ pub fn slot_table(rows: &[CharacterMetrics]) -> String {
     s
 }
 
+/// Markdown table of metrics, with means over all, humanoid and other characters.
 pub fn table(rows: &[CharacterMetrics]) -> String {
     let mut s = String::from(
         "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | arm slots | handles used | limbs laid |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",

@@ -5,8 +5,8 @@
 //! out thigh, its arms torso (arm slots 0.01 in every run of sessions 22–23, `docs/EVAL.md`). Along the
 //! surface a body's branches do not depend on proportions or pose. Sweeping the distance from the body's
 //! middle from the far ends inwards (the merge tree of that distance), each limb is a branch that grows
-//! from its tip until it meets another. A body with two branches ending on the ground, one on either
-//! side, and two more on either side above them, mirror images of each other, is built like a humanoid;
+//! from its tip until it meets another. An upright body with two long branches ending on the ground and
+//! a pair on either side above them is built like a humanoid;
 //! along each of those four limbs, the share of the way from where the branch meets the body to its tip
 //! says upper arm, forearm or hand (thigh, shin or foot), and the weights the network gave the limbs'
 //! slots there go to that slot. Past the limb's root the torso's slots go too. Anything else (a
@@ -68,7 +68,7 @@ impl Limb {
 
     /// Where the elbow and wrist (knee and ankle) fall, as shares of the way from the branch's root
     /// to its tip: where the ground-truth parts of the training humanoids cross over along the limbs
-    /// this module finds (`tapmo train handles --limb-profile`: 52 humanoids of the 55 Quaternius
+    /// this module finds (`tapmo train handles --limb-profile`: limbs found on 57 of the 68 humanoids among the 55 Quaternius
     /// training characters, 60 procedural and 16 template bodies). An arm's branch starts inside the
     /// chest and ends at the fingertips, so the elbow comes early.
     fn joints(self) -> [f32; 2] {
@@ -173,9 +173,9 @@ const TRUNK: u32 = u32::MAX;
 
 /// The branches of `distance` over a graph whose vertex `v` is linked to `adjacent(v)`: sweeping the
 /// vertices from the farthest, each far end starts a branch, a vertex joining one branch belongs to it,
-/// and a branch ends where it meets another that has grown [`MIN_BRANCH`] (the one with the farther tip
-/// goes on, as the torso below them both); a shorter one is part of the one it meets. Branches in the
-/// order their tips were reached.
+/// and two branches that have grown [`MIN_BRANCH`] both end where they meet (what joins them from then
+/// on is the torso); a shorter one is part of the one it meets. Branches in the order their tips were
+/// reached.
 pub fn branches<'a>(distance: &[f32], adjacent: impl Fn(usize) -> &'a [u32]) -> Vec<Branch> {
     struct Record {
         tip: u32,
@@ -259,6 +259,8 @@ pub fn branches<'a>(distance: &[f32], adjacent: impl Fn(usize) -> &'a [u32]) -> 
             elder_label
         };
         for &r in &roots {
+            // Every set met joins the elder's, the torso's too.
+            parent[r as usize] = elder;
             let Some(set) = set_of_root[r as usize].take() else {
                 continue;
             };
@@ -273,7 +275,6 @@ pub fn branches<'a>(distance: &[f32], adjacent: impl Fn(usize) -> &'a [u32]) -> 
             } else {
                 record.absorbed = Some(into);
             }
-            parent[r as usize] = elder;
         }
         parent[v as usize] = elder;
         set_of_root[elder as usize] = Some(Set { peak, label: into });
@@ -317,6 +318,9 @@ pub fn branches<'a>(distance: &[f32], adjacent: impl Fn(usize) -> &'a [u32]) -> 
 /// as far from it; a middle off to one side would start one arm inside the chest.
 pub fn distance_from_middle(graph: &MeshGraph) -> Vec<f32> {
     let n = graph.vertex_count();
+    if n == 0 {
+        return Vec::new();
+    }
     let p = &graph.positions;
     let own = graph.intrinsic();
     let average = |v: usize| own[v * INTRINSIC_FEATURES + 1];
@@ -545,24 +549,31 @@ mod tests {
 
     #[test]
     fn a_bump_is_part_of_the_branch_it_meets_and_two_grown_branches_end_where_they_meet() {
-        // A star: chains of 10, 8 and 2 vertices from vertex 0, 0.02 apart.
+        // A star: chains of 10 and 8 vertices from vertex 0, 0.02 apart, with a bump of 2 more off the
+        // 10-chain's 5th vertex.
         let mut adjacent: Vec<Vec<u32>> = vec![Vec::new()];
         let mut distance = vec![0.0f32];
-        for length in [10, 8, 2] {
-            let mut previous = 0u32;
+        let mut chain = |from: u32, start: f32, length: usize, adjacent: &mut Vec<Vec<u32>>| {
+            let mut previous = from;
+            let mut out = Vec::new();
             for i in 1..=length {
                 let v = adjacent.len() as u32;
                 adjacent.push(vec![previous]);
                 adjacent[previous as usize].push(v);
-                distance.push(0.02 * i as f32);
+                distance.push(start + 0.02 * i as f32);
+                out.push(v);
                 previous = v;
             }
-        }
+            out
+        };
+        let long = chain(0, 0.0, 10, &mut adjacent);
+        chain(0, 0.0, 8, &mut adjacent);
+        chain(long[4], 0.1, 2, &mut adjacent);
         let found = branches(&distance, |v| &adjacent[v]);
         assert_eq!(found.len(), 2, "{found:?}");
         let mut lengths: Vec<usize> = found.iter().map(|b| b.vertices.len()).collect();
         lengths.sort_unstable();
-        assert_eq!(lengths, [8, 10]);
+        assert_eq!(lengths, [8, 12], "the bump is the long branch's");
         for b in &found {
             assert_eq!(b.root_distance, 0.0);
             assert!(!b.vertices.contains(&0), "the middle is the torso's");

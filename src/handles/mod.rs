@@ -387,6 +387,9 @@ impl HandlePredictor {
         if self.skin.chains {
             // Before binding pieces: a tail made its own piece is split, not bound whole.
             rig = chains::split_long_parts(&mesh.positions, rig, chains::ChainOptions::default());
+            // A slot a chain took over is no longer its arm's.
+            let chained: Vec<usize> = rig.chains.iter().flat_map(|c| c.handles.clone()).collect();
+            rig.rest_turns.retain(|t| !chained.contains(&t.handle));
         }
         let mut pieces = pieces::PieceReport::default();
         if let Some(options) = self.skin.pieces() {
@@ -423,6 +426,7 @@ impl HandlePredictor {
         } else if let Some(report) = own_skin::onto_handles(&mut p.rig, own) {
             // The artist's joints carry the limbs now, as they rest.
             p.rig.rest_turns.clear();
+            p.limbs.arm_turns.clear();
             // Pieces are the artist's to bind: their own skin already says what is rigid.
             p.pieces = pieces::PieceReport::default();
             p.own_skin = Some(report);

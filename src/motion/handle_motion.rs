@@ -281,12 +281,13 @@ impl HandleRig {
             let rotation = t.turn.is_finite()
                 && (t.turn * t.turn.transpose()).abs_diff_eq(Mat3::IDENTITY, 1e-3)
                 && t.turn.determinant() > 0.0;
-            if t.handle >= k || !t.pivot.is_finite() || !rotation {
+            let again = self.rest_turns[..i].iter().any(|u| u.handle == t.handle);
+            if t.handle >= k || again || !t.pivot.is_finite() || !rotation {
                 return Err(Error::invalid(
                     context,
                     format!(
-                        "rest turn {i} (handle {}): expected a handle below {k}, a rotation and a \
-                         finite pivot",
+                        "rest turn {i} (handle {}): expected a handle below {k} turned once, a \
+                         rotation and a finite pivot",
                         t.handle
                     ),
                 ));
@@ -472,7 +473,11 @@ mod tests {
         assert!(w[1].apply(turn.pivot).abs_diff_eq(turn.pivot, 1e-5));
         let swung = turn.pivot + turn.turn * (handles[1] - turn.pivot);
         assert!(w[1].apply(handles[1]).abs_diff_eq(swung, 1e-5));
-        assert_eq!(w[0], turned.frame(0).world_rigids(&handles)[0]);
+        assert_eq!(
+            w[0],
+            m.frame(0).world_rigids(&handles)[0],
+            "the root is not turned"
+        );
         // A moved frame: the motion's own rotation applies after the turn.
         let (plain, moved) = (
             m.frame(2).world_rigids(&handles),

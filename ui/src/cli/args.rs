@@ -234,9 +234,7 @@ pub fn skin_lines(pred: &tapmo::handles::Prediction) -> impl Iterator<Item = Str
 /// The limbs laid along a humanoid's surface, for a log line; `None` when none were.
 fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
     if let Some(why) = &report.not_laid {
-        return Some(format!(
-            "limbs not laid, the network's weights kept: not built like a humanoid ({why})"
-        ));
+        return Some(format!("limbs not laid, the network's weights kept: {why}"));
     }
     (!report.limbs.is_empty()).then(|| {
         let limbs: Vec<String> = report
