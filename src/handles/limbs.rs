@@ -6,11 +6,13 @@
 //! surface a body's branches do not depend on proportions or pose. Sweeping the distance from the body's
 //! middle from the far ends inwards (the merge tree of that distance), each limb is a branch that grows
 //! from its tip until it meets another. An upright body with two long branches ending on the ground and
-//! a pair on either side above them is built like a humanoid;
-//! along each of those four limbs, the share of the way from where the branch meets the body to its tip
-//! says upper arm, forearm or hand (thigh, shin or foot), and the weights the network gave the limbs'
-//! slots there go to that slot. Past the limb's root the torso's slots go too. Anything else (a
-//! quadruped's four feet, a skirt to the ground, one arm) is left as the network made it.
+//! a pair on either side above them is built like a humanoid. Along each of those four limbs, the share
+//! of the way from where the branch meets the body to its tip says upper arm, forearm or hand (thigh,
+//! shin or foot), and the weights the network gave the limbs' slots there go to that slot; past the
+//! limb's root the torso's slots go too. An arm that rests otherwise than the motion data's bodies'
+//! (hanging, or held out in a T-pose) gets the turn to their rest ([`LimbReport::arm_turns`], carried
+//! by the rig as `HandleRig::rest_turns`). Anything else (a quadruped, a skirt to the ground, one arm) is
+//! left as the network made it.
 
 use glam::Vec3;
 
@@ -68,9 +70,9 @@ impl Limb {
 
     /// Where the elbow and wrist (knee and ankle) fall, as shares of the way from the branch's root
     /// to its tip: where the ground-truth parts of the training humanoids cross over along the limbs
-    /// this module finds (`tapmo train handles --limb-profile`: limbs found on 57 of the 68 humanoids among the 55 Quaternius
-    /// training characters, 60 procedural and 16 template bodies). An arm's branch starts inside the
-    /// chest and ends at the fingertips, so the elbow comes early.
+    /// this module finds (`tapmo train handles --limb-profile --procedural 60 --template-bodies 16`:
+    /// limbs found on 57 of its 68 humanoids). An arm's branch starts inside the chest and ends at the
+    /// fingertips, so the elbow comes early.
     fn joints(self) -> [f32; 2] {
         match self {
             Limb::ArmL | Limb::ArmR => [0.24, 0.67],
@@ -339,8 +341,7 @@ pub fn distance_from_middle(graph: &MeshGraph) -> Vec<f32> {
 /// How far from the plane halfway across the body the middle may lie (heights).
 const MIDDLE_PLANE: f32 = 0.02;
 
-/// The four limbs of a body built like a humanoid (see the module's note), or none, with the
-/// distances from the middle they were found by.
+/// The four limbs of a body built like a humanoid (see the module's note), or why it is not.
 pub fn humanoid_limbs(graph: &MeshGraph) -> Result<Vec<(Limb, Branch)>, String> {
     limbs_of(graph, &distance_from_middle(graph))
 }
@@ -369,9 +370,9 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
         .into_iter()
         .filter(|b| b.length() >= MIN_LIMB)
         .partition(|b| tip(b).y <= lowest + FOOT_HEIGHT);
-    // The legs: the longest limb ending on the ground on either side of the body; a skirt's or coat's
-    // hem may end there too, shorter. A third limb on the ground nearly as long as the shorter leg makes
-    // a body of four legs (or six).
+    // The legs: the two longest limbs ending on the ground; a skirt's or coat's hem may end there too,
+    // shorter. A third limb on the ground nearly as long as the shorter leg makes a body of four legs
+    // (or six).
     let lengths = || {
         feet.iter()
             .map(|b| format!("{:.2}", b.length()))
@@ -455,14 +456,22 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 /// rows kept summing to what they summed to); a body not built like one, or a network of fewer than the
 /// canonical slots, is left as it was.
 pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
-    if k <= *LIMB_SLOTS.end() || weights.len() != graph.vertex_count() * k {
-        return LimbReport {
-            not_laid: Some(format!(
-                "a network of {k} handles, not the {} canonical slots and more",
-                *LIMB_SLOTS.end() + 1
-            )),
-            ..Default::default()
-        };
+    let not_laid = |why: String| LimbReport {
+        not_laid: Some(why),
+        ..Default::default()
+    };
+    if k <= *LIMB_SLOTS.end() {
+        return not_laid(format!(
+            "a network of {k} handles, not the {} canonical slots and more",
+            *LIMB_SLOTS.end() + 1
+        ));
+    }
+    if weights.len() != graph.vertex_count() * k {
+        return not_laid(format!(
+            "{} weights for {} vertices of {k} handles",
+            weights.len(),
+            graph.vertex_count()
+        ));
     }
     let distance = distance_from_middle(graph);
     let limbs = match limbs_of(graph, &distance) {

@@ -57,10 +57,11 @@ pub struct SkinOptions {
     /// ([`own_skin`], [`HandlePredictor::predict_character`]).
     pub own_skin: own_skin::OwnSkin,
     /// Lay the limb slots along the arms and legs of a body built like a humanoid, found along the
-    /// surface ([`limbs`]), before anything else is made from the network's weights. Off by default:
-    /// the shipped motion model turns arms as its A-pose training bodies' arms turn, which folds
-    /// arms that hang at rest across the body once they follow their own handles (`docs/EVAL.md`,
-    /// session 24).
+    /// surface ([`limbs`]), before anything else is made from the network's weights, and turn its
+    /// arms to the motion data's rest (`HandleRig::rest_turns`). Off by default: the arms then move as
+    /// the shipped motion model moves its training bodies' arms, which tears these meshes more (torn
+    /// edges' median 0.2 → 0.8 % on 31 characters) and is not yet checked prompt by prompt
+    /// (`docs/EVAL.md`, session 24).
     pub limbs: bool,
 }
 

@@ -179,9 +179,9 @@ pub struct SkinArgs {
     #[arg(long, value_enum, default_value_t = OwnSkinArg::Segmented)]
     pub own_skin: OwnSkinArg,
     /// On a body built like a humanoid (two legs to the ground, a pair of arms), lay the arms' and legs'
-    /// handles along the limbs found on its surface, whatever its proportions or pose. Off by default:
-    /// the shipped motion model folds arms that hang at rest across the body once they follow their
-    /// own handles.
+    /// handles along the limbs found on its surface, whatever its proportions or pose, its arms turned to
+    /// the motion data's rest. Off by default: the arms then move with the shipped motion model, which
+    /// tears these meshes more (docs/EVAL.md, session 24).
     #[arg(long)]
     pub limbs: bool,
 }
