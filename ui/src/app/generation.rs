@@ -132,6 +132,8 @@ impl TapmoApp {
                     if !p.limbs.limbs.is_empty() {
                         self.rt.status +=
                             "; arms and legs laid along the limbs found on its surface";
+                    } else if let Some(why) = &p.limbs.not_laid {
+                        self.rt.status += &format!("; limbs not laid: {why}");
                     }
                     if let Some(own) = p.own_skin.filter(|o| o.used) {
                         self.rt.status += &format!(

@@ -55,7 +55,7 @@ impl TapmoApp {
                         again |= ui
                             .checkbox(&mut self.skin.limbs, "Limbs found on the surface")
                             .on_hover_text(
-                                "On a body built like a humanoid, the arms' and legs' handles follow its limbs, found along the surface, whatever its proportions",
+                                "On a body built like a humanoid, the arms' and legs' handles follow its limbs, found along the surface, whatever its proportions, and its arms are turned to the motion model's rest (its arms move more, and tear more)",
                             )
                             .changed();
                         again |= ui
