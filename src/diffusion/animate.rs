@@ -164,8 +164,8 @@ pub fn generate_on_mesh(
     let unlimited_if_turned = |a: Articulation| if turned { a.with_limit(None) } else { a };
     let chained = (!rig.chains.is_empty())
         .then(|| unlimited_if_turned(Articulation::configured(&rest, rig, &options.joints)));
-    let turn_closing = (turned && options.articulate != super::sample::Articulate::Off)
-        .then(|| Articulation::configured(&rest, &network_rig, &options.joints).with_limit(None));
+    let closing = (turned && options.articulate != super::sample::Articulate::Off)
+        .then(|| turn_closing(&rest, &network_rig, &options.joints));
     // A rig carrying the character's own skin closes at its skeleton's joints last, so the skeleton
     // can follow the motion the app shows.
     let skeletal = (options.articulate != super::sample::Articulate::Off)
@@ -188,11 +188,7 @@ pub fn generate_on_mesh(
         if rig.rest_turns.is_empty() {
             return chain_pass(m, keep);
         }
-        let turned = crate::motion::RestTurn::onto(&rig.rest_turns, &rig.handles, m, false);
-        let closed = match &turn_closing {
-            Some(a) => a.project(&turned, keep),
-            None => turned,
-        };
+        let closed = turned_onto_rig(rig, m, closing.as_ref(), keep);
         Some(chain_pass(&closed, keep).unwrap_or(closed))
     };
     let mut on_step = |i: usize, p: StepPreview<'_>| match turn_pass(p.x0, None) {
@@ -265,6 +261,31 @@ pub fn generate_on_mesh(
         motion
     };
     Ok(to_mesh_units(&motion, &job.nrig.norm))
+}
+
+/// `motion` (made for the motion data's rest) on a rig with rest turns (`HandleRig::rest_turns`):
+/// turned, then the joints the turn opened closed again without the bend limit (the sampler held the
+/// bends at the data's rest); `None` closing leaves the joints as the turn left them.
+pub fn turned_onto_rig(
+    rig: &HandleRig,
+    motion: &HandleMotion,
+    closing: Option<&Articulation>,
+    keep: Option<&[bool]>,
+) -> HandleMotion {
+    let turned = crate::motion::RestTurn::onto(&rig.rest_turns, &rig.handles, motion, false);
+    match closing {
+        Some(a) => a.project(&turned, keep),
+        None => turned,
+    }
+}
+
+/// The closing [`turned_onto_rig`] wants for this rig: its joints, no bend limit.
+pub fn turn_closing(
+    rest: &[Vec3],
+    rig: &HandleRig,
+    joints: &crate::motion::articulate::JointOptions,
+) -> Articulation {
+    Articulation::configured(rest, rig, joints).with_limit(None)
 }
 
 /// A motion made in normalised space, in the mesh's units: translations scale back, rotations stay.

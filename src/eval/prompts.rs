@@ -305,7 +305,14 @@ pub enum Phrasing {
     HeldOut,
 }
 
-/// Runs every check: `prompts` captions per check, one seed each, on [`CHARACTERS`].
+/// The checks' characters rigged again by this predictor, with its skin options (the cache's bodies
+/// carry the rigs they were built with): what `tapmo eval --prompts-only --limbs` measures.
+pub struct Rerig<'a> {
+    pub predictor: &'a crate::handles::HandlePredictor,
+}
+
+/// Runs every check: `prompts` captions per check, one seed each, on [`CHARACTERS`] (rigged again when
+/// `rerig` says, their motions turned onto rigs with rest turns as `tapmo animate` does).
 pub fn run(
     cache: &Cache,
     model: &MotionDiffusion,
@@ -313,13 +320,38 @@ pub fn run(
     prompts_per_check: usize,
     phrasing: Phrasing,
     options: &SampleOptions,
+    rerig: Option<&Rerig<'_>>,
 ) -> Result<Vec<Row>> {
     let tests: Vec<&Item> = cache.items(Split::Test).collect();
     let mut bodies = Vec::new();
     for id in CHARACTERS {
-        let (entry, rig) = cache.body(id)?;
-        let joints = crate::motion::Articulation::configured(&rig.rest, &rig.rig, &options.joints);
-        bodies.push((entry.shape_feature.clone(), Probe::new(&rig)?, joints));
+        let (entry, mut rig) = cache.body(id)?;
+        let mut shape = entry.shape_feature.clone();
+        if let Some(r) = rerig {
+            let normals = crate::mesh::Mesh::compute_normals(&rig.rest, &rig.triangles);
+            let n = rig.triangles.len();
+            let mesh = crate::mesh::Mesh {
+                positions: rig.rest.clone(),
+                normals,
+                uvs: Vec::new(),
+                triangles: rig.triangles.clone(),
+                groups: vec![crate::mesh::Group {
+                    name: id.into(),
+                    triangles: 0..n,
+                    material: 0,
+                }],
+                materials: vec![crate::mesh::Material::default()],
+            };
+            let p = r.predictor.predict(&mesh, crate::handles::UpAxis::Y)?;
+            shape = p.shape_feature;
+            rig.rig = p.rig;
+        }
+        // The sampler closes the joints of the rig the network knows; rest turns come after.
+        let network = crate::handles::chains::folded(&rig.rig);
+        let joints = crate::motion::Articulation::configured(&rig.rest, &network, &options.joints);
+        let closing = (!rig.rig.rest_turns.is_empty())
+            .then(|| crate::diffusion::animate::turn_closing(&rig.rest, &network, &options.joints));
+        bodies.push((shape, Probe::new(&rig)?, joints, closing, rig.rig));
     }
     let mut rows = Vec::new();
     let mut walk_speeds: Vec<Vec<f32>> = Vec::new();
@@ -380,7 +412,7 @@ pub fn run(
         let frames =
             ((check.seconds() * crate::rig::FPS) as usize).min(model.meta.config.max_frames);
         let mut speeds_now = Vec::new();
-        for (c, (shape, rig, joints)) in bodies.iter().enumerate() {
+        for (c, (shape, rig, joints, closing, turned)) in bodies.iter().enumerate() {
             let requests: Vec<Request> = feats
                 .iter()
                 .enumerate()
@@ -393,7 +425,18 @@ pub fn run(
                     articulation: Some(joints),
                 })
                 .collect();
-            let motions = sample_batch(model, &requests, options, &AtomicBool::new(false), None)?;
+            let mut motions =
+                sample_batch(model, &requests, options, &AtomicBool::new(false), None)?;
+            if !turned.rest_turns.is_empty() {
+                for m in &mut motions {
+                    *m = crate::diffusion::animate::turned_onto_rig(
+                        turned,
+                        m,
+                        closing.as_ref(),
+                        None,
+                    );
+                }
+            }
             let mut values: Vec<f32> = motions.iter().map(|m| figure(check, m, rig)).collect();
             let pass = values
                 .iter()

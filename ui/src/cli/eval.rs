@@ -51,6 +51,11 @@ pub struct EvalArgs {
     /// Only the per-prompt checks, not Tables 1 and 2.
     #[arg(long)]
     pub prompts_only: bool,
+    /// Rig the per-prompt checks' characters again with their limbs laid along their surface and
+    /// their arms turned to the motion data's rest (`tapmo rig --limbs`), instead of the rigs their
+    /// cache was built with.
+    #[arg(long)]
+    pub limbs: bool,
     /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
     #[arg(long)]
     pub weights: Option<PathBuf>,
@@ -143,6 +148,19 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         md += &report(&scores, &bench, data.len());
     }
     if a.prompts > 0 {
+        // `--limbs`: the characters rigged again with their limbs laid, as the cache's bodies were
+        // rigged without (no chains, no pieces bound, the blend as the skin, as the cache's).
+        let rerig = if a.limbs {
+            let mut p =
+                tapmo::handles::HandlePredictor::load_default(&burn::prelude::Device::flex())?;
+            p.set_skin(tapmo::handles::SkinOptions {
+                limbs: true,
+                ..tapmo::handles::SkinOptions::BLEND
+            })?;
+            Some(p)
+        } else {
+            None
+        };
         let options = tapmo::diffusion::sample::SampleOptions {
             joints: bench.joints,
             articulate: bench.articulate,
@@ -156,8 +174,18 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 "held-out phrasings no training caption uses",
             ),
         ] {
-            let rows =
-                tapmo::eval::prompts::run(&cache, &model, &encoder, a.prompts, phrasing, &options)?;
+            let rerig = rerig
+                .as_ref()
+                .map(|predictor| tapmo::eval::prompts::Rerig { predictor });
+            let rows = tapmo::eval::prompts::run(
+                &cache,
+                &model,
+                &encoder,
+                a.prompts,
+                phrasing,
+                &options,
+                rerig.as_ref(),
+            )?;
             md +=
                 &format!("\n### Per-prompt checks ({title}; characters kept out of training)\n\n");
             md += &tapmo::eval::prompts::report(&rows, &options);
