@@ -185,6 +185,27 @@ impl MeshGraph {
 }
 
 /// Clusters points on a uniform grid whose cell is grown until at most `target` cells are occupied.
+/// The graph the handle tests build from a small mesh (no proxy), with its normalisation, and the
+/// vertex nearest a point of normalised space.
+#[cfg(test)]
+impl MeshGraph {
+    pub(crate) fn of_test_mesh(mesh: &Mesh) -> (Self, Normalization) {
+        let topo = Topology::build(mesh);
+        let norm = Normalization::from_points(&topo.positions);
+        (Self::build(&topo, &norm, MAX_PROXY_VERTICES, 12), norm)
+    }
+
+    pub(crate) fn nearest(&self, at: Vec3) -> usize {
+        (0..self.vertex_count())
+            .min_by(|&a, &b| {
+                (self.positions[a] - at)
+                    .length_squared()
+                    .total_cmp(&(self.positions[b] - at).length_squared())
+            })
+            .unwrap_or(0)
+    }
+}
+
 fn cluster_vertices(points: &[Vec3], target: usize) -> (Vec<u32>, usize) {
     let (lo, hi) = points
         .iter()

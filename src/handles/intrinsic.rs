@@ -242,19 +242,7 @@ fn joining_links(p: &[Vec3], edges: &[[u32; 2]]) -> Vec<[u32; 2]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{Normalization, Topology};
-
     use crate::mesh::shapes::capsule_between as piece;
-
-    fn nearest(graph: &MeshGraph, at: Vec3) -> usize {
-        (0..graph.vertex_count())
-            .min_by(|&a, &b| {
-                (graph.positions[a] - at)
-                    .length_squared()
-                    .total_cmp(&(graph.positions[b] - at).length_squared())
-            })
-            .unwrap_or(0)
-    }
 
     #[test]
     fn a_hanging_hand_is_far_from_the_middle_and_pieces_are_joined() {
@@ -268,9 +256,7 @@ mod tests {
         ] {
             mesh.append(piece(a, b, r));
         }
-        let topo = Topology::build(&mesh);
-        let norm = Normalization::from_points(&topo.positions);
-        let graph = MeshGraph::build(&topo, &norm, 5000, 12);
+        let (graph, norm) = MeshGraph::of_test_mesh(&mesh);
         let f = intrinsic_features(&graph);
         assert_eq!(f.len(), graph.vertex_count() * INTRINSIC_FEATURES);
         assert!(f.iter().all(|x| x.is_finite()));
@@ -280,7 +266,7 @@ mod tests {
             .count();
         assert_eq!(at_zero, 1, "only the middle is at distance 0");
         let at = |p: Vec3, column: usize| {
-            let v = nearest(&graph, norm.apply(&[p])[0]);
+            let v = graph.nearest(norm.apply(&[p])[0]);
             f[v * INTRINSIC_FEATURES + column]
         };
         let (hand, hip, chest) = (

@@ -354,8 +354,8 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
     let (front, back) = p
         .iter()
         .fold((f32::MIN, f32::MAX), |(a, b), q| (a.max(q.z), b.min(q.z)));
-    let height = p.iter().map(|q| q.y).fold(f32::MIN, f32::max)
-        - p.iter().map(|q| q.y).fold(f32::MAX, f32::min);
+    let lowest = p.iter().map(|q| q.y).fold(f32::INFINITY, f32::min);
+    let height = p.iter().map(|q| q.y).fold(f32::NEG_INFINITY, f32::max) - lowest;
     if front - back > MOST_DEPTH * height {
         return Err(format!(
             "{:.1} heights long front to back: not upright",
@@ -364,7 +364,6 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
     }
     let surface = graph.surface();
     let all = branches(distance, |v| surface.adjacent(v));
-    let lowest = p.iter().map(|q| q.y).fold(f32::INFINITY, f32::min);
     let tip = |b: &Branch| p[b.tip as usize];
     let (feet, rest): (Vec<Branch>, Vec<Branch>) = all
         .into_iter()
@@ -553,8 +552,7 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::shapes::capsule_between as piece;
-    use crate::mesh::{Mesh, Normalization, Topology};
+    use crate::mesh::shapes::{self, capsule_between as piece};
 
     #[test]
     fn a_bump_is_part_of_the_branch_it_meets_and_two_grown_branches_end_where_they_meet() {
@@ -589,45 +587,10 @@ mod tests {
         }
     }
 
-    /// A body of separate pieces that touch: a torso, a head, two legs to the ground, two arms.
-    fn body(arm_tip: Vec3, legs: &[Vec3]) -> Mesh {
-        let mut mesh = piece(Vec3::new(0.0, 0.95, 0.0), Vec3::new(0.0, 0.5, 0.0), 0.12);
-        mesh.append(piece(
-            Vec3::new(0.0, 1.15, 0.0),
-            Vec3::new(0.0, 0.96, 0.0),
-            0.09,
-        ));
-        for &foot in legs {
-            mesh.append(piece(Vec3::new(foot.x, 0.52, foot.z), foot, 0.05));
-        }
-        for side in [1.0, -1.0] {
-            let tip = Vec3::new(side * arm_tip.x, arm_tip.y, arm_tip.z);
-            mesh.append(piece(Vec3::new(side * 0.13, 0.88, 0.0), tip, 0.04));
-        }
-        mesh
-    }
-
-    fn graph_of(mesh: &Mesh) -> (MeshGraph, Normalization) {
-        let topo = Topology::build(mesh);
-        let norm = Normalization::from_points(&topo.positions);
-        (MeshGraph::build(&topo, &norm, 5000, 12), norm)
-    }
-
-    fn nearest(graph: &MeshGraph, at: Vec3) -> usize {
-        (0..graph.vertex_count())
-            .min_by(|&a, &b| {
-                (graph.positions[a] - at)
-                    .length_squared()
-                    .total_cmp(&(graph.positions[b] - at).length_squared())
-            })
-            .unwrap_or(0)
-    }
-
     #[test]
     fn a_humanoid_gets_its_limb_slots_along_its_limbs_and_a_quadruped_is_left_alone() {
-        let legs = [Vec3::new(0.07, 0.0, 0.0), Vec3::new(-0.07, 0.0, 0.0)];
         // Arms hanging close beside the torso, where training bodies have their hips.
-        let (graph, norm) = graph_of(&body(Vec3::new(0.2, 0.35, 0.0), &legs));
+        let (graph, norm) = MeshGraph::of_test_mesh(&shapes::hanging_arms_figure());
         let limbs = humanoid_limbs(&graph).expect("a humanoid");
         let kinds: Vec<Limb> = limbs.iter().map(|(l, _)| *l).collect();
         assert_eq!(kinds, [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR]);
@@ -642,7 +605,7 @@ mod tests {
             "{report:?}"
         );
         let slot_at = |p: Vec3| {
-            let v = nearest(&graph, norm.apply(&[p])[0]);
+            let v = graph.nearest(norm.apply(&[p])[0]);
             let row = &w[v * k..(v + 1) * k];
             assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
             (0..k)
@@ -660,7 +623,7 @@ mod tests {
         let mut w = vec![0.0f32; n * k];
         (0..n).for_each(|v| w[v * k + 11] = 1.0);
         lay_limbs(&graph, &mut w, k);
-        let shin = nearest(&graph, norm.apply(&[Vec3::new(0.07, 0.3, 0.0)])[0]);
+        let shin = graph.nearest(norm.apply(&[Vec3::new(0.07, 0.3, 0.0)])[0]);
         assert!((w[shin * k + 11] - 1.0).abs() < 1e-5);
 
         // Four legs under a body shorter than it is tall (so that it is the legs that say so): not a
@@ -678,7 +641,7 @@ mod tests {
         for (x, z) in [(0.08, 0.15), (-0.08, 0.15), (0.08, -0.15), (-0.08, -0.15)] {
             four.append(piece(Vec3::new(x, 0.5, z), Vec3::new(x, 0.0, z), 0.05));
         }
-        let (graph, _) = graph_of(&four);
+        let (graph, _) = MeshGraph::of_test_mesh(&four);
         let n = graph.vertex_count();
         let mut w = vec![0.0f32; n * k];
         (0..n).for_each(|v| w[v * k + 11] = 1.0);
@@ -693,7 +656,7 @@ mod tests {
         // Stretched to three times its length, it lies along it.
         let mut long = four.clone();
         long.positions.iter_mut().for_each(|q| q.z *= 3.0);
-        let why = humanoid_limbs(&graph_of(&long).0).expect_err("not a humanoid");
+        let why = humanoid_limbs(&MeshGraph::of_test_mesh(&long).0).expect_err("not a humanoid");
         assert!(why.contains("not upright"), "{why}");
     }
 }

@@ -63,6 +63,31 @@ pub fn capsule_between(a: Vec3, b: Vec3, r: f32) -> Mesh {
     piece
 }
 
+/// A figure of [`capsule_between`] pieces that touch, standing on y = 0, 1.15 tall: a torso, a head, two
+/// legs to the ground and two arms hanging close beside the torso (where the training bodies have their
+/// hips).
+pub fn hanging_arms_figure() -> Mesh {
+    let mut mesh = capsule_between(Vec3::new(0.0, 0.95, 0.0), Vec3::new(0.0, 0.5, 0.0), 0.12);
+    mesh.append(capsule_between(
+        Vec3::new(0.0, 1.15, 0.0),
+        Vec3::new(0.0, 0.96, 0.0),
+        0.09,
+    ));
+    for side in [1.0, -1.0] {
+        mesh.append(capsule_between(
+            Vec3::new(side * 0.07, 0.52, 0.0),
+            Vec3::new(side * 0.07, 0.0, 0.0),
+            0.05,
+        ));
+        mesh.append(capsule_between(
+            Vec3::new(side * 0.13, 0.88, 0.0),
+            Vec3::new(side * 0.2, 0.35, 0.0),
+            0.04,
+        ));
+    }
+    mesh
+}
+
 /// Writes a mesh as OBJ text (positions, UVs, normals, faces).
 pub fn to_obj(mesh: &Mesh) -> String {
     use std::fmt::Write;

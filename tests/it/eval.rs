@@ -13,6 +13,7 @@ use tapmo::eval::train::{TrainData, TrainOptions, train};
 use tapmo::eval::{Evaluator, EvaluatorConfig};
 use tapmo::text::{TextEncoder, cosine};
 
+use crate::common;
 use crate::common::tiny::{K, WordHash, motion, tiny_cache, tiny_config};
 
 fn untrained_model(cache: &tapmo::data::cache::Cache) -> MotionDiffusion {
@@ -77,12 +78,7 @@ fn batched_sampling_equals_sampling_each_motion_alone() {
         )
         .unwrap();
         assert_eq!(batch[i].frame_count(), lengths[i]);
-        let worst = alone
-            .data
-            .iter()
-            .zip(&batch[i].data)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
+        let worst = common::max_abs_diff(&alone.data, &batch[i].data);
         assert!(worst < 1e-3, "motion {i} differs by {worst} in a batch");
     }
 }

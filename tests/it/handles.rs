@@ -250,11 +250,7 @@ fn the_units_reach_travels_with_the_weights_and_init_keeps_the_layers() {
     let far = HandlePredictor::load(&path, &device).expect("load");
     assert_eq!(far.config.reach, vec![0.0, 0.1, 0.3]);
     let (a, b) = (rig_of(&plain), rig_of(&far));
-    let moved = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0f32, f32::max);
+    let moved = common::max_abs_diff(&a, &b);
     assert!(moved > 1e-4, "the reach changed nothing ({moved})");
     assert_eq!(rig_of(&far), b, "deterministic");
     // One reach per unit, none negative; the error names the file.
@@ -331,11 +327,7 @@ fn a_network_given_the_intrinsic_features_starts_as_it_was_and_learns_to_read_th
     widened.config.intrinsic = tapmo::handles::intrinsic::INTRINSIC_FEATURES;
     assert_eq!(widened.net.input_features(), 10);
     let (a, b) = (rig_of(&plain), rig_of(&widened));
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0f32, f32::max);
+    let worst = common::max_abs_diff(&a, &b);
     assert!(worst < 1e-6, "widening moved the weights by {worst}");
     // A run from the plain weights keeps the wider first unit, and saves and loads with it; its
     // inputs stretched each step, its losses stay finite.
@@ -699,36 +691,11 @@ fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion(
     );
 }
 
-/// A body of separate touching pieces standing on y = 0 (Y-up): torso, head, two legs, two arms
-/// hanging beside the torso.
-fn hanging_arms_body() -> tapmo::mesh::Mesh {
-    let piece = shapes::capsule_between;
-    let mut mesh = piece(Vec3::new(0.0, 0.95, 0.0), Vec3::new(0.0, 0.5, 0.0), 0.12);
-    mesh.append(piece(
-        Vec3::new(0.0, 1.15, 0.0),
-        Vec3::new(0.0, 0.96, 0.0),
-        0.09,
-    ));
-    for side in [1.0, -1.0] {
-        mesh.append(piece(
-            Vec3::new(side * 0.07, 0.52, 0.0),
-            Vec3::new(side * 0.07, 0.0, 0.0),
-            0.05,
-        ));
-        mesh.append(piece(
-            Vec3::new(side * 0.13, 0.88, 0.0),
-            Vec3::new(side * 0.2, 0.35, 0.0),
-            0.04,
-        ));
-    }
-    mesh
-}
-
 #[test]
 fn laid_limbs_turn_hanging_arms_to_the_motion_datas_rest_in_the_meshs_own_space() {
     let device = Device::flex();
     let mut p = HandlePredictor::new(tiny_config().with_handles(30), &device);
-    let mesh = hanging_arms_body();
+    let mesh = shapes::hanging_arms_figure();
     // Off by default: the network's weights, no turns.
     let plain = p.predict(&mesh, UpAxis::Y).expect("predict");
     assert!(plain.limbs.limbs.is_empty() && plain.rig.rest_turns.is_empty());

@@ -6,6 +6,14 @@ use std::process::Command;
 
 pub mod tiny;
 
+/// The largest difference between two equally long runs of numbers (weights, motion data).
+pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f32, f32::max)
+}
+
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
