@@ -39,6 +39,10 @@ pub struct TrainOptions {
     /// `init` may come from another cache (other statistics): a fine-tune onto a rebuilt cache.
     #[serde(default)]
     pub init_from_other_cache: bool,
+    /// The windows' joints were closed before training ([`TrainData::close_joints`]); recorded, the
+    /// caller does the closing.
+    #[serde(default)]
+    pub closed_targets: bool,
     /// Peak learning rate of L_a's discriminator: it must keep up with a denoiser that is already
     /// trained, so it does not follow the denoiser's (fine-tune) rate.
     #[serde(default = "default_discriminator_rate")]
@@ -61,8 +65,21 @@ impl Default for TrainOptions {
             losses: LossWeights::default(),
             init: None,
             init_from_other_cache: false,
+            closed_targets: false,
             discriminator_learning_rate: default_discriminator_rate(),
         }
+    }
+}
+
+/// A window's normalised features `x0` back in the cache's units.
+fn raw_motion(x0: &[f32], mean: &[f32], std: &[f32], cache: &Cache) -> crate::motion::HandleMotion {
+    let f = mean.len().max(1);
+    crate::motion::HandleMotion {
+        handle_count: cache.index.handle_count,
+        fps: cache.index.fps,
+        data: (x0.iter().enumerate())
+            .map(|(i, x)| x * std[i % f] + mean[i % f])
+            .collect(),
     }
 }
 
@@ -176,6 +193,42 @@ impl TrainData {
 
     pub fn train_len(&self) -> usize {
         self.train.len()
+    }
+
+    /// Training window `i` in the cache's units (not normalised), if there is one.
+    pub fn train_motion(&self, i: usize, cache: &Cache) -> Option<crate::motion::HandleMotion> {
+        let e = self.train.get(i)?;
+        Some(raw_motion(&e.x0, &self.mean, &self.std, cache))
+    }
+
+    /// Every window's joints closed as the sampler closes them on its body's rig (`joints`, the
+    /// sampler's [`Articulation::configured`](crate::motion::Articulation::configured) over the rig
+    /// the network knows), so the network learns motions whose handles already meet: fitted freely, a
+    /// raised arm is lifted partly by handles parting, and the sampler's closing takes that lift away
+    /// (`docs/EVAL.md`, session 25). Returns how many windows changed.
+    pub fn close_joints(
+        &mut self,
+        cache: &Cache,
+        joints: &crate::motion::articulate::JointOptions,
+    ) -> Result<usize> {
+        let mut closings = HashMap::new();
+        let mut changed = 0;
+        for e in self.train.iter_mut().chain(self.validation.iter_mut()) {
+            if !closings.contains_key(&e.body) {
+                let (_, rig) = cache.body(&e.body)?;
+                let network = crate::handles::chains::folded(&rig.rig);
+                let art = crate::motion::Articulation::configured(&rig.rest, &network, joints);
+                closings.insert(e.body.clone(), art);
+            }
+            let art = &closings[&e.body];
+            let motion = raw_motion(&e.x0, &self.mean, &self.std, cache);
+            let closed = art.project(&motion, None);
+            if closed.data != motion.data {
+                changed += 1;
+            }
+            e.x0 = crate::compute::normalize(&closed.data, &self.mean, &self.std);
+        }
+        Ok(changed)
     }
 }
 

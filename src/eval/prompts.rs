@@ -278,7 +278,7 @@ fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
     }
 }
 
-/// One row of the table: the check, its prompts, and per column (real clips, then each character)
+/// One row of the table: the check, its prompts, and per column (real clips, the same closed, then each character)
 /// how many pass out of how many, with the median figure.
 pub struct Row {
     pub check: Check,
@@ -311,10 +311,13 @@ pub struct Rerig<'a> {
     pub predictor: &'a crate::handles::HandlePredictor,
 }
 
-/// Runs every check: `prompts` captions per check, one seed each, on [`CHARACTERS`] (rigged again when
-/// `rerig` says, their motions turned onto rigs with rest turns as `tapmo animate` does).
+/// Runs every check: `prompts` captions per check, one seed each, on `characters` (cache body ids;
+/// [`CHARACTERS`] by default; rigged again when `rerig` says, their motions turned onto rigs with rest
+/// turns as `tapmo animate` does).
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     cache: &Cache,
+    characters: &[&str],
     model: &MotionDiffusion,
     encoder: &dyn TextEncoder,
     prompts_per_check: usize,
@@ -324,7 +327,7 @@ pub fn run(
 ) -> Result<Vec<Row>> {
     let tests: Vec<&Item> = cache.items(Split::Test).collect();
     let mut bodies = Vec::new();
-    for id in CHARACTERS {
+    for &id in characters {
         let (entry, mut rig) = cache.body(id)?;
         let mut shape = entry.shape_feature.clone();
         if let Some(r) = rerig {
@@ -361,10 +364,17 @@ pub fn run(
             .filter(|it| label_of(&it.take) == check.label() && it.body.starts_with("template"))
             .collect();
         if clips.is_empty() {
-            return Err(Error::invalid(
-                "prompt checks",
-                format!("the test split has no {} clips", check.label()),
-            ));
+            // A small cache (`--take-every`) may lack a label: its row says 0/0 rather than failing all.
+            eprintln!(
+                "prompt checks: the test split has no {} clips on template bodies: row left empty",
+                check.label()
+            );
+            rows.push(Row {
+                check,
+                prompts: Vec::new(),
+                columns: vec![(0, 0, f32::NAN); 2 + characters.len()],
+            });
+            continue;
         }
         // The real clips, on their own template bodies.
         let mut real: Vec<f32> = Vec::new();
@@ -385,16 +395,27 @@ pub fn run(
         } else {
             None
         };
+        // The same clips with their joints closed as the sampler closes a finished motion: what the
+        // representation keeps of a move once its handles may not part.
+        let (mut closed, mut closed_pass) = (Vec::new(), 0);
         for it in &clips {
-            let v = figure(
-                check,
-                &cache.motion(it),
-                &Probe::new(&cache.body(&it.body)?.1)?,
-            );
+            let body = cache.body(&it.body)?.1;
+            let probe = Probe::new(&body)?;
+            let motion = cache.motion(it);
+            let v = figure(check, &motion, &probe);
             real_pass += passes(check, v, real_walk) as usize;
             real.push(v);
+            let network = crate::handles::chains::folded(&body.rig);
+            let joints =
+                crate::motion::Articulation::configured(&body.rest, &network, &options.joints);
+            let c = figure(check, &joints.project(&motion, None), &probe);
+            closed_pass += passes(check, c, real_walk) as usize;
+            closed.push(c);
         }
-        let mut columns = vec![(real_pass, real.len(), median(&mut real))];
+        let mut columns = vec![
+            (real_pass, real.len(), median(&mut real)),
+            (closed_pass, closed.len(), median(&mut closed)),
+        ];
         let captions: BTreeSet<&str> = clips
             .iter()
             .filter_map(|it| it.captions.first().map(String::as_str))
@@ -472,16 +493,16 @@ pub fn run(
 }
 
 /// The table in Markdown, then the prompts used.
-pub fn report(rows: &[Row], options: &SampleOptions) -> String {
+pub fn report(rows: &[Row], characters: &[&str], options: &SampleOptions) -> String {
     let mut s = format!(
-        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?}; cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips |",
+        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?}; cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips | real clips, joints closed |",
         options.steps, options.guidance, options.seed, options.articulate
     );
-    for c in CHARACTERS {
+    for c in characters {
         s += &format!(" {} |", c.trim_end_matches(".glb"));
     }
-    s += "\n|---|---:|";
-    s += &"---:|".repeat(CHARACTERS.len());
+    s += "\n|---|---:|---:|";
+    s += &"---:|".repeat(characters.len());
     s += "\n";
     for r in rows {
         s += &format!("| {} |", r.check.name());

@@ -63,6 +63,14 @@ pub struct FitOptions {
     /// many body vertices it holds a little of, not the limb it holds. Higher powers lower the fit error
     /// but tear more once the sampler closes the joints (`docs/EVAL.md`, session 10): 1 everywhere.
     pub rotation_power: f32,
+    /// Rounds of the closed fit (0: off): the joints closed as the sampler closes them
+    /// ([`Articulation::configured`](super::articulate::Articulation::configured) with the default
+    /// [`JointOptions`](super::articulate::JointOptions)), then the rotations fitted again to the blended
+    /// error with the centres where the closing put them. Measured worse for the motion data
+    /// (`docs/EVAL.md`, session 25: on 35 takes fit error 0.28 → 1.31 % of height at 4 rounds; real
+    /// raised hands above the head 10 → 5 of 16), so `tapmo data build` fits freely; `tapmo data
+    /// fitting --closed-rounds` compares it.
+    pub closed_rounds: usize,
 }
 
 impl Default for FitOptions {
@@ -71,6 +79,7 @@ impl Default for FitOptions {
             refine_iterations: 6,
             joint_weight: 0.0,
             rotation_power: 1.0,
+            closed_rounds: 0,
         }
     }
 }
@@ -93,6 +102,8 @@ pub struct Fitter<'a> {
     ridge: f64,
     /// Per handle, its joints (empty when `joint_weight` is 0).
     joints: Vec<Vec<JointTerm>>,
+    /// The sampler's closing, for the closed fit (`closed_rounds` > 0).
+    closing: Option<super::articulate::Articulation>,
     options: FitOptions,
 }
 
@@ -136,6 +147,13 @@ impl<'a> Fitter<'a> {
                 joints[j.b].push(term(j.a));
             }
         }
+        let closing = (options.closed_rounds > 0).then(|| {
+            super::articulate::Articulation::configured(
+                rest,
+                rig,
+                &super::articulate::JointOptions::default(),
+            )
+        });
         Self {
             rest,
             rig,
@@ -143,7 +161,32 @@ impl<'a> Fitter<'a> {
             gram,
             ridge,
             joints,
+            closing,
             options,
+        }
+    }
+
+    /// The centres `centre` moved so that the joints close (the sampler's projection of one frame:
+    /// anchored to where they were, rotations kept).
+    fn close_centres(
+        &self,
+        closing: &super::articulate::Articulation,
+        rot: &[Mat3],
+        centre: &mut [Vec3],
+    ) {
+        let h = &self.rig.handles;
+        let frame = HandleFrame {
+            local_rotation: rot.to_vec(),
+            local_translation: centre.iter().zip(h).map(|(c, hk)| *c - *hk).collect(),
+            root_translation: Vec3::ZERO,
+            root_rotation: Mat3::IDENTITY,
+        };
+        let closed = closing.project_frame(&frame, &[]);
+        for (c, (t, hk)) in centre
+            .iter_mut()
+            .zip(closed.local_translation.iter().zip(h))
+        {
+            *c = *hk + *t;
         }
     }
 
@@ -193,6 +236,15 @@ impl<'a> Fitter<'a> {
         }
         if self.options.refine_iterations > 0 {
             self.solve_centres(posed, &rot, &mut centre);
+        }
+        if let Some(closing) = &self.closing {
+            // Each projection pulls towards the last centres, so the rounds close the joints further
+            // while the rotations take over what the handles' parting did.
+            for _ in 0..self.options.closed_rounds {
+                self.close_centres(closing, &rot, &mut centre);
+                self.solve_rotations(posed, &mut rot, &centre);
+            }
+            self.close_centres(closing, &rot, &mut centre);
         }
         (0..k)
             .map(|i| Rigid {
@@ -488,6 +540,55 @@ mod tests {
             "the free fit reproduces the open joint: {free}"
         );
         assert!(held < 0.2 * free, "held {held} vs free {free}");
+    }
+
+    #[test]
+    fn a_closed_fit_closes_an_open_target_and_reproduces_a_closed_bend() {
+        let (rest, rig) = bar();
+        let art = crate::motion::Articulation::new(&rest, &rig);
+        let fitted = |posed: &[Vec3], closed_rounds| {
+            let options = FitOptions {
+                refine_iterations: 6,
+                closed_rounds,
+                ..Default::default()
+            };
+            let m = fit(&rest, &rig, &[posed.to_vec()], 20.0, options);
+            let again = drive(&rest, &rig, &m.frame(0));
+            let err = posed
+                .iter()
+                .zip(&again)
+                .map(|(a, b)| (*a - *b).length())
+                .sum::<f32>()
+                / posed.len() as f32;
+            (art.gap(&m.frame(0)), err)
+        };
+        // Pulled apart: only parted handles reproduce it; the closed fit gives that up.
+        let mut open = HandleFrame::rest(2);
+        open.local_translation[1] = Vec3::new(0.15, 0.1, 0.0);
+        let posed = drive(&rest, &rig, &open);
+        let ((free_gap, _), (closed_gap, _)) = (fitted(&posed, 0), fitted(&posed, 4));
+        assert!(
+            free_gap > 0.05,
+            "the free fit parts the handles: {free_gap}"
+        );
+        assert!(
+            closed_gap < 0.2 * free_gap,
+            "closed {closed_gap} vs free {free_gap}"
+        );
+        // Bent about the joint: closed already, so the closed fit keeps it as well as the free one.
+        let pivot = art.joints()[0].pivot;
+        let c = rig.handles[1];
+        let turn = Mat3::from_quat(Quat::from_rotation_z(0.7));
+        let mut bent = HandleFrame::rest(2);
+        bent.local_rotation[1] = turn;
+        bent.local_translation[1] = pivot - c - turn * (pivot - c);
+        let posed = drive(&rest, &rig, &bent);
+        let ((_, free_err), (gap, err)) = (fitted(&posed, 0), fitted(&posed, 4));
+        assert!(gap < 0.01, "a bend about the joint stays closed: {gap}");
+        assert!(
+            err < free_err + 0.01,
+            "closed error {err} vs free {free_err}"
+        );
     }
 
     #[test]

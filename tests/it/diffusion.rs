@@ -403,3 +403,89 @@ fn the_spring_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_tune_s
         "{err}"
     );
 }
+
+#[test]
+fn closed_training_windows_keep_their_handles_together() {
+    use tapmo::data::cache::{
+        BodyEntry, BodyRig, BuildInfo, CacheWriter, INDEX_VERSION, Index, Item, Split,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (rest, rig) = bar_rig();
+    let mut w = CacheWriter::new(dir.path()).unwrap();
+    let triangles: Vec<[u32; 3]> = (0..rest.len() as u32 - 2)
+        .map(|i| [i, i + 1, i + 2])
+        .collect();
+    let file = w
+        .write_body(
+            "bar",
+            &BodyRig {
+                rest: rest.clone(),
+                triangles,
+                rig: rig.clone(),
+            },
+        )
+        .unwrap();
+    // "walk" windows move the last handle up and down on its own: its joint opens and closes.
+    let items: Vec<Item> = (0..6)
+        .map(|i| {
+            let m = motion("walk", 40, i as f32);
+            Item {
+                id: format!("t{i}"),
+                take: format!("t{i}"),
+                source: "test".into(),
+                body: "bar".into(),
+                split: if i < 4 {
+                    Split::Train
+                } else {
+                    Split::Validation
+                },
+                captions: vec!["someone walks".into()],
+                start: 0,
+                frames: m.frame_count(),
+                offset: w.push_motion(&m),
+                fit_error_pct: 0.0,
+            }
+        })
+        .collect();
+    w.finish(Index {
+        version: INDEX_VERSION,
+        fps: 20.0,
+        handle_count: K,
+        stride: HandleMotion::stride(K),
+        bodies: vec![BodyEntry {
+            id: "bar".into(),
+            source: "test".into(),
+            kind: "person".into(),
+            vertices: rest.len(),
+            height_m: 1.0,
+            shape_feature: vec![0.5; 4],
+            file,
+        }],
+        items,
+        mean: Vec::new(),
+        std: Vec::new(),
+        build: BuildInfo::default(),
+    })
+    .unwrap();
+    let cache = tapmo::data::cache::Cache::open(dir.path()).unwrap();
+    let mut data = TrainData::load(&cache, &WordHash, |_| {}).unwrap();
+    let joints = tapmo::motion::articulate::JointOptions::default();
+    let art = Articulation::configured(&rest, &rig, &joints);
+    let before = art.mean_gap(&data.train_motion(0, &cache).unwrap());
+    assert_eq!(
+        data.close_joints(&cache, &joints).unwrap(),
+        6,
+        "every window changes"
+    );
+    let closed = data.train_motion(0, &cache).unwrap();
+    let after = art.mean_gap(&closed);
+    assert!(before > 1e-3, "the window's joint opens: {before}");
+    assert!(after < 0.5 * before, "closed gap {after} vs open {before}");
+    // As the sampler closes a motion: the same projection, to rounding.
+    let again = art.project(
+        &cache.motion(cache.items(Split::Train).next().unwrap()),
+        None,
+    );
+    let diff = crate::common::max_abs_diff(&again.data, &closed.data);
+    assert!(diff < 1e-4, "closed as the sampler closes: {diff}");
+}

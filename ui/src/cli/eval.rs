@@ -56,6 +56,11 @@ pub struct EvalArgs {
     /// cache was built with.
     #[arg(long)]
     pub limbs: bool,
+    /// The per-prompt checks' characters: cache body ids, comma-separated (`tapmo data report` lists
+    /// them; default: three humanoids kept out of training). A template body shows what the model does
+    /// on bodies like those it trained on.
+    #[arg(long, value_delimiter = ',')]
+    pub characters: Vec<String>,
     /// Diffusion weights (default: the shipped assets/models/diffusion.bpk).
     #[arg(long)]
     pub weights: Option<PathBuf>,
@@ -167,6 +172,16 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
         };
         use tapmo::eval::prompts::Phrasing;
+        let characters: Vec<&str> = if a.characters.is_empty() {
+            tapmo::eval::prompts::CHARACTERS.to_vec()
+        } else {
+            a.characters.iter().map(String::as_str).collect()
+        };
+        let whose = if a.characters.is_empty() {
+            "characters kept out of training"
+        } else {
+            "characters chosen by --characters"
+        };
         for (phrasing, title) in [
             (Phrasing::TestCaptions, "test-clip captions"),
             (
@@ -179,6 +194,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 .map(|predictor| tapmo::eval::prompts::Rerig { predictor });
             let rows = tapmo::eval::prompts::run(
                 &cache,
+                &characters,
                 &model,
                 &encoder,
                 a.prompts,
@@ -186,9 +202,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 &options,
                 rerig.as_ref(),
             )?;
-            md +=
-                &format!("\n### Per-prompt checks ({title}; characters kept out of training)\n\n");
-            md += &tapmo::eval::prompts::report(&rows, &options);
+            md += &format!("\n### Per-prompt checks ({title}; {whose})\n\n");
+            md += &tapmo::eval::prompts::report(&rows, &characters, &options);
         }
     }
     md += &format!(

@@ -78,6 +78,7 @@ pub fn run(a: BuildArgs) -> anyhow::Result<()> {
             refine_iterations: a.refine,
             joint_weight: a.joint_weight,
             rotation_power: a.rotation_power,
+            closed_rounds: 0,
         },
         command: std::env::args().collect::<Vec<_>>().join(" "),
         handle_weights: weights.display().to_string(),

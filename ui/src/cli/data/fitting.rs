@@ -36,6 +36,9 @@ pub struct FittingArgs {
     /// Powers of the skinning weight in the per-handle rigid fit (`FitOptions::rotation_power`).
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub rotation_powers: Vec<f32>,
+    /// Rounds of the closed fit to compare (`FitOptions::closed_rounds`; 0: the free fit).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    pub closed_rounds: Vec<usize>,
     /// Raise the predicted weights to this power (handle centres kept, as `tapmo tearing --sharpen`).
     #[arg(long, default_value_t = 1.0)]
     pub sharpen: f32,
@@ -113,6 +116,7 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
             refine_iterations: a.refine,
             joint_weight: a.joint_weights.first().copied().unwrap_or(0.0),
             rotation_power: a.rotation_powers.first().copied().unwrap_or(1.0),
+            closed_rounds: a.closed_rounds.first().copied().unwrap_or(0),
         };
         let m = fit(rest, &rig, &posed, 20.0, options);
         let mut rows = vec![posed.clone(), drive_motion(rest, &rig, &m)];
@@ -153,24 +157,27 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
         100.0 * real
     );
     let mut head =
-        "| min share | weight power | joint weight | fit error (% h) | joint gap (% h) | torn % |"
+        "| min share | weight power | joint weight | closed rounds | fit error (% h) | joint gap (% h) | torn % |"
             .to_string();
     for (name, _) in &closings(&joints[0]) {
         head += &format!(" {name}: error / torn |");
     }
     outln!("{head}");
-    outln!("|---|---|---|---|---|---|{}", "---|".repeat(4));
+    outln!("|---|---|---|---|---|---|---|{}", "---|".repeat(4));
     for (&ms, all) in min_shares.iter().zip(&joints) {
         let closings = closings(all);
-        for (&power, &lambda) in a
-            .rotation_powers
-            .iter()
-            .flat_map(|p| a.joint_weights.iter().map(move |l| (p, l)))
-        {
+        let mut settings = Vec::new();
+        for &p in &a.rotation_powers {
+            for &l in &a.joint_weights {
+                settings.extend(a.closed_rounds.iter().map(|&r| (p, l, r)));
+            }
+        }
+        for (power, lambda, rounds) in settings {
             let options = FitOptions {
                 refine_iterations: a.refine,
                 joint_weight: lambda,
                 rotation_power: power,
+                closed_rounds: rounds,
             };
             let mut sums = vec![0.0f32; 3 + 2 * closings.len()];
             for posed in &posed_takes {
@@ -187,7 +194,7 @@ pub fn run(a: FittingArgs) -> anyhow::Result<()> {
             }
             let pct = |x: f32| 100.0 * x / posed_takes.len() as f32;
             let mut row = format!(
-                "| {ms} | {power} | {lambda} | {:.2} | {:.2} | {:.2} |",
+                "| {ms} | {power} | {lambda} | {rounds} | {:.2} | {:.2} | {:.2} |",
                 pct(sums[0]),
                 pct(sums[1]),
                 pct(sums[2])

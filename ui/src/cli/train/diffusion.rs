@@ -50,6 +50,10 @@ pub struct DiffusionArgs {
     /// Peak learning rate (Adam; warm-up over 200 steps, then cosine decay to 10 %).
     #[arg(long, default_value_t = 2e-4)]
     pub learning_rate: f64,
+    /// Close every window's joints as the sampler does (its default joint options) before training:
+    /// the network learns motions whose handles meet, as sampling will make them.
+    #[arg(long)]
+    pub closed_targets: bool,
 }
 
 pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
@@ -59,7 +63,12 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
         adversarial: a.adversarial_weight,
     };
     let t0 = Instant::now();
-    let (cache, encoder, data) = load_training(&a.cache)?;
+    let (cache, encoder, mut data) = load_training(&a.cache)?;
+    if a.closed_targets {
+        let changed =
+            data.close_joints(&cache, &tapmo::motion::articulate::JointOptions::default())?;
+        eprintln!("\njoints closed on {changed} windows");
+    }
     eprintln!(
         "\n{} training windows, {:.0} s to load and encode captions",
         data.train_len(),
@@ -80,6 +89,7 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
         init: a.init.clone(),
         init_from_other_cache: a.init_from_other_cache,
         learning_rate: a.learning_rate,
+        closed_targets: a.closed_targets,
         ..Default::default()
     };
     if losses.spring > 0.0
