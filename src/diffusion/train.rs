@@ -631,6 +631,25 @@ impl Trainer for DenoiserTrainer<'_> {
     }
 
     fn load(&mut self, path: &Path, state: CheckpointState) -> Result<()> {
+        // Resumed on other targets, the run would change what it learns half-way without a word.
+        if state.options.closed_targets != self.options.closed_targets {
+            return Err(Error::invalid(
+                path.display().to_string(),
+                format!(
+                    "the run started {} --closed-targets: resume it {} the flag",
+                    if state.options.closed_targets {
+                        "with"
+                    } else {
+                        "without"
+                    },
+                    if state.options.closed_targets {
+                        "with"
+                    } else {
+                        "without"
+                    },
+                ),
+            ));
+        }
         self.model = MotionDiffusion::load(path, &self.device)?;
         self.rng = Normal::new(state.seed_state);
         Ok(())

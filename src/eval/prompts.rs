@@ -358,6 +358,8 @@ pub fn run(
     }
     let mut rows = Vec::new();
     let mut walk_speeds: Vec<Vec<f32>> = Vec::new();
+    let mut probes: std::collections::HashMap<String, (Probe, crate::motion::Articulation)> =
+        Default::default();
     for check in Check::ALL {
         let clips: Vec<&&Item> = tests
             .iter()
@@ -376,40 +378,46 @@ pub fn run(
             });
             continue;
         }
-        // The real clips, on their own template bodies.
-        let mut real: Vec<f32> = Vec::new();
-        let mut real_pass = 0;
-        let real_walk = if check == Check::RunFaster {
-            let walks: Vec<f32> = tests
+        // The real clips, on their own template bodies, and the same clips with their joints closed as
+        // the sampler closes a finished motion (its joint options, whatever `articulate` says): what
+        // the representation keeps of a move once its handles may not part.
+        let mut real_and_closed = |it: &Item| -> Result<(f32, f32)> {
+            if !probes.contains_key(&it.body) {
+                let body = cache.body(&it.body)?.1;
+                let network = crate::handles::chains::folded(&body.rig);
+                let joints =
+                    crate::motion::Articulation::configured(&body.rest, &network, &options.joints);
+                probes.insert(it.body.clone(), (Probe::new(&body)?, joints));
+            }
+            let (probe, joints) = &probes[&it.body];
+            let motion = cache.motion(it);
+            Ok((
+                figure(check, &motion, probe),
+                figure(check, &joints.project(&motion, None), probe),
+            ))
+        };
+        // A run is faster than the median walk of the same kind: real, or closed.
+        let (real_walk, closed_walk) = if check == Check::RunFaster {
+            let (mut raw, mut shut) = (Vec::new(), Vec::new());
+            for it in tests
                 .iter()
                 .filter(|it| label_of(&it.take) == "walk" && it.body.starts_with("template"))
-                .map(|it| -> Result<f32> {
-                    Ok(figure(
-                        Check::RunFaster,
-                        &cache.motion(it),
-                        &Probe::new(&cache.body(&it.body)?.1)?,
-                    ))
-                })
-                .collect::<Result<_>>()?;
-            Some(median(&mut walks.clone()))
+            {
+                let (r, c) = real_and_closed(it)?;
+                raw.push(r);
+                shut.push(c);
+            }
+            (Some(median(&mut raw)), Some(median(&mut shut)))
         } else {
-            None
+            (None, None)
         };
-        // The same clips with their joints closed as the sampler closes a finished motion: what the
-        // representation keeps of a move once its handles may not part.
-        let (mut closed, mut closed_pass) = (Vec::new(), 0);
+        let (mut real, mut closed) = (Vec::new(), Vec::new());
+        let (mut real_pass, mut closed_pass) = (0, 0);
         for it in &clips {
-            let body = cache.body(&it.body)?.1;
-            let probe = Probe::new(&body)?;
-            let motion = cache.motion(it);
-            let v = figure(check, &motion, &probe);
+            let (v, c) = real_and_closed(it)?;
             real_pass += passes(check, v, real_walk) as usize;
+            closed_pass += passes(check, c, closed_walk) as usize;
             real.push(v);
-            let network = crate::handles::chains::folded(&body.rig);
-            let joints =
-                crate::motion::Articulation::configured(&body.rest, &network, &options.joints);
-            let c = figure(check, &joints.project(&motion, None), &probe);
-            closed_pass += passes(check, c, real_walk) as usize;
             closed.push(c);
         }
         let mut columns = vec![

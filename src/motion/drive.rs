@@ -63,10 +63,11 @@ pub struct FitOptions {
     /// many body vertices it holds a little of, not the limb it holds. Higher powers lower the fit error
     /// but tear more once the sampler closes the joints (`docs/EVAL.md`, session 10): 1 everywhere.
     pub rotation_power: f32,
-    /// Rounds of the closed fit (0: off): the joints closed as the sampler closes them
-    /// ([`Articulation::configured`](super::articulate::Articulation::configured) with the default
-    /// [`JointOptions`](super::articulate::JointOptions)), then the rotations fitted again to the blended
-    /// error with the centres where the closing put them. Measured worse for the motion data
+    /// Rounds of the closed fit (0: off): the translations re-solved so the joints close, as the
+    /// sampler's closing re-solves them ([`Articulation::project_frame`](super::articulate::Articulation::project_frame)
+    /// with the default [`JointOptions`](super::articulate::JointOptions)'s anchor and floor; the bend
+    /// limit is not applied), then the rotations fitted again to the blended error with the centres
+    /// where the closing put them. Measured worse for the motion data
     /// (`docs/EVAL.md`, session 25: on 35 takes fit error 0.28 → 1.31 % of height at 4 rounds; real
     /// raised hands above the head 10 → 5 of 16), so `tapmo data build` fits freely; `tapmo data
     /// fitting --closed-rounds` compares it.

@@ -56,8 +56,8 @@ pub struct EvalArgs {
     /// cache was built with.
     #[arg(long)]
     pub limbs: bool,
-    /// The per-prompt checks' characters: cache body ids, comma-separated (`tapmo data report` lists
-    /// them; default: three humanoids kept out of training). A template body shows what the model does
+    /// The per-prompt checks' characters: cache body ids, comma-separated (the `bodies` of the
+    /// cache's `index.json`; default: three humanoids kept out of training). A template body shows what the model does
     /// on bodies like those it trained on.
     #[arg(long, value_delimiter = ',')]
     pub characters: Vec<String>,

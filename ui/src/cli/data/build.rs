@@ -38,6 +38,10 @@ pub struct BuildArgs {
     /// Power of the skinning weight in the per-handle rigid fit (1 = the paper's conversion).
     #[arg(long, default_value_t = 1.0)]
     pub rotation_power: f32,
+    /// Rounds of the closed fit (`FitOptions::closed_rounds`): measured worse — the real raised hands
+    /// fall further below the head (`docs/EVAL.md`, session 25) — so 0, the free fit.
+    #[arg(long, default_value_t = 0)]
+    pub closed_rounds: usize,
     /// Seeded template bodies of varied proportions; training takes play once on the slim or heavy
     /// body and once mirrored (captions' sides swapped) on one of these. 0 = every take on both.
     #[arg(long, default_value_t = tapmo::data::build::VARIED_BODIES)]
@@ -78,7 +82,7 @@ pub fn run(a: BuildArgs) -> anyhow::Result<()> {
             refine_iterations: a.refine,
             joint_weight: a.joint_weight,
             rotation_power: a.rotation_power,
-            closed_rounds: 0,
+            closed_rounds: a.closed_rounds,
         },
         command: std::env::args().collect::<Vec<_>>().join(" "),
         handle_weights: weights.display().to_string(),
