@@ -138,6 +138,17 @@ pub struct BodyRig {
 }
 
 impl BodyRig {
+    /// The joints the sampler closes on this body: its rig as the network knows it (chains folded),
+    /// closed as `joints` say.
+    #[cfg(feature = "ml")]
+    pub fn sampler_closing(
+        &self,
+        joints: &crate::motion::articulate::JointOptions,
+    ) -> crate::motion::Articulation {
+        let network = crate::handles::chains::folded(&self.rig);
+        crate::motion::Articulation::configured(&self.rest, &network, joints)
+    }
+
     pub fn to_bytes(&self) -> Vec<u8> {
         let k = self.rig.handle_count();
         let mut b =

@@ -201,9 +201,8 @@ impl TrainData {
         Some(raw_motion(&e.x0, &self.mean, &self.std, cache))
     }
 
-    /// Every window's joints closed as the sampler closes them on its body's rig (`joints`, the
-    /// sampler's [`Articulation::configured`](crate::motion::Articulation::configured) over the rig
-    /// the network knows), so the network learns motions whose handles already meet: fitted freely, a
+    /// Every window's joints closed as the sampler closes them on its body's rig
+    /// ([`BodyRig::sampler_closing`](crate::data::cache::BodyRig::sampler_closing)), so the network learns motions whose handles already meet: fitted freely, a
     /// raised arm is lifted partly by handles parting, and the sampler's closing takes that lift away
     /// (`docs/EVAL.md`, session 25). Returns how many windows changed.
     pub fn close_joints(
@@ -216,9 +215,7 @@ impl TrainData {
         for e in self.train.iter_mut().chain(self.validation.iter_mut()) {
             if !closings.contains_key(&e.body) {
                 let (_, rig) = cache.body(&e.body)?;
-                let network = crate::handles::chains::folded(&rig.rig);
-                let art = crate::motion::Articulation::configured(&rig.rest, &network, joints);
-                closings.insert(e.body.clone(), art);
+                closings.insert(e.body.clone(), rig.sampler_closing(joints));
             }
             let art = &closings[&e.body];
             let motion = raw_motion(&e.x0, &self.mean, &self.std, cache);

@@ -350,8 +350,8 @@ pub fn run(
             rig.rig = p.rig;
         }
         // The sampler closes the joints of the rig the network knows; rest turns come after.
+        let joints = rig.sampler_closing(&options.joints);
         let network = crate::handles::chains::folded(&rig.rig);
-        let joints = crate::motion::Articulation::configured(&rig.rest, &network, &options.joints);
         let closing = (!rig.rig.rest_turns.is_empty())
             .then(|| crate::diffusion::animate::turn_closing(&rig.rest, &network, &options.joints));
         bodies.push((shape, Probe::new(&rig)?, joints, closing, rig.rig));
@@ -384,9 +384,7 @@ pub fn run(
         let mut real_and_closed = |it: &Item| -> Result<(f32, f32)> {
             if !probes.contains_key(&it.body) {
                 let body = cache.body(&it.body)?.1;
-                let network = crate::handles::chains::folded(&body.rig);
-                let joints =
-                    crate::motion::Articulation::configured(&body.rest, &network, &options.joints);
+                let joints = body.sampler_closing(&options.joints);
                 probes.insert(it.body.clone(), (Probe::new(&body)?, joints));
             }
             let (probe, joints) = &probes[&it.body];

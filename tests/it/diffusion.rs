@@ -12,7 +12,9 @@ use tapmo::diffusion::train::{TrainData, TrainOptions, train};
 use tapmo::motion::{Articulation, HandleMotion};
 use tapmo::text::TextEncoder;
 
-use crate::common::tiny::{K, WordHash, bar_rig, motion, tiny_cache, tiny_config};
+use crate::common::tiny::{
+    K, TestBody, TestWindow, WordHash, bar_rig, motion, tiny_cache, tiny_config, write_cache,
+};
 
 #[test]
 fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motions() {
@@ -406,68 +408,36 @@ fn the_spring_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_tune_s
 
 #[test]
 fn closed_training_windows_keep_their_handles_together() {
-    use tapmo::data::cache::{
-        BodyEntry, BodyRig, BuildInfo, CacheWriter, INDEX_VERSION, Index, Item, Split,
-    };
+    use tapmo::data::cache::{BodyRig, Split};
     let dir = tempfile::tempdir().unwrap();
     let (rest, rig) = bar_rig();
-    let mut w = CacheWriter::new(dir.path()).unwrap();
     let triangles: Vec<[u32; 3]> = (0..rest.len() as u32 - 2)
         .map(|i| [i, i + 1, i + 2])
         .collect();
-    let file = w
-        .write_body(
-            "bar",
-            &BodyRig {
-                rest: rest.clone(),
-                triangles,
-                rig: rig.clone(),
-            },
-        )
-        .unwrap();
+    let body = TestBody {
+        id: "bar",
+        source: "test",
+        rig: BodyRig {
+            rest: rest.clone(),
+            triangles,
+            rig: rig.clone(),
+        },
+        shape_feature: vec![0.5; 4],
+    };
     // "walk" windows move the last handle up and down on its own: its joint opens and closes.
-    let items: Vec<Item> = (0..6)
-        .map(|i| {
-            let m = motion("walk", 40, i as f32);
-            Item {
-                id: format!("t{i}"),
-                take: format!("t{i}"),
-                source: "test".into(),
-                body: "bar".into(),
-                split: if i < 4 {
-                    Split::Train
-                } else {
-                    Split::Validation
-                },
-                captions: vec!["someone walks".into()],
-                start: 0,
-                frames: m.frame_count(),
-                offset: w.push_motion(&m),
-                fit_error_pct: 0.0,
-            }
+    let windows = (0..6)
+        .map(|i| TestWindow {
+            body: "bar",
+            motion: motion("walk", 40, i as f32),
+            split: if i < 4 {
+                Split::Train
+            } else {
+                Split::Validation
+            },
+            captions: vec!["someone walks".into()],
         })
         .collect();
-    w.finish(Index {
-        version: INDEX_VERSION,
-        fps: 20.0,
-        handle_count: K,
-        stride: HandleMotion::stride(K),
-        bodies: vec![BodyEntry {
-            id: "bar".into(),
-            source: "test".into(),
-            kind: "person".into(),
-            vertices: rest.len(),
-            height_m: 1.0,
-            shape_feature: vec![0.5; 4],
-            file,
-        }],
-        items,
-        mean: Vec::new(),
-        std: Vec::new(),
-        build: BuildInfo::default(),
-    })
-    .unwrap();
-    let cache = tapmo::data::cache::Cache::open(dir.path()).unwrap();
+    let cache = write_cache(dir.path(), vec![body], windows);
     let mut data = TrainData::load(&cache, &WordHash, |_| {}).unwrap();
     let joints = tapmo::motion::articulate::JointOptions::default();
     let art = Articulation::configured(&rest, &rig, &joints);

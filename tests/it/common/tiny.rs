@@ -92,8 +92,73 @@ pub fn bar_rig() -> (Vec<glam::Vec3>, HandleRig) {
     (rest, rig)
 }
 
-pub fn tiny_cache(dir: &std::path::Path) -> Cache {
+/// A body of a test cache: `source` "template" marks a template body.
+pub struct TestBody {
+    pub id: &'static str,
+    pub source: &'static str,
+    pub rig: BodyRig,
+    pub shape_feature: Vec<f32>,
+}
+
+/// A window of a test cache.
+pub struct TestWindow {
+    pub body: &'static str,
+    pub motion: HandleMotion,
+    pub split: Split,
+    pub captions: Vec<String>,
+}
+
+/// A cache at `dir` holding `bodies` and `windows` (ids `t0`, `t1`, …; statistics from the windows).
+pub fn write_cache(
+    dir: &std::path::Path,
+    bodies: Vec<TestBody>,
+    windows: Vec<TestWindow>,
+) -> Cache {
     let mut w = CacheWriter::new(dir).unwrap();
+    let entries = bodies
+        .into_iter()
+        .map(|b| BodyEntry {
+            id: b.id.into(),
+            source: b.source.into(),
+            kind: "person".into(),
+            vertices: b.rig.rest.len(),
+            height_m: 1.0,
+            shape_feature: b.shape_feature,
+            file: w.write_body(b.id, &b.rig).unwrap(),
+        })
+        .collect();
+    let items = windows
+        .into_iter()
+        .enumerate()
+        .map(|(i, win)| Item {
+            id: format!("t{i}"),
+            take: format!("t{i}"),
+            source: "test".into(),
+            body: win.body.into(),
+            split: win.split,
+            captions: win.captions,
+            start: 0,
+            frames: win.motion.frame_count(),
+            offset: w.push_motion(&win.motion),
+            fit_error_pct: 0.0,
+        })
+        .collect();
+    w.finish(Index {
+        version: INDEX_VERSION,
+        fps: 20.0,
+        handle_count: K,
+        stride: HandleMotion::stride(K),
+        bodies: entries,
+        items,
+        mean: Vec::new(),
+        std: Vec::new(),
+        build: BuildInfo::default(),
+    })
+    .unwrap();
+    Cache::open(dir).unwrap()
+}
+
+pub fn tiny_cache(dir: &std::path::Path) -> Cache {
     let rig = HandleRig {
         names: (0..K).map(|h| format!("h{h}")).collect(),
         handles: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
@@ -103,84 +168,45 @@ pub fn tiny_cache(dir: &std::path::Path) -> Cache {
         skeleton_joints: Vec::new(),
         rest_turns: Vec::new(),
     };
-    let file = w
-        .write_body(
-            "b",
-            &BodyRig {
-                rest: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
-                triangles: vec![[0, 1, 2]],
-                rig: rig.clone(),
-            },
-        )
-        .unwrap();
-    // The evaluation benchmark's copy baseline generates on the slim template body.
-    let slim = w
-        .write_body(
-            "template-slim",
-            &BodyRig {
-                rest: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
-                triangles: vec![[0, 1, 2]],
-                rig: rig.clone(),
-            },
-        )
-        .unwrap();
-    let mut items = Vec::new();
-    for i in 0..24 {
-        let kind = if i % 2 == 0 { "wave" } else { "walk" };
-        let m = motion(kind, 40 + 4 * (i % 3), i as f32);
-        let offset = w.push_motion(&m);
-        items.push(Item {
-            id: format!("t{i}"),
-            take: format!("t{i}"),
-            source: "test".into(),
-            body: "b".into(),
-            split: if i < 20 {
-                Split::Train
-            } else {
-                Split::Validation
-            },
-            captions: vec![
-                format!("a person does a {kind}"),
-                format!("someone {kind}s"),
-            ],
-            start: 0,
-            frames: m.frame_count(),
-            offset,
-            fit_error_pct: 0.0,
-        });
-    }
-    w.finish(Index {
-        version: INDEX_VERSION,
-        fps: 20.0,
-        handle_count: K,
-        stride: HandleMotion::stride(K),
-        bodies: vec![
-            BodyEntry {
-                id: "b".into(),
-                source: "test".into(),
-                kind: "person".into(),
-                vertices: 3,
-                height_m: 1.0,
-                shape_feature: vec![0.5; 4],
-                file,
-            },
-            BodyEntry {
-                id: "template-slim".into(),
-                source: "template".into(),
-                kind: "person".into(),
-                vertices: 3,
-                height_m: 1.0,
-                shape_feature: vec![0.25; 4],
-                file: slim,
-            },
-        ],
-        items,
-        mean: Vec::new(),
-        std: Vec::new(),
-        build: BuildInfo::default(),
-    })
-    .unwrap();
-    Cache::open(dir).unwrap()
+    let body = BodyRig {
+        rest: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
+        triangles: vec![[0, 1, 2]],
+        rig,
+    };
+    let bodies = vec![
+        TestBody {
+            id: "b",
+            source: "test",
+            rig: body.clone(),
+            shape_feature: vec![0.5; 4],
+        },
+        // The evaluation benchmark's copy baseline generates on the slim template body.
+        TestBody {
+            id: "template-slim",
+            source: "template",
+            rig: body,
+            shape_feature: vec![0.25; 4],
+        },
+    ];
+    let windows = (0..24)
+        .map(|i| {
+            let kind = if i % 2 == 0 { "wave" } else { "walk" };
+            TestWindow {
+                body: "b",
+                motion: motion(kind, 40 + 4 * (i % 3), i as f32),
+                split: if i < 20 {
+                    Split::Train
+                } else {
+                    Split::Validation
+                },
+                captions: vec![
+                    format!("a person does a {kind}"),
+                    format!("someone {kind}s"),
+                ],
+            }
+        })
+        .collect();
+    write_cache(dir, bodies, windows)
 }
 
 /// A denoiser small enough to train in a test.
