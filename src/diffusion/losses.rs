@@ -52,6 +52,9 @@ pub struct LossWeights {
     /// ν_a of L_a (the paper: 0.1).
     #[serde(default)]
     pub adversarial: f32,
+    /// ν_j of L_j, the joint loss (`joint_loss`; not in the paper).
+    #[serde(default)]
+    pub joint: f32,
 }
 
 /// What the losses need of one body, prepared once.
@@ -64,9 +67,16 @@ pub struct BodyLossData {
     candidates: Vec<usize>,
     rest: Vec<Vec3>,
     weights: Vec<f32>,
+    /// The joints of the sampler's joint tree, for L_j.
+    pub(super) joints: Vec<super::joint_loss::TreeJoint>,
 }
 
 impl BodyLossData {
+    /// Rest centre of handle `h` (the origin past the rig's handles).
+    pub(super) fn handle(&self, h: usize) -> Vec3 {
+        self.handles.get(h).copied().unwrap_or(Vec3::ZERO)
+    }
+
     pub fn new(body: &BodyRig) -> Self {
         let k = body.rig.handle_count();
         let mut dominant = vec![false; k];
@@ -98,6 +108,7 @@ impl BodyLossData {
             candidates,
             rest: body.rest.clone(),
             weights: body.rig.weights.clone(),
+            joints: super::joint_loss::tree_joints(body),
         }
     }
 }
@@ -118,6 +129,10 @@ impl Stats {
             std: t(std),
             handles,
         }
+    }
+
+    pub(super) fn handles(&self) -> usize {
+        self.handles
     }
 
     /// `[B, N, F]` in the data's units.
@@ -249,6 +264,18 @@ pub fn drive_sample(
     bodies: &[&BodyLossData],
     stats: &Stats,
 ) -> Tensor<4> {
+    blend(x0, sample.a.clone(), bodies, stats)
+}
+
+/// `A · M` for per-window rows `a` `[B, S, 4K]` (per handle `[w (v − h_k), w]`): each row's blend of the
+/// handle transforms of x̂₀, `[B, N, S, 3]`. Linear in the rows, so a difference of two rows drives to
+/// the difference of their points (the joint loss's gaps).
+pub(super) fn blend(
+    x0: Tensor<3>,
+    a: Tensor<3>,
+    bodies: &[&BodyLossData],
+    stats: &Stats,
+) -> Tensor<4> {
     let device = x0.device();
     let [b, n, _] = x0.dims();
     let k = stats.handles;
@@ -280,13 +307,8 @@ pub fn drive_sample(
     .reshape([b, n, 4 * k, 3])
     .swap_dims(1, 2)
     .reshape([b, 4 * k, n * 3]);
-    let s = sample.a.dims()[1];
-    sample
-        .a
-        .clone()
-        .matmul(m)
-        .reshape([b, s, n, 3])
-        .swap_dims(1, 2)
+    let s = a.dims()[1];
+    a.matmul(m).reshape([b, s, n, 3]).swap_dims(1, 2)
 }
 
 const INPUT_SCALE: f32 = 5.0;

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::Path;
 
+use super::joint_loss;
 use super::losses::{self, BodyLossData, DiscriminatorConfig, LossWeights};
 use super::model::{DenoiserConfig, DenoiserInput};
 use super::schedule::{Normal, Schedule, TRAIN_STEPS};
@@ -368,6 +369,9 @@ pub struct HistoryPoint {
     /// Mean training L_h since the last point (when it is on; unweighted).
     #[serde(default)]
     pub spring: Option<f32>,
+    /// Mean training L_j since the last point (when it is on; unweighted, squared body heights).
+    #[serde(default)]
+    pub joint: Option<f32>,
     /// Mean generator term of L_a and the discriminator's loss since the last point (when on).
     #[serde(default)]
     pub adversarial: Option<f32>,
@@ -431,6 +435,17 @@ pub fn validation_loss(model: &MotionDiffusion, data: &TrainData) -> Option<f32>
 /// L_h of the validation windows' own motions (up to 64, weighted by window): what the spring loss
 /// measures on data, the level below which it pushes generated motion away from real motion.
 pub fn spring_of_data(data: &TrainData) -> Option<f32> {
+    loss_of_data(data, losses::spring_loss)
+}
+
+/// L_j of the validation windows' own motions, as [`spring_of_data`]: how open the data leaves the joints.
+pub fn joint_of_data(data: &TrainData) -> Option<f32> {
+    loss_of_data(data, joint_loss::joint_loss)
+}
+
+type BodyLoss = fn(Tensor<3>, Tensor<2>, &[&BodyLossData], &losses::Stats) -> Tensor<1>;
+
+fn loss_of_data(data: &TrainData, loss: BodyLoss) -> Option<f32> {
     let device = Device::flex();
     let k = (data.features - 9) / 9;
     let stats = losses::Stats::new(&data.mean, &data.std, k, &device);
@@ -443,7 +458,7 @@ pub fn spring_of_data(data: &TrainData) -> Option<f32> {
             .collect::<Option<_>>()?;
         let caps: Vec<usize> = chunk.iter().map(|e| e.captions[0]).collect();
         let batch = make_batch(data, chunk, &caps, &vec![false; chunk.len()], 1);
-        let l = losses::spring_loss(
+        let l = loss(
             batch_x0(&batch, &device),
             batch_mask(&batch, &device),
             &bodies,
@@ -498,6 +513,7 @@ impl Adversary {
 pub struct StepLosses {
     pub motion: f32,
     pub spring: f32,
+    pub joint: f32,
     pub adversarial: f32,
     pub discriminator: f32,
 }
@@ -558,23 +574,30 @@ impl Trainer for DenoiserTrainer<'_> {
         };
         let mut loss = motion;
         let on = options.losses;
-        let bodies: Vec<&BodyLossData> = if on.spring > 0.0 || on.adversarial > 0.0 {
-            ex.iter()
-                .map(|e| {
-                    data.bodies.get(&e.body).ok_or_else(|| {
-                        Error::invalid("train diffusion", format!("body {} not loaded", e.body))
+        let bodies: Vec<&BodyLossData> =
+            if on.spring > 0.0 || on.joint > 0.0 || on.adversarial > 0.0 {
+                ex.iter()
+                    .map(|e| {
+                        data.bodies.get(&e.body).ok_or_else(|| {
+                            Error::invalid("train diffusion", format!("body {} not loaded", e.body))
+                        })
                     })
-                })
-                .collect::<Result<_>>()?
-        } else {
-            Vec::new()
-        };
+                    .collect::<Result<_>>()?
+            } else {
+                Vec::new()
+            };
         let stats = &self.stats;
         if on.spring > 0.0 {
             let spring =
                 losses::spring_loss(out.x0.clone(), batch_mask(&batch, ad), &bodies, stats);
             parts.spring = crate::compute::scalar(&spring);
             loss = loss + spring * on.spring;
+        }
+        if on.joint > 0.0 {
+            let joint =
+                joint_loss::joint_loss(out.x0.clone(), batch_mask(&batch, ad), &bodies, stats);
+            parts.joint = crate::compute::scalar(&joint);
+            loss = loss + joint * on.joint;
         }
         if let Some(adv) = self.adversary.as_mut() {
             let sample =
@@ -609,6 +632,7 @@ impl Trainer for DenoiserTrainer<'_> {
             validation: validation_loss(&self.model.for_inference(), self.data),
             seconds,
             spring: (on.spring > 0.0).then(|| mean(window, |l| l.spring)),
+            joint: (on.joint > 0.0).then(|| mean(window, |l| l.joint)),
             adversarial: (on.adversarial > 0.0).then(|| mean(window, |l| l.adversarial)),
             discriminator: (on.adversarial > 0.0).then(|| mean(window, |l| l.discriminator)),
         })

@@ -67,6 +67,9 @@ pub struct JointOptions {
     /// Most a handle may turn against its parent in the joint tree, radians
     /// ([`Articulation::limit_bends`]); `None`: no limit.
     pub limit: Option<f32>,
+    /// The limit of a humanoid's shoulders instead ([`Articulation::with_shoulder_limit`]): `None`, the
+    /// same as `limit`; `Some(None)`, no limit there.
+    pub shoulder_limit: Option<Option<f32>>,
     /// Each joint of the joint tree between bound pieces pulls at least this many times as hard as the
     /// anchor does on its lighter handle ([`DEFAULT_FLOOR`], [`Articulation::with_floor`]); 0: by the
     /// overlap's own weight.
@@ -79,6 +82,7 @@ impl Default for JointOptions {
             anchor: DEFAULT_ANCHOR,
             closing: Closing::default(),
             limit: DEFAULT_LIMIT,
+            shoulder_limit: None,
             floor: DEFAULT_FLOOR,
         }
     }
@@ -108,6 +112,9 @@ pub struct Articulation {
     closing: Closing,
     /// Most a handle may turn relative to its parent in the joint tree (radians); `None`: no limit.
     limit: Option<f32>,
+    /// The handles held by `shoulder_limit` instead of `limit` (see [`Articulation::with_shoulder_limit`]).
+    shoulders: Vec<usize>,
+    shoulder_limit: Option<f32>,
     /// See [`JointOptions::floor`].
     floor: f64,
     /// The strongest joints as a tree from handle 0 (maximum spanning tree of the overlaps): per handle,
@@ -205,6 +212,7 @@ impl Articulation {
             .with_anchor(options.anchor)
             .with_closing(options.closing)
             .with_limit(options.limit)
+            .with_shoulder_limit(options.shoulder_limit)
             .with_floor(options.floor)
     }
 
@@ -260,6 +268,8 @@ impl Articulation {
             anchor: DEFAULT_ANCHOR,
             closing: Closing::default(),
             limit: None,
+            shoulders: Vec::new(),
+            shoulder_limit: None,
             floor: 0.0,
             parent,
             order,
@@ -339,6 +349,8 @@ impl Articulation {
             anchor: options.anchor.max(0.0),
             closing: Closing::Translations,
             limit: None,
+            shoulders: Vec::new(),
+            shoulder_limit: None,
             floor: 0.0,
             parent,
             order,
@@ -381,7 +393,7 @@ impl Articulation {
                 r = Mat3::from_quat(swing) * r;
             }
             // The swing may bend further than the network did: held to the limit against the parent.
-            if let Some(limit) = self.limit {
+            if let Some(limit) = self.limit_of(k) {
                 let parent = out.local_rotation[q];
                 r = parent * Mat3::from_quat(clamp_turn(parent.transpose() * r, limit));
             }
@@ -434,8 +446,54 @@ impl Articulation {
     /// `limit` radians before the joints are closed (see [`Articulation::limit_bends`]); `None` or a
     /// non-finite or negative value: no limit.
     pub fn with_limit(mut self, limit: Option<f32>) -> Self {
-        self.limit = limit.filter(|l| l.is_finite() && *l >= 0.0);
+        self.limit = valid_limit(limit);
         self
+    }
+
+    /// The same joints with the upper arms of a humanoid's joint tree held to `limit` instead
+    /// (`None`: the bend limit of the other joints; `Some(None)`: no limit at the shoulders). An arm
+    /// raised above the head turns some 130° from the data's rest against the chest, past the limit
+    /// that keeps elbows and knees from curling into blades (`docs/EVAL.md`, session 25). A shoulder is
+    /// an upper-arm slot (5, 8) whose tree parent is the spine, chest or neck and whose child is its
+    /// forearm: on other rigs those handle indices are other parts, and nothing changes.
+    pub fn with_shoulder_limit(mut self, limit: Option<Option<f32>>) -> Self {
+        use crate::rig::semantics::SLOT_NAMES;
+        let Some(limit) = limit else {
+            self.shoulders.clear();
+            return self;
+        };
+        let slot = |name: &str| SLOT_NAMES.iter().position(|s| *s == name);
+        let torso = [slot("spine"), slot("chest"), slot("neck")];
+        self.shoulders = [("upper_arm.L", "forearm.L"), ("upper_arm.R", "forearm.R")]
+            .into_iter()
+            .filter_map(|(arm, fore)| {
+                let (arm, fore) = (slot(arm)?, slot(fore)?);
+                let parent = self.parent.get(arm).copied().flatten()?.0;
+                let child = self.parent.get(fore).copied().flatten()?.0;
+                (torso.contains(&Some(parent)) && child == arm).then_some(arm)
+            })
+            .collect();
+        self.shoulder_limit = valid_limit(limit);
+        self
+    }
+
+    /// The bend limit of handle `k` against its tree parent.
+    fn limit_of(&self, k: usize) -> Option<f32> {
+        if self.shoulders.contains(&k) {
+            self.shoulder_limit
+        } else {
+            self.limit
+        }
+    }
+
+    /// Whether any handle's bend is limited.
+    fn limits_any(&self) -> bool {
+        self.limit.is_some() || (!self.shoulders.is_empty() && self.shoulder_limit.is_some())
+    }
+
+    /// The upper arms held by the shoulder limit (see [`Articulation::with_shoulder_limit`]).
+    pub fn shoulders(&self) -> &[usize] {
+        &self.shoulders
     }
 
     /// Every bend of every frame of `motion` in degrees, with the weight of its joint (`Joint::weight`,
@@ -485,9 +543,9 @@ impl Articulation {
     /// own clip's 77°, a raised hand 120°+ off its forearm, curling into a blade), and no translation
     /// closes a joint bent that far on blended weights.
     pub fn limit_bends(&self, frame: &mut HandleFrame, fixed: &[bool]) -> bool {
-        let Some(limit) = self.limit else {
+        if !self.limits_any() {
             return false;
-        };
+        }
         let is_fixed = |h: usize| fixed.get(h).copied().unwrap_or(false);
         let original = frame.local_rotation.clone();
         let mut changed = false;
@@ -499,6 +557,7 @@ impl Articulation {
                 continue;
             }
             let relative = original[q].transpose() * original[k];
+            let limit = self.limit_of(k).unwrap_or(f32::INFINITY);
             let beyond = turn_angle(relative) > limit;
             let turned = frame.local_rotation[q] * Mat3::from_quat(clamp_turn(relative, limit));
             if beyond || frame.local_rotation[q] != original[q] {
@@ -630,7 +689,7 @@ impl Articulation {
             let start = out.data.len();
             out.data.extend_from_slice(motion.frame_slice(f));
             let mut frame = motion.frame(f);
-            let unlimited = (self.limit.is_some() || !self.chains.is_empty())
+            let unlimited = (self.limits_any() || !self.chains.is_empty())
                 .then(|| frame.local_rotation.clone());
             let spread = super::chains::spread_turns(&self.chains, &mut frame, &fixed, self.limit);
             if (self.limit_bends(&mut frame, &fixed) || spread)
@@ -687,6 +746,11 @@ fn turn_angle(r: Mat3) -> f32 {
     glam::Quat::from_mat3(&r)
         .normalize()
         .angle_between(glam::Quat::IDENTITY)
+}
+
+/// A limit that is one: finite and not negative.
+fn valid_limit(limit: Option<f32>) -> Option<f32> {
+    limit.filter(|l| l.is_finite() && *l >= 0.0)
 }
 
 /// Rotation `r` turned back along its own axis to at most `limit` radians.
@@ -882,6 +946,68 @@ mod tests {
         let mut m = HandleMotion::new(3, 20.0);
         m.push_frame(&frame);
         assert!(art.mean_gap(&art.project(&m, None)) < 0.02 * art.gap(&frame));
+    }
+
+    /// A column of seven handles in bands down Y, band `i` held by handle `order[i]`.
+    fn column(order: [usize; 7]) -> (Vec<Vec3>, HandleRig) {
+        let rest: Vec<Vec3> = (0..70)
+            .map(|i| Vec3::new((i % 2) as f32 * 0.02, -(i as f32) / 70.0, 0.0))
+            .collect();
+        let banded = HandleRig::banded(&rest, 7, 6.0);
+        let mut rig = banded.clone();
+        for (band, &h) in order.iter().enumerate() {
+            rig.handles[h] = banded.handles[band];
+            for v in 0..rest.len() {
+                rig.weights[v * 7 + h] = banded.weights[v * 7 + band];
+            }
+        }
+        (rest, rig)
+    }
+
+    #[test]
+    fn a_shoulder_under_the_chest_takes_its_own_limit_and_other_rigs_keep_one() {
+        // Hips, spine, chest, then the left upper arm (slot 5) and forearm (6), then neck and head.
+        let (rest, rig) = column([0, 1, 2, 5, 6, 3, 4]);
+        let art = Articulation::new(&rest, &rig)
+            .with_limit(Some(1.0))
+            .with_shoulder_limit(Some(None));
+        assert_eq!(art.parent[5].map(|p| p.0), Some(2));
+        assert_eq!(art.shoulders(), &[5]);
+        let mut frame = HandleFrame::rest(7);
+        // The arm raised 2.2 rad against the chest, the forearm 1.6 rad further.
+        frame.local_rotation[5] = Mat3::from_rotation_z(2.2);
+        frame.local_rotation[6] = Mat3::from_rotation_z(3.8);
+        let mut limited = frame.clone();
+        art.limit_bends(&mut limited, &[]);
+        let bends: Vec<f32> = art
+            .bends(&limited)
+            .iter()
+            .map(|b| b.unwrap_or(0.0))
+            .collect();
+        assert!(
+            (bends[5] - 2.2).abs() < 1e-4,
+            "the shoulder is free: {bends:?}"
+        );
+        assert!(
+            (bends[6] - 1.0).abs() < 1e-4,
+            "the elbow keeps the limit: {bends:?}"
+        );
+        // A shoulder limit of its own; unset, the shoulder is held as any joint.
+        let own = Articulation::new(&rest, &rig)
+            .with_limit(Some(1.0))
+            .with_shoulder_limit(Some(Some(1.5)));
+        let mut held = frame.clone();
+        own.limit_bends(&mut held, &[]);
+        assert!((own.bends(&held)[5].unwrap_or(0.0) - 1.5).abs() < 1e-4);
+        let unset = Articulation::new(&rest, &rig)
+            .with_limit(Some(1.0))
+            .with_shoulder_limit(None);
+        assert!(unset.shoulders().is_empty());
+        // Slot 5 under the head (a plain column, handles in order): not a shoulder.
+        let (rest, rig) = column([0, 1, 2, 3, 4, 5, 6]);
+        let other = Articulation::new(&rest, &rig).with_shoulder_limit(Some(None));
+        assert_eq!(other.parent[5].map(|p| p.0), Some(4));
+        assert!(other.shoulders().is_empty());
     }
 
     #[test]

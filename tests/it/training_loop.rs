@@ -215,6 +215,7 @@ fn diffusion_runs(dir: &Path) -> Vec<serde_json::Value> {
         losses: LossWeights {
             spring: 0.1,
             adversarial: 0.1,
+            ..Default::default()
         },
         ..Default::default()
     };

@@ -78,6 +78,11 @@ pub struct JointArgs {
     /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
     #[arg(long, default_value_t = JointLimit::default_limit())]
     pub joint_limit: JointLimit,
+    /// Most a humanoid's upper arm may turn against the chest (degrees, or "off"); unset: the joint
+    /// limit. Only rigs whose joint tree holds an arm chain (upper-arm slot under the torso, forearm
+    /// under it) have shoulders.
+    #[arg(long)]
+    pub shoulder_limit: Option<JointLimit>,
     /// Each joint of the handles' tree where bound pieces touch pulls at least this many times as hard
     /// as the anchor on its lighter handle (0: by the vertices the two handles share).
     #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_FLOOR)]
@@ -90,6 +95,7 @@ impl JointArgs {
             anchor: self.joint_anchor,
             closing: self.closing.into(),
             limit: self.joint_limit.radians(),
+            shoulder_limit: self.shoulder_limit.map(JointLimit::radians),
             floor: self.joint_floor,
         }
     }

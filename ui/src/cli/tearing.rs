@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use crate::cli::args::ArticulateArg;
+use crate::cli::args::{ArticulateArg, JointLimit};
 use tapmo::diffusion::animate::{NormalizedRig, OnMesh, Segment, generate_on_mesh};
 use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
@@ -529,15 +529,16 @@ fn render(
     let _ = writeln!(
         s,
         "Torn edges (% of triangle edges beyond ×1.5 or ÷1.5 of rest length, mean over frames); \
-         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; bend limit {}; joints closed: {}.\n",
+         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; bend limit {}{}; joints closed: {}.\n",
         prompts.len(),
         a.seconds,
         a.steps,
         a.seed,
-        match a.joints.joint_limit.0 {
-            Some(_) => format!("{}°", a.joints.joint_limit),
-            None => "off".into(),
-        },
+        degrees(a.joints.joint_limit),
+        a.joints
+            .shoulder_limit
+            .map(|l| format!(", shoulders {}", degrees(l)))
+            .unwrap_or_default(),
         modes
             .iter()
             .map(|m| m.0.as_str())
@@ -751,5 +752,13 @@ mod tests {
         assert_eq!(h, 1);
         assert!((share - 1.0 / 1.2).abs() < 1e-6);
         assert_eq!(tears_most_at(&[0.0; 4], &side, 3), None);
+    }
+}
+
+/// A bend limit for a table's heading: "75°" or "off".
+fn degrees(limit: JointLimit) -> String {
+    match limit.0 {
+        Some(_) => format!("{limit}°"),
+        None => "off".into(),
     }
 }

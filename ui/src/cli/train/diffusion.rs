@@ -37,6 +37,10 @@ pub struct DiffusionArgs {
     /// Weight ν_h of the spring loss L_h on adjacent limb handles (0: off; the paper uses 0.001).
     #[arg(long, default_value_t = 0.0)]
     pub spring_weight: f32,
+    /// Weight ν_j of the joint loss L_j: the two sides of each joint of the sampler's joint tree land
+    /// together (0: off; L_j is in squared body heights, so a gap of 1 % of height costs ν_j · 1e-4).
+    #[arg(long, default_value_t = 0.0)]
+    pub joint_weight: f32,
     /// Weight ν_a of the adversarial loss L_a on driven arm vertices (0: off; the paper uses 0.1).
     #[arg(long, default_value_t = 0.0)]
     pub adversarial_weight: f32,
@@ -61,6 +65,7 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
     let losses = tapmo::diffusion::losses::LossWeights {
         spring: a.spring_weight,
         adversarial: a.adversarial_weight,
+        joint: a.joint_weight,
     };
     let t0 = Instant::now();
     let (cache, encoder, mut data) = load_training(&a.cache)?;
@@ -97,6 +102,14 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
     {
         eprintln!("L_h of the validation windows' own motions: {floor:.4}");
     }
+    if losses.joint > 0.0
+        && let Some(floor) = tapmo::diffusion::train::joint_of_data(&data)
+    {
+        eprintln!(
+            "L_j of the validation windows' own motions: {floor:.3e} (RMS gap {:.2} % of height)",
+            100.0 * floor.sqrt()
+        );
+    }
     let history = crate::cli::progress::train(
         a.steps,
         a.minutes,
@@ -105,11 +118,17 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
             let val = p.history.last().and_then(|h| h.validation);
             let val = val.map(|v| format!(", validation {v:.4}"));
             let motion = tapmo::diffusion::train::mean(p.window, |l| l.motion);
-            Some(format!("L_m {motion:.4}{}", val.unwrap_or_default()))
+            let joint = tapmo::diffusion::train::mean(p.window, |l| l.joint);
+            let joint = (joint > 0.0).then(|| format!(", L_j {joint:.3e}"));
+            Some(format!(
+                "L_m {motion:.4}{}{}",
+                val.unwrap_or_default(),
+                joint.unwrap_or_default()
+            ))
         },
     )?;
     let mut report = String::from(
-        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours | train L_h | L_a (denoiser) | L_a (discriminator) |\n|---:|---:|---:|---:|---:|---:|---:|\n",
+        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours | train L_h | train L_j | L_a (denoiser) | L_a (discriminator) |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     let every = (history.len() / 30).max(1);
     let rows = history
@@ -120,12 +139,13 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
     for h in rows {
         let opt = |v: Option<f32>| v.map(|v| format!("{v:.4}")).unwrap_or("–".into());
         report += &format!(
-            "| {} | {:.4} | {} | {:.2} | {} | {} | {} |\n",
+            "| {} | {:.4} | {} | {:.2} | {} | {} | {} | {} |\n",
             h.step,
             h.train,
             opt(h.validation),
             h.seconds / 3600.0,
             opt(h.spring),
+            h.joint.map(|v| format!("{v:.3e}")).unwrap_or("–".into()),
             opt(h.adversarial),
             opt(h.discriminator),
         );
