@@ -369,8 +369,9 @@ pub struct HistoryPoint {
     /// Mean training L_h since the last point (when it is on; unweighted).
     #[serde(default)]
     pub spring: Option<f32>,
-    /// Mean training L_j since the last point (when it is on; unweighted, squared body heights).
-    #[serde(default)]
+    /// Mean training L_j since the last point (when it is on; unweighted, squared body heights). Left
+    /// out of the file while off, so histories written before it read and write back the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint: Option<f32>,
     /// Mean generator term of L_a and the discriminator's loss since the last point (when on).
     #[serde(default)]

@@ -39,6 +39,14 @@ pub const DEFAULT_ANCHOR: f64 = 0.1;
 /// report`). 60° tears less still but slows runs, and cuts more of the real knees and elbows.
 pub const DEFAULT_LIMIT: Option<f32> = Some(75.0 * std::f32::consts::PI / 180.0);
 
+/// The bend limit of a humanoid's shoulders (`JointOptions::shoulder_limit`): none. Measured (`tapmo eval
+/// --prompts-only --characters template-slim,template-s1,template-s7,template-s30 --shoulder-limit off`,
+/// `docs/EVAL.md`, session 26): on the bodies the denoiser trained on, hands above the head 8 → 22 of 48
+/// (held-out phrasings 7 → 19), walk, run and turn the same; real raise clips closed as the sampler
+/// closes them keep 46 / 48 of 60 / 57 raises above the head instead of 37 / 43; on 31 characters torn
+/// median 0.2 → 0.3 %, worst 3.6 % either way (the Casual 0.2 → 0.9 %).
+pub const DEFAULT_SHOULDER_LIMIT: Option<Option<f32>> = Some(None);
+
 /// How hard a joint of the tree between bound pieces closes, in units of the anchor's pull on its lighter
 /// handle ([`Articulation::with_floor`]): 100, nearly exact. Measured (`tapmo tearing --joint-floor 0|10|100`,
 /// `docs/EVAL.md`, session 16) on the 21 unseen and 7 bundled characters: joints opened worst 24.3 → 8.6 →
@@ -67,8 +75,8 @@ pub struct JointOptions {
     /// Most a handle may turn against its parent in the joint tree, radians
     /// ([`Articulation::limit_bends`]); `None`: no limit.
     pub limit: Option<f32>,
-    /// The limit of a humanoid's shoulders instead ([`Articulation::with_shoulder_limit`]): `None`, the
-    /// same as `limit`; `Some(None)`, no limit there.
+    /// The limit of a humanoid's shoulders instead ([`Articulation::with_shoulder_limit`],
+    /// [`DEFAULT_SHOULDER_LIMIT`]): `None`, the same as `limit`; `Some(None)`, no limit there.
     pub shoulder_limit: Option<Option<f32>>,
     /// Each joint of the joint tree between bound pieces pulls at least this many times as hard as the
     /// anchor does on its lighter handle ([`DEFAULT_FLOOR`], [`Articulation::with_floor`]); 0: by the
@@ -82,7 +90,7 @@ impl Default for JointOptions {
             anchor: DEFAULT_ANCHOR,
             closing: Closing::default(),
             limit: DEFAULT_LIMIT,
-            shoulder_limit: None,
+            shoulder_limit: DEFAULT_SHOULDER_LIMIT,
             floor: DEFAULT_FLOOR,
         }
     }

@@ -60,6 +60,29 @@ fn digests<R: serde::Serialize>(
         .collect()
 }
 
+/// `a` and `b` alike, numbers to `rel` of their size: the δ head's validation sums f64 energies of
+/// frames solved on threads, and under a loaded machine they come back differing in the last bit.
+fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, rel: f64) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() <= rel * x.abs().max(y.abs()), "{x} vs {y}");
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>());
+            x.iter().for_each(|(k, v)| assert_json_close(v, &y[k], rel));
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len());
+            x.iter()
+                .zip(y)
+                .for_each(|(v, w)| assert_json_close(v, w, rel));
+        }
+        _ => assert_eq!(a, b),
+    }
+}
+
 /// A JSON value with every `seconds` (wall-clock time) removed.
 fn timeless(mut v: serde_json::Value) -> serde_json::Value {
     match &mut v {
@@ -338,9 +361,10 @@ fn digest_diffusion_and_adaptation() {
     // A resumed run reseeds its RNG from the checkpoint where the straight one drew on: only the
     // history before the resume is shared.
     assert_eq!(runs[0]["history"][0], runs[1]["history"][0]);
-    assert_eq!(
-        runs[2]["record"]["history"][1],
-        runs[3]["record"]["history"][1]
+    assert_json_close(
+        &runs[2]["record"]["history"][1],
+        &runs[3]["record"]["history"][1],
+        1e-12,
     );
 }
 

@@ -78,9 +78,9 @@ pub struct JointArgs {
     /// Most a handle may turn against its neighbour (degrees, or "off") before the joints are closed.
     #[arg(long, default_value_t = JointLimit::default_limit())]
     pub joint_limit: JointLimit,
-    /// Most a humanoid's upper arm may turn against the chest (degrees, or "off"); unset: the joint
-    /// limit. Only rigs whose joint tree holds an arm chain (upper-arm slot under the torso, forearm
-    /// under it) have shoulders.
+    /// Most a humanoid's upper arm may turn against the chest (degrees, or "off"; default: off, so a
+    /// hand can rise above the head). Only rigs whose joint tree holds an arm chain (upper-arm slot
+    /// under the torso, forearm under it) have shoulders; their other joints keep the joint limit.
     #[arg(long)]
     pub shoulder_limit: Option<JointLimit>,
     /// Each joint of the handles' tree where bound pieces touch pulls at least this many times as hard
@@ -95,7 +95,10 @@ impl JointArgs {
             anchor: self.joint_anchor,
             closing: self.closing.into(),
             limit: self.joint_limit.radians(),
-            shoulder_limit: self.shoulder_limit.map(JointLimit::radians),
+            shoulder_limit: self
+                .shoulder_limit
+                .map(JointLimit::radians)
+                .or(tapmo::motion::articulate::DEFAULT_SHOULDER_LIMIT),
             floor: self.joint_floor,
         }
     }

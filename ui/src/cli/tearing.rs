@@ -321,6 +321,31 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 None => None,
             };
             let nrig = NormalizedRig::new(&pred.rig, rest);
+            if a.joints.options().shoulder_limit.is_some() {
+                // Which upper arms the shoulder limit holds: only those under the torso in the tree.
+                let network = tapmo::handles::chains::folded(&nrig.rig);
+                let joints =
+                    Articulation::configured(&nrig.norm.apply(rest), &network, &a.joints.options());
+                let names: Vec<&str> = joints
+                    .shoulders()
+                    .iter()
+                    .map(|&h| {
+                        tapmo::rig::semantics::SLOT_NAMES
+                            .get(h)
+                            .copied()
+                            .unwrap_or("?")
+                    })
+                    .collect();
+                eprintln!(
+                    "{}: shoulders held by --shoulder-limit: {}",
+                    path.display(),
+                    if names.is_empty() {
+                        "none".into()
+                    } else {
+                        names.join(", ")
+                    }
+                );
+            }
             let mut generated = Vec::new();
             let mut moved = Vec::new();
             let mut parted = Vec::new();
@@ -536,8 +561,9 @@ fn render(
         a.seed,
         degrees(a.joints.joint_limit),
         a.joints
+            .options()
             .shoulder_limit
-            .map(|l| format!(", shoulders {}", degrees(l)))
+            .map(|l| format!(", shoulders {}", degrees(JointLimit(l))))
             .unwrap_or_default(),
         modes
             .iter()
@@ -737,6 +763,14 @@ fn render(
     s
 }
 
+/// A bend limit for a table's heading: "75°" or "off".
+fn degrees(limit: JointLimit) -> String {
+    match limit.0 {
+        Some(_) => format!("{limit}°"),
+        None => "off".into(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::tears_most_at;
@@ -752,13 +786,5 @@ mod tests {
         assert_eq!(h, 1);
         assert!((share - 1.0 / 1.2).abs() < 1e-6);
         assert_eq!(tears_most_at(&[0.0; 4], &side, 3), None);
-    }
-}
-
-/// A bend limit for a table's heading: "75°" or "off".
-fn degrees(limit: JointLimit) -> String {
-    match limit.0 {
-        Some(_) => format!("{limit}°"),
-        None => "off".into(),
     }
 }
