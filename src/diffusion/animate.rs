@@ -161,7 +161,7 @@ pub fn generate_on_mesh(
     // Bends are held to the limit where the motion model made them, at its bodies' rest: after a rig's
     // rest turns (an arm hanging 45° below theirs), the same raise bends further from this rest.
     let turned = !rig.rest_turns.is_empty();
-    let unlimited_if_turned = |a: Articulation| if turned { a.with_limit(None) } else { a };
+    let unlimited_if_turned = |a: Articulation| if turned { a.without_limits() } else { a };
     let chained = (!rig.chains.is_empty())
         .then(|| unlimited_if_turned(Articulation::configured(&rest, rig, &options.joints)));
     let closing = (turned && options.articulate != super::sample::Articulate::Off)
@@ -285,7 +285,7 @@ pub fn turn_closing(
     rig: &HandleRig,
     joints: &crate::motion::articulate::JointOptions,
 ) -> Articulation {
-    Articulation::configured(rest, rig, joints).with_limit(None)
+    Articulation::configured(rest, rig, joints).without_limits()
 }
 
 /// A motion made in normalised space, in the mesh's units: translations scale back, rotations stay.

@@ -8,6 +8,10 @@
 //! 25: hands above the head 29 of 48 open, 8 closed). A network trained to leave its joints closed has
 //! nothing for the closing to take. Only the tree's joints count: the weak overlaps that close loops (a
 //! hand near the thigh) are not joints of a real body, and the data itself leaves them open.
+//!
+//! Measured and not used by the shipped model (`docs/EVAL.md`, session 26): the data leaves the tree's
+//! joints 5 % of the height open, and a fine-tune at ν_j = 300 closed them by moving less (bending down a
+//! third, hands above the head on the training bodies 22 → 4 of 48).
 
 use burn::prelude::*;
 use glam::Vec3;
@@ -66,11 +70,12 @@ pub fn joint_loss(
     for (i, body) in bodies.iter().enumerate() {
         for (q, joint) in body.joints.iter().enumerate() {
             let row = &mut a[(i * j + q) * 4 * k..(i * j + q + 1) * 4 * k];
+            // A joint to a handle the network has not got is no gap it can close.
+            if joint.a >= k || joint.b >= k {
+                continue;
+            }
             let s = joint.share.sqrt();
             for (h, sign) in [(joint.a, s), (joint.b, -s)] {
-                if h >= k {
-                    continue;
-                }
                 let o = (joint.pivot - body.handle(h)) * sign;
                 row[4 * h] += o.x;
                 row[4 * h + 1] += o.y;

@@ -52,9 +52,14 @@ pub struct LossWeights {
     /// ν_a of L_a (the paper: 0.1).
     #[serde(default)]
     pub adversarial: f32,
-    /// ν_j of L_j, the joint loss (`joint_loss`; not in the paper).
-    #[serde(default)]
+    /// ν_j of L_j, the joint loss (`joint_loss`; not in the paper). Left out of a run's options while
+    /// off, so checkpoints written before it read and write back the same.
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub joint: f32,
+}
+
+fn is_zero(x: &f32) -> bool {
+    *x == 0.0
 }
 
 /// What the losses need of one body, prepared once.

@@ -1,6 +1,7 @@
 //! Training the denoiser on the handle-motion cache: `L_m`, the masked MSE of x̂₀ in normalised feature
 //! space, with text and shape dropped together 10 % of the time (classifier-free guidance), plus — each
-//! behind its weight — the spring loss L_h and the adversarial loss L_a of `losses`. Resumable from
+//! behind its weight — the spring loss L_h and the adversarial loss L_a of `losses`, and the joint loss
+//! L_j of `joint_loss`. Resumable from
 //! `<out>.ckpt/` (the discriminator and its optimizer too); a validation loss at fixed noise levels is
 //! recorded at every checkpoint. A run may start from other weights (`init`), for fine-tunes.
 
@@ -31,7 +32,7 @@ pub struct TrainOptions {
     pub cond_drop: f32,
     pub checkpoint_every: usize,
     pub seed: u64,
-    /// Weights of L_h and L_a (zero: off).
+    /// Weights of L_h, L_j and L_a (zero: off).
     #[serde(default)]
     pub losses: LossWeights,
     /// Start from these weights instead of a fresh network (a fine-tune); ignored when resuming.
@@ -509,7 +510,7 @@ impl Adversary {
     }
 }
 
-/// One step's losses (L_h's and L_a's zero while off).
+/// One step's losses (L_h's, L_j's and L_a's zero while off).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepLosses {
     pub motion: f32,

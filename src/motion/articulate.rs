@@ -73,7 +73,7 @@ pub struct JointOptions {
     pub anchor: f64,
     pub closing: Closing,
     /// Most a handle may turn against its parent in the joint tree, radians
-    /// ([`Articulation::limit_bends`]); `None`: no limit.
+    /// ([`Articulation::limit_bends`]); `None`: no limit. A humanoid's shoulders take `shoulder_limit`.
     pub limit: Option<f32>,
     /// The limit of a humanoid's shoulders instead ([`Articulation::with_shoulder_limit`],
     /// [`DEFAULT_SHOULDER_LIMIT`]): `None`, the same as `limit`; `Some(None)`, no limit there.
@@ -463,7 +463,8 @@ impl Articulation {
     /// raised above the head turns some 130° from the data's rest against the chest, past the limit
     /// that keeps elbows and knees from curling into blades (`docs/EVAL.md`, session 25). A shoulder is
     /// an upper-arm slot (5, 8) whose tree parent is the spine, chest or neck and whose child is its
-    /// forearm: on other rigs those handle indices are other parts, and nothing changes.
+    /// forearm, neither of them in a chain: on other rigs those handle indices are other parts, and
+    /// nothing changes.
     pub fn with_shoulder_limit(mut self, limit: Option<Option<f32>>) -> Self {
         use crate::rig::semantics::SLOT_NAMES;
         let Some(limit) = limit else {
@@ -478,7 +479,9 @@ impl Articulation {
                 let (arm, fore) = (slot(arm)?, slot(fore)?);
                 let parent = self.parent.get(arm).copied().flatten()?.0;
                 let child = self.parent.get(fore).copied().flatten()?.0;
-                (torso.contains(&Some(parent)) && child == arm).then_some(arm)
+                // A chain handed an unused arm slot (a long neck) is no arm.
+                let arm_like = !self.in_chain(arm) && !self.in_chain(fore);
+                (arm_like && torso.contains(&Some(parent)) && child == arm).then_some(arm)
             })
             .collect();
         self.shoulder_limit = valid_limit(limit);
@@ -492,6 +495,11 @@ impl Articulation {
         } else {
             self.limit
         }
+    }
+
+    /// The same joints with no bend limit anywhere, the shoulders' included.
+    pub fn without_limits(self) -> Self {
+        self.with_limit(None).with_shoulder_limit(Some(None))
     }
 
     /// Whether any handle's bend is limited.
@@ -1007,6 +1015,10 @@ mod tests {
         let mut held = frame.clone();
         own.limit_bends(&mut held, &[]);
         assert!((own.bends(&held)[5].unwrap_or(0.0) - 1.5).abs() < 1e-4);
+        // Without limits (the closings after a rig's rest turns): nothing is held, shoulders included.
+        let mut free = frame.clone();
+        assert!(!own.clone().without_limits().limit_bends(&mut free, &[]));
+        assert_eq!(free, frame);
         let unset = Articulation::new(&rest, &rig)
             .with_limit(Some(1.0))
             .with_shoulder_limit(None);

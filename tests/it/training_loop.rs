@@ -60,8 +60,9 @@ fn digests<R: serde::Serialize>(
         .collect()
 }
 
-/// `a` and `b` alike, numbers to `rel` of their size: the δ head's validation sums f64 energies of
-/// frames solved on threads, and under a loaded machine they come back differing in the last bit.
+/// `a` and `b` alike, numbers to `rel` of their size. The δ head's resumed validation record has come
+/// back differing from the straight run's in the last bit (1e-16 relative) when other tests ran beside
+/// it, and alone not; the source is not found.
 fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, rel: f64) {
     use serde_json::Value;
     match (a, b) {

@@ -39,7 +39,8 @@ impl TapmoApp {
         )
         .on_hover_text(
             "How far a handle may turn against its neighbour: lower keeps unusual characters \
-             from folding and tearing, higher lets limbs bend further; off: as the network makes it",
+             from folding and tearing, higher lets limbs bend further; off: as the network makes it \
+             (a humanoid's shoulders are never held, so a hand can rise above the head)",
         );
         // One row for both: the panel must keep the export options in view on an 800-pixel window.
         ui.horizontal(|ui| {

@@ -337,8 +337,9 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     })
                     .collect();
                 eprintln!(
-                    "{}: shoulders held by --shoulder-limit: {}",
+                    "{}: shoulders (limit {}): {}",
                     path.display(),
+                    degrees(JointLimit(a.joints.options().shoulder_limit.flatten())),
                     if names.is_empty() {
                         "none".into()
                     } else {
