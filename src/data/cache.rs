@@ -145,8 +145,7 @@ impl BodyRig {
         &self,
         joints: &crate::motion::articulate::JointOptions,
     ) -> crate::motion::Articulation {
-        let network = crate::handles::chains::folded(&self.rig);
-        crate::motion::Articulation::configured(&self.rest, &network, joints)
+        crate::handles::chains::network_closing(&self.rest, &self.rig, joints)
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {

@@ -93,48 +93,10 @@ pub fn joint_loss(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diffusion::losses::tests::{F, K, body, features};
     use crate::motion::HandleFrame;
-    use crate::motion::HandleRig;
     use crate::motion::articulate::Articulation;
-    use crate::motion::rotation::rot6_from_mat3;
     use glam::{Mat3, Quat};
-
-    const K: usize = 17;
-    const F: usize = 9 * K + 9;
-
-    /// A bar of points along Y whose 17 handles each own a band, overlapping their neighbours.
-    fn bar() -> BodyRig {
-        let rest: Vec<Vec3> = (0..170)
-            .map(|i| {
-                Vec3::new(
-                    (i % 2) as f32 * 0.02,
-                    i as f32 / 170.0,
-                    (i % 3) as f32 * 0.02,
-                )
-            })
-            .collect();
-        let rig = HandleRig::banded(&rest, K, 6.0);
-        BodyRig {
-            rest,
-            triangles: Vec::new(),
-            rig,
-        }
-    }
-
-    fn features(frames: &[HandleFrame]) -> Vec<f32> {
-        let mut x = Vec::new();
-        for fr in frames {
-            fr.local_translation
-                .iter()
-                .for_each(|t| x.extend(t.to_array()));
-            fr.local_rotation
-                .iter()
-                .for_each(|r| x.extend(rot6_from_mat3(*r)));
-            x.extend([0.0; 3]);
-            x.extend(rot6_from_mat3(Mat3::IDENTITY));
-        }
-        x
-    }
 
     fn input(frames: &[HandleFrame], device: &Device) -> Tensor<3> {
         let n = frames.len();
@@ -178,7 +140,7 @@ mod tests {
     #[test]
     fn a_closed_bend_costs_nothing_and_a_parted_joint_pays_its_gap() {
         let device = Device::flex();
-        let body = bar();
+        let body = body();
         let data = BodyLossData::new(&body);
         assert!(
             data.joints.len() >= K - 1,
@@ -219,7 +181,7 @@ mod tests {
     #[test]
     fn descending_the_joint_loss_closes_a_parted_joint() {
         let device = Device::flex().autodiff();
-        let body = bar();
+        let body = body();
         let data = BodyLossData::new(&body);
         let stats = Stats::new(&[0.0; F], &[1.0; F], K, &device);
         let mut parted = vec![bent(&body, 0.2); 3];

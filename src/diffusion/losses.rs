@@ -393,18 +393,18 @@ pub fn generator_loss(fake: Tensor<1>) -> Tensor<1> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::motion::rotation::rot6_from_mat3;
     use crate::motion::{HandleFrame, HandleRig, drive};
     use burn::optim::{AdamConfig, GradientsParams};
     use glam::{Mat3, Quat};
 
-    const K: usize = 17;
-    const F: usize = 9 * K + 9;
+    pub(in crate::diffusion) const K: usize = 17;
+    pub(in crate::diffusion) const F: usize = 9 * K + 9;
 
     /// A column of points along Y with 17 handles in bands (slot 0 at the top).
-    fn body() -> BodyRig {
+    pub(in crate::diffusion) fn body() -> BodyRig {
         let rest: Vec<Vec3> = (0..60)
             .map(|i| {
                 Vec3::new(
@@ -423,7 +423,7 @@ mod tests {
     }
 
     /// Flat raw features of frames (root at rest).
-    fn features(frames: &[HandleFrame]) -> Vec<f32> {
+    pub(in crate::diffusion) fn features(frames: &[HandleFrame]) -> Vec<f32> {
         let mut x = Vec::new();
         for fr in frames {
             fr.local_translation

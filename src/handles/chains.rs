@@ -143,6 +143,16 @@ pub fn split_long_parts(rest: &[Vec3], mut rig: HandleRig, options: ChainOptions
     rig
 }
 
+/// The joints the sampler closes at every step on `rig` over its rest vertices `rest` (network units):
+/// the rig as the motion model knows it ([`folded`]), closed as `joints` say.
+pub fn network_closing(
+    rest: &[Vec3],
+    rig: &HandleRig,
+    joints: &crate::motion::articulate::JointOptions,
+) -> crate::motion::Articulation {
+    crate::motion::Articulation::configured(rest, &folded(rig), joints)
+}
+
 /// `rig` as the motion model knows it: each chain folded back into its tip (the chain's weights summed
 /// into the tip's column, skin and blend; the tip kept its centre), no chains. Sampling
 /// closes the joints of this rig, so a chain changes how the mesh bends, not what the network makes;

@@ -323,9 +323,11 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let nrig = NormalizedRig::new(&pred.rig, rest);
             if a.joints.options().shoulder_limit.is_some() {
                 // Which upper arms the shoulder limit holds: only those under the torso in the tree.
-                let network = tapmo::handles::chains::folded(&nrig.rig);
-                let joints =
-                    Articulation::configured(&nrig.norm.apply(rest), &network, &a.joints.options());
+                let joints = tapmo::handles::chains::network_closing(
+                    &nrig.norm.apply(rest),
+                    &nrig.rig,
+                    &a.joints.options(),
+                );
                 let names: Vec<&str> = joints
                     .shoulders()
                     .iter()
