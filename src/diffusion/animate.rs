@@ -150,7 +150,7 @@ pub fn generate_on_mesh(
     // The sampler closes the joints of the rig the network knows; the chains come in at the end.
     let network_rig = crate::handles::chains::folded(rig);
     let articulation = (options.articulate != super::sample::Articulate::Off)
-        .then(|| Articulation::configured(&rest, &network_rig, &options.joints));
+        .then(|| crate::handles::chains::network_closing(&rest, rig, &options.joints));
     let kept = job
         .keep
         .map(|(_, keep)| keep.handles(rig))

@@ -197,8 +197,8 @@ impl Probe {
     }
 
     /// Per frame: highest left-arm point, highest right-arm point, highest head point, torso centre,
-    /// torso facing (unit, horizontal).
-    fn track(&self, m: &HandleMotion) -> Vec<[Vec3; 5]> {
+    /// torso facing (unit, horizontal), torso up (unit).
+    fn track(&self, m: &HandleMotion) -> Vec<[Vec3; 6]> {
         let [left, right, head, torso] = self.parts.clone();
         let torso_rest = &self.rest[torso.clone()];
         let ones = vec![1.0; torso_rest.len()];
@@ -222,6 +222,7 @@ impl Probe {
                     highest(&p[head.clone()]),
                     centre,
                     Vec3::new(z.x, 0.0, z.z).normalize_or_zero(),
+                    fit.rotation * Vec3::Y,
                 ]
             })
             .collect()
@@ -245,7 +246,10 @@ pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
     match check {
         Check::LeftHandUp | Check::RightHandUp => {
             let hand = if check == Check::LeftHandUp { 0 } else { 1 };
+            // Only while the torso stands within 45° of upright: a body that tumbles over lifts a
+            // hand above its head without raising it (mech George with free elbows, session 27).
             t.iter()
+                .filter(|p| p[5].y >= UPRIGHT_COS)
                 .map(|p| p[hand].y - p[2].y)
                 .fold(f32::NEG_INFINITY, f32::max)
                 * PERSON_M
@@ -268,6 +272,9 @@ pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
         }
     }
 }
+
+/// The cosine of the most a torso may lean for a raised hand to count (45°).
+const UPRIGHT_COS: f32 = std::f32::consts::FRAC_1_SQRT_2;
 
 fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
     match check {
@@ -540,5 +547,78 @@ pub fn default_options(steps: usize, guidance: f32, seed: u64) -> SampleOptions 
         seed,
         sampler: Sampler::Ddim,
         ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cross of points standing at the origin, facing +Z: a torso column, a head on top, arms out
+    /// at shoulder height; handle 0 holds the body, handle 1 the left arm.
+    fn cross() -> BodyRig {
+        let mut rest = Vec::new();
+        let mut weights = Vec::new();
+        for i in 0..10 {
+            let y = -0.05 + 0.025 * i as f32;
+            rest.push(Vec3::new(0.0, y, 0.0));
+            rest.push(Vec3::new(0.05, y, 0.02));
+            weights.extend([1.0, 0.0, 1.0, 0.0]);
+        }
+        for i in 0..4 {
+            let x = 0.02 * i as f32;
+            rest.push(Vec3::new(x - 0.03, 0.5, 0.0));
+            weights.extend([1.0, 0.0]);
+        }
+        for i in 0..6 {
+            let x = 0.2 + 0.05 * i as f32;
+            rest.push(Vec3::new(x, 0.3, 0.0));
+            rest.push(Vec3::new(-x, 0.3, 0.0));
+            weights.extend([0.0, 1.0, 1.0, 0.0]);
+        }
+        let rig = HandleRig {
+            names: vec!["body".into(), "arm".into()],
+            handles: vec![Vec3::new(0.0, 0.2, 0.0), Vec3::new(0.3, 0.3, 0.0)],
+            weights,
+            blend: None,
+            chains: Vec::new(),
+            skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
+        };
+        BodyRig {
+            rest,
+            triangles: Vec::new(),
+            rig,
+        }
+    }
+
+    #[test]
+    fn a_hand_counts_as_raised_only_while_the_body_stands() {
+        let probe = Probe::new(&cross()).expect("a standing cross");
+        let at_rest = HandleMotion::rest(2, 10, 20.0);
+        assert!(figure(Check::LeftHandUp, &at_rest, &probe) < 0.0);
+        // The arm lifted 0.4 above its rest: the hand is above the head.
+        let mut raised = HandleMotion::new(2, 20.0);
+        for f in 0..10 {
+            let mut frame = crate::motion::HandleFrame::rest(2);
+            frame.local_translation[1] = Vec3::new(0.0, 0.04 * f as f32, 0.0);
+            raised.push_frame(&frame);
+        }
+        let up = figure(Check::LeftHandUp, &raised, &probe);
+        assert!(up > 0.0, "{up}");
+        assert!(passes(Check::LeftHandUp, up, None));
+        // The whole body turned upside down: the arm ends above the head, but nothing was raised.
+        let mut tumbled = HandleMotion::new(2, 20.0);
+        for f in 0..10 {
+            let mut frame = crate::motion::HandleFrame::rest(2);
+            frame.root_rotation =
+                glam::Mat3::from_rotation_z(std::f32::consts::PI * f as f32 / 9.0);
+            tumbled.push_frame(&frame);
+        }
+        let upside_down =
+            tumbled.frame(9).world_rigids(&probe.handles)[0].apply(Vec3::new(0.0, 0.5, 0.0));
+        assert!(upside_down.y < 0.0, "the head ends below the hips");
+        let over = figure(Check::LeftHandUp, &tumbled, &probe);
+        assert!(!passes(Check::LeftHandUp, over, None), "{over}");
     }
 }

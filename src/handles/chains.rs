@@ -144,13 +144,17 @@ pub fn split_long_parts(rest: &[Vec3], mut rig: HandleRig, options: ChainOptions
 }
 
 /// The joints the sampler closes at every step on `rig` over its rest vertices `rest` (network units):
-/// the rig as the motion model knows it ([`folded`]), closed as `joints` say.
+/// the rig as the motion model knows it ([`folded`]), its limbs at the motion data's rest
+/// ([`crate::motion::turned_rest`]: the sampler's rotations are made for that rest), closed as
+/// `joints` say.
 pub fn network_closing(
     rest: &[Vec3],
     rig: &HandleRig,
     joints: &crate::motion::articulate::JointOptions,
 ) -> crate::motion::Articulation {
-    crate::motion::Articulation::configured(rest, &folded(rig), joints)
+    let network = folded(rig);
+    let rest = crate::motion::turned_rest(&network.rest_turns, &network, rest);
+    crate::motion::Articulation::configured(&rest, &network, joints)
 }
 
 /// `rig` as the motion model knows it: each chain folded back into its tip (the chain's weights summed

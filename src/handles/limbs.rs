@@ -24,6 +24,11 @@ use super::intrinsic::INTRINSIC_FEATURES;
 const MIN_BRANCH: f32 = 0.06;
 /// A limb is at least this long (heights).
 const MIN_LIMB: f32 = 0.1;
+/// And holds at least this share of the body's vertices: on a body of separate pieces joined across
+/// their gaps, a plate or a gun barrel makes a branch as long as a limb (the cyberpunk Character's
+/// "legs": 12 of its 3,932 graph vertices each, mech Mike's 14 of 3,158); a humanoid's leg under a
+/// long coat holds 0.9 % (procedural humanoid 1,000,008's), its arms 3–10 %.
+const MIN_LIMB_SHARE: f32 = 0.005;
 /// A body deeper (front to back) than this many heights lies along its length: a dinosaur's or a
 /// quadruped's, whatever pairs of branches it has.
 const MOST_DEPTH: f32 = 1.0;
@@ -438,12 +443,33 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
     };
     let (arm_l, arm_r) = paired(&rest[i], &rest[j]);
     let (leg_l, leg_r) = paired(leg_l, leg_r);
-    Ok(vec![
+    let found = [
         (Limb::ArmL, arm_l),
         (Limb::ArmR, arm_r),
         (Limb::LegL, leg_l),
         (Limb::LegR, leg_r),
-    ])
+    ];
+    if let Some(why) = pieces_not_limbs(&found, graph.vertex_count()) {
+        return Err(why);
+    }
+    Ok(found.to_vec())
+}
+
+/// Why limbs found on a graph of `vertex_count` vertices are not limbs, if any holds less than
+/// [`MIN_LIMB_SHARE`] of them.
+fn pieces_not_limbs(limbs: &[(Limb, Branch)], vertex_count: usize) -> Option<String> {
+    let least = MIN_LIMB_SHARE * vertex_count as f32;
+    let small: Vec<String> = (limbs.iter())
+        .filter(|(_, b)| (b.vertices.len() as f32) < least)
+        .map(|(limb, b)| format!("{limb:?} {} vertices", b.vertices.len()))
+        .collect();
+    (!small.is_empty()).then(|| {
+        format!(
+            "the limbs found are pieces, not limbs: {} of {vertex_count} (a limb holds ≥ {:.1} %)",
+            small.join(", "),
+            100.0 * MIN_LIMB_SHARE
+        )
+    })
 }
 
 fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
@@ -585,6 +611,29 @@ mod tests {
             assert_eq!(b.root_distance, 0.0);
             assert!(!b.vertices.contains(&0), "the middle is the torso's");
         }
+    }
+
+    #[test]
+    fn limbs_of_a_handful_of_vertices_are_pieces() {
+        let branch = |n: u32| Branch {
+            tip: 0,
+            tip_distance: 1.0,
+            root_distance: 0.5,
+            span: 0.5,
+            vertices: (0..n).collect(),
+        };
+        let limbs = |arm: u32| {
+            [
+                (Limb::ArmL, branch(arm)),
+                (Limb::ArmR, branch(60)),
+                (Limb::LegL, branch(80)),
+                (Limb::LegR, branch(80)),
+            ]
+        };
+        assert_eq!(pieces_not_limbs(&limbs(20), 4000), None);
+        let why = pieces_not_limbs(&limbs(12), 4000).expect("12 of 4,000 is a piece");
+        assert!(why.contains("ArmL 12 vertices of 4000"), "{why}");
+        assert!(!why.contains("ArmR"), "{why}");
     }
 
     #[test]

@@ -47,6 +47,13 @@ pub const DEFAULT_LIMIT: Option<f32> = Some(75.0 * std::f32::consts::PI / 180.0)
 /// median 0.2 → 0.3 %, worst 3.6 % either way (the Casual 0.2 → 0.9 %).
 pub const DEFAULT_SHOULDER_LIMIT: Option<Option<f32>> = Some(None);
 
+/// The bend limit of a humanoid's elbows (the forearm under a shoulder, `JointOptions::elbow_limit`):
+/// the joint limit's. A running arm bends 90–110° at the elbow, and held to 75° at every denoising
+/// step the Knight's laid arms whirl into blades; but the rule finds elbows by slot, and on rigs whose
+/// slots are other parts a free "elbow" let mech George tumble head over heels while raising a hand;
+/// with the limbs laid, free elbows raised no more hands (`docs/EVAL.md`, session 27).
+pub const DEFAULT_ELBOW_LIMIT: Option<Option<f32>> = None;
+
 /// How hard a joint of the tree between bound pieces closes, in units of the anchor's pull on its lighter
 /// handle ([`Articulation::with_floor`]): 100, nearly exact. Measured (`tapmo tearing --joint-floor 0|10|100`,
 /// `docs/EVAL.md`, session 16) on the 21 unseen and 7 bundled characters: joints opened worst 24.3 → 8.6 →
@@ -78,6 +85,9 @@ pub struct JointOptions {
     /// The limit of a humanoid's shoulders instead ([`Articulation::with_shoulder_limit`],
     /// [`DEFAULT_SHOULDER_LIMIT`]): `None`, the same as `limit`; `Some(None)`, no limit there.
     pub shoulder_limit: Option<Option<f32>>,
+    /// The limit of a humanoid's elbows instead ([`Articulation::with_elbow_limit`],
+    /// [`DEFAULT_ELBOW_LIMIT`]): `None`, the same as `limit`; `Some(None)`, no limit there.
+    pub elbow_limit: Option<Option<f32>>,
     /// Each joint of the joint tree between bound pieces pulls at least this many times as hard as the
     /// anchor does on its lighter handle ([`DEFAULT_FLOOR`], [`Articulation::with_floor`]); 0: by the
     /// overlap's own weight.
@@ -91,6 +101,7 @@ impl Default for JointOptions {
             closing: Closing::default(),
             limit: DEFAULT_LIMIT,
             shoulder_limit: DEFAULT_SHOULDER_LIMIT,
+            elbow_limit: DEFAULT_ELBOW_LIMIT,
             floor: DEFAULT_FLOOR,
         }
     }
@@ -123,6 +134,9 @@ pub struct Articulation {
     /// The handles held by `shoulder_limit` instead of `limit` (see [`Articulation::with_shoulder_limit`]).
     shoulders: Vec<usize>,
     shoulder_limit: Option<f32>,
+    /// The forearms held by `elbow_limit` instead of `limit` (see [`Articulation::with_elbow_limit`]).
+    elbows: Vec<usize>,
+    elbow_limit: Option<f32>,
     /// See [`JointOptions::floor`].
     floor: f64,
     /// The strongest joints as a tree from handle 0 (maximum spanning tree of the overlaps): per handle,
@@ -221,6 +235,7 @@ impl Articulation {
             .with_closing(options.closing)
             .with_limit(options.limit)
             .with_shoulder_limit(options.shoulder_limit)
+            .with_elbow_limit(options.elbow_limit)
             .with_floor(options.floor)
     }
 
@@ -278,6 +293,8 @@ impl Articulation {
             limit: None,
             shoulders: Vec::new(),
             shoulder_limit: None,
+            elbows: Vec::new(),
+            elbow_limit: None,
             floor: 0.0,
             parent,
             order,
@@ -359,6 +376,8 @@ impl Articulation {
             limit: None,
             shoulders: Vec::new(),
             shoulder_limit: None,
+            elbows: Vec::new(),
+            elbow_limit: None,
             floor: 0.0,
             parent,
             order,
@@ -461,19 +480,40 @@ impl Articulation {
     /// The same joints with the upper arms of a humanoid's joint tree held to `limit` instead
     /// (`None`: the bend limit of the other joints; `Some(None)`: no limit at the shoulders). An arm
     /// raised above the head turns some 130° from the data's rest against the chest, past the limit
-    /// that keeps elbows and knees from curling into blades (`docs/EVAL.md`, session 25). A shoulder is
-    /// an upper-arm slot (5, 8) whose tree parent is the spine, chest or neck and whose child is its
-    /// forearm, neither of them in a chain: on other rigs those handle indices are other parts, and
+    /// that keeps knees and other joints from curling into blades (`docs/EVAL.md`, session 25). A
+    /// shoulder is the upper arm of one of the tree's arms (`Articulation::arms`): on other rigs
     /// nothing changes.
     pub fn with_shoulder_limit(mut self, limit: Option<Option<f32>>) -> Self {
-        use crate::rig::semantics::SLOT_NAMES;
         let Some(limit) = limit else {
             self.shoulders.clear();
             return self;
         };
+        self.shoulders = self.arms().into_iter().map(|(arm, _)| arm).collect();
+        self.shoulder_limit = valid_limit(limit);
+        self
+    }
+
+    /// The same joints with the forearms of a humanoid's arms (see [`Articulation::with_shoulder_limit`])
+    /// held to `limit` against their upper arms instead (`None`: the bend limit of the other joints;
+    /// `Some(None)`: no limit at the elbows; [`DEFAULT_ELBOW_LIMIT`]).
+    pub fn with_elbow_limit(mut self, limit: Option<Option<f32>>) -> Self {
+        let Some(limit) = limit else {
+            self.elbows.clear();
+            return self;
+        };
+        self.elbows = self.arms().into_iter().map(|(_, fore)| fore).collect();
+        self.elbow_limit = valid_limit(limit);
+        self
+    }
+
+    /// A humanoid's arms in the joint tree, `(upper arm, forearm)`: an upper-arm slot (5, 8) whose tree
+    /// parent is the spine, chest or neck and whose child is its forearm, neither of them in a chain. On
+    /// other rigs those handle indices are other parts, and none is found.
+    fn arms(&self) -> Vec<(usize, usize)> {
+        use crate::rig::semantics::SLOT_NAMES;
         let slot = |name: &str| SLOT_NAMES.iter().position(|s| *s == name);
         let torso = [slot("spine"), slot("chest"), slot("neck")];
-        self.shoulders = [("upper_arm.L", "forearm.L"), ("upper_arm.R", "forearm.R")]
+        [("upper_arm.L", "forearm.L"), ("upper_arm.R", "forearm.R")]
             .into_iter()
             .filter_map(|(arm, fore)| {
                 let (arm, fore) = (slot(arm)?, slot(fore)?);
@@ -481,35 +521,44 @@ impl Articulation {
                 let child = self.parent.get(fore).copied().flatten()?.0;
                 // A chain handed an unused arm slot (a long neck) is no arm.
                 let arm_like = !self.in_chain(arm) && !self.in_chain(fore);
-                (arm_like && torso.contains(&Some(parent)) && child == arm).then_some(arm)
+                (arm_like && torso.contains(&Some(parent)) && child == arm).then_some((arm, fore))
             })
-            .collect();
-        self.shoulder_limit = valid_limit(limit);
-        self
+            .collect()
     }
 
     /// The bend limit of handle `k` against its tree parent.
     fn limit_of(&self, k: usize) -> Option<f32> {
         if self.shoulders.contains(&k) {
             self.shoulder_limit
+        } else if self.elbows.contains(&k) {
+            self.elbow_limit
         } else {
             self.limit
         }
     }
 
-    /// The same joints with no bend limit anywhere, the shoulders' included.
+    /// The same joints with no bend limit anywhere, the shoulders' and elbows' included.
     pub fn without_limits(self) -> Self {
-        self.with_limit(None).with_shoulder_limit(Some(None))
+        self.with_limit(None)
+            .with_shoulder_limit(Some(None))
+            .with_elbow_limit(Some(None))
     }
 
     /// Whether any handle's bend is limited.
     fn limits_any(&self) -> bool {
-        self.limit.is_some() || (!self.shoulders.is_empty() && self.shoulder_limit.is_some())
+        self.limit.is_some()
+            || (!self.shoulders.is_empty() && self.shoulder_limit.is_some())
+            || (!self.elbows.is_empty() && self.elbow_limit.is_some())
     }
 
     /// The upper arms held by the shoulder limit (see [`Articulation::with_shoulder_limit`]).
     pub fn shoulders(&self) -> &[usize] {
         &self.shoulders
+    }
+
+    /// The forearms held by the elbow limit (see [`Articulation::with_elbow_limit`]).
+    pub fn elbows(&self) -> &[usize] {
+        &self.elbows
     }
 
     /// Every bend of every frame of `motion` in degrees, with the weight of its joint (`Joint::weight`,
@@ -1028,6 +1077,52 @@ mod tests {
         let other = Articulation::new(&rest, &rig).with_shoulder_limit(Some(None));
         assert_eq!(other.parent[5].map(|p| p.0), Some(4));
         assert!(other.shoulders().is_empty());
+        assert!(
+            Articulation::new(&rest, &rig)
+                .with_elbow_limit(Some(None))
+                .elbows()
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn an_elbow_below_a_shoulder_takes_its_own_limit() {
+        let (rest, rig) = column([0, 1, 2, 5, 6, 3, 4]);
+        let art = Articulation::new(&rest, &rig)
+            .with_limit(Some(1.0))
+            .with_shoulder_limit(Some(None))
+            .with_elbow_limit(Some(Some(2.0)));
+        assert_eq!(art.elbows(), &[6]);
+        // A runner's arm: the upper arm 0.8 rad forward, the forearm bent 1.7 rad further.
+        let mut frame = HandleFrame::rest(7);
+        frame.local_rotation[5] = Mat3::from_rotation_x(0.8);
+        frame.local_rotation[6] = Mat3::from_rotation_x(2.5);
+        // The neck and head of this column hang under the forearm: they follow it.
+        frame.local_rotation[3] = Mat3::from_rotation_x(2.5);
+        frame.local_rotation[4] = Mat3::from_rotation_x(2.5);
+        let mut limited = frame.clone();
+        assert!(
+            !art.limit_bends(&mut limited, &[]),
+            "within the elbow's 2 rad"
+        );
+        assert_eq!(limited, frame);
+        // Bent past it, the forearm comes back to 2 rad and the upper arm stays where it was.
+        frame.local_rotation[6] = Mat3::from_rotation_x(3.0);
+        let mut limited = frame.clone();
+        assert!(art.limit_bends(&mut limited, &[]));
+        let bends = art.bends(&limited);
+        assert!((bends[6].unwrap_or(0.0) - 2.0).abs() < 1e-4, "{bends:?}");
+        assert_eq!(limited.local_rotation[5], frame.local_rotation[5]);
+        // Unset, the elbow is held as any joint; without limits, not at all.
+        let plain = Articulation::new(&rest, &rig)
+            .with_limit(Some(1.0))
+            .with_elbow_limit(None);
+        assert!(plain.elbows().is_empty());
+        let mut held = frame.clone();
+        plain.limit_bends(&mut held, &[]);
+        assert!((plain.bends(&held)[6].unwrap_or(0.0) - 1.0).abs() < 1e-4);
+        let mut free = frame.clone();
+        assert!(!art.without_limits().limit_bends(&mut free, &[]));
     }
 
     #[test]

@@ -98,6 +98,34 @@ impl RestTurn {
     }
 }
 
+/// `rest` (the rig's rest vertices) as the motion data's bodies would hold them: each vertex moved by
+/// its blend of its handles' turns (`C (v − p) + p` for a turned handle, itself for any other). The
+/// motion model's rotations are made for that rest, so the joints it closes while sampling are found
+/// on it; closed on the character's own rest instead, a hanging arm's joints pull the translations
+/// the wrong way at every step and the arm whirls (the Knight's run: upper arm 118° from rest, median).
+pub fn turned_rest(turns: &[RestTurn], rig: &HandleRig, rest: &[Vec3]) -> Vec<Vec3> {
+    if turns.is_empty() {
+        return rest.to_vec();
+    }
+    rest.iter()
+        .enumerate()
+        .map(|(v, &p)| {
+            if v >= rig.vertex_count() {
+                return p;
+            }
+            let row = rig.blend_row(v);
+            let mut moved = p;
+            for t in turns {
+                let w = row.get(t.handle).copied().unwrap_or(0.0);
+                if w > 0.0 {
+                    moved += w * (t.turn * (p - t.pivot) + t.pivot - p);
+                }
+            }
+            moved
+        })
+        .collect()
+}
+
 /// A joint of a character's own skeleton between the handle its parent's skin follows and the one
 /// its own skin follows, at the joint's bind position (the rig's space).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -491,6 +519,38 @@ mod tests {
         for (a, b) in back.data.iter().zip(&m.data) {
             assert!((a - b).abs() < 1e-5, "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn the_turned_rest_moves_each_vertex_by_its_blend_of_the_turns() {
+        // Handle 1 (an arm) turned 90° about z around the origin; vertex 0 on the body, 1 on the arm,
+        // 2 shared half and half.
+        let rig = HandleRig {
+            names: vec!["body".into(), "arm".into()],
+            handles: vec![Vec3::ZERO, Vec3::X],
+            weights: vec![1.0, 0.0, 0.0, 1.0, 0.5, 0.5],
+            blend: None,
+            chains: Vec::new(),
+            skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
+        };
+        let turn = RestTurn {
+            handle: 1,
+            turn: Mat3::from_rotation_z(std::f32::consts::FRAC_PI_2),
+            pivot: Vec3::ZERO,
+        };
+        let rest = [Vec3::new(0.0, -1.0, 0.0), Vec3::X, Vec3::new(2.0, 0.0, 0.0)];
+        let turned = turned_rest(&[turn], &rig, &rest);
+        assert!(turned[0].abs_diff_eq(rest[0], 1e-6), "the body stays");
+        assert!(
+            turned[1].abs_diff_eq(Vec3::Y, 1e-6),
+            "the arm turns about the pivot"
+        );
+        assert!(
+            turned[2].abs_diff_eq(Vec3::new(1.0, 1.0, 0.0), 1e-6),
+            "half of the way"
+        );
+        assert_eq!(turned_rest(&[], &rig, &rest), rest.to_vec());
     }
 
     #[test]

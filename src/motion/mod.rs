@@ -14,7 +14,9 @@ pub mod smooth;
 pub use articulate::Articulation;
 pub use chains::Chain;
 pub use drive::{FitOptions, Fitter, blend, drive, drive_motion, fit};
-pub use handle_motion::{HandleFrame, HandleMotion, HandleRig, RestTurn, SkeletonJoint};
+pub use handle_motion::{
+    HandleFrame, HandleMotion, HandleRig, RestTurn, SkeletonJoint, turned_rest,
+};
 pub use metrics::{
     Contacts, Seams, TORN_RATIO, arap_loss, mean_vertex_distance, point_speeds, torn_edges,
     torn_vertices, vertex_speeds,

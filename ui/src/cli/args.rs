@@ -83,6 +83,10 @@ pub struct JointArgs {
     /// under the torso, forearm under it) have shoulders; their other joints keep the joint limit.
     #[arg(long)]
     pub shoulder_limit: Option<JointLimit>,
+    /// Most a humanoid's forearm may turn against its upper arm (degrees, or "off"; default: the joint
+    /// limit). Only the forearms of the arm chains that have shoulders.
+    #[arg(long)]
+    pub elbow_limit: Option<JointLimit>,
     /// Each joint of the handles' tree where bound pieces touch pulls at least this many times as hard
     /// as the anchor on its lighter handle (0: by the vertices the two handles share).
     #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_FLOOR)]
@@ -99,6 +103,10 @@ impl JointArgs {
                 .shoulder_limit
                 .map(JointLimit::radians)
                 .or(tapmo::motion::articulate::DEFAULT_SHOULDER_LIMIT),
+            elbow_limit: self
+                .elbow_limit
+                .map(JointLimit::radians)
+                .or(tapmo::motion::articulate::DEFAULT_ELBOW_LIMIT),
             floor: self.joint_floor,
         }
     }

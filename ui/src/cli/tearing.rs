@@ -321,32 +321,43 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 None => None,
             };
             let nrig = NormalizedRig::new(&pred.rig, rest);
-            if a.joints.options().shoulder_limit.is_some() {
-                // Which upper arms the shoulder limit holds: only those under the torso in the tree.
+            let options = a.joints.options();
+            if options.shoulder_limit.is_some() || options.elbow_limit.is_some() {
+                // Which upper arms and forearms their own limits hold: only an arm under the torso in
+                // the tree.
                 let joints = tapmo::handles::chains::network_closing(
                     &nrig.norm.apply(rest),
                     &nrig.rig,
-                    &a.joints.options(),
+                    &options,
                 );
-                let names: Vec<&str> = joints
-                    .shoulders()
-                    .iter()
-                    .map(|&h| {
-                        tapmo::rig::semantics::SLOT_NAMES
-                            .get(h)
-                            .copied()
-                            .unwrap_or("?")
-                    })
-                    .collect();
-                eprintln!(
-                    "{}: shoulders (limit {}): {}",
-                    path.display(),
-                    degrees(JointLimit(a.joints.options().shoulder_limit.flatten())),
+                let names = |handles: &[usize]| -> String {
+                    let names: Vec<&str> = (handles.iter())
+                        .map(|&h| {
+                            tapmo::rig::semantics::SLOT_NAMES
+                                .get(h)
+                                .copied()
+                                .unwrap_or("?")
+                        })
+                        .collect();
                     if names.is_empty() {
                         "none".into()
                     } else {
                         names.join(", ")
                     }
+                };
+                let held = |what: &str, l: Option<Option<f32>>, handles: &[usize]| match l {
+                    Some(l) => format!(
+                        "{what} (limit {}): {}",
+                        degrees(JointLimit(l)),
+                        names(handles)
+                    ),
+                    None => format!("{what}: the joint limit"),
+                };
+                eprintln!(
+                    "{}: {}; {}",
+                    path.display(),
+                    held("shoulders", options.shoulder_limit, joints.shoulders()),
+                    held("elbows", options.elbow_limit, joints.elbows()),
                 );
             }
             let mut generated = Vec::new();
@@ -563,11 +574,13 @@ fn render(
         a.steps,
         a.seed,
         degrees(a.joints.joint_limit),
-        a.joints
-            .options()
-            .shoulder_limit
-            .map(|l| format!(", shoulders {}", degrees(JointLimit(l))))
-            .unwrap_or_default(),
+        [
+            ("shoulders", a.joints.options().shoulder_limit),
+            ("elbows", a.joints.options().elbow_limit)
+        ]
+        .iter()
+        .filter_map(|(name, l)| l.map(|l| format!(", {name} {}", degrees(JointLimit(l)))))
+        .collect::<String>(),
         modes
             .iter()
             .map(|m| m.0.as_str())
