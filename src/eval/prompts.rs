@@ -607,12 +607,13 @@ mod tests {
         let up = figure(Check::LeftHandUp, &raised, &probe);
         assert!(up > 0.0, "{up}");
         assert!(passes(Check::LeftHandUp, up, None));
-        // The whole body turned upside down: the arm ends above the head, but nothing was raised.
+        // The whole body tumbling over from 60° to upside down: the arm ends above the head, but
+        // nothing was raised. (Leaning 40°, the arm held out sideways is above the head already.)
         let mut tumbled = HandleMotion::new(2, 20.0);
         for f in 0..10 {
             let mut frame = crate::motion::HandleFrame::rest(2);
-            frame.root_rotation =
-                glam::Mat3::from_rotation_z(std::f32::consts::PI * f as f32 / 9.0);
+            let angle = std::f32::consts::PI * (1.0 + 2.0 * f as f32 / 9.0) / 3.0;
+            frame.root_rotation = glam::Mat3::from_rotation_z(angle);
             tumbled.push_frame(&frame);
         }
         let upside_down =

@@ -94,11 +94,12 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         reddish > 50,
         "the root handle's red shows ({reddish} pixels)"
     );
-    // lavapipe rasterizes the 3D viewport a pixel differently on different CPUs (1 pixel of 1,024,000
-    // on an AMD EPYC against the machine that made the snapshot): a few pixels may differ.
+    // lavapipe rasterizes the 3D viewport a pixel differently on different hosts: 1 pixel of 1,024,000
+    // on one AMD EPYC, and on another (session 28) 584 pixels, all on the ground grid's one-pixel lines,
+    // each a pixel aside. A change of the heatmap itself recolours thousands.
     h.snapshot_options(
         "viewport_heatmap",
-        &egui_kittest::SnapshotOptions::new().max_failed_pixels(8),
+        &egui_kittest::SnapshotOptions::new().max_failed_pixels(1_200),
     );
     h.state_mut().heatmap = false;
 
