@@ -310,6 +310,11 @@ pub fn sample_raw(
     let shape_t = Tensor::<2>::from_data(TensorData::new(shape, [2 * b, cfg.shape_dim]), &device);
     let frame_pad_t =
         Tensor::<2, Bool>::from_data(TensorData::new(frame_pad, [2 * b, tokens]), &device);
+    // Where the bend limits hold on the finished motion only, the steps close without them.
+    let step_closings: Vec<Option<Articulation>> = requests
+        .iter()
+        .map(|r| r.articulation.and_then(Articulation::step_closing))
+        .collect();
     let mut preview = HandleMotion::new(cfg.handles, crate::rig::FPS);
     let mut input = vec![0.0f32; 2 * b * n * f];
     let mut deltas: Option<Vec<f32>> = None;
@@ -361,8 +366,7 @@ pub fn sample_raw(
                     }
                 }
             }
-            let articulation = r
-                .articulation
+            let articulation = (step_closings[i].as_ref().or(r.articulation))
                 .filter(|_| options.articulate != Articulate::Off);
             // x̂₀ with closed joints, in motion units; `None` when this step leaves x̂₀ as it is.
             let mut closed: Option<Vec<f32>> = None;

@@ -54,6 +54,35 @@ pub const DEFAULT_SHOULDER_LIMIT: Option<Option<f32>> = Some(None);
 /// with the limbs laid, free elbows raised no more hands (`docs/EVAL.md`, session 27).
 pub const DEFAULT_ELBOW_LIMIT: Option<Option<f32>> = None;
 
+/// Where the sampler holds the bend limits by default: at every denoising step, as since session 14.
+pub const DEFAULT_LIMITS_AT: LimitsAt = LimitsAt::EveryStep;
+
+/// Where the sampler holds the bend limits. The joints are closed at every step either way; on the
+/// finished motion the limits always hold.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LimitsAt {
+    /// At every denoising step and on the finished motion.
+    #[default]
+    EveryStep,
+    /// On the finished motion only: the steps close the joints without them.
+    Final,
+    /// On the finished motion only where the rig's limbs are turned to the motion data's rest
+    /// (`HandleRig::rest_turns`, laid limbs): held at every step there, a running arm's elbow fights the
+    /// limit and the arm whirls into a blade (`docs/EVAL.md`, sessions 27–28); at every step elsewhere.
+    FinalIfTurned,
+}
+
+impl LimitsAt {
+    /// Whether the limits hold at the denoising steps of a rig with (`turned`) or without rest turns.
+    pub fn at_steps(self, turned: bool) -> bool {
+        match self {
+            LimitsAt::EveryStep => true,
+            LimitsAt::Final => false,
+            LimitsAt::FinalIfTurned => !turned,
+        }
+    }
+}
+
 /// How hard a joint of the tree between bound pieces closes, in units of the anchor's pull on its lighter
 /// handle ([`Articulation::with_floor`]): 100, nearly exact. Measured (`tapmo tearing --joint-floor 0|10|100`,
 /// `docs/EVAL.md`, session 16) on the 21 unseen and 7 bundled characters: joints opened worst 24.3 → 8.6 →
@@ -88,6 +117,8 @@ pub struct JointOptions {
     /// The limit of a humanoid's elbows instead ([`Articulation::with_elbow_limit`],
     /// [`DEFAULT_ELBOW_LIMIT`]): `None`, the same as `limit`; `Some(None)`, no limit there.
     pub elbow_limit: Option<Option<f32>>,
+    /// Where the sampler holds the bend limits ([`LimitsAt`], [`DEFAULT_LIMITS_AT`]).
+    pub limits_at: LimitsAt,
     /// Each joint of the joint tree between bound pieces pulls at least this many times as hard as the
     /// anchor does on its lighter handle ([`DEFAULT_FLOOR`], [`Articulation::with_floor`]); 0: by the
     /// overlap's own weight.
@@ -102,6 +133,7 @@ impl Default for JointOptions {
             limit: DEFAULT_LIMIT,
             shoulder_limit: DEFAULT_SHOULDER_LIMIT,
             elbow_limit: DEFAULT_ELBOW_LIMIT,
+            limits_at: DEFAULT_LIMITS_AT,
             floor: DEFAULT_FLOOR,
         }
     }
@@ -137,6 +169,8 @@ pub struct Articulation {
     /// The forearms held by `elbow_limit` instead of `limit` (see [`Articulation::with_elbow_limit`]).
     elbows: Vec<usize>,
     elbow_limit: Option<f32>,
+    /// Whether the sampler holds the limits at its denoising steps too ([`LimitsAt`]).
+    step_limits: bool,
     /// See [`JointOptions::floor`].
     floor: f64,
     /// The strongest joints as a tree from handle 0 (maximum spanning tree of the overlaps): per handle,
@@ -236,6 +270,7 @@ impl Articulation {
             .with_limit(options.limit)
             .with_shoulder_limit(options.shoulder_limit)
             .with_elbow_limit(options.elbow_limit)
+            .with_step_limits(options.limits_at.at_steps(!rig.rest_turns.is_empty()))
             .with_floor(options.floor)
     }
 
@@ -295,6 +330,7 @@ impl Articulation {
             shoulder_limit: None,
             elbows: Vec::new(),
             elbow_limit: None,
+            step_limits: true,
             floor: 0.0,
             parent,
             order,
@@ -378,6 +414,7 @@ impl Articulation {
             shoulder_limit: None,
             elbows: Vec::new(),
             elbow_limit: None,
+            step_limits: true,
             floor: 0.0,
             parent,
             order,
@@ -554,6 +591,19 @@ impl Articulation {
     /// The upper arms held by the shoulder limit (see [`Articulation::with_shoulder_limit`]).
     pub fn shoulders(&self) -> &[usize] {
         &self.shoulders
+    }
+
+    /// The same joints with the limits held (`true`) or not at the sampler's denoising steps
+    /// ([`LimitsAt`]); the finished motion's closing holds them either way.
+    pub fn with_step_limits(mut self, hold: bool) -> Self {
+        self.step_limits = hold;
+        self
+    }
+
+    /// The closing for the sampler's denoising steps: these joints, without their limits where
+    /// [`Articulation::with_step_limits`] says so; `None` when it is these joints as they are.
+    pub fn step_closing(&self) -> Option<Self> {
+        (!self.step_limits && self.limits_any()).then(|| self.clone().without_limits())
     }
 
     /// The forearms held by the elbow limit (see [`Articulation::with_elbow_limit`]).
@@ -1082,6 +1132,52 @@ mod tests {
                 .with_elbow_limit(Some(None))
                 .elbows()
                 .is_empty()
+        );
+    }
+
+    #[test]
+    fn the_steps_close_without_limits_only_where_limits_at_says() {
+        let (rest, mut rig) = column([0, 1, 2, 5, 6, 3, 4]);
+        let options = |limits_at| JointOptions {
+            limit: Some(1.0),
+            limits_at,
+            ..Default::default()
+        };
+        let steps =
+            |rig: &HandleRig, at| Articulation::configured(&rest, rig, &options(at)).step_closing();
+        assert!(steps(&rig, LimitsAt::EveryStep).is_none());
+        assert!(
+            steps(&rig, LimitsAt::FinalIfTurned).is_none(),
+            "no rest turns"
+        );
+        let free = steps(&rig, LimitsAt::Final).expect("the steps close without limits");
+        // A knee bent 2.5 rad: the steps' closing leaves it, the finished motion's holds it to 1 rad.
+        let mut frame = HandleFrame::rest(7);
+        frame.local_rotation[1] = Mat3::from_rotation_x(2.5);
+        assert!(!free.limit_bends(&mut frame.clone(), &[]));
+        let finished = Articulation::configured(&rest, &rig, &options(LimitsAt::Final));
+        assert!(finished.limit_bends(&mut frame.clone(), &[]));
+        rig.rest_turns.push(crate::motion::RestTurn {
+            handle: 5,
+            turn: Mat3::from_rotation_z(0.6),
+            pivot: rest[30],
+        });
+        assert!(
+            steps(&rig, LimitsAt::FinalIfTurned).is_some(),
+            "turned arms"
+        );
+        assert!(steps(&rig, LimitsAt::EveryStep).is_none());
+        // Nothing to lift: a closing without limits is its own step closing.
+        let unlimited = JointOptions {
+            limit: None,
+            shoulder_limit: Some(None),
+            limits_at: LimitsAt::Final,
+            ..Default::default()
+        };
+        assert!(
+            Articulation::configured(&rest, &rig, &unlimited)
+                .step_closing()
+                .is_none()
         );
     }
 

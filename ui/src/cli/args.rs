@@ -87,6 +87,11 @@ pub struct JointArgs {
     /// limit). Only the forearms of the arm chains that have shoulders.
     #[arg(long)]
     pub elbow_limit: Option<JointLimit>,
+    /// Where the sampler holds the bend limits: at every denoising step, on the finished motion only,
+    /// or on the finished motion only where the rig's arms are turned to the motion data's rest (laid
+    /// limbs, `--limbs`).
+    #[arg(long, value_enum, default_value_t = LimitsAtArg::EveryStep)]
+    pub limits_at: LimitsAtArg,
     /// Each joint of the handles' tree where bound pieces touch pulls at least this many times as hard
     /// as the anchor on its lighter handle (0: by the vertices the two handles share).
     #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_FLOOR)]
@@ -107,7 +112,27 @@ impl JointArgs {
                 .elbow_limit
                 .map(JointLimit::radians)
                 .or(tapmo::motion::articulate::DEFAULT_ELBOW_LIMIT),
+            limits_at: self.limits_at.into(),
             floor: self.joint_floor,
+        }
+    }
+}
+
+/// `--limits-at`: where the sampler holds the bend limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LimitsAtArg {
+    EveryStep,
+    Final,
+    FinalIfTurned,
+}
+
+impl From<LimitsAtArg> for tapmo::motion::articulate::LimitsAt {
+    fn from(a: LimitsAtArg) -> Self {
+        use tapmo::motion::articulate::LimitsAt;
+        match a {
+            LimitsAtArg::EveryStep => LimitsAt::EveryStep,
+            LimitsAtArg::Final => LimitsAt::Final,
+            LimitsAtArg::FinalIfTurned => LimitsAt::FinalIfTurned,
         }
     }
 }

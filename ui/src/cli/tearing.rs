@@ -568,7 +568,7 @@ fn render(
     let _ = writeln!(
         s,
         "Torn edges (% of triangle edges beyond ×1.5 or ÷1.5 of rest length, mean over frames); \
-         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; bend limit {}{}; joints closed: {}.\n",
+         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; bend limit {}{}{}; joints closed: {}.\n",
         prompts.len(),
         a.seconds,
         a.steps,
@@ -581,6 +581,12 @@ fn render(
         .iter()
         .filter_map(|(name, l)| l.map(|l| format!(", {name} {}", degrees(JointLimit(l)))))
         .collect::<String>(),
+        match a.joints.options().limits_at {
+            tapmo::motion::articulate::LimitsAt::EveryStep => "",
+            tapmo::motion::articulate::LimitsAt::Final => ", limits on the finished motion only",
+            tapmo::motion::articulate::LimitsAt::FinalIfTurned =>
+                ", limits on the finished motion only on turned arms",
+        },
         modes
             .iter()
             .map(|m| m.0.as_str())
