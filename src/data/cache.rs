@@ -138,8 +138,8 @@ pub struct BodyRig {
 }
 
 impl BodyRig {
-    /// The joints the sampler closes on this body: its rig as the network knows it (chains folded),
-    /// closed as `joints` say.
+    /// The joints the sampler closes on this body ([`crate::handles::chains::network_closing`]: chains
+    /// folded, limbs at the motion data's rest), closed as `joints` say.
     #[cfg(feature = "ml")]
     pub fn sampler_closing(
         &self,

@@ -366,8 +366,12 @@ pub fn sample_raw(
                     }
                 }
             }
-            let articulation = (step_closings[i].as_ref().or(r.articulation))
-                .filter(|_| options.articulate != Articulate::Off);
+            // A streamed preview of a motion closed at the end only is closed as the result will be.
+            let step_closing = step_closings[i]
+                .as_ref()
+                .filter(|_| options.articulate.every_step());
+            let articulation =
+                (step_closing.or(r.articulation)).filter(|_| options.articulate != Articulate::Off);
             // x̂₀ with closed joints, in motion units; `None` when this step leaves x̂₀ as it is.
             let mut closed: Option<Vec<f32>> = None;
             if let Some(a) = articulation

@@ -230,7 +230,9 @@ impl Probe {
 }
 
 /// The figure a check tests, for one motion: metres above the head, metres forward, metres per second,
-/// degrees turned left. Position and facing are averaged over the first and last quarter-second.
+/// degrees turned left. Position and facing are averaged over the first and last quarter-second. A
+/// raise counts only frames where the torso stands within 45° of upright: none, and the figure is −∞
+/// (printed "-inf": the body never stood).
 pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
     let n = m.frame_count();
     if n < 2 {
@@ -505,11 +507,29 @@ pub fn run(
     Ok(rows)
 }
 
+/// A bend limit in degrees, or "off".
+fn limit(l: Option<f32>) -> String {
+    l.map_or("off".into(), |r| format!("{:.0}°", r.to_degrees()))
+}
+
 /// The table in Markdown, then the prompts used.
 pub fn report(rows: &[Row], characters: &[&str], options: &SampleOptions) -> String {
     let mut s = format!(
-        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?}; cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips | real clips, joints closed |",
-        options.steps, options.guidance, options.seed, options.articulate
+        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?} (bend limit {}, shoulders {}, elbows {}, held {:?}); cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips | real clips, joints closed |",
+        options.steps,
+        options.guidance,
+        options.seed,
+        options.articulate,
+        limit(options.joints.limit),
+        options
+            .joints
+            .shoulder_limit
+            .map_or("as the others".into(), limit),
+        options
+            .joints
+            .elbow_limit
+            .map_or("as the others".into(), limit),
+        options.joints.limits_at,
     );
     for c in characters {
         s += &format!(" {} |", c.trim_end_matches(".glb"));
@@ -597,7 +617,7 @@ mod tests {
         let probe = Probe::new(&cross()).expect("a standing cross");
         let at_rest = HandleMotion::rest(2, 10, 20.0);
         assert!(figure(Check::LeftHandUp, &at_rest, &probe) < 0.0);
-        // The arm lifted 0.4 above its rest: the hand is above the head.
+        // The arm lifted up to 0.36 above its rest: the hand ends above the head.
         let mut raised = HandleMotion::new(2, 20.0);
         for f in 0..10 {
             let mut frame = crate::motion::HandleFrame::rest(2);
@@ -607,6 +627,15 @@ mod tests {
         let up = figure(Check::LeftHandUp, &raised, &probe);
         assert!(up > 0.0, "{up}");
         assert!(passes(Check::LeftHandUp, up, None));
+        // Leaning 30° away from the arm, the arm at rest: still standing, and no hand above the head.
+        let mut leaning = HandleMotion::new(2, 20.0);
+        for _ in 0..10 {
+            let mut frame = crate::motion::HandleFrame::rest(2);
+            frame.root_rotation = glam::Mat3::from_rotation_z(-std::f32::consts::PI / 6.0);
+            leaning.push_frame(&frame);
+        }
+        let leant = figure(Check::LeftHandUp, &leaning, &probe);
+        assert!(leant.is_finite() && leant < 0.0, "{leant}");
         // The whole body tumbling over from 60° to upside down: the arm ends above the head, but
         // nothing was raised. (Leaning 40°, the arm held out sideways is above the head already.)
         let mut tumbled = HandleMotion::new(2, 20.0);

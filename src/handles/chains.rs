@@ -143,10 +143,10 @@ pub fn split_long_parts(rest: &[Vec3], mut rig: HandleRig, options: ChainOptions
     rig
 }
 
-/// The joints the sampler closes at every step on `rig` over its rest vertices `rest` (network units):
-/// the rig as the motion model knows it ([`folded`]), its limbs at the motion data's rest
+/// The joints the sampler closes on `rig` over its rest vertices `rest` (network units): the rig as
+/// the motion model knows it ([`folded`]), its limbs at the motion data's rest
 /// ([`crate::motion::turned_rest`]: the sampler's rotations are made for that rest), closed as
-/// `joints` say.
+/// `joints` say (its denoising steps by [`crate::motion::Articulation::step_closing`]).
 pub fn network_closing(
     rest: &[Vec3],
     rig: &HandleRig,

@@ -57,12 +57,12 @@ pub const DEFAULT_ELBOW_LIMIT: Option<Option<f32>> = None;
 /// Where the sampler holds the bend limits by default: at every denoising step, as since session 14.
 pub const DEFAULT_LIMITS_AT: LimitsAt = LimitsAt::EveryStep;
 
-/// Where the sampler holds the bend limits. The joints are closed at every step either way; on the
+/// Where the sampler holds the bend limits, when it closes the joints at every denoising step
+/// (`diffusion::sample::Articulate`; closed on the finished motion only, they hold there). On the
 /// finished motion the limits always hold.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LimitsAt {
     /// At every denoising step and on the finished motion.
-    #[default]
     EveryStep,
     /// On the finished motion only: the steps close the joints without them.
     Final,
@@ -70,6 +70,12 @@ pub enum LimitsAt {
     /// (`HandleRig::rest_turns`, laid limbs): held at every step there, a running arm's elbow fights the
     /// limit and the arm whirls into a blade (`docs/EVAL.md`, sessions 27–28); at every step elsewhere.
     FinalIfTurned,
+}
+
+impl Default for LimitsAt {
+    fn default() -> Self {
+        DEFAULT_LIMITS_AT
+    }
 }
 
 impl LimitsAt {
@@ -109,7 +115,8 @@ pub struct JointOptions {
     pub anchor: f64,
     pub closing: Closing,
     /// Most a handle may turn against its parent in the joint tree, radians
-    /// ([`Articulation::limit_bends`]); `None`: no limit. A humanoid's shoulders take `shoulder_limit`.
+    /// ([`Articulation::limit_bends`]); `None`: no limit. A humanoid's shoulders take `shoulder_limit`,
+    /// its elbows `elbow_limit`.
     pub limit: Option<f32>,
     /// The limit of a humanoid's shoulders instead ([`Articulation::with_shoulder_limit`],
     /// [`DEFAULT_SHOULDER_LIMIT`]): `None`, the same as `limit`; `Some(None)`, no limit there.
@@ -555,10 +562,11 @@ impl Articulation {
             .filter_map(|(arm, fore)| {
                 let (arm, fore) = (slot(arm)?, slot(fore)?);
                 let parent = self.parent.get(arm).copied().flatten()?.0;
-                let child = self.parent.get(fore).copied().flatten()?.0;
+                let fore_parent = self.parent.get(fore).copied().flatten()?.0;
                 // A chain handed an unused arm slot (a long neck) is no arm.
                 let arm_like = !self.in_chain(arm) && !self.in_chain(fore);
-                (arm_like && torso.contains(&Some(parent)) && child == arm).then_some((arm, fore))
+                (arm_like && torso.contains(&Some(parent)) && fore_parent == arm)
+                    .then_some((arm, fore))
             })
             .collect()
     }
@@ -1151,7 +1159,7 @@ mod tests {
             "no rest turns"
         );
         let free = steps(&rig, LimitsAt::Final).expect("the steps close without limits");
-        // A knee bent 2.5 rad: the steps' closing leaves it, the finished motion's holds it to 1 rad.
+        // The spine bent 2.5 rad: the steps' closing leaves it, the finished motion's holds it to 1 rad.
         let mut frame = HandleFrame::rest(7);
         frame.local_rotation[1] = Mat3::from_rotation_x(2.5);
         assert!(!free.limit_bends(&mut frame.clone(), &[]));

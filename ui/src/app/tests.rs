@@ -80,8 +80,10 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     // autosave would add a "Recover autosave" button to the snapshot.
     h.state_mut().rt.project_path = Some(dir.path().join("test.tapmo"));
 
-    // Heatmap of all handles: the viewport shows the handle colours (root in red).
+    // Heatmap of all handles: the viewport shows the handle colours (root in red). Without the ground
+    // grid: lavapipe puts its one-pixel lines a pixel aside on some hosts (584 pixels in session 28).
     h.state_mut().heatmap = true;
+    h.state_mut().grid = false;
     h.state_mut().camera.yaw = 0.0;
     h.step();
     h.step();
@@ -94,14 +96,14 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         reddish > 50,
         "the root handle's red shows ({reddish} pixels)"
     );
-    // lavapipe rasterizes the 3D viewport a pixel differently on different hosts: 1 pixel of 1,024,000
-    // on one AMD EPYC, and on another (session 28) 584 pixels, all on the ground grid's one-pixel lines,
-    // each a pixel aside. A change of the heatmap itself recolours thousands.
+    // lavapipe rasterizes the 3D viewport a pixel differently on different CPUs (1 pixel of 1,024,000
+    // on an AMD EPYC against the machine that made the snapshot): a few pixels may differ.
     h.snapshot_options(
         "viewport_heatmap",
-        &egui_kittest::SnapshotOptions::new().max_failed_pixels(1_200),
+        &egui_kittest::SnapshotOptions::new().max_failed_pixels(8),
     );
     h.state_mut().heatmap = false;
+    h.state_mut().grid = true;
 
     // The skin's choices rig the character again: Casual's hair, hands and shoes are separate pieces,
     // bound to one handle each by default and blended once binding is off.

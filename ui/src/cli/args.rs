@@ -65,7 +65,7 @@ impl ArticulateArg {
     }
 }
 
-/// How the joints between handles are closed: the same three flags on `animate`, `eval` and `tearing`.
+/// How the joints between handles are closed: the same flags on `animate`, `eval` and `tearing`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct JointArgs {
     /// Pull of the joint closing towards the network's own translations, per unit of handle mass
@@ -87,11 +87,11 @@ pub struct JointArgs {
     /// limit). Only the forearms of the arm chains that have shoulders.
     #[arg(long)]
     pub elbow_limit: Option<JointLimit>,
-    /// Where the sampler holds the bend limits: at every denoising step, on the finished motion only,
-    /// or on the finished motion only where the rig's arms are turned to the motion data's rest (laid
-    /// limbs, `--limbs`).
-    #[arg(long, value_enum, default_value_t = LimitsAtArg::EveryStep)]
-    pub limits_at: LimitsAtArg,
+    /// Where the sampler holds the bend limits when it closes the joints at every denoising step: there
+    /// and on the finished motion (default), on the finished motion only, or on the finished motion only
+    /// where the rig's arms are turned to the motion data's rest (laid limbs, `--limbs`).
+    #[arg(long, value_enum)]
+    pub limits_at: Option<LimitsAtArg>,
     /// Each joint of the handles' tree where bound pieces touch pulls at least this many times as hard
     /// as the anchor on its lighter handle (0: by the vertices the two handles share).
     #[arg(long, default_value_t = tapmo::motion::articulate::DEFAULT_FLOOR)]
@@ -112,7 +112,8 @@ impl JointArgs {
                 .elbow_limit
                 .map(JointLimit::radians)
                 .or(tapmo::motion::articulate::DEFAULT_ELBOW_LIMIT),
-            limits_at: self.limits_at.into(),
+            limits_at: (self.limits_at.map(Into::into))
+                .unwrap_or(tapmo::motion::articulate::DEFAULT_LIMITS_AT),
             floor: self.joint_floor,
         }
     }

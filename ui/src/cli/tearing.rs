@@ -585,7 +585,7 @@ fn render(
             tapmo::motion::articulate::LimitsAt::EveryStep => "",
             tapmo::motion::articulate::LimitsAt::Final => ", limits on the finished motion only",
             tapmo::motion::articulate::LimitsAt::FinalIfTurned =>
-                ", limits on the finished motion only on turned arms",
+                ", limits on the finished motion only where the rig's arms are turned",
         },
         modes
             .iter()
