@@ -310,10 +310,15 @@ pub fn sample_raw(
     let shape_t = Tensor::<2>::from_data(TensorData::new(shape, [2 * b, cfg.shape_dim]), &device);
     let frame_pad_t =
         Tensor::<2, Bool>::from_data(TensorData::new(frame_pad, [2 * b, tokens]), &device);
-    // Where the bend limits hold on the finished motion only, the steps close without them.
+    // Where the bend limits hold on the finished motion only, the steps close without them; a motion
+    // closed at the end only (its streamed preview too) is closed as the result will be.
     let step_closings: Vec<Option<Articulation>> = requests
         .iter()
-        .map(|r| r.articulation.and_then(Articulation::step_closing))
+        .map(|r| {
+            (r.articulation)
+                .filter(|_| options.articulate.every_step())
+                .and_then(Articulation::step_closing)
+        })
         .collect();
     let mut preview = HandleMotion::new(cfg.handles, crate::rig::FPS);
     let mut input = vec![0.0f32; 2 * b * n * f];
@@ -366,12 +371,8 @@ pub fn sample_raw(
                     }
                 }
             }
-            // A streamed preview of a motion closed at the end only is closed as the result will be.
-            let step_closing = step_closings[i]
-                .as_ref()
-                .filter(|_| options.articulate.every_step());
-            let articulation =
-                (step_closing.or(r.articulation)).filter(|_| options.articulate != Articulate::Off);
+            let articulation = (step_closings[i].as_ref().or(r.articulation))
+                .filter(|_| options.articulate != Articulate::Off);
             // x̂₀ with closed joints, in motion units; `None` when this step leaves x̂₀ as it is.
             let mut closed: Option<Vec<f32>> = None;
             if let Some(a) = articulation

@@ -72,12 +72,6 @@ pub enum LimitsAt {
     FinalIfTurned,
 }
 
-impl Default for LimitsAt {
-    fn default() -> Self {
-        DEFAULT_LIMITS_AT
-    }
-}
-
 impl LimitsAt {
     /// Whether the limits hold at the denoising steps of a rig with (`turned`) or without rest turns.
     pub fn at_steps(self, turned: bool) -> bool {

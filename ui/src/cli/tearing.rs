@@ -564,6 +564,7 @@ fn render(
     prompts: &[String],
     a: &TearingArgs,
 ) -> String {
+    let options = a.joints.options();
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -575,13 +576,13 @@ fn render(
         a.seed,
         degrees(a.joints.joint_limit),
         [
-            ("shoulders", a.joints.options().shoulder_limit),
-            ("elbows", a.joints.options().elbow_limit)
+            ("shoulders", options.shoulder_limit),
+            ("elbows", options.elbow_limit)
         ]
         .iter()
         .filter_map(|(name, l)| l.map(|l| format!(", {name} {}", degrees(JointLimit(l)))))
         .collect::<String>(),
-        match a.joints.options().limits_at {
+        match options.limits_at {
             tapmo::motion::articulate::LimitsAt::EveryStep => "",
             tapmo::motion::articulate::LimitsAt::Final => ", limits on the finished motion only",
             tapmo::motion::articulate::LimitsAt::FinalIfTurned =>
