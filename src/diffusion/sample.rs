@@ -33,16 +33,18 @@ pub enum Articulate {
     Final,
     /// On x̂₀ at every denoising step, so later steps build on closed joints, and on the finished motion.
     EveryStep,
-    /// [`Articulate::EveryStep`], or [`Articulate::Final`] for a rig with chains ([`Articulate::for_rig`]).
+    /// [`Articulate::EveryStep`], or [`Articulate::Final`] for a rig with chains ([`Articulate::for_rig`])
+    /// or free shoulders ([`Articulate::every_step_for`]).
     #[default]
     Auto,
 }
 
 impl Articulate {
-    /// The mode for a rig: resolves [`Articulate::Auto`] by whether the rig has chains.
-    pub fn for_rig(self, has_chains: bool) -> Self {
+    /// The mode for a rig: resolves [`Articulate::Auto`] by whether closing at every step runs away on
+    /// it (a rig with chains; or free shoulders, [`Articulate::every_step_for`]).
+    pub fn for_rig(self, runs_away: bool) -> Self {
         match self {
-            Self::Auto if has_chains => Self::Final,
+            Self::Auto if runs_away => Self::Final,
             Self::Auto => Self::EveryStep,
             other => other,
         }
@@ -52,6 +54,19 @@ impl Articulate {
     /// rigs, the motion data's bodies, carry no chains).
     fn every_step(self) -> bool {
         matches!(self, Self::EveryStep | Self::Auto)
+    }
+
+    /// Whether a request closed by `articulation` is closed at every step: `Auto` closes at the end
+    /// only where the shoulders are looser than the other joints ([`Articulation::frees_shoulders`]).
+    /// There a hand raised freely off a chest whose other joints are held at every step lays the body
+    /// down: on the denoiser's own training bodies 44 of 48 left-hand raises fell (the torso past 45°),
+    /// none closed at the end, with more hands above the head (16 | 15 → 23 | 20 of 48) and faster
+    /// walks and runs (`docs/EVAL.md`, session 29).
+    pub fn every_step_for(self, articulation: Option<&Articulation>) -> bool {
+        match self {
+            Self::Auto => !articulation.is_some_and(Articulation::frees_shoulders),
+            other => other.every_step(),
+        }
     }
 }
 
@@ -312,11 +327,16 @@ pub fn sample_raw(
         Tensor::<2, Bool>::from_data(TensorData::new(frame_pad, [2 * b, tokens]), &device);
     // Where the bend limits hold on the finished motion only, the steps close without them; a motion
     // closed at the end only (its streamed preview too) is closed as the result will be.
+    let every_step: Vec<bool> = requests
+        .iter()
+        .map(|r| options.articulate.every_step_for(r.articulation))
+        .collect();
     let step_closings: Vec<Option<Articulation>> = requests
         .iter()
-        .map(|r| {
+        .zip(&every_step)
+        .map(|(r, &every)| {
             (r.articulation)
-                .filter(|_| options.articulate.every_step())
+                .filter(|_| every)
                 .and_then(Articulation::step_closing)
         })
         .collect();
@@ -376,7 +396,7 @@ pub fn sample_raw(
             // x̂₀ with closed joints, in motion units; `None` when this step leaves x̂₀ as it is.
             let mut closed: Option<Vec<f32>> = None;
             if let Some(a) = articulation
-                && (options.articulate.every_step() || (i == 0 && on_step.is_some()))
+                && (every_step[i] || (i == 0 && on_step.is_some()))
             {
                 let mut m = HandleMotion {
                     handle_count: cfg.handles,
@@ -386,7 +406,7 @@ pub fn sample_raw(
                 keep_locked(&mut m.data, &locks[i]);
                 let mask = locks[i].as_ref().map(|(_, mask, _)| *mask);
                 let m = a.project(&m, mask);
-                if options.articulate.every_step() {
+                if every_step[i] {
                     x0[..r.frames * f].copy_from_slice(&model.normalize(&m.data));
                 }
                 closed = Some(m.data);
@@ -496,5 +516,20 @@ fn keep_locked(data: &mut [f32], lock: &NormalizedLock) {
                 data[j] = raw[j];
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Articulate;
+
+    #[test]
+    fn auto_closes_every_step_unless_the_shoulders_are_free() {
+        // Without an articulation (nothing to free), `Auto` is every step; the fixed modes are
+        // what they say. A rig with free shoulders: `motion::articulate`'s shoulder test.
+        assert!(Articulate::Auto.every_step_for(None));
+        assert!(Articulate::EveryStep.every_step_for(None));
+        assert!(!Articulate::Final.every_step_for(None));
+        assert!(!Articulate::Off.every_step_for(None));
     }
 }

@@ -278,6 +278,12 @@ pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
 /// The cosine of the most a torso may lean for a raised hand to count (45°).
 const UPRIGHT_COS: f32 = std::f32::consts::FRAC_1_SQRT_2;
 
+/// Whether the torso lies tilted past 45° from upright in any frame of `m`: a body that falls over
+/// while it raises a hand, whatever the figure says.
+pub fn fell(m: &HandleMotion, probe: &Probe) -> bool {
+    probe.track(m).iter().any(|p| p[5].y < UPRIGHT_COS)
+}
+
 fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
     match check {
         Check::LeftHandUp | Check::RightHandUp => value > 0.0,
@@ -287,12 +293,22 @@ fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
     }
 }
 
+/// One cell: how many motions pass of how many, their median figure, and how many fell
+/// ([`fell`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cell {
+    pub passed: usize,
+    pub total: usize,
+    pub median: f32,
+    pub fell: usize,
+}
+
 /// One row of the table: the check, its prompts, and per column (real clips, the same closed, then each character)
 /// how many pass out of how many, with the median figure.
 pub struct Row {
     pub check: Check,
     pub prompts: Vec<String>,
-    pub columns: Vec<(usize, usize, f32)>,
+    pub columns: Vec<Cell>,
 }
 
 fn median(v: &mut [f32]) -> f32 {
@@ -383,14 +399,22 @@ pub fn run(
             rows.push(Row {
                 check,
                 prompts: Vec::new(),
-                columns: vec![(0, 0, f32::NAN); 2 + characters.len()],
+                columns: vec![
+                    Cell {
+                        passed: 0,
+                        total: 0,
+                        median: f32::NAN,
+                        fell: 0,
+                    };
+                    2 + characters.len()
+                ],
             });
             continue;
         }
         // The real clips, on their own template bodies, and the same clips with their joints closed as
         // the sampler closes a finished motion (its joint options, whatever `articulate` says): what
         // the representation keeps of a move once its handles may not part.
-        let mut real_and_closed = |it: &Item| -> Result<(f32, f32)> {
+        let mut real_and_closed = |it: &Item| -> Result<(f32, f32, bool, bool)> {
             if !probes.contains_key(&it.body) {
                 let body = cache.body(&it.body)?.1;
                 let joints = body.sampler_closing(&options.joints);
@@ -398,9 +422,12 @@ pub fn run(
             }
             let (probe, joints) = &probes[&it.body];
             let motion = cache.motion(it);
+            let closed = joints.project(&motion, None);
             Ok((
                 figure(check, &motion, probe),
-                figure(check, &joints.project(&motion, None), probe),
+                figure(check, &closed, probe),
+                fell(&motion, probe),
+                fell(&closed, probe),
             ))
         };
         // A run is faster than the median walk of the same kind: real, or closed.
@@ -410,7 +437,7 @@ pub fn run(
                 .iter()
                 .filter(|it| label_of(&it.take) == "walk" && it.body.starts_with("template"))
             {
-                let (r, c) = real_and_closed(it)?;
+                let (r, c, _, _) = real_and_closed(it)?;
                 raw.push(r);
                 shut.push(c);
             }
@@ -420,16 +447,29 @@ pub fn run(
         };
         let (mut real, mut closed) = (Vec::new(), Vec::new());
         let (mut real_pass, mut closed_pass) = (0, 0);
+        let (mut real_fell, mut closed_fell) = (0, 0);
         for it in &clips {
-            let (v, c) = real_and_closed(it)?;
+            let (v, c, fv, fc) = real_and_closed(it)?;
             real_pass += passes(check, v, real_walk) as usize;
             closed_pass += passes(check, c, closed_walk) as usize;
+            real_fell += fv as usize;
+            closed_fell += fc as usize;
             real.push(v);
             closed.push(c);
         }
         let mut columns = vec![
-            (real_pass, real.len(), median(&mut real)),
-            (closed_pass, closed.len(), median(&mut closed)),
+            Cell {
+                passed: real_pass,
+                total: real.len(),
+                median: median(&mut real),
+                fell: real_fell,
+            },
+            Cell {
+                passed: closed_pass,
+                total: closed.len(),
+                median: median(&mut closed),
+                fell: closed_fell,
+            },
         ];
         let captions: BTreeSet<&str> = clips
             .iter()
@@ -493,7 +533,12 @@ pub fn run(
                         .collect::<Vec<f32>>(),
                 );
             }
-            columns.push((pass, values.len(), median(&mut values)));
+            columns.push(Cell {
+                passed: pass,
+                total: values.len(),
+                median: median(&mut values),
+                fell: motions.iter().filter(|m| fell(m, rig)).count(),
+            });
         }
         if check == Check::WalkForward {
             walk_speeds = speeds_now;
@@ -515,7 +560,7 @@ fn limit(l: Option<f32>) -> String {
 /// The table in Markdown, then the prompts used.
 pub fn report(rows: &[Row], characters: &[&str], options: &SampleOptions) -> String {
     let mut s = format!(
-        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?} (bend limit {}, shoulders {}, elbows {}, held {:?}); cells: passed / total (median figure: m above the head, m forward, m/s, degrees left).\n\n| check | real test clips | real clips, joints closed |",
+        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?} (bend limit {}, shoulders {}, elbows {}, held {:?}); cells: passed / total (median figure: m above the head, m forward, m/s, degrees left; how many of them fell: the torso past 45° from upright in some frame).\n\n| check | real test clips | real clips, joints closed |",
         options.steps,
         options.guidance,
         options.seed,
@@ -539,8 +584,13 @@ pub fn report(rows: &[Row], characters: &[&str], options: &SampleOptions) -> Str
     s += "\n";
     for r in rows {
         s += &format!("| {} |", r.check.name());
-        for (p, n, m) in &r.columns {
-            s += &format!(" {p}/{n} ({m:.2}) |");
+        for c in &r.columns {
+            let fell = if c.fell > 0 {
+                format!("; {} fell", c.fell)
+            } else {
+                String::new()
+            };
+            s += &format!(" {}/{} ({:.2}{fell}) |", c.passed, c.total, c.median);
         }
         s += "\n";
     }
@@ -650,5 +700,8 @@ mod tests {
         assert!(upside_down.y < 0.0, "the head ends below the hips");
         let over = figure(Check::LeftHandUp, &tumbled, &probe);
         assert!(!passes(Check::LeftHandUp, over, None), "{over}");
+        // Of these, only the tumble fell.
+        assert!(fell(&tumbled, &probe));
+        assert!(!fell(&leaning, &probe) && !fell(&raised, &probe) && !fell(&at_rest, &probe));
     }
 }

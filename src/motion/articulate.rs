@@ -44,7 +44,10 @@ pub const DEFAULT_LIMIT: Option<f32> = Some(75.0 * std::f32::consts::PI / 180.0)
 /// `docs/EVAL.md`, session 26): on the bodies the denoiser trained on, hands above the head 8 → 22 of 48
 /// (held-out phrasings 7 → 19), walk, run and turn the same; real raise clips closed as the sampler
 /// closes them keep 46 / 48 of 60 / 57 raises above the head instead of 37 / 43; on 31 characters torn
-/// median 0.2 → 0.3 %, worst 3.6 % either way (the Casual 0.2 → 0.9 %).
+/// median 0.2 → 0.3 %, worst 3.6 % either way (the Casual 0.2 → 0.9 %). Those raises counted bodies that
+/// fell: closed at every step, free shoulders laid 44 of 48 left-hand raises down, so a rig with free
+/// shoulders is closed on the finished motion only (`diffusion::sample::Articulate::every_step_for`,
+/// session 29): 23 | 20 of 48 above the head, none fallen.
 pub const DEFAULT_SHOULDER_LIMIT: Option<Option<f32>> = Some(None);
 
 /// The bend limit of a humanoid's elbows (the forearm under a shoulder, `JointOptions::elbow_limit`):
@@ -590,6 +593,17 @@ impl Articulation {
             || (!self.elbows.is_empty() && self.elbow_limit.is_some())
     }
 
+    /// Whether a humanoid's shoulders turn further than the other joints may: shoulders found, and a
+    /// shoulder limit looser than the joint limit (or none where the others have one).
+    pub fn frees_shoulders(&self) -> bool {
+        !self.shoulders.is_empty()
+            && match (self.shoulder_limit, self.limit) {
+                (None, Some(_)) => true,
+                (Some(s), Some(l)) => s > l,
+                (_, None) => false,
+            }
+    }
+
     /// The upper arms held by the shoulder limit (see [`Articulation::with_shoulder_limit`]).
     pub fn shoulders(&self) -> &[usize] {
         &self.shoulders
@@ -617,7 +631,36 @@ impl Articulation {
     /// the vertices the two handles share: a handle that holds almost nothing may spin freely). Feed
     /// [`weighted_quantile`].
     pub fn weighted_bends(&self, motion: &HandleMotion) -> Vec<(f32, f32)> {
-        let weight: Vec<f32> = (0..self.handles.len())
+        let weight = self.tree_weights();
+        (0..motion.frame_count())
+            .flat_map(|f| {
+                self.bends(&motion.frame(f))
+                    .into_iter()
+                    .zip(&weight)
+                    .filter_map(|(b, &w)| b.map(|b| (b.to_degrees(), w)))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    /// Every twist of every frame of `motion` in degrees ([`Articulation::twists`]), weighted as
+    /// [`Articulation::weighted_bends`] weighs bends.
+    pub fn weighted_twists(&self, motion: &HandleMotion) -> Vec<(f32, f32)> {
+        let weight = self.tree_weights();
+        (0..motion.frame_count())
+            .flat_map(|f| {
+                self.twists(&motion.frame(f))
+                    .into_iter()
+                    .zip(&weight)
+                    .filter_map(|(t, &w)| t.map(|t| (t.to_degrees(), w)))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    /// Per handle, the weight of the joint to its parent in the tree (0 without one).
+    fn tree_weights(&self) -> Vec<f32> {
+        (0..self.handles.len())
             .map(|k| {
                 self.parent[k]
                     .and_then(|(q, _)| {
@@ -626,14 +669,29 @@ impl Articulation {
                     })
                     .map_or(0.0, |j| j.weight)
             })
-            .collect();
-        (0..motion.frame_count())
-            .flat_map(|f| {
-                self.bends(&motion.frame(f))
-                    .into_iter()
-                    .zip(&weight)
-                    .filter_map(|(b, &w)| b.map(|b| (b.to_degrees(), w)))
-                    .collect::<Vec<_>>()
+            .collect()
+    }
+
+    /// Per handle, how far (radians, 0–π) its rotation against its parent's in the joint tree turns
+    /// about its own bone — the line from the joint's pivot to the handle's rest centre — (the twist of
+    /// a swing–twist split; `None` without a parent or a bone). Linear blending collapses a limb
+    /// twisted far against its neighbour into a flat ribbon where the two meet.
+    pub fn twists(&self, frame: &HandleFrame) -> Vec<Option<f32>> {
+        (0..self.handles.len())
+            .map(|k| {
+                let (q, pivot) = self.parent[k]?;
+                let bone = (self.handles[k] - pivot).try_normalize()?;
+                let r = glam::Quat::from_mat3(
+                    &(frame.local_rotation[q].transpose() * frame.local_rotation[k]),
+                )
+                .normalize();
+                let along = bone * r.xyz().dot(bone);
+                let twist = glam::Quat::from_xyzw(along.x, along.y, along.z, r.w);
+                if twist.length_squared() < 1e-12 {
+                    // A half turn about an axis across the bone: no twist.
+                    return Some(0.0);
+                }
+                Some(twist.normalize().angle_between(glam::Quat::IDENTITY))
             })
             .collect()
     }
@@ -1065,6 +1123,42 @@ mod tests {
         assert!(art.mean_gap(&art.project(&m, None)) < 0.02 * art.gap(&frame));
     }
 
+    #[test]
+    fn a_twist_is_the_turn_about_the_bone_and_a_bend_is_not_one() {
+        let (rest, rig) = bar();
+        let art = Articulation::new(&rest, &rig);
+        let (q, pivot) = art.parent[2].expect("handle 2 hangs off the tree");
+        assert_eq!(q, 1);
+        // The bar runs along +X, so handle 2's bone does too.
+        let bone = (rig.handles[2] - pivot).normalize();
+        assert!(bone.x > 0.99);
+        let turned = |r: Mat3| {
+            let mut frame = HandleFrame::rest(3);
+            frame.local_rotation[2] = r;
+            art.twists(&frame)[2].expect("a bone")
+        };
+        // 50° about the bone is all twist, 50° across it none; a swing and a twist together keep the
+        // twist's share.
+        assert!(
+            (turned(Mat3::from_rotation_x(50f32.to_radians())).to_degrees() - 50.0).abs() < 0.01
+        );
+        assert!(turned(Mat3::from_rotation_z(50f32.to_radians())) < 1e-4);
+        let both =
+            Mat3::from_rotation_z(40f32.to_radians()) * Mat3::from_rotation_x(30f32.to_radians());
+        assert!((turned(both).to_degrees() - 30.0).abs() < 0.01);
+        // Relative to the parent: both turned alike, nothing twists.
+        let mut frame = HandleFrame::rest(3);
+        frame.local_rotation[1] = Mat3::from_rotation_x(1.0);
+        frame.local_rotation[2] = Mat3::from_rotation_x(1.0);
+        assert!(art.twists(&frame)[2].expect("a bone") < 1e-4);
+        assert_eq!(art.twists(&frame)[0], None, "the root has no parent");
+        // Weighted like the bends: one sample per joint and frame.
+        let mut m = HandleMotion::new(3, 20.0);
+        m.push_frame(&frame);
+        m.push_frame(&HandleFrame::rest(3));
+        assert_eq!(art.weighted_twists(&m).len(), art.weighted_bends(&m).len());
+    }
+
     /// A column of seven handles in bands down Y, band `i` held by handle `order[i]`.
     fn column(order: [usize; 7]) -> (Vec<Vec3>, HandleRig) {
         let rest: Vec<Vec3> = (0..70)
@@ -1124,6 +1218,16 @@ mod tests {
             .with_limit(Some(1.0))
             .with_shoulder_limit(None);
         assert!(unset.shoulders().is_empty());
+        // Which of these free the shoulders (the sampler's `Auto` closes them at the end only): free,
+        // or looser than the joint limit; not held as tight, not unset, not on a rig without limits.
+        assert!(art.frees_shoulders() && own.frees_shoulders());
+        assert!(!unset.frees_shoulders());
+        let tight = Articulation::new(&rest, &rig)
+            .with_limit(Some(1.0))
+            .with_shoulder_limit(Some(Some(0.8)));
+        assert_eq!(tight.shoulders(), &[5]);
+        assert!(!tight.frees_shoulders());
+        assert!(!art.clone().without_limits().frees_shoulders());
         // Slot 5 under the head (a plain column, handles in order): not a shoulder.
         let (rest, rig) = column([0, 1, 2, 3, 4, 5, 6]);
         let other = Articulation::new(&rest, &rig).with_shoulder_limit(Some(None));

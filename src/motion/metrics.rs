@@ -55,6 +55,118 @@ pub fn torn_edges(edges: &[[u32; 2]], rest: &[Vec3], frames: &[Vec<Vec3>]) -> f3
     torn as f32 / (counted * frames.len()) as f32
 }
 
+/// How many regions [`Regions::spatial`] cuts a mesh into: a humanoid's arm spans two or three.
+pub const TORN_REGIONS: usize = 32;
+
+/// A mesh cut into regions of about equal size in space, whatever its rig or tessellation: the
+/// torn share of its worst region ([`Regions::worst_torn`]) shows an arm torn to a blade that the whole
+/// mesh's share hides (2 % of a humanoid's edges is one arm's worth).
+#[derive(Clone, Debug)]
+pub struct Regions {
+    of_vertex: Vec<u32>,
+    count: usize,
+}
+
+impl Regions {
+    /// `count` regions around seeds spread by farthest-point sampling from the vertex nearest the
+    /// middle of the bounds; each vertex joins its nearest seed. Deterministic.
+    pub fn spatial(rest: &[Vec3], count: usize) -> Self {
+        if rest.is_empty() || count == 0 {
+            return Self {
+                of_vertex: vec![0; rest.len()],
+                count: 1,
+            };
+        }
+        let (lo, hi) = rest
+            .iter()
+            .fold((rest[0], rest[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let middle = 0.5 * (lo + hi);
+        let first = (0..rest.len())
+            .min_by(|&a, &b| {
+                (rest[a] - middle)
+                    .length_squared()
+                    .total_cmp(&(rest[b] - middle).length_squared())
+            })
+            .unwrap_or(0);
+        let mut of_vertex = vec![0u32; rest.len()];
+        let mut nearest: Vec<f32> = rest
+            .iter()
+            .map(|p| (*p - rest[first]).length_squared())
+            .collect();
+        let mut seeds = 1;
+        while seeds < count.min(rest.len()) {
+            let (far, d) = nearest
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map(|(i, d)| (i, *d))
+                .unwrap_or((0, 0.0));
+            if d <= 0.0 {
+                break;
+            }
+            for (v, p) in rest.iter().enumerate() {
+                let dv = (*p - rest[far]).length_squared();
+                if dv < nearest[v] {
+                    nearest[v] = dv;
+                    of_vertex[v] = seeds as u32;
+                }
+            }
+            seeds += 1;
+        }
+        Self {
+            of_vertex,
+            count: seeds,
+        }
+    }
+
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// Each vertex's region.
+    pub fn of_vertex(&self) -> &[u32] {
+        &self.of_vertex
+    }
+
+    /// The region whose edges (an edge belongs to its first vertex's region) tear most, as in
+    /// [`torn_edges`], and that share; regions holding fewer than a quarter of an even share of the
+    /// edges are left out (a sword's tip or a stray vertex makes a seed of its own). `None` when no
+    /// region counts or there are no frames.
+    pub fn worst_torn(
+        &self,
+        edges: &[[u32; 2]],
+        rest: &[Vec3],
+        frames: &[Vec<Vec3>],
+    ) -> Option<(usize, f32)> {
+        let len = |p: &[Vec3], e: &[u32; 2]| (p[e[0] as usize] - p[e[1] as usize]).length();
+        let mut counted = vec![0usize; self.count];
+        let mut torn = vec![0usize; self.count];
+        let kept: Vec<(usize, f32, &[u32; 2])> = edges
+            .iter()
+            .filter_map(|e| {
+                let r = len(rest, e);
+                let region = *self.of_vertex.get(e[0] as usize)? as usize;
+                (r > 1e-9).then_some((region, r, e))
+            })
+            .collect();
+        for (region, _, _) in &kept {
+            counted[*region] += 1;
+        }
+        for f in frames {
+            for (region, r, e) in &kept {
+                if !(1.0 / TORN_RATIO..=TORN_RATIO).contains(&(len(f, e) / r)) {
+                    torn[*region] += 1;
+                }
+            }
+        }
+        let least = kept.len() / (4 * self.count).max(1);
+        (0..self.count)
+            .filter(|&k| counted[k] > 0 && counted[k] >= least && !frames.is_empty())
+            .map(|k| (k, torn[k] as f32 / (counted[k] * frames.len()) as f32))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+}
+
 /// Per vertex, the share of `frames` in which one of its edges is torn (as in [`torn_edges`]): where a
 /// motion tears, to paint it and to name the part it tears at.
 pub fn torn_vertices(edges: &[[u32; 2]], rest: &[Vec3], frames: &[Vec<Vec3>]) -> Vec<f32> {
@@ -419,6 +531,43 @@ mod tests {
         both.push(stretched[0].clone());
         assert_eq!(torn_vertices(&edges, &rest, &both), vec![1.0 / 6.0; 3]);
         assert_eq!(torn_vertices(&edges, &rest, &frames), vec![0.0; 3]);
+    }
+
+    #[test]
+    fn the_worst_region_shows_a_limb_torn_where_the_mesh_share_hides_it() {
+        // A chain of 201 vertices along x, 200 edges; the last 10 edges (one end) stretched ×3.
+        let rest: Vec<Vec3> = (0..=200).map(|i| Vec3::X * i as f32).collect();
+        let edges: Vec<[u32; 2]> = (0..200).map(|i| [i, i + 1]).collect();
+        let torn: Vec<Vec3> = rest
+            .iter()
+            .map(|p| {
+                if p.x > 190.0 {
+                    Vec3::X * (190.0 + 3.0 * (p.x - 190.0))
+                } else {
+                    *p
+                }
+            })
+            .collect();
+        let frames = vec![rest.clone(), torn];
+        assert!((torn_edges(&edges, &rest, &frames) - 10.0 / 400.0).abs() < 1e-6);
+        let regions = Regions::spatial(&rest, 10);
+        assert_eq!(regions.count(), 10);
+        // The seeds spread out: no region holds more than a fifth of the chain, or fewer than 5.
+        for k in 0..10u32 {
+            let n = regions.of_vertex().iter().filter(|&&r| r == k).count();
+            assert!((5..=40).contains(&n), "region {k}: {n} vertices");
+        }
+        let (k, share) = regions.worst_torn(&edges, &rest, &frames).expect("regions");
+        // The end's region: most of its edges torn in one frame of the two.
+        assert_eq!(regions.of_vertex()[200], k as u32);
+        assert!(share > 0.2 && share <= 0.5, "{share}");
+        // Nothing torn, nothing worse than 0; no frames, no figure.
+        assert_eq!(
+            regions.worst_torn(&edges, &rest, &frames[..1]).map(|x| x.1),
+            Some(0.0)
+        );
+        assert_eq!(regions.worst_torn(&edges, &rest, &[]), None);
+        assert_eq!(Regions::spatial(&[], 4).worst_torn(&[], &[], &frames), None);
     }
 
     #[test]

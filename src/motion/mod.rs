@@ -18,8 +18,8 @@ pub use handle_motion::{
     HandleFrame, HandleMotion, HandleRig, RestTurn, SkeletonJoint, turned_rest,
 };
 pub use metrics::{
-    Contacts, Seams, TORN_RATIO, arap_loss, mean_vertex_distance, point_speeds, torn_edges,
-    torn_vertices, vertex_speeds,
+    Contacts, Regions, Seams, TORN_RATIO, TORN_REGIONS, arap_loss, mean_vertex_distance,
+    point_speeds, torn_edges, torn_vertices, vertex_speeds,
 };
 pub use rotation::{
     Rot6, best_fit_rigid, mat3_from_rot6, quat_from_rot6, rot6_from_mat3, rot6_from_quat,

@@ -534,24 +534,37 @@ fn a_long_tail_gets_a_chain_and_holds_the_characters_own_clip_better() {
     );
 }
 
-/// The default closing of the joints: every denoising step on a rig without chains, the finished
-/// motion only on one with chains (where closing every step runs away: `docs/EVAL.md`, session 19) —
-/// the shipped networks on the bundled Trex and Casual, two short generations each, compared exactly.
+/// The default closing of the joints: every denoising step on a rig without chains or free shoulders,
+/// the finished motion only on one with chains (where closing every step runs away: `docs/EVAL.md`,
+/// session 19) or free shoulders (where it lays a body raising a hand down: session 29) — the shipped
+/// networks on the bundled Trex, Casual and Knight, short generations, compared exactly.
 #[test]
-fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
+fn the_default_closing_is_final_on_a_chained_rig_or_free_shoulders_and_every_step_elsewhere() {
     use tapmo::diffusion::sample::{Articulate, SampleOptions};
 
     let device = Device::flex();
     let (model, encoder) = shipped_motion_networks(&device);
     let predictor = HandlePredictor::load_default(&device).expect("the shipped predictor loads");
     assert_eq!(Articulate::default(), Articulate::Auto);
-    for (name, chained) in [("Trex", true), ("Casual", false)] {
+    // (character, has chains, has free shoulders: its joint tree runs chest → upper arm → forearm)
+    for (name, chained, shoulders) in [
+        ("Trex", true, false),
+        ("Casual", false, true),
+        ("KnightCharacter", false, false),
+    ] {
         let path = tapmo::assets::assets_dir().join(format!("characters/{name}.glb"));
         let mesh = tapmo::mesh::load(&path)
             .expect("a bundled character loads")
             .mesh;
         let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
         assert_eq!(!pred.rig.chains.is_empty(), chained, "{name}'s chains");
+        let nrig = tapmo::diffusion::animate::NormalizedRig::new(&pred.rig, &mesh.positions);
+        let joints = tapmo::handles::chains::network_closing(
+            &nrig.norm.apply(&mesh.positions),
+            &nrig.rig,
+            &Default::default(),
+        );
+        assert_eq!(joints.frees_shoulders(), shoulders, "{name}'s shoulders");
         let generate = |articulate| {
             let options = SampleOptions {
                 steps: 4,
@@ -566,7 +579,11 @@ fn the_default_closing_is_final_on_a_chained_rig_and_every_step_elsewhere() {
             generate(Articulate::EveryStep),
         );
         assert_ne!(final_, every, "{name}: the two closings differ");
-        let expected = if chained { &final_ } else { &every };
+        let expected = if chained || shoulders {
+            &final_
+        } else {
+            &every
+        };
         assert_eq!(&auto, expected, "{name}: the default closing");
     }
 }

@@ -28,7 +28,7 @@ pub enum ArticulateArg {
     Off,
     Final,
     EveryStep,
-    /// Every step, or final on a rig with chains (the default).
+    /// Every step, or final on a rig with chains or free shoulders (the default).
     Auto,
 }
 

@@ -18,7 +18,9 @@ use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
 use tapmo::math::median;
 use tapmo::motion::adapt::edges_of;
-use tapmo::motion::{Articulation, HandleMotion, drive_motion, torn_edges, torn_vertices};
+use tapmo::motion::{
+    Articulation, HandleMotion, Regions, TORN_REGIONS, drive_motion, torn_edges, torn_vertices,
+};
 
 /// Separate pieces touch where their vertices lie this close at rest (share of the largest extent)…
 const CONTACT_RADIUS: f32 = 0.01;
@@ -26,6 +28,9 @@ const CONTACT_RADIUS: f32 = 0.01;
 const PARTED_GAP: f32 = 0.05;
 /// The two sides of a joint of the handles' tree pair up within this share of the largest extent…
 const SEAM_RADIUS: f32 = 0.01;
+
+/// A body whose best rigid fit tilts its up further than this from upright (degrees) has fallen.
+const FALLEN_DEGREES: f32 = 45.0;
 
 /// A generated motion tearing at least this share of edges gets a log line naming where it tears.
 const TORN_NAMED: f32 = 0.01;
@@ -126,15 +131,23 @@ struct Row {
     real: Option<(String, f32, f32, f32, f32)>,
     /// Per compared mode: torn per prompt.
     generated: Vec<Vec<f32>>,
+    /// Per compared mode, per prompt: the torn share of the mesh's worst region ([`Regions`]); then the
+    /// own clip's, as skinned and refitted.
+    regions: (Vec<Vec<f32>>, Option<(f32, f32)>),
     /// Per compared mode: how far the body moves apart from its global transform (% of height), per
     /// prompt: a closing that freezes the limbs would lower tearing by not moving.
     moved: Vec<Vec<f32>>,
+    /// Per compared mode: the share of frames the body lies tilted past [`FALLEN_DEGREES`], per
+    /// prompt ([`body_motion`]); then the own clip's.
+    fallen: (Vec<Vec<f32>>, Option<f32>),
     /// Per compared mode: the share of contacts between separate pieces that part, per prompt; `None`
     /// when the mesh is one piece. Then the characters' own clips.
     parted: Option<(Vec<Vec<f32>>, Option<f32>)>,
     /// How far joined handles turn against each other ([`bend_p95`]): per compared mode per prompt, then
     /// the own clip's refit.
     bends: (Vec<Vec<f32>>, Option<f32>),
+    /// The same of twists ([`twist_p95`]).
+    twists: (Vec<Vec<f32>>, Option<f32>),
     /// `None` when no joint has a seam.
     opened: Option<Opened>,
     seconds: Vec<f64>,
@@ -154,21 +167,38 @@ fn bend_p95(joints: &Articulation, motion: &HandleMotion) -> f32 {
     tapmo::motion::articulate::weighted_quantile(&mut joints.weighted_bends(motion), 0.95)
 }
 
+/// The same of how far joined handles twist against each other about their bones
+/// ([`Articulation::twists`]).
+fn twist_p95(joints: &Articulation, motion: &HandleMotion) -> f32 {
+    tapmo::motion::articulate::weighted_quantile(&mut joints.weighted_twists(motion), 0.95)
+}
+
 /// How much the body bends: per frame, the mean distance of the posed vertices from the rest mesh moved
 /// rigidly onto them (best rigid fit), in % of height. A closing that froze the limbs into a rigid block
 /// would lower tearing by not moving; this shows it.
-fn body_motion(rest: &[glam::Vec3], frames: &[Vec<glam::Vec3>], height: f32) -> f32 {
+///
+/// And the share of frames in which that fit tilts the body's up more than [`FALLEN_DEGREES`] from
+/// upright: a body lying down tears nothing, so torn edges cannot see it.
+fn body_motion(rest: &[glam::Vec3], frames: &[Vec<glam::Vec3>], height: f32) -> (f32, f32) {
     let ones = vec![1.0f32; rest.len()];
     let mut sum = 0.0f64;
     let mut n = 0usize;
+    let mut fallen = 0usize;
+    let upright = FALLEN_DEGREES.to_radians().cos();
     for posed in frames {
         let g = tapmo::motion::best_fit_rigid(rest, posed, &ones, None);
+        if (g.rotation * glam::Vec3::Y).y < upright {
+            fallen += 1;
+        }
         for (p, q) in rest.iter().zip(posed) {
             sum += (g.apply(*p) - *q).length() as f64;
             n += 1;
         }
     }
-    (100.0 * sum / n.max(1) as f64) as f32 / height.max(1e-9)
+    (
+        (100.0 * sum / n.max(1) as f64) as f32 / height.max(1e-9),
+        fallen as f32 / frames.len().max(1) as f32,
+    )
 }
 
 /// The handle whose vertices (by strongest weight, `side`) carry most of the torn vertex-frames, and
@@ -183,6 +213,22 @@ fn tears_most_at(torn_at: &[f32], side: &[u32], handles: usize) -> Option<(usize
     let total: f64 = per.iter().sum();
     let (h, most) = per.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
     (total > 0.0).then(|| (h, (*most / total) as f32))
+}
+
+/// The rest mesh with the rig's rest turns applied through its skin (linear blend), as the first frame
+/// of every generated motion holds them where nothing else moves.
+fn turned_skin(skin: &tapmo::motion::HandleRig, rest: &[glam::Vec3]) -> Vec<glam::Vec3> {
+    (rest.iter().enumerate())
+        .map(|(v, &p)| {
+            let row = skin.row(v);
+            let mut moved = p;
+            for t in &skin.rest_turns {
+                let w = row.get(t.handle).copied().unwrap_or(0.0);
+                moved += w * (t.turn * (p - t.pivot) + t.pivot - p);
+            }
+            moved
+        })
+        .collect()
 }
 
 /// "median / worst %" of shares 0–1.
@@ -276,6 +322,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let mut parted_real = None;
             let joints = Articulation::new(rest, skin);
             let mut bends_real = None;
+            let mut twists_real = None;
             let side: Vec<u32> = (0..rest.len())
                 .map(|v| {
                     let row = skin.row(v);
@@ -293,6 +340,25 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             );
             let seam_gap = a.seam_gap * extent;
             let mut opened_real = None;
+            let regions = Regions::spatial(rest, TORN_REGIONS);
+            let worst_region = |frames: &[Vec<glam::Vec3>]| {
+                regions
+                    .worst_torn(&edges, rest, frames)
+                    .map_or(0.0, |(_, share)| share)
+            };
+            let mut regions_real = None;
+            let mut fallen_real = None;
+            if !skin.rest_turns.is_empty() {
+                // Every generated frame starts from the arms turned to the motion data's rest: what
+                // that turn alone tears is in every frame.
+                let turned = [turned_skin(skin, rest)];
+                eprintln!(
+                    "{}: the arms' turn to the motion data's rest alone tears {} %, worst region {} %",
+                    path.display(),
+                    pct(torn_edges(&edges, rest, &turned)),
+                    pct(worst_region(&turned))
+                );
+            }
             // The first clip (6 s at most): the file's own motion, and that motion through the
             // predicted rig.
             let own = character
@@ -306,16 +372,23 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     let r = tapmo::bake::refit(&character, &clip, skin, Default::default())?;
                     parted_real = Some(contacts.parted(&r.reference, gap));
                     bends_real = Some(bend_p95(&joints, &r.motion));
+                    twists_real = Some(twist_p95(&joints, &r.motion));
+                    let refitted = drive_motion(rest, skin, &r.motion);
                     opened_real = Some((
                         seams.opened(&r.reference, seam_gap),
-                        seams.opened(&drive_motion(rest, skin, &r.motion), seam_gap),
+                        seams.opened(&refitted, seam_gap),
                     ));
+                    regions_real = Some((worst_region(&r.reference), worst_region(&refitted)));
                     Some((
                         clip.name.clone(),
                         r.torn_reference,
                         r.torn_fit,
                         100.0 * r.mean_error,
-                        body_motion(rest, &r.reference, mesh.height()),
+                        {
+                            let (bending, lying) = body_motion(rest, &r.reference, mesh.height());
+                            fallen_real = Some(lying);
+                            bending
+                        },
                     ))
                 }
                 None => None,
@@ -361,16 +434,22 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 );
             }
             let mut generated = Vec::new();
+            let mut region_torn = Vec::new();
             let mut moved = Vec::new();
+            let mut fallen = Vec::new();
             let mut parted = Vec::new();
             let mut bends = Vec::new();
+            let mut twists = Vec::new();
             let mut opened = Vec::new();
             let mut seconds = Vec::new();
             for (m, (_, articulate, refine)) in modes.iter().enumerate() {
                 let mut torn = Vec::new();
+                let mut region_here = Vec::new();
                 let mut moved_here = Vec::new();
+                let mut fallen_here = Vec::new();
                 let mut parted_here = Vec::new();
                 let mut bends_here = Vec::new();
+                let mut twists_here = Vec::new();
                 let mut opened_here = Vec::new();
                 for (p, prompt) in prompts.iter().enumerate() {
                     let job = OnMesh {
@@ -407,6 +486,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     let frames = drive_motion(rest, skin, &motion);
                     let torn_here = torn_edges(&edges, rest, &frames);
                     torn.push(torn_here);
+                    region_here.push(worst_region(&frames));
                     let torn_at = torn_vertices(&edges, rest, &frames);
                     if m == 0
                         && torn_here >= TORN_NAMED
@@ -423,9 +503,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                             pct(share)
                         );
                     }
-                    moved_here.push(body_motion(rest, &frames, mesh.height()));
+                    let (bending, lying) = body_motion(rest, &frames, mesh.height());
+                    moved_here.push(bending);
+                    fallen_here.push(lying);
                     parted_here.push(contacts.parted(&frames, gap));
                     bends_here.push(bend_p95(&joints, &motion));
+                    twists_here.push(twist_p95(&joints, &motion));
                     let per_joint = seams.opened_per_joint(&frames, seam_gap);
                     opened_here.push(seams.opened(&frames, seam_gap));
                     let worst = seams
@@ -474,9 +557,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     }
                 }
                 generated.push(torn);
+                region_torn.push(region_here);
                 moved.push(moved_here);
+                fallen.push(fallen_here);
                 parted.push(parted_here);
                 bends.push(bends_here);
+                twists.push(twists_here);
                 opened.push(opened_here);
             }
             Ok(Row {
@@ -484,9 +570,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 vertices: mesh.vertex_count(),
                 real,
                 generated,
+                regions: (region_torn, regions_real),
                 moved,
+                fallen: (fallen, fallen_real),
                 parted: (!contacts.is_empty()).then_some((parted, parted_real)),
                 bends: (bends, bends_real),
+                twists: (twists, twists_real),
                 opened: (!seams.is_empty()).then_some(Opened {
                     generated: opened,
                     own: opened_real,
@@ -508,6 +597,18 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     .1
                     .map(|b| format!(", own clip {b:.0}°"))
                     .unwrap_or_default();
+                let twists = r
+                    .twists
+                    .0
+                    .iter()
+                    .map(|x| format!("{:.0}", mean(x)))
+                    .collect::<Vec<_>>()
+                    .join(" / ");
+                let own_twists = r
+                    .twists
+                    .1
+                    .map(|b| format!(", own clip {b:.0}°"))
+                    .unwrap_or_default();
                 let opened = match &r.opened {
                     Some(o) => format!(
                         "; joints opened {} %{}",
@@ -523,7 +624,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     None => String::new(),
                 };
                 eprintln!(
-                    "{}: {}; bends {bends}°{own_bends}{opened}{}",
+                    "{}: {}; worst region {} %; fallen {} %{}; bends {bends}°{own_bends}; twists {twists}°{own_twists}{opened}{}",
                     r.name,
                     modes
                         .iter()
@@ -531,6 +632,22 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         .map(|((n, _, _), t)| format!("{n} {} %", pct(mean(t))))
                         .collect::<Vec<_>>()
                         .join(", "),
+                    r.regions
+                        .0
+                        .iter()
+                        .map(|x| pct(mean(x)))
+                        .collect::<Vec<_>>()
+                        .join(" / "),
+                    r.fallen
+                        .0
+                        .iter()
+                        .map(|x| pct(mean(x)))
+                        .collect::<Vec<_>>()
+                        .join(" / "),
+                    r.fallen
+                        .1
+                        .map(|f| format!(", own clip {} %", pct(f)))
+                        .unwrap_or_default(),
                     match &r.parted {
                         Some((p, own)) => format!(
                             "; pieces parted {} %{}",
@@ -603,10 +720,10 @@ fn render(
     }
     let _ = write!(
         s,
-        " worst prompt ({0}) | joints opened ({0}) |\n|---|---|---|---|---|---|",
+        " worst prompt ({0}) | worst region ({0}) | own clip's worst region: as skinned / refit | fallen ({0}) | joints opened ({0}) |\n|---|---|---|---|---|---|",
         modes[0].0
     );
-    for _ in 0..=modes.len() + 1 {
+    for _ in 0..=modes.len() + 4 {
         s.push_str("---|");
     }
     s.push('\n');
@@ -630,7 +747,17 @@ fn render(
             .as_ref()
             .map(|o| pct(mean(&o.generated[0])))
             .unwrap_or_else(|| "—".into());
-        let _ = writeln!(s, " {} | {opened} |", pct(worst));
+        let own_region = r
+            .regions
+            .1
+            .map_or_else(|| "—".into(), |(o, f)| format!("{} / {}", pct(o), pct(f)));
+        let _ = writeln!(
+            s,
+            " {} | {} | {own_region} | {} | {opened} |",
+            pct(worst),
+            pct(mean(&r.regions.0[0])),
+            pct(mean(&r.fallen.0[0]))
+        );
     }
     let col = |f: &dyn Fn(&Row) -> Option<f32>| -> (String, String) {
         let v: Vec<f32> = rows.iter().filter_map(f).collect();
@@ -657,12 +784,26 @@ fn render(
         }
         let _ = writeln!(
             s,
-            " {} | {} |",
+            " {} | {} | {} / {} | {} | {} |",
             sel(col(&|r| Some(
                 r.generated[0].iter().copied().fold(0.0, f32::max)
             ))),
+            sel(col(&|r| Some(mean(&r.regions.0[0])))),
+            sel(col(&|r| r.regions.1.map(|x| x.0))),
+            sel(col(&|r| r.regions.1.map(|x| x.1))),
+            sel(col(&|r| Some(mean(&r.fallen.0[0])))),
             sel(col(&|r| r.opened.as_ref().map(|o| mean(&o.generated[0]))))
         );
+    }
+    let _ = writeln!(
+        s,
+        "\nWorst region: the mesh cut into {TORN_REGIONS} regions of about equal size in space \
+         (farthest-point seeds, whatever the rig), the torn share of the region that tears most, mean over prompts; \
+         per mode, median / worst over characters:"
+    );
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v = rows.iter().map(|r| mean(&r.regions.0[m])).collect();
+        let _ = writeln!(s, "- {name}: {}", median_worst(v));
     }
     let _ = writeln!(
         s,
@@ -682,6 +823,26 @@ fn render(
             "- the characters' own clips ({}): {:.2} %",
             own.len(),
             median(own)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nFallen (the share of frames in which the rest mesh's best rigid fit tilts the body's up more than \
+         {FALLEN_DEGREES:.0}° from upright, mean over prompts; median / worst over characters, and how many fall in any frame):"
+    );
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v: Vec<f32> = rows.iter().map(|r| mean(&r.fallen.0[m])).collect();
+        let any = v.iter().filter(|x| **x > 0.0).count();
+        let _ = writeln!(s, "- {name}: {}; {any} of {}", median_worst(v), rows.len());
+    }
+    let own: Vec<f32> = rows.iter().filter_map(|r| r.fallen.1).collect();
+    if !own.is_empty() {
+        let any = own.iter().filter(|x| **x > 0.0).count();
+        let n = own.len();
+        let _ = writeln!(
+            s,
+            "- the characters' own clips ({n}): {}; {any} of {n}",
+            median_worst(own)
         );
     }
     let with: Vec<&Row> = rows.iter().filter(|r| r.parted.is_some()).collect();
@@ -770,6 +931,24 @@ fn render(
             stat(own)
         );
     }
+    let _ = writeln!(
+        s,
+        "\nTwists (how far a handle turns against its parent about its bone, from the joint to its centre, \
+         degrees: 95th percentile over frames and joints; median / worst over characters of the mean over prompts):"
+    );
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v = rows.iter().map(|r| mean(&r.twists.0[m])).collect();
+        let _ = writeln!(s, "- {name}: {}", stat(v));
+    }
+    let own: Vec<f32> = rows.iter().filter_map(|r| r.twists.1).collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips, refitted ({}): {}",
+            own.len(),
+            stat(own)
+        );
+    }
     let n = prompts.len().max(1);
     let _ = writeln!(
         s,
@@ -796,7 +975,28 @@ fn degrees(limit: JointLimit) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::tears_most_at;
+    use super::{body_motion, tears_most_at};
+    use glam::{Mat3, Vec3};
+
+    #[test]
+    fn a_body_tilted_past_45_degrees_has_fallen_and_a_rigid_one_does_not_bend() {
+        // A standing column, 2 high: walked aside, leaned 30°, laid on its side.
+        let rest: Vec<Vec3> = (0..20)
+            .map(|i| Vec3::new((i % 3) as f32 * 0.1, i as f32 * 0.1, (i % 2) as f32 * 0.1))
+            .collect();
+        let turned = |r: Mat3| rest.iter().map(|p| r * *p).collect::<Vec<_>>();
+        let walked: Vec<Vec3> = rest.iter().map(|p| *p + Vec3::X).collect();
+        let frames = vec![
+            walked,
+            turned(Mat3::from_rotation_z(30f32.to_radians())),
+            turned(Mat3::from_rotation_z(90f32.to_radians())),
+            turned(Mat3::from_rotation_x(-60f32.to_radians())),
+        ];
+        let (bending, fallen) = body_motion(&rest, &frames, 2.0);
+        assert!(bending < 1e-3, "rigid frames bend {bending}");
+        assert!((fallen - 0.5).abs() < 1e-6, "{fallen}");
+        assert_eq!(body_motion(&rest, &[], 2.0).1, 0.0);
+    }
 
     #[test]
     fn the_part_that_tears_most_is_named_with_its_share() {
