@@ -631,36 +631,23 @@ impl Articulation {
     /// the vertices the two handles share: a handle that holds almost nothing may spin freely). Feed
     /// [`weighted_quantile`].
     pub fn weighted_bends(&self, motion: &HandleMotion) -> Vec<(f32, f32)> {
-        let weight = self.tree_weights();
-        (0..motion.frame_count())
-            .flat_map(|f| {
-                self.bends(&motion.frame(f))
-                    .into_iter()
-                    .zip(&weight)
-                    .filter_map(|(b, &w)| b.map(|b| (b.to_degrees(), w)))
-                    .collect::<Vec<_>>()
-            })
-            .collect()
+        self.weighted(motion, |frame| self.bends(frame))
     }
 
     /// Every twist of every frame of `motion` in degrees ([`Articulation::twists`]), weighted as
     /// [`Articulation::weighted_bends`] weighs bends.
     pub fn weighted_twists(&self, motion: &HandleMotion) -> Vec<(f32, f32)> {
-        let weight = self.tree_weights();
-        (0..motion.frame_count())
-            .flat_map(|f| {
-                self.twists(&motion.frame(f))
-                    .into_iter()
-                    .zip(&weight)
-                    .filter_map(|(t, &w)| t.map(|t| (t.to_degrees(), w)))
-                    .collect::<Vec<_>>()
-            })
-            .collect()
+        self.weighted(motion, |frame| self.twists(frame))
     }
 
-    /// Per handle, the weight of the joint to its parent in the tree (0 without one).
-    fn tree_weights(&self) -> Vec<f32> {
-        (0..self.handles.len())
+    /// Per frame of `motion`, each handle's angle (`per_frame`, radians) in degrees, with the weight of
+    /// the joint to its parent in the tree.
+    fn weighted(
+        &self,
+        motion: &HandleMotion,
+        per_frame: impl Fn(&HandleFrame) -> Vec<Option<f32>>,
+    ) -> Vec<(f32, f32)> {
+        let weight: Vec<f32> = (0..self.handles.len())
             .map(|k| {
                 self.parent[k]
                     .and_then(|(q, _)| {
@@ -668,6 +655,15 @@ impl Articulation {
                         self.joints.iter().find(|j| (j.a, j.b) == (a, b))
                     })
                     .map_or(0.0, |j| j.weight)
+            })
+            .collect();
+        (0..motion.frame_count())
+            .flat_map(|f| {
+                per_frame(&motion.frame(f))
+                    .into_iter()
+                    .zip(&weight)
+                    .filter_map(|(a, &w)| a.map(|a| (a.to_degrees(), w)))
+                    .collect::<Vec<_>>()
             })
             .collect()
     }

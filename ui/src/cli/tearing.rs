@@ -231,6 +231,27 @@ fn turned_skin(skin: &tapmo::motion::HandleRig, rest: &[glam::Vec3]) -> Vec<glam
         .collect()
 }
 
+/// Per compared mode the mean over prompts of an angle (degrees), and the own clip's: "55 / 60°, own
+/// clip 98°".
+fn angles((generated, own): &(Vec<Vec<f32>>, Option<f32>)) -> String {
+    let modes = (generated.iter())
+        .map(|x| format!("{:.0}", mean(x)))
+        .collect::<Vec<_>>()
+        .join(" / ");
+    let own = own
+        .map(|b| format!(", own clip {b:.0}°"))
+        .unwrap_or_default();
+    format!("{modes}°{own}")
+}
+
+/// Per compared mode the mean over prompts of a share, in %: "0.3 / 1.2".
+fn per_mode(shares: &[Vec<f32>]) -> String {
+    (shares.iter())
+        .map(|x| pct(mean(x)))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
 /// "median / worst %" of shares 0–1.
 fn median_worst(v: Vec<f32>) -> String {
     format!(
@@ -585,38 +606,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         })();
         match row {
             Ok(r) => {
-                let bends = r
-                    .bends
-                    .0
-                    .iter()
-                    .map(|x| format!("{:.0}", mean(x)))
-                    .collect::<Vec<_>>()
-                    .join(" / ");
-                let own_bends = r
-                    .bends
-                    .1
-                    .map(|b| format!(", own clip {b:.0}°"))
-                    .unwrap_or_default();
-                let twists = r
-                    .twists
-                    .0
-                    .iter()
-                    .map(|x| format!("{:.0}", mean(x)))
-                    .collect::<Vec<_>>()
-                    .join(" / ");
-                let own_twists = r
-                    .twists
-                    .1
-                    .map(|b| format!(", own clip {b:.0}°"))
-                    .unwrap_or_default();
+                let bends = angles(&r.bends);
+                let twists = angles(&r.twists);
                 let opened = match &r.opened {
                     Some(o) => format!(
                         "; joints opened {} %{}",
-                        o.generated
-                            .iter()
-                            .map(|x| pct(mean(x)))
-                            .collect::<Vec<_>>()
-                            .join(" / "),
+                        per_mode(&o.generated),
                         o.own
                             .map(|(o, f)| format!(", own clip {} %, refit {} %", pct(o), pct(f)))
                             .unwrap_or_default()
@@ -624,7 +619,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     None => String::new(),
                 };
                 eprintln!(
-                    "{}: {}; worst region {} %; fallen {} %{}; bends {bends}°{own_bends}; twists {twists}°{own_twists}{opened}{}",
+                    "{}: {}; worst region {} %; fallen {} %{}; bends {bends}; twists {twists}{opened}{}",
                     r.name,
                     modes
                         .iter()
@@ -632,18 +627,8 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         .map(|((n, _, _), t)| format!("{n} {} %", pct(mean(t))))
                         .collect::<Vec<_>>()
                         .join(", "),
-                    r.regions
-                        .0
-                        .iter()
-                        .map(|x| pct(mean(x)))
-                        .collect::<Vec<_>>()
-                        .join(" / "),
-                    r.fallen
-                        .0
-                        .iter()
-                        .map(|x| pct(mean(x)))
-                        .collect::<Vec<_>>()
-                        .join(" / "),
+                    per_mode(&r.regions.0),
+                    per_mode(&r.fallen.0),
                     r.fallen
                         .1
                         .map(|f| format!(", own clip {} %", pct(f)))
@@ -651,10 +636,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     match &r.parted {
                         Some((p, own)) => format!(
                             "; pieces parted {} %{}",
-                            p.iter()
-                                .map(|x| pct(mean(x)))
-                                .collect::<Vec<_>>()
-                                .join(" / "),
+                            per_mode(p),
                             own.map(|o| format!(", own clip {} %", pct(o)))
                                 .unwrap_or_default()
                         ),
@@ -906,11 +888,6 @@ fn render(
             median_worst(own.iter().map(|o| o.1).collect())
         );
     }
-    let _ = writeln!(
-        s,
-        "\nBends (how far a handle turns against its parent in the joint tree, degrees: 95th percentile over \
-         frames and joints; median / worst over characters of the mean over prompts):"
-    );
     let stat = |v: Vec<f32>| {
         format!(
             "{:.0} / {:.0}°",
@@ -918,36 +895,34 @@ fn render(
             v.iter().copied().fold(0.0, f32::max)
         )
     };
-    for (m, (name, _, _)) in modes.iter().enumerate() {
-        let v = rows.iter().map(|r| mean(&r.bends.0[m])).collect();
-        let _ = writeln!(s, "- {name}: {}", stat(v));
-    }
-    let own: Vec<f32> = rows.iter().filter_map(|r| r.bends.1).collect();
-    if !own.is_empty() {
+    for (heading, pick) in [
+        (
+            "Bends (how far a handle turns against its parent in the joint tree",
+            (|r: &Row| &r.bends) as fn(&Row) -> &(Vec<Vec<f32>>, Option<f32>),
+        ),
+        (
+            "Twists (how far a handle turns against its parent about its bone, from the joint to its centre",
+            |r: &Row| &r.twists,
+        ),
+    ] {
         let _ = writeln!(
             s,
-            "- the characters' own clips, refitted ({}): {}",
-            own.len(),
-            stat(own)
+            "\n{heading}, degrees: 95th percentile over frames and joints; median / worst over characters \
+             of the mean over prompts):"
         );
-    }
-    let _ = writeln!(
-        s,
-        "\nTwists (how far a handle turns against its parent about its bone, from the joint to its centre, \
-         degrees: 95th percentile over frames and joints; median / worst over characters of the mean over prompts):"
-    );
-    for (m, (name, _, _)) in modes.iter().enumerate() {
-        let v = rows.iter().map(|r| mean(&r.twists.0[m])).collect();
-        let _ = writeln!(s, "- {name}: {}", stat(v));
-    }
-    let own: Vec<f32> = rows.iter().filter_map(|r| r.twists.1).collect();
-    if !own.is_empty() {
-        let _ = writeln!(
-            s,
-            "- the characters' own clips, refitted ({}): {}",
-            own.len(),
-            stat(own)
-        );
+        for (m, (name, _, _)) in modes.iter().enumerate() {
+            let v = rows.iter().map(|r| mean(&pick(r).0[m])).collect();
+            let _ = writeln!(s, "- {name}: {}", stat(v));
+        }
+        let own: Vec<f32> = rows.iter().filter_map(|r| pick(r).1).collect();
+        if !own.is_empty() {
+            let _ = writeln!(
+                s,
+                "- the characters' own clips, refitted ({}): {}",
+                own.len(),
+                stat(own)
+            );
+        }
     }
     let n = prompts.len().max(1);
     let _ = writeln!(
