@@ -142,20 +142,16 @@ pub fn generate_on_mesh(
     mut on_step: impl FnMut(usize, StepPreview<'_>),
 ) -> Result<HandleMotion> {
     let rig = &job.nrig.rig;
+    // Free shoulders the sampler sees in the closing it is given; chains only the full rig shows.
+    let options = &SampleOptions {
+        articulate: options.articulate.for_rig(!rig.chains.is_empty()),
+        ..options.clone()
+    };
     let rest = job.nrig.norm.apply(job.positions);
     // The sampler closes the joints of the rig the network knows; the chains come in at the end.
     let network_rig = crate::handles::chains::folded(rig);
     let articulation = (options.articulate != super::sample::Articulate::Off)
         .then(|| crate::handles::chains::network_closing(&rest, rig, &options.joints));
-    let options = &SampleOptions {
-        articulate: options.articulate.for_rig(
-            !rig.chains.is_empty()
-                || articulation
-                    .as_ref()
-                    .is_some_and(Articulation::frees_shoulders),
-        ),
-        ..options.clone()
-    };
     let kept = job
         .keep
         .map(|(_, keep)| keep.handles(rig))

@@ -34,18 +34,18 @@ pub enum Articulate {
     /// On x̂₀ at every denoising step, so later steps build on closed joints, and on the finished motion.
     EveryStep,
     /// [`Articulate::EveryStep`], or [`Articulate::Final`] for a rig with chains ([`Articulate::for_rig`])
-    /// or free shoulders ([`Articulate::every_step_for`]).
+    /// or free shoulders ([`Articulate::every_step_for`], by the request's closing).
     #[default]
     Auto,
 }
 
 impl Articulate {
-    /// The mode for a rig: resolves [`Articulate::Auto`] by whether closing at every step runs away on
-    /// it (a rig with chains; or free shoulders, [`Articulate::every_step_for`]).
-    pub fn for_rig(self, runs_away: bool) -> Self {
+    /// The mode for a rig: [`Articulate::Auto`] is [`Articulate::Final`] on a rig with chains (which
+    /// the sampler's folded rig no longer shows); elsewhere it stays `Auto`, for the sampler to resolve
+    /// per request by its closing ([`Articulate::every_step_for`]).
+    pub fn for_rig(self, has_chains: bool) -> Self {
         match self {
-            Self::Auto if runs_away => Self::Final,
-            Self::Auto => Self::EveryStep,
+            Self::Auto if has_chains => Self::Final,
             other => other,
         }
     }

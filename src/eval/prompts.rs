@@ -234,12 +234,16 @@ impl Probe {
 /// raise counts only frames where the torso stands within 45° of upright: none, and the figure is −∞
 /// (printed "-inf": the body never stood).
 pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
-    let n = m.frame_count();
+    figure_of(check, &probe.track(m), m.fps)
+}
+
+/// [`figure`] of a motion's [`Probe::track`] at `fps`.
+fn figure_of(check: Check, t: &[[Vec3; 6]], fps: f32) -> f32 {
+    let n = t.len();
     if n < 2 {
         return f32::NAN;
     }
-    let t = probe.track(m);
-    let span = ((m.fps / 4.0) as usize).clamp(1, n.div_ceil(2));
+    let span = ((fps / 4.0) as usize).clamp(1, n.div_ceil(2));
     let average = |frames: std::ops::Range<usize>, i: usize| {
         let c = frames.len().max(1) as f32;
         frames.map(|f| t[f][i]).sum::<Vec3>() / c
@@ -257,13 +261,13 @@ pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
                 * PERSON_M
         }
         Check::WalkForward => {
-            let end = n.min((4.0 * m.fps) as usize + 1);
+            let end = n.min((4.0 * fps) as usize + 1);
             let d = average(end.saturating_sub(span)..end, 3) - average(first.clone(), 3);
             d.dot(average(first, 4).normalize_or_zero()) * PERSON_M
         }
         Check::RunFaster => {
             let d = average(last.clone(), 3) - average(first.clone(), 3);
-            let seconds = (last.start - first.start) as f32 / m.fps;
+            let seconds = (last.start - first.start) as f32 / fps;
             Vec3::new(d.x, 0.0, d.z).length() / seconds.max(1e-6) * PERSON_M
         }
         Check::TurnLeft => {
@@ -281,7 +285,12 @@ const UPRIGHT_COS: f32 = std::f32::consts::FRAC_1_SQRT_2;
 /// Whether the torso lies tilted past 45° from upright in any frame of `m`: a body that falls over
 /// while it raises a hand, whatever the figure says.
 pub fn fell(m: &HandleMotion, probe: &Probe) -> bool {
-    probe.track(m).iter().any(|p| p[5].y < UPRIGHT_COS)
+    fell_of(&probe.track(m))
+}
+
+/// [`fell`] of a motion's [`Probe::track`].
+fn fell_of(t: &[[Vec3; 6]]) -> bool {
+    t.iter().any(|p| p[5].y < UPRIGHT_COS)
 }
 
 fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
@@ -422,12 +431,15 @@ pub fn run(
             }
             let (probe, joints) = &probes[&it.body];
             let motion = cache.motion(it);
-            let closed = joints.project(&motion, None);
+            let (raw, closed) = (
+                probe.track(&motion),
+                probe.track(&joints.project(&motion, None)),
+            );
             Ok((
-                figure(check, &motion, probe),
-                figure(check, &closed, probe),
-                fell(&motion, probe),
-                fell(&closed, probe),
+                figure_of(check, &raw, motion.fps),
+                figure_of(check, &closed, motion.fps),
+                fell_of(&raw),
+                fell_of(&closed),
             ))
         };
         // A run is faster than the median walk of the same kind: real, or closed.
@@ -513,7 +525,10 @@ pub fn run(
                     );
                 }
             }
-            let mut values: Vec<f32> = motions.iter().map(|m| figure(check, m, rig)).collect();
+            let tracks: Vec<Vec<[Vec3; 6]>> = motions.iter().map(|m| rig.track(m)).collect();
+            let mut values: Vec<f32> = (tracks.iter().zip(&motions))
+                .map(|(t, m)| figure_of(check, t, m.fps))
+                .collect();
             let pass = values
                 .iter()
                 .enumerate()
@@ -527,9 +542,8 @@ pub fn run(
                 .count();
             if check == Check::WalkForward {
                 speeds_now.push(
-                    motions
-                        .iter()
-                        .map(|m| figure(Check::RunFaster, m, rig))
+                    (tracks.iter().zip(&motions))
+                        .map(|(t, m)| figure_of(Check::RunFaster, t, m.fps))
                         .collect::<Vec<f32>>(),
                 );
             }
@@ -537,7 +551,7 @@ pub fn run(
                 passed: pass,
                 total: values.len(),
                 median: median(&mut values),
-                fell: motions.iter().filter(|m| fell(m, rig)).count(),
+                fell: tracks.iter().filter(|t| fell_of(t)).count(),
             });
         }
         if check == Check::WalkForward {

@@ -104,6 +104,22 @@ impl RestTurn {
 /// on it; closed on the character's own rest instead, a hanging arm's joints pull the translations
 /// the wrong way at every step and the arm whirls (the Knight's run: upper arm 118° from rest, median).
 pub fn turned_rest(turns: &[RestTurn], rig: &HandleRig, rest: &[Vec3]) -> Vec<Vec3> {
+    turned_by(turns, rig, rest, |v| rig.blend_row(v))
+}
+
+/// `rest` with the rig's rest turns applied through its skin (its `weights`, not the blend): what the
+/// mesh shows of the turn alone, in every frame of a motion on this rig.
+pub fn turned_skin(rig: &HandleRig, rest: &[Vec3]) -> Vec<Vec3> {
+    turned_by(&rig.rest_turns, rig, rest, |v| rig.row(v))
+}
+
+/// Each vertex moved by its `row`'s blend of `turns`.
+fn turned_by<'a>(
+    turns: &[RestTurn],
+    rig: &HandleRig,
+    rest: &[Vec3],
+    row: impl Fn(usize) -> &'a [f32],
+) -> Vec<Vec3> {
     if turns.is_empty() {
         return rest.to_vec();
     }
@@ -113,7 +129,7 @@ pub fn turned_rest(turns: &[RestTurn], rig: &HandleRig, rest: &[Vec3]) -> Vec<Ve
             if v >= rig.vertex_count() {
                 return p;
             }
-            let row = rig.blend_row(v);
+            let row = row(v);
             let mut moved = p;
             for t in turns {
                 let w = row.get(t.handle).copied().unwrap_or(0.0);
@@ -551,6 +567,15 @@ mod tests {
             "half of the way"
         );
         assert_eq!(turned_rest(&[], &rig, &rest), rest.to_vec());
+        // Through the skin, not the blend: a blend that puts everything on the body turns nothing,
+        // the skin still turns the arm.
+        let rig = HandleRig {
+            blend: Some(vec![1.0, 0.0, 1.0, 0.0, 1.0, 0.0]),
+            rest_turns: vec![turn],
+            ..rig
+        };
+        assert_eq!(turned_rest(&rig.rest_turns, &rig, &rest), rest.to_vec());
+        assert!(turned_skin(&rig, &rest)[1].abs_diff_eq(Vec3::Y, 1e-6));
     }
 
     #[test]

@@ -215,22 +215,6 @@ fn tears_most_at(torn_at: &[f32], side: &[u32], handles: usize) -> Option<(usize
     (total > 0.0).then(|| (h, (*most / total) as f32))
 }
 
-/// The rest mesh with the rig's rest turns applied through its skin (linear blend), as the first frame
-/// of every generated motion holds them where nothing else moves.
-fn turned_skin(skin: &tapmo::motion::HandleRig, rest: &[glam::Vec3]) -> Vec<glam::Vec3> {
-    (rest.iter().enumerate())
-        .map(|(v, &p)| {
-            let row = skin.row(v);
-            let mut moved = p;
-            for t in &skin.rest_turns {
-                let w = row.get(t.handle).copied().unwrap_or(0.0);
-                moved += w * (t.turn * (p - t.pivot) + t.pivot - p);
-            }
-            moved
-        })
-        .collect()
-}
-
 /// Per compared mode the mean over prompts of an angle (degrees), and the own clip's: "55 / 60°, own
 /// clip 98°".
 fn angles((generated, own): &(Vec<Vec<f32>>, Option<f32>)) -> String {
@@ -372,7 +356,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             if !skin.rest_turns.is_empty() {
                 // Every generated frame starts from the arms turned to the motion data's rest: what
                 // that turn alone tears is in every frame.
-                let turned = [turned_skin(skin, rest)];
+                let turned = [tapmo::motion::turned_skin(skin, rest)];
                 eprintln!(
                     "{}: the arms' turn to the motion data's rest alone tears {} %, worst region {} %",
                     path.display(),
