@@ -127,11 +127,14 @@ pub struct OnMesh<'a> {
     pub keep: Option<(&'a HandleMotion, &'a Keep)>,
     /// Run the distortion fix after sampling (never on kept handles).
     pub refine: bool,
+    /// Keep planted feet from sliding (`motion::feet`: the root's path corrected, the body rigid),
+    /// unless the root is kept.
+    pub plant_feet: bool,
 }
 
 /// A generation on a user's character, in the mesh's units: the chained prompts of [`generate`], or a
-/// regeneration that keeps some handles of a take, then optionally the distortion fix. The app's worker
-/// and `tapmo animate` both come here. Previews are in the networks' units.
+/// regeneration that keeps some handles of a take, then optionally the distortion fix and the planted
+/// feet. The app's worker and `tapmo animate` both come here. Previews are in the networks' units.
 pub fn generate_on_mesh(
     model: &MotionDiffusion,
     encoder: &dyn TextEncoder,
@@ -192,9 +195,25 @@ pub fn generate_on_mesh(
         let closed = turned_onto_rig(rig, m, closing.as_ref(), keep);
         Some(chain_pass(&closed, keep).unwrap_or(closed))
     };
-    let mut on_step = |i: usize, p: StepPreview<'_>| match turn_pass(p.x0, None) {
-        Some(x0) => on_step(i, StepPreview { x0: &x0, ..p }),
-        None => on_step(i, p),
+    // The soles are found on the rest mesh under the skin the viewport shows; a kept root keeps its
+    // path.
+    let feet = (job.plant_feet && !fixed.first().copied().unwrap_or(false))
+        .then(|| crate::motion::feet::Feet::new(&rest, rig))
+        .flatten();
+    let plant = |m: HandleMotion| match &feet {
+        Some(f) => f.plant(&rest, rig, &m, &Default::default()),
+        None => m,
+    };
+    let mut on_step = |i: usize, p: StepPreview<'_>| {
+        let x0 = turn_pass(p.x0, None);
+        if feet.is_none() {
+            return match x0 {
+                Some(x0) => on_step(i, StepPreview { x0: &x0, ..p }),
+                None => on_step(i, p),
+            };
+        }
+        let x0 = plant(x0.unwrap_or_else(|| p.x0.clone()));
+        on_step(i, StepPreview { x0: &x0, ..p })
     };
     let motion = match job.keep {
         None => generate(
@@ -261,7 +280,7 @@ pub fn generate_on_mesh(
     } else {
         motion
     };
-    Ok(to_mesh_units(&motion, &job.nrig.norm))
+    Ok(to_mesh_units(&plant(motion), &job.nrig.norm))
 }
 
 /// `motion` (made for the motion data's rest) on a rig with rest turns (`HandleRig::rest_turns`):

@@ -78,9 +78,11 @@ pub enum Method {
     RealClosed,
     /// Real motions paired with another window's caption: what R-Precision gives without a link.
     Shuffled,
-    /// The shipped model, as the app and `tapmo animate` run it (with the default temporal filter, and
-    /// the joints between handles closed at every step).
+    /// The shipped model, as the app and `tapmo animate` run it (with the default temporal filter, the
+    /// joints between handles closed, and planted feet kept from sliding).
     Ours,
+    /// The shipped model with its feet left as the network moves them (`--free-feet`).
+    FreeFeet,
     /// The shipped model with the joints left open (the network's own translations).
     OpenJoints,
     /// The shipped model's raw samples, without the temporal filter.
@@ -96,11 +98,12 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 10] = [
+    pub const ALL: [Method; 11] = [
         Method::Real,
         Method::RealClosed,
         Method::Shuffled,
         Method::Ours,
+        Method::FreeFeet,
         Method::OpenJoints,
         Method::Unsmoothed,
         Method::WithDelta,
@@ -115,6 +118,7 @@ impl Method {
             Method::RealClosed => "Real motions, joints closed",
             Method::Shuffled => "Real, shuffled texts",
             Method::Ours => "Ours (shipped)",
+            Method::FreeFeet => "Ours, feet left sliding",
             Method::OpenJoints => "Ours, joints left open",
             Method::Unsmoothed => "Ours without temporal filter",
             Method::WithDelta => "Ours + δ head (opt-in)",
@@ -155,6 +159,7 @@ struct Body {
     shape: Vec<f32>,
     seen: bool,
     ground_y: f32,
+    feet: Option<crate::motion::feet::Feet>,
 }
 
 /// What the benchmark reads once: items, bodies, caption features.
@@ -210,6 +215,7 @@ impl BenchData {
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
                     ground_y,
+                    feet: crate::motion::feet::Feet::new(&rig.rest, &rig.rig),
                     rig,
                 },
             );
@@ -637,6 +643,35 @@ fn generate_repeat(
             })
             .collect::<Result<Vec<Vec<HandleMotion>>>>()?;
         multi.insert(Method::Refined, refined);
+    }
+    // Last, as the app does: planted feet kept from sliding, on ours and on the refined motions; ours
+    // before it, apart.
+    let plant = |body: &str, m: &HandleMotion| -> Result<HandleMotion> {
+        let b = data.body(body)?;
+        Ok(match &b.feet {
+            Some(f) => f.plant(&b.rig.rest, &b.rig.rig, m, &Default::default()),
+            None => m.clone(),
+        })
+    };
+    for method in [Method::Ours, Method::Refined] {
+        if let Some(set) = motions.remove(&method) {
+            let planted = (data.items.iter().zip(&set))
+                .map(|(it, m)| plant(&it.body, m))
+                .collect::<Result<Vec<_>>>()?;
+            if method == Method::Ours {
+                motions.insert(Method::FreeFeet, set);
+            }
+            motions.insert(method, planted);
+        }
+        if let Some(groups) = multi.remove(&method) {
+            let planted = (mm_items.iter().zip(&groups))
+                .map(|(&i, g)| g.iter().map(|m| plant(&data.items[i].body, m)).collect())
+                .collect::<Result<Vec<Vec<HandleMotion>>>>()?;
+            if method == Method::Ours {
+                multi.insert(Method::FreeFeet, groups);
+            }
+            multi.insert(method, planted);
+        }
     }
     Ok(RepeatMotions { motions, multi })
 }

@@ -347,7 +347,8 @@ pub struct Rerig<'a> {
 
 /// Runs every check: `prompts` captions per check, one seed each, on `characters` (cache body ids;
 /// [`CHARACTERS`] by default; rigged again when `rerig` says, their motions turned onto rigs with rest
-/// turns as `tapmo animate` does).
+/// turns as `tapmo animate` does, and their planted feet kept from sliding where `plant_feet`, as
+/// `tapmo animate` does by default).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     cache: &Cache,
@@ -358,6 +359,7 @@ pub fn run(
     phrasing: Phrasing,
     options: &SampleOptions,
     rerig: Option<&Rerig<'_>>,
+    plant_feet: bool,
 ) -> Result<Vec<Row>> {
     let tests: Vec<&Item> = cache.items(Split::Test).collect();
     let mut bodies = Vec::new();
@@ -388,7 +390,11 @@ pub fn run(
         let network = crate::handles::chains::folded(&rig.rig);
         let closing = (!rig.rig.rest_turns.is_empty())
             .then(|| crate::diffusion::animate::turn_closing(&rig.rest, &network, &options.joints));
-        bodies.push((shape, Probe::new(&rig)?, joints, closing, rig.rig));
+        let feet = plant_feet
+            .then(|| crate::motion::feet::Feet::new(&rig.rest, &rig.rig))
+            .flatten()
+            .map(|f| (f, rig.rest.clone()));
+        bodies.push((shape, Probe::new(&rig)?, joints, closing, rig.rig, feet));
     }
     let mut rows = Vec::new();
     let mut walk_speeds: Vec<Vec<f32>> = Vec::new();
@@ -500,7 +506,7 @@ pub fn run(
         let frames =
             ((check.seconds() * crate::rig::FPS) as usize).min(model.meta.config.max_frames);
         let mut speeds_now = Vec::new();
-        for (c, (shape, rig, joints, closing, turned)) in bodies.iter().enumerate() {
+        for (c, (shape, rig, joints, closing, turned, feet)) in bodies.iter().enumerate() {
             let requests: Vec<Request> = feats
                 .iter()
                 .enumerate()
@@ -523,6 +529,11 @@ pub fn run(
                         closing.as_ref(),
                         None,
                     );
+                }
+            }
+            if let Some((f, rest)) = feet {
+                for m in &mut motions {
+                    *m = f.plant(rest, turned, m, &Default::default());
                 }
             }
             let tracks: Vec<Vec<[Vec3; 6]>> = motions.iter().map(|m| rig.track(m)).collect();

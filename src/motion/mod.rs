@@ -1,10 +1,12 @@
-//! Handle motion: the representation, 6D rotations, best-fit rigid transforms, `drive` / `fit`, metrics.
+//! Handle motion: the representation, 6D rotations, best-fit rigid transforms, `drive` / `fit`, metrics,
+//! and the finishing passes (joints, temporal filter, planted feet).
 
 pub mod adapt;
 pub mod articulate;
 pub mod canonical;
 pub mod chains;
 pub mod drive;
+pub mod feet;
 pub mod handle_motion;
 pub mod lock;
 pub mod metrics;

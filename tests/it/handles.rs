@@ -617,6 +617,7 @@ fn walk(
         triangles: &mesh.triangles,
         keep: None,
         refine: false,
+        plant_feet: true,
     };
     let segments = [Segment {
         prompt: "a person walks forward".into(),

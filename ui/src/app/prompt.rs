@@ -53,6 +53,13 @@ impl TapmoApp {
                      (as-rigid-as-possible): removes tearing on unusual characters, but also \
                      flattens the motion a little; locked handles are not touched",
                 );
+            ui.checkbox(&mut self.settings.plant_feet, "plant feet")
+                .on_hover_text(
+                    "Feet on the ground stay where they land: the body's path is corrected so \
+                     they do not slide, and so they neither float nor sink (the whole body moves, \
+                     so nothing tears); off: the path as the network makes it. Not applied when the \
+                     root is kept",
+                );
         });
         ui.horizontal(|ui| {
             ui.label("Keep:");

@@ -35,6 +35,8 @@ pub struct GenerateJob {
     pub lock: Option<(HandleMotion, Keep)>,
     /// Optimise the finished motion's distortion away on this mesh (unlocked handles only).
     pub refine: bool,
+    /// Keep planted feet from sliding (`motion::feet`).
+    pub plant_feet: bool,
 }
 
 pub enum Job {
@@ -285,6 +287,7 @@ fn generate_job(
         triangles: &g.mesh.triangles,
         keep: g.lock.as_ref().map(|(base, keep)| (base, keep)),
         refine: g.refine,
+        plant_feet: g.plant_feet,
     };
     generate_on_mesh(
         model,

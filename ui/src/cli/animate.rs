@@ -48,6 +48,8 @@ pub struct AnimateArgs {
     /// tearing, at some cost in motion fidelity (docs/EVAL.md).
     #[arg(long)]
     pub fix_distortion: bool,
+    #[command(flatten)]
+    pub feet: crate::cli::args::FeetArgs,
     /// Where the joints between handles that share vertices are closed: on the finished motion, at
     /// every denoising step as well, or never (the network's raw translations).
     #[arg(long, value_enum, default_value_t = ArticulateArg::default_mode())]
@@ -250,6 +252,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         triangles: &mesh.triangles,
         keep: base.as_ref().map(|(m, k)| (m, k)),
         refine: a.fix_distortion,
+        plant_feet: !a.feet.free_feet,
     };
     let motion = generate_on_mesh(
         &model,

@@ -65,6 +65,15 @@ impl ArticulateArg {
     }
 }
 
+/// Whether planted feet are kept from sliding: the same flag on `animate`, `eval` and `tearing`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct FeetArgs {
+    /// Leave the body's path as the network makes it, planted feet sliding over the ground (by
+    /// default the root's path is corrected so that they stay where they land: `motion::feet`).
+    #[arg(long)]
+    pub free_feet: bool,
+}
+
 /// How the joints between handles are closed: the same flags on `animate`, `eval` and `tearing`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct JointArgs {

@@ -42,6 +42,9 @@ pub struct EvalArgs {
     pub refine_tolerance: f32,
     #[command(flatten)]
     pub joints: crate::cli::args::JointArgs,
+    /// The prompt checks' motions with their feet left sliding (Tables 1–2 show both).
+    #[command(flatten)]
+    pub feet: crate::cli::args::FeetArgs,
     /// Where the joints between handles are closed: on the finished motion, or at every denoising step too.
     #[arg(long, value_enum, default_value_t = ArticulateArg::default_mode())]
     pub articulate: ArticulateArg,
@@ -201,6 +204,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 phrasing,
                 &options,
                 rerig.as_ref(),
+                !a.feet.free_feet,
             )?;
             md += &format!("\n### Per-prompt checks ({title}; {whose})\n\n");
             md += &tapmo::eval::prompts::report(&rows, &characters, &options);

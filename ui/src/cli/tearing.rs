@@ -18,6 +18,7 @@ use tapmo::diffusion::sample::{Articulate, SampleOptions};
 use tapmo::handles::UpAxis;
 use tapmo::math::median;
 use tapmo::motion::adapt::edges_of;
+use tapmo::motion::feet::{Feet, Footing};
 use tapmo::motion::{
     Articulation, HandleMotion, Regions, TORN_REGIONS, drive_motion, torn_edges, torn_vertices,
 };
@@ -66,6 +67,8 @@ pub struct TearingArgs {
     /// Also run the distortion fix (slow: seconds per motion) as its own column.
     #[arg(long)]
     pub fix_distortion: bool,
+    #[command(flatten)]
+    pub feet: crate::cli::args::FeetArgs,
     /// Write a contact sheet per mesh and prompt into this folder.
     #[arg(long)]
     pub sheets: Option<PathBuf>,
@@ -150,7 +153,39 @@ struct Row {
     twists: (Vec<Vec<f32>>, Option<f32>),
     /// `None` when no joint has a seam.
     opened: Option<Opened>,
+    /// Per compared mode per prompt: how fast the soles on the ground slide ([`feet_figures`];
+    /// `None`: nothing on the ground); then the own clip's.
+    sliding: (Vec<Vec<Option<f32>>>, Option<f32>),
+    /// Per compared mode per prompt: how far the body travels (heights).
+    travel: Vec<Vec<f32>>,
+    /// Per compared mode per prompt: how the planted soles keep to the ground
+    /// ([`tapmo::motion::feet::Feet::footing`], `None`: no feet or none planted); then the own clip's
+    /// refit through the predicted rig.
+    footing: (Vec<Vec<Option<Footing>>>, Option<Footing>),
     seconds: Vec<f64>,
+}
+
+/// Foot sliding as `tapmo eval`'s Table 2 measures it (the mean speed along the ground of vertices
+/// within 1 % of the height of the rest mesh's lowest point in two frames running, heights per second),
+/// and how far the body's centre travels along the ground from the first frame to the last (heights).
+fn feet_figures(
+    rest: &[glam::Vec3],
+    frames: &[Vec<glam::Vec3>],
+    height: f32,
+    fps: f32,
+) -> (Option<f32>, f32) {
+    let ground = rest.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    let h = height.max(f32::EPSILON);
+    let sliding = tapmo::eval::metrics::foot_sliding(frames, ground, 0.01 * h, fps).map(|s| s / h);
+    let centre = |f: &[glam::Vec3]| f.iter().copied().sum::<glam::Vec3>() / f.len().max(1) as f32;
+    let travel = match (frames.first(), frames.last()) {
+        (Some(a), Some(b)) => {
+            let d = centre(b) - centre(a);
+            glam::Vec2::new(d.x, d.z).length() / h
+        }
+        _ => 0.0,
+    };
+    (sliding, travel)
 }
 
 /// The share of the joint tree's joints opened ([`tapmo::motion::Seams`]).
@@ -243,6 +278,25 @@ fn median_worst(v: Vec<f32>) -> String {
         pct(median(v.clone())),
         pct(v.iter().copied().fold(0.0, f32::max))
     )
+}
+
+/// Median / worst of plain figures (heights per second).
+fn median_worst_plain(v: Vec<f32>) -> String {
+    format!(
+        "{:.2} / {:.2}",
+        median(v.clone()),
+        v.iter().copied().fold(0.0, f32::max)
+    )
+}
+
+/// The mean of the figures there are (NaN when there are none).
+fn mean_some(v: &[Option<f32>]) -> f32 {
+    let some: Vec<f32> = v.iter().flatten().copied().collect();
+    if some.is_empty() {
+        f32::NAN
+    } else {
+        mean(&some)
+    }
 }
 
 fn pct(x: f32) -> String {
@@ -353,6 +407,13 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             };
             let mut regions_real = None;
             let mut fallen_real = None;
+            let mut sliding_real = None;
+            let mut footing_real = None;
+            let feet = Feet::new(rest, skin);
+            let footing_of = |m: &HandleMotion| {
+                feet.as_ref()
+                    .and_then(|f| f.footing(rest, skin, m, &Default::default()))
+            };
             if !skin.rest_turns.is_empty() {
                 // Every generated frame starts from the arms turned to the motion data's rest: what
                 // that turn alone tears is in every frame.
@@ -384,6 +445,8 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         seams.opened(&refitted, seam_gap),
                     ));
                     regions_real = Some((worst_region(&r.reference), worst_region(&refitted)));
+                    sliding_real = feet_figures(rest, &r.reference, mesh.height(), r.motion.fps).0;
+                    footing_real = footing_of(&r.motion);
                     Some((
                         clip.name.clone(),
                         r.torn_reference,
@@ -446,6 +509,9 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let mut bends = Vec::new();
             let mut twists = Vec::new();
             let mut opened = Vec::new();
+            let mut sliding = Vec::new();
+            let mut travel = Vec::new();
+            let mut footing = Vec::new();
             let mut seconds = Vec::new();
             for (m, (_, articulate, refine)) in modes.iter().enumerate() {
                 let mut torn = Vec::new();
@@ -456,6 +522,9 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 let mut bends_here = Vec::new();
                 let mut twists_here = Vec::new();
                 let mut opened_here = Vec::new();
+                let mut sliding_here = Vec::new();
+                let mut travel_here = Vec::new();
+                let mut footing_here = Vec::new();
                 for (p, prompt) in prompts.iter().enumerate() {
                     let job = OnMesh {
                         shape_feature: &pred.shape_feature,
@@ -464,6 +533,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         triangles: &mesh.triangles,
                         keep: None,
                         refine: *refine,
+                        plant_feet: !a.feet.free_feet,
                     };
                     let options = SampleOptions {
                         frames: 1,
@@ -509,6 +579,10 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         );
                     }
                     let (bending, lying) = body_motion(rest, &frames, mesh.height());
+                    let (slide, went) = feet_figures(rest, &frames, mesh.height(), motion.fps);
+                    sliding_here.push(slide);
+                    travel_here.push(went);
+                    footing_here.push(footing_of(&motion));
                     moved_here.push(bending);
                     fallen_here.push(lying);
                     parted_here.push(contacts.parted(&frames, gap));
@@ -569,6 +643,9 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 bends.push(bends_here);
                 twists.push(twists_here);
                 opened.push(opened_here);
+                sliding.push(sliding_here);
+                travel.push(travel_here);
+                footing.push(footing_here);
             }
             Ok(Row {
                 name: path.display().to_string(),
@@ -585,6 +662,9 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     generated: opened,
                     own: opened_real,
                 }),
+                sliding: (sliding, sliding_real),
+                travel,
+                footing: (footing, footing_real),
                 seconds,
             })
         })();
@@ -602,8 +682,13 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     ),
                     None => String::new(),
                 };
+                let sliding = (r.sliding.0.iter())
+                    .map(|p| format!("{:.2}", mean_some(p)))
+                    .collect::<Vec<_>>()
+                    .join(" / ");
                 eprintln!(
-                    "{}: {}; worst region {} %; fallen {} %{}; bends {bends}; twists {twists}{opened}{}",
+                    "{}: {}; worst region {} %; fallen {} %{}; bends {bends}; twists {twists}{opened}{}; \
+                     feet slide {sliding} h/s{}",
                     r.name,
                     modes
                         .iter()
@@ -625,7 +710,11 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                                 .unwrap_or_default()
                         ),
                         None => String::new(),
-                    }
+                    },
+                    r.sliding
+                        .1
+                        .map(|s| format!(", own clip {s:.2} h/s"))
+                        .unwrap_or_default()
                 );
                 rows.push(r);
             }
@@ -809,6 +898,80 @@ fn render(
             s,
             "- the characters' own clips ({n}): {}; {any} of {n}",
             median_worst(own)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nFeet sliding (the mean speed along the ground of the vertices within 1 % of the height of the \
+         rest mesh's lowest point in two frames running, heights/s, as in `tapmo eval`'s Table 2; median / worst \
+         over the characters with anything on the ground, of the mean over prompts), and how far the body \
+         travels (heights, median over characters) for each prompt:"
+    );
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v: Vec<f32> = (rows.iter())
+            .map(|r| mean_some(&r.sliding.0[m]))
+            .filter(|x| x.is_finite())
+            .collect();
+        let travel: Vec<String> = (0..prompts.len())
+            .map(|p| {
+                let t = rows
+                    .iter()
+                    .filter_map(|r| r.travel[m].get(p).copied())
+                    .collect();
+                format!("{:.2}", median(t))
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "- {name}: sliding {}; travel {}",
+            median_worst_plain(v),
+            travel.join(" / ")
+        );
+    }
+    let own: Vec<f32> = rows.iter().filter_map(|r| r.sliding.1).collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips ({}): sliding {}",
+            own.len(),
+            median_worst_plain(own)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nPlanted feet (`motion::feet`: each foot's sole vertices at rest, in the frames where it is within 3 % of the \
+         height of the ground and slower than 1 height/s: its speed along the ground, heights/s, and how far its lowest \
+         vertex is off the ground, % of height; median / worst over the characters with two feet or more, of the mean \
+         over prompts):"
+    );
+    let figures = |v: Vec<Footing>| {
+        format!(
+            "sliding {}; off the ground {}",
+            median_worst_plain(v.iter().map(|f| f.sliding).collect()),
+            median_worst(v.iter().map(|f| f.off_ground).collect())
+        )
+    };
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let v: Vec<Footing> = (rows.iter())
+            .filter_map(|r| {
+                let some: Vec<&Footing> = r.footing.0[m].iter().flatten().collect();
+                (!some.is_empty()).then(|| Footing {
+                    sliding: some.iter().map(|f| f.sliding).sum::<f32>() / some.len() as f32,
+                    off_ground: some.iter().map(|f| f.off_ground).sum::<f32>() / some.len() as f32,
+                })
+            })
+            .collect();
+        if !v.is_empty() {
+            let _ = writeln!(s, "- {name} ({}): {}", v.len(), figures(v));
+        }
+    }
+    let own: Vec<Footing> = rows.iter().filter_map(|r| r.footing.1).collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips refitted through the predicted rig ({}): {}",
+            own.len(),
+            figures(own)
         );
     }
     let with: Vec<&Row> = rows.iter().filter(|r| r.parted.is_some()).collect();
