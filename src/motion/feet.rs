@@ -24,8 +24,11 @@ const MIN_FOOT_SHARE: f32 = 0.05;
 pub struct PlantOptions {
     /// A foot whose lowest sole vertex is this close to the ground (share of the height) touches it…
     pub contact_height: f32,
-    /// …unless it moves faster than this along the ground (heights per second): a swinging foot that
-    /// grazes the ground is not planted.
+    /// …unless it moves faster than this along the ground (heights per second): it is stepping, or
+    /// the motion makes it shuffle, and the path is left to it. 0.5 by measurement (`docs/EVAL.md`,
+    /// session 30): at 1.0 the training bodies' walks cover the real clips' distance, but shuffling
+    /// walks of unseen characters fall short of 1 m in 4 s (walk checks 18 | 17 → 15 | 11 of 18);
+    /// at 0.5 they keep it (17 | 14) and Table 2's foot sliding still falls 1.35 → 0.79 h/s.
     pub contact_speed: f32,
     /// Weight of the change of the correction from frame to frame against keeping planted feet in
     /// place: higher is smoother and lets them slide a little.
@@ -43,13 +46,23 @@ impl Default for PlantOptions {
     fn default() -> Self {
         Self {
             contact_height: 0.03,
-            contact_speed: 1.0,
+            contact_speed: 0.5,
             smoothness: 0.5,
             rounds: 3,
             path_smoothing: 1.5,
         }
     }
 }
+
+/// How `tapmo tearing` finds the planted soles it measures ([`Feet::footing`]), whatever
+/// [`PlantOptions`] a motion was planted with.
+pub const MEASURED: PlantOptions = PlantOptions {
+    contact_height: 0.03,
+    contact_speed: 1.0,
+    smoothness: 0.5,
+    rounds: 1,
+    path_smoothing: 0.0,
+};
 
 /// The soles of a character's feet, found on its rest mesh.
 #[derive(Clone, Debug)]
@@ -228,14 +241,16 @@ impl Feet {
         }
         let dx = smooth_fit(&weight, &target_x, options.smoothness);
         let dz = smooth_fit(&weight, &target_z, options.smoothness);
-        // Vertical: a planted foot's lowest point on the ground; in between, the offset eases from one
-        // planted frame to the next.
+        // Vertical: a planted foot's lowest point on the ground, and no foot below it; in between, the
+        // offset eases from one such frame to the next.
         let (mut up_weight, mut up_target) = (Vec::new(), Vec::new());
         for f in 0..n {
-            let lowest = (0..self.soles.len())
+            let planted = (0..self.soles.len())
                 .filter(|&i| contacts[f][i])
                 .map(|i| tracks[f][i].1)
                 .reduce(f32::min);
+            let lowest = (tracks[f].iter().map(|t| t.1)).fold(f32::INFINITY, f32::min);
+            let lowest = if lowest < self.ground { Some(lowest) } else { planted };
             match lowest {
                 Some(y) => {
                     up_weight.push(1.0);
@@ -491,7 +506,7 @@ mod tests {
             let start = 0.02 * (phase * step) as f32;
             // Where the foot is in the world: planted at the phase's start for the stance foot,
             // moving from there to two steps ahead for the swing one.
-            let stance = (phase + i) % 2 == 0;
+            let stance = (phase + i).is_multiple_of(2);
             let world_z = if stance {
                 start
             } else {

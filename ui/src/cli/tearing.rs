@@ -412,7 +412,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let feet = Feet::new(rest, skin);
             let footing_of = |m: &HandleMotion| {
                 feet.as_ref()
-                    .and_then(|f| f.footing(rest, skin, m, &Default::default()))
+                    .and_then(|f| f.footing(rest, skin, m, &tapmo::motion::feet::MEASURED))
             };
             if !skin.rest_turns.is_empty() {
                 // Every generated frame starts from the arms turned to the motion data's rest: what

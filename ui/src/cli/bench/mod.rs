@@ -319,6 +319,7 @@ fn sample(repeats: usize) -> anyhow::Result<()> {
         articulation: Some(&joints),
     };
     let cancel = AtomicBool::new(false);
+    let rest = nrig.norm.apply(&mesh.positions);
     for articulate in [Articulate::EveryStep, Articulate::Final, Articulate::Off] {
         let options = SampleOptions {
             frames: 120,
@@ -345,5 +346,18 @@ fn sample(repeats: usize) -> anyhow::Result<()> {
             ms(median(firsts))
         );
     }
+    // The last pass `generate_on_mesh` makes, on every streamed preview and on the result.
+    let motion = sample(&model, &cond, None, &Default::default(), &cancel, |_| {})?;
+    let feet = tapmo::motion::feet::Feet::new(&rest, &nrig.rig)
+        .ok_or_else(|| anyhow::anyhow!("the Casual has no feet on the ground"))?;
+    let planting = time(repeats, || {
+        std::hint::black_box(feet.plant(&rest, &nrig.rig, &motion, &Default::default()));
+    });
+    outln!(
+        "sample: planting the feet of a {:.0} s motion on Casual ({} feet): median {:.1} ms, {repeats} runs",
+        motion.duration(),
+        feet.count(),
+        ms(planting)
+    );
     Ok(())
 }
