@@ -250,7 +250,11 @@ impl Feet {
                 .map(|i| tracks[f][i].1)
                 .reduce(f32::min);
             let lowest = (tracks[f].iter().map(|t| t.1)).fold(f32::INFINITY, f32::min);
-            let lowest = if lowest < self.ground { Some(lowest) } else { planted };
+            let lowest = if lowest < self.ground {
+                Some(lowest)
+            } else {
+                planted
+            };
             match lowest {
                 Some(y) => {
                     up_weight.push(1.0);
