@@ -456,16 +456,16 @@ mod tests {
         let (rest, rig) = biped();
         let feet = Feet::new(&rest, &rig).expect("two feet");
         let options = PlantOptions::default();
-        // Gliding forward at 0.5 heights/s, 1 % of the height above the ground, feet never lifting.
+        // Gliding forward at 0.3 heights/s, 1 % of the height above the ground, feet never lifting.
         let glide = motion(
             40,
-            |f| Vec3::new(0.0, 0.01, 0.025 * f as f32),
+            |f| Vec3::new(0.0, 0.01, 0.015 * f as f32),
             |_, _| Vec3::ZERO,
         );
         let before = feet
             .footing(&rest, &rig, &glide, &options)
             .expect("planted");
-        assert!((before.sliding - 0.5).abs() < 1e-3, "slides at {before:?}");
+        assert!((before.sliding - 0.3).abs() < 1e-3, "slides at {before:?}");
         assert!(
             (before.off_ground - 0.01).abs() < 1e-3,
             "floats at {before:?}"
