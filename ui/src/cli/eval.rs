@@ -206,7 +206,14 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 rerig.as_ref(),
                 !a.feet.free_feet,
             )?;
-            md += &format!("\n### Per-prompt checks ({title}; {whose})\n\n");
+            md += &format!(
+                "\n### Per-prompt checks ({title}; {whose}; feet {})\n\n",
+                if a.feet.free_feet {
+                    "left sliding"
+                } else {
+                    "planted"
+                }
+            );
             md += &tapmo::eval::prompts::report(&rows, &characters, &options);
         }
     }
