@@ -339,6 +339,21 @@ pub enum Phrasing {
     HeldOut,
 }
 
+/// One character of the checks, as the sampler and the finishing passes see it.
+struct CheckBody {
+    shape: Vec<f32>,
+    /// What the checks measure on it.
+    probe: Probe,
+    /// The sampler's closing of its joints.
+    joints: crate::motion::Articulation,
+    /// The closing after its rest turns, where it has some.
+    closing: Option<crate::motion::Articulation>,
+    /// Its rig as the motions end on it (rest turns included).
+    rig: crate::motion::HandleRig,
+    /// Its feet and rest vertices, where its planted feet are kept from sliding.
+    feet: Option<(crate::motion::feet::Feet, Vec<Vec3>)>,
+}
+
 /// The checks' characters rigged again by this predictor, with its skin options (the cache's bodies
 /// carry the rigs they were built with): what `tapmo eval --prompts-only --limbs` measures.
 pub struct Rerig<'a> {
@@ -394,7 +409,14 @@ pub fn run(
             .then(|| crate::motion::feet::Feet::new(&rig.rest, &rig.rig))
             .flatten()
             .map(|f| (f, rig.rest.clone()));
-        bodies.push((shape, Probe::new(&rig)?, joints, closing, rig.rig, feet));
+        bodies.push(CheckBody {
+            shape,
+            probe: Probe::new(&rig)?,
+            joints,
+            closing,
+            rig: rig.rig,
+            feet,
+        });
     }
     let mut rows = Vec::new();
     let mut walk_speeds: Vec<Vec<f32>> = Vec::new();
@@ -506,7 +528,15 @@ pub fn run(
         let frames =
             ((check.seconds() * crate::rig::FPS) as usize).min(model.meta.config.max_frames);
         let mut speeds_now = Vec::new();
-        for (c, (shape, rig, joints, closing, turned, feet)) in bodies.iter().enumerate() {
+        for (c, body) in bodies.iter().enumerate() {
+            let CheckBody {
+                shape,
+                probe: rig,
+                joints,
+                closing,
+                rig: turned,
+                feet,
+            } = body;
             let requests: Vec<Request> = feats
                 .iter()
                 .enumerate()
