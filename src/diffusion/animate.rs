@@ -200,20 +200,15 @@ pub fn generate_on_mesh(
     let feet = (job.plant_feet && !fixed.first().copied().unwrap_or(false))
         .then(|| crate::motion::feet::Feet::new(&rest, rig))
         .flatten();
-    let plant = |m: HandleMotion| match &feet {
-        Some(f) => f.plant(&rest, rig, &m, &Default::default()),
-        None => m,
-    };
+    let plant =
+        |m: &HandleMotion| (feet.as_ref()).map(|f| f.plant(&rest, rig, m, &Default::default()));
     let mut on_step = |i: usize, p: StepPreview<'_>| {
-        let x0 = turn_pass(p.x0, None);
-        if feet.is_none() {
-            return match x0 {
-                Some(x0) => on_step(i, StepPreview { x0: &x0, ..p }),
-                None => on_step(i, p),
-            };
+        let turned = turn_pass(p.x0, None);
+        let turned_x0 = turned.as_ref().unwrap_or(p.x0);
+        match plant(turned_x0).or(turned) {
+            Some(x0) => on_step(i, StepPreview { x0: &x0, ..p }),
+            None => on_step(i, p),
         }
-        let x0 = plant(x0.unwrap_or_else(|| p.x0.clone()));
-        on_step(i, StepPreview { x0: &x0, ..p })
     };
     let motion = match job.keep {
         None => generate(
@@ -280,7 +275,8 @@ pub fn generate_on_mesh(
     } else {
         motion
     };
-    Ok(to_mesh_units(&plant(motion), &job.nrig.norm))
+    let motion = plant(&motion).unwrap_or(motion);
+    Ok(to_mesh_units(&motion, &job.nrig.norm))
 }
 
 /// `motion` (made for the motion data's rest) on a rig with rest turns (`HandleRig::rest_turns`):

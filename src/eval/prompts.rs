@@ -350,8 +350,10 @@ struct CheckBody {
     closing: Option<crate::motion::Articulation>,
     /// Its rig as the motions end on it (rest turns included).
     rig: crate::motion::HandleRig,
-    /// Its feet and rest vertices, where its planted feet are kept from sliding.
-    feet: Option<(crate::motion::feet::Feet, Vec<Vec3>)>,
+    /// Its rest vertices (the rig's space).
+    rest: Vec<Vec3>,
+    /// Its feet, where its planted feet are kept from sliding.
+    feet: Option<crate::motion::feet::Feet>,
 }
 
 /// The checks' characters rigged again by this predictor, with its skin options (the cache's bodies
@@ -407,14 +409,14 @@ pub fn run(
             .then(|| crate::diffusion::animate::turn_closing(&rig.rest, &network, &options.joints));
         let feet = plant_feet
             .then(|| crate::motion::feet::Feet::new(&rig.rest, &rig.rig))
-            .flatten()
-            .map(|f| (f, rig.rest.clone()));
+            .flatten();
         bodies.push(CheckBody {
             shape,
             probe: Probe::new(&rig)?,
             joints,
             closing,
             rig: rig.rig,
+            rest: rig.rest,
             feet,
         });
     }
@@ -535,6 +537,7 @@ pub fn run(
                 joints,
                 closing,
                 rig: turned,
+                rest,
                 feet,
             } = body;
             let requests: Vec<Request> = feats
@@ -561,7 +564,7 @@ pub fn run(
                     );
                 }
             }
-            if let Some((f, rest)) = feet {
+            if let Some(f) = feet {
                 for m in &mut motions {
                     *m = f.plant(rest, turned, m, &Default::default());
                 }

@@ -80,12 +80,7 @@ pub fn split_long_parts(rest: &[Vec3], mut rig: HandleRig, options: ChainOptions
     if extent <= 0.0 {
         return rig;
     }
-    let argmax = |row: &[f32]| {
-        (0..row.len())
-            .max_by(|&a, &b| row[a].total_cmp(&row[b]))
-            .unwrap_or(0)
-    };
-    let label: Vec<usize> = (0..n).map(|v| argmax(rig.row(v))).collect();
+    let label: Vec<usize> = (0..n).map(|v| rig.dominant(v)).collect();
     let mut count = vec![0usize; k];
     let mut mass = vec![0.0f64; k];
     for v in 0..n {

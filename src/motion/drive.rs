@@ -33,22 +33,23 @@ pub fn drive_motion(rest: &[Vec3], rig: &HandleRig, motion: &HandleMotion) -> Ve
 
 /// Linear blend of world rigid transforms.
 pub fn blend(rest: &[Vec3], rig: &HandleRig, world: &[Rigid]) -> Vec<Vec3> {
-    let k = rig.handle_count();
     rest.iter()
         .enumerate()
-        .map(|(v, p)| {
-            let row = &rig.weights[v * k..(v + 1) * k];
-            let mut a = Mat3::ZERO;
-            let mut b = Vec3::ZERO;
-            for (h, &s) in row.iter().enumerate() {
-                if s != 0.0 {
-                    a += world[h].rotation * s;
-                    b += world[h].translation * s;
-                }
-            }
-            a * *p + b
-        })
+        .map(|(v, p)| blend_vertex(rig.row(v), world, *p))
         .collect()
+}
+
+/// One rest vertex `p` with weights `row` under the world transforms.
+pub fn blend_vertex(row: &[f32], world: &[Rigid], p: Vec3) -> Vec3 {
+    let mut a = Mat3::ZERO;
+    let mut b = Vec3::ZERO;
+    for (h, &s) in row.iter().enumerate() {
+        if s != 0.0 {
+            a += world[h].rotation * s;
+            b += world[h].translation * s;
+        }
+    }
+    a * p + b
 }
 
 /// Options of [`fit`].

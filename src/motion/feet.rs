@@ -81,23 +81,15 @@ impl Feet {
         if k == 0 || rig.weights.len() != rest.len() * k {
             return None;
         }
-        let (low, high) = rest
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| {
-                (l.min(p.y), h.max(p.y))
-            });
-        let height = high - low;
+        let bounds = crate::math::Aabb::from_points(rest)?;
+        let (low, height) = (bounds.min.y, bounds.size().y);
         if !(height > 0.0 && height.is_finite()) {
             return None;
         }
         let mut by_handle: Vec<Vec<u32>> = vec![Vec::new(); k];
         for (v, p) in rest.iter().enumerate() {
             if p.y - low <= SOLE * height {
-                let row = rig.row(v);
-                let h = (0..k)
-                    .max_by(|a, b| row[*a].total_cmp(&row[*b]))
-                    .unwrap_or(0);
-                by_handle[h].push(v as u32);
+                by_handle[rig.dominant(v)].push(v as u32);
             }
         }
         let total: usize = by_handle.iter().map(Vec::len).sum();
@@ -123,7 +115,6 @@ impl Feet {
         rig: &HandleRig,
         motion: &HandleMotion,
     ) -> Vec<Vec<(Vec3, f32)>> {
-        let k = rig.handle_count();
         (0..motion.frame_count())
             .map(|f| {
                 let world = motion.frame(f).world_rigids(&rig.handles);
@@ -132,12 +123,8 @@ impl Feet {
                     .map(|sole| {
                         let (mut sum, mut lowest) = (Vec3::ZERO, f32::INFINITY);
                         for &v in sole {
-                            let row = &rig.weights[v as usize * k..(v as usize + 1) * k];
-                            let p = rest[v as usize];
-                            let q: Vec3 = (row.iter().zip(&world))
-                                .filter(|(s, _)| **s != 0.0)
-                                .map(|(s, w)| w.apply(p) * *s)
-                                .sum();
+                            let v = v as usize;
+                            let q = super::drive::blend_vertex(rig.row(v), &world, rest[v]);
                             sum += q;
                             lowest = lowest.min(q.y);
                         }
@@ -149,16 +136,6 @@ impl Feet {
     }
 
     /// Which feet are on the ground in each frame (`[frame][foot]`).
-    pub fn contacts(
-        &self,
-        rest: &[Vec3],
-        rig: &HandleRig,
-        motion: &HandleMotion,
-        options: &PlantOptions,
-    ) -> Vec<Vec<bool>> {
-        self.contacts_of(&self.tracks(rest, rig, motion), motion.fps, options)
-    }
-
     fn contacts_of(
         &self,
         tracks: &[Vec<(Vec3, f32)>],
@@ -284,7 +261,7 @@ impl Feet {
         out
     }
 
-    /// How the planted soles ([`Feet::contacts`]) keep to the ground: what [`Feet::plant`] corrects.
+    /// How the soles planted by `options` keep to the ground: what [`Feet::plant`] corrects.
     /// `None` when no foot is planted in two frames running.
     pub fn footing(
         &self,

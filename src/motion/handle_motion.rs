@@ -165,6 +165,14 @@ impl HandleRig {
         &self.weights[v * k..(v + 1) * k]
     }
 
+    /// The handle vertex `v` follows most (the last of equals; 0 for an empty row).
+    pub fn dominant(&self, v: usize) -> usize {
+        let row = self.row(v);
+        (0..row.len())
+            .max_by(|&a, &b| row[a].total_cmp(&row[b]))
+            .unwrap_or(0)
+    }
+
     /// Vertex `v`'s blended weights (see [`HandleRig::blend`]): the joints' and masses' source.
     pub fn blend_row(&self, v: usize) -> &[f32] {
         let k = self.handle_count();

@@ -62,11 +62,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
     let v = rig.vertex_count();
     let mut count = vec![0usize; k];
     for i in 0..v {
-        let row = rig.row(i);
-        let a = (0..k)
-            .max_by(|&x, &y| row[x].total_cmp(&row[y]))
-            .unwrap_or(0);
-        count[a] += 1;
+        count[rig.dominant(i)] += 1;
     }
     outln!(
         "{}: {} vertices ({} in the network's graph), {} handles, {:.0} ms",

@@ -382,14 +382,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let joints = Articulation::new(rest, skin);
             let mut bends_real = None;
             let mut twists_real = None;
-            let side: Vec<u32> = (0..rest.len())
-                .map(|v| {
-                    let row = skin.row(v);
-                    (0..row.len())
-                        .max_by(|&x, &y| row[x].total_cmp(&row[y]))
-                        .unwrap_or(0) as u32
-                })
-                .collect();
+            let side: Vec<u32> = (0..rest.len()).map(|v| skin.dominant(v) as u32).collect();
             let seams = tapmo::motion::Seams::new(
                 rest,
                 &edges,
