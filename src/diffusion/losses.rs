@@ -56,6 +56,9 @@ pub struct LossWeights {
     /// off, so checkpoints written before it read and write back the same.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub joint: f32,
+    /// ν_f of L_f, the foot loss (`foot_loss`; not in the paper), left out while off as ν_j is.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub feet: f32,
 }
 
 fn is_zero(x: &f32) -> bool {
@@ -74,12 +77,24 @@ pub struct BodyLossData {
     weights: Vec<f32>,
     /// The joints of the sampler's joint tree, for L_j.
     pub(super) joints: Vec<super::joint_loss::TreeJoint>,
+    /// The soles L_f follows, where the body stands on two feet or more.
+    pub(super) feet: Option<crate::motion::feet::Feet>,
 }
 
 impl BodyLossData {
     /// Rest centre of handle `h` (the origin past the rig's handles).
     pub(super) fn handle(&self, h: usize) -> Vec3 {
         self.handles.get(h).copied().unwrap_or(Vec3::ZERO)
+    }
+
+    /// Vertex `v`'s row of a blend matrix over `k` handles (`blend`): per handle `[w (v − h), w]`.
+    pub(super) fn row_of(&self, v: usize, k: usize, row: &mut [f32]) {
+        let p = self.rest[v];
+        for h in 0..k.min(self.handles.len()) {
+            let w = self.weights[v * self.handles.len() + h];
+            let o = (p - self.handles[h]) * w;
+            row[4 * h..4 * h + 4].copy_from_slice(&[o.x, o.y, o.z, w]);
+        }
     }
 
     pub fn new(body: &BodyRig) -> Self {
@@ -114,6 +129,7 @@ impl BodyLossData {
             rest: body.rest.clone(),
             weights: body.rig.weights.clone(),
             joints: super::joint_loss::tree_joints(body),
+            feet: crate::motion::feet::Feet::new(&body.rest, &body.rig),
         }
     }
 }
@@ -141,7 +157,7 @@ impl Stats {
     }
 
     /// `[B, N, F]` in the data's units.
-    fn raw(&self, x0: Tensor<3>) -> Tensor<3> {
+    pub(super) fn raw(&self, x0: Tensor<3>) -> Tensor<3> {
         x0 * self.std.clone() + self.mean.clone()
     }
 }
@@ -236,15 +252,9 @@ pub fn sample_vertices(
         for j in 0..s {
             let pick = (rng.uniform() * body.candidates.len() as f64) as usize;
             let v = body.candidates[pick.min(body.candidates.len() - 1)];
-            let p = body.rest[v];
             vertices.push(v);
-            rest.extend(p.to_array());
-            let row = &mut a[(i * s + j) * 4 * k..(i * s + j + 1) * 4 * k];
-            for h in 0..k.min(body.handles.len()) {
-                let w = body.weights[v * body.handles.len() + h];
-                let o = (p - body.handles[h]) * w;
-                row[4 * h..4 * h + 4].copy_from_slice(&[o.x, o.y, o.z, w]);
-            }
+            rest.extend(body.rest[v].to_array());
+            body.row_of(v, k, &mut a[(i * s + j) * 4 * k..(i * s + j + 1) * 4 * k]);
         }
     }
     DrivenSample {
@@ -258,6 +268,24 @@ pub fn sample_vertices(
 fn unit(t: Tensor<4>) -> Tensor<4> {
     let len = t.clone().powi_scalar(2).sum_dim(3).add_scalar(1e-12).sqrt();
     t / len
+}
+
+/// The rotation matrices' columns of 6D rotations `[…, 6]` (Gram–Schmidt, as
+/// `motion::rotation::mat3_from_rot6`): `R x = x.x b1 + x.y b2 + x.z b3`.
+pub(super) fn columns(r6: Tensor<4>) -> [Tensor<4>; 3] {
+    let b1 = unit(r6.clone().narrow(3, 0, 3));
+    let a2 = r6.narrow(3, 3, 3);
+    let b2 = unit(a2.clone() - b1.clone() * (b1.clone() * a2).sum_dim(3));
+    let comp = |t: &Tensor<4>, i: usize| t.clone().narrow(3, i, 1);
+    let b3 = Tensor::cat(
+        vec![
+            comp(&b1, 1) * comp(&b2, 2) - comp(&b1, 2) * comp(&b2, 1),
+            comp(&b1, 2) * comp(&b2, 0) - comp(&b1, 0) * comp(&b2, 2),
+            comp(&b1, 0) * comp(&b2, 1) - comp(&b1, 1) * comp(&b2, 0),
+        ],
+        3,
+    );
+    [b1, b2, b3]
 }
 
 /// The sampled vertices driven by x̂₀ (normalised `[B, N, F]`) in the root frame: `[B, N, S, 3]`,
@@ -286,19 +314,7 @@ pub(super) fn blend(
     let k = stats.handles;
     let raw = stats.raw(x0);
     let c = centres(raw.clone(), rest_centres(bodies, k, &device), k);
-    let r6 = raw.narrow(2, 3 * k, 6 * k).reshape([b, n, k, 6]);
-    let b1 = unit(r6.clone().narrow(3, 0, 3));
-    let a2 = r6.narrow(3, 3, 3);
-    let b2 = unit(a2.clone() - b1.clone() * (b1.clone() * a2).sum_dim(3));
-    let comp = |t: &Tensor<4>, i: usize| t.clone().narrow(3, i, 1);
-    let b3 = Tensor::cat(
-        vec![
-            comp(&b1, 1) * comp(&b2, 2) - comp(&b1, 2) * comp(&b2, 1),
-            comp(&b1, 2) * comp(&b2, 0) - comp(&b1, 0) * comp(&b2, 2),
-            comp(&b1, 0) * comp(&b2, 1) - comp(&b1, 1) * comp(&b2, 0),
-        ],
-        3,
-    );
+    let [b1, b2, b3] = columns(raw.narrow(2, 3 * k, 6 * k).reshape([b, n, k, 6]));
     // Per handle the rows [b1; b2; b3; centre]: `A · M` is the blend above.
     let m = Tensor::cat(
         vec![

@@ -8,6 +8,7 @@
 
 pub mod adapt_train;
 pub mod animate;
+pub mod foot_loss;
 pub mod joint_loss;
 pub mod losses;
 pub mod model;

@@ -11,11 +11,11 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::Path;
 
-use super::joint_loss;
 use super::losses::{self, BodyLossData, DiscriminatorConfig, LossWeights};
 use super::model::{DenoiserConfig, DenoiserInput};
 use super::schedule::{Normal, Schedule, TRAIN_STEPS};
 use super::{DiffusionMeta, MotionDiffusion};
+use super::{foot_loss, joint_loss};
 use crate::data::cache::{Cache, Split};
 use crate::error::{Error, Result};
 use crate::text::{TextEncoder, TextFeatures};
@@ -104,8 +104,10 @@ pub struct TrainData {
     features: usize,
     pub mean: Vec<f32>,
     pub std: Vec<f32>,
-    /// The rigs of the windows' bodies, for L_h and L_a.
+    /// The rigs of the windows' bodies, for L_h, L_j, L_f and L_a.
     bodies: HashMap<String, BodyLossData>,
+    /// Frames per second of the windows, for L_f's velocities.
+    fps: f32,
 }
 
 impl TrainData {
@@ -190,7 +192,33 @@ impl TrainData {
             mean: ix.mean.clone(),
             std: ix.std.clone(),
             bodies,
+            fps: ix.fps,
         })
+    }
+
+    /// Every window normalised with `mean` and `std` instead of the cache's statistics (a fine-tune
+    /// that starts where weights normalised so are).
+    pub fn renormalise(&mut self, mean: &[f32], std: &[f32]) -> Result<()> {
+        let f = self.mean.len();
+        if mean.len() != f || std.len() != f || std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(Error::invalid(
+                "feature statistics",
+                format!(
+                    "expected {f} means and {f} positive deviations, got {} and {}",
+                    mean.len(),
+                    std.len()
+                ),
+            ));
+        }
+        for e in self.train.iter_mut().chain(self.validation.iter_mut()) {
+            for (i, x) in e.x0.iter_mut().enumerate() {
+                let c = i % f;
+                *x = (*x * self.std[c] + self.mean[c] - mean[c]) / std[c];
+            }
+        }
+        self.mean = mean.to_vec();
+        self.std = std.to_vec();
+        Ok(())
     }
 
     pub fn train_len(&self) -> usize {
@@ -374,6 +402,10 @@ pub struct HistoryPoint {
     /// out of the file while off, so histories written before it read and write back the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint: Option<f32>,
+    /// Mean training L_f since the last point (when it is on; unweighted, squared heights per
+    /// second), left out while off as L_j is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feet: Option<f32>,
     /// Mean generator term of L_a and the discriminator's loss since the last point (when on).
     #[serde(default)]
     pub adversarial: Option<f32>,
@@ -516,6 +548,7 @@ pub struct StepLosses {
     pub motion: f32,
     pub spring: f32,
     pub joint: f32,
+    pub feet: f32,
     pub adversarial: f32,
     pub discriminator: f32,
 }
@@ -577,7 +610,7 @@ impl Trainer for DenoiserTrainer<'_> {
         let mut loss = motion;
         let on = options.losses;
         let bodies: Vec<&BodyLossData> =
-            if on.spring > 0.0 || on.joint > 0.0 || on.adversarial > 0.0 {
+            if on.spring > 0.0 || on.joint > 0.0 || on.feet > 0.0 || on.adversarial > 0.0 {
                 ex.iter()
                     .map(|e| {
                         data.bodies.get(&e.body).ok_or_else(|| {
@@ -600,6 +633,23 @@ impl Trainer for DenoiserTrainer<'_> {
                 joint_loss::joint_loss(out.x0.clone(), batch_mask(&batch, ad), &bodies, stats);
             parts.joint = crate::compute::scalar(&joint);
             loss = loss + joint * on.joint;
+        }
+        if on.feet > 0.0 {
+            let signal: Vec<f32> = t
+                .iter()
+                .map(|&t| self.schedule.alpha_bar[t] as f32)
+                .collect();
+            let feet = foot_loss::foot_loss(
+                out.x0.clone(),
+                batch_x0(&batch, ad),
+                batch_mask(&batch, ad),
+                &signal,
+                &bodies,
+                stats,
+                data.fps,
+            );
+            parts.feet = crate::compute::scalar(&feet);
+            loss = loss + feet * on.feet;
         }
         if let Some(adv) = self.adversary.as_mut() {
             let sample =
@@ -635,6 +685,7 @@ impl Trainer for DenoiserTrainer<'_> {
             seconds,
             spring: (on.spring > 0.0).then(|| mean(window, |l| l.spring)),
             joint: (on.joint > 0.0).then(|| mean(window, |l| l.joint)),
+            feet: (on.feet > 0.0).then(|| mean(window, |l| l.feet)),
             adversarial: (on.adversarial > 0.0).then(|| mean(window, |l| l.adversarial)),
             discriminator: (on.adversarial > 0.0).then(|| mean(window, |l| l.discriminator)),
         })

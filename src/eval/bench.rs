@@ -149,6 +149,11 @@ pub struct Scores {
     pub handle_fid: f64,
     pub foot_sliding: f64,
     pub jitter: f64,
+    /// How the feet take turns where they carry the body (`motion::feet::Gait`), mean over the windows
+    /// whose feet do.
+    pub stepping: f64,
+    /// How high they swing there (share of the height).
+    pub lift: f64,
 }
 
 struct Body {
@@ -684,6 +689,7 @@ fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -
     let (mut seen, mut unseen) = (Vec::new(), Vec::new());
     let (mut torn_seen, mut torn_unseen) = (Vec::new(), Vec::new());
     let (mut slide, mut jit) = (Vec::new(), Vec::new());
+    let (mut stepping, mut lift) = (Vec::new(), Vec::new());
     let mut handle_sets: HashMap<&str, (Features, Features)> = HashMap::new();
     for ((it, m), real_m) in data.items.iter().zip(motions).zip(real) {
         let body = data.body(&it.body)?;
@@ -700,6 +706,10 @@ fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -
         }
         if let Some(s) = foot_sliding(&frames, body.ground_y, CONTACT, m.fps) {
             slide.push(s as f64);
+        }
+        if let Some(g) = (body.feet.as_ref()).and_then(|f| f.gait(&body.rig.rest, rig, m)) {
+            stepping.push(g.stepping as f64);
+            lift.push(g.lift as f64);
         }
         let tracks: Vec<Vec<Vec3>> = (0..m.frame_count())
             .map(|f| m.handle_positions(f, &rig.handles))
@@ -732,6 +742,8 @@ fn geometry(data: &BenchData, motions: &[HandleMotion], real: &[HandleMotion]) -
         handle_fid: mean(&fids),
         foot_sliding: mean(&slide),
         jitter: mean(&jit),
+        stepping: mean(&stepping),
+        lift: mean(&lift),
         ..Default::default()
     })
 }
@@ -791,15 +803,15 @@ pub fn report(
         );
     }
     s += "\n### Table 2 — geometry (positions in units of the body's height h)\n\n";
-    s += "| method | ARAP seen ↓ | ARAP unseen ↓ | torn % seen ↓ | torn % unseen ↓ | Handle-FID ×10³ ↓ | foot sliding (h/s) ↓ | jitter (h/s³) ↓ |\n";
-    s += "|---|---:|---:|---:|---:|---:|---:|---:|\n";
+    s += "| method | ARAP seen ↓ | ARAP unseen ↓ | torn % seen ↓ | torn % unseen ↓ | Handle-FID ×10³ ↓ | foot sliding (h/s) ↓ | jitter (h/s³) ↓ | stepping → | lift (% h) → |\n";
+    s += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     for m in Method::ALL {
         let Some(v) = scores.get(&m) else { continue };
         if !(m.generates() || matches!(m, Method::Real | Method::RealClosed)) {
             continue;
         }
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             m.name(),
             cell(&col(v, &|x| x.arap_seen), 3),
             cell(&col(v, &|x| x.arap_unseen), 3),
@@ -808,6 +820,8 @@ pub fn report(
             cell(&col(v, &|x| x.handle_fid * 1e3), 3),
             cell(&col(v, &|x| x.foot_sliding), 3),
             cell(&col(v, &|x| x.jitter), 1),
+            cell(&col(v, &|x| x.stepping), 3),
+            cell(&col(v, &|x| x.lift * 100.0), 2),
         );
     }
     s += NOTES;
@@ -830,6 +844,10 @@ const NOTES: &str = "
   between per-frame handle positions relative to the root handle (3K values), generated vs real, on each
   template body; the mean of the two. Foot sliding: mean horizontal speed of vertices within 1 % of the
   height of the rest mesh's lowest point in two consecutive frames. Jitter: mean |jerk| of handle centres.
+  Stepping and lift (`motion::feet::Gait`, bodies with two feet or more, over the frames where the feet
+  move along the ground at over 0.2 h/s on average): 1 − Σ slowest foot's speed / Σ mean foot speed (near
+  1 when one foot stands while another swings, near 0 when they shuffle along together), and how high each
+  foot's lowest point swings there (90th less 10th percentile); closer to the real motions' is better.
 - Torn %: the share of the mesh's triangle edges whose length is beyond 1.5× or below 1/1.5 of the rest
   length, averaged over frames and windows.
 - Ours closes the joints between handles that share vertices (`motion::articulate`) after the filter, as

@@ -15,6 +15,7 @@ use crate::data::cache::{Cache, Item, Split};
 use crate::diffusion::MotionDiffusion;
 use crate::diffusion::sample::{Request, SampleOptions, Sampler, sample_batch};
 use crate::error::{Error, Result};
+use crate::motion::feet::Feet;
 use crate::motion::{HandleMotion, HandleRig, best_fit_rigid, blend};
 use crate::text::TextEncoder;
 
@@ -36,6 +37,9 @@ pub enum Check {
     RightHandUp,
     /// "walk forward": the body moves ≥ 1 m along its first facing in 4 s.
     WalkForward,
+    /// "walk forward", its feet: they take turns, one standing while another swings
+    /// ([`crate::motion::feet::Gait::stepping`] ≥ [`STEPPING`]), rather than shuffle forward together.
+    WalkSteps,
     /// "run": the body moves faster than with the walk prompts (same character, same seeds).
     RunFaster,
     /// "turn left": the facing turns left (≥ 30°).
@@ -43,10 +47,11 @@ pub enum Check {
 }
 
 impl Check {
-    pub const ALL: [Check; 5] = [
+    pub const ALL: [Check; 6] = [
         Check::LeftHandUp,
         Check::RightHandUp,
         Check::WalkForward,
+        Check::WalkSteps,
         Check::RunFaster,
         Check::TurnLeft,
     ];
@@ -56,7 +61,7 @@ impl Check {
         match self {
             Check::LeftHandUp => "raise-up-left-hand",
             Check::RightHandUp => "raise-up-right-hand",
-            Check::WalkForward => "walk",
+            Check::WalkForward | Check::WalkSteps => "walk",
             Check::RunFaster => "run",
             Check::TurnLeft => "walk-turn-left",
         }
@@ -67,6 +72,7 @@ impl Check {
             Check::LeftHandUp => "raise the left hand: left hand above the head",
             Check::RightHandUp => "raise the right hand: right hand above the head",
             Check::WalkForward => "walk forward: ≥ 1 m along the facing in 4 s",
+            Check::WalkSteps => "walk steps: the feet take turns (stepping ≥ 0.5)",
             Check::RunFaster => "run: faster than walk (net m/s)",
             Check::TurnLeft => "turn left: facing turns ≥ 30° left",
         }
@@ -92,7 +98,7 @@ impl Check {
                 "an old man puts his right hand up in the air",
                 "a kid sticks the right hand up to ask a question",
             ],
-            Check::WalkForward => &[
+            Check::WalkForward | Check::WalkSteps => &[
                 "a man strides along",
                 "someone goes for a stroll straight ahead",
                 "the character marches forward",
@@ -141,6 +147,8 @@ pub struct Probe {
     handles: Vec<Vec3>,
     /// Ranges into `rest`: left arm, right arm, head, torso.
     parts: [std::ops::Range<usize>; 4],
+    /// The body's feet with its whole rest mesh and rig, where it stands on two or more.
+    feet: Option<(Feet, Vec<Vec3>, HandleRig)>,
 }
 
 impl Probe {
@@ -188,12 +196,22 @@ impl Probe {
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
         };
+        let feet = Feet::new(rest, &body.rig).map(|f| (f, rest.clone(), body.rig.clone()));
         Ok(Self {
             rest: chosen.iter().map(|&v| rest[v]).collect(),
             handles: body.rig.handles.clone(),
             parts,
             rig,
+            feet,
         })
+    }
+
+    /// How the feet of `m` take turns ([`crate::motion::feet::Gait::stepping`]); NaN where the body has
+    /// fewer than two feet or they do not carry it.
+    fn stepping(&self, m: &HandleMotion) -> f32 {
+        (self.feet.as_ref())
+            .and_then(|(feet, rest, rig)| feet.gait(rest, rig, m))
+            .map_or(f32::NAN, |g| g.stepping)
     }
 
     /// Per frame: highest left-arm point, highest right-arm point, highest head point, torso centre,
@@ -234,11 +252,12 @@ impl Probe {
 /// raise counts only frames where the torso stands within 45° of upright: none, and the figure is −∞
 /// (printed "-inf": the body never stood).
 pub fn figure(check: Check, m: &HandleMotion, probe: &Probe) -> f32 {
-    figure_of(check, &probe.track(m), m.fps)
+    figure_of(check, &probe.track(m), m, probe)
 }
 
-/// [`figure`] of a motion's [`Probe::track`] at `fps`.
-fn figure_of(check: Check, t: &[[Vec3; 6]], fps: f32) -> f32 {
+/// [`figure`] of a motion, given its [`Probe::track`].
+fn figure_of(check: Check, t: &[[Vec3; 6]], m: &HandleMotion, probe: &Probe) -> f32 {
+    let fps = m.fps;
     let n = t.len();
     if n < 2 {
         return f32::NAN;
@@ -260,6 +279,7 @@ fn figure_of(check: Check, t: &[[Vec3; 6]], fps: f32) -> f32 {
                 .fold(f32::NEG_INFINITY, f32::max)
                 * PERSON_M
         }
+        Check::WalkSteps => probe.stepping(m),
         Check::WalkForward => {
             let end = n.min((4.0 * fps) as usize + 1);
             let d = average(end.saturating_sub(span)..end, 3) - average(first.clone(), 3);
@@ -279,6 +299,10 @@ fn figure_of(check: Check, t: &[[Vec3; 6]], fps: f32) -> f32 {
     }
 }
 
+/// The least [`crate::motion::feet::Gait::stepping`] of a walk that steps: one foot stands while the
+/// other swings for at least half of the feet's travel.
+pub const STEPPING: f32 = 0.5;
+
 /// The cosine of the most a torso may lean for a raised hand to count (45°).
 const UPRIGHT_COS: f32 = std::f32::consts::FRAC_1_SQRT_2;
 
@@ -297,6 +321,7 @@ fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
     match check {
         Check::LeftHandUp | Check::RightHandUp => value > 0.0,
         Check::WalkForward => value >= 1.0,
+        Check::WalkSteps => value >= STEPPING,
         Check::RunFaster => walk_speed.is_some_and(|w| value > w),
         Check::TurnLeft => value >= 30.0,
     }
@@ -461,13 +486,11 @@ pub fn run(
             }
             let (probe, joints) = &probes[&it.body];
             let motion = cache.motion(it);
-            let (raw, closed) = (
-                probe.track(&motion),
-                probe.track(&joints.project(&motion, None)),
-            );
+            let shut = joints.project(&motion, None);
+            let (raw, closed) = (probe.track(&motion), probe.track(&shut));
             Ok((
-                figure_of(check, &raw, motion.fps),
-                figure_of(check, &closed, motion.fps),
+                figure_of(check, &raw, &motion, probe),
+                figure_of(check, &closed, &shut, probe),
                 fell_of(&raw),
                 fell_of(&closed),
             ))
@@ -571,7 +594,7 @@ pub fn run(
             }
             let tracks: Vec<Vec<[Vec3; 6]>> = motions.iter().map(|m| rig.track(m)).collect();
             let mut values: Vec<f32> = (tracks.iter().zip(&motions))
-                .map(|(t, m)| figure_of(check, t, m.fps))
+                .map(|(t, m)| figure_of(check, t, m, rig))
                 .collect();
             let pass = values
                 .iter()
@@ -587,7 +610,7 @@ pub fn run(
             if check == Check::WalkForward {
                 speeds_now.push(
                     (tracks.iter().zip(&motions))
-                        .map(|(t, m)| figure_of(Check::RunFaster, t, m.fps))
+                        .map(|(t, m)| figure_of(Check::RunFaster, t, m, rig))
                         .collect::<Vec<f32>>(),
                 );
             }

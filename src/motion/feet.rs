@@ -108,6 +108,16 @@ impl Feet {
         self.soles.len()
     }
 
+    /// Each foot's sole vertices (rest indices).
+    pub fn soles(&self) -> &[Vec<u32>] {
+        &self.soles
+    }
+
+    /// The ground (the rest mesh's lowest height) and the rest mesh's height.
+    pub fn ground_and_height(&self) -> (f32, f32) {
+        (self.ground, self.height)
+    }
+
     /// Each foot's sole in every frame: its centre and its lowest height.
     fn tracks(
         &self,
@@ -288,6 +298,71 @@ impl Feet {
             off_ground: gap / count as f32,
         })
     }
+
+    /// How the feet take turns while they carry the body ([`Gait`]); `None` where they move along
+    /// the ground in fewer than a quarter-second's frames (a body standing, or one foot).
+    pub fn gait(&self, rest: &[Vec3], rig: &HandleRig, motion: &HandleMotion) -> Option<Gait> {
+        let tracks = self.tracks(rest, rig, motion);
+        let n = tracks.len();
+        if n < 3 {
+            return None;
+        }
+        let feet = self.soles.len();
+        let flat = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
+        let (mut slowest, mut mean, mut moving) = (0.0f32, 0.0f32, 0usize);
+        let mut heights: Vec<Vec<f32>> = vec![Vec::new(); feet];
+        for f in 0..n {
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+            let speeds: Vec<f32> = (0..feet)
+                .map(|i| {
+                    flat(tracks[b][i].0 - tracks[a][i].0).length() * motion.fps
+                        / ((b - a) as f32 * self.height)
+                })
+                .collect();
+            let m = speeds.iter().sum::<f32>() / feet as f32;
+            if m > GAIT_MOVING {
+                slowest += speeds.iter().copied().fold(f32::INFINITY, f32::min);
+                mean += m;
+                moving += 1;
+                for (i, h) in heights.iter_mut().enumerate() {
+                    h.push(tracks[f][i].1);
+                }
+            }
+        }
+        if (moving as f32) < motion.fps / 4.0 {
+            return None;
+        }
+        // Each foot's lift over its own lowest, so that a body floating or sunk as a whole lifts 0.
+        let lift = heights
+            .iter_mut()
+            .map(|h| {
+                h.sort_by(f32::total_cmp);
+                let low = h[h.len() / 10];
+                let high = h[(h.len() * 9 / 10).min(h.len() - 1)];
+                (high - low) / self.height
+            })
+            .sum::<f32>()
+            / feet as f32;
+        Some(Gait {
+            stepping: 1.0 - slowest / mean,
+            lift,
+        })
+    }
+}
+
+/// Feet faster than this along the ground, mean over the feet (heights/s), carry the body: a slow
+/// walk's feet average about 0.5.
+const GAIT_MOVING: f32 = 0.2;
+
+/// [`Feet::gait`], over the frames where the feet move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gait {
+    /// 1 − Σ the slowest foot's speed / Σ the feet's mean speed: near 1 when one foot stands while
+    /// another swings (a real walk), near 0 when the feet shuffle forward together.
+    pub stepping: f32,
+    /// How high the feet swing: each foot's lowest point, 90th less 10th percentile over those
+    /// frames, share of the height (mean over feet).
+    pub lift: f32,
 }
 
 /// [`Feet::footing`]: means over the planted soles' frames.
@@ -508,6 +583,42 @@ mod tests {
             "walked {end}, meant {}",
             root(39).z
         );
+    }
+
+    #[test]
+    fn feet_that_take_turns_step_and_feet_that_shuffle_together_do_not() {
+        let (rest, rig) = biped();
+        let feet = Feet::new(&rest, &rig).expect("two feet");
+        // Each foot in turn stands while the other swings forward at twice the body's speed, lifted
+        // by up to 0.1.
+        let step = 10usize;
+        let local = |f: usize, i: usize| {
+            let g = f + i * step;
+            let (cycle, r) = ((g / (2 * step)) as f32, g % (2 * step));
+            let (z, lift) = match r.checked_sub(step) {
+                None => (0.4 * cycle, 0.0),
+                Some(t) => {
+                    let t = t as f32 / step as f32;
+                    (0.4 * (cycle + t), 0.1 * (std::f32::consts::PI * t).sin())
+                }
+            };
+            Vec3::new(0.0, lift, z - 0.2 * i as f32 - 0.02 * f as f32)
+        };
+        let walk = motion(60, |f| Vec3::new(0.0, 0.0, 0.02 * f as f32), local);
+        let gait = feet.gait(&rest, &rig, &walk).expect("moving");
+        assert!(gait.stepping > 0.8, "{gait:?}");
+        assert!((gait.lift - 0.1).abs() < 0.03, "{gait:?}");
+        // The same progress with both feet carried along by the body: no steps, no lift.
+        let shuffle = motion(
+            60,
+            |f| Vec3::new(0.0, 0.0, 0.02 * f as f32),
+            |_, _| Vec3::ZERO,
+        );
+        let gait = feet.gait(&rest, &rig, &shuffle).expect("moving");
+        assert!(gait.stepping < 0.05 && gait.lift < 1e-3, "{gait:?}");
+        // Standing still: no gait to measure.
+        let stand = motion(60, |_| Vec3::ZERO, |_, _| Vec3::ZERO);
+        assert!(feet.gait(&rest, &rig, &stand).is_none());
     }
 
     #[test]

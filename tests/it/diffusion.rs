@@ -318,7 +318,7 @@ fn the_delta_head_learns_its_arap_labels_and_is_applied_except_where_locked() {
 }
 
 #[test]
-fn the_spring_joint_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_tune_starts_from_its_init()
+fn the_spring_joint_foot_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_tune_starts_from_its_init()
  {
     use tapmo::diffusion::losses::LossWeights;
     use tapmo::diffusion::train::validation_loss;
@@ -336,6 +336,7 @@ fn the_spring_joint_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_
             spring: 0.1,
             adversarial: 0.1,
             joint: 1.0,
+            feet: 1.0,
         },
         ..Default::default()
     };
@@ -354,6 +355,7 @@ fn the_spring_joint_and_adversarial_losses_are_recorded_checkpointed_and_a_fine_
         // The tiny rig has no limb handles, so L_h is present but zero; L_a starts near log 2.
         assert!(p.spring.is_some_and(f32::is_finite), "{p:?}");
         assert!(p.joint.is_some_and(|j| j.is_finite() && j >= 0.0), "{p:?}");
+        assert!(p.feet.is_some_and(|j| j.is_finite() && j >= 0.0), "{p:?}");
         let (g, d) = (p.adversarial.unwrap(), p.discriminator.unwrap());
         assert!(
             g.is_finite() && g > 0.0 && d.is_finite() && d > 0.0,

@@ -1,5 +1,6 @@
 //! `tapmo train diffusion`: the denoiser on a handle-motion cache built by `tapmo data build`.
 
+use anyhow::Context;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -41,6 +42,10 @@ pub struct DiffusionArgs {
     /// together (0: off; L_j is in squared body heights, so a gap of 1 % of height costs ν_j · 1e-4).
     #[arg(long, default_value_t = 0.0)]
     pub joint_weight: f32,
+    /// Weight ν_f of the foot loss L_f: the soles' velocities as the data's, and still where the
+    /// data's stand (0: off; in squared heights per second).
+    #[arg(long, default_value_t = 0.0)]
+    pub foot_weight: f32,
     /// Weight ν_a of the adversarial loss L_a on driven arm vertices (0: off; the paper uses 0.1).
     #[arg(long, default_value_t = 0.0)]
     pub adversarial_weight: f32,
@@ -51,6 +56,11 @@ pub struct DiffusionArgs {
     /// network learns this cache's feature statistics from there, instead of being refused.
     #[arg(long, requires = "init")]
     pub init_from_other_cache: bool,
+    /// Normalise this cache's windows with the `--init` weights' own feature statistics, so that a
+    /// fine-tune starts exactly where those weights are (a cache rebuilt by the same command has
+    /// statistics a little apart, which `--init-from-other-cache` would make the network learn anew).
+    #[arg(long, requires = "init", conflicts_with = "init_from_other_cache")]
+    pub init_statistics: bool,
     /// Peak learning rate (Adam; warm-up over 200 steps, then cosine decay to 10 %).
     #[arg(long, default_value_t = 2e-4)]
     pub learning_rate: f64,
@@ -66,9 +76,19 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
         spring: a.spring_weight,
         adversarial: a.adversarial_weight,
         joint: a.joint_weight,
+        feet: a.foot_weight,
     };
     let t0 = Instant::now();
     let (cache, encoder, mut data) = load_training(&a.cache)?;
+    if a.init_statistics
+        && let Some(init) = &a.init
+    {
+        let from = tapmo::diffusion::MotionDiffusion::load(init, &device)?;
+        data.renormalise(&from.meta.mean, &from.meta.std)
+            .with_context(|| {
+                format!("normalising {} with {}", a.cache.display(), init.display())
+            })?;
+    }
     if a.closed_targets {
         let changed =
             data.close_joints(&cache, &tapmo::motion::articulate::JointOptions::default())?;
@@ -120,15 +140,18 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
             let motion = tapmo::diffusion::train::mean(p.window, |l| l.motion);
             let joint = tapmo::diffusion::train::mean(p.window, |l| l.joint);
             let joint = (joint > 0.0).then(|| format!(", L_j {joint:.3e}"));
+            let feet = tapmo::diffusion::train::mean(p.window, |l| l.feet);
+            let feet = (feet > 0.0).then(|| format!(", L_f {feet:.4}"));
             Some(format!(
-                "L_m {motion:.4}{}{}",
+                "L_m {motion:.4}{}{}{}",
                 val.unwrap_or_default(),
-                joint.unwrap_or_default()
+                joint.unwrap_or_default(),
+                feet.unwrap_or_default()
             ))
         },
     )?;
     let mut report = String::from(
-        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours | train L_h | train L_j | L_a (denoiser) | L_a (discriminator) |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "# Diffusion training history\n\n| step | train L_m | validation L_m | hours | train L_h | train L_j | train L_f | L_a (denoiser) | L_a (discriminator) |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     let every = (history.len() / 30).max(1);
     let rows = history
@@ -139,13 +162,14 @@ pub fn run(a: DiffusionArgs) -> anyhow::Result<()> {
     for h in rows {
         let opt = |v: Option<f32>| v.map(|v| format!("{v:.4}")).unwrap_or("–".into());
         report += &format!(
-            "| {} | {:.4} | {} | {:.2} | {} | {} | {} | {} |\n",
+            "| {} | {:.4} | {} | {:.2} | {} | {} | {} | {} | {} |\n",
             h.step,
             h.train,
             opt(h.validation),
             h.seconds / 3600.0,
             opt(h.spring),
             h.joint.map(|v| format!("{v:.3e}")).unwrap_or("–".into()),
+            opt(h.feet),
             opt(h.adversarial),
             opt(h.discriminator),
         );
