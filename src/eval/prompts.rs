@@ -641,7 +641,8 @@ fn limit(l: Option<f32>) -> String {
 /// The table in Markdown, then the prompts used.
 pub fn report(rows: &[Row], characters: &[&str], options: &SampleOptions) -> String {
     let mut s = format!(
-        "DDIM {} steps, guidance {}, seeds {}…, joints closed {:?} (bend limit {}, shoulders {}, elbows {}, held {:?}); cells: passed / total (median figure: m above the head, m forward, m/s, degrees left; how many of them fell: the torso past 45° from upright in some frame).\n\n| check | real test clips | real clips, joints closed |",
+        "{:?} {} steps, guidance {}, seeds {}…, joints closed {:?} (bend limit {}, shoulders {}, elbows {}, held {:?}); cells: passed / total (median figure: m above the head, m forward, m/s, degrees left; how many of them fell: the torso past 45° from upright in some frame).\n\n| check | real test clips | real clips, joints closed |",
+        options.sampler,
         options.steps,
         options.guidance,
         options.seed,

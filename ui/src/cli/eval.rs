@@ -23,6 +23,12 @@ pub struct EvalArgs {
     pub steps: usize,
     #[arg(long, default_value_t = 2.5)]
     pub guidance: f32,
+    /// The per-prompt checks' sampler (Tables 1–2 sample with DDIM).
+    #[arg(long, value_enum, default_value_t = crate::cli::animate::SamplerArg::Ddim)]
+    pub sampler: crate::cli::animate::SamplerArg,
+    /// σ in frames of the temporal filter on the per-prompt checks' motions (0: off).
+    #[arg(long, default_value_t = tapmo::motion::smooth::DEFAULT_SIGMA)]
+    pub smoothing: f32,
     /// Use at most this many windows of the split (spread evenly).
     #[arg(long)]
     pub limit: Option<usize>,
@@ -172,6 +178,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         let options = tapmo::diffusion::sample::SampleOptions {
             joints: bench.joints,
             articulate: bench.articulate,
+            sampler: a.sampler.into(),
+            smoothing: a.smoothing,
             ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
         };
         use tapmo::eval::prompts::Phrasing;
