@@ -58,10 +58,8 @@ pub struct SkinOptions {
     pub own_skin: own_skin::OwnSkin,
     /// Lay the limb slots along the arms and legs of a body built like a humanoid, found along the
     /// surface ([`limbs`]), before anything else is made from the network's weights, and turn its
-    /// arms to the motion data's rest (`HandleRig::rest_turns`). Off by default: the arms then move as
-    /// the shipped motion model moves its training bodies' arms, which tears these meshes more (torn
-    /// edges' median 0.2 → 0.8 % on 31 characters) and is not yet checked prompt by prompt
-    /// (`docs/EVAL.md`, session 24).
+    /// arms to the motion data's rest (`HandleRig::rest_turns`). Off in [`SkinOptions::default`], the
+    /// rig the motion data and the network's training see; on in [`SkinOptions::authoring`].
     pub limbs: bool,
 }
 
@@ -78,6 +76,18 @@ impl Default for SkinOptions {
 }
 
 impl SkinOptions {
+    /// What the app and the commands rig a character with: the default with the limbs laid. Since
+    /// session 31 (`docs/EVAL.md`): a T-posed humanoid's arms no longer ride its chest and stay out
+    /// while it walks, more hands rise above the head on unseen humanoids (9 | 6 → 12 | 7 of 36),
+    /// and the 36 characters measured there tear within the goals (median 0.6 → 0.9 %, worst 3.6 →
+    /// 4.1 %).
+    pub fn authoring() -> Self {
+        Self {
+            limbs: true,
+            ..Self::default()
+        }
+    }
+
     /// The skin is the blend as predicted: no piece bound, no smoothing, no chains, not the
     /// character's own, the limbs not laid.
     pub const BLEND: Self = Self {

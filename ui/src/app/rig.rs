@@ -98,8 +98,8 @@ impl TapmoApp {
                             );
                         again |= slider.drag_stopped() || (slider.changed() && !slider.dragged());
                         if ui.button("Defaults").clicked() {
-                            again |= self.skin != tapmo::handles::SkinOptions::default();
-                            self.skin = Default::default();
+                            again |= self.skin != tapmo::handles::SkinOptions::authoring();
+                            self.skin = tapmo::handles::SkinOptions::authoring();
                         }
                     });
                 });

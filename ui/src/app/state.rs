@@ -152,7 +152,7 @@ impl Default for TapmoApp {
             camera: OrbitCamera::default(),
             settings: Settings::default(),
             heatmap: false,
-            skin: Default::default(),
+            skin: tapmo::handles::SkinOptions::authoring(),
             wireframe: false,
             grid: true,
             speed: 1.0,

@@ -126,13 +126,9 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     step_until(&mut h, "the rig with bound pieces again", 120, |a| {
         a.rt.status.contains("bound to one handle")
     });
-    // Casual is built like a humanoid: asked, its limbs are found on its surface and laid.
-    h.get_by_label("Skin…").click();
-    h.run();
-    h.get_by_label("Limbs found on the surface").click();
-    step_until(&mut h, "the rig with its limbs laid", 120, |a| {
-        a.skin.limbs && a.rt.status.contains("arms and legs laid")
-    });
+    // Casual is built like a humanoid: by default its limbs are found on its surface and laid, its
+    // T-posed arms turned to the motion data's rest; asked, the network's own limbs come back.
+    assert!(h.state().skin.limbs && h.state().rt.status.contains("arms and legs laid"));
     assert!(
         h.state()
             .rt
@@ -144,8 +140,14 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.get_by_label("Skin…").click();
     h.run();
     h.get_by_label("Limbs found on the surface").click();
-    step_until(&mut h, "the rig with the network's limbs again", 120, |a| {
+    step_until(&mut h, "the rig with the network's limbs", 120, |a| {
         !a.skin.limbs && !a.rt.status.contains("arms and legs laid")
+    });
+    h.get_by_label("Skin…").click();
+    h.run();
+    h.get_by_label("Limbs found on the surface").click();
+    step_until(&mut h, "the rig with its limbs laid again", 120, |a| {
+        a.skin.limbs && a.rt.status.contains("arms and legs laid")
     });
     // Casual's own skin blends its parts, so by default the predicted one is kept; asked, its own
     // skin goes onto the handles, with its joints.

@@ -98,7 +98,7 @@ pub struct JointArgs {
     pub elbow_limit: Option<JointLimit>,
     /// Where the sampler holds the bend limits when it closes the joints at every denoising step: there
     /// and on the finished motion (default), on the finished motion only, or on the finished motion only
-    /// where the rig's arms are turned to the motion data's rest (laid limbs, `--limbs`).
+    /// where the rig's arms are turned to the motion data's rest (laid limbs, the default; `--no-limbs`: not laid).
     #[arg(long, value_enum)]
     pub limits_at: Option<LimitsAtArg>,
     /// Each joint of the handles' tree where bound pieces touch pulls at least this many times as hard
@@ -230,12 +230,12 @@ pub struct SkinArgs {
     /// rigid parts (≥ 85 % of its vertices bound to one joint alone), always, or never.
     #[arg(long, value_enum, default_value_t = OwnSkinArg::Segmented)]
     pub own_skin: OwnSkinArg,
-    /// On a body built like a humanoid (two legs to the ground, a pair of arms), lay the arms' and legs'
-    /// handles along the limbs found on its surface, whatever its proportions or pose, its arms turned to
-    /// the motion data's rest. Off by default: the arms then move with the shipped motion model, which
-    /// tears these meshes more (docs/EVAL.md, session 24).
+    /// Keep the network's own arm and leg handles: by default, on a body built like a humanoid (two legs
+    /// to the ground, a pair of arms), the arms' and legs' handles are laid along the limbs found on its
+    /// surface, whatever its proportions or pose, its arms turned to the motion data's rest
+    /// (docs/EVAL.md, sessions 24 and 31).
     #[arg(long)]
-    pub limbs: bool,
+    pub no_limbs: bool,
 }
 
 /// `--own-skin`: see [`tapmo::handles::own_skin::OwnSkin`].
@@ -266,7 +266,7 @@ impl SkinArgs {
                 smoothing: self.skin_smoothing,
                 chains: !self.no_chains,
                 own_skin: self.own_skin.into(),
-                limbs: self.limbs,
+                limbs: !self.no_limbs,
             })
             .map_err(|e| anyhow::anyhow!("--rigid-pieces / --skin-smoothing: {e}"))
     }
