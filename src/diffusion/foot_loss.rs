@@ -132,35 +132,11 @@ pub fn foot_loss(
 mod tests {
     use super::*;
     use crate::data::cache::BodyRig;
-    use crate::motion::HandleRig;
     use glam::Vec3;
 
-    /// A body (handle 0, its top at height 1) on two square feet (handles 1 and 2).
+    /// `motion::feet`'s test body: a body (handle 0, its top at height 1) on two square feet.
     fn biped() -> BodyRig {
-        let (mut rest, mut weights) = (Vec::new(), Vec::new());
-        for (foot, x) in [(1usize, -0.2f32), (2, 0.2)] {
-            for (dx, dz) in [(0.0, 0.0), (0.05, 0.0), (0.0, 0.1), (0.05, 0.1)] {
-                rest.push(Vec3::new(x + dx, 0.0, dz));
-                let mut row = [0.0; 3];
-                row[foot] = 1.0;
-                weights.extend(row);
-            }
-        }
-        rest.push(Vec3::new(0.0, 1.0, 0.0));
-        weights.extend([1.0, 0.0, 0.0]);
-        let rig = HandleRig {
-            names: vec!["root".into(), "foot.L".into(), "foot.R".into()],
-            handles: vec![
-                Vec3::new(0.0, 0.5, 0.0),
-                Vec3::new(-0.2, 0.05, 0.0),
-                Vec3::new(0.2, 0.05, 0.0),
-            ],
-            weights,
-            blend: None,
-            chains: Vec::new(),
-            skeleton_joints: Vec::new(),
-            rest_turns: Vec::new(),
-        };
+        let (rest, rig) = crate::motion::feet::tests::biped();
         BodyRig {
             rest,
             triangles: Vec::new(),

@@ -440,12 +440,12 @@ fn smooth_fit(weight: &[f32], target: &[f32], lambda: f32) -> Vec<f32> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A body (handle 0) standing on two feet (handles 1 and 2), each a square of four sole vertices,
     /// with a head vertex to give it height 1.
-    fn biped() -> (Vec<Vec3>, HandleRig) {
+    pub(crate) fn biped() -> (Vec<Vec3>, HandleRig) {
         let mut rest = Vec::new();
         let mut weights = Vec::new();
         for (foot, x) in [(1usize, -0.2f32), (2, 0.2)] {
