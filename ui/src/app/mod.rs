@@ -95,6 +95,7 @@ impl TapmoApp {
             .filter(|_| preferences)
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
             .unwrap_or_default();
+        app.migrate_defaults();
         app.session.preferences = preferences;
         app.session.autosave_every = preferences.then_some(project::AUTOSAVE_EVERY);
         let mut real_gpu = false;

@@ -139,6 +139,10 @@ pub struct TapmoApp {
     /// Export also writes the (current) take as BVH beside the GLB.
     pub export_bvh: bool,
     pub project_field: String,
+    /// Which defaults the saved fields were written under ([`DEFAULTS_VERSION`]); missing in settings
+    /// saved before it, which read as 0.
+    #[serde(default)]
+    pub defaults_version: u32,
     #[serde(skip)]
     pub rt: Runtime,
     #[serde(skip)]
@@ -165,9 +169,24 @@ impl Default for TapmoApp {
             export_own_skeleton: true,
             export_bvh: false,
             project_field: String::new(),
+            defaults_version: DEFAULTS_VERSION,
             rt: Runtime::default(),
             session: Session::default(),
         }
+    }
+}
+
+/// The defaults the app writes its settings under: 1 since limbs are laid by default (session 31).
+pub const DEFAULTS_VERSION: u32 = 1;
+
+impl TapmoApp {
+    /// Saved settings brought to today's defaults where they only held an earlier default: settings
+    /// saved before laid limbs were the default had them off because they were off for everyone.
+    pub fn migrate_defaults(&mut self) {
+        if self.defaults_version < 1 {
+            self.skin.limbs = tapmo::handles::SkinOptions::authoring().limbs;
+        }
+        self.defaults_version = DEFAULTS_VERSION;
     }
 }
 
@@ -197,4 +216,24 @@ pub struct FrameSample {
 pub trait Script {
     /// One step; called every frame, after the worker's events are applied.
     fn step(&mut self, app: &mut TapmoApp, ctx: &egui::Context);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_saved_before_laid_limbs_were_the_default_get_them_and_later_choices_are_kept() {
+        let mut old: TapmoApp =
+            serde_json::from_str(r#"{"skin": {"limbs": false}}"#).expect("old settings");
+        assert_eq!(old.defaults_version, 0);
+        old.migrate_defaults();
+        assert!(old.skin.limbs && old.defaults_version == DEFAULTS_VERSION);
+        let mut chosen: TapmoApp =
+            serde_json::from_str(r#"{"skin": {"limbs": false}, "defaults_version": 1}"#)
+                .expect("settings");
+        chosen.migrate_defaults();
+        assert!(!chosen.skin.limbs, "an artist's own choice stays");
+        assert!(TapmoApp::default().skin.limbs);
+    }
 }
