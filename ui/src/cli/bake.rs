@@ -128,7 +128,10 @@ fn bake_predicted(
 ) -> anyhow::Result<()> {
     let t0 = std::time::Instant::now();
     let device = burn::prelude::Device::flex();
-    let pred = tapmo::handles::HandlePredictor::load_default(&device)?
+    // The rig the app and `tapmo animate` make (limbs laid), so the check is of what users get.
+    let mut predictor = tapmo::handles::HandlePredictor::load_default(&device)?;
+    predictor.set_skin(tapmo::handles::SkinOptions::authoring())?;
+    let pred = predictor
         .predict(&c.mesh, tapmo::handles::UpAxis::Y)
         .with_context(|| format!("rigging {}", input.display()))?;
     let clip_ref = tapmo::bake::find_clip(c, Some(clip))?;
