@@ -162,6 +162,10 @@ struct Row {
     /// ([`tapmo::motion::feet::Feet::footing`], `None`: no feet or none planted); then the own clip's
     /// refit through the predicted rig.
     footing: (Vec<Vec<Option<Footing>>>, Option<Footing>),
+    /// Per compared mode per prompt: how the feet take turns ([`tapmo::motion::feet::Gait`]'s
+    /// stepping; `None`: fewer than two feet, or they do not carry the body); then the own clip's
+    /// refit through the predicted rig.
+    stepping: (Vec<Vec<Option<f32>>>, Option<f32>),
     seconds: Vec<f64>,
 }
 
@@ -407,6 +411,12 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 feet.as_ref()
                     .and_then(|f| f.footing(rest, skin, m, &tapmo::motion::feet::MEASURED))
             };
+            let stepping_of = |m: &HandleMotion| {
+                (feet.as_ref())
+                    .and_then(|f| f.gait(rest, skin, m))
+                    .map(|g| g.stepping)
+            };
+            let mut stepping_real = None;
             if !skin.rest_turns.is_empty() {
                 // Every generated frame starts from the arms turned to the motion data's rest: what
                 // that turn alone tears is in every frame.
@@ -440,6 +450,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     regions_real = Some((worst_region(&r.reference), worst_region(&refitted)));
                     sliding_real = feet_figures(rest, &r.reference, mesh.height(), r.motion.fps).0;
                     footing_real = footing_of(&r.motion);
+                    stepping_real = stepping_of(&r.motion);
                     Some((
                         clip.name.clone(),
                         r.torn_reference,
@@ -505,6 +516,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
             let mut sliding = Vec::new();
             let mut travel = Vec::new();
             let mut footing = Vec::new();
+            let mut stepping = Vec::new();
             let mut seconds = Vec::new();
             for (m, (_, articulate, refine)) in modes.iter().enumerate() {
                 let mut torn = Vec::new();
@@ -518,6 +530,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 let mut sliding_here = Vec::new();
                 let mut travel_here = Vec::new();
                 let mut footing_here = Vec::new();
+                let mut stepping_here = Vec::new();
                 for (p, prompt) in prompts.iter().enumerate() {
                     let job = OnMesh {
                         shape_feature: &pred.shape_feature,
@@ -576,6 +589,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     sliding_here.push(slide);
                     travel_here.push(went);
                     footing_here.push(footing_of(&motion));
+                    stepping_here.push(stepping_of(&motion));
                     moved_here.push(bending);
                     fallen_here.push(lying);
                     parted_here.push(contacts.parted(&frames, gap));
@@ -639,6 +653,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 sliding.push(sliding_here);
                 travel.push(travel_here);
                 footing.push(footing_here);
+                stepping.push(stepping_here);
             }
             Ok(Row {
                 name: path.display().to_string(),
@@ -658,6 +673,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 sliding: (sliding, sliding_real),
                 travel,
                 footing: (footing, footing_real),
+                stepping: (stepping, stepping_real),
                 seconds,
             })
         })();
@@ -919,6 +935,36 @@ fn render(
             "- {name}: sliding {}; travel {}",
             median_worst_plain(v),
             travel.join(" / ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nStepping (how the feet take turns where they carry the body, `motion::feet::Gait`: 1 − Σ the slowest \
+         foot's speed / Σ the feet's mean speed, near 1 when one stands while another swings, near 0 when they \
+         shuffle together; median over the characters with two feet or more that move) for each prompt:"
+    );
+    for (m, (name, _, _)) in modes.iter().enumerate() {
+        let per_prompt: Vec<String> = (0..prompts.len())
+            .map(|p| {
+                let v: Vec<f32> = (rows.iter())
+                    .filter_map(|r| r.stepping.0[m].get(p).copied().flatten())
+                    .collect();
+                if v.is_empty() {
+                    "–".into()
+                } else {
+                    format!("{:.2}", median(v))
+                }
+            })
+            .collect();
+        let _ = writeln!(s, "- {name}: {}", per_prompt.join(" / "));
+    }
+    let own: Vec<f32> = rows.iter().filter_map(|r| r.stepping.1).collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips refitted through the predicted rig ({}): {:.2}",
+            own.len(),
+            median(own)
         );
     }
     let own: Vec<f32> = rows.iter().filter_map(|r| r.sliding.1).collect();
