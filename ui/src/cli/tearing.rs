@@ -937,6 +937,15 @@ fn render(
             travel.join(" / ")
         );
     }
+    let own: Vec<f32> = rows.iter().filter_map(|r| r.sliding.1).collect();
+    if !own.is_empty() {
+        let _ = writeln!(
+            s,
+            "- the characters' own clips ({}): sliding {}",
+            own.len(),
+            median_worst_plain(own)
+        );
+    }
     let _ = writeln!(
         s,
         "\nStepping (how the feet take turns where they carry the body, `motion::feet::Gait`: 1 − Σ the slowest \
@@ -965,15 +974,6 @@ fn render(
             "- the characters' own clips refitted through the predicted rig ({}): {:.2}",
             own.len(),
             median(own)
-        );
-    }
-    let own: Vec<f32> = rows.iter().filter_map(|r| r.sliding.1).collect();
-    if !own.is_empty() {
-        let _ = writeln!(
-            s,
-            "- the characters' own clips ({}): sliding {}",
-            own.len(),
-            median_worst_plain(own)
         );
     }
     let _ = writeln!(
