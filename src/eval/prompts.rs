@@ -147,8 +147,11 @@ pub struct Probe {
     handles: Vec<Vec3>,
     /// Ranges into `rest`: left arm, right arm, head, torso.
     parts: [std::ops::Range<usize>; 4],
-    /// The body's feet with its whole rest mesh and rig, where it stands on two or more.
-    feet: Option<(Feet, Vec<Vec3>, HandleRig)>,
+    /// The whole body: its rest mesh and its rig as the motions end on it (rest turns included).
+    body_rest: Vec<Vec3>,
+    body_rig: HandleRig,
+    /// Its feet, where it stands on two or more.
+    feet: Option<Feet>,
 }
 
 impl Probe {
@@ -196,21 +199,31 @@ impl Probe {
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
         };
-        let feet = Feet::new(rest, &body.rig).map(|f| (f, rest.clone(), body.rig.clone()));
         Ok(Self {
             rest: chosen.iter().map(|&v| rest[v]).collect(),
             handles: body.rig.handles.clone(),
             parts,
             rig,
-            feet,
+            feet: Feet::new(rest, &body.rig),
+            body_rest: rest.clone(),
+            body_rig: body.rig.clone(),
         })
+    }
+
+    /// `m` with its planted feet kept from sliding, as `tapmo animate` does by default (unchanged for
+    /// a body with fewer than two feet).
+    fn plant(&self, m: &HandleMotion) -> HandleMotion {
+        match &self.feet {
+            Some(f) => f.plant(&self.body_rest, &self.body_rig, m, &Default::default()),
+            None => m.clone(),
+        }
     }
 
     /// How the feet of `m` take turns ([`crate::motion::feet::Gait::stepping`]); NaN where the body has
     /// fewer than two feet or they do not carry it.
     fn stepping(&self, m: &HandleMotion) -> f32 {
         (self.feet.as_ref())
-            .and_then(|(feet, rest, rig)| feet.gait(rest, rig, m))
+            .and_then(|feet| feet.gait(&self.body_rest, &self.body_rig, m))
             .map_or(f32::NAN, |g| g.stepping)
     }
 
@@ -373,12 +386,6 @@ struct CheckBody {
     joints: crate::motion::Articulation,
     /// The closing after its rest turns, where it has some.
     closing: Option<crate::motion::Articulation>,
-    /// Its rig as the motions end on it (rest turns included).
-    rig: crate::motion::HandleRig,
-    /// Its rest vertices (the rig's space).
-    rest: Vec<Vec3>,
-    /// Its feet, where its planted feet are kept from sliding.
-    feet: Option<crate::motion::feet::Feet>,
 }
 
 /// The checks' characters rigged again by this predictor, with its skin options (the cache's bodies
@@ -432,17 +439,11 @@ pub fn run(
         let network = crate::handles::chains::folded(&rig.rig);
         let closing = (!rig.rig.rest_turns.is_empty())
             .then(|| crate::diffusion::animate::turn_closing(&rig.rest, &network, &options.joints));
-        let feet = plant_feet
-            .then(|| crate::motion::feet::Feet::new(&rig.rest, &rig.rig))
-            .flatten();
         bodies.push(CheckBody {
             shape,
             probe: Probe::new(&rig)?,
             joints,
             closing,
-            rig: rig.rig,
-            rest: rig.rest,
-            feet,
         });
     }
     let mut rows = Vec::new();
@@ -559,10 +560,8 @@ pub fn run(
                 probe: rig,
                 joints,
                 closing,
-                rig: turned,
-                rest,
-                feet,
             } = body;
+            let turned = &rig.body_rig;
             let requests: Vec<Request> = feats
                 .iter()
                 .enumerate()
@@ -587,9 +586,9 @@ pub fn run(
                     );
                 }
             }
-            if let Some(f) = feet {
+            if plant_feet {
                 for m in &mut motions {
-                    *m = f.plant(rest, turned, m, &Default::default());
+                    *m = rig.plant(m);
                 }
             }
             let tracks: Vec<Vec<[Vec3; 6]>> = motions.iter().map(|m| rig.track(m)).collect();
