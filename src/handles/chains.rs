@@ -368,15 +368,11 @@ mod tests {
             weights[v * k] = 1.0 - tail;
             weights[v * k + 3] = tail;
         }
-        let rig = HandleRig {
-            names: (0..k).map(|h| format!("h{h:02}")).collect(),
-            handles: HandleRig::centroids(&rest, &weights, k),
+        let rig = HandleRig::skinned(
+            (0..k).map(|h| format!("h{h:02}")).collect(),
+            HandleRig::centroids(&rest, &weights, k),
             weights,
-            blend: None,
-            chains: Vec::new(),
-            skeleton_joints: Vec::new(),
-            rest_turns: Vec::new(),
-        };
+        );
         (rest, rig)
     }
 
@@ -448,15 +444,11 @@ mod tests {
                 o
             })
             .collect();
-        let arm = HandleRig {
-            names: (0..8).map(|h| format!("h{h:02}")).collect(),
-            handles: HandleRig::centroids(&rest, &weights, 8),
+        let arm = HandleRig::skinned(
+            (0..8).map(|h| format!("h{h:02}")).collect(),
+            HandleRig::centroids(&rest, &weights, 8),
             weights,
-            blend: None,
-            chains: Vec::new(),
-            skeleton_joints: Vec::new(),
-            rest_turns: Vec::new(),
-        };
+        );
         assert!(is_limb_slot(6));
         assert_eq!(
             split_long_parts(&rest, arm.clone(), ChainOptions::default()),

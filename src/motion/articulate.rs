@@ -1002,15 +1002,7 @@ mod tests {
             weights.extend(row.iter().map(|w| w / s));
         }
         let handles = HandleRig::centroids(&rest, &weights, 3);
-        let rig = HandleRig {
-            names: vec!["a".into(), "b".into(), "c".into()],
-            handles,
-            weights,
-            blend: None,
-            chains: Vec::new(),
-            skeleton_joints: Vec::new(),
-            rest_turns: Vec::new(),
-        };
+        let rig = HandleRig::skinned(vec!["a".into(), "b".into(), "c".into()], handles, weights);
         (rest, rig)
     }
 

@@ -458,19 +458,15 @@ pub(crate) mod tests {
         }
         rest.push(Vec3::new(0.0, 1.0, 0.0));
         weights.extend([1.0, 0.0, 0.0]);
-        let rig = HandleRig {
-            names: vec!["root".into(), "foot.L".into(), "foot.R".into()],
-            handles: vec![
+        let rig = HandleRig::skinned(
+            vec!["root".into(), "foot.L".into(), "foot.R".into()],
+            vec![
                 Vec3::new(0.0, 0.5, 0.0),
                 Vec3::new(-0.2, 0.05, 0.0),
                 Vec3::new(0.2, 0.05, 0.0),
             ],
             weights,
-            blend: None,
-            chains: Vec::new(),
-            skeleton_joints: Vec::new(),
-            rest_turns: Vec::new(),
-        };
+        );
         (rest, rig)
     }
 

@@ -201,8 +201,14 @@ impl HandleRig {
             row.iter_mut().for_each(|w| *w /= s);
         }
         let handles = Self::centroids(rest, &weights, k);
+        Self::skinned((0..k).map(|i| format!("h{i}")).collect(), handles, weights)
+    }
+
+    /// A rig that is its skin alone: `weights` (`V × K`, row-major) over handles at `handles`, no
+    /// separate blend, chains, skeleton joints or rest turns.
+    pub fn skinned(names: Vec<String>, handles: Vec<Vec3>, weights: Vec<f32>) -> Self {
         Self {
-            names: (0..k).map(|i| format!("h{i}")).collect(),
+            names,
             handles,
             weights,
             blend: None,

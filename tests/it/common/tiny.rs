@@ -80,15 +80,7 @@ pub fn bar_rig() -> (Vec<glam::Vec3>, HandleRig) {
         weights.extend(row.iter().map(|w| w / s));
     }
     let handles = HandleRig::centroids(&rest, &weights, K);
-    let rig = HandleRig {
-        names: (0..K).map(|h| format!("h{h}")).collect(),
-        handles,
-        weights,
-        blend: None,
-        chains: Vec::new(),
-        skeleton_joints: Vec::new(),
-        rest_turns: Vec::new(),
-    };
+    let rig = HandleRig::skinned((0..K).map(|h| format!("h{h}")).collect(), handles, weights);
     (rest, rig)
 }
 
@@ -159,15 +151,11 @@ pub fn write_cache(
 }
 
 pub fn tiny_cache(dir: &std::path::Path) -> Cache {
-    let rig = HandleRig {
-        names: (0..K).map(|h| format!("h{h}")).collect(),
-        handles: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
-        weights: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        blend: None,
-        chains: Vec::new(),
-        skeleton_joints: Vec::new(),
-        rest_turns: Vec::new(),
-    };
+    let rig = HandleRig::skinned(
+        (0..K).map(|h| format!("h{h}")).collect(),
+        vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
+        vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+    );
     let body = BodyRig {
         rest: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
         triangles: vec![[0, 1, 2]],
