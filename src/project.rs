@@ -31,6 +31,9 @@ pub struct Settings {
     /// Keep planted feet from sliding (`motion::feet`). Missing (settings saved before session 30), it
     /// reads as on, today's default.
     pub plant_feet: bool,
+    /// Make the feet step where the body travels (`motion::steps`), before planting them. Missing
+    /// (settings saved before session 32), it reads as on, today's default.
+    pub step_feet: bool,
     /// Most a handle may turn against its neighbour in the joint tree, degrees
     /// (`diffusion::sample::SampleOptions::joint_limit`); 180 or more: no limit. Missing (settings
     /// saved before session 14, in the app's preferences or a project), it reads as today's default,
@@ -57,6 +60,7 @@ impl Default for Settings {
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
             fix_distortion: false,
             plant_feet: true,
+            step_feet: true,
             joint_limit_deg: crate::motion::articulate::DEFAULT_LIMIT
                 .map_or(180.0, f32::to_degrees),
         }

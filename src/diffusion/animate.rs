@@ -130,6 +130,9 @@ pub struct OnMesh<'a> {
     /// Keep planted feet from sliding (`motion::feet`: the root's path corrected, the body rigid),
     /// unless the root is kept.
     pub plant_feet: bool,
+    /// Before planting them, make the feet step where the body travels (`motion::steps`: each foot
+    /// stands while the body passes over it, the legs turned to reach); only with `plant_feet`.
+    pub step_feet: bool,
 }
 
 /// A generation on a user's character, in the mesh's units: the chained prompts of [`generate`], or a
@@ -200,8 +203,13 @@ pub fn generate_on_mesh(
     let feet = (job.plant_feet && !fixed.first().copied().unwrap_or(false))
         .then(|| crate::motion::feet::Feet::new(&rest, rig))
         .flatten();
-    let plant =
-        |m: &HandleMotion| (feet.as_ref()).map(|f| f.plant(&rest, rig, m, &Default::default()));
+    let legs = (feet.as_ref())
+        .filter(|_| job.step_feet)
+        .and_then(|f| crate::motion::steps::Legs::new(&rest, rig, f));
+    let plant = |m: &HandleMotion| {
+        (feet.as_ref())
+            .map(|f| crate::motion::steps::footwork(f, legs.as_ref(), &rest, rig, m, &fixed))
+    };
     let mut on_step = |i: usize, p: StepPreview<'_>| {
         let turned = turn_pass(p.x0, None);
         let turned_x0 = turned.as_ref().unwrap_or(p.x0);

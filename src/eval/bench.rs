@@ -83,6 +83,9 @@ pub enum Method {
     Ours,
     /// The shipped model with its feet left as the network moves them (`--free-feet`).
     FreeFeet,
+    /// The shipped model with its planted feet kept from sliding but its legs as the network moves
+    /// them (`--no-steps`).
+    NoSteps,
     /// The shipped model with the joints left open (the network's own translations).
     OpenJoints,
     /// The shipped model's raw samples, without the temporal filter.
@@ -98,12 +101,13 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 11] = [
+    pub const ALL: [Method; 12] = [
         Method::Real,
         Method::RealClosed,
         Method::Shuffled,
         Method::Ours,
         Method::FreeFeet,
+        Method::NoSteps,
         Method::OpenJoints,
         Method::Unsmoothed,
         Method::WithDelta,
@@ -119,6 +123,7 @@ impl Method {
             Method::Shuffled => "Real, shuffled texts",
             Method::Ours => "Ours (shipped)",
             Method::FreeFeet => "Ours, feet left sliding",
+            Method::NoSteps => "Ours, planted feet without steps",
             Method::OpenJoints => "Ours, joints left open",
             Method::Unsmoothed => "Ours without temporal filter",
             Method::WithDelta => "Ours + δ head (opt-in)",
@@ -165,6 +170,7 @@ struct Body {
     seen: bool,
     ground_y: f32,
     feet: Option<crate::motion::feet::Feet>,
+    legs: Option<crate::motion::steps::Legs>,
 }
 
 /// What the benchmark reads once: items, bodies, caption features.
@@ -211,6 +217,9 @@ impl BenchData {
             let (entry, rig) = cache.body(id)?;
             let ground_y = rig.rest.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
             let edges = edges_of(&rig.triangles);
+            let feet = crate::motion::feet::Feet::new(&rig.rest, &rig.rig);
+            let legs = (feet.as_ref())
+                .and_then(|f| crate::motion::steps::Legs::new(&rig.rest, &rig.rig, f));
             bodies.insert(
                 id.to_string(),
                 Body {
@@ -220,7 +229,8 @@ impl BenchData {
                     shape: entry.shape_feature.clone(),
                     seen: trained.contains(id),
                     ground_y,
-                    feet: crate::motion::feet::Feet::new(&rig.rest, &rig.rig),
+                    feet,
+                    legs,
                     rig,
                 },
             );
@@ -649,33 +659,48 @@ fn generate_repeat(
             .collect::<Result<Vec<Vec<HandleMotion>>>>()?;
         multi.insert(Method::Refined, refined);
     }
-    // Last, as the app does: planted feet kept from sliding, on ours and on the refined motions; ours
-    // before it, apart.
-    let plant = |body: &str, m: &HandleMotion| -> Result<HandleMotion> {
+    // Last, as the app does: feet that step and are kept from sliding, on ours and on the refined
+    // motions; ours before it, and planted without the steps, apart.
+    let plant = |body: &str, m: &HandleMotion, steps: bool| -> Result<HandleMotion> {
         let b = data.body(body)?;
+        let legs = b.legs.as_ref().filter(|_| steps);
         Ok(match &b.feet {
-            Some(f) => f.plant(&b.rig.rest, &b.rig.rig, m, &Default::default()),
+            Some(f) => crate::motion::steps::footwork(f, legs, &b.rig.rest, &b.rig.rig, m, &[]),
             None => m.clone(),
         })
     };
     for method in [Method::Ours, Method::Refined] {
         if let Some(set) = motions.remove(&method) {
-            let planted = (data.items.iter().zip(&set))
-                .map(|(it, m)| plant(&it.body, m))
-                .collect::<Result<Vec<_>>>()?;
+            let planted = |steps: bool| {
+                (data.items.iter().zip(&set))
+                    .map(|(it, m)| plant(&it.body, m, steps))
+                    .collect::<Result<Vec<_>>>()
+            };
+            if method == Method::Ours {
+                motions.insert(Method::NoSteps, planted(false)?);
+            }
+            motions.insert(method, planted(true)?);
             if method == Method::Ours {
                 motions.insert(Method::FreeFeet, set);
             }
-            motions.insert(method, planted);
         }
         if let Some(groups) = multi.remove(&method) {
-            let planted = (mm_items.iter().zip(&groups))
-                .map(|(&i, g)| g.iter().map(|m| plant(&data.items[i].body, m)).collect())
-                .collect::<Result<Vec<Vec<HandleMotion>>>>()?;
+            let planted = |steps: bool| {
+                (mm_items.iter().zip(&groups))
+                    .map(|(&i, g)| {
+                        (g.iter())
+                            .map(|m| plant(&data.items[i].body, m, steps))
+                            .collect()
+                    })
+                    .collect::<Result<Vec<Vec<HandleMotion>>>>()
+            };
+            if method == Method::Ours {
+                multi.insert(Method::NoSteps, planted(false)?);
+            }
+            multi.insert(method, planted(true)?);
             if method == Method::Ours {
                 multi.insert(Method::FreeFeet, groups);
             }
-            multi.insert(method, planted);
         }
     }
     Ok(RepeatMotions { motions, multi })

@@ -150,8 +150,9 @@ pub struct Probe {
     /// The whole body: its rest mesh and its rig as the motions end on it (rest turns included).
     body_rest: Vec<Vec3>,
     body_rig: HandleRig,
-    /// Its feet, where it stands on two or more.
+    /// Its feet, where it stands on two or more, and the legs that make them step.
     feet: Option<Feet>,
+    legs: Option<crate::motion::steps::Legs>,
 }
 
 impl Probe {
@@ -199,22 +200,29 @@ impl Probe {
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
         };
+        let feet = Feet::new(rest, &body.rig);
+        let legs =
+            (feet.as_ref()).and_then(|f| crate::motion::steps::Legs::new(rest, &body.rig, f));
         Ok(Self {
             rest: chosen.iter().map(|&v| rest[v]).collect(),
             handles: body.rig.handles.clone(),
             parts,
             rig,
-            feet: Feet::new(rest, &body.rig),
+            feet,
+            legs,
             body_rest: rest.clone(),
             body_rig: body.rig.clone(),
         })
     }
 
-    /// `m` with its planted feet kept from sliding, as `tapmo animate` does by default (unchanged for
-    /// a body with fewer than two feet).
-    fn plant(&self, m: &HandleMotion) -> HandleMotion {
+    /// `m` with its feet stepping (where `steps`) and kept from sliding, as `tapmo animate` does by
+    /// default (unchanged for a body with fewer than two feet).
+    fn plant(&self, m: &HandleMotion, steps: bool) -> HandleMotion {
+        let legs = self.legs.as_ref().filter(|_| steps);
         match &self.feet {
-            Some(f) => f.plant(&self.body_rest, &self.body_rig, m, &Default::default()),
+            Some(f) => {
+                crate::motion::steps::footwork(f, legs, &self.body_rest, &self.body_rig, m, &[])
+            }
             None => m.clone(),
         }
     }
@@ -396,8 +404,8 @@ pub struct Rerig<'a> {
 
 /// Runs every check: `prompts` captions per check, one seed each, on `characters` (cache body ids;
 /// [`CHARACTERS`] by default; rigged again when `rerig` says, their motions turned onto rigs with rest
-/// turns as `tapmo animate` does, and their planted feet kept from sliding where `plant_feet`, as
-/// `tapmo animate` does by default).
+/// turns as `tapmo animate` does, and their planted feet kept from sliding where `plant_feet`, stepping
+/// where `step_feet` too, as `tapmo animate` does by default).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     cache: &Cache,
@@ -409,6 +417,7 @@ pub fn run(
     options: &SampleOptions,
     rerig: Option<&Rerig<'_>>,
     plant_feet: bool,
+    step_feet: bool,
 ) -> Result<Vec<Row>> {
     let tests: Vec<&Item> = cache.items(Split::Test).collect();
     let mut bodies = Vec::new();
@@ -588,7 +597,7 @@ pub fn run(
             }
             if plant_feet {
                 for m in &mut motions {
-                    *m = rig.plant(m);
+                    *m = rig.plant(m, step_feet);
                 }
             }
             let tracks: Vec<Vec<[Vec3; 6]>> = motions.iter().map(|m| rig.track(m)).collect();

@@ -377,7 +377,7 @@ pub struct Footing {
 /// `motion` with the steps of its root's path filtered (Gaussian, σ = `sigma` frames, ends clamped)
 /// and summed again from frame 0: a steady walk keeps its path exactly, where filtering the positions
 /// would slow it down at both ends.
-fn smooth_path(motion: &HandleMotion, sigma: f32) -> HandleMotion {
+pub(crate) fn smooth_path(motion: &HandleMotion, sigma: f32) -> HandleMotion {
     let n = motion.frame_count();
     if sigma <= 0.0 || n < 3 {
         return motion.clone();

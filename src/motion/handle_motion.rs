@@ -479,6 +479,21 @@ impl HandleMotion {
         self.data.extend(rot6_from_mat3(frame.root_rotation));
     }
 
+    /// Frame `f` replaced by `frame` (of the same handle count).
+    pub fn set_frame(&mut self, f: usize, frame: &HandleFrame) {
+        let k = self.handle_count;
+        let s = Self::stride(k);
+        let d = &mut self.data[f * s..(f + 1) * s];
+        for (h, t) in frame.local_translation.iter().enumerate().take(k) {
+            d[3 * h..3 * h + 3].copy_from_slice(&t.to_array());
+        }
+        for (h, r) in frame.local_rotation.iter().enumerate().take(k) {
+            d[3 * k + 6 * h..3 * k + 6 * h + 6].copy_from_slice(&rot6_from_mat3(*r));
+        }
+        d[9 * k..9 * k + 3].copy_from_slice(&frame.root_translation.to_array());
+        d[9 * k + 3..9 * k + 9].copy_from_slice(&rot6_from_mat3(frame.root_rotation));
+    }
+
     /// A motion that holds the rest pose for `frames` frames.
     pub fn rest(handle_count: usize, frames: usize, fps: f32) -> Self {
         let mut m = Self::new(handle_count, fps);

@@ -1,5 +1,5 @@
 //! Handle motion: the representation, 6D rotations, best-fit rigid transforms, `drive` / `fit`, metrics,
-//! and the finishing passes (joints, temporal filter, planted feet).
+//! and the finishing passes (joints, temporal filter, steps, planted feet).
 
 pub mod adapt;
 pub mod articulate;
@@ -12,6 +12,7 @@ pub mod lock;
 pub mod metrics;
 pub mod rotation;
 pub mod smooth;
+pub mod steps;
 
 pub use articulate::Articulation;
 pub use chains::Chain;

@@ -64,6 +64,7 @@ impl TapmoApp {
             lock,
             refine: self.settings.fix_distortion,
             plant_feet: self.settings.plant_feet,
+            step_feet: self.settings.step_feet,
         };
         self.rt.generating = true;
         self.rt.generating_fix = self.settings.fix_distortion;

@@ -60,6 +60,16 @@ impl TapmoApp {
                      so nothing tears); off: the path as the network makes it. Not applied when the \
                      root is kept",
                 );
+            ui.add_enabled(
+                self.settings.plant_feet,
+                egui::Checkbox::new(&mut self.settings.step_feet, "steps"),
+            )
+            .on_hover_text(
+                "Where the body travels, each foot stands on the ground while the body passes \
+                 over it and swings to where it lands next: the thigh and shin turn so the ankle \
+                 gets there (foot locking with two-bone IK). Off: the legs as the network moves \
+                 them. Only with planted feet, on characters with two legs or more",
+            );
         });
         ui.horizontal(|ui| {
             ui.label("Keep:");

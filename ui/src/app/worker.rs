@@ -37,6 +37,8 @@ pub struct GenerateJob {
     pub refine: bool,
     /// Keep planted feet from sliding (`motion::feet`).
     pub plant_feet: bool,
+    /// Make the feet step where the body travels (`motion::steps`), before planting them.
+    pub step_feet: bool,
 }
 
 pub enum Job {
@@ -288,6 +290,7 @@ fn generate_job(
         keep: g.lock.as_ref().map(|(base, keep)| (base, keep)),
         refine: g.refine,
         plant_feet: g.plant_feet,
+        step_feet: g.step_feet,
     };
     generate_on_mesh(
         model,

@@ -253,6 +253,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         keep: base.as_ref().map(|(m, k)| (m, k)),
         refine: a.fix_distortion,
         plant_feet: !a.feet.free_feet,
+        step_feet: !a.feet.no_steps,
     };
     let motion = generate_on_mesh(
         &model,
@@ -402,23 +403,24 @@ pub fn contact_sheet_coloured(
         .iter()
         .map(|&f| drive(&mesh.positions, rig, &motion.frame(f)))
         .collect();
-    let all: Vec<glam::Vec3> = posed.iter().flatten().copied().collect();
     let size = 256;
-    let mut sheet = tapmo::render::Image::new(size * 4, size * 2, [40, 42, 48]);
-    let half = tapmo::math::Aabb::from_points(&all)
+    // Eight frames from the front above, the same from the side below (where the steps show).
+    let mut sheet = tapmo::render::Image::new(size * 8, size * 2, [40, 42, 48]);
+    // Each frame is centred on itself, so the largest frame sets the scale, not the path.
+    let half = (posed.iter())
+        .filter_map(|p| tapmo::math::Aabb::from_points(p))
+        .map(|b| b.size())
+        .reduce(glam::Vec3::max)
         .context("empty motion")?
-        .size()
         * 0.5;
-    for (i, p) in posed.iter().enumerate() {
-        let img = tapmo::render::render_centred(
-            p,
-            &mesh.triangles,
-            colors,
-            tapmo::render::View::Front,
-            size,
-            half,
-        );
-        sheet.blit(&img, (i % 4) * size, (i / 4) * size);
+    for (row, view) in [tapmo::render::View::Front, tapmo::render::View::Side]
+        .into_iter()
+        .enumerate()
+    {
+        for (i, p) in posed.iter().enumerate() {
+            let img = tapmo::render::render_centred(p, &mesh.triangles, colors, view, size, half);
+            sheet.blit(&img, i * size, row * size);
+        }
     }
     sheet.save_png(path)?;
     Ok(())

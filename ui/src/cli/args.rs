@@ -72,6 +72,10 @@ pub struct FeetArgs {
     /// default the root's path is corrected so that they stay where they land: `motion::feet`).
     #[arg(long)]
     pub free_feet: bool,
+    /// Leave the legs as the network moves them, without making the feet step where the body
+    /// travels (by default each foot stands while the body passes over it: `motion::steps`).
+    #[arg(long)]
+    pub no_steps: bool,
 }
 
 /// How the joints between handles are closed: the same flags on `animate`, `eval` and `tearing`.

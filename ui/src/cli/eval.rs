@@ -213,13 +213,14 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 &options,
                 rerig.as_ref(),
                 !a.feet.free_feet,
+                !a.feet.no_steps,
             )?;
             md += &format!(
                 "\n### Per-prompt checks ({title}; {whose}; feet {})\n\n",
-                if a.feet.free_feet {
-                    "left sliding"
-                } else {
-                    "planted"
+                match (a.feet.free_feet, a.feet.no_steps) {
+                    (true, _) => "left sliding",
+                    (false, true) => "planted, legs as the network moves them",
+                    (false, false) => "stepping and planted",
                 }
             );
             md += &tapmo::eval::prompts::report(&rows, &characters, &options);

@@ -166,6 +166,8 @@ struct Row {
     /// stepping; `None`: fewer than two feet, or they do not carry the body); then the own clip's
     /// refit through the predicted rig.
     stepping: (Vec<Vec<Option<f32>>>, Option<f32>),
+    /// Whether the rig has legs the steps move (`motion::steps::Legs`).
+    legs: bool,
     seconds: Vec<f64>,
 }
 
@@ -540,6 +542,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                         keep: None,
                         refine: *refine,
                         plant_feet: !a.feet.free_feet,
+                        step_feet: !a.feet.no_steps,
                     };
                     let options = SampleOptions {
                         frames: 1,
@@ -674,6 +677,9 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                 travel,
                 footing: (footing, footing_real),
                 stepping: (stepping, stepping_real),
+                legs: (feet.as_ref())
+                    .and_then(|f| tapmo::motion::steps::Legs::new(rest, skin, f))
+                    .is_some(),
                 seconds,
             })
         })();
@@ -952,21 +958,38 @@ fn render(
          foot's speed / Σ the feet's mean speed, near 1 when one stands while another swings, near 0 when they \
          shuffle together; median over the characters with two feet or more that move) for each prompt:"
     );
+    let legged = rows.iter().filter(|r| r.legs).count();
     for (m, (name, _, _)) in modes.iter().enumerate() {
-        let per_prompt: Vec<String> = (0..prompts.len())
-            .map(|p| {
-                let v: Vec<f32> = (rows.iter())
-                    .filter_map(|r| r.stepping.0[m].get(p).copied().flatten())
-                    .collect();
-                if v.is_empty() {
-                    "–".into()
-                } else {
-                    format!("{:.2}", median(v))
-                }
-            })
-            .collect();
-        let _ = writeln!(s, "- {name}: {}", per_prompt.join(" / "));
+        for (whose, only_legged) in [("", false), (" (the characters whose legs step)", true)] {
+            let per_prompt: Vec<String> = (0..prompts.len())
+                .map(|p| {
+                    let v: Vec<f32> = (rows.iter())
+                        .filter(|r| r.legs || !only_legged)
+                        .filter_map(|r| r.stepping.0[m].get(p).copied().flatten())
+                        .collect();
+                    if v.is_empty() {
+                        "–".into()
+                    } else {
+                        format!("{:.2}", median(v))
+                    }
+                })
+                .collect();
+            if !only_legged || legged > 0 {
+                let _ = writeln!(s, "- {name}{whose}: {}", per_prompt.join(" / "));
+            }
+        }
     }
+    let _ = writeln!(
+        s,
+        "- {legged} of {} characters have legs that step where the body travels (`motion::steps`; \
+         `tapmo rig` says why a character has none){}",
+        rows.len(),
+        if a.feet.no_steps || a.feet.free_feet {
+            "; not applied in this run"
+        } else {
+            ""
+        }
+    );
     let own: Vec<f32> = rows.iter().filter_map(|r| r.stepping.1).collect();
     if !own.is_empty() {
         let _ = writeln!(

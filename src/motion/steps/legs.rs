@@ -1,0 +1,330 @@
+//! Finding a rig's legs: from each sole up the joints, a foot, a shin and a thigh (or a shin that
+//! carries the sole, and a thigh) hanging one below the other from the body.
+
+use glam::Vec3;
+
+use crate::motion::feet::Feet;
+use crate::motion::handle_motion::HandleRig;
+use crate::rig::semantics::slot_of;
+
+/// Each part of a leg at least this long, from joint to joint down (heights).
+const SHORTEST_BONE: f32 = 0.08;
+/// Each leg at least this long, hip to ankle, as a share of the body's largest extent.
+const SHORTEST_LEG: f32 = 0.15;
+/// A thigh or shin leans at most this far from hanging straight down at rest (radians).
+const MOST_LEAN: f32 = std::f32::consts::FRAC_PI_4;
+/// A foot's joint with the shin at least this high above the sole (heights)…
+const SOLE_TO_ANKLE: f32 = 0.02;
+/// …and at most this high (heights); a higher joint above the sole is a knee.
+const LONGEST_FOOT: f32 = 0.15;
+
+/// A leg: the handle it hangs from, its thigh, shin and foot, and the rest pivots between them.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Leg {
+    pub(super) body: usize,
+    pub(super) thigh: usize,
+    pub(super) shin: usize,
+    pub(super) foot: usize,
+    pub(super) hip: Vec3,
+    pub(super) knee: Vec3,
+    pub(super) ankle: Vec3,
+    /// The sole's rest centre: the foot points from the ankle towards it.
+    pub(super) sole: Vec3,
+}
+
+impl Leg {
+    /// Thigh, shin and foot; the shin twice where it carries the sole itself.
+    pub(super) fn handles(&self) -> [usize; 3] {
+        [self.thigh, self.shin, self.foot]
+    }
+
+    pub(super) fn parts(&self) -> Vec<usize> {
+        let mut p = self.handles().to_vec();
+        p.dedup();
+        p
+    }
+}
+
+/// The legs of a rig, ready to make its motions step.
+#[derive(Clone, Debug)]
+pub struct Legs {
+    pub(super) legs: Vec<Leg>,
+    pub(super) handles: Vec<Vec3>,
+    /// Per handle, the leg part it hangs from (itself for a leg's part): `(leg, part)`.
+    pub(super) follows: Vec<Option<(usize, usize)>>,
+    pub(super) height: f32,
+}
+
+impl Legs {
+    /// The legs under `feet`; `None` where fewer than two feet end a leg ([`Legs::find`] says why).
+    pub fn new(rest: &[Vec3], rig: &HandleRig, feet: &Feet) -> Option<Self> {
+        Self::find(rest, rig, feet).ok()
+    }
+
+    /// The legs under `feet`, or why there are none to step.
+    pub fn find(rest: &[Vec3], rig: &HandleRig, feet: &Feet) -> Result<Self, String> {
+        let (ground, height) = feet.ground_and_height();
+        // Where a rigged character's own skeleton joins the handles, its joints say what hangs from
+        // what; elsewhere the overlaps of the blend do, both ways (`(lower, upper, pivot, weight)`).
+        let (links, tree): (Vec<(usize, usize, Vec3, f32)>, Vec<Option<usize>>) =
+            if rig.skeleton_joints.is_empty() {
+                let articulation = crate::motion::Articulation::new(rest, rig);
+                let links = (articulation.joints().iter())
+                    .flat_map(|j| [(j.a, j.b, j.pivot, j.weight), (j.b, j.a, j.pivot, j.weight)])
+                    .collect();
+                let tree = articulation
+                    .tree()
+                    .iter()
+                    .map(|p| p.map(|(p, _)| p))
+                    .collect();
+                (links, tree)
+            } else {
+                let mut tree = vec![None; rig.handle_count()];
+                for j in &rig.skeleton_joints {
+                    if let Some(t) = tree.get_mut(j.child) {
+                        *t = Some(j.parent);
+                    }
+                }
+                let links = (rig.skeleton_joints.iter())
+                    .map(|j| (j.child, j.parent, j.pivot, 1.0))
+                    .collect();
+                (links, tree)
+            };
+        let carriers: Vec<usize> = (feet.soles().iter())
+            .filter_map(|sole| Some(rig.dominant(*sole.first()? as usize)))
+            .collect();
+        let bone = SHORTEST_BONE * height;
+        // Where the handles' names say which part each is (the predictor's canonical slots, or a
+        // skeleton's bone names), a leg is a thigh, shin and foot of one side hanging from the torso;
+        // a sole carried by anything else (a fish's fin, a hand) is no foot.
+        let slots: Vec<Option<usize>> = (rig.names.iter())
+            .map(|n| {
+                if n.ends_with("root") {
+                    Some(0)
+                } else {
+                    slot_of(n)
+                }
+            })
+            .collect();
+        let named = slots.iter().filter(|s| s.is_some()).count() * 2 > slots.len();
+        let slot = |h: usize| slots.get(h).copied().flatten();
+        let leg_part = |h: usize| slot(h).and_then(leg_slot);
+        let may_hang = |lower: usize, up: usize| {
+            if !named {
+                return true;
+            }
+            match (leg_part(lower), leg_part(up)) {
+                (Some((side, a)), Some((s, b))) => side == s && b < a,
+                (Some((_, 0)), None) => slot(up).is_some_and(|s| s <= 2),
+                _ => false,
+            }
+        };
+        // What `h` hangs from: its parent in the tree, or else its heaviest link, to a handle not in
+        // `skip` whose pivot is higher than `below`.
+        let upper = |h: usize, below: f32, skip: &[usize]| {
+            let fits = |(lower, up, pivot, _): &&(usize, usize, Vec3, f32)| {
+                *lower == h
+                    && *up != h
+                    && !skip.contains(up)
+                    && pivot.y >= below
+                    && may_hang(*lower, *up)
+            };
+            let parent = tree.get(h).copied().flatten();
+            (links.iter().filter(fits))
+                .max_by(|x, y| {
+                    let key = |l: &(usize, usize, Vec3, f32)| (Some(l.1) == parent, l.3);
+                    let (a, b) = (key(x), key(y));
+                    a.0.cmp(&b.0).then(a.1.total_cmp(&b.1))
+                })
+                .map(|(_, up, pivot, _)| (*up, *pivot))
+        };
+        // Each sole's carrier and the part above it, then (where the carrier is a foot under a shin)
+        // the part above that: the parts of every leg, before any leg's body is chosen among the rest.
+        let mut chains: Vec<(Vec<usize>, Vec<Vec3>, Vec3)> = Vec::new();
+        for (sole, &carrier) in feet.soles().iter().zip(&carriers) {
+            if named && leg_part(carrier).is_none_or(|(_, level)| level == 0) {
+                continue;
+            }
+            let centre = sole.iter().map(|&v| rest[v as usize]).sum::<Vec3>() / sole.len() as f32;
+            let Some((above, joint)) = upper(carrier, centre.y + SOLE_TO_ANKLE * height, &carriers)
+            else {
+                continue;
+            };
+            // A foot: its joint with the shin low, and a thigh a bone above the shin.
+            let foot = (joint.y - ground <= LONGEST_FOOT * height)
+                .then(|| upper(above, joint.y + bone, &carriers))
+                .flatten();
+            match foot {
+                _ if named
+                    && leg_part(above).is_some_and(|(_, level)| level > 0)
+                    && foot.is_none() =>
+                {
+                    continue;
+                }
+                Some((thigh, knee)) => {
+                    chains.push((vec![thigh, above, carrier], vec![knee, joint], centre))
+                }
+                None => chains.push((vec![above, carrier], vec![joint], centre)),
+            }
+        }
+        let parts: Vec<usize> = chains.iter().flat_map(|c| c.0.clone()).collect();
+        let mut legs: Vec<Leg> = Vec::new();
+        for (chain, pivots, sole) in &chains {
+            let Some((body, hip)) = upper(chain[0], pivots[0].y + bone, &parts) else {
+                continue;
+            };
+            let (thigh, shin, foot) = match chain[..] {
+                [t, s, f] => (t, s, f),
+                [t, s] => (t, s, s),
+                _ => continue,
+            };
+            // A foot's IK moves its ankle; a shin that carries the sole moves the sole's centre.
+            let (knee, ankle) = match pivots[..] {
+                [k, a] => (k, a),
+                [k] => (k, *sole),
+                _ => continue,
+            };
+            if [foot, shin, thigh].contains(&0) {
+                continue;
+            }
+            legs.push(Leg {
+                body,
+                thigh,
+                shin,
+                foot,
+                hip,
+                knee,
+                ankle,
+                sole: *sole,
+            });
+        }
+        // Two feet on one shin, or a leg hanging from another's: not legs this pass can move apart.
+        let parts: Vec<usize> = legs.iter().flat_map(|l| l.parts()).collect();
+        let shared = |l: &Leg| {
+            l.parts()
+                .iter()
+                .any(|h| parts.iter().filter(|p| *p == h).count() > 1)
+                || parts.contains(&l.body)
+        };
+        if legs.len() < 2 {
+            return Err(format!(
+                "{} of {} feet end a leg of a thigh and a shin hanging from the body",
+                legs.len(),
+                chains.len().max(feet.count())
+            ));
+        }
+        if legs.iter().any(shared) {
+            return Err("two feet hang from one leg".into());
+        }
+        // Legs hold the body up: a fish's fins under its belly, or a lizard's stubs, are not walked on.
+        // Thigh and shin hang down at rest: a plate or a gun that a sole's chain runs through is no leg.
+        let down = |a: Vec3, b: Vec3| (b - a).normalize_or_zero().dot(Vec3::NEG_Y);
+        if let Some(l) =
+            (legs.iter()).find(|l| down(l.hip, l.knee).min(down(l.knee, l.ankle)) < MOST_LEAN.cos())
+        {
+            return Err(format!(
+                "a leg leans {:.0}° from hanging down at rest (at most {:.0}°)",
+                down(l.hip, l.knee)
+                    .min(down(l.knee, l.ankle))
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees(),
+                MOST_LEAN.to_degrees()
+            ));
+        }
+        let extent = crate::math::Aabb::from_points(rest).map_or(0.0, |b| b.size().max_element());
+        let length = |l: &Leg| (l.knee - l.hip).length() + (l.ankle - l.knee).length();
+        if let Some(l) = legs.iter().find(|l| length(l) < SHORTEST_LEG * extent) {
+            return Err(format!(
+                "its legs are short for its size (one {:.0} % of its largest extent, at least {:.0} % \
+                 hold a body up)",
+                100.0 * length(l) / extent,
+                100.0 * SHORTEST_LEG
+            ));
+        }
+        let k = rig.handle_count();
+        let mut follows = vec![None; k];
+        for (i, leg) in legs.iter().enumerate() {
+            for (part, h) in leg.handles().into_iter().enumerate().rev() {
+                follows[h] = Some((i, part));
+            }
+        }
+        for h in 0..k {
+            // The nearest leg part up the tree (a loop-free tree from handle 0: at most k steps), for
+            // a handle that hangs below that leg's hip.
+            let mut at = h;
+            for _ in 0..k {
+                if let Some(found) = follows[at] {
+                    if rig.handles[h].y < legs[found.0].hip.y {
+                        follows[h] = Some(found);
+                    }
+                    break;
+                }
+                match tree.get(at).copied().flatten() {
+                    Some(p) => at = p,
+                    None => break,
+                }
+            }
+        }
+        Ok(Self {
+            legs,
+            handles: rig.handles.clone(),
+            follows,
+            height,
+        })
+    }
+
+    pub fn count(&self) -> usize {
+        self.legs.len()
+    }
+
+    /// Each leg's parts by name, from the body down: "hips → thigh.L → shin.L → foot.L".
+    pub fn describe(&self, names: &[String]) -> Vec<String> {
+        let name = |h: usize| names.get(h).cloned().unwrap_or_else(|| format!("h{h:02}"));
+        (self.legs.iter())
+            .map(|l| {
+                let mut parts = vec![l.body];
+                parts.extend(l.parts());
+                parts.into_iter().map(name).collect::<Vec<_>>().join(" → ")
+            })
+            .collect()
+    }
+
+    /// The legs' mean length at rest, hip to ankle.
+    pub(super) fn leg_length(&self) -> f32 {
+        let sum: f32 = (self.legs.iter())
+            .map(|l| (l.knee - l.hip).length() + (l.ankle - l.knee).length())
+            .sum();
+        sum / self.legs.len() as f32
+    }
+
+    /// Each leg's phase in the cycle: legs take turns side to side and front to back (two legs
+    /// alternate, four trot, six walk in tripods).
+    pub(super) fn phase_offsets(&self) -> Vec<f32> {
+        let mid = self.legs.iter().map(|l| l.ankle.x).sum::<f32>() / self.legs.len() as f32;
+        self.legs
+            .iter()
+            .map(|l| {
+                let left = l.ankle.x > mid;
+                // Legs on the same side, further forward (+z) than this one.
+                let ahead = (self.legs.iter())
+                    .filter(|o| (o.ankle.x > mid) == left && o.ankle.z > l.ankle.z)
+                    .count();
+                if (left as usize + ahead).is_multiple_of(2) {
+                    0.0
+                } else {
+                    0.5
+                }
+            })
+            .collect()
+    }
+}
+
+/// A leg's canonical slot as (side, level): level 0 the thigh, 1 the shin, 2 the foot.
+fn leg_slot(slot: usize) -> Option<(bool, usize)> {
+    match slot {
+        11..=13 => Some((true, slot - 11)),
+        14..=16 => Some((false, slot - 14)),
+        _ => None,
+    }
+}

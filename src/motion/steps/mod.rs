@@ -1,0 +1,480 @@
+//! Steps: each foot stands while the body passes over it, then swings to where it lands next.
+//!
+//! The denoiser's walks shuffle: both feet glide forward with the body and lift half as high as real
+//! feet (stepping 0.2–0.4 against real walks' 0.98, `docs/EVAL.md`, session 31), while the body surges
+//! back and forth along its path (half a height within a second on the Casual's walk); the
+//! planted-feet pass cannot help, as it moves the whole body and no foot is slow enough to plant. This
+//! is the procedural foot placement of game locomotion (and the mocap clean-up's foot lock), with
+//! two-bone IK. Where the body travels on the ground its path is held steady, and the steps follow
+//! from how far it goes: a cycle in `gait::period` seconds (shorter as it goes faster, in leg lengths per
+//! second), each foot standing `gait::duty` of it, the legs taking turns (two alternate, four trot, six
+//! walk in tripods). A standing foot is held level where the body was halfway through its stance,
+//! beside it as at rest; a swinging one goes from one footfall to the next along an arc; thigh and
+//! shin turn so that the ankle gets there, the knee in the plane it bent in. Each part of the leg is
+//! rebuilt from the pivot it shares with its parent (so the joints stay closed), and what hangs off a
+//! part of the leg (a boot, a toe) moves with it. The network's legs are kept where the body stands,
+//! turns on the spot or leaves the ground, its upper body everywhere.
+//!
+//! The legs are found on the rig, whatever the character: from each sole of [`Feet`] up the joints, a
+//! foot, a shin and a thigh (or a shin that carries the sole, and a thigh) hanging one below the
+//! other from a body.
+
+mod gait;
+mod legs;
+
+pub use legs::Legs;
+
+use glam::{Quat, Vec3};
+
+use super::feet::{Feet, PlantOptions};
+use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
+use crate::math::Rigid;
+use gait::Gait;
+use legs::Leg;
+
+/// The body travels from this speed (heights per second; a slow walk's feet average about 0.5)…
+const STAND: f32 = 0.12;
+/// …and its feet step in full from this one.
+const WALK: f32 = 0.3;
+/// σ (frames at 20 fps) of the filter on speeds: the denoiser's patches of 4 frames jump.
+const SPEED_SIGMA: f32 = 2.0;
+/// σ (seconds) of the filter on the body's path where it travels.
+const PATH_SIGMA: f32 = 0.4;
+/// Hips this far above their median height (heights) are leaving the ground, and this far have left
+/// it.
+const AIRBORNE: [f32; 2] = [0.05, 0.12];
+/// The IK reaches to this share of the leg's length, never quite straight.
+const REACH: f32 = 0.995;
+
+impl Legs {
+    /// `motion` with its feet stepping where the body travels; the legs of handles in `fixed` (kept
+    /// by a locked regeneration) are left as they are.
+    pub fn step(&self, motion: &HandleMotion, fixed: &[bool]) -> HandleMotion {
+        let n = motion.frame_count();
+        if n < 3 || motion.handle_count != self.handles.len() {
+            return motion.clone();
+        }
+        let fps = motion.fps;
+        let sigma = SPEED_SIGMA * fps / 20.0;
+        // The body's path, as steadily as it walks: the denoiser's surges back and forth (half a
+        // height within a second on the Casual's walk) held to a smooth path where it travels.
+        let steady = super::feet::smooth_path(motion, PATH_SIGMA * fps);
+        let travel: Vec<f32> = gaussian(&velocities(&root_path(&steady), fps), sigma)
+            .iter()
+            .map(|v| smoothstep((v.length() / self.height - STAND) / (WALK - STAND)))
+            .collect();
+        let travel = gaussian(&travel, sigma);
+        if travel.iter().all(|t| *t < 1e-3) {
+            return motion.clone();
+        }
+        let mut frames: Vec<HandleFrame> = (0..n).map(|f| motion.frame(f)).collect();
+        for (f, frame) in frames.iter_mut().enumerate() {
+            let (a, b) = (frame.root_translation, steady.frame(f).root_translation);
+            let t = travel[f];
+            frame.root_translation = Vec3::new(a.x + (b.x - a.x) * t, a.y, a.z + (b.z - a.z) * t);
+        }
+        let world: Vec<Vec<Rigid>> = frames
+            .iter()
+            .map(|fr| fr.world_rigids(&self.handles))
+            .collect();
+        let hips: Vec<Vec3> = (0..n)
+            .map(|f| {
+                let sum: Vec3 = (self.legs.iter())
+                    .map(|l| world[f][l.body].apply(l.hip))
+                    .sum();
+                sum / self.legs.len() as f32
+            })
+            .collect();
+        let body = gaussian(&velocities(&hips, fps), sigma);
+        // Off the ground (a jump's flight, hips well above where the motion mostly holds them), the
+        // legs are the network's.
+        let mut heights: Vec<f32> = hips.iter().map(|h| h.y).collect();
+        heights.sort_by(f32::total_cmp);
+        let standing = heights[n / 2];
+        let grounded: Vec<f32> = (hips.iter())
+            .map(|h| {
+                1.0 - smoothstep(
+                    (h.y - standing - AIRBORNE[0] * self.height)
+                        / (AIRBORNE[1] - AIRBORNE[0])
+                        / self.height,
+                )
+            })
+            .collect();
+        let travel: Vec<f32> = gaussian(
+            &(travel.iter().zip(&grounded))
+                .map(|(t, g)| t * g)
+                .collect::<Vec<f32>>(),
+            sigma,
+        );
+        let gait = Gait::of(&body, &travel, self.leg_length(), fps);
+        let rest_hips = self.legs.iter().map(|l| l.hip).sum::<Vec3>() / self.legs.len() as f32;
+        let offsets = self.phase_offsets();
+        // New world transforms of the leg parts, per frame.
+        let mut moved: Vec<Vec<Option<Rigid>>> = vec![vec![None; self.handles.len()]; n];
+        for (leg, offset) in self.legs.iter().zip(offsets) {
+            if leg
+                .handles()
+                .iter()
+                .any(|&h| fixed.get(h).copied() == Some(true))
+            {
+                continue;
+            }
+            // Where the foot stands: beside the body as it stands at rest, turned with the body, at
+            // the height the motion's ankle keeps when it is down.
+            let beside = Vec3::new(leg.ankle.x - rest_hips.x, 0.0, leg.ankle.z - rest_hips.z);
+            let mut heights: Vec<f32> = (0..n)
+                .map(|f| world[f][leg.foot].apply(leg.ankle).y)
+                .collect();
+            heights.sort_by(f32::total_cmp);
+            let down = heights[n / 10];
+            let footfall = |t: f32| {
+                let (at, facing) = gait.body_at(t, &hips, &body, &world, leg.body);
+                let yaw = Quat::from_rotation_arc(Vec3::Z, facing);
+                Vec3::new(at.x, down, at.z) + yaw * beside
+            };
+            for f in 0..n {
+                if travel[f] < 1e-3 {
+                    continue;
+                }
+                let ankle = world[f][leg.foot].apply(leg.ankle);
+                let (target, flat) = gait.target(f, offset, &footfall, self.height);
+                let target = ankle.lerp(target, travel[f]);
+                let [t, s, o] = self.reach(leg, &world[f], ankle, target, flat * travel[f]);
+                moved[f][leg.thigh] = Some(t);
+                moved[f][leg.shin] = Some(s);
+                moved[f][leg.foot] = Some(if leg.foot == leg.shin { s } else { o });
+            }
+        }
+        let mut out = motion.clone();
+        for f in 0..n {
+            if moved[f].iter().all(Option::is_none) {
+                continue;
+            }
+            let mut frame = frames[f].clone();
+            let from_world = frame.global(self.handles[0]).inverse();
+            for h in 0..self.handles.len() {
+                let Some((i, part)) = self.follows[h] else {
+                    continue;
+                };
+                let p = self.legs[i].handles()[part];
+                let Some(new_p) = moved[f][p] else { continue };
+                // A leg part takes its new transform; what hangs off it moves as it does.
+                let w = if h == p {
+                    new_p
+                } else {
+                    new_p
+                        .then_after(&world[f][p].inverse())
+                        .then_after(&world[f][h])
+                };
+                let local = from_world.then_after(&w);
+                let c = self.handles[h];
+                frame.local_rotation[h] = local.rotation;
+                frame.local_translation[h] = local.translation - c + local.rotation * c;
+            }
+            out.set_frame(f, &frame);
+        }
+        out
+    }
+
+    /// Thigh, shin and foot turned so that the ankle lands on `target` (as near as the leg reaches),
+    /// each rebuilt at the pivot it shares with its parent; the knee bends to its side, and the foot
+    /// is turned level with the ground by `flat` (0: the motion's own turn, 1: as it rests, facing
+    /// where the body faces).
+    fn reach(
+        &self,
+        leg: &Leg,
+        world: &[Rigid],
+        ankle: Vec3,
+        target: Vec3,
+        flat: f32,
+    ) -> [Rigid; 3] {
+        let (thigh, shin, foot) = (world[leg.thigh], world[leg.shin], world[leg.foot]);
+        let hip = world[leg.body].apply(leg.hip);
+        let (upper, lower) = (
+            (leg.knee - leg.hip).length(),
+            (leg.ankle - leg.knee).length(),
+        );
+        let to = target - hip;
+        let Some(along) = to.try_normalize() else {
+            return [thigh, shin, foot];
+        };
+        // Never quite straight, unless the leg was: where the target is the ankle, nothing moves.
+        let own = (ankle - thigh.apply(leg.hip)).length().min(upper + lower);
+        let d = to.length().clamp(
+            (upper - lower).abs() + 1e-4,
+            (REACH * (upper + lower)).max(own),
+        );
+        let z = world[leg.body].rotation * Vec3::Z;
+        let facing = Vec3::new(z.x, 0.0, z.z).normalize_or(Vec3::Z);
+        let perp = |v: Vec3| v - along * v.dot(along);
+        // The knee bends to the side it sits on at rest (off the line from hip to ankle, turned with
+        // the thigh); for a leg straight at rest, the side it bent to in the motion, or forwards.
+        let rest_line = (leg.ankle - leg.hip).normalize_or(Vec3::NEG_Y);
+        let rest_knee = leg.knee - leg.hip;
+        let rest_side = rest_knee - rest_line * rest_knee.dot(rest_line);
+        let knee_dir = (thigh.apply(leg.knee) - thigh.apply(leg.hip)).normalize_or_zero();
+        let line = (ankle - thigh.apply(leg.hip)).normalize_or(along);
+        let side = perp(knee_dir - line * knee_dir.dot(line));
+        let bend = if rest_side.length() > 0.02 * (upper + lower) {
+            perp(thigh.rotation * rest_side)
+        } else if side.length() > 0.05 {
+            side
+        } else {
+            perp(facing)
+        };
+        let bend = bend.normalize_or(perp(facing).normalize_or(Vec3::X));
+        let cos = ((upper * upper + d * d - lower * lower) / (2.0 * upper * d)).clamp(-1.0, 1.0);
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let knee = hip + upper * (cos * along + sin * bend);
+        let ankle_new = hip + d * along;
+        let q_thigh = Quat::from_rotation_arc(knee_dir, (knee - hip) / upper);
+        let r_thigh = glam::Mat3::from_quat(q_thigh) * thigh.rotation;
+        let shin_dir = (shin.apply(leg.ankle) - shin.apply(leg.knee)).normalize_or_zero();
+        let q_shin = Quat::from_rotation_arc(q_thigh * shin_dir, (ankle_new - knee) / lower);
+        let r_shin = glam::Mat3::from_quat(q_shin * q_thigh) * shin.rotation;
+        let at = |rotation: glam::Mat3, rest: Vec3, world: Vec3| Rigid {
+            rotation,
+            translation: world - rotation * rest,
+        };
+        let level = Quat::from_rotation_arc(Vec3::Z, facing);
+        let own = Quat::from_mat3(&foot.rotation).normalize();
+        let r_foot = glam::Mat3::from_quat(own.slerp(level, flat.clamp(0.0, 1.0)));
+        [
+            at(r_thigh, leg.hip, hip),
+            at(r_shin, leg.knee, knee),
+            at(r_foot, leg.ankle, ankle_new),
+        ]
+    }
+}
+
+/// The feet's finishing passes: steps where `legs` are given (legs of handles in `fixed` kept), then
+/// the planted feet kept from sliding.
+pub fn footwork(
+    feet: &Feet,
+    legs: Option<&Legs>,
+    rest: &[Vec3],
+    rig: &HandleRig,
+    motion: &HandleMotion,
+    fixed: &[bool],
+) -> HandleMotion {
+    let Some(legs) = legs else {
+        return feet.plant(rest, rig, motion, &Default::default());
+    };
+    // The steps follow the body's path as planting smooths it, so that they do not jump with it.
+    let options = PlantOptions::default();
+    let path = super::feet::smooth_path(motion, options.path_smoothing);
+    let stepped = legs.step(&path, fixed);
+    let options = PlantOptions {
+        path_smoothing: 0.0,
+        ..options
+    };
+    feet.plant(rest, rig, &stepped, &options)
+}
+
+/// The root's global translation in each frame.
+fn root_path(motion: &HandleMotion) -> Vec<Vec3> {
+    (0..motion.frame_count())
+        .map(|f| motion.frame(f).root_translation)
+        .collect()
+}
+
+/// Velocities along the ground (central differences, per second).
+fn velocities(points: &[Vec3], fps: f32) -> Vec<Vec3> {
+    let n = points.len();
+    (0..n)
+        .map(|f| {
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+            let d = (points[b] - points[a]) * fps / (b - a).max(1) as f32;
+            Vec3::new(d.x, 0.0, d.z)
+        })
+        .collect()
+}
+
+/// A Gaussian filter over frames (σ in frames, ends clamped); σ ≤ 0 keeps the values.
+fn gaussian<T>(values: &[T], sigma: f32) -> Vec<T>
+where
+    T: Copy + Default + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T>,
+{
+    let n = values.len();
+    if sigma <= 0.0 || n < 2 {
+        return values.to_vec();
+    }
+    let radius = (3.0 * sigma).ceil() as isize;
+    (0..n as isize)
+        .map(|f| {
+            let (mut sum, mut total) = (T::default(), 0.0f32);
+            for j in -radius..=radius {
+                let w = (-(j * j) as f32 / (2.0 * sigma * sigma)).exp();
+                sum = sum + values[(f + j).clamp(0, n as isize - 1) as usize] * w;
+                total += w;
+            }
+            sum * (1.0 / total)
+        })
+        .collect()
+}
+
+fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::feet::Feet;
+
+    /// A body (handle 0) on two legs of thigh, shin and foot (handles 1–3 left, 4–6 right): a column
+    /// of vertices down each leg, blended half and half at the hip, knee and ankle, a sole under each
+    /// foot reaching forward, and the body above.
+    fn legged() -> (Vec<Vec3>, HandleRig) {
+        let k = 7;
+        let (mut rest, mut weights) = (Vec::new(), Vec::new());
+        let mut push = |p: Vec3, w: &[(usize, f32)]| {
+            rest.push(p);
+            let mut row = vec![0.0; k];
+            for &(h, x) in w {
+                row[h] = x;
+            }
+            weights.extend(row);
+        };
+        for (side, x) in [(0usize, -0.1f32), (1, 0.1)] {
+            let [t, s, o] = [1 + 3 * side, 2 + 3 * side, 3 + 3 * side];
+            push(Vec3::new(x, 0.5, 0.0), &[(0, 0.5), (t, 0.5)]);
+            push(Vec3::new(x, 0.4, 0.0), &[(t, 1.0)]);
+            push(Vec3::new(x, 0.3, 0.0), &[(t, 1.0)]);
+            push(Vec3::new(x, 0.25, 0.0), &[(t, 0.5), (s, 0.5)]);
+            push(Vec3::new(x, 0.15, 0.0), &[(s, 1.0)]);
+            push(Vec3::new(x, 0.08, 0.0), &[(s, 1.0)]);
+            push(Vec3::new(x, 0.05, 0.0), &[(s, 0.5), (o, 0.5)]);
+            for (dx, dz) in [(-0.02, 0.0), (0.02, 0.0), (-0.02, 0.08), (0.02, 0.08)] {
+                push(Vec3::new(x + dx, 0.0, dz), &[(o, 1.0)]);
+            }
+        }
+        for y in [0.6, 0.8, 1.0] {
+            push(Vec3::new(0.0, y, 0.0), &[(0, 1.0)]);
+        }
+        let mut handles = vec![Vec3::new(0.0, 0.8, 0.0)];
+        for x in [-0.1, 0.1] {
+            handles.extend([
+                Vec3::new(x, 0.37, 0.0),
+                Vec3::new(x, 0.15, 0.0),
+                Vec3::new(x, 0.02, 0.04),
+            ]);
+        }
+        let names = (0..k).map(|h| format!("h{h}")).collect();
+        (rest, HandleRig::skinned(names, handles, weights))
+    }
+
+    fn moving(frames: usize, speed: f32, sway: f32, leap: f32) -> HandleMotion {
+        // The body glides forward, both legs carried with it; the feet sway against each other by
+        // `sway`, as the denoiser's shuffles do; the body rises by up to `leap` over the middle
+        // second.
+        let mut m = HandleMotion::new(7, 20.0);
+        for f in 0..frames {
+            let mut frame = HandleFrame::rest(7);
+            let up = leap
+                * (((f as f32 - 40.0) / 10.0).abs().min(1.0) * std::f32::consts::FRAC_PI_2).cos();
+            frame.root_translation = Vec3::new(0.0, up, speed * f as f32 / 20.0);
+            let s = sway * (f as f32 * std::f32::consts::TAU / 20.0).sin();
+            for (side, sign) in [(0usize, 1.0f32), (1, -1.0)] {
+                for part in 1..=3 {
+                    frame.local_translation[part + 3 * side] = Vec3::new(0.0, 0.0, sign * s);
+                }
+            }
+            m.push_frame(&frame);
+        }
+        m
+    }
+
+    #[test]
+    fn a_shuffle_steps_with_closed_joints_and_a_body_standing_still_is_left_alone() {
+        let (rest, rig) = legged();
+        let feet = Feet::new(&rest, &rig).expect("two feet");
+        let legs = Legs::new(&rest, &rig, &feet).expect("two legs");
+        assert_eq!(legs.count(), 2);
+        let shuffle = moving(80, 0.6, 0.01, 0.0);
+        let before = feet.gait(&rest, &rig, &shuffle).expect("moving");
+        assert!(before.stepping < 0.4, "{before:?}");
+        let stepped = legs.step(&shuffle, &[]);
+        let after = feet.gait(&rest, &rig, &stepped).expect("moving");
+        assert!(
+            after.stepping > 0.7 && after.lift > 0.02,
+            "{before:?} → {after:?}"
+        );
+        // The body goes as far as it went.
+        let end = |m: &HandleMotion| m.frame(m.frame_count() - 1).root_translation;
+        assert!((end(&stepped) - end(&shuffle)).length() < 0.02);
+        // The joints stay closed: each pivot lands at one place under both of its handles.
+        let tree = crate::motion::Articulation::new(&rest, &rig).tree();
+        for f in 0..stepped.frame_count() {
+            let w = stepped.frame(f).world_rigids(&rig.handles);
+            for (h, joint) in tree.iter().enumerate() {
+                if let Some((p, c)) = joint {
+                    let gap = (w[h].apply(*c) - w[*p].apply(*c)).length();
+                    assert!(gap < 1e-3, "frame {f}: handle {h} {gap} from {p}");
+                }
+            }
+        }
+        // Standing, nothing moves.
+        let stand = moving(40, 0.0, 0.01, 0.0);
+        assert_eq!(legs.step(&stand, &[]).data, stand.data);
+        // Kept legs are kept.
+        let kept = legs.step(&shuffle, &[false, true, true, true, true, true, true]);
+        assert_eq!(kept.data, shuffle.data);
+    }
+
+    #[test]
+    fn a_shin_that_carries_its_sole_is_a_leg_and_a_leap_keeps_its_legs_in_the_air() {
+        let (rest, mut rig) = legged();
+        // The feet's weights given to the shins: each leg is a thigh and a shin carrying the sole.
+        let k = rig.handle_count();
+        for v in 0..rest.len() {
+            for (foot, shin) in [(3, 2), (6, 5)] {
+                let w = rig.weights[v * k + foot];
+                rig.weights[v * k + foot] = 0.0;
+                rig.weights[v * k + shin] += w;
+            }
+        }
+        let feet = Feet::new(&rest, &rig).expect("two feet");
+        let legs = Legs::new(&rest, &rig, &feet).expect("two legs");
+        assert!(
+            legs.legs
+                .iter()
+                .all(|l| l.foot == l.shin && l.thigh != l.shin)
+        );
+        let stepped = legs.step(&moving(80, 0.6, 0.01, 0.0), &[]);
+        assert!(feet.gait(&rest, &rig, &stepped).expect("moving").stepping > 0.7);
+        // Half a height up in the middle second: the legs in the air are the motion's own.
+        let leap = moving(80, 0.6, 0.01, 0.5);
+        let landed = legs.step(&leap, &[]);
+        for f in 37..44 {
+            let (a, b) = (landed.frame(f), leap.frame(f));
+            for (x, y) in a.local_rotation.iter().zip(&b.local_rotation) {
+                assert!(x.abs_diff_eq(*y, 0.02), "frame {f}: {x} against {y}");
+            }
+        }
+    }
+
+    #[test]
+    fn named_parts_make_legs_only_of_thighs_shins_and_feet_under_the_torso() {
+        let (rest, mut rig) = legged();
+        let feet = Feet::new(&rest, &rig).expect("two feet");
+        rig.names = [
+            "hips", "thigh.L", "shin.L", "foot.L", "thigh.R", "shin.R", "foot.R",
+        ]
+        .map(String::from)
+        .to_vec();
+        let legs = Legs::find(&rest, &rig, &feet).expect("two legs");
+        assert_eq!(
+            legs.describe(&rig.names),
+            [
+                "hips → thigh.L → shin.L → foot.L",
+                "hips → thigh.R → shin.R → foot.R"
+            ]
+        );
+        // The same rig, its right sole carried by a "hand": no foot, so no legs.
+        rig.names[6] = "hand.R".into();
+        let why = Legs::find(&rest, &rig, &feet).expect_err("a hand is no foot");
+        assert!(why.contains("1 of 2 feet"), "{why}");
+    }
+}
