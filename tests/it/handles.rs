@@ -667,6 +667,7 @@ fn walk(
         keep: None,
         refine: false,
         plant_feet,
+        step_feet: plant_feet,
     };
     let segments = [Segment {
         prompt: "a person walks forward".into(),
