@@ -33,9 +33,9 @@ use gait::Gait;
 use legs::Leg;
 
 /// The body travels from this speed (heights per second; a slow walk's feet average about 0.5)…
-const STAND: f32 = 0.12;
+const STAND: f32 = 0.2;
 /// …and its feet step in full from this one.
-const WALK: f32 = 0.3;
+const WALK: f32 = 0.45;
 /// σ (frames at 20 fps) of the filter on speeds: the denoiser's patches of 4 frames jump.
 const SPEED_SIGMA: f32 = 2.0;
 /// σ (seconds) of the filter on the body's path where it travels.
@@ -43,6 +43,9 @@ const PATH_SIGMA: f32 = 0.4;
 /// Hips this far above their median height (heights) are leaving the ground, and this far have left
 /// it.
 const AIRBORNE: [f32; 2] = [0.05, 0.12];
+/// A foot the motion lifts this far above where it stands (heights) starts to keep the motion's own
+/// path, and from this far keeps it whole.
+const GESTURE: [f32; 2] = [0.1, 0.2];
 /// The IK reaches to this share of the leg's length, never quite straight.
 const REACH: f32 = 0.995;
 
@@ -132,14 +135,28 @@ impl Legs {
                 let yaw = Quat::from_rotation_arc(Vec3::Z, facing);
                 Vec3::new(at.x, down, at.z) + yaw * beside
             };
+            // A foot the motion lifts well above a step's height (a kick, a knee raised, a hop) does
+            // what the motion does: the steps replace a shuffle, not a gesture.
+            let ankles: Vec<Vec3> = (0..n)
+                .map(|f| world[f][leg.foot].apply(leg.ankle))
+                .collect();
+            let own: Vec<f32> = (ankles.iter())
+                .map(|a| {
+                    let lifted = (a.y - down) / self.height;
+                    1.0 - smoothstep((lifted - GESTURE[0]) / (GESTURE[1] - GESTURE[0]))
+                })
+                .collect();
+            let weight: Vec<f32> = (gaussian(&own, sigma).iter().zip(&travel))
+                .map(|(o, t)| o * t)
+                .collect();
             for f in 0..n {
-                if travel[f] < 1e-3 {
+                if weight[f] < 1e-3 {
                     continue;
                 }
-                let ankle = world[f][leg.foot].apply(leg.ankle);
+                let ankle = ankles[f];
                 let (target, flat) = gait.target(f, offset, &footfall, self.height);
-                let target = ankle.lerp(target, travel[f]);
-                let [t, s, o] = self.reach(leg, &world[f], ankle, target, flat * travel[f]);
+                let target = ankle.lerp(target, weight[f]);
+                let [t, s, o] = self.reach(leg, &world[f], ankle, target, flat * weight[f]);
                 moved[f][leg.thigh] = Some(t);
                 moved[f][leg.shin] = Some(s);
                 moved[f][leg.foot] = Some(if leg.foot == leg.shin { s } else { o });
