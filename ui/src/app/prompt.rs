@@ -62,7 +62,7 @@ impl TapmoApp {
                 );
             ui.add_enabled(
                 self.settings.plant_feet,
-                egui::Checkbox::new(&mut self.settings.step_feet, "steps"),
+                egui::Checkbox::new(&mut self.settings.step_feet, "stepping"),
             )
             .on_hover_text(
                 "Where the body travels, each foot stands on the ground while the body passes \

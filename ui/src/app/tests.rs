@@ -105,6 +105,18 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.state_mut().heatmap = false;
     h.state_mut().grid = true;
 
+    // Steps are on with planted feet, and only with them: off with the planting, back on with it.
+    assert!(h.state().settings.step_feet);
+    h.get_by_label("stepping").click();
+    h.step();
+    assert!(!h.state().settings.step_feet);
+    h.get_by_label("stepping").click();
+    h.get_by_label("plant feet").click();
+    h.step();
+    assert!(h.state().settings.step_feet && !h.state().settings.plant_feet);
+    h.get_by_label("plant feet").click();
+    h.step();
+
     // The skin's choices rig the character again: Casual's hair, hands and shoes are separate pieces,
     // bound to one handle each by default and blended once binding is off.
     assert!(
