@@ -18,6 +18,25 @@ const SOLE_TO_ANKLE: f32 = 0.02;
 /// …and at most this high (heights); a higher joint above the sole is a knee.
 const LONGEST_FOOT: f32 = 0.15;
 
+/// Where handle `lower` hangs from handle `upper`: their pivot, and how much they share.
+struct Link {
+    lower: usize,
+    upper: usize,
+    pivot: Vec3,
+    weight: f32,
+}
+
+impl Link {
+    fn of(lower: usize, upper: usize, pivot: Vec3, weight: f32) -> Self {
+        Self {
+            lower,
+            upper,
+            pivot,
+            weight,
+        }
+    }
+}
+
 /// A leg: the handle it hangs from, its thigh, shin and foot, and the rest pivots between them.
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Leg {
@@ -66,30 +85,34 @@ impl Legs {
         let (ground, height) = feet.ground_and_height();
         // Where a rigged character's own skeleton joins the handles, its joints say what hangs from
         // what; elsewhere the overlaps of the blend do, both ways (`(lower, upper, pivot, weight)`).
-        let (links, tree): (Vec<(usize, usize, Vec3, f32)>, Vec<Option<usize>>) =
-            if rig.skeleton_joints.is_empty() {
-                let articulation = crate::motion::Articulation::new(rest, rig);
-                let links = (articulation.joints().iter())
-                    .flat_map(|j| [(j.a, j.b, j.pivot, j.weight), (j.b, j.a, j.pivot, j.weight)])
-                    .collect();
-                let tree = articulation
-                    .tree()
-                    .iter()
-                    .map(|p| p.map(|(p, _)| p))
-                    .collect();
-                (links, tree)
-            } else {
-                let mut tree = vec![None; rig.handle_count()];
-                for j in &rig.skeleton_joints {
-                    if let Some(t) = tree.get_mut(j.child) {
-                        *t = Some(j.parent);
-                    }
+        let (links, tree): (Vec<Link>, Vec<Option<usize>>) = if rig.skeleton_joints.is_empty() {
+            let articulation = crate::motion::Articulation::new(rest, rig);
+            let links = (articulation.joints().iter())
+                .flat_map(|j| {
+                    [
+                        Link::of(j.a, j.b, j.pivot, j.weight),
+                        Link::of(j.b, j.a, j.pivot, j.weight),
+                    ]
+                })
+                .collect();
+            let tree = articulation
+                .tree()
+                .iter()
+                .map(|p| p.map(|(p, _)| p))
+                .collect();
+            (links, tree)
+        } else {
+            let mut tree = vec![None; rig.handle_count()];
+            for j in &rig.skeleton_joints {
+                if let Some(t) = tree.get_mut(j.child) {
+                    *t = Some(j.parent);
                 }
-                let links = (rig.skeleton_joints.iter())
-                    .map(|j| (j.child, j.parent, j.pivot, 1.0))
-                    .collect();
-                (links, tree)
-            };
+            }
+            let links = (rig.skeleton_joints.iter())
+                .map(|j| Link::of(j.child, j.parent, j.pivot, 1.0))
+                .collect();
+            (links, tree)
+        };
         let carriers: Vec<usize> = (feet.soles().iter())
             .filter_map(|sole| Some(rig.dominant(*sole.first()? as usize)))
             .collect();
@@ -122,21 +145,21 @@ impl Legs {
         // What `h` hangs from: its parent in the tree, or else its heaviest link, to a handle not in
         // `skip` whose pivot is higher than `below`.
         let upper = |h: usize, below: f32, skip: &[usize]| {
-            let fits = |(lower, up, pivot, _): &&(usize, usize, Vec3, f32)| {
-                *lower == h
-                    && *up != h
-                    && !skip.contains(up)
-                    && pivot.y >= below
-                    && may_hang(*lower, *up)
+            let fits = |l: &&Link| {
+                l.lower == h
+                    && l.upper != h
+                    && !skip.contains(&l.upper)
+                    && l.pivot.y >= below
+                    && may_hang(l.lower, l.upper)
             };
             let parent = tree.get(h).copied().flatten();
             (links.iter().filter(fits))
                 .max_by(|x, y| {
-                    let key = |l: &(usize, usize, Vec3, f32)| (Some(l.1) == parent, l.3);
+                    let key = |l: &Link| (Some(l.upper) == parent, l.weight);
                     let (a, b) = (key(x), key(y));
                     a.0.cmp(&b.0).then(a.1.total_cmp(&b.1))
                 })
-                .map(|(_, up, pivot, _)| (*up, *pivot))
+                .map(|l| (l.upper, l.pivot))
         };
         // Each sole's carrier and the part above it, then (where the carrier is a foot under a shin)
         // the part above that: the parts of every leg, before any leg's body is chosen among the rest.
