@@ -479,19 +479,20 @@ impl HandleMotion {
         self.data.extend(rot6_from_mat3(frame.root_rotation));
     }
 
-    /// Frame `f` replaced by `frame` (of the same handle count).
-    pub fn set_frame(&mut self, f: usize, frame: &HandleFrame) {
+    /// Handle `h`'s local translation and rotation in frame `f` replaced; the rest of the frame is
+    /// kept as stored (its 6D values not re-encoded).
+    pub fn set_local(&mut self, f: usize, h: usize, translation: Vec3, rotation: Mat3) {
         let k = self.handle_count;
-        let s = Self::stride(k);
-        let d = &mut self.data[f * s..(f + 1) * s];
-        for (h, t) in frame.local_translation.iter().enumerate().take(k) {
-            d[3 * h..3 * h + 3].copy_from_slice(&t.to_array());
-        }
-        for (h, r) in frame.local_rotation.iter().enumerate().take(k) {
-            d[3 * k + 6 * h..3 * k + 6 * h + 6].copy_from_slice(&rot6_from_mat3(*r));
-        }
-        d[9 * k..9 * k + 3].copy_from_slice(&frame.root_translation.to_array());
-        d[9 * k + 3..9 * k + 9].copy_from_slice(&rot6_from_mat3(frame.root_rotation));
+        let d = &mut self.data[f * Self::stride(k)..(f + 1) * Self::stride(k)];
+        d[3 * h..3 * h + 3].copy_from_slice(&translation.to_array());
+        d[3 * k + 6 * h..3 * k + 6 * h + 6].copy_from_slice(&rot6_from_mat3(rotation));
+    }
+
+    /// The root's global translation in frame `f` replaced.
+    pub fn set_root_translation(&mut self, f: usize, translation: Vec3) {
+        let k = self.handle_count;
+        let o = f * Self::stride(k) + 9 * k;
+        self.data[o..o + 3].copy_from_slice(&translation.to_array());
     }
 
     /// A motion that holds the rest pose for `frames` frames.

@@ -132,7 +132,7 @@ impl Legs {
             let down = heights[n / 10];
             let footfall = |t: f32| {
                 let (at, facing) = gait.body_at(t, &hips, &body, &world, leg.body);
-                let yaw = Quat::from_rotation_arc(Vec3::Z, facing);
+                let yaw = yaw_towards(facing);
                 Vec3::new(at.x, down, at.z) + yaw * beside
             };
             // A foot the motion lifts well above a step's height (a kick, a knee raised, a hop) does
@@ -167,7 +167,8 @@ impl Legs {
             if moved[f].iter().all(Option::is_none) {
                 continue;
             }
-            let mut frame = frames[f].clone();
+            let frame = &frames[f];
+            out.set_root_translation(f, frame.root_translation);
             let from_world = frame.global(self.handles[0]).inverse();
             for h in 0..self.handles.len() {
                 let Some((i, part)) = self.follows[h] else {
@@ -185,10 +186,9 @@ impl Legs {
                 };
                 let local = from_world.then_after(&w);
                 let c = self.handles[h];
-                frame.local_rotation[h] = local.rotation;
-                frame.local_translation[h] = local.translation - c + local.rotation * c;
+                let translation = local.translation - c + local.rotation * c;
+                out.set_local(f, h, translation, local.rotation);
             }
-            out.set_frame(f, &frame);
         }
         out
     }
@@ -253,7 +253,7 @@ impl Legs {
             rotation,
             translation: world - rotation * rest,
         };
-        let level = Quat::from_rotation_arc(Vec3::Z, facing);
+        let level = yaw_towards(facing);
         let own = Quat::from_mat3(&foot.rotation).normalize();
         let r_foot = glam::Mat3::from_quat(own.slerp(level, flat.clamp(0.0, 1.0)));
         [
@@ -286,6 +286,12 @@ pub fn footwork(
         ..options
     };
     feet.plant(rest, rig, &stepped, &options)
+}
+
+/// The turn about the vertical that takes +Z to `facing` (horizontal): never a flip over, even facing
+/// −Z, where the shortest arc is ambiguous.
+fn yaw_towards(facing: Vec3) -> Quat {
+    Quat::from_rotation_y(facing.x.atan2(facing.z))
 }
 
 /// The root's global translation in each frame.
@@ -493,5 +499,13 @@ mod tests {
         rig.names[6] = "hand.R".into();
         let why = Legs::find(&rest, &rig, &feet).expect_err("a hand is no foot");
         assert!(why.contains("1 of 2 feet"), "{why}");
+    }
+
+    #[test]
+    fn facing_backwards_is_a_half_turn_about_the_vertical() {
+        let q = yaw_towards(Vec3::NEG_Z);
+        assert!((q * Vec3::X - Vec3::NEG_X).length() < 1e-5);
+        assert!((q * Vec3::Y - Vec3::Y).length() < 1e-5);
+        assert!((yaw_towards(Vec3::X) * Vec3::Z - Vec3::X).length() < 1e-5);
     }
 }
