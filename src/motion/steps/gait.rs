@@ -6,9 +6,9 @@ use super::smoothstep;
 use crate::math::Rigid;
 
 /// A swing lifts the ankle by this share of its stride…
-const LIFT_PER_STRIDE: f32 = 0.25;
+const LIFT_PER_STRIDE: f32 = 0.35;
 /// …at most this share of the height.
-const MOST_LIFT: f32 = 0.06;
+const MOST_LIFT: f32 = 0.1;
 /// A standing foot carries the body at most this many leg lengths: a straight leg reaches about as
 /// far ahead of the hip and behind it.
 const MOST_STANCE: f32 = 0.75;
