@@ -149,6 +149,9 @@ impl TapmoApp {
                             p.pieces.rigid, p.pieces.pieces
                         );
                     }
+                    if let Some(mesh) = &self.rt.mesh {
+                        self.rt.status += &legs_note(&mesh.positions, &p.rig);
+                    }
                     self.rt.rig = Some(Arc::new(p.rig));
                     self.rt.shape_feature = Some(Arc::new(p.shape_feature));
                     self.rt.version += 1;
@@ -189,5 +192,16 @@ impl TapmoApp {
                 Event::Exported(Err(e)) => self.rt.error = Some(format!("Export failed: {e}")),
             }
         }
+    }
+}
+
+/// What the status says of the legs the steps move (`motion::steps`): how many, or why none.
+fn legs_note(rest: &[glam::Vec3], rig: &tapmo::motion::HandleRig) -> String {
+    match tapmo::motion::feet::Feet::new(rest, rig) {
+        None => "; no legs to step: fewer than two feet on the ground".into(),
+        Some(feet) => match tapmo::motion::steps::Legs::find(rest, rig, &feet) {
+            Ok(legs) => format!("; {} legs step where it travels", legs.count()),
+            Err(why) => format!("; no legs to step: {why}"),
+        },
     }
 }

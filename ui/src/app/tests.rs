@@ -124,6 +124,12 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         "{}",
         h.state().rt.status
     );
+    // And says that its two legs step.
+    assert!(
+        h.state().rt.status.contains("2 legs step where it travels"),
+        "{}",
+        h.state().rt.status
+    );
     h.get_by_label("Skin…").click();
     h.run();
     h.get_by_label("Bind separate pieces").click();
