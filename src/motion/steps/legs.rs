@@ -84,7 +84,7 @@ impl Legs {
     pub fn find(rest: &[Vec3], rig: &HandleRig, feet: &Feet) -> Result<Self, String> {
         let (ground, height) = feet.ground_and_height();
         // Where a rigged character's own skeleton joins the handles, its joints say what hangs from
-        // what; elsewhere the overlaps of the blend do, both ways (`(lower, upper, pivot, weight)`).
+        // what; elsewhere the overlaps of the blend do, both ways.
         let (links, tree): (Vec<Link>, Vec<Option<usize>>) = if rig.skeleton_joints.is_empty() {
             let articulation = crate::motion::Articulation::new(rest, rig);
             let links = (articulation.joints().iter())
@@ -207,7 +207,8 @@ impl Legs {
                 [k] => (k, *sole),
                 _ => continue,
             };
-            if [foot, shin, thigh].contains(&0) {
+            let thigh_slot = leg_part(thigh).map(|(_, level)| level);
+            if [foot, shin, thigh].contains(&0) || (named && thigh_slot != Some(0)) {
                 continue;
             }
             legs.push(Leg {
