@@ -359,5 +359,26 @@ fn sample(repeats: usize) -> anyhow::Result<()> {
         feet.count(),
         ms(planting)
     );
+    // With the steps before it (the default): the legs' IK on every frame.
+    match tapmo::motion::steps::Legs::find(&rest, &nrig.rig, &feet) {
+        Ok(legs) => {
+            let stepping = time(repeats, || {
+                std::hint::black_box(tapmo::motion::steps::footwork(
+                    &feet,
+                    Some(&legs),
+                    &rest,
+                    &nrig.rig,
+                    &motion,
+                    &[],
+                ));
+            });
+            outln!(
+                "sample: steps, then planting, on the same motion ({} legs): median {:.1} ms, {repeats} runs",
+                legs.count(),
+                ms(stepping)
+            );
+        }
+        Err(why) => outln!("sample: steps: the Casual's bench rig has no legs to step ({why})"),
+    }
     Ok(())
 }
