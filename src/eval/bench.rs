@@ -76,6 +76,9 @@ pub enum Method {
     /// The dataset's own motions with their joints closed as the shipped sampler closes them: what the
     /// closing costs a motion that needs no help.
     RealClosed,
+    /// The dataset's own motions with their feet stepped and planted as the app does ours: what the
+    /// steps cost a motion that already steps.
+    RealStepped,
     /// Real motions paired with another window's caption: what R-Precision gives without a link.
     Shuffled,
     /// The shipped model, as the app and `tapmo animate` run it (with the default temporal filter, the
@@ -101,9 +104,10 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 12] = [
+    pub const ALL: [Method; 13] = [
         Method::Real,
         Method::RealClosed,
+        Method::RealStepped,
         Method::Shuffled,
         Method::Ours,
         Method::FreeFeet,
@@ -120,6 +124,7 @@ impl Method {
         match self {
             Method::Real => "Real motions",
             Method::RealClosed => "Real motions, joints closed",
+            Method::RealStepped => "Real motions, feet stepped and planted",
             Method::Shuffled => "Real, shuffled texts",
             Method::Ours => "Ours (shipped)",
             Method::FreeFeet => "Ours, feet left sliding",
@@ -134,7 +139,10 @@ impl Method {
     }
 
     fn generates(self) -> bool {
-        !matches!(self, Method::Real | Method::RealClosed | Method::Shuffled)
+        !matches!(
+            self,
+            Method::Real | Method::RealClosed | Method::RealStepped | Method::Shuffled
+        )
     }
 }
 
@@ -390,6 +398,24 @@ pub fn run(
         .collect::<Result<_>>()?;
     let real_closed_emb = evaluator.embed_motions(&real_closed.iter().collect::<Vec<_>>())?;
     let real_closed_geometry = geometry(data, &real_closed, &real)?;
+    let real_stepped: Vec<HandleMotion> = (data.items.iter().zip(&real))
+        .map(|(it, m)| {
+            let b = data.body(&it.body)?;
+            Ok(match &b.feet {
+                Some(f) => crate::motion::steps::footwork(
+                    f,
+                    b.legs.as_ref(),
+                    &b.rig.rest,
+                    &b.rig.rig,
+                    m,
+                    &[],
+                ),
+                None => m.clone(),
+            })
+        })
+        .collect::<Result<_>>()?;
+    let real_stepped_emb = evaluator.embed_motions(&real_stepped.iter().collect::<Vec<_>>())?;
+    let real_stepped_geometry = geometry(data, &real_stepped, &real)?;
     let slim_items = data.items.iter().filter(|it| it.body == SLIM).count();
     let mm_texts = mmodality_items(data, options.mmodality_texts);
     let per_repeat = 3 * n + (n - slim_items) + 4 * mm_texts.len() * options.mmodality_samples;
@@ -434,6 +460,11 @@ pub fn run(
                     real_closed_emb.clone(),
                     &text_emb,
                     Some(real_closed_geometry.clone()),
+                ),
+                Method::RealStepped => (
+                    real_stepped_emb.clone(),
+                    &text_emb,
+                    Some(real_stepped_geometry.clone()),
                 ),
                 Method::Shuffled => (real_emb.clone(), &shuffled_text, None),
                 _ => {
@@ -832,7 +863,8 @@ pub fn report(
     s += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     for m in Method::ALL {
         let Some(v) = scores.get(&m) else { continue };
-        if !(m.generates() || matches!(m, Method::Real | Method::RealClosed)) {
+        if !(m.generates() || matches!(m, Method::Real | Method::RealClosed | Method::RealStepped))
+        {
             continue;
         }
         s += &format!(
