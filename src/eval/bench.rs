@@ -922,4 +922,8 @@ const NOTES: &str = "
   bodies, with no separately trained shape-blind model.
 - Copy: motions generated on the slim template body (its shape feature), then the same handle motion is
   applied to each character's own rig unchanged.
+- Ours and its refinement end, as the app does, with the feet stepping where the body travels on legs
+  (`motion::steps`) and planted (`motion::feet`); \"planted feet without steps\" skips the steps, \"feet left
+  sliding\" both; \"Real motions, feet stepped and planted\" puts the dataset's own motions through the same
+  two passes.
 ";
