@@ -80,6 +80,13 @@ impl Legs {
         Self::find(rest, rig, feet).ok()
     }
 
+    /// The legs of `rig` (its feet found on `rest` first), or why there are none to step: what `tapmo
+    /// rig` and the app's status report.
+    pub fn of_rig(rest: &[Vec3], rig: &HandleRig) -> Result<Self, String> {
+        let feet = Feet::new(rest, rig).ok_or("fewer than two feet on the ground")?;
+        Self::find(rest, rig, &feet)
+    }
+
     /// The legs under `feet`, or why there are none to step.
     pub fn find(rest: &[Vec3], rig: &HandleRig, feet: &Feet) -> Result<Self, String> {
         let (ground, height) = feet.ground_and_height();

@@ -197,11 +197,8 @@ impl TapmoApp {
 
 /// What the status says of the legs the steps move (`motion::steps`): how many, or why none.
 fn legs_note(rest: &[glam::Vec3], rig: &tapmo::motion::HandleRig) -> String {
-    match tapmo::motion::feet::Feet::new(rest, rig) {
-        None => "; no legs to step: fewer than two feet on the ground".into(),
-        Some(feet) => match tapmo::motion::steps::Legs::find(rest, rig, &feet) {
-            Ok(legs) => format!("; {} legs step where it travels", legs.count()),
-            Err(why) => format!("; no legs to step: {why}"),
-        },
+    match tapmo::motion::steps::Legs::of_rig(rest, rig) {
+        Ok(legs) => format!("; {} legs step where it travels", legs.count()),
+        Err(why) => format!("; no legs to step: {why}"),
     }
 }

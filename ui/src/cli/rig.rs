@@ -91,15 +91,12 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
             count[h] as f32 * 100.0 / v.max(1) as f32
         );
     }
-    match tapmo::motion::feet::Feet::new(&c.mesh.positions, rig) {
-        None => outln!("legs that step (motion::steps): none (fewer than two feet on the ground)"),
-        Some(feet) => match tapmo::motion::steps::Legs::find(&c.mesh.positions, rig, &feet) {
-            Ok(legs) => outln!(
-                "legs that step (motion::steps): {}",
-                legs.describe(&rig.names).join("; ")
-            ),
-            Err(why) => outln!("legs that step (motion::steps): none ({why})"),
-        },
+    match tapmo::motion::steps::Legs::of_rig(&c.mesh.positions, rig) {
+        Ok(legs) => outln!(
+            "legs that step (motion::steps): {}",
+            legs.describe(&rig.names).join("; ")
+        ),
+        Err(why) => outln!("legs that step (motion::steps): none ({why})"),
     }
     for chain in &rig.chains {
         let name = |h: usize| rig.names.get(h).cloned().unwrap_or_default();
