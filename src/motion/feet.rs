@@ -382,26 +382,17 @@ pub(crate) fn smooth_path(motion: &HandleMotion, sigma: f32) -> HandleMotion {
     if sigma <= 0.0 || n < 3 {
         return motion.clone();
     }
-    let k = motion.handle_count;
-    let s = HandleMotion::stride(k);
-    let at = |f: usize| {
-        let o = f * s + 9 * k;
-        Vec3::new(motion.data[o], motion.data[o + 1], motion.data[o + 2])
-    };
-    let steps: Vec<Vec3> = (0..n - 1).map(|f| at(f + 1) - at(f)).collect();
-    let radius = (3.0 * sigma).ceil() as isize;
+    let steps: Vec<Vec3> = (0..n - 1)
+        .map(|f| motion.root_translation(f + 1) - motion.root_translation(f))
+        .collect();
     let mut out = motion.clone();
-    let mut p = at(0);
-    for f in 1..n {
-        let (mut sum, mut wsum) = (Vec3::ZERO, 0.0f32);
-        for j in -radius..=radius {
-            let g = (f as isize - 1 + j).clamp(0, n as isize - 2) as usize;
-            let w = (-(j * j) as f32 / (2.0 * sigma * sigma)).exp();
-            sum += steps[g] * w;
-            wsum += w;
-        }
-        p += sum / wsum;
-        out.data[f * s + 9 * k..f * s + 9 * k + 3].copy_from_slice(&p.to_array());
+    let mut p = motion.root_translation(0);
+    for (f, step) in super::smooth::gaussian(&steps, sigma)
+        .into_iter()
+        .enumerate()
+    {
+        p += step;
+        out.set_root_translation(f + 1, p);
     }
     out
 }

@@ -488,6 +488,12 @@ impl HandleMotion {
         d[3 * k + 6 * h..3 * k + 6 * h + 6].copy_from_slice(&rot6_from_mat3(rotation));
     }
 
+    /// The root's global translation in frame `f`, read without decoding the frame's rotations.
+    pub fn root_translation(&self, f: usize) -> Vec3 {
+        let o = f * Self::stride(self.handle_count) + 9 * self.handle_count;
+        Vec3::new(self.data[o], self.data[o + 1], self.data[o + 2])
+    }
+
     /// The root's global translation in frame `f` replaced.
     pub fn set_root_translation(&mut self, f: usize, translation: Vec3) {
         let k = self.handle_count;

@@ -38,6 +38,30 @@ pub fn smooth(motion: &HandleMotion, sigma: f32, keep: Option<&[bool]>) -> Handl
     out
 }
 
+/// A Gaussian filter over a sequence of frames' values (σ in frames, ends clamped); σ ≤ 0 keeps them.
+pub fn gaussian<T>(values: &[T], sigma: f32) -> Vec<T>
+where
+    T: Copy + Default + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T>,
+    T: std::ops::Div<f32, Output = T>,
+{
+    let n = values.len();
+    if sigma <= 0.0 || n < 2 {
+        return values.to_vec();
+    }
+    let radius = (3.0 * sigma).ceil() as isize;
+    (0..n as isize)
+        .map(|f| {
+            let (mut sum, mut total) = (T::default(), 0.0f32);
+            for j in -radius..=radius {
+                let w = (-(j * j) as f32 / (2.0 * sigma * sigma)).exp();
+                sum = sum + values[(f + j).clamp(0, n as isize - 1) as usize] * w;
+                total += w;
+            }
+            sum / total
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

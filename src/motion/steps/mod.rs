@@ -28,6 +28,7 @@ use glam::{Quat, Vec3};
 
 use super::feet::{Feet, PlantOptions};
 use super::handle_motion::{HandleFrame, HandleMotion, HandleRig};
+use super::smooth::gaussian;
 use crate::math::Rigid;
 use gait::Gait;
 use legs::Leg;
@@ -72,7 +73,7 @@ impl Legs {
         }
         let mut frames: Vec<HandleFrame> = (0..n).map(|f| motion.frame(f)).collect();
         for (f, frame) in frames.iter_mut().enumerate() {
-            let (a, b) = (frame.root_translation, steady.frame(f).root_translation);
+            let (a, b) = (frame.root_translation, steady.root_translation(f));
             let t = travel[f];
             frame.root_translation = Vec3::new(a.x + (b.x - a.x) * t, a.y, a.z + (b.z - a.z) * t);
         }
@@ -297,7 +298,7 @@ fn yaw_towards(facing: Vec3) -> Quat {
 /// The root's global translation in each frame.
 fn root_path(motion: &HandleMotion) -> Vec<Vec3> {
     (0..motion.frame_count())
-        .map(|f| motion.frame(f).root_translation)
+        .map(|f| motion.root_translation(f))
         .collect()
 }
 
@@ -309,29 +310,6 @@ fn velocities(points: &[Vec3], fps: f32) -> Vec<Vec3> {
             let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
             let d = (points[b] - points[a]) * fps / (b - a).max(1) as f32;
             Vec3::new(d.x, 0.0, d.z)
-        })
-        .collect()
-}
-
-/// A Gaussian filter over frames (σ in frames, ends clamped); σ ≤ 0 keeps the values.
-fn gaussian<T>(values: &[T], sigma: f32) -> Vec<T>
-where
-    T: Copy + Default + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T>,
-{
-    let n = values.len();
-    if sigma <= 0.0 || n < 2 {
-        return values.to_vec();
-    }
-    let radius = (3.0 * sigma).ceil() as isize;
-    (0..n as isize)
-        .map(|f| {
-            let (mut sum, mut total) = (T::default(), 0.0f32);
-            for j in -radius..=radius {
-                let w = (-(j * j) as f32 / (2.0 * sigma * sigma)).exp();
-                sum = sum + values[(f + j).clamp(0, n as isize - 1) as usize] * w;
-                total += w;
-            }
-            sum * (1.0 / total)
         })
         .collect()
 }
