@@ -58,23 +58,30 @@ impl Legs {
         if n < 3 || motion.handle_count != self.handles.len() {
             return motion.clone();
         }
+        let is_fixed = |h: usize| fixed.get(h).copied() == Some(true);
+        let free: Vec<bool> = (self.legs.iter())
+            .map(|l| !l.handles().iter().any(|&h| is_fixed(h)))
+            .collect();
+        if !free.contains(&true) {
+            return motion.clone();
+        }
         let fps = motion.fps;
         let sigma = SPEED_SIGMA * fps / 20.0;
         // The body's path, as steadily as it walks: the denoiser's surges back and forth (half a
         // height within a second on the Casual's walk) held to a smooth path where it travels.
         let steady = super::feet::smooth_path(motion, PATH_SIGMA * fps);
-        let travel: Vec<f32> = gaussian(&velocities(&root_path(&steady), fps), sigma)
+        let steadied: Vec<f32> = gaussian(&velocities(&root_path(&steady), fps), sigma)
             .iter()
             .map(|v| smoothstep((v.length() / self.height - STAND) / (WALK - STAND)))
             .collect();
-        let travel = gaussian(&travel, sigma);
-        if travel.iter().all(|t| *t < 1e-3) {
+        let steadied = gaussian(&steadied, sigma);
+        if steadied.iter().all(|t| *t < 1e-3) {
             return motion.clone();
         }
         let mut frames: Vec<HandleFrame> = (0..n).map(|f| motion.frame(f)).collect();
         for (f, frame) in frames.iter_mut().enumerate() {
             let (a, b) = (frame.root_translation, steady.root_translation(f));
-            let t = travel[f];
+            let t = steadied[f];
             frame.root_translation = Vec3::new(a.x + (b.x - a.x) * t, a.y, a.z + (b.z - a.z) * t);
         }
         let world: Vec<Vec<Rigid>> = frames
@@ -105,7 +112,7 @@ impl Legs {
             })
             .collect();
         let travel: Vec<f32> = gaussian(
-            &(travel.iter().zip(&grounded))
+            &(steadied.iter().zip(&grounded))
                 .map(|(t, g)| t * g)
                 .collect::<Vec<f32>>(),
             sigma,
@@ -115,12 +122,8 @@ impl Legs {
         let offsets = self.phase_offsets();
         // New world transforms of the leg parts, per frame.
         let mut moved: Vec<Vec<Option<Rigid>>> = vec![vec![None; self.handles.len()]; n];
-        for (leg, offset) in self.legs.iter().zip(offsets) {
-            if leg
-                .handles()
-                .iter()
-                .any(|&h| fixed.get(h).copied() == Some(true))
-            {
+        for ((leg, offset), free) in self.legs.iter().zip(offsets).zip(&free) {
+            if !free {
                 continue;
             }
             // Where the foot stands: beside the body as it stands at rest, turned with the body, at
@@ -165,11 +168,15 @@ impl Legs {
         }
         let mut out = motion.clone();
         for f in 0..n {
+            // The steadied path wherever it was steadied, legs moved or not (a jump's flight keeps
+            // the network's legs but not its surge).
+            let frame = &frames[f];
+            if steadied[f] >= 1e-3 {
+                out.set_root_translation(f, frame.root_translation);
+            }
             if moved[f].iter().all(Option::is_none) {
                 continue;
             }
-            let frame = &frames[f];
-            out.set_root_translation(f, frame.root_translation);
             let from_world = frame.global(self.handles[0]).inverse();
             for h in 0..self.handles.len() {
                 let Some((i, part)) = self.follows[h] else {
@@ -445,9 +452,19 @@ mod tests {
         );
         let stepped = legs.step(&moving(80, 0.6, 0.01, 0.0), &[]);
         assert!(feet.gait(&rest, &rig, &stepped).expect("moving").stepping > 0.7);
-        // Half a height up in the middle second: the legs in the air are the motion's own.
-        let leap = moving(80, 0.6, 0.01, 0.5);
+        // Half a height up in the middle second, the body surging back and forth along its path: the
+        // legs in the air are the motion's own, and the path is held steady in the air too.
+        let mut leap = moving(80, 0.6, 0.01, 0.5);
+        for f in 0..leap.frame_count() {
+            let mut p = leap.root_translation(f);
+            p.z += 0.1 * (f as f32 * std::f32::consts::TAU / 20.0).sin();
+            leap.set_root_translation(f, p);
+        }
         let landed = legs.step(&leap, &[]);
+        for f in 1..landed.frame_count() {
+            let dz = landed.root_translation(f).z - landed.root_translation(f - 1).z;
+            assert!(dz > 0.0, "frame {f}: the body goes back by {dz}");
+        }
         for f in 37..44 {
             let (a, b) = (landed.frame(f), leap.frame(f));
             for (x, y) in a.local_rotation.iter().zip(&b.local_rotation) {
