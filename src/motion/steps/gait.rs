@@ -2,7 +2,7 @@
 
 use glam::Vec3;
 
-use super::smoothstep;
+use super::{facing, smoothstep};
 use crate::math::Rigid;
 
 /// A swing lifts the ankle by this share of its stride…
@@ -89,10 +89,7 @@ impl Gait {
         handle: usize,
     ) -> (Vec3, Vec3) {
         let n = hips.len();
-        let facing = |f: usize| {
-            let z = world[f][handle].rotation * Vec3::Z;
-            Vec3::new(z.x, 0.0, z.z).normalize_or(Vec3::Z)
-        };
+        let facing = |f: usize| facing(&world[f][handle]);
         if t <= 0.0 {
             return (hips[0] + body[0] * (t / self.fps), facing(0));
         }

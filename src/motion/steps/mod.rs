@@ -229,8 +229,7 @@ impl Legs {
             (upper - lower).abs() + 1e-4,
             (REACH * (upper + lower)).max(own),
         );
-        let z = world[leg.body].rotation * Vec3::Z;
-        let facing = Vec3::new(z.x, 0.0, z.z).normalize_or(Vec3::Z);
+        let facing = facing(&world[leg.body]);
         let perp = |v: Vec3| v - along * v.dot(along);
         // The knee bends to the side it sits on at rest (off the line from hip to ankle, turned with
         // the thigh); for a leg straight at rest, the side it bent to in the motion, or forwards.
@@ -294,6 +293,12 @@ pub fn footwork(
         ..options
     };
     feet.plant(rest, rig, &stepped, &options)
+}
+
+/// Where a handle placed by `world` faces along the ground: its rest +Z, turned and flattened.
+fn facing(world: &Rigid) -> Vec3 {
+    let z = world.rotation * Vec3::Z;
+    Vec3::new(z.x, 0.0, z.z).normalize_or(Vec3::Z)
 }
 
 /// The turn about the vertical that takes +Z to `facing` (horizontal): never a flip over, even facing
