@@ -161,6 +161,7 @@ pub fn handles_from_skin(
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         },
         groups,
     )

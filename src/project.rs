@@ -203,6 +203,7 @@ mod tests {
                 turn: glam::Mat3::from_rotation_z(0.5),
                 pivot: glam::Vec3::new(0.0, 0.5, 0.0),
             }],
+            twins: Vec::new(),
         };
         let mut p = Project {
             format: FORMAT,
@@ -253,6 +254,14 @@ mod tests {
         assert!(err.contains("rest turn 0"), "{err}");
         if let Some(r) = p.rig.as_mut() {
             r.rig.rest_turns[0].turn = glam::Mat3::IDENTITY;
+            // A twin of a handle the rig lacks: refused, naming it.
+            r.rig.twins = vec![crate::motion::Twin { handle: 1, of: 7 }];
+        }
+        p.save(&path).expect("save");
+        let err = Project::load(&path).expect_err("refused").to_string();
+        assert!(err.contains("twin 0 (handle 1 as handle 7)"), "{err}");
+        if let Some(r) = p.rig.as_mut() {
+            r.rig.twins.clear();
         }
         // A take that does not fit the rig is refused, naming the file and the take.
         p.takes[0].motion = HandleMotion::rest(3, 5, 20.0);

@@ -182,6 +182,7 @@ fn make_body(
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
         rest_turns: Vec::new(),
+        twins: Vec::new(),
     };
     Ok(Body {
         entry: BodyEntry {

@@ -237,6 +237,7 @@ impl BodyRig {
                 chains: Vec::new(),
                 skeleton_joints: Vec::new(),
                 rest_turns: Vec::new(),
+                twins: Vec::new(),
             },
         })
     }

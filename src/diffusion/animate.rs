@@ -169,7 +169,8 @@ pub fn generate_on_mesh(
     // rest turns (an arm hanging 45° below theirs), the same raise bends further from this rest.
     let turned = !rig.rest_turns.is_empty();
     let unlimited_if_turned = |a: Articulation| if turned { a.without_limits() } else { a };
-    let chained = (!rig.chains.is_empty())
+    // A rig with twins closes its joints on the full rig too, after the twins copy their turns.
+    let chained = (!rig.chains.is_empty() || !rig.twins.is_empty())
         .then(|| unlimited_if_turned(Articulation::configured(&rest, rig, &options.joints)));
     let closing = (turned && options.articulate != super::sample::Articulate::Off)
         .then(|| turn_closing(&rest, &network_rig, &options.joints));
@@ -179,6 +180,9 @@ pub fn generate_on_mesh(
         .then(|| Articulation::at_skeleton(&rest, rig, &options.joints))
         .flatten();
     let chain_pass = |m: &HandleMotion, keep: Option<&[bool]>| {
+        let twinned = (!rig.twins.is_empty())
+            .then(|| crate::motion::chains::copy_twins(&rig.twins, &rig.handles, m, &fixed));
+        let m = twinned.as_ref().unwrap_or(m);
         let chained = match (&chained, &articulation) {
             (None, _) => None,
             (Some(a), Some(_)) => Some(a.project(m, keep)),
@@ -186,7 +190,7 @@ pub fn generate_on_mesh(
         };
         match (&skeletal, chained) {
             (Some(s), c) => Some(s.project(c.as_ref().unwrap_or(m), keep)),
-            (None, c) => c,
+            (None, c) => c.or(twinned),
         }
     };
     // A rig whose limbs rest otherwise than the motion data's turns them first (`RestTurn`), then

@@ -199,6 +199,7 @@ impl Probe {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         };
         let feet = Feet::new(rest, &body.rig);
         let legs =
@@ -744,6 +745,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         };
         BodyRig {
             rest,

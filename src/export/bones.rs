@@ -219,6 +219,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         }
     }
 

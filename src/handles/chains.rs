@@ -153,18 +153,20 @@ pub fn network_closing(
 }
 
 /// `rig` as the motion model knows it: each chain folded back into its tip (the chain's weights summed
-/// into the tip's column, skin and blend; the tip kept its centre), no chains. Sampling
+/// into the tip's column, skin and blend; the tip kept its centre), each twin into the handle it
+/// copies, no chains or twins. Sampling
 /// closes the joints of this rig, so a chain changes how the mesh bends, not what the network makes;
 /// measured on the eight chained characters of `docs/EVAL.md` (session 17), closing the chained rig at
 /// every step instead changed the sampled motions and tore more.
 pub fn folded(rig: &HandleRig) -> Cow<'_, HandleRig> {
-    if rig.chains.is_empty() {
+    if rig.chains.is_empty() && rig.twins.is_empty() {
         // Most rigs: no copy of a large mesh's weights on every generation.
         return Cow::Borrowed(rig);
     }
     let k = rig.handle_count();
     let mut out = rig.clone();
     out.chains.clear();
+    out.twins.clear();
     let fold = |weights: &mut [f32]| {
         for row in weights.chunks_exact_mut(k) {
             for chain in &rig.chains {
@@ -175,6 +177,11 @@ pub fn folded(rig: &HandleRig) -> Cow<'_, HandleRig> {
                     row[tip] += row[h];
                     row[h] = 0.0;
                 }
+            }
+            // A twin into the handle it copies: a quadruped's legs of a side on one set of slots.
+            for t in rig.twins.iter().filter(|t| t.handle < k && t.of < k) {
+                row[t.of] += row[t.handle];
+                row[t.handle] = 0.0;
             }
         }
     };

@@ -116,6 +116,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
         rest_turns: Vec::new(),
+        twins: Vec::new(),
     });
     // The skin `predict` makes from the same output (sharpened, smoothed, chained, pieces bound), against the
     // same poses, with the torn edges its refit adds.
@@ -128,6 +129,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         }
         .sharpened(p.config.sharpen);
         let mut rig = blend.clone();
@@ -153,6 +155,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
         rest_turns: Vec::new(),
+        twins: Vec::new(),
     });
     let (mut gt, _) = handles_from_skin(&rest, &welded_rig(c), 30);
     gt.handles = HandleRig::centroids(&rest, &gt.weights, gt.handle_count());

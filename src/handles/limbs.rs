@@ -11,8 +11,9 @@
 //! shin or foot), and the weights the network gave the limbs' slots there go to that slot; past the
 //! limb's root the torso's slots go too. An arm that rests otherwise than the motion data's bodies'
 //! (hanging, or held out in a T-pose) gets the turn to their rest ([`LimbReport::arm_turns`], carried
-//! by the rig as `HandleRig::rest_turns`). Anything else (a quadruped, a skirt to the ground, one arm) is
-//! left as the network made it.
+//! by the rig as `HandleRig::rest_turns`). A body that lies along its length or stands on four legs gets
+//! its legs laid instead ([`super::long_body`]); anything else (a skirt to the ground, one arm) is left
+//! as the network made it.
 
 use glam::Vec3;
 
@@ -162,6 +163,9 @@ pub struct LimbReport {
     /// Each arm's turn from its rest to the motion data's ([`ARM_REST`]) and the point it turns about
     /// (where the arm meets the body), normalised space.
     pub arm_turns: Vec<(Limb, glam::Mat3, Vec3)>,
+    /// The limbs are the legs of a body that lies along its length or stands on four
+    /// ([`super::long_body`]): a quadruped's front legs on the arm slots.
+    pub long_body: bool,
 }
 
 /// Which way the motion data's bodies' arms point at rest (left, right; normalised space, measured as
@@ -184,6 +188,15 @@ const TRUNK: u32 = u32::MAX;
 /// on is the torso); a shorter one is part of the one it meets. Branches in the order their tips were
 /// reached.
 pub fn branches<'a>(distance: &[f32], adjacent: impl Fn(usize) -> &'a [u32]) -> Vec<Branch> {
+    branches_past(distance, adjacent, MIN_BRANCH)
+}
+
+/// [`branches`], a branch shorter than `min_branch` (heights) a bump on the one it meets.
+pub fn branches_past<'a>(
+    distance: &[f32],
+    adjacent: impl Fn(usize) -> &'a [u32],
+    min_branch: f32,
+) -> Vec<Branch> {
     struct Record {
         tip: u32,
         tip_distance: f32,
@@ -255,7 +268,7 @@ pub fn branches<'a>(distance: &[f32], adjacent: impl Fn(usize) -> &'a [u32]) -> 
             .iter()
             .filter_map(|&r| set_of_root[r as usize].as_ref().map(|s| s.peak))
             .fold(level, f32::max);
-        let grown = |s: &Set| s.label == TRUNK || s.peak - level >= MIN_BRANCH;
+        let grown = |s: &Set| s.label == TRUNK || s.peak - level >= min_branch;
         let meets_grown = roots
             .iter()
             .any(|&r| r != elder && set_of_root[r as usize].as_ref().is_some_and(grown));
@@ -309,7 +322,7 @@ pub fn branches<'a>(distance: &[f32], adjacent: impl Fn(usize) -> &'a [u32]) -> 
         .zip(vertices)
         .filter_map(|(r, vertices)| {
             let root = r.root_distance?;
-            (r.absorbed.is_none() && r.tip_distance - root >= MIN_BRANCH).then_some(Branch {
+            (r.absorbed.is_none() && r.tip_distance - root >= min_branch).then_some(Branch {
                 tip: r.tip,
                 tip_distance: r.tip_distance,
                 root_distance: root,
@@ -499,38 +512,57 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
         ));
     }
     let distance = distance_from_middle(graph);
-    let limbs = match limbs_of(graph, &distance) {
-        Ok(limbs) => limbs,
-        Err(why) => {
-            return LimbReport {
-                not_laid: Some(why),
-                ..Default::default()
-            };
-        }
+    let (limbs, long_body) = match limbs_of(graph, &distance) {
+        Ok(limbs) => (limbs, false),
+        // A body that lies along its length, or stands on four legs, gets its legs laid.
+        Err(why) => match super::long_body::legs(graph, &distance) {
+            Ok(legs) if legs.len() == 4 || depth(graph) > MOST_DEPTH => (legs, true),
+            Err(legs_why) if depth(graph) > MOST_DEPTH => {
+                return not_laid(format!("{why}; nor the legs of a long body: {legs_why}"));
+            }
+            _ => return not_laid(why),
+        },
     };
     let mut moved = 0.0f64;
+    if long_body {
+        moved += long_body_slots_off_the_legs(graph, weights, k, &distance, &limbs);
+    }
     for (limb, branch) in &limbs {
         let slots = limb.slots();
-        let [elbow, wrist] = limb.joints();
+        let [elbow, wrist] = if long_body {
+            super::long_body::LONG_BODY_JOINTS
+        } else {
+            limb.joints()
+        };
         for &v in &branch.vertices {
             let v = v as usize;
             let t = branch.along(distance[v]);
             let gives = smoothstep(TRUNK_GIVES[0], TRUNK_GIVES[1], t);
             let row = &mut weights[v * k..(v + 1) * k];
             let before = row.to_vec();
-            let own: [f32; 3] = if limb.keeps_own() {
+            let own: [f32; 3] = if limb.keeps_own() && !long_body {
                 slots.map(|s| row[s])
             } else {
                 [0.0; 3]
             };
-            let mut mass: f32 = row[LIMB_SLOTS].iter().sum::<f32>() - own.iter().sum::<f32>();
-            for w in &mut row[TRUNK_SLOTS] {
-                mass += gives * *w;
-                *w *= 1.0 - gives;
+            let mut mass: f32;
+            if long_body {
+                // The network spreads a quadruped's legs over any handles: the leg takes them all.
+                mass = gives * row.iter().sum::<f32>();
+                row.iter_mut().for_each(|w| *w *= 1.0 - gives);
+            } else {
+                mass = row[LIMB_SLOTS].iter().sum::<f32>() - own.iter().sum::<f32>();
+                for w in &mut row[TRUNK_SLOTS] {
+                    mass += gives * *w;
+                    *w *= 1.0 - gives;
+                }
             }
-            row[LIMB_SLOTS].fill(0.0);
-            for (s, w) in slots.into_iter().zip(own) {
-                row[s] = w;
+            // A humanoid's limb slots hold only what is laid on them (or the leg's own split).
+            if !long_body {
+                row[LIMB_SLOTS].fill(0.0);
+                for (s, w) in slots.into_iter().zip(own) {
+                    row[s] = w;
+                }
             }
             let past_elbow = smoothstep(elbow - BLEND, elbow + BLEND, t);
             let past_wrist = smoothstep(wrist - BLEND, wrist + BLEND, t);
@@ -552,6 +584,7 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
     let total: f64 = weights.iter().map(|&w| w as f64).sum();
     let arm_turns = limbs
         .iter()
+        .filter(|_| !long_body)
         .filter_map(|(limb, branch)| {
             let rest = match limb {
                 Limb::ArmL => ARM_REST[0],
@@ -572,7 +605,66 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
         moved: (moved / total.max(1e-9)) as f32,
         not_laid: None,
         arm_turns,
+        long_body,
     }
+}
+
+/// Front to back, in heights.
+fn depth(graph: &MeshGraph) -> f32 {
+    let p = &graph.positions;
+    let range = |f: fn(&Vec3) -> f32| {
+        p.iter()
+            .map(f)
+            .fold((f32::MAX, f32::MIN), |(a, b), x| (a.min(x), b.max(x)))
+    };
+    let ((back, front), (low, high)) = (range(|q| q.z), range(|q| q.y));
+    (front - back) / (high - low).max(1e-6)
+}
+
+/// On a long body whose legs are laid, what the network gave the slots now laid (a horse's thigh slot
+/// over its front shoulder too) goes, where no leg was found, to the upper slot of the leg that meets
+/// the body nearest: a shoulder moves with its own leg. The share of the weight moved, unnormalised.
+fn long_body_slots_off_the_legs(
+    graph: &MeshGraph,
+    weights: &mut [f32],
+    k: usize,
+    distance: &[f32],
+    legs: &[(Limb, Branch)],
+) -> f64 {
+    let on_legs: std::collections::HashSet<u32> = legs
+        .iter()
+        .flat_map(|(_, b)| b.vertices.iter().copied())
+        .collect();
+    let taken: Vec<usize> = legs.iter().flat_map(|(l, _)| l.slots()).collect();
+    // Where each leg meets the body: the first tenth of the way along it.
+    let roots: Vec<(usize, Vec3)> = (legs.iter())
+        .filter_map(|(l, b)| Some((l.slots()[0], b.ring(graph, distance, 0.0, 0.1)?)))
+        .collect();
+    let mut moved = 0.0f64;
+    for v in 0..graph.vertex_count() {
+        if on_legs.contains(&(v as u32)) {
+            continue;
+        }
+        let row = &mut weights[v * k..(v + 1) * k];
+        let mass: f32 = taken.iter().map(|&s| row[s]).sum();
+        if mass <= 0.0 {
+            continue;
+        }
+        let p = graph.positions[v];
+        let Some(&(upper, _)) = roots.iter().min_by(|a, b| {
+            (a.1 - p)
+                .length_squared()
+                .total_cmp(&(b.1 - p).length_squared())
+        }) else {
+            continue;
+        };
+        moved += (mass - row[upper]) as f64;
+        for &s in &taken {
+            row[s] = 0.0;
+        }
+        row[upper] = mass;
+    }
+    moved
 }
 
 #[cfg(test)]
@@ -637,7 +729,7 @@ mod tests {
     }
 
     #[test]
-    fn a_humanoid_gets_its_limb_slots_along_its_limbs_and_a_quadruped_is_left_alone() {
+    fn a_humanoid_gets_its_limb_slots_along_its_limbs_and_a_quadruped_its_legs() {
         // Arms hanging close beside the torso, where training bodies have their hips.
         let (graph, norm) = MeshGraph::of_test_mesh(&shapes::hanging_arms_figure());
         let limbs = humanoid_limbs(&graph).expect("a humanoid");
@@ -676,7 +768,9 @@ mod tests {
         assert!((w[shin * k + 11] - 1.0).abs() < 1e-5);
 
         // Four legs under a body shorter than it is tall (so that it is the legs that say so): not a
-        // humanoid, the weights stay as they were.
+        // humanoid but a body on four, laid as `long_body` lays a quadruped's — the front pair on the
+        // arm slots, the hind pair on the legs'; the torso keeps what the network gave it, and a leg
+        // slot the network put on the body over a front leg goes to that leg.
         let mut four = piece(
             Vec3::new(0.0, 0.55, 0.22),
             Vec3::new(0.0, 0.55, -0.22),
@@ -690,18 +784,46 @@ mod tests {
         for (x, z) in [(0.08, 0.15), (-0.08, 0.15), (0.08, -0.15), (-0.08, -0.15)] {
             four.append(piece(Vec3::new(x, 0.5, z), Vec3::new(x, 0.0, z), 0.05));
         }
-        let (graph, _) = MeshGraph::of_test_mesh(&four);
+        let (graph, norm) = MeshGraph::of_test_mesh(&four);
         let n = graph.vertex_count();
         let mut w = vec![0.0f32; n * k];
-        (0..n).for_each(|v| w[v * k + 11] = 1.0);
-        let before = w.clone();
+        (0..n).for_each(|v| w[v * k + 1] = 1.0);
+        let vertex = |p: Vec3| graph.nearest(norm.apply(&[p])[0]);
+        let shoulder = vertex(Vec3::new(0.1, 0.62, 0.15));
+        w[shoulder * k + 1] = 0.0;
+        w[shoulder * k + 11] = 1.0;
         let report = lay_limbs(&graph, &mut w, k);
-        let why = report.not_laid.clone().unwrap_or_else(|| {
-            let laid: Vec<_> = report.limbs.iter().map(|(l, b)| (*l, b.length())).collect();
-            panic!("laid on four legs: {laid:?}")
-        });
-        assert!(why.contains("end on the ground"), "{why}");
-        assert_eq!(w, before);
+        assert!(report.long_body && report.not_laid.is_none(), "{report:?}");
+        let kinds: Vec<Limb> = report.limbs.iter().map(|(l, _)| *l).collect();
+        assert_eq!(kinds, [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR]);
+        assert!(
+            report.arm_turns.is_empty(),
+            "front legs are not arms to turn"
+        );
+        let slot_at = |v: usize| {
+            let row = &w[v * k..(v + 1) * k];
+            assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+            (0..k)
+                .max_by(|&a, &b| row[a].total_cmp(&row[b]))
+                .unwrap_or(0)
+        };
+        assert_eq!(
+            slot_at(vertex(Vec3::new(0.08, 0.02, 0.15))),
+            7,
+            "front left foot"
+        );
+        assert_eq!(
+            slot_at(vertex(Vec3::new(-0.08, 0.25, 0.15))),
+            9,
+            "front right shin"
+        );
+        assert_eq!(
+            slot_at(vertex(Vec3::new(-0.08, 0.02, -0.15))),
+            16,
+            "hind right foot"
+        );
+        assert_eq!(slot_at(vertex(Vec3::new(0.0, 0.7, 0.0))), 1, "the torso");
+        assert_eq!(slot_at(shoulder), 5, "the body over the front left leg");
         // Stretched to three times its length, it lies along it.
         let mut long = four.clone();
         long.positions.iter_mut().for_each(|q| q.z *= 3.0);

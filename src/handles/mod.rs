@@ -11,6 +11,7 @@ pub mod eval;
 pub mod graph;
 pub mod intrinsic;
 pub mod limbs;
+pub mod long_body;
 pub mod model;
 pub mod own_skin;
 pub mod pieces;
@@ -386,6 +387,7 @@ impl HandlePredictor {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns,
+            twins: long_body::front_leg_twins(&limbs),
         };
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);

@@ -204,6 +204,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         };
         let at = |x: f32| Transform {
             translation: Vec3::new(x, 0.0, 0.0),

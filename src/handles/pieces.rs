@@ -159,6 +159,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         }
     }
 
@@ -227,6 +228,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         };
         let pivot = |rig: &HandleRig| Articulation::new(&rest, rig).joints()[0].pivot;
         let options = PieceOptions {

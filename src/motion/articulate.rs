@@ -1443,6 +1443,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         };
         let plain = Articulation::new(&rest, &rig);
         assert!(plain.joints()[0].bound, "the pivot is the pieces' contact");

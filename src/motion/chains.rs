@@ -91,6 +91,42 @@ pub fn spread_motion(chains: &[Chain], motion: &HandleMotion, fixed: &[bool]) ->
     out
 }
 
+/// `motion` with each twin moving as the handle it copies (`HandleRig::twins`): its rotation that
+/// handle's, its translation what moves its centre where the copied handle's transform takes it —
+/// `τ_t = τ_o + (R_o − I)(h_t − h_o)`, the rest centres `handles` — so the twin's part moves exactly as it
+/// did when both parts were one handle's; the joints are closed after. Twins in `fixed` (locked ones)
+/// keep their motion.
+pub fn copy_twins(
+    twins: &[super::Twin],
+    handles: &[glam::Vec3],
+    motion: &HandleMotion,
+    fixed: &[bool],
+) -> HandleMotion {
+    let k = motion.handle_count;
+    let twins: Vec<&super::Twin> = (twins.iter())
+        .filter(|t| t.handle < k && t.of < k && t.handle < handles.len() && t.of < handles.len())
+        .filter(|t| !fixed.get(t.handle).copied().unwrap_or(false))
+        .collect();
+    if twins.is_empty() {
+        return motion.clone();
+    }
+    let s = HandleMotion::stride(k);
+    let mut out = motion.clone();
+    for f in 0..motion.frame_count() {
+        let frame = motion.frame(f);
+        for t in &twins {
+            let r = frame.local_rotation[t.of];
+            let tau = frame.local_translation[t.of]
+                + (r - Mat3::IDENTITY) * (handles[t.handle] - handles[t.of]);
+            let row = &mut out.data[f * s..(f + 1) * s];
+            row[3 * t.handle..3 * t.handle + 3].copy_from_slice(&tau.to_array());
+            let at = 3 * k + 6 * t.handle;
+            row[at..at + 6].copy_from_slice(&rot6_from_mat3(r));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -100,6 +136,34 @@ mod tests {
             local_rotation: rotations.clone(),
             ..HandleFrame::rest(rotations.len())
         }
+    }
+
+    #[test]
+    fn a_twin_moves_its_part_as_the_one_handle_that_held_both_parts_did() {
+        // Handle 1 held a hind and a front foot; the front one is handle 2's now, the twin of 1.
+        let handles = [
+            glam::Vec3::ZERO,
+            glam::Vec3::new(-0.2, 0.3, -1.0),
+            glam::Vec3::new(0.2, 0.3, 1.0),
+        ];
+        let mut m = HandleMotion::new(3, 20.0);
+        let mut f = HandleFrame::rest(3);
+        f.local_rotation[1] = Mat3::from_rotation_x(0.7) * Mat3::from_rotation_y(0.3);
+        f.local_translation[1] = glam::Vec3::new(0.1, 0.2, 0.3);
+        f.local_rotation[2] = Mat3::from_rotation_z(1.2);
+        m.push_frame(&f);
+        let twins = [crate::motion::Twin { handle: 2, of: 1 }];
+        let out = copy_twins(&twins, &handles, &m, &[]);
+        let w = out.frame(0).world_rigids(&handles);
+        for p in [handles[2], glam::Vec3::new(0.5, 0.0, 1.2), glam::Vec3::ONE] {
+            assert!(w[2].apply(p).abs_diff_eq(w[1].apply(p), 1e-5), "{p}");
+        }
+        assert_eq!(out.frame(0).local_rotation[0], Mat3::IDENTITY);
+        // A locked twin keeps its own motion.
+        assert_eq!(
+            copy_twins(&twins, &handles, &m, &[false, false, true]).data,
+            m.data
+        );
     }
 
     #[test]

@@ -443,6 +443,7 @@ mod tests {
                 chains: Vec::new(),
                 skeleton_joints: Vec::new(),
                 rest_turns: Vec::new(),
+                twins: Vec::new(),
             },
         )
     }
@@ -617,6 +618,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         };
         let turn = Mat3::from_rotation_z(0.8);
         let base = Vec3::new(0.0, 0.8, 0.0);

@@ -47,6 +47,19 @@ pub struct HandleRig {
     /// ([`RestTurn::onto`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rest_turns: Vec<RestTurn>,
+    /// Handles that turn as another does: a quadruped's front legs laid on the arm slots
+    /// (`handles::long_body`) take the turns the motion model makes for the hind legs on the same side,
+    /// as the motion data's quadrupeds moved them (both legs of a side on one set of leg slots). The
+    /// motion model sees each twin folded into the handle it copies (`handles::chains::folded`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub twins: Vec<Twin>,
+}
+
+/// Handle `handle` turns as handle `of` does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Twin {
+    pub handle: usize,
+    pub of: usize,
 }
 
 /// One handle's turn from its character's rest to the motion data's (about `pivot`, where its limb
@@ -215,6 +228,7 @@ impl HandleRig {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         }
     }
 
@@ -248,6 +262,7 @@ impl HandleRig {
             chains: self.chains.clone(),
             skeleton_joints: self.skeleton_joints.clone(),
             rest_turns: self.rest_turns.clone(),
+            twins: self.twins.clone(),
         }
     }
 
@@ -347,6 +362,20 @@ impl HandleRig {
                         "rest turn {i} (handle {}): expected a handle below {k} turned once, a \
                          rotation and a finite pivot",
                         t.handle
+                    ),
+                ));
+            }
+        }
+        for (i, t) in self.twins.iter().enumerate() {
+            let again = self.twins[..i].iter().any(|u| u.handle == t.handle);
+            let chained = self.twins.iter().any(|u| u.handle == t.of);
+            if t.handle >= k || t.of >= k || t.handle == t.of || again || chained {
+                return Err(Error::invalid(
+                    context,
+                    format!(
+                        "twin {i} (handle {} as handle {}): expected two different handles below \
+                         {k}, each handle a twin once and of a handle that is no twin",
+                        t.handle, t.of
                     ),
                 ));
             }
@@ -585,6 +614,7 @@ mod tests {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns: Vec::new(),
+            twins: Vec::new(),
         };
         let turn = RestTurn {
             handle: 1,

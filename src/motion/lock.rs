@@ -83,6 +83,10 @@ pub fn preset_handles(rig: &HandleRig, preset: BodyPreset) -> Vec<usize> {
             }
         }
     }
+    // A twin goes with the handle it copies: a quadruped's front legs are legs too.
+    for t in rig.twins.iter().filter(|t| t.handle < k && t.of < k) {
+        goes_with[t.handle] = t.of;
+    }
     (0..rig.handle_count())
         .filter(|&h| lower(goes_with[h]) == (preset == BodyPreset::LowerBody))
         .collect()
@@ -113,6 +117,7 @@ pub(crate) fn three_handle_rig() -> HandleRig {
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
         rest_turns: Vec::new(),
+        twins: Vec::new(),
     }
 }
 

@@ -18,7 +18,7 @@ pub use articulate::Articulation;
 pub use chains::Chain;
 pub use drive::{FitOptions, Fitter, blend, drive, drive_motion, fit};
 pub use handle_motion::{
-    HandleFrame, HandleMotion, HandleRig, RestTurn, SkeletonJoint, turned_rest, turned_skin,
+    HandleFrame, HandleMotion, HandleRig, RestTurn, SkeletonJoint, Twin, turned_rest, turned_skin,
 };
 pub use metrics::{
     Contacts, Regions, Seams, TORN_RATIO, TORN_REGIONS, arap_loss, mean_vertex_distance,

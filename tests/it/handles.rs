@@ -39,6 +39,7 @@ pub(crate) fn bending_character(dir: &std::path::Path) -> Character {
         chains: Vec::new(),
         skeleton_joints: Vec::new(),
         rest_turns: Vec::new(),
+        twins: Vec::new(),
     };
     let mut motion = HandleMotion::new(k, 20.0);
     for f in 0..10 {
@@ -674,6 +675,50 @@ fn the_default_generation_plants_the_casuals_feet_on_the_ground_moving_only_its_
     };
     assert!(
         gait(&stepped) > 0.7 && gait(&stepped) > gait(&planted),
+        "stepping {} against {} planted",
+        gait(&stepped),
+        gait(&planted)
+    );
+}
+
+/// The bundled Horse rigged as the app rigs it (`SkinOptions::authoring`): its four legs laid along its
+/// surface on slots of their own — the front pair on the arm slots, turning as the hind legs on their
+/// side (`HandleRig::twins`) —, all four legs found for the steps, and its walk then takes turns.
+#[test]
+fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
+    let device = Device::flex();
+    let (model, encoder) = shipped_motion_networks(&device);
+    let mut predictor =
+        HandlePredictor::load_default(&device).expect("the shipped predictor loads");
+    predictor
+        .set_skin(SkinOptions::authoring())
+        .expect("valid options");
+    let path = tapmo::assets::assets_dir().join("characters/Horse.glb");
+    let mesh = tapmo::mesh::load(&path)
+        .expect("a bundled character loads")
+        .mesh;
+    let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
+    assert!(
+        pred.limbs.long_body && pred.limbs.limbs.len() == 4,
+        "{:?}",
+        pred.limbs.not_laid
+    );
+    assert_eq!(pred.rig.twins.len(), 6);
+    let legs = tapmo::motion::steps::Legs::of_rig(&mesh.positions, &pred.rig).expect("legs");
+    assert_eq!(legs.count(), 4, "{:?}", legs.describe(&pred.rig.names));
+    let options = tapmo::diffusion::sample::SampleOptions {
+        steps: 10,
+        ..Default::default()
+    };
+    let planted = walk(&model, &encoder, &pred, &mesh, &options, true, false);
+    let stepped = walk(&model, &encoder, &pred, &mesh, &options, true, true);
+    let feet = tapmo::motion::feet::Feet::new(&mesh.positions, &pred.rig).expect("feet");
+    let gait = |m: &HandleMotion| {
+        feet.gait(&mesh.positions, &pred.rig, m)
+            .map_or(0.0, |g| g.stepping)
+    };
+    assert!(
+        gait(&stepped) > 0.6 && gait(&stepped) > gait(&planted),
         "stepping {} against {} planted",
         gait(&stepped),
         gait(&planted)

@@ -138,13 +138,16 @@ impl Legs {
             .collect();
         let named = slots.iter().filter(|s| s.is_some()).count() * 2 > slots.len();
         let slot = |h: usize| slots.get(h).copied().flatten();
-        let leg_part = |h: usize| slot(h).and_then(leg_slot);
+        // A body longer front to back than tall stands on its front legs too: the arm slots, where
+        // `handles::long_body` lays a quadruped's front legs (never a humanoid's hanging hands).
+        let long = crate::math::Aabb::from_points(rest).is_some_and(|b| b.size().z > b.size().y);
+        let leg_part = |h: usize| slot(h).and_then(|s| leg_slot(s, long));
         let may_hang = |lower: usize, up: usize| {
             if !named {
                 return true;
             }
             match (leg_part(lower), leg_part(up)) {
-                (Some((side, a)), Some((s, b))) => side == s && b < a,
+                (Some((limb, a)), Some((l, b))) => limb == l && b < a,
                 (Some((_, 0)), None) => slot(up).is_some_and(|s| s <= 2),
                 _ => false,
             }
@@ -351,11 +354,11 @@ impl Legs {
     }
 }
 
-/// A leg's canonical slot as (side, level): level 0 the thigh, 1 the shin, 2 the foot.
-fn leg_slot(slot: usize) -> Option<(bool, usize)> {
+/// A leg's canonical slot as (limb, level): level 0 the thigh, 1 the shin, 2 the foot; limbs 2 and 3
+/// the legs, left and right, 0 and 1 the arms where `arms_are_legs` (a long body's front legs).
+fn leg_slot(slot: usize, arms_are_legs: bool) -> Option<(usize, usize)> {
     match slot {
-        11..=13 => Some((true, slot - 11)),
-        14..=16 => Some((false, slot - 14)),
+        5..=16 if slot >= 11 || arms_are_legs => Some(((slot - 5) / 3, (slot - 5) % 3)),
         _ => None,
     }
 }

@@ -340,7 +340,12 @@ mod tests {
     /// of vertices down each leg, blended half and half at the hip, knee and ankle, a sole under each
     /// foot reaching forward, and the body above.
     fn legged() -> (Vec<Vec3>, HandleRig) {
-        let k = 7;
+        legged_at(&[(-0.1, 0.0), (0.1, 0.0)])
+    }
+
+    /// [`legged`]'s body on a leg at each `(x, z)`, handles `1 + 3i …` for the `i`th.
+    fn legged_at(feet: &[(f32, f32)]) -> (Vec<Vec3>, HandleRig) {
+        let k = 1 + 3 * feet.len();
         let (mut rest, mut weights) = (Vec::new(), Vec::new());
         let mut push = |p: Vec3, w: &[(usize, f32)]| {
             rest.push(p);
@@ -350,28 +355,28 @@ mod tests {
             }
             weights.extend(row);
         };
-        for (side, x) in [(0usize, -0.1f32), (1, 0.1)] {
+        for (side, &(x, z)) in feet.iter().enumerate() {
             let [t, s, o] = [1 + 3 * side, 2 + 3 * side, 3 + 3 * side];
-            push(Vec3::new(x, 0.5, 0.0), &[(0, 0.5), (t, 0.5)]);
-            push(Vec3::new(x, 0.4, 0.0), &[(t, 1.0)]);
-            push(Vec3::new(x, 0.3, 0.0), &[(t, 1.0)]);
-            push(Vec3::new(x, 0.25, 0.0), &[(t, 0.5), (s, 0.5)]);
-            push(Vec3::new(x, 0.15, 0.0), &[(s, 1.0)]);
-            push(Vec3::new(x, 0.08, 0.0), &[(s, 1.0)]);
-            push(Vec3::new(x, 0.05, 0.0), &[(s, 0.5), (o, 0.5)]);
+            push(Vec3::new(x, 0.5, z), &[(0, 0.5), (t, 0.5)]);
+            push(Vec3::new(x, 0.4, z), &[(t, 1.0)]);
+            push(Vec3::new(x, 0.3, z), &[(t, 1.0)]);
+            push(Vec3::new(x, 0.25, z), &[(t, 0.5), (s, 0.5)]);
+            push(Vec3::new(x, 0.15, z), &[(s, 1.0)]);
+            push(Vec3::new(x, 0.08, z), &[(s, 1.0)]);
+            push(Vec3::new(x, 0.05, z), &[(s, 0.5), (o, 0.5)]);
             for (dx, dz) in [(-0.02, 0.0), (0.02, 0.0), (-0.02, 0.08), (0.02, 0.08)] {
-                push(Vec3::new(x + dx, 0.0, dz), &[(o, 1.0)]);
+                push(Vec3::new(x + dx, 0.0, z + dz), &[(o, 1.0)]);
             }
         }
         for y in [0.6, 0.8, 1.0] {
             push(Vec3::new(0.0, y, 0.0), &[(0, 1.0)]);
         }
         let mut handles = vec![Vec3::new(0.0, 0.8, 0.0)];
-        for x in [-0.1, 0.1] {
+        for &(x, z) in feet {
             handles.extend([
-                Vec3::new(x, 0.37, 0.0),
-                Vec3::new(x, 0.15, 0.0),
-                Vec3::new(x, 0.02, 0.04),
+                Vec3::new(x, 0.37, z),
+                Vec3::new(x, 0.15, z),
+                Vec3::new(x, 0.02, z + 0.04),
             ]);
         }
         let names = (0..k).map(|h| format!("h{h}")).collect();
@@ -499,6 +504,52 @@ mod tests {
         rig.names[6] = "hand.R".into();
         let why = Legs::find(&rest, &rig, &feet).expect_err("a hand is no foot");
         assert!(why.contains("1 of 2 feet"), "{why}");
+    }
+
+    #[test]
+    fn a_long_body_stands_on_its_arm_slots_too_and_trots() {
+        // Front legs on the arm slots (as `handles::long_body` lays a quadruped's), hind legs on the
+        // legs': the body 1.3 heights long.
+        let (rest, mut rig) = legged_at(&[(0.1, 0.6), (-0.1, 0.6), (0.1, -0.6), (-0.1, -0.6)]);
+        let feet = Feet::new(&rest, &rig).expect("four feet");
+        let parts = [
+            "upper_arm",
+            "forearm",
+            "hand",
+            "upper_arm",
+            "forearm",
+            "hand",
+        ];
+        let parts = parts
+            .iter()
+            .chain(&["thigh", "shin", "foot", "thigh", "shin", "foot"]);
+        rig.names =
+            std::iter::once("hips".to_string())
+                .chain(parts.enumerate().map(|(i, p)| {
+                    format!("{p}.{}", if (i / 3).is_multiple_of(2) { "L" } else { "R" })
+                }))
+                .collect();
+        let legs = Legs::find(&rest, &rig, &feet).expect("four legs");
+        assert_eq!(legs.count(), 4, "{:?}", legs.describe(&rig.names));
+        // Diagonal pairs together: front left with hind right.
+        let phase: Vec<f32> = legs.phase_offsets();
+        let of = |thigh: usize| {
+            phase[legs
+                .legs
+                .iter()
+                .position(|l| l.thigh == thigh)
+                .expect("leg")]
+        };
+        assert_eq!(of(1), of(10));
+        assert_eq!(of(4), of(7));
+        assert_ne!(of(1), of(4));
+        // The same rig on a body taller than long: hands on the ground are no feet.
+        let squeeze = |p: &Vec3| Vec3::new(p.x, p.y, 0.5 * p.z);
+        let short: Vec<Vec3> = rest.iter().map(squeeze).collect();
+        rig.handles = rig.handles.iter().map(squeeze).collect();
+        let feet = Feet::new(&short, &rig).expect("four feet");
+        let legs = Legs::find(&short, &rig, &feet).expect("the hind legs");
+        assert_eq!(legs.count(), 2, "{:?}", legs.describe(&rig.names));
     }
 
     #[test]

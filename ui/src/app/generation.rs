@@ -131,7 +131,10 @@ impl TapmoApp {
                 }
                 Event::Predicted(Ok(p)) => {
                     self.rt.status = format!("{} handles predicted", p.rig.handle_count());
-                    if !p.limbs.limbs.is_empty() {
+                    if p.limbs.long_body {
+                        self.rt.status +=
+                            &format!("; {} legs laid along its surface", p.limbs.limbs.len());
+                    } else if !p.limbs.limbs.is_empty() {
                         self.rt.status +=
                             "; arms and legs laid along the limbs found on its surface";
                     } else if let Some(why) = &p.limbs.not_laid {

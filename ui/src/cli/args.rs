@@ -289,6 +289,7 @@ pub fn skin_lines(pred: &tapmo::handles::Prediction) -> impl Iterator<Item = Str
 
 /// The limbs laid along a humanoid's surface, for a log line; `None` when none were.
 fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
+    use tapmo::handles::limbs::Limb;
     if let Some(why) = &report.not_laid {
         return Some(format!("limbs not laid, the network's weights kept: {why}"));
     }
@@ -297,8 +298,16 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
             .limbs
             .iter()
             .map(|(limb, b)| {
+                // A long body's front legs lie on the arm slots.
+                let limb = match (report.long_body, limb) {
+                    (true, Limb::ArmL) => "front leg L".to_string(),
+                    (true, Limb::ArmR) => "front leg R".to_string(),
+                    (true, Limb::LegL) => "leg L".to_string(),
+                    (true, Limb::LegR) => "leg R".to_string(),
+                    (false, l) => format!("{l:?}"),
+                };
                 format!(
-                    "{limb:?} {:.2} → {:.2} h ({} vertices)",
+                    "{limb} {:.2} → {:.2} h ({} vertices)",
                     b.root_distance,
                     b.tip_distance,
                     b.vertices.len()
@@ -319,6 +328,14 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
                 )
             })
             .collect();
+        if report.long_body {
+            return format!(
+                "legs of a body on {} laid along the surface (front legs on the arm slots): {}; {:.1} % of the weight moved",
+                limbs.len(),
+                limbs.join(", "),
+                report.moved * 100.0
+            );
+        }
         format!(
             "limbs laid along the surface: {}; {:.1} % of the weight moved; arms turned to the motion data's rest: {}",
             limbs.join(", "),
