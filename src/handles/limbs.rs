@@ -11,9 +11,9 @@
 //! shin or foot), and the weights the network gave the limbs' slots there go to that slot; past the
 //! limb's root the torso's slots go too. An arm that rests otherwise than the motion data's bodies'
 //! (hanging, or held out in a T-pose) gets the turn to their rest ([`LimbReport::arm_turns`], carried
-//! by the rig as `HandleRig::rest_turns`). A body that lies along its length or stands on four legs gets
-//! its legs laid instead ([`super::long_body`]); anything else (a skirt to the ground, one arm) is left
-//! as the network made it.
+//! by the rig as `HandleRig::rest_turns`). A body on four legs gets its legs laid instead
+//! ([`super::four_legs`]); anything else (a body on two that is no humanoid, a skirt to the ground, one
+//! arm) is left as the network made it.
 
 use glam::Vec3;
 
@@ -163,9 +163,9 @@ pub struct LimbReport {
     /// Each arm's turn from its rest to the motion data's ([`ARM_REST`]) and the point it turns about
     /// (where the arm meets the body), normalised space.
     pub arm_turns: Vec<(Limb, glam::Mat3, Vec3)>,
-    /// The limbs are the legs of a body that lies along its length or stands on four
-    /// ([`super::long_body`]): a quadruped's front legs on the arm slots.
-    pub long_body: bool,
+    /// The limbs are the legs of a body on four ([`super::four_legs`]): its front legs on the arm
+    /// slots.
+    pub four_legs: bool,
 }
 
 /// Which way the motion data's bodies' arms point at rest (left, right; normalised space, measured as
@@ -512,25 +512,25 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
         ));
     }
     let distance = distance_from_middle(graph);
-    let (limbs, long_body) = match limbs_of(graph, &distance) {
+    let (limbs, four_legs) = match limbs_of(graph, &distance) {
         Ok(limbs) => (limbs, false),
-        // A body that lies along its length, or stands on four legs, gets its legs laid.
-        Err(why) => match super::long_body::legs(graph, &distance) {
-            Ok(legs) if legs.len() == 4 || depth(graph) > MOST_DEPTH => (legs, true),
+        // A body on four legs gets its legs laid.
+        Err(why) => match super::four_legs::legs(graph, &distance) {
+            Ok(legs) => (legs, true),
             Err(legs_why) if depth(graph) > MOST_DEPTH => {
-                return not_laid(format!("{why}; nor the legs of a long body: {legs_why}"));
+                return not_laid(format!("{why}; nor four legs: {legs_why}"));
             }
-            _ => return not_laid(why),
+            Err(_) => return not_laid(why),
         },
     };
     let mut moved = 0.0f64;
-    if long_body {
-        moved += long_body_slots_off_the_legs(graph, weights, k, &distance, &limbs);
+    if four_legs {
+        moved += slots_off_the_legs(graph, weights, k, &distance, &limbs);
     }
     for (limb, branch) in &limbs {
         let slots = limb.slots();
-        let [elbow, wrist] = if long_body {
-            super::long_body::LONG_BODY_JOINTS
+        let [elbow, wrist] = if four_legs {
+            super::four_legs::JOINTS
         } else {
             limb.joints()
         };
@@ -540,13 +540,13 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
             let gives = smoothstep(TRUNK_GIVES[0], TRUNK_GIVES[1], t);
             let row = &mut weights[v * k..(v + 1) * k];
             let before = row.to_vec();
-            let own: [f32; 3] = if limb.keeps_own() && !long_body {
+            let own: [f32; 3] = if limb.keeps_own() && !four_legs {
                 slots.map(|s| row[s])
             } else {
                 [0.0; 3]
             };
             let mut mass: f32;
-            if long_body {
+            if four_legs {
                 // The network spreads a quadruped's legs over any handles: the leg takes them all.
                 mass = gives * row.iter().sum::<f32>();
                 row.iter_mut().for_each(|w| *w *= 1.0 - gives);
@@ -558,7 +558,7 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
                 }
             }
             // A humanoid's limb slots hold only what is laid on them (or the leg's own split).
-            if !long_body {
+            if !four_legs {
                 row[LIMB_SLOTS].fill(0.0);
                 for (s, w) in slots.into_iter().zip(own) {
                     row[s] = w;
@@ -584,7 +584,7 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
     let total: f64 = weights.iter().map(|&w| w as f64).sum();
     let arm_turns = limbs
         .iter()
-        .filter(|_| !long_body)
+        .filter(|_| !four_legs)
         .filter_map(|(limb, branch)| {
             let rest = match limb {
                 Limb::ArmL => ARM_REST[0],
@@ -605,7 +605,7 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
         moved: (moved / total.max(1e-9)) as f32,
         not_laid: None,
         arm_turns,
-        long_body,
+        four_legs,
     }
 }
 
@@ -621,10 +621,10 @@ fn depth(graph: &MeshGraph) -> f32 {
     (front - back) / (high - low).max(1e-6)
 }
 
-/// On a long body whose legs are laid, what the network gave the slots now laid (a horse's thigh slot
+/// On a body whose four legs are laid, what the network gave the slots now laid (a horse's thigh slot
 /// over its front shoulder too) goes, where no leg was found, to the upper slot of the leg that meets
 /// the body nearest: a shoulder moves with its own leg. The share of the weight moved, unnormalised.
-fn long_body_slots_off_the_legs(
+fn slots_off_the_legs(
     graph: &MeshGraph,
     weights: &mut [f32],
     k: usize,
@@ -768,7 +768,7 @@ mod tests {
         assert!((w[shin * k + 11] - 1.0).abs() < 1e-5);
 
         // Four legs under a body shorter than it is tall (so that it is the legs that say so): not a
-        // humanoid but a body on four, laid as `long_body` lays a quadruped's — the front pair on the
+        // humanoid but a body on four, laid as `four_legs` lays a quadruped's — the front pair on the
         // arm slots, the hind pair on the legs'; the torso keeps what the network gave it, and a leg
         // slot the network put on the body over a front leg goes to that leg.
         let mut four = piece(
@@ -793,7 +793,7 @@ mod tests {
         w[shoulder * k + 1] = 0.0;
         w[shoulder * k + 11] = 1.0;
         let report = lay_limbs(&graph, &mut w, k);
-        assert!(report.long_body && report.not_laid.is_none(), "{report:?}");
+        assert!(report.four_legs && report.not_laid.is_none(), "{report:?}");
         let kinds: Vec<Limb> = report.limbs.iter().map(|(l, _)| *l).collect();
         assert_eq!(kinds, [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR]);
         assert!(

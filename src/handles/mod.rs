@@ -8,10 +8,10 @@
 pub mod chains;
 pub mod data;
 pub mod eval;
+pub mod four_legs;
 pub mod graph;
 pub mod intrinsic;
 pub mod limbs;
-pub mod long_body;
 pub mod model;
 pub mod own_skin;
 pub mod pieces;
@@ -387,7 +387,7 @@ impl HandlePredictor {
             chains: Vec::new(),
             skeleton_joints: Vec::new(),
             rest_turns,
-            twins: long_body::front_leg_twins(&limbs),
+            twins: four_legs::front_leg_twins(&limbs),
         };
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);

@@ -48,7 +48,7 @@ pub struct HandleRig {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rest_turns: Vec<RestTurn>,
     /// Handles that turn as another does: a quadruped's front legs laid on the arm slots
-    /// (`handles::long_body`) take the turns the motion model makes for the hind legs on the same side,
+    /// (`handles::four_legs`) take the turns the motion model makes for the hind legs on the same side,
     /// as the motion data's quadrupeds moved them (both legs of a side on one set of leg slots). The
     /// motion model sees each twin folded into the handle it copies (`handles::chains::folded`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

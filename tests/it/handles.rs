@@ -699,7 +699,7 @@ fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
         .mesh;
     let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
     assert!(
-        pred.limbs.long_body && pred.limbs.limbs.len() == 4,
+        pred.limbs.four_legs && pred.limbs.limbs.len() == 4,
         "{:?}",
         pred.limbs.not_laid
     );

@@ -138,10 +138,10 @@ impl Legs {
             .collect();
         let named = slots.iter().filter(|s| s.is_some()).count() * 2 > slots.len();
         let slot = |h: usize| slots.get(h).copied().flatten();
-        // A body longer front to back than tall stands on its front legs too: the arm slots, where
-        // `handles::long_body` lays a quadruped's front legs (never a humanoid's hanging hands).
-        let long = crate::math::Aabb::from_points(rest).is_some_and(|b| b.size().z > b.size().y);
-        let leg_part = |h: usize| slot(h).and_then(|s| leg_slot(s, long));
+        // A quadruped whose front legs `handles::four_legs` laid on the arm slots (they are its
+        // rig's twins) stands on them too; a humanoid's hanging hands are never feet.
+        let on_four = !rig.twins.is_empty();
+        let leg_part = |h: usize| slot(h).and_then(|s| leg_slot(s, on_four));
         let may_hang = |lower: usize, up: usize| {
             if !named {
                 return true;
@@ -355,7 +355,7 @@ impl Legs {
 }
 
 /// A leg's canonical slot as (limb, level): level 0 the thigh, 1 the shin, 2 the foot; limbs 2 and 3
-/// the legs, left and right, 0 and 1 the arms where `arms_are_legs` (a long body's front legs).
+/// the legs, left and right, 0 and 1 the arms where `arms_are_legs` (a quadruped's front legs).
 fn leg_slot(slot: usize, arms_are_legs: bool) -> Option<(usize, usize)> {
     match slot {
         5..=16 if slot >= 11 || arms_are_legs => Some(((slot - 5) / 3, (slot - 5) % 3)),

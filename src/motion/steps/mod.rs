@@ -507,9 +507,9 @@ mod tests {
     }
 
     #[test]
-    fn a_long_body_stands_on_its_arm_slots_too_and_trots() {
-        // Front legs on the arm slots (as `handles::long_body` lays a quadruped's), hind legs on the
-        // legs': the body 1.3 heights long.
+    fn a_quadruped_stands_on_its_arm_slots_too_and_trots() {
+        // Front legs on the arm slots, turning as the hind legs (as `handles::four_legs` lays a
+        // quadruped's), hind legs on the legs'.
         let (rest, mut rig) = legged_at(&[(0.1, 0.6), (-0.1, 0.6), (0.1, -0.6), (-0.1, -0.6)]);
         let feet = Feet::new(&rest, &rig).expect("four feet");
         let parts = [
@@ -529,6 +529,12 @@ mod tests {
                     format!("{p}.{}", if (i / 3).is_multiple_of(2) { "L" } else { "R" })
                 }))
                 .collect();
+        rig.twins = (1..=6)
+            .map(|handle| crate::motion::Twin {
+                handle,
+                of: handle + 6,
+            })
+            .collect();
         let legs = Legs::find(&rest, &rig, &feet).expect("four legs");
         assert_eq!(legs.count(), 4, "{:?}", legs.describe(&rig.names));
         // Diagonal pairs together: front left with hind right.
@@ -543,12 +549,9 @@ mod tests {
         assert_eq!(of(1), of(10));
         assert_eq!(of(4), of(7));
         assert_ne!(of(1), of(4));
-        // The same rig on a body taller than long: hands on the ground are no feet.
-        let squeeze = |p: &Vec3| Vec3::new(p.x, p.y, 0.5 * p.z);
-        let short: Vec<Vec3> = rest.iter().map(squeeze).collect();
-        rig.handles = rig.handles.iter().map(squeeze).collect();
-        let feet = Feet::new(&short, &rig).expect("four feet");
-        let legs = Legs::find(&short, &rig, &feet).expect("the hind legs");
+        // The same rig without its twins: hands on the ground are no feet.
+        rig.twins.clear();
+        let legs = Legs::find(&rest, &rig, &feet).expect("the hind legs");
         assert_eq!(legs.count(), 2, "{:?}", legs.describe(&rig.names));
     }
 

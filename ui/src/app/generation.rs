@@ -131,9 +131,8 @@ impl TapmoApp {
                 }
                 Event::Predicted(Ok(p)) => {
                     self.rt.status = format!("{} handles predicted", p.rig.handle_count());
-                    if p.limbs.long_body {
-                        self.rt.status +=
-                            &format!("; {} legs laid along its surface", p.limbs.limbs.len());
+                    if p.limbs.four_legs {
+                        self.rt.status += "; its four legs laid along its surface";
                     } else if !p.limbs.limbs.is_empty() {
                         self.rt.status +=
                             "; arms and legs laid along the limbs found on its surface";

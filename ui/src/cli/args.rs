@@ -298,8 +298,8 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
             .limbs
             .iter()
             .map(|(limb, b)| {
-                // A long body's front legs lie on the arm slots.
-                let limb = match (report.long_body, limb) {
+                // A quadruped's front legs lie on the arm slots.
+                let limb = match (report.four_legs, limb) {
                     (true, Limb::ArmL) => "front leg L".to_string(),
                     (true, Limb::ArmR) => "front leg R".to_string(),
                     (true, Limb::LegL) => "leg L".to_string(),
@@ -328,10 +328,9 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
                 )
             })
             .collect();
-        if report.long_body {
+        if report.four_legs {
             return format!(
-                "legs of a body on {} laid along the surface (front legs on the arm slots): {}; {:.1} % of the weight moved",
-                limbs.len(),
+                "four legs laid along the surface (the front legs on the arm slots, turning as the hind legs): {}; {:.1} % of the weight moved",
                 limbs.join(", "),
                 report.moved * 100.0
             );

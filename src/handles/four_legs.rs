@@ -1,13 +1,16 @@
-//! The legs of a body that lies along its length — a horse, a sauropod, a raptor on two legs — found
-//! along the surface as a humanoid's limbs are ([`super::limbs`]), each laid on a slot chain of its own.
+//! The legs of a body on four — a horse, a triceratops, a sauropod — found along the surface as a
+//! humanoid's limbs are ([`super::limbs`]), each laid on slots of its own.
 //!
-//! The predictor learned humanoids: on a quadruped it gives both left legs, front and hind, to the
+//! The predictor learned humanoids: on a quadruped it gives both legs of a side, front and hind, to the
 //! same thigh, shin and foot slots (the bundled Horse: `h12.shin.L` holds the lower half of both), so a
-//! leg cannot move without its neighbour, and no pass can make the legs take turns. Here each limb that
-//! ends on the ground gets three slots along it by the share of the way from where it meets the body:
-//! the hind legs (or a biped's two) the legs' slots, the front legs the arms' — the names Blender's
-//! Rigify gives a quadruped's front legs (upper arm, forearm, hand). The whole of a vertex's weight
-//! past the leg's root goes to the leg: the network spreads a quadruped's legs over free handles too.
+//! leg cannot move without its neighbour and no pass can make the legs take turns. Here each of the four
+//! limbs that end on the ground gets three slots along it by the share of the way from where it meets
+//! the body: the hind legs the legs' slots, the front legs the arms' — the names Blender's Rigify gives a
+//! quadruped's front legs (upper arm, forearm, hand). The whole of a vertex's weight past the leg's root
+//! goes to the leg: the network spreads a quadruped's legs over free handles too. The front legs turn
+//! as the hind legs on their side ([`front_leg_twins`]). A body on two legs keeps the network's legs
+//! (the Trex and the Velociraptor: laid, their own clips refit worse and the Velociraptor's legs no
+//! longer step, `docs/EVAL.md`, session 33).
 
 use super::graph::MeshGraph;
 use super::limbs::{Branch, Limb};
@@ -29,11 +32,11 @@ const MIN_STANCE: f32 = 0.25;
 /// Where the knee (a horse's carpus or hock) and the ankle (its fetlock) fall along a leg that
 /// starts where it meets the body (the chest's underside between the front legs): a quadruped's upper
 /// leg lies mostly inside the body's outline, so the knee comes halfway.
-pub const LONG_BODY_JOINTS: [f32; 2] = [0.45, 0.85];
+pub const JOINTS: [f32; 2] = [0.45, 0.85];
 
-/// The legs of a long body: two ([`Limb::LegL`], [`Limb::LegR`]) or four (the front pair as
-/// [`Limb::ArmL`], [`Limb::ArmR`]), or why it has none to lay. `distance`: from the body's middle
-/// along the surface ([`super::limbs::distance_from_middle`]). Left is +x, front +z.
+/// The four legs of a body, the front pair as [`Limb::ArmL`] and [`Limb::ArmR`], or why it has none to
+/// lay. `distance`: from the body's middle along the surface ([`super::limbs::distance_from_middle`]).
+/// Left is +x, front +z.
 pub fn legs(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, String> {
     let p = &graph.positions;
     let lowest = p.iter().map(|q| q.y).fold(f32::INFINITY, f32::min);
@@ -66,44 +69,38 @@ pub fn legs(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
         let span = l.length().min(r.length());
         Ok((Branch { span, ..l }, Branch { span, ..r }))
     };
-    match on_ground.len() {
-        2 => {
-            let (l, r) = pair(on_ground)?;
-            Ok(vec![(Limb::LegL, l), (Limb::LegR, r)])
-        }
-        4 => {
-            on_ground.sort_by(|a, b| tip(b).z.total_cmp(&tip(a).z));
-            let stance = tip(&on_ground[1]).z - tip(&on_ground[2]).z;
-            if stance < MIN_STANCE {
-                return Err(format!(
-                    "four limbs on the ground, but no front and hind pair ({stance:.2} h apart, at \
-                     least {MIN_STANCE} h)"
-                ));
-            }
-            let hind = on_ground.split_off(2);
-            let (fl, fr) = pair(on_ground)?;
-            let (hl, hr) = pair(hind)?;
-            Ok(vec![
-                (Limb::ArmL, fl),
-                (Limb::ArmR, fr),
-                (Limb::LegL, hl),
-                (Limb::LegR, hr),
-            ])
-        }
-        n => Err(format!(
-            "{n} limbs end on the ground at least {:.0} % as long as the longest, not two or four",
+    if on_ground.len() != 4 {
+        return Err(format!(
+            "{} limbs end on the ground at least {:.0} % as long as the longest, not four",
+            on_ground.len(),
             100.0 * LEG_LENGTH_SHARE
-        )),
+        ));
     }
+    on_ground.sort_by(|a, b| tip(b).z.total_cmp(&tip(a).z));
+    let stance = tip(&on_ground[1]).z - tip(&on_ground[2]).z;
+    if stance < MIN_STANCE {
+        return Err(format!(
+            "four limbs on the ground, but no front and hind pair ({stance:.2} h apart, at least \
+             {MIN_STANCE} h)"
+        ));
+    }
+    let hind = on_ground.split_off(2);
+    let (fl, fr) = pair(on_ground)?;
+    let (hl, hr) = pair(hind)?;
+    Ok(vec![
+        (Limb::ArmL, fl),
+        (Limb::ArmR, fr),
+        (Limb::LegL, hl),
+        (Limb::LegR, hr),
+    ])
 }
 
-/// On a body of four laid legs, each front leg's slot turns as the hind leg's on its side
-/// (`HandleRig::twins`): the motion model learned quadrupeds whose legs of a side were one set of
-/// leg slots, and makes human arm motions for the arm slots (a raised hand lifts a horse's foreleg
-/// over its head). Nothing on other rigs.
+/// Each front leg's slot turns as the hind leg's on its side (`HandleRig::twins`): the motion model
+/// learned quadrupeds whose legs of a side were one set of leg slots, and makes human arm motions for
+/// the arm slots (without twins a raised hand lifts the Horse's foreleg across its chest, torn).
+/// Nothing where the legs were not laid on four.
 pub fn front_leg_twins(report: &super::limbs::LimbReport) -> Vec<crate::motion::Twin> {
-    let front = |l: Limb| report.limbs.iter().any(|(limb, _)| *limb == l);
-    if !report.long_body || !front(Limb::ArmL) || !front(Limb::ArmR) {
+    if !report.four_legs || report.limbs.len() != 4 {
         return Vec::new();
     }
     [(Limb::ArmL, Limb::LegL), (Limb::ArmR, Limb::LegR)]
