@@ -13,19 +13,15 @@
 //! longer step, `docs/EVAL.md`, session 33).
 
 use super::graph::MeshGraph;
-use super::limbs::{Branch, Limb};
+use super::limbs::{Branch, FOOT_HEIGHT, Limb, MIN_LIMB, MIN_LIMB_SHARE};
 
-/// A limb ends on the ground when its tip is this close to the lowest vertex (heights).
-const FOOT_HEIGHT: f32 = 0.1;
 /// Toes, claws and hooves shorter than this (heights) are part of the leg they end: a dinosaur's toes
 /// would otherwise each be a limb on the ground, and its leg the torso above where they meet.
 const MIN_TOE: f32 = 0.15;
-/// A leg is at least this long (heights)…
-const MIN_LEG: f32 = 0.1;
-/// …and at least this share of the longest leg: a tail's tip or a trunk's may reach the ground too.
+/// A leg on the ground (its tip within [`FOOT_HEIGHT`] of the lowest vertex, as long and as large as a
+/// humanoid's limb: [`MIN_LIMB`], [`MIN_LIMB_SHARE`]) is at least this share of the longest: a tail's
+/// tip or a trunk's may reach the ground too.
 const LEG_LENGTH_SHARE: f32 = 0.6;
-/// And holds at least this share of the body's vertices (as a humanoid's limbs).
-const MIN_LEG_SHARE: f32 = 0.005;
 /// A body on four legs stands on a front pair and a hind pair at least this far apart (heights,
 /// between the pairs' feet): the toes of a mech's two feet (Leela's) are no four legs.
 const MIN_STANCE: f32 = 0.25;
@@ -41,13 +37,13 @@ pub fn legs(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
     let p = &graph.positions;
     let lowest = p.iter().map(|q| q.y).fold(f32::INFINITY, f32::min);
     let surface = graph.surface();
-    let least = MIN_LEG_SHARE * graph.vertex_count() as f32;
+    let least = MIN_LIMB_SHARE * graph.vertex_count() as f32;
     let tip = |b: &Branch| p[b.tip as usize];
     let mut on_ground: Vec<Branch> =
         super::limbs::branches_past(distance, |v| surface.adjacent(v), MIN_TOE)
             .into_iter()
             .filter(|b| {
-                b.length() >= MIN_LEG
+                b.length() >= MIN_LIMB
                     && tip(b).y <= lowest + FOOT_HEIGHT
                     && b.vertices.len() as f32 >= least
             })

@@ -24,17 +24,17 @@ use super::intrinsic::INTRINSIC_FEATURES;
 /// meets: a finger, a nose, a boot's heel.
 const MIN_BRANCH: f32 = 0.06;
 /// A limb is at least this long (heights).
-const MIN_LIMB: f32 = 0.1;
+pub(super) const MIN_LIMB: f32 = 0.1;
 /// And holds at least this share of the body's vertices: on a body of separate pieces joined across
 /// their gaps, a plate or a gun barrel makes a branch as long as a limb (the cyberpunk Character's
 /// "legs": 12 of its 3,932 graph vertices each, mech Mike's 14 of 3,158); a humanoid's leg under a
 /// long coat holds 0.9 % (procedural humanoid 1,000,008's), its arms 3–10 %.
-const MIN_LIMB_SHARE: f32 = 0.005;
+pub(super) const MIN_LIMB_SHARE: f32 = 0.005;
 /// A body deeper (front to back) than this many heights lies along its length: a dinosaur's or a
 /// quadruped's, whatever pairs of branches it has.
 const MOST_DEPTH: f32 = 1.0;
 /// A foot's tip is this close to the lowest vertex (heights).
-const FOOT_HEIGHT: f32 = 0.1;
+pub(super) const FOOT_HEIGHT: f32 = 0.1;
 /// Two limbs are a pair when they meet the body this close to the same distance from its middle
 /// (heights); a sword in one hand makes that arm's branch longer, not its root further.
 const ROOT_MATCH: f32 = 0.08;
@@ -369,16 +369,10 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
         return Err("no vertices".into());
     }
     let p = &graph.positions;
-    let (front, back) = p
-        .iter()
-        .fold((f32::MIN, f32::MAX), |(a, b), q| (a.max(q.z), b.min(q.z)));
     let lowest = p.iter().map(|q| q.y).fold(f32::INFINITY, f32::min);
-    let height = p.iter().map(|q| q.y).fold(f32::NEG_INFINITY, f32::max) - lowest;
-    if front - back > MOST_DEPTH * height {
-        return Err(format!(
-            "{:.1} heights long front to back: not upright",
-            (front - back) / height.max(1e-6)
-        ));
+    let long = depth(graph);
+    if long > MOST_DEPTH {
+        return Err(format!("{long:.1} heights long front to back: not upright"));
     }
     let surface = graph.surface();
     let all = branches(distance, |v| surface.adjacent(v));

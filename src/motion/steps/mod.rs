@@ -49,6 +49,13 @@ const AIRBORNE: [f32; 2] = [0.05, 0.12];
 const GESTURE: [f32; 2] = [0.1, 0.2];
 /// The IK reaches to this share of the leg's length, never quite straight.
 const REACH: f32 = 0.995;
+/// Where the motion's own feet already take turns this well (`feet::Gait`'s stepping over
+/// [`OWN_STEPS_WINDOW`] around a frame: real walks 0.98, the denoiser's shuffles 0.2–0.4) the steps
+/// start to give way to them, and from the second figure they keep their own legs and path: a real
+/// walk's style (a limp, a march, a tiptoe) is the motion's, not one gait's.
+const OWN_STEPS: [f32; 2] = [0.6, 0.8];
+/// Seconds around each frame over which the motion's own stepping is measured: a walk's cycle.
+const OWN_STEPS_WINDOW: f32 = 1.2;
 
 impl Legs {
     /// `motion` with its feet stepping where the body travels; the legs of handles in `fixed` (kept
@@ -74,7 +81,10 @@ impl Legs {
             .iter()
             .map(|v| smoothstep((v.length() / self.height - STAND) / (WALK - STAND)))
             .collect();
-        let steadied = gaussian(&steadied, sigma);
+        let own_steps = self.own_steps(motion);
+        let steadied: Vec<f32> = (gaussian(&steadied, sigma).iter().zip(&own_steps))
+            .map(|(t, own)| t * (1.0 - own))
+            .collect();
         if steadied.iter().all(|t| *t < 1e-3) {
             return motion.clone();
         }
@@ -199,6 +209,46 @@ impl Legs {
             }
         }
         out
+    }
+
+    /// Per frame, how far the motion's own feet already step there (0: they shuffle, 1: they take
+    /// turns as a real walk's do, [`OWN_STEPS`]): 1 − the slowest foot's speed over the feet's mean
+    /// speed, summed over [`OWN_STEPS_WINDOW`] around the frame.
+    fn own_steps(&self, motion: &HandleMotion) -> Vec<f32> {
+        let n = motion.frame_count();
+        let ankles: Vec<Vec<Vec3>> = (0..n)
+            .map(|f| {
+                let w = motion.frame(f).world_rigids(&self.handles);
+                self.legs.iter().map(|l| w[l.foot].apply(l.ankle)).collect()
+            })
+            .collect();
+        let speeds: Vec<(f32, f32)> = (0..n)
+            .map(|f| {
+                let (a, b) = (
+                    ankles[f.saturating_sub(1)].iter(),
+                    ankles[(f + 1).min(n - 1)].iter(),
+                );
+                let along: Vec<f32> = (a.zip(b))
+                    .map(|(p, q)| Vec3::new(q.x - p.x, 0.0, q.z - p.z).length())
+                    .collect();
+                let slowest = along.iter().copied().fold(f32::INFINITY, f32::min);
+                let mean = along.iter().sum::<f32>() / along.len().max(1) as f32;
+                (slowest, mean)
+            })
+            .collect();
+        let half = (0.5 * OWN_STEPS_WINDOW * motion.fps).round() as usize;
+        (0..n)
+            .map(|f| {
+                let window = &speeds[f.saturating_sub(half)..(f + half + 1).min(n)];
+                let slowest: f32 = window.iter().map(|s| s.0).sum();
+                let mean: f32 = window.iter().map(|s| s.1).sum();
+                if mean <= 1e-6 {
+                    return 0.0;
+                }
+                let stepping = 1.0 - slowest / mean;
+                smoothstep((stepping - OWN_STEPS[0]) / (OWN_STEPS[1] - OWN_STEPS[0]))
+            })
+            .collect()
     }
 
     /// Thigh, shin and foot turned so that the ankle lands on `target` (as near as the leg reaches),
@@ -439,6 +489,33 @@ mod tests {
         // Kept legs are kept.
         let kept = legs.step(&shuffle, &[false, true, true, true, true, true, true]);
         assert_eq!(kept.data, shuffle.data);
+    }
+
+    #[test]
+    fn feet_that_already_take_turns_keep_their_own_steps() {
+        // The body goes at 0.6 heights/s; each foot stands still while the other swings at twice
+        // that (a real walk's steps, stepping 1): nothing to replace, the motion comes back as it was.
+        let (rest, rig) = legged();
+        let feet = Feet::new(&rest, &rig).expect("two feet");
+        let legs = Legs::new(&rest, &rig, &feet).expect("two legs");
+        let (speed, fps) = (0.6f32, 20.0f32);
+        let mut walk = HandleMotion::new(7, fps);
+        let mut at = [0.0f32; 2];
+        for f in 0..80 {
+            let mut frame = HandleFrame::rest(7);
+            let body = speed * f as f32 / fps;
+            frame.root_translation = Vec3::new(0.0, 0.0, body);
+            let phase = f as f32 * std::f32::consts::TAU / fps;
+            for (side, sign) in [(0usize, 1.0f32), (1, -1.0)] {
+                at[side] += 2.0 * speed / fps * (sign * phase.sin()).max(0.0);
+                for part in 1..=3 {
+                    frame.local_translation[part + 3 * side] = Vec3::new(0.0, 0.0, at[side] - body);
+                }
+            }
+            walk.push_frame(&frame);
+        }
+        assert!(feet.gait(&rest, &rig, &walk).expect("moving").stepping > 0.9);
+        assert_eq!(legs.step(&walk, &[]).data, walk.data);
     }
 
     #[test]

@@ -400,4 +400,11 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
                 .is_some_and(|p| p.ends_with("Horse.glb"))
     });
     assert_eq!(h2.state().session.inference, tapmo::compute::Backend::Wgpu);
+    // The Horse stands on four legs: each laid on slots of its own, and all four step.
+    let status = &h2.state().rt.status;
+    assert!(
+        status.contains("its four legs laid along its surface")
+            && status.contains("4 legs step where it travels"),
+        "{status}"
+    );
 }
