@@ -65,6 +65,21 @@ impl TrainData {
         cache: &Cache,
         encoder: &dyn TextEncoder,
         max_frames: usize,
+        progress: impl FnMut(&str),
+    ) -> Result<Self> {
+        Self::load_with(cache, encoder, max_frames, None, progress)
+    }
+
+    /// As [`TrainData::load`], and with `closed`, every window a second time with its joints closed on
+    /// its body as the sampler's joint options close a finished motion (`Articulation::configured`,
+    /// then `project`): the shipped model's motions are closed, and an evaluator that learned open
+    /// motions only reads the closing as another motion (the real test motions closed: R-Precision
+    /// 0.969 → 0.781, `docs/EVAL.md`, session 33). Both copies share their take, so a batch holds one.
+    pub fn load_with(
+        cache: &Cache,
+        encoder: &dyn TextEncoder,
+        max_frames: usize,
+        closed: Option<&crate::motion::articulate::JointOptions>,
         mut progress: impl FnMut(&str),
     ) -> Result<Self> {
         let ix = &cache.index;
@@ -72,32 +87,49 @@ impl TrainData {
         let mut caption_ids: HashMap<String, usize> = HashMap::new();
         let mut captions: Vec<String> = Vec::new();
         let mut takes: HashMap<String, usize> = HashMap::new();
-        let mut make = |split: Split| -> Vec<Example> {
-            cache
-                .items(split)
-                .filter(|it| !it.captions.is_empty())
-                .map(|it| {
-                    let m = cache.motion(it);
-                    let frames = m.frame_count().min(max_frames);
-                    let x = crate::compute::normalize(&m.data[..frames * f], &ix.mean, &ix.std);
-                    let next = takes.len();
-                    let take = *takes.entry(it.take.clone()).or_insert(next);
-                    let captions = it
-                        .captions
-                        .iter()
-                        .map(|c| {
-                            *caption_ids.entry(c.clone()).or_insert_with(|| {
-                                captions.push(c.clone());
-                                captions.len() - 1
-                            })
+        let mut closings: HashMap<String, crate::motion::Articulation> = HashMap::new();
+        let mut make = |split: Split, progress: &mut dyn FnMut(&str)| -> Result<Vec<Example>> {
+            let mut out = Vec::new();
+            for it in cache.items(split).filter(|it| !it.captions.is_empty()) {
+                let m = cache.motion(it);
+                let frames = m.frame_count().min(max_frames);
+                let next = takes.len();
+                let take = *takes.entry(it.take.clone()).or_insert(next);
+                let captions: Vec<usize> = it
+                    .captions
+                    .iter()
+                    .map(|c| {
+                        *caption_ids.entry(c.clone()).or_insert_with(|| {
+                            captions.push(c.clone());
+                            captions.len() - 1
                         })
-                        .collect();
-                    Example { x, take, captions }
-                })
-                .collect()
+                    })
+                    .collect();
+                let mut motions = vec![m];
+                if let Some(joints) = closed {
+                    if !closings.contains_key(&it.body) {
+                        progress(&format!("closing the joints on body {}", it.body));
+                        let (_, rig) = cache.body(&it.body)?;
+                        let a =
+                            crate::motion::Articulation::configured(&rig.rest, &rig.rig, joints);
+                        closings.insert(it.body.clone(), a);
+                    }
+                    let closing = &closings[&it.body];
+                    motions.push(closing.project(&motions[0], None));
+                }
+                for m in motions {
+                    let x = crate::compute::normalize(&m.data[..frames * f], &ix.mean, &ix.std);
+                    out.push(Example {
+                        x,
+                        take,
+                        captions: captions.clone(),
+                    });
+                }
+            }
+            Ok(out)
         };
-        let train = make(Split::Train);
-        let validation = make(Split::Validation);
+        let train = make(Split::Train, &mut progress)?;
+        let validation = make(Split::Validation, &mut progress)?;
         if train.is_empty() {
             return Err(Error::invalid(
                 "train evaluator",

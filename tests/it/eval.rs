@@ -97,6 +97,18 @@ fn the_evaluator_learns_to_match_texts_and_the_benchmark_runs() {
         .with_embed(16)
         .with_dropout(0.0);
     let data = TrainData::load(&cache, &WordHash, 48, |_| {}).unwrap();
+    // With `--closed`, every window comes twice: as it is, then with its joints closed, of the same
+    // take and captions (the tiny cache's motions come back from the closing as they were: what
+    // closing does is `motion::articulate`'s tests').
+    let joints = tapmo::motion::articulate::JointOptions::default();
+    let both = TrainData::load_with(&cache, &WordHash, 48, Some(&joints), |_| {}).unwrap();
+    assert_eq!(both.train.len(), 2 * data.train.len());
+    assert_eq!(both.validation.len(), 2 * data.validation.len());
+    for (i, e) in data.train.iter().enumerate() {
+        let (open, closed) = (&both.train[2 * i], &both.train[2 * i + 1]);
+        assert_eq!(open.x, e.x);
+        assert_eq!((closed.take, &closed.captions), (e.take, &e.captions));
+    }
     let out = dir.path().join("ev.bpk");
     let options = TrainOptions {
         steps: 120,

@@ -302,8 +302,8 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
                 let limb = match (report.four_legs, limb) {
                     (true, Limb::ArmL) => "front leg L".to_string(),
                     (true, Limb::ArmR) => "front leg R".to_string(),
-                    (true, Limb::LegL) => "leg L".to_string(),
-                    (true, Limb::LegR) => "leg R".to_string(),
+                    (true, Limb::LegL) => "hind leg L".to_string(),
+                    (true, Limb::LegR) => "hind leg R".to_string(),
                     (false, l) => format!("{l:?}"),
                 };
                 format!(

@@ -26,6 +26,10 @@ pub struct EvaluatorArgs {
     pub seed: u64,
     #[arg(long, value_enum, default_value_t = DeviceArg::Cpu)]
     pub device: DeviceArg,
+    /// Also learn every window with its joints closed as the sampler closes a finished motion (the
+    /// default joint options): the shipped model's motions are closed.
+    #[arg(long)]
+    pub closed: bool,
 }
 
 pub fn run(a: EvaluatorArgs) -> anyhow::Result<()> {
@@ -36,7 +40,14 @@ pub fn run(a: EvaluatorArgs) -> anyhow::Result<()> {
     let config = EvaluatorConfig::new()
         .with_handles(cache.index.handle_count)
         .with_text_dim(encoder.dim());
-    let data = TrainData::load(&cache, &encoder, config.max_frames, |m| eprint!("\r{m}   "))?;
+    let joints = tapmo::motion::articulate::JointOptions::default();
+    let data = TrainData::load_with(
+        &cache,
+        &encoder,
+        config.max_frames,
+        a.closed.then_some(&joints),
+        |m| eprint!("\r{m}   "),
+    )?;
     eprintln!(
         "\n{} training windows, {:.0} s to load and encode captions",
         data.train.len(),
