@@ -84,6 +84,28 @@ pub struct BodyEntry {
     pub file: String,
 }
 
+/// Distinct captions in the order first met, each with its index: the text table the trainers encode
+/// once, their examples pointing into it.
+#[derive(Default)]
+pub struct CaptionTable {
+    ids: std::collections::HashMap<String, usize>,
+    pub captions: Vec<String>,
+}
+
+impl CaptionTable {
+    /// The index of each of `captions`, the new ones added.
+    pub fn ids(&mut self, captions: &[String]) -> Vec<usize> {
+        (captions.iter())
+            .map(|c| {
+                *self.ids.entry(c.clone()).or_insert_with(|| {
+                    self.captions.push(c.clone());
+                    self.captions.len() - 1
+                })
+            })
+            .collect()
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Item {
     /// `<take>#<body>@<first frame>`.

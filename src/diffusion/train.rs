@@ -123,8 +123,7 @@ impl TrainData {
             .iter()
             .map(|b| (b.id.as_str(), &b.shape_feature))
             .collect();
-        let mut caption_ids: HashMap<String, usize> = HashMap::new();
-        let mut captions: Vec<String> = Vec::new();
+        let mut table = crate::data::cache::CaptionTable::default();
         let f = ix.stride;
         let mut make = |split: Split| -> Result<Vec<Example>> {
             cache
@@ -132,16 +131,7 @@ impl TrainData {
                 .map(|it| {
                     let m = cache.motion(it);
                     let x0 = crate::compute::normalize(&m.data, &ix.mean, &ix.std);
-                    let caps = it
-                        .captions
-                        .iter()
-                        .map(|c| {
-                            *caption_ids.entry(c.clone()).or_insert_with(|| {
-                                captions.push(c.clone());
-                                captions.len() - 1
-                            })
-                        })
-                        .collect();
+                    let caps = table.ids(&it.captions);
                     let shape = shapes
                         .get(it.body.as_str())
                         .map(|s| (*s).clone())
@@ -176,6 +166,7 @@ impl TrainData {
                 bodies.insert(e.body.clone(), BodyLossData::new(&rig));
             }
         }
+        let captions = table.captions;
         let mut text = Vec::with_capacity(captions.len());
         for (i, chunk) in captions.chunks(64).enumerate() {
             progress(&format!("encoding captions {}/{}", i * 64, captions.len()));

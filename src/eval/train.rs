@@ -84,8 +84,7 @@ impl TrainData {
     ) -> Result<Self> {
         let ix = &cache.index;
         let f = ix.stride;
-        let mut caption_ids: HashMap<String, usize> = HashMap::new();
-        let mut captions: Vec<String> = Vec::new();
+        let mut table = crate::data::cache::CaptionTable::default();
         let mut takes: HashMap<String, usize> = HashMap::new();
         let mut closings: HashMap<String, crate::motion::Articulation> = HashMap::new();
         let mut make = |split: Split, progress: &mut dyn FnMut(&str)| -> Result<Vec<Example>> {
@@ -95,16 +94,7 @@ impl TrainData {
                 let frames = m.frame_count().min(max_frames);
                 let next = takes.len();
                 let take = *takes.entry(it.take.clone()).or_insert(next);
-                let captions: Vec<usize> = it
-                    .captions
-                    .iter()
-                    .map(|c| {
-                        *caption_ids.entry(c.clone()).or_insert_with(|| {
-                            captions.push(c.clone());
-                            captions.len() - 1
-                        })
-                    })
-                    .collect();
+                let captions = table.ids(&it.captions);
                 let mut motions = vec![m];
                 if let Some(joints) = closed {
                     if !closings.contains_key(&it.body) {
@@ -136,6 +126,7 @@ impl TrainData {
                 "the cache has no captioned training items",
             ));
         }
+        let captions = table.captions;
         let mut text = Vec::with_capacity(captions.len());
         for (i, chunk) in captions.chunks(64).enumerate() {
             progress(&format!("encoding captions {}/{}", i * 64, captions.len()));

@@ -81,11 +81,16 @@ impl Legs {
             .iter()
             .map(|v| smoothstep((v.length() / self.height - STAND) / (WALK - STAND)))
             .collect();
-        let own_steps = self.own_steps(motion);
-        let steadied: Vec<f32> = (gaussian(&steadied, sigma).iter().zip(&own_steps))
-            .map(|(t, own)| t * (1.0 - own))
-            .collect();
-        if steadied.iter().all(|t| *t < 1e-3) {
+        let mut steadied = gaussian(&steadied, sigma);
+        let still = |t: &[f32]| t.iter().all(|t| *t < 1e-3);
+        // A body that never travels (most previews of a standing prompt) needs no look at its feet.
+        if still(&steadied) {
+            return motion.clone();
+        }
+        for (t, own) in steadied.iter_mut().zip(self.own_steps(motion)) {
+            *t *= 1.0 - own;
+        }
+        if still(&steadied) {
             return motion.clone();
         }
         let mut frames: Vec<HandleFrame> = (0..n).map(|f| motion.frame(f)).collect();
