@@ -39,6 +39,9 @@ pub struct CharacterMetrics {
     /// Per canonical slot (`semantics::SLOT_NAMES`, the tail excluded), the share of its part's
     /// vertices whose argmax handle is the slot's; `None` where the character has no such part.
     pub per_slot: Vec<Option<f32>>,
+    /// Per canonical slot as above, the share of its part's vertices whose argmax is each handle
+    /// (empty where the character has no such part): where a part that its slot misses goes.
+    pub per_slot_to: Vec<Vec<f32>>,
     /// Handles that are the argmax of at least 0.5 % of the vertices.
     pub handles_used: usize,
     /// Why the limbs were not laid along the surface (`handles::limbs`); `None` when they were or
@@ -191,6 +194,23 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         .map(|slot| agreement(&|s| s == slot))
         .collect();
     let arm_agreement = agreement(&|s| (5..=10).contains(&s));
+    let per_slot_to = (0..PER_SLOT as u8)
+        .map(|slot| {
+            let mut to = vec![0.0f32; k];
+            if let Some(slots) = &c.slots {
+                for (i, _) in slots.iter().enumerate().filter(|(_, s)| **s == Some(slot)) {
+                    to[argmax[i]] += 1.0;
+                }
+            }
+            let n: f32 = to.iter().sum();
+            if n > 0.0 {
+                to.iter_mut().for_each(|x| *x /= n);
+                to
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
     let mut count = vec![0usize; k];
     for &a in &argmax {
         count[a] += 1;
@@ -215,6 +235,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         slot_agreement,
         arm_agreement,
         per_slot,
+        per_slot_to,
         handles_used,
         limbs_laid: !limbs.limbs.is_empty(),
         limbs_not_laid: limbs.not_laid,
@@ -261,10 +282,13 @@ fn nmi(joint: &[usize], a: usize, b: usize, n: usize) -> f32 {
 const PER_SLOT: usize = 17;
 
 /// Each canonical slot's mean share of its part (over the characters that have the part), and how
-/// many characters reach 0.8 on it: the rig-quality issue's goal is every slot at 0.8.
+/// many characters reach 0.8 on it (the rig-quality issue's goal is every slot at 0.8), and which
+/// handles take the most of the rest.
 pub fn slot_table(rows: &[CharacterMetrics]) -> String {
-    let mut s =
-        String::from("| slot | mean share of its part | characters ≥ 0.8 |\n|---|---|---|\n");
+    let names = &crate::rig::semantics::SLOT_NAMES;
+    let mut s = String::from(
+        "| slot | mean share of its part | characters ≥ 0.8 | the rest mostly to (mean share) |\n|---|---|---|---|\n",
+    );
     for slot in 0..PER_SLOT {
         let x: Vec<f32> = rows
             .iter()
@@ -273,12 +297,29 @@ pub fn slot_table(rows: &[CharacterMetrics]) -> String {
         if x.is_empty() {
             continue;
         }
+        // Mean over the characters with the part; the handles past the canonical slots as one.
+        let mut to = vec![0.0f32; names.len() + 1];
+        let with: Vec<&Vec<f32>> = (rows.iter())
+            .filter_map(|r| r.per_slot_to.get(slot).filter(|t| !t.is_empty()))
+            .collect();
+        for t in &with {
+            for (h, share) in t.iter().enumerate() {
+                to[h.min(names.len())] += share / with.len() as f32;
+            }
+        }
+        let mut order: Vec<usize> = (0..to.len()).filter(|&h| h != slot).collect();
+        order.sort_by(|a, b| to[*b].total_cmp(&to[*a]));
+        let rest: Vec<String> = (order.iter().take(3))
+            .filter(|&&h| to[h] >= 0.01)
+            .map(|&h| format!("{} {:.2}", names.get(h).unwrap_or(&"free handles"), to[h]))
+            .collect();
         s += &format!(
-            "| {} | {:.3} | {} of {} |\n",
-            crate::rig::semantics::SLOT_NAMES[slot],
+            "| {} | {:.3} | {} of {} | {} |\n",
+            names[slot],
             x.iter().sum::<f32>() / x.len() as f32,
             x.iter().filter(|&&a| a >= 0.8).count(),
-            x.len()
+            x.len(),
+            rest.join(", ")
         );
     }
     s
@@ -370,4 +411,36 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_slot_table_says_where_a_missed_part_goes() {
+        // Two characters: the hips part half on the hips handle and half on the spine's, then all on
+        // the left thigh's; the spine's on its own.
+        let row = |hips: Vec<f32>| {
+            let mut to = vec![Vec::new(); PER_SLOT];
+            to[0] = hips;
+            to[1] = vec![0.0, 1.0];
+            let mut per_slot = vec![None; PER_SLOT];
+            per_slot[0] = Some(to[0][0]);
+            per_slot[1] = Some(1.0);
+            CharacterMetrics {
+                per_slot,
+                per_slot_to: to,
+                ..Default::default()
+            }
+        };
+        let mut thigh = vec![0.0; 12];
+        thigh[11] = 1.0;
+        let t = slot_table(&[row(vec![0.5, 0.5]), row(thigh)]);
+        assert!(
+            t.contains("| hips | 0.250 | 0 of 2 | thigh.L 0.50, spine 0.25 |"),
+            "{t}"
+        );
+        assert!(t.contains("| spine | 1.000 | 2 of 2 |  |"), "{t}");
+    }
 }

@@ -286,6 +286,8 @@ fn limb_profile(set: &[tapmo::handles::data::Character]) -> String {
     let mut counts = [[[0usize; 6]; 20]; 2];
     // The torso's vertices by height, -0.5 to 2.5 in tenths: hips … head, a limb's slot, none.
     let mut torso = [[0usize; 7]; 30];
+    // The same per character, for the best cuts by height.
+    let mut torsos: Vec<[[usize; 7]; 30]> = Vec::new();
     // The template bodies' (the motion data's A-pose) limbs' directions, summed.
     let mut directions = [glam::Vec3::ZERO; 4];
     let (mut humanoids, mut found) = (0, 0);
@@ -308,6 +310,7 @@ fn limb_profile(set: &[tapmo::handles::data::Character]) -> String {
         let ring_height = |b: &tapmo::handles::limbs::Branch| b.root_height(&c.graph, &distance);
         let crotch = 0.5 * (ring_height(&limbs[2].1) + ring_height(&limbs[3].1));
         let shoulders = 0.5 * (ring_height(&limbs[0].1) + ring_height(&limbs[1].1));
+        let mut own = [[0usize; 7]; 30];
         for (g, welded) in welded_of.iter().enumerate() {
             if in_limb[g] {
                 continue;
@@ -321,8 +324,10 @@ fn limb_profile(set: &[tapmo::handles::data::Character]) -> String {
                     _ => 6,
                 };
                 torso[bin][column] += 1;
+                own[bin][column] += 1;
             }
         }
+        torsos.push(own);
         for (limb, branch) in &limbs {
             if c.pack == "template" {
                 directions[*limb as usize] += branch.direction(*limb, &c.graph, &distance);
@@ -366,6 +371,7 @@ fn limb_profile(set: &[tapmo::handles::data::Character]) -> String {
             cells.join(" | ")
         );
     }
+    let _ = writeln!(out, "\n{}", torso_cuts(&torsos));
     for (kind, name) in ["arm", "leg"].iter().enumerate() {
         let _ = writeln!(
             out,
@@ -385,4 +391,144 @@ fn limb_profile(set: &[tapmo::handles::data::Character]) -> String {
         }
     }
     out
+}
+
+/// Whether any cut of the torso by height can give each torso slot its part: the cuts (hips below
+/// spine below chest below neck below head) that give each character's slots the most of their parts
+/// (mean over its slots), and the one set of cuts that does so over all characters, with what each
+/// gives per slot. `torsos` are per character the torso's vertices by height bin (as `limb_profile`'s)
+/// and ground-truth slot.
+fn torso_cuts(torsos: &[[[usize; 7]; 30]]) -> String {
+    use std::fmt::Write;
+    // Per character and bin, the share of each slot's part there.
+    let shares: Vec<[[f64; 5]; 30]> = (torsos.iter())
+        .map(|t| {
+            let mut sh = [[0.0; 5]; 30];
+            for s in 0..5 {
+                let n: usize = t.iter().map(|b| b[s]).sum();
+                for (b, row) in t.iter().enumerate() {
+                    sh[b][s] = row[s] as f64 / n.max(1) as f64;
+                }
+            }
+            sh
+        })
+        .collect();
+    let given =
+        |sh: &[[f64; 5]; 30], t: &[[usize; 7]; 30], cut: &[usize; 30]| -> [Option<f64>; 5] {
+            std::array::from_fn(|s| {
+                (t.iter().map(|b| b[s]).sum::<usize>() > 0)
+                    .then(|| (0..30).filter(|&b| cut[b] == s).map(|b| sh[b][s]).sum())
+            })
+        };
+    let mean = |rows: &[[Option<f64>; 5]]| -> [String; 5] {
+        std::array::from_fn(|s| {
+            let x: Vec<f64> = rows.iter().filter_map(|r| r[s]).collect();
+            let ok = x.iter().filter(|&&a| a >= 0.8).count();
+            format!(
+                "{:.2} ({ok} of {})",
+                x.iter().sum::<f64>() / x.len().max(1) as f64,
+                x.len()
+            )
+        })
+    };
+    let own: Vec<_> = (shares.iter().zip(torsos))
+        .map(|(sh, t)| given(sh, t, &best_cuts(sh)))
+        .collect();
+    let mut all = [[0.0; 5]; 30];
+    for sh in &shares {
+        for b in 0..30 {
+            for s in 0..5 {
+                all[b][s] += sh[b][s];
+            }
+        }
+    }
+    let cut = best_cuts(&all);
+    let shared: Vec<_> = (shares.iter().zip(torsos))
+        .map(|(sh, t)| given(sh, t, &cut))
+        .collect();
+    let starts: Vec<String> = (1..5)
+        .filter_map(|s| {
+            let b = cut.iter().position(|&c| c >= s)?;
+            Some(format!(
+                "{} from {:.1}",
+                tapmo::rig::semantics::SLOT_NAMES[s],
+                b as f32 / 10.0 - 0.5
+            ))
+        })
+        .collect();
+    let mut out = String::from(
+        "| torso cut by height (share of each slot's part, characters ≥ 0.8) | hips | spine | chest | neck | head |\n|---|---|---|---|---|---|\n",
+    );
+    for (name, rows) in [
+        ("each character's own best cuts", &own),
+        ("one set of cuts for all", &shared),
+    ] {
+        let _ = writeln!(out, "| {name} | {} |", mean(rows).join(" | "));
+    }
+    let _ = writeln!(out, "\nthe one set: {}", starts.join(", "));
+    out
+}
+
+/// Each height bin to one of hips … head, in that order from the bottom up, so that the summed
+/// `score` (per bin and slot) of the bins' slots is the most.
+fn best_cuts(score: &[[f64; 5]; 30]) -> [usize; 30] {
+    let mut value = [[f64::MIN; 5]; 30];
+    let mut from = [[0usize; 5]; 30];
+    for b in 0..30 {
+        for s in 0..5 {
+            let (prev, v) = match b {
+                0 => (0, 0.0),
+                _ => (0..=s)
+                    .map(|p| (p, value[b - 1][p]))
+                    .max_by(|x, y| x.1.total_cmp(&y.1))
+                    .unwrap_or((0, 0.0)),
+            };
+            value[b][s] = v + score[b][s];
+            from[b][s] = prev;
+        }
+    }
+    let mut slot = (0..5)
+        .max_by(|x, y| value[29][*x].total_cmp(&value[29][*y]))
+        .unwrap_or(4);
+    let mut out = [0usize; 30];
+    for b in (0..30).rev() {
+        out[b] = slot;
+        slot = from[b][slot];
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torso_cuts_find_bands_and_keep_slots_in_order() {
+        // Bands of six bins each, hips at the bottom: the cuts find them and give each slot all of it.
+        let mut t = [[0usize; 7]; 30];
+        for (b, row) in t.iter_mut().enumerate() {
+            row[b / 6] = 10;
+        }
+        let mut score = [[0.0; 5]; 30];
+        for b in 0..30 {
+            score[b][b / 6] = 1.0;
+        }
+        let cut = best_cuts(&score);
+        assert!((0..30).all(|b| cut[b] == b / 6), "{cut:?}");
+        let table = torso_cuts(&[t]);
+        assert!(
+            table.contains("| each character's own best cuts | 1.00 (1 of 1) | 1.00 (1 of 1)"),
+            "{table}"
+        );
+        assert!(
+            table.contains("spine from 0.1, chest from 0.7, neck from 1.3, head from 1.9"),
+            "{table}"
+        );
+        // A spine part above the chest's cannot both be won: the order holds.
+        score = [[0.0; 5]; 30];
+        score[3][2] = 1.0;
+        score[20][1] = 1.0;
+        let cut = best_cuts(&score);
+        assert!(cut.windows(2).all(|w| w[0] <= w[1]), "{cut:?}");
+    }
 }
