@@ -166,6 +166,9 @@ pub struct LimbReport {
     /// The limbs are the legs of a body on four ([`super::four_legs`]): its front legs on the arm
     /// slots.
     pub four_legs: bool,
+    /// The share of the graph's vertices with a mirror image across the middle between the feet,
+    /// whose canonical slots were made the same on both sides ([`super::mirror`]).
+    pub mirrored: f32,
 }
 
 /// Which way the motion data's bodies' arms point at rest (left, right; normalised space, measured as
@@ -488,6 +491,35 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 /// rows kept summing to what they summed to); a body not built like one, or a network of fewer than the
 /// canonical slots, is left as it was.
 pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
+    let mut report = lay(graph, weights, k);
+    // Made one across the middle between the feet, or where none were found, across the plane that
+    // gives the most vertices an image: a sword in one hand moves the box's middle, not the body's.
+    let middle = match report.limbs.is_empty() {
+        false => {
+            let feet: Vec<f32> = (report.limbs.iter())
+                .filter(|(l, _)| report.four_legs || matches!(l, Limb::LegL | Limb::LegR))
+                .map(|(_, b)| graph.positions[b.tip as usize].x)
+                .collect();
+            Some(feet.iter().sum::<f32>() / feet.len().max(1) as f32)
+        }
+        true => super::mirror::middle(&graph.positions),
+    };
+    if let Some(middle) = middle {
+        let before = weights.to_vec();
+        report.mirrored = super::mirror::symmetrize(&graph.positions, weights, k, middle);
+        let total: f64 = weights.iter().map(|&w| w as f64).sum();
+        let moved: f64 = (weights.iter().zip(&before))
+            .map(|(a, b)| (a - b).abs() as f64)
+            .sum::<f64>()
+            * 0.5;
+        if !report.limbs.is_empty() {
+            report.moved += (moved / total.max(1e-9)) as f32;
+        }
+    }
+    report
+}
+
+fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
     let not_laid = |why: String| LimbReport {
         not_laid: Some(why),
         ..Default::default()
@@ -600,6 +632,7 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
         not_laid: None,
         arm_turns,
         four_legs,
+        mirrored: 0.0,
     }
 }
 
@@ -731,9 +764,10 @@ mod tests {
         assert_eq!(kinds, [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR]);
         let k = 30;
         let n = graph.vertex_count();
-        // The network put everything on the right upper arm.
+        // The network put each side on its upper arm.
+        let left = |v: usize| graph.positions[v].x > 0.0;
         let mut w = vec![0.0f32; n * k];
-        (0..n).for_each(|v| w[v * k + 8] = 1.0);
+        (0..n).for_each(|v| w[v * k + if left(v) { 5 } else { 8 }] = 1.0);
         let report = lay_limbs(&graph, &mut w, k);
         assert!(
             report.not_laid.is_none() && report.moved > 0.5,
@@ -753,13 +787,22 @@ mod tests {
         assert_eq!(slot_at(Vec3::new(-0.07, 0.02, 0.0)), 16, "right foot");
         assert_eq!(slot_at(Vec3::new(0.07, 0.3, 0.0)), 12, "left shin");
         // The torso keeps what the network gave it.
-        assert_eq!(slot_at(Vec3::new(0.0, 1.15, 0.0)), 8, "head");
+        assert_eq!(slot_at(Vec3::new(0.05, 1.15, 0.0)), 5, "head");
+        assert_eq!(slot_at(Vec3::new(-0.05, 1.15, 0.0)), 8, "head");
         // A leg keeps the network's split of its own slots.
         let mut w = vec![0.0f32; n * k];
-        (0..n).for_each(|v| w[v * k + 11] = 1.0);
+        (0..n).for_each(|v| w[v * k + if left(v) { 11 } else { 14 }] = 1.0);
         lay_limbs(&graph, &mut w, k);
         let shin = graph.nearest(norm.apply(&[Vec3::new(0.07, 0.3, 0.0)])[0]);
         assert!((w[shin * k + 11] - 1.0).abs() < 1e-5);
+        // Left and right are made one: a network that gave one side's shin to its thigh.
+        let mut w = vec![0.0f32; n * k];
+        (0..n).for_each(|v| w[v * k + if left(v) { 11 } else { 15 }] = 1.0);
+        let report = lay_limbs(&graph, &mut w, k);
+        assert!(report.mirrored > 0.9, "{}", report.mirrored);
+        let image = graph.nearest(norm.apply(&[Vec3::new(-0.07, 0.3, 0.0)])[0]);
+        assert!((w[shin * k + 11] - 0.5).abs() < 0.05 && (w[shin * k + 12] - 0.5).abs() < 0.05);
+        assert!((w[image * k + 14] - 0.5).abs() < 0.05 && (w[image * k + 15] - 0.5).abs() < 0.05);
 
         // Four legs under a body shorter than it is tall (so that it is the legs that say so): not a
         // humanoid but a body on four, laid as `four_legs` lays a quadruped's — the front pair on the

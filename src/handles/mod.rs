@@ -12,6 +12,7 @@ pub mod four_legs;
 pub mod graph;
 pub mod intrinsic;
 pub mod limbs;
+pub mod mirror;
 pub mod model;
 pub mod own_skin;
 pub mod pieces;

@@ -179,7 +179,15 @@ impl Legs {
                 continue;
             }
             let centre = sole.iter().map(|&v| rest[v as usize]).sum::<Vec3>() / sole.len() as f32;
-            let Some((above, joint)) = upper(carrier, centre.y + SOLE_TO_ANKLE * height, &carriers)
+            // A humanoid's sole may be shared by its foot and its shin: then the shin is the part above
+            // the foot. (A quadruped's hind legs step as they did on the shins that carry them.)
+            let others: Vec<usize> = carriers.iter().copied().filter(|&c| c != carrier).collect();
+            let below = centre.y + SOLE_TO_ANKLE * height;
+            let Some((above, joint)) = (upper(carrier, below, &[]))
+                .filter(|(above, _)| {
+                    !others.contains(above) || (named && !on_four && leg_part(*above).is_some())
+                })
+                .or_else(|| upper(carrier, below, &carriers))
             else {
                 continue;
             };
@@ -200,6 +208,11 @@ impl Legs {
                 None => chains.push((vec![above, carrier], vec![joint], centre)),
             }
         }
+        // A sole whose carrier is the shin of another sole's leg is that foot's too.
+        let within: Vec<usize> = (chains.iter())
+            .flat_map(|c| c.0[..c.0.len() - 1].to_vec())
+            .collect();
+        chains.retain(|c| !within.contains(&c.0[c.0.len() - 1]));
         let parts: Vec<usize> = chains.iter().flat_map(|c| c.0.clone()).collect();
         let mut legs: Vec<Leg> = Vec::new();
         for (chain, pivots, sole) in &chains {

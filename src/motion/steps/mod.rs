@@ -582,6 +582,26 @@ mod tests {
                 "hips → thigh.R → shin.R → foot.R"
             ]
         );
+        // Its right heel carried by the shin (a sole the network split): still one leg, whose foot
+        // stands on the sole of both.
+        let (mut heeled, mut split) = (rest.clone(), rig.clone());
+        let k = split.handle_count();
+        for dx in [-0.02, 0.0, 0.02] {
+            heeled.push(Vec3::new(0.1 + dx, 0.0, -0.05));
+            split
+                .weights
+                .extend((0..k).map(|h| if h == 5 { 1.0 } else { 0.0 }));
+        }
+        let feet_split = Feet::new(&heeled, &split).expect("feet");
+        assert!(feet_split.count() > 2, "the heel is a sole of its own");
+        let legs = Legs::find(&heeled, &split, &feet_split).expect("two legs");
+        assert_eq!(
+            legs.describe(&split.names),
+            [
+                "hips → thigh.L → shin.L → foot.L",
+                "hips → thigh.R → shin.R → foot.R"
+            ]
+        );
         // The same rig, its right sole carried by a "hand": no foot, so no legs.
         rig.names[6] = "hand.R".into();
         let why = Legs::find(&rest, &rig, &feet).expect_err("a hand is no foot");

@@ -139,6 +139,9 @@ impl TapmoApp {
                     } else if let Some(why) = &p.limbs.not_laid {
                         self.rt.status += &format!("; limbs not laid: {why}");
                     }
+                    if p.limbs.mirrored >= tapmo::handles::mirror::SYMMETRIC {
+                        self.rt.status += "; left and right rigged alike";
+                    }
                     if let Some(own) = p.own_skin.filter(|o| o.used) {
                         self.rt.status += &format!(
                             "; its own skin: {} joints onto {} handles",

@@ -124,9 +124,10 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
         "{}",
         h.state().rt.status
     );
-    // And says that its two legs step.
+    // And says that its two legs step, and that its sides are rigged alike.
     assert!(
-        h.state().rt.status.contains("2 legs step where it travels"),
+        h.state().rt.status.contains("2 legs step where it travels")
+            && h.state().rt.status.contains("left and right rigged alike"),
         "{}",
         h.state().rt.status
     );

@@ -290,8 +290,22 @@ pub fn skin_lines(pred: &tapmo::handles::Prediction) -> impl Iterator<Item = Str
 /// The limbs laid along a humanoid's surface, for a log line; `None` when none were.
 fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
     use tapmo::handles::limbs::Limb;
+    let mirror = tapmo::handles::mirror::SYMMETRIC;
+    let mirrored = match report.mirrored {
+        m if m >= mirror => format!(
+            "left and right made one ({:.0} % of the vertices have a mirror image)",
+            m * 100.0
+        ),
+        m if m > 0.0 => format!(
+            "left and right left as they are (only {:.0} % of the vertices have a mirror image)",
+            m * 100.0
+        ),
+        _ => "left and right left as they are (no mirror plane)".to_string(),
+    };
     if let Some(why) = &report.not_laid {
-        return Some(format!("limbs not laid, the network's weights kept: {why}"));
+        return Some(format!(
+            "limbs not laid, the network's weights kept: {why}; {mirrored}"
+        ));
     }
     (!report.limbs.is_empty()).then(|| {
         let limbs: Vec<String> = report
@@ -330,13 +344,13 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
             .collect();
         if report.four_legs {
             return format!(
-                "four legs laid along the surface (the front legs on the arm slots, turning as the hind legs): {}; {:.1} % of the weight moved",
+                "four legs laid along the surface (the front legs on the arm slots, turning as the hind legs): {}; {mirrored}; {:.1} % of the weight moved",
                 limbs.join(", "),
                 report.moved * 100.0
             );
         }
         format!(
-            "limbs laid along the surface: {}; {:.1} % of the weight moved; arms turned to the motion data's rest: {}",
+            "limbs laid along the surface: {}; {mirrored}; {:.1} % of the weight moved; arms turned to the motion data's rest: {}",
             limbs.join(", "),
             report.moved * 100.0,
             if turns.is_empty() { "none".to_string() } else { turns.join(", ") }
