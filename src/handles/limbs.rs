@@ -166,8 +166,9 @@ pub struct LimbReport {
     /// The limbs are the legs of a body on four ([`super::four_legs`]): its front legs on the arm
     /// slots.
     pub four_legs: bool,
-    /// The share of the graph's vertices with a mirror image across the middle between the feet,
-    /// whose canonical slots were made the same on both sides ([`super::mirror`]).
+    /// The share of the graph's vertices with a mirror image across the body's middle (0: no plane
+    /// found); at [`super::mirror::SYMMETRIC`] and above their canonical slots were made the same on
+    /// both sides ([`super::mirror`]).
     pub mirrored: f32,
 }
 
@@ -489,7 +490,8 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 
 /// Lays the limbs' slots along a humanoid's limbs in the network's graph weights `weights` (`V × k`,
 /// rows kept summing to what they summed to); a body not built like one, or a network of fewer than the
-/// canonical slots, is left as it was.
+/// canonical slots, is left as it was. Then, on a body that is its own mirror image, left and right are
+/// made one ([`super::mirror`]).
 pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
     let mut report = lay(graph, weights, k);
     // Made one across the middle between the feet, or where none were found, across the plane that
