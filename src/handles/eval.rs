@@ -18,6 +18,10 @@ pub struct CharacterMetrics {
     pub root_distance: f32,
     /// The same, % of the largest extent (fairer for long animals: an Apatosaurus is 4.5 heights long).
     pub root_distance_extent: f32,
+    /// The ground truth's own hips part's centre to the root joint, % of height: how near a handle
+    /// centred on that part can come (`None` without a hips part). A dinosaur's root joint sits high on
+    /// its back, or not on its hips.
+    pub root_distance_gt: Option<f32>,
     /// Mean vertex error after fitting clip poses with the predicted weights, % of height.
     pub pose_fit: f32,
     /// The same with the ground-truth skinning's handles.
@@ -68,6 +72,14 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
 
     let handles = HandleRig::centroids(&rest, &w, k);
     let root_distance = (handles[0] - c.root).length() * 100.0;
+    let root_distance_gt = c.slots.as_ref().and_then(|slots| {
+        let hips: Vec<Vec3> = (slots.iter().zip(&rest))
+            .filter(|(s, _)| **s == Some(0))
+            .map(|(_, p)| *p)
+            .collect();
+        (!hips.is_empty())
+            .then(|| (hips.iter().sum::<Vec3>() / hips.len() as f32 - c.root).length() * 100.0)
+    });
     let (lo, hi) = rest
         .iter()
         .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
@@ -225,6 +237,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         humanoid: c.humanoid,
         root_distance,
         root_distance_extent,
+        root_distance_gt,
         pose_fit,
         pose_fit_gt,
         pose_fit_skin,
@@ -328,15 +341,17 @@ pub fn slot_table(rows: &[CharacterMetrics]) -> String {
 /// Markdown table of metrics, with means over all, humanoid and other characters.
 pub fn table(rows: &[CharacterMetrics]) -> String {
     let mut s = String::from(
-        "| character | root dist (% h) | root dist (% extent) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | arm slots | handles used | limbs laid |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| character | root dist (% h) | root dist (% extent) | GT hips part to root (% h) | pose fit pred (% h) | pose fit skin (% h) | torn added, skin (%) | pose fit GT (% h) | one rigid piece (% h) | purity | NMI | slot agreement | arm slots | handles used | limbs laid |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let slot = |x: Option<f32>| x.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
+    let dist = |x: Option<f32>| x.map(|x| format!("{x:.2}")).unwrap_or_else(|| "—".into());
     for r in rows {
         s += &format!(
-            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |\n",
+            "| {} | {:.2} | {:.2} | {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |\n",
             r.name,
             r.root_distance,
             r.root_distance_extent,
+            dist(r.root_distance_gt),
             r.pose_fit,
             r.pose_fit_skin,
             r.torn_skin,
@@ -379,11 +394,16 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
         let median = |f: &dyn Fn(&CharacterMetrics) -> f32| {
             crate::math::median(g.iter().map(|r| f(r)).collect())
         };
+        let median_of = |f: &dyn Fn(&CharacterMetrics) -> Option<f32>| {
+            let x: Vec<f32> = g.iter().filter_map(|r| f(r)).collect();
+            (!x.is_empty()).then(|| crate::math::median(x))
+        };
         s += &format!(
-            "| **median, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | | | |\n",
+            "| **median, {label} ({})** | {:.2} | {:.2} | {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | | | | |\n",
             g.len(),
             median(&|r| r.root_distance),
             median(&|r| r.root_distance_extent),
+            dist(median_of(&|r| r.root_distance_gt)),
             median(&|r| r.pose_fit),
             median(&|r| r.pose_fit_skin),
             median(&|r| r.torn_skin),
@@ -393,10 +413,11 @@ pub fn table(rows: &[CharacterMetrics]) -> String {
             median(&|r| r.nmi),
         );
         s += &format!(
-            "| **mean, {label} ({})** | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1} | {} |\n",
+            "| **mean, {label} ({})** | {:.2} | {:.2} | {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1} | {} |\n",
             g.len(),
             mean(&|r| r.root_distance),
             mean(&|r| r.root_distance_extent),
+            dist(mean_of(&|r| r.root_distance_gt)),
             mean(&|r| r.pose_fit),
             mean(&|r| r.pose_fit_skin),
             mean(&|r| r.torn_skin),
