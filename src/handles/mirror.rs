@@ -2,7 +2,7 @@
 //!
 //! The network reads each side on its own, so the two sides of a symmetric body come out rigged
 //! differently (on the held-out humanoids its left foot slot holds 0.82 of the left foot, its right
-//! 0.71: `docs/EVAL.md`, session 34), and the same motion bends one arm otherwise than the other.
+//! 0.71: `docs/EVAL.md`, session 34), and the same motion bends one leg otherwise than the other.
 //! Where a vertex has a mirror image across the body's middle plane, its canonical slots' weights
 //! become the mean of its own and its image's with left and right swapped, as an artist mirrors vertex
 //! groups in Blender. Free handles (a prop, hair) keep theirs: they have no side to swap.
@@ -59,7 +59,9 @@ pub fn images(positions: &[Vec3], middle: f32) -> Vec<Option<u32>> {
         .collect()
 }
 
-/// A body is its own mirror image when at least this share of its vertices has an image.
+/// A body is its own mirror image when at least this share of its vertices has an image. At 0.8 the
+/// mechs George and Enemy_Flying (81–85 %) were made one, their own skins' joints went onto other
+/// handles, and they fell over more (`docs/EVAL.md`, session 34).
 pub const SYMMETRIC: f32 = 0.9;
 
 /// The plane `x = middle` through which the most of `positions` have an image, of the box's middle,
@@ -84,9 +86,10 @@ pub fn middle(positions: &[Vec3]) -> Option<f32> {
         .map(|(m, _)| m)
 }
 
-/// Mirrors the canonical slots' weights in `weights` (`V × k`, over `positions`) across `x = middle`; each row keeps its
-/// sum and its free handles' weights. Returns the share of the vertices that have an image; nothing
-/// changes below [`SYMMETRIC`] or on a network of fewer handles than the canonical slots.
+/// Mirrors the canonical slots' weights in `weights` (`V × k`, over `positions`) across `x = middle`;
+/// each row keeps its sum and its free handles' weights. Returns the share of the vertices that have an
+/// image; nothing changes below [`SYMMETRIC`] or on a network of fewer handles than the canonical
+/// slots.
 pub fn symmetrize(positions: &[Vec3], weights: &mut [f32], k: usize, middle: f32) -> f32 {
     let n = positions.len();
     if k < SLOTS || weights.len() != n * k || n == 0 {
