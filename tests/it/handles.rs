@@ -448,8 +448,7 @@ fn the_skin_is_the_blend_smoothed_and_the_joints_keep_the_blend() {
 /// skin `predict` makes).
 #[test]
 fn the_shipped_skin_holds_a_real_clip_better_than_the_blend() {
-    let path = tapmo::assets::assets_dir().join("characters/Crab.glb");
-    let character = tapmo::mesh::load(&path).expect("the bundled Crab loads");
+    let character = common::bundled("Crab");
     let mut clip = character
         .rig
         .as_ref()
@@ -486,8 +485,7 @@ fn the_shipped_skin_holds_a_real_clip_better_than_the_blend() {
 /// none.
 #[test]
 fn a_long_tail_gets_a_chain_and_holds_the_characters_own_clip_better() {
-    let path = tapmo::assets::assets_dir().join("characters/Trex.glb");
-    let character = tapmo::mesh::load(&path).expect("the bundled Trex loads");
+    let character = common::bundled("Trex");
     let mut clip = character
         .rig
         .as_ref()
@@ -524,8 +522,7 @@ fn a_long_tail_gets_a_chain_and_holds_the_characters_own_clip_better() {
         without.torn_fit,
         without.mean_error
     );
-    let casual = tapmo::mesh::load(&tapmo::assets::assets_dir().join("characters/Casual.glb"))
-        .expect("the bundled Casual loads");
+    let casual = common::bundled("Casual");
     p.set_skin(SkinOptions::default()).unwrap();
     let rig = p.predict(&casual.mesh, UpAxis::Y).expect("predicts").rig;
     assert!(
@@ -553,10 +550,7 @@ fn the_default_closing_is_final_on_a_chained_rig_or_free_shoulders_and_every_ste
         ("Casual", false, true),
         ("KnightCharacter", false, false),
     ] {
-        let path = tapmo::assets::assets_dir().join(format!("characters/{name}.glb"));
-        let mesh = tapmo::mesh::load(&path)
-            .expect("a bundled character loads")
-            .mesh;
+        let mesh = common::bundled(name).mesh;
         let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
         assert_eq!(!pred.rig.chains.is_empty(), chained, "{name}'s chains");
         let nrig = tapmo::diffusion::animate::NormalizedRig::new(&pred.rig, &mesh.positions);
@@ -609,10 +603,7 @@ fn the_default_generation_plants_the_casuals_feet_on_the_ground_moving_only_its_
     let device = Device::flex();
     let (model, encoder) = shipped_motion_networks(&device);
     let predictor = HandlePredictor::load_default(&device).expect("the shipped predictor loads");
-    let path = tapmo::assets::assets_dir().join("characters/Casual.glb");
-    let mesh = tapmo::mesh::load(&path)
-        .expect("a bundled character loads")
-        .mesh;
+    let mesh = common::bundled("Casual").mesh;
     let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
     let options = tapmo::diffusion::sample::SampleOptions {
         steps: 10,
@@ -669,16 +660,7 @@ fn the_default_generation_plants_the_casuals_feet_on_the_ground_moving_only_its_
             );
         }
     }
-    let gait = |m: &HandleMotion| {
-        feet.gait(&mesh.positions, &pred.rig, m)
-            .map_or(0.0, |g| g.stepping)
-    };
-    assert!(
-        gait(&stepped) > 0.7 && gait(&stepped) > gait(&planted),
-        "stepping {} against {} planted",
-        gait(&stepped),
-        gait(&planted)
-    );
+    assert_steps(&feet, &mesh.positions, &pred.rig, &stepped, &planted, 0.7);
 }
 
 /// The bundled Horse rigged as the app rigs it (`SkinOptions::authoring`): its four legs laid along its
@@ -693,10 +675,7 @@ fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
     predictor
         .set_skin(SkinOptions::authoring())
         .expect("valid options");
-    let path = tapmo::assets::assets_dir().join("characters/Horse.glb");
-    let mesh = tapmo::mesh::load(&path)
-        .expect("a bundled character loads")
-        .mesh;
+    let mesh = common::bundled("Horse").mesh;
     let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
     assert!(
         pred.limbs.four_legs && pred.limbs.limbs.len() == 4,
@@ -713,15 +692,24 @@ fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
     let planted = walk(&model, &encoder, &pred, &mesh, &options, true, false);
     let stepped = walk(&model, &encoder, &pred, &mesh, &options, true, true);
     let feet = tapmo::motion::feet::Feet::new(&mesh.positions, &pred.rig).expect("feet");
-    let gait = |m: &HandleMotion| {
-        feet.gait(&mesh.positions, &pred.rig, m)
-            .map_or(0.0, |g| g.stepping)
-    };
+    assert_steps(&feet, &mesh.positions, &pred.rig, &stepped, &planted, 0.6);
+}
+
+/// The feet of `stepped` take turns (stepping above `least`) and more than those of `planted`.
+fn assert_steps(
+    feet: &tapmo::motion::feet::Feet,
+    rest: &[Vec3],
+    rig: &HandleRig,
+    stepped: &HandleMotion,
+    planted: &HandleMotion,
+    least: f32,
+) {
+    let gait = |m: &HandleMotion| feet.gait(rest, rig, m).map_or(0.0, |g| g.stepping);
     assert!(
-        gait(&stepped) > 0.6 && gait(&stepped) > gait(&planted),
+        gait(stepped) > least && gait(stepped) > gait(planted),
         "stepping {} against {} planted",
-        gait(&stepped),
-        gait(&planted)
+        gait(stepped),
+        gait(planted)
     );
 }
 
@@ -771,8 +759,7 @@ fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion(
     let mut predictor =
         HandlePredictor::load_default(&device).expect("the shipped predictor loads");
     assert_eq!(OwnSkin::default(), OwnSkin::Segmented);
-    let path = tapmo::assets::assets_dir().join("characters/KnightCharacter.glb");
-    let knight = tapmo::mesh::load(&path).expect("the bundled Knight loads");
+    let knight = common::bundled("KnightCharacter");
     let smooth = knight.rig.clone().expect("rigged");
     let mut segmented = smooth.clone();
     segmented.skin = tapmo::rig::SkinWeights::new();

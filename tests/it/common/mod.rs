@@ -14,6 +14,12 @@ pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0f32, f32::max)
 }
 
+/// A character shipped in `assets/characters`, by its file's stem ("Casual").
+pub fn bundled(name: &str) -> tapmo::mesh::Character {
+    let path = tapmo::assets::assets_dir().join(format!("characters/{name}.glb"));
+    tapmo::mesh::load(&path).unwrap_or_else(|e| panic!("the bundled {name} loads: {e}"))
+}
+
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
