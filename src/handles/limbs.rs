@@ -496,25 +496,22 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
     let mut report = lay(graph, weights, k);
     // Made one across the middle between the feet, or where none were found, across the plane that
     // gives the most vertices an image: a sword in one hand moves the box's middle, not the body's.
-    let middle = match report.limbs.is_empty() {
-        false => {
-            let feet: Vec<f32> = (report.limbs.iter())
-                .filter(|(l, _)| report.four_legs || matches!(l, Limb::LegL | Limb::LegR))
-                .map(|(_, b)| graph.positions[b.tip as usize].x)
-                .collect();
-            Some(feet.iter().sum::<f32>() / feet.len().max(1) as f32)
-        }
-        true => super::mirror::middle(&graph.positions),
+    let laid = !report.limbs.is_empty();
+    let images = if laid {
+        let feet: Vec<f32> = (report.limbs.iter())
+            .filter(|(l, _)| report.four_legs || matches!(l, Limb::LegL | Limb::LegR))
+            .map(|(_, b)| graph.positions[b.tip as usize].x)
+            .collect();
+        let middle = feet.iter().sum::<f32>() / feet.len().max(1) as f32;
+        Some(super::mirror::images(&graph.positions, middle))
+    } else {
+        super::mirror::plane(&graph.positions).map(|(_, images)| images)
     };
-    if let Some(middle) = middle {
-        let before = weights.to_vec();
-        report.mirrored = super::mirror::symmetrize(&graph.positions, weights, k, middle);
-        let total: f64 = weights.iter().map(|&w| w as f64).sum();
-        let moved: f64 = (weights.iter().zip(&before))
-            .map(|(a, b)| (a - b).abs() as f64)
-            .sum::<f64>()
-            * 0.5;
-        if !report.limbs.is_empty() {
+    if let Some(images) = images {
+        let (share, moved) = super::mirror::symmetrize(weights, k, &images);
+        report.mirrored = share;
+        if laid {
+            let total: f64 = weights.iter().map(|&w| w as f64).sum();
             report.moved += (moved / total.max(1e-9)) as f32;
         }
     }

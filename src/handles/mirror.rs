@@ -65,8 +65,8 @@ pub fn images(positions: &[Vec3], middle: f32) -> Vec<Option<u32>> {
 pub const SYMMETRIC: f32 = 0.9;
 
 /// The plane `x = middle` through which the most of `positions` have an image, of the box's middle,
-/// the mean and the median `x`; `None` when none gives [`SYMMETRIC`] of them one.
-pub fn middle(positions: &[Vec3]) -> Option<f32> {
+/// the mean and the median `x`, with those images; `None` when none gives [`SYMMETRIC`] of them one.
+pub fn plane(positions: &[Vec3]) -> Option<(f32, Vec<Option<u32>>)> {
     if positions.is_empty() {
         return None;
     }
@@ -74,34 +74,35 @@ pub fn middle(positions: &[Vec3]) -> Option<f32> {
         (positions.iter()).fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.x), b.max(p.x)));
     let mut x: Vec<f32> = positions.iter().map(|p| p.x).collect();
     x.sort_by(f32::total_cmp);
-    let share = |m: f32| {
-        images(positions, m).iter().filter(|i| i.is_some()).count() as f32 / positions.len() as f32
-    };
     let mean = x.iter().sum::<f32>() / x.len() as f32;
     [0.5 * (lo + hi), mean, x[x.len() / 2]]
         .into_iter()
-        .map(|m| (m, share(m)))
-        .filter(|(_, s)| *s >= SYMMETRIC)
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(m, _)| m)
+        .map(|m| (m, images(positions, m)))
+        .filter(|(_, i)| share(i) >= SYMMETRIC)
+        .max_by(|a, b| share(&a.1).total_cmp(&share(&b.1)))
 }
 
-/// Mirrors the canonical slots' weights in `weights` (`V × k`, over `positions`) across `x = middle`;
-/// each row keeps its sum and its free handles' weights. Returns the share of the vertices that have an
-/// image; nothing changes below [`SYMMETRIC`] or on a network of fewer handles than the canonical
-/// slots.
-pub fn symmetrize(positions: &[Vec3], weights: &mut [f32], k: usize, middle: f32) -> f32 {
-    let n = positions.len();
+/// The share of the vertices that have an image.
+fn share(images: &[Option<u32>]) -> f32 {
+    images.iter().filter(|i| i.is_some()).count() as f32 / images.len().max(1) as f32
+}
+
+/// Mirrors the canonical slots' weights in `weights` (`V × k`) onto each vertex's image (`images`, of
+/// [`images`] or [`plane`]); each row keeps its sum and its free handles' weights. Returns the share of
+/// the vertices that have an image and the weight moved (unnormalised); nothing changes below
+/// [`SYMMETRIC`] or on a network of fewer handles than the canonical slots.
+pub fn symmetrize(weights: &mut [f32], k: usize, images: &[Option<u32>]) -> (f32, f64) {
+    let n = images.len();
     if k < SLOTS || weights.len() != n * k || n == 0 {
-        return 0.0;
+        return (0.0, 0.0);
     }
-    let images = images(positions, middle);
-    let share = images.iter().filter(|m| m.is_some()).count() as f32 / n as f32;
+    let share = share(images);
     // An image here and there on a body that is no mirror image is a coincidence, not its other side.
     if share < SYMMETRIC {
-        return share;
+        return (share, 0.0);
     }
     let before = weights.to_vec();
+    let mut moved = 0.0f64;
     for (v, image) in images.iter().enumerate() {
         let Some(m) = image.map(|m| m as usize) else {
             continue;
@@ -116,9 +117,10 @@ pub fn symmetrize(positions: &[Vec3], weights: &mut [f32], k: usize, middle: f32
         let row = &mut weights[v * k..v * k + SLOTS];
         for (s, w) in row.iter_mut().enumerate() {
             *w = 0.5 * own_sum * (own[s] / own_sum + theirs[other_side(s)] / their_sum);
+            moved += 0.5 * (*w - own[s]).abs() as f64;
         }
     }
-    share
+    (share, moved)
 }
 
 #[cfg(test)]
@@ -139,7 +141,7 @@ mod tests {
         let found = images(&positions, 0.1);
         assert_eq!(&found[..2], [Some(1), Some(0)]);
         assert_eq!(found[10], None);
-        assert!(middle(&positions).is_some_and(|m| (m - 0.1).abs() < 1e-5));
+        assert!(plane(&positions).is_some_and(|(m, _)| (m - 0.1).abs() < 1e-5));
         let mut w = vec![0.0; positions.len() * k];
         for v in 0..positions.len() {
             w[v * k] = 1.0;
@@ -152,8 +154,10 @@ mod tests {
         w[k + 10] = 0.5;
         w[k + 18] = 0.5;
         let without = w.clone();
-        let share = symmetrize(&positions, &mut w, k, 0.1);
+        let (share, moved) = symmetrize(&mut w, k, &found);
         assert!((share - 10.0 / 11.0).abs() < 1e-6);
+        // 0.1 went from forearm to hand on the left, 0.05 from hand to forearm on the right.
+        assert!((moved - 0.15).abs() < 1e-6, "{moved}");
         let near = |a: f32, b: f32| (a - b).abs() < 1e-6;
         assert!(near(w[7], 0.9) && near(w[6], 0.1), "{:?}", &w[..k]);
         assert!(near(w[k + 10], 0.45) && near(w[k + 9], 0.05));
@@ -182,11 +186,11 @@ mod tests {
             Vec3::new(0.1, 0.6, 0.2),
             Vec3::new(0.3, 0.9, -0.1),
         ];
-        assert_eq!(middle(&positions), None);
+        assert!(plane(&positions).is_none());
         let mut w: Vec<f32> = (0..positions.len() * k).map(|i| (i % 7) as f32).collect();
         let without = w.clone();
-        let share = symmetrize(&positions, &mut w, k, 0.0);
-        assert!(share < SYMMETRIC);
+        let (share, moved) = symmetrize(&mut w, k, &images(&positions, 0.0));
+        assert!(share < SYMMETRIC && moved == 0.0);
         assert_eq!(w, without);
     }
 }
