@@ -148,7 +148,7 @@ pub fn evaluate(p: &HandlePredictor, c: &Character, poses: usize) -> CharacterMe
         }
         .sharpened(p.config.sharpen);
         let mut rig = blend.clone();
-        if let Some(skin) = p.smoothed_skin(&c.topo, &c.graph, &gw) {
+        if let Some(skin) = p.smoothed_skin(&c.topo, &c.graph, &gw, &limbs) {
             rig.weights = skin;
             rig.blend = Some(blend.weights.clone());
         }

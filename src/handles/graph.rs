@@ -293,14 +293,12 @@ pub fn weights_to_mesh(mesh: &Mesh, topo: &Topology, welded: &[f32], k: usize) -
     out
 }
 
-/// The skin's smoothing: the graph weights diffused over a distance of about `radius` (normalised
-/// units, height 1). A graph of more than [`COARSE_ABOVE`] vertices is diffused on a grid-clustered copy
-/// of about [`COARSE_VERTICES`] and carried back with a few rounds of averaging, so the cost does not grow
-/// with the square of the resolution.
-pub fn smooth_skin(graph: &MeshGraph, weights: &[f32], k: usize, radius: f32) -> Vec<f32> {
-    let g = graph.vertex_count();
-    let m = graph.max_neighbors;
-    let fine: Vec<Vec<u32>> = (0..g)
+/// The graph's neighbours, each edge both ways and each list sorted: the padded table keeps only the
+/// nearest neighbours of a fan's centre, and a Laplacian that is not symmetric makes conjugate
+/// gradients wander.
+fn mutual_neighbors(graph: &MeshGraph) -> Vec<Vec<u32>> {
+    let (g, m) = (graph.vertex_count(), graph.max_neighbors);
+    let mut fine: Vec<Vec<u32>> = (0..g)
         .map(|v| {
             let mut a: Vec<u32> = graph.neighbors[v * m..(v + 1) * m]
                 .iter()
@@ -312,9 +310,6 @@ pub fn smooth_skin(graph: &MeshGraph, weights: &[f32], k: usize, radius: f32) ->
             a
         })
         .collect();
-    // The padded table keeps only the nearest neighbours of a fan's centre: make the edges mutual, or
-    // the Laplacian is not symmetric and conjugate gradients wander.
-    let mut fine = fine;
     for v in 0..g {
         for i in 0..fine[v].len() {
             let u = fine[v][i] as usize;
@@ -324,6 +319,41 @@ pub fn smooth_skin(graph: &MeshGraph, weights: &[f32], k: usize, radius: f32) ->
             }
         }
     }
+    fine
+}
+
+/// [`smooth_skin`] over `radius`, except that where `inside` (per graph vertex, 0 to 1) says a vertex
+/// lies in a laid limb, its weights are, by that share, the blend diffused over the limb's own
+/// `limb_radius` on the full graph instead: smoothed over a torso's radius, an arm's elbow and wrist
+/// blur over the whole arm (the Adventurer's upper arm held 0.20 of its own weight, its hand 0.5:
+/// `docs/EVAL.md`, session 35), and its hand cannot rise with its handle.
+pub fn smooth_skin_with_limbs(
+    graph: &MeshGraph,
+    weights: &[f32],
+    k: usize,
+    radius: f32,
+    limb_radius: f32,
+    inside: &[f32],
+) -> Vec<f32> {
+    let broad = smooth_skin(graph, weights, k, radius);
+    if inside.len() != graph.vertex_count() || inside.iter().all(|&m| m <= 0.0) {
+        return broad;
+    }
+    let fine = mutual_neighbors(graph);
+    let t = hops_squared(&graph.positions, &fine, limb_radius);
+    let crisp = diffuse(&fine, weights, k, t);
+    (broad.chunks_exact(k).zip(crisp.chunks_exact(k)).zip(inside))
+        .flat_map(|((b, c), &m)| (b.iter().zip(c)).map(move |(b, c)| b + m * (c - b)))
+        .collect()
+}
+
+/// The skin's smoothing: the graph weights diffused over a distance of about `radius` (normalised
+/// units, height 1). A graph of more than [`COARSE_ABOVE`] vertices is diffused on a grid-clustered copy
+/// of about [`COARSE_VERTICES`] and carried back with a few rounds of averaging, so the cost does not grow
+/// with the square of the resolution.
+pub fn smooth_skin(graph: &MeshGraph, weights: &[f32], k: usize, radius: f32) -> Vec<f32> {
+    let g = graph.vertex_count();
+    let fine = mutual_neighbors(graph);
     if g <= COARSE_ABOVE {
         let t = hops_squared(&graph.positions, &fine, radius);
         return diffuse(&fine, weights, k, t);
@@ -553,5 +583,37 @@ mod tests {
         }
         let (graph, w) = strip(400);
         assert_eq!(smooth_skin(&graph, &w, 2, 0.0), w);
+    }
+
+    #[test]
+    fn inside_a_limb_the_joint_blends_over_the_limb_radius_and_elsewhere_over_the_skin_radius() {
+        for n in [400usize, 3000] {
+            let (graph, w) = strip(n);
+            let broad = smooth_skin(&graph, &w, 2, 0.3);
+            let nowhere = vec![0.0; graph.vertex_count()];
+            assert_eq!(
+                smooth_skin_with_limbs(&graph, &w, 2, 0.3, 0.03, &nowhere),
+                broad
+            );
+            let everywhere = vec![1.0; graph.vertex_count()];
+            let crisp = smooth_skin_with_limbs(&graph, &w, 2, 0.3, 0.03, &everywhere);
+            for row in crisp.chunks_exact(2) {
+                assert!((row[0] + row[1] - 1.0).abs() < 1e-3, "{row:?}");
+            }
+            let (lo, hi) = band(&crisp, n);
+            let (broad_lo, broad_hi) = band(&broad, n);
+            assert!(lo < 0.5 && hi > 0.5, "n {n}: {lo}..{hi}");
+            // The limb's joint stays a joint: its band a fraction of the one the torso's radius makes.
+            assert!(
+                hi - lo < 0.4 * (broad_hi - broad_lo),
+                "n {n}: {lo}..{hi} against {broad_lo}..{broad_hi}"
+            );
+            // Half inside: half way between the two.
+            let half = vec![0.5; graph.vertex_count()];
+            let mixed = smooth_skin_with_limbs(&graph, &w, 2, 0.3, 0.03, &half);
+            let v = (0.4 * n as f32) as usize * 2;
+            let expected = 0.5 * (broad[v * 2 + 1] + crisp[v * 2 + 1]);
+            assert!((mixed[v * 2 + 1] - expected).abs() < 1e-5);
+        }
     }
 }

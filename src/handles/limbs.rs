@@ -170,6 +170,11 @@ pub struct LimbReport {
     /// found); at [`super::mirror::SYMMETRIC`] and above their canonical slots were made the same on
     /// both sides ([`super::mirror`]).
     pub mirrored: f32,
+    /// Per graph vertex, how far it lies inside a laid limb: 0 on the torso (and everywhere when none
+    /// was laid), rising to 1 where the torso's slots have given way to the limb's
+    /// ([`TRUNK_GIVES`]). The skin smooths a limb over its own, shorter radius there
+    /// (`SkinOptions::limb_smoothing`), so its joints stay where they were laid.
+    pub inside: Vec<f32>,
 }
 
 /// Which way the motion data's bodies' arms point at rest (left, right; normalised space, measured as
@@ -552,6 +557,7 @@ fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
     if four_legs {
         moved += slots_off_the_legs(graph, weights, k, &distance, &limbs);
     }
+    let mut inside = vec![0.0f32; graph.vertex_count()];
     for (limb, branch) in &limbs {
         let slots = limb.slots();
         let [elbow, wrist] = if four_legs {
@@ -563,6 +569,7 @@ fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
             let v = v as usize;
             let t = branch.along(distance[v]);
             let gives = smoothstep(TRUNK_GIVES[0], TRUNK_GIVES[1], t);
+            inside[v] = inside[v].max(gives);
             let row = &mut weights[v * k..(v + 1) * k];
             let before = row.to_vec();
             let own: [f32; 3] = if limb.keeps_own() && !four_legs {
@@ -632,6 +639,7 @@ fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
         arm_turns,
         four_legs,
         mirrored: 0.0,
+        inside,
     }
 }
 

@@ -43,6 +43,17 @@ use model::{HandleNet, HandleNetConfig};
 /// error, tearing less.
 pub const DEFAULT_SKIN_SMOOTHING: f32 = 0.3;
 
+/// How far the skin spreads the blend inside a laid limb instead ([`SkinOptions::limb_smoothing`]): by
+/// default as far as elsewhere. The limbs are laid with their joints where the training humanoids'
+/// are, in bands 4 % of the limb long, and smoothed over the torso's 0.3 heights an arm's parts run
+/// into each other from shoulder to fingertips (the Adventurer's upper arm holds 0.2 of its own
+/// weight, its hand half), so its arms bend like a noodle. Smoothed over 0.1 inside the limbs the
+/// elbows and knees bend where they were laid, but today's generated motion then tears more: on the
+/// 36 characters of `docs/EVAL.md` (session 35) torn median 0.8 → 1.1 %, the Casual 4.1 → 5.4 %,
+/// most at the hands, whose generated turns the broad skin hides; at 0.15, 1.05 %. An artist's
+/// choice for a character and a take, not the default.
+pub const DEFAULT_LIMB_SMOOTHING: f32 = DEFAULT_SKIN_SMOOTHING;
+
 /// How `predict` makes the skin from the network's blend: the two choices an artist may want to undo
 /// for one character (a skirt that must follow both legs, a mesh that should stay as sharp as predicted).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -52,6 +63,9 @@ pub struct SkinOptions {
     pub rigid_pieces: f32,
     /// Smooth the blend over this share of the height (0: off).
     pub smoothing: f32,
+    /// Inside the laid limbs, smooth it over this share of the height instead (when less than
+    /// `smoothing`; only with `limbs`).
+    pub limb_smoothing: f32,
     /// Give each long part (a neck, a tail) that one handle holds a chain over unused handles
     /// ([`chains`]).
     pub chains: bool,
@@ -70,6 +84,7 @@ impl Default for SkinOptions {
         Self {
             rigid_pieces: pieces::PieceOptions::default().min_dominance,
             smoothing: DEFAULT_SKIN_SMOOTHING,
+            limb_smoothing: DEFAULT_LIMB_SMOOTHING,
             chains: true,
             own_skin: own_skin::OwnSkin::Segmented,
             limbs: false,
@@ -95,6 +110,7 @@ impl SkinOptions {
     pub const BLEND: Self = Self {
         rigid_pieces: 0.0,
         smoothing: 0.0,
+        limb_smoothing: 0.0,
         chains: false,
         own_skin: own_skin::OwnSkin::Never,
         limbs: false,
@@ -122,6 +138,15 @@ impl SkinOptions {
                 format!(
                     "{}: expected a distance from 0 (off) to 2 heights",
                     self.smoothing
+                ),
+            ));
+        }
+        if !(0.0..=2.0).contains(&self.limb_smoothing) {
+            return Err(Error::invalid(
+                "limb smoothing",
+                format!(
+                    "{}: expected a distance from 0 (off) to 2 heights",
+                    self.limb_smoothing
                 ),
             ));
         }
@@ -319,20 +344,26 @@ impl HandlePredictor {
     }
 
     /// The smoothed skin over the welded vertices of `topo` from the network's output `gw` on `graph`
-    /// (sharpened, diffused over [`SkinOptions::smoothing`], carried to the welded mesh);
-    /// `None` when smoothing is off.
+    /// (sharpened, diffused over [`SkinOptions::smoothing`], inside the limbs `limbs` laid over
+    /// [`SkinOptions::limb_smoothing`], carried to the welded mesh); `None` when smoothing is off.
     pub fn smoothed_skin(
         &self,
         topo: &Topology,
         graph: &MeshGraph,
         gw: &[f32],
+        limbs: &limbs::LimbReport,
     ) -> Option<Vec<f32>> {
         if self.skin.smoothing <= 0.0 {
             return None;
         }
         let k = self.config.handles;
         let sharp = HandleRig::sharpen_rows(gw, k, self.config.sharpen);
-        let smooth = graph::smooth_skin(graph, &sharp, k, self.skin.smoothing);
+        let (radius, limb_radius) = (self.skin.smoothing, self.skin.limb_smoothing);
+        let smooth = if limb_radius < radius {
+            graph::smooth_skin_with_limbs(graph, &sharp, k, radius, limb_radius, &limbs.inside)
+        } else {
+            graph::smooth_skin(graph, &sharp, k, radius)
+        };
         Some(weights_to_welded(topo, graph, &smooth, k, 2))
     }
 
@@ -393,7 +424,7 @@ impl HandlePredictor {
         if self.config.sharpen != 1.0 {
             rig = rig.sharpened(self.config.sharpen);
         }
-        if let Some(skin) = self.smoothed_skin(&topo, &graph, &gw) {
+        if let Some(skin) = self.smoothed_skin(&topo, &graph, &gw, &limbs) {
             // The skin, not the blend: the joints and the motion model keep the weights they learned.
             let skin = weights_to_mesh(mesh, &topo, &skin, k);
             rig.blend = Some(std::mem::replace(&mut rig.weights, skin));

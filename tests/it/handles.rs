@@ -867,3 +867,53 @@ fn laid_limbs_turn_hanging_arms_to_the_motion_datas_rest_in_the_meshs_own_space(
     );
     assert!((again.turn - to_z_up * left.turn * to_z_up.transpose()).abs_diff_eq(Mat3::ZERO, 1e-3));
 }
+
+#[test]
+fn laid_limbs_smoothed_over_their_own_radius_keep_their_parts_and_the_torso_its_skin() {
+    // The Adventurer's T-posed arms: smoothed over the skin's 0.3 heights its forearm holds a quarter
+    // of its own weight (`docs/EVAL.md`, session 35); over 0.1 inside the limbs, most of it.
+    let adventurer = common::bundled("Adventurer");
+    let mut p =
+        HandlePredictor::load_default(&Device::flex()).expect("the shipped predictor loads");
+    let mut predict = |limb_smoothing: f32| {
+        p.set_skin(SkinOptions {
+            limb_smoothing,
+            ..SkinOptions::authoring()
+        })
+        .unwrap();
+        p.predict(&adventurer.mesh, UpAxis::Y)
+            .expect("predicts")
+            .rig
+    };
+    let (broad, crisp) = (predict(0.3), predict(0.1));
+    let k = broad.handles.len();
+    let positions = &adventurer.mesh.positions;
+    // The left forearm, by where it lies on the T-posed mesh, and the middle of the chest.
+    let (lo, hi) =
+        (positions.iter()).fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
+    let h = hi.y - lo.y;
+    let forearm: Vec<usize> = (0..positions.len())
+        .filter(|&v| (0.22..0.31).contains(&(positions[v].x / h)) && positions[v].y > 0.7 * h)
+        .collect();
+    let chest: Vec<usize> = (0..positions.len())
+        .filter(|&v| positions[v].x.abs() < 0.02 * h && (0.6..0.7).contains(&(positions[v].y / h)))
+        .collect();
+    assert!(
+        forearm.len() >= 20 && chest.len() >= 20,
+        "{} / {}",
+        forearm.len(),
+        chest.len()
+    );
+    let mean = |rig: &tapmo::motion::HandleRig, vs: &[usize], handle: usize| {
+        vs.iter().map(|&v| rig.weights[v * k + handle]).sum::<f32>() / vs.len() as f32
+    };
+    let (was, now) = (mean(&broad, &forearm, 6), mean(&crisp, &forearm, 6));
+    assert!(
+        now > was + 0.15 && now > 0.45,
+        "forearm.L holds {was} of its part, then {now}"
+    );
+    // The torso keeps the broad skin.
+    for s in 0..5 {
+        assert!((mean(&broad, &chest, s) - mean(&crisp, &chest, s)).abs() < 1e-3);
+    }
+}

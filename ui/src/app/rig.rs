@@ -97,6 +97,18 @@ impl TapmoApp {
                                 "How far the skin spreads the predicted weights (share of the height; 0: as predicted)",
                             );
                         again |= slider.drag_stopped() || (slider.changed() && !slider.dragged());
+                        let slider = ui
+                            .add_enabled(
+                                self.skin.limbs,
+                                egui::Slider::new(&mut self.skin.limb_smoothing, 0.0..=0.6)
+                                    .text("limb smoothing")
+                                    .fixed_decimals(2),
+                            )
+                            .on_hover_text(
+                                "How far the skin spreads them inside the laid arms and legs, so elbows and knees bend where they were laid (share of the height)",
+                            )
+                            .on_disabled_hover_text("The limbs are not laid");
+                        again |= slider.drag_stopped() || (slider.changed() && !slider.dragged());
                         if ui.button("Defaults").clicked() {
                             again |= self.skin != tapmo::handles::SkinOptions::authoring();
                             self.skin = tapmo::handles::SkinOptions::authoring();

@@ -225,6 +225,11 @@ pub struct SkinArgs {
     /// predicted blend itself.
     #[arg(long, default_value_t = tapmo::handles::SkinOptions::default().smoothing)]
     pub skin_smoothing: f32,
+    /// How far it spreads them inside the arms and legs laid along the surface instead (share of the
+    /// height), so that elbows, wrists, knees and ankles bend where they were laid rather than along
+    /// the whole limb; at or above --skin-smoothing, limbs are smoothed as the rest.
+    #[arg(long, default_value_t = tapmo::handles::SkinOptions::default().limb_smoothing)]
+    pub limb_smoothing: f32,
     /// Leave long parts (a neck, a tail) that one handle holds as one piece, instead of giving each a
     /// chain of handles that shares its bend.
     #[arg(long)]
@@ -268,11 +273,14 @@ impl SkinArgs {
             .set_skin(tapmo::handles::SkinOptions {
                 rigid_pieces: self.rigid_pieces,
                 smoothing: self.skin_smoothing,
+                limb_smoothing: self.limb_smoothing,
                 chains: !self.no_chains,
                 own_skin: self.own_skin.into(),
                 limbs: !self.no_limbs,
             })
-            .map_err(|e| anyhow::anyhow!("--rigid-pieces / --skin-smoothing: {e}"))
+            .map_err(|e| {
+                anyhow::anyhow!("--rigid-pieces / --skin-smoothing / --limb-smoothing: {e}")
+            })
     }
 }
 
