@@ -46,6 +46,13 @@ pub struct BuildArgs {
     /// body and once mirrored (captions' sides swapped) on one of these. 0 = every take on both.
     #[arg(long, default_value_t = tapmo::data::build::VARIED_BODIES)]
     pub varied_bodies: usize,
+    /// Rig the bodies as the app rigs a character: the limbs laid along the surface and left and right
+    /// made one (`tapmo rig`'s default), so each window is fitted through crisp arm and leg handles
+    /// instead of the network's own (the rig the shipped motion data was built with). The arms' turns
+    /// to the data's rest are not kept: the template bodies rest in it, and a Quaternius clip plays on
+    /// its own skeleton.
+    #[arg(long)]
+    pub limbs: bool,
 }
 
 pub fn run(a: BuildArgs) -> anyhow::Result<()> {
@@ -56,7 +63,13 @@ pub fn run(a: BuildArgs) -> anyhow::Result<()> {
     );
     let device = tapmo::compute::device(tapmo::compute::Backend::Cpu)?;
     let weights = a.weights.unwrap_or_else(tapmo::handles::default_weights);
-    let predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;
+    let mut predictor = tapmo::handles::HandlePredictor::load(&weights, &device)?;
+    if a.limbs {
+        predictor.set_skin(tapmo::handles::SkinOptions {
+            limbs: true,
+            ..predictor.skin()
+        })?;
+    }
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
