@@ -335,11 +335,11 @@ pub fn smooth_skin_with_limbs(
     limb_radius: f32,
     inside: &[f32],
 ) -> Vec<f32> {
-    let broad = smooth_skin(graph, weights, k, radius);
+    let fine = mutual_neighbors(graph);
+    let broad = smooth_skin_over(graph, &fine, weights, k, radius);
     if inside.len() != graph.vertex_count() || inside.iter().all(|&m| m <= 0.0) {
         return broad;
     }
-    let fine = mutual_neighbors(graph);
     let t = hops_squared(&graph.positions, &fine, limb_radius);
     let crisp = diffuse(&fine, weights, k, t);
     (broad.chunks_exact(k).zip(crisp.chunks_exact(k)).zip(inside))
@@ -352,11 +352,21 @@ pub fn smooth_skin_with_limbs(
 /// of about [`COARSE_VERTICES`] and carried back with a few rounds of averaging, so the cost does not grow
 /// with the square of the resolution.
 pub fn smooth_skin(graph: &MeshGraph, weights: &[f32], k: usize, radius: f32) -> Vec<f32> {
+    smooth_skin_over(graph, &mutual_neighbors(graph), weights, k, radius)
+}
+
+/// [`smooth_skin`] with the graph's [`mutual_neighbors`] already made.
+fn smooth_skin_over(
+    graph: &MeshGraph,
+    fine: &[Vec<u32>],
+    weights: &[f32],
+    k: usize,
+    radius: f32,
+) -> Vec<f32> {
     let g = graph.vertex_count();
-    let fine = mutual_neighbors(graph);
     if g <= COARSE_ABOVE {
-        let t = hops_squared(&graph.positions, &fine, radius);
-        return diffuse(&fine, weights, k, t);
+        let t = hops_squared(&graph.positions, fine, radius);
+        return diffuse(fine, weights, k, t);
     }
     let (cluster, c) = cluster_vertices(&graph.positions, COARSE_VERTICES);
     let mut centre = vec![Vec3::ZERO; c];

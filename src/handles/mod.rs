@@ -132,23 +132,16 @@ impl SkinOptions {
                 format!("{}: expected a share from 0 (off) to 1", self.rigid_pieces),
             ));
         }
-        if !(0.0..=2.0).contains(&self.smoothing) {
-            return Err(Error::invalid(
-                "skin smoothing",
-                format!(
-                    "{}: expected a distance from 0 (off) to 2 heights",
-                    self.smoothing
-                ),
-            ));
-        }
-        if !(0.0..=2.0).contains(&self.limb_smoothing) {
-            return Err(Error::invalid(
-                "limb smoothing",
-                format!(
-                    "{}: expected a distance from 0 (off) to 2 heights",
-                    self.limb_smoothing
-                ),
-            ));
+        for (setting, radius) in [
+            ("skin smoothing", self.smoothing),
+            ("limb smoothing", self.limb_smoothing),
+        ] {
+            if !(0.0..=2.0).contains(&radius) {
+                return Err(Error::invalid(
+                    setting,
+                    format!("{radius}: expected a distance from 0 (off) to 2 heights"),
+                ));
+            }
         }
         Ok(())
     }
