@@ -135,6 +135,7 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
             handle_of[j] = handle_of[host];
         }
     }
+    trunk_off_the_limbs(&mut handle_of, &skeleton.parents, k);
     let mut weights = vec![0.0f32; v_count * k];
     for v in 0..v_count {
         let out = &mut weights[v * k..(v + 1) * k];
@@ -179,6 +180,54 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
     rig.blend.get_or_insert(blend);
     rig.skeleton_joints = skeleton_joints;
     Some(report)
+}
+
+/// The side (1 left, 2 right) of a canonical limb slot (`limbs::Limb::slots`), 0 for any other.
+fn limb_side(h: usize) -> u8 {
+    match h {
+        5..=7 | 11..=13 => 1,
+        8..=10 | 14..=16 => 2,
+        _ => 0,
+    }
+}
+
+/// A joint with limbs of both sides below it is the trunk, whatever the prediction leans it to: mech
+/// George's pelvis went to its left thigh's handle, so every swing of that thigh swung the pelvis and
+/// the other leg with it, and a raised hand tipped it over (`docs/EVAL.md`, session 36). Such a joint
+/// takes the handle of the nearest joint above it that is no limb's, or the hips' slot.
+fn trunk_off_the_limbs(handle_of: &mut [Option<usize>], parents: &[Option<usize>], k: usize) {
+    // The limb slots' last (foot.R): a network without canonical slots has none.
+    if k <= 16 {
+        return;
+    }
+    // The joints above `j`, nearest first; a parent listed after its child ends the walk (as in
+    // `onto_handles`), so a malformed skeleton cannot loop.
+    let ancestors = |j: usize| {
+        let mut out = Vec::new();
+        let mut at = j;
+        while let Some(p) = parents[at].filter(|&p| p < at) {
+            out.push(p);
+            at = p;
+        }
+        out
+    };
+    let mut below = vec![0u8; handle_of.len()];
+    for j in 0..handle_of.len() {
+        let side = handle_of[j].map_or(0, limb_side);
+        if side != 0 {
+            ancestors(j).into_iter().for_each(|p| below[p] |= side);
+        }
+    }
+    // Top down, so that a trunk joint under another one finds it already moved.
+    for j in 0..handle_of.len() {
+        let Some(h) = handle_of[j] else { continue };
+        if limb_side(h) == 0 || below[j] != 3 {
+            continue;
+        }
+        let trunk =
+            (ancestors(j).into_iter()).find_map(|p| handle_of[p].filter(|&h| limb_side(h) == 0));
+        handle_of[j] = Some(trunk.unwrap_or(crate::rig::semantics::HIPS));
+    }
 }
 
 #[cfg(test)]
@@ -303,6 +352,60 @@ mod tests {
         assert_eq!(
             closed.local_rotation, f.local_rotation,
             "rotations are kept"
+        );
+    }
+
+    #[test]
+    fn a_joint_above_both_legs_goes_to_the_trunk_not_the_thigh_it_leans_to() {
+        // 18 canonical handles; pelvis → thigh L, thigh R, one vertex each, the pelvis's leaning to
+        // the left thigh's slot (11) as the network leans mech George's.
+        let k = 18;
+        let mut weights = vec![0.0; 3 * k];
+        weights[11] = 0.8; // the pelvis's vertex
+        weights[k + 11] = 1.0;
+        weights[2 * k + 14] = 1.0;
+        weights[0] = 0.2;
+        let mut rig = HandleRig {
+            names: (0..k).map(|h| format!("h{h}")).collect(),
+            handles: vec![Vec3::ZERO; k],
+            weights,
+            blend: None,
+            chains: Vec::new(),
+            skeleton_joints: Vec::new(),
+            rest_turns: Vec::new(),
+            twins: Vec::new(),
+        };
+        let skeleton = Skeleton {
+            names: ["pelvis", "thigh.L", "thigh.R"].map(String::from).to_vec(),
+            parents: vec![None, Some(0), Some(0)],
+            rest_local: vec![Transform::IDENTITY; 3],
+        };
+        let mut skin = SkinWeights::new();
+        for j in 0..3u32 {
+            skin.push([(j, 1.0)], 0);
+        }
+        let own = SkeletalRig {
+            skeleton,
+            skin,
+            clips: Vec::new(),
+        };
+        onto_handles(&mut rig, &own).expect("same mesh");
+        let argmax = |v: usize| {
+            (0..k)
+                .max_by(|&a, &b| rig.row(v)[a].total_cmp(&rig.row(v)[b]))
+                .expect("handles")
+        };
+        assert_eq!([argmax(0), argmax(1), argmax(2)], [0, 11, 14]);
+        let mut joints: Vec<_> = rig
+            .skeleton_joints
+            .iter()
+            .map(|j| (j.parent, j.child))
+            .collect();
+        joints.sort();
+        assert_eq!(
+            joints,
+            vec![(0, 11), (0, 14)],
+            "both thighs hang on the hips"
         );
     }
 

@@ -77,6 +77,10 @@ pub struct HandlesArgs {
     /// --limbs`), instead of the network's own weights.
     #[arg(long)]
     pub limbs: bool,
+    /// Validate the skin with the laid limbs smoothed over this radius (share of the height) instead
+    /// of the skin's (`tapmo rig --limb-smoothing`).
+    #[arg(long)]
+    pub limb_smoothing: Option<f32>,
     /// Do not train: print where each ground-truth slot of the training humanoids lies along the limbs
     /// found on their surface (share of the way from the limb's root to its tip, in twentieths), which
     /// is where `handles::limbs` puts the elbows, wrists, knees and ankles.
@@ -183,8 +187,7 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     }
     if let Some(weights) = &a.eval_only {
         let mut p = HandlePredictor::load(weights, &Device::flex())?;
-        lay_limbs(&mut p, a.limbs)?;
-
+        lay_limbs(&mut p, a.limbs, a.limb_smoothing)?;
         let rows: Vec<_> = val_set.iter().map(|c| evaluate(&p, c, 24)).collect();
         outln!("{}", table(&rows));
         let humanoids: Vec<_> = rows.iter().filter(|r| r.humanoid).cloned().collect();
@@ -239,7 +242,7 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     )?;
     let (mut predictor, history, steps_done) =
         (result.predictor, result.history, result.steps_done);
-    lay_limbs(&mut predictor, a.limbs)?;
+    lay_limbs(&mut predictor, a.limbs, a.limb_smoothing)?;
     eprintln!(
         "trained to step {steps_done} in {:.1} min this run; weights in {}",
         t_train.elapsed().as_secs_f64() / 60.0,
@@ -268,12 +271,14 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
 }
 
 /// Lays the limbs for `--limbs`.
-fn lay_limbs(p: &mut HandlePredictor, on: bool) -> anyhow::Result<()> {
+fn lay_limbs(p: &mut HandlePredictor, on: bool, radius: Option<f32>) -> anyhow::Result<()> {
+    let skin = p.skin();
     p.set_skin(tapmo::handles::SkinOptions {
         limbs: on,
-        ..p.skin()
-    })?;
-    Ok(())
+        limb_smoothing: radius.unwrap_or(skin.limb_smoothing),
+        ..skin
+    })
+    .map_err(|e| anyhow::anyhow!("--limb-smoothing: {e}"))
 }
 
 /// `--limb-profile`: per limb kind and twentieth of the way along it, the vertices of the training
