@@ -824,6 +824,45 @@ fn a_segmented_character_keeps_its_own_skin_and_its_skeleton_follows_the_motion(
     );
 }
 
+/// Mech George (held out of training; skipped without the data) on its own skin: the network leans
+/// its pelvis to the left thigh's handle, which made the pelvis and the other leg swing with that
+/// thigh; the joint both legs hang from goes to the trunk, so the thighs hold alike and the hips hold
+/// the pelvis.
+#[test]
+fn a_mechs_pelvis_goes_to_the_trunk_not_to_the_thigh_it_leans_to() {
+    let Some(data) = common::data_or_skip("a_mechs_pelvis_goes_to_the_trunk") else {
+        return;
+    };
+    let george =
+        tapmo::mesh::load(&data.join("quaternius/mech_pack/George.glb")).expect("George loads");
+    let own = george.rig.as_ref().expect("rigged");
+    let predictor =
+        HandlePredictor::load_default(&Device::flex()).expect("the shipped predictor loads");
+    let pred = predictor
+        .predict_character(&george.mesh, Some(own), UpAxis::Y)
+        .expect("predicts");
+    assert!(
+        pred.own_skin.is_some_and(|o| o.used),
+        "George is made of rigid parts"
+    );
+    let n = george.mesh.vertex_count();
+    let k = pred.rig.handle_count();
+    let mut share = vec![0.0f32; k];
+    for v in 0..n {
+        let row = pred.rig.row(v);
+        let top = (0..k)
+            .max_by(|&a, &b| row[a].total_cmp(&row[b]))
+            .expect("handles");
+        share[top] += 1.0 / n as f32;
+    }
+    let (hips, thigh_l, thigh_r) = (share[0], share[11], share[14]);
+    assert!(hips > 0.01, "the hips hold {hips} of the vertices");
+    assert!(
+        (thigh_l - thigh_r).abs() < 0.005,
+        "thighs L {thigh_l} and R {thigh_r} of the vertices"
+    );
+}
+
 #[test]
 fn laid_limbs_turn_hanging_arms_to_the_motion_datas_rest_in_the_meshs_own_space() {
     let device = Device::flex();
