@@ -182,12 +182,16 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
     Some(report)
 }
 
-/// The side (1 left, 2 right) of a canonical limb slot (`limbs::Limb::slots`), 0 for any other.
+/// The side (1 left, 2 right) of a canonical limb slot, 0 for any other slot.
 fn limb_side(h: usize) -> u8 {
-    match h {
-        5..=7 | 11..=13 => 1,
-        8..=10 | 14..=16 => 2,
-        _ => 0,
+    use super::limbs::Limb;
+    let holds = |limbs: [Limb; 2]| limbs.iter().any(|l| l.slots().contains(&h));
+    if holds([Limb::ArmL, Limb::LegL]) {
+        1
+    } else if holds([Limb::ArmR, Limb::LegR]) {
+        2
+    } else {
+        0
     }
 }
 
@@ -196,8 +200,8 @@ fn limb_side(h: usize) -> u8 {
 /// the other leg with it, and a raised hand tipped it over (`docs/EVAL.md`, session 36). Such a joint
 /// takes the handle of the nearest joint above it that is no limb's, or the hips' slot.
 fn trunk_off_the_limbs(handle_of: &mut [Option<usize>], parents: &[Option<usize>], k: usize) {
-    // The limb slots' last (foot.R): a network without canonical slots has none.
-    if k <= 16 {
+    // A network without the canonical slots (up to foot.R's) has no limbs to tell.
+    if k <= super::limbs::Limb::LegR.slots()[2] {
         return;
     }
     // The joints above `j`, nearest first; a parent listed after its child ends the walk (as in

@@ -270,7 +270,7 @@ pub fn run(a: HandlesArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Lays the limbs for `--limbs`.
+/// Lays the limbs for `--limbs`, smoothed over `--limb-smoothing` where given.
 fn lay_limbs(p: &mut HandlePredictor, on: bool, radius: Option<f32>) -> anyhow::Result<()> {
     let skin = p.skin();
     p.set_skin(tapmo::handles::SkinOptions {
