@@ -116,11 +116,7 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
     let total = |j: usize| mass[j * k..(j + 1) * k].iter().sum::<f64>();
     let share = |j: usize, h: usize| mass[j * k + h] / total(j).max(1e-12);
     let above = |handle_of: &[Option<usize>], j: usize| {
-        let mut up = skeleton.parents[j].filter(|&p| p < j);
-        while let Some(p) = up.filter(|&p| handle_of[p].is_none()) {
-            up = skeleton.parents[p].filter(|&q| q < p);
-        }
-        up
+        ancestors(&skeleton.parents, j).find(|&p| handle_of[p].is_some())
     };
     let heaviest_top = (0..joint_count)
         .filter(|&j| handle_of[j].is_some() && above(&handle_of, j).is_none())
@@ -182,6 +178,14 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
     Some(report)
 }
 
+/// The joints above `j` in `parents`, nearest first; a parent listed after its child ends the walk,
+/// so a malformed skeleton cannot loop.
+fn ancestors(parents: &[Option<usize>], j: usize) -> impl Iterator<Item = usize> + '_ {
+    std::iter::successors(parents[j].filter(|&p| p < j), |&p| {
+        parents[p].filter(|&q| q < p)
+    })
+}
+
 /// The side (1 left, 2 right) of a canonical limb slot, 0 for any other slot.
 fn limb_side(h: usize) -> u8 {
     use super::limbs::Limb;
@@ -204,22 +208,11 @@ fn trunk_off_the_limbs(handle_of: &mut [Option<usize>], parents: &[Option<usize>
     if k <= super::limbs::Limb::LegR.slots()[2] {
         return;
     }
-    // The joints above `j`, nearest first; a parent listed after its child ends the walk (as in
-    // `onto_handles`), so a malformed skeleton cannot loop.
-    let ancestors = |j: usize| {
-        let mut out = Vec::new();
-        let mut at = j;
-        while let Some(p) = parents[at].filter(|&p| p < at) {
-            out.push(p);
-            at = p;
-        }
-        out
-    };
     let mut below = vec![0u8; handle_of.len()];
     for j in 0..handle_of.len() {
         let side = handle_of[j].map_or(0, limb_side);
         if side != 0 {
-            ancestors(j).into_iter().for_each(|p| below[p] |= side);
+            ancestors(parents, j).for_each(|p| below[p] |= side);
         }
     }
     // Top down, so that a trunk joint under another one finds it already moved.
@@ -228,8 +221,7 @@ fn trunk_off_the_limbs(handle_of: &mut [Option<usize>], parents: &[Option<usize>
         if limb_side(h) == 0 || below[j] != 3 {
             continue;
         }
-        let trunk =
-            (ancestors(j).into_iter()).find_map(|p| handle_of[p].filter(|&h| limb_side(h) == 0));
+        let trunk = ancestors(parents, j).find_map(|p| handle_of[p].filter(|&h| limb_side(h) == 0));
         handle_of[j] = Some(trunk.unwrap_or(crate::rig::semantics::HIPS));
     }
 }
@@ -369,16 +361,8 @@ mod tests {
         weights[k + 11] = 1.0;
         weights[2 * k + 14] = 1.0;
         weights[0] = 0.2;
-        let mut rig = HandleRig {
-            names: (0..k).map(|h| format!("h{h}")).collect(),
-            handles: vec![Vec3::ZERO; k],
-            weights,
-            blend: None,
-            chains: Vec::new(),
-            skeleton_joints: Vec::new(),
-            rest_turns: Vec::new(),
-            twins: Vec::new(),
-        };
+        let names = (0..k).map(|h| format!("h{h}")).collect();
+        let mut rig = HandleRig::skinned(names, vec![Vec3::ZERO; k], weights);
         let skeleton = Skeleton {
             names: ["pelvis", "thigh.L", "thigh.R"].map(String::from).to_vec(),
             parents: vec![None, Some(0), Some(0)],
@@ -394,12 +378,7 @@ mod tests {
             clips: Vec::new(),
         };
         onto_handles(&mut rig, &own).expect("same mesh");
-        let argmax = |v: usize| {
-            (0..k)
-                .max_by(|&a, &b| rig.row(v)[a].total_cmp(&rig.row(v)[b]))
-                .expect("handles")
-        };
-        assert_eq!([argmax(0), argmax(1), argmax(2)], [0, 11, 14]);
+        assert_eq!([0, 1, 2].map(|v| rig.dominant(v)), [0, 11, 14]);
         let mut joints: Vec<_> = rig
             .skeleton_joints
             .iter()

@@ -849,11 +849,7 @@ fn a_mechs_pelvis_goes_to_the_trunk_not_to_the_thigh_it_leans_to() {
     let k = pred.rig.handle_count();
     let mut share = vec![0.0f32; k];
     for v in 0..n {
-        let row = pred.rig.row(v);
-        let top = (0..k)
-            .max_by(|&a, &b| row[a].total_cmp(&row[b]))
-            .expect("handles");
-        share[top] += 1.0 / n as f32;
+        share[pred.rig.dominant(v)] += 1.0 / n as f32;
     }
     let (hips, thigh_l, thigh_r) = (share[0], share[11], share[14]);
     assert!(hips > 0.01, "the hips hold {hips} of the vertices");
