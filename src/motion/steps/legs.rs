@@ -13,6 +13,8 @@ const SHORTEST_BONE: f32 = 0.08;
 const SHORTEST_LEG: f32 = 0.15;
 /// A thigh or shin leans at most this far from hanging straight down at rest (radians).
 const MOST_LEAN: f32 = std::f32::consts::FRAC_PI_4;
+/// A handle whose weight is below this on every vertex hangs from no leg part: it moves nothing.
+const NEGLIGIBLE: f32 = 0.05;
 /// A foot's joint with the shin at least this high above the sole (heights)…
 const SOLE_TO_ANKLE: f32 = 0.02;
 /// …and at most this high (heights); a higher joint above the sole is a knee.
@@ -296,7 +298,19 @@ impl Legs {
                 follows[h] = Some((i, part));
             }
         }
+        let parts: Vec<usize> = legs.iter().flat_map(Leg::handles).collect();
+        let v = rest.len().min(rig.weights.len() / k.max(1));
         for h in 0..k {
+            // A handle that moves no vertex by more than a trace is left as the motion moves it:
+            // what it would carry cannot be seen, and how the motion model moves it (as its training
+            // data's fits did) is part of the motion (moved with the legs, the evaluator reads a
+            // run as a walk: `docs/EVAL.md`, session 37).
+            let most = (0..v)
+                .map(|i| rig.weights[i * k + h])
+                .fold(0.0f32, f32::max);
+            if most < NEGLIGIBLE && !parts.contains(&h) {
+                continue;
+            }
             // The nearest leg part up the tree (a loop-free tree from handle 0: at most k steps), for
             // a handle that hangs below that leg's hip.
             let mut at = h;

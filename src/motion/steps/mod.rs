@@ -44,16 +44,28 @@ const PATH_SIGMA: f32 = 0.4;
 /// Hips this far above their median height (heights) are leaving the ground, and this far have left
 /// it.
 const AIRBORNE: [f32; 2] = [0.05, 0.12];
-/// A foot the motion lifts this far above where it stands (heights) starts to keep the motion's own
+/// A foot the motion lifts this far above its own swing (heights) starts to keep the motion's own
 /// path, and from this far keeps it whole.
 const GESTURE: [f32; 2] = [0.1, 0.2];
+/// A swing lifts the ankle as high as the motion's own feet swing where the body travels (their
+/// ankles' 90th less 10th percentile of height: real walks 2–6 % of the height, runs 7–33 %, the
+/// denoiser's alike), at least as high as its speed asks (`gait`), at most this share of the height.
+const MOST_LIFT: f32 = 0.35;
+/// A swinging foot keeps at least this share of its rest distance to the side of the hips: a
+/// straight line from one footfall to the next crosses the other leg in a turn.
+const KEEP_SIDE: f32 = 0.5;
 /// The IK reaches to this share of the leg's length, never quite straight.
 const REACH: f32 = 0.995;
 /// Where the motion's own feet already take turns this well (`feet::Gait`'s stepping over
-/// [`OWN_STEPS_WINDOW`] around a frame: real walks 0.98, the denoiser's shuffles 0.2–0.4) the steps
+/// [`OWN_STEPS_WINDOW`] around a frame: real walks 0.98, real runs 0.7–0.9 as no foot stands in
+/// their flight, the denoiser's shuffles 0.2–0.45) the steps
 /// start to give way to them, and from the second figure they keep their own legs and path: a real
 /// walk's style (a limp, a march, a tiptoe) is the motion's, not one gait's.
-const OWN_STEPS: [f32; 2] = [0.6, 0.8];
+const OWN_STEPS: [f32; 2] = [0.5, 0.65];
+/// σ (seconds) of the filter on where the body faces, as the feet are set down and held: the hips
+/// twist with each step (±30° in real walks, more in the denoiser's), the feet point where the body
+/// heads.
+const HEADING_SIGMA: f32 = 0.4;
 /// Seconds around each frame over which the motion's own stepping is measured: a walk's cycle.
 const OWN_STEPS_WINDOW: f32 = 1.2;
 
@@ -144,13 +156,14 @@ impl Legs {
             // Where the foot stands: beside the body as it stands at rest, turned with the body, at
             // the height the motion's ankle keeps when it is down.
             let beside = Vec3::new(leg.ankle.x - rest_hips.x, 0.0, leg.ankle.z - rest_hips.z);
+            let heading = heading(&world, leg.body, HEADING_SIGMA * fps);
             let mut heights: Vec<f32> = (0..n)
                 .map(|f| world[f][leg.foot].apply(leg.ankle).y)
                 .collect();
             heights.sort_by(f32::total_cmp);
             let down = heights[n / 10];
             let footfall = |t: f32| {
-                let (at, facing) = gait.body_at(t, &hips, &body, &world, leg.body);
+                let (at, facing) = gait.body_at(t, &hips, &body, &heading);
                 let yaw = yaw_towards(facing);
                 Vec3::new(at.x, down, at.z) + yaw * beside
             };
@@ -159,12 +172,15 @@ impl Legs {
             let ankles: Vec<Vec3> = (0..n)
                 .map(|f| world[f][leg.foot].apply(leg.ankle))
                 .collect();
+            let lift = own_lift(&ankles, &travel).min(MOST_LIFT * self.height);
             let own: Vec<f32> = (ankles.iter())
                 .map(|a| {
-                    let lifted = (a.y - down) / self.height;
+                    let lifted = (a.y - down - lift) / self.height;
                     1.0 - smoothstep((lifted - GESTURE[0]) / (GESTURE[1] - GESTURE[0]))
                 })
                 .collect();
+            let side = beside.x.abs() * KEEP_SIDE;
+            let sign = beside.x.signum();
             let weight: Vec<f32> = (gaussian(&own, sigma).iter().zip(&travel))
                 .map(|(o, t)| o * t)
                 .collect();
@@ -173,9 +189,16 @@ impl Legs {
                     continue;
                 }
                 let ankle = ankles[f];
-                let (target, flat) = gait.target(f, offset, &footfall, self.height);
+                let (mut target, flat) = gait.target(f, offset, &footfall, lift);
+                // Swinging, the foot keeps to its side of the hips, easing in and out with the arc.
+                let right = yaw_towards(heading[f]) * Vec3::X;
+                let short = side - sign * (target - hips[f]).dot(right);
+                if side > 0.0 && short > 0.0 {
+                    target += right * sign * short * (1.0 - flat);
+                }
                 let target = ankle.lerp(target, weight[f]);
-                let [t, s, o] = self.reach(leg, &world[f], ankle, target, flat * weight[f]);
+                let [t, s, o] =
+                    self.reach(leg, &world[f], heading[f], ankle, target, flat * weight[f]);
                 moved[f][leg.thigh] = Some(t);
                 moved[f][leg.shin] = Some(s);
                 moved[f][leg.foot] = Some(if leg.foot == leg.shin { s } else { o });
@@ -258,12 +281,13 @@ impl Legs {
 
     /// Thigh, shin and foot turned so that the ankle lands on `target` (as near as the leg reaches),
     /// each rebuilt at the pivot it shares with its parent; the knee bends to its side, and the foot
-    /// is turned level with the ground by `flat` (0: the motion's own turn, 1: as it rests, facing
-    /// where the body faces).
+    /// is turned level with the ground by `flat` (0: the motion's own turn, 1: as it rests, pointing
+    /// along `facing`).
     fn reach(
         &self,
         leg: &Leg,
         world: &[Rigid],
+        facing: Vec3,
         ankle: Vec3,
         target: Vec3,
         flat: f32,
@@ -284,7 +308,6 @@ impl Legs {
             (upper - lower).abs() + 1e-4,
             (REACH * (upper + lower)).max(own),
         );
-        let facing = facing(&world[leg.body]);
         let perp = |v: Vec3| v - along * v.dot(along);
         // The knee bends to the side it sits on at rest (off the line from hip to ankle, turned with
         // the thigh); for a leg straight at rest, the side it bent to in the motion, or forwards.
@@ -326,6 +349,21 @@ impl Legs {
     }
 }
 
+/// How high an ankle swings where the body travels (weight in `travel` over ½): its 90th less 10th
+/// percentile of height there, or over the whole motion where it travels less than that.
+fn own_lift(ankles: &[Vec3], travel: &[f32]) -> f32 {
+    let mut heights: Vec<f32> = (ankles.iter().zip(travel))
+        .filter(|(_, t)| **t > 0.5)
+        .map(|(a, _)| a.y)
+        .collect();
+    if heights.len() < 5 {
+        heights = ankles.iter().map(|a| a.y).collect();
+    }
+    heights.sort_by(f32::total_cmp);
+    let k = heights.len();
+    heights[(k * 9 / 10).min(k - 1)] - heights[k / 10]
+}
+
 /// The feet's finishing passes: steps where `legs` are given (legs of handles in `fixed` kept), then
 /// the planted feet kept from sliding.
 pub fn footwork(
@@ -348,6 +386,15 @@ pub fn footwork(
         ..options
     };
     feet.plant(rest, rig, &stepped, &options)
+}
+
+/// Where handle `body` heads along the ground in each frame: its facing filtered over `sigma`
+/// frames (its own facing where it spins too fast for the filter to say).
+fn heading(world: &[Vec<Rigid>], body: usize, sigma: f32) -> Vec<Vec3> {
+    let raw: Vec<Vec3> = world.iter().map(|w| facing(&w[body])).collect();
+    (gaussian(&raw, sigma).iter().zip(&raw))
+        .map(|(s, r)| if s.length() > 0.3 { s.normalize() } else { *r })
+        .collect()
 }
 
 /// Where a handle placed by `world` faces along the ground: its rest +Z, turned and flattened.
@@ -494,6 +541,88 @@ mod tests {
         // Kept legs are kept.
         let kept = legs.step(&shuffle, &[false, true, true, true, true, true, true]);
         assert_eq!(kept.data, shuffle.data);
+    }
+
+    #[test]
+    fn the_steps_swing_as_high_as_the_motion_lifts_its_feet() {
+        // A run's shuffle: the feet glide with the body but rise in turn by `lift` (heights 1.0).
+        let (rest, rig) = legged();
+        let feet = Feet::new(&rest, &rig).expect("two feet");
+        let legs = Legs::new(&rest, &rig, &feet).expect("two legs");
+        let lifted = |lift: f32| {
+            let mut m = moving(80, 1.2, 0.01, 0.0);
+            for f in 0..m.frame_count() {
+                let frame = m.frame(f);
+                let phase = f as f32 * std::f32::consts::TAU / 14.0;
+                for (side, shift) in [(0usize, 0.0f32), (1, std::f32::consts::PI)] {
+                    let up = Vec3::Y * lift * (phase + shift).sin().max(0.0);
+                    for h in (1..=3).map(|part| part + 3 * side) {
+                        let t = frame.local_translation[h] + up;
+                        m.set_local(f, h, t, frame.local_rotation[h]);
+                    }
+                }
+            }
+            m
+        };
+        let high = feet
+            .gait(&rest, &rig, &legs.step(&lifted(0.2), &[]))
+            .expect("moving");
+        let low = feet
+            .gait(&rest, &rig, &legs.step(&lifted(0.02), &[]))
+            .expect("moving");
+        assert!(
+            high.stepping > 0.6 && low.stepping > 0.6,
+            "{high:?} {low:?}"
+        );
+        assert!(high.lift > 0.12, "the feet swing as high as they rose: {high:?}");
+        // At 2.7 leg lengths a second the speed asks for more than the motion's 0.02, not for 0.2.
+        assert!(low.lift > 0.03 && low.lift < 0.1, "{low:?}");
+    }
+
+    #[test]
+    fn a_handle_that_moves_no_vertex_is_left_as_the_motion_moves_it() {
+        // Handle 7 holds a trace of the left shin (1 % of its vertices' weight), handle 8 two fifths
+        // of the left sole: both move with the leg in the motion.
+        let (rest, rig7) = legged();
+        let k = 9;
+        let mut weights = Vec::with_capacity(rest.len() * k);
+        for v in 0..rest.len() {
+            let mut row = rig7.weights[v * 7..v * 7 + 7].to_vec();
+            row.extend([0.0, 0.0]);
+            if row[2] == 1.0 {
+                (row[2], row[7]) = (0.99, 0.01);
+            }
+            if row[3] == 1.0 {
+                (row[3], row[8]) = (0.6, 0.4);
+            }
+            weights.extend(row);
+        }
+        let mut handles = rig7.handles.clone();
+        handles.extend([Vec3::new(-0.1, 0.15, 0.0), Vec3::new(-0.1, 0.0, 0.04)]);
+        let names = (0..k).map(|h| format!("h{h}")).collect();
+        let rig = HandleRig::skinned(names, handles, weights);
+        let feet = Feet::new(&rest, &rig).expect("two feet");
+        let legs = Legs::new(&rest, &rig, &feet).expect("two legs");
+        let shuffle7 = moving(80, 0.6, 0.01, 0.0);
+        let mut shuffle = HandleMotion::new(k, shuffle7.fps);
+        for f in 0..shuffle7.frame_count() {
+            let (a, mut b) = (shuffle7.frame(f), HandleFrame::rest(k));
+            b.root_translation = a.root_translation;
+            b.local_translation[..7].copy_from_slice(&a.local_translation);
+            (b.local_translation[7], b.local_translation[8]) =
+                (a.local_translation[2], a.local_translation[3]);
+            shuffle.push_frame(&b);
+        }
+        let stepped = legs.step(&shuffle, &[]);
+        assert!(feet.gait(&rest, &rig, &stepped).expect("moving").stepping > 0.7);
+        let mut sole_moved = false;
+        for f in 0..stepped.frame_count() {
+            let (a, b) = (stepped.frame(f), shuffle.frame(f));
+            assert_eq!(a.local_translation[7], b.local_translation[7], "frame {f}");
+            assert_eq!(a.local_rotation[7], b.local_rotation[7], "frame {f}");
+            sole_moved |= (a.local_translation[8] - b.local_translation[8]).length() > 0.01;
+        }
+        assert!(sole_moved, "the sole's second handle stays with its foot");
     }
 
     #[test]
