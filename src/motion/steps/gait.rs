@@ -4,12 +4,11 @@ use glam::Vec3;
 
 use super::smoothstep;
 
-/// A swing lifts the ankle at most this share of its stride: a short step stays low, whatever the
-/// motion's own lift.
+/// A swing lifts the ankle this many leg lengths at a walk and at a run (real walks' ankles rise 2–6 %
+/// of the height, runs' 7–33 %: a run lifted like a walk reads as a walk)…
+const LIFT: [f32; 2] = [0.08, 0.3];
+/// …and at most this share of its stride: a short step stays low.
 const LIFT_PER_STRIDE: f32 = 0.6;
-/// A swing lifts the ankle at least this many leg lengths at a walk and at a run: real walks' ankles
-/// rise 2–6 % of the height, runs' 7–33 %.
-const LEAST_LIFT: [f32; 2] = [0.08, 0.3];
 /// A standing foot carries the body at most this many leg lengths: a straight leg reaches about as
 /// far ahead of the hip and behind it.
 const MOST_STANCE: f32 = 0.75;
@@ -22,8 +21,8 @@ pub(super) struct Gait {
     pub(super) phase: Vec<f32>,
     /// Share of each cycle a foot stands, per frame.
     pub(super) duty: Vec<f32>,
-    /// How high a swing lifts the ankle at least, per frame (the motion's units).
-    pub(super) least_lift: Vec<f32>,
+    /// How high a swing lifts the ankle, per frame (the motion's units).
+    pub(super) lift: Vec<f32>,
     /// Seconds per cycle at the first and last frames, to reach footfalls before and after.
     pub(super) period: [f32; 2],
     pub(super) fps: f32,
@@ -65,8 +64,8 @@ impl Gait {
         Self {
             phase,
             duty: speeds.iter().map(|s| duty(*s)).collect(),
-            least_lift: (speeds.iter())
-                .map(|s| leg * (LEAST_LIFT[0] + (LEAST_LIFT[1] - LEAST_LIFT[0]) * running(*s)))
+            lift: (speeds.iter())
+                .map(|s| leg * (LIFT[0] + (LIFT[1] - LIFT[0]) * running(*s)))
                 .collect(),
             period: [period(speeds[0]), period(speeds[n - 1])],
             fps,
@@ -117,15 +116,14 @@ impl Gait {
     }
 
     /// Where a leg of phase `offset` puts its ankle in frame `f`: held at its footfall while it
-    /// stands, from one footfall to the next along an arc while it swings, as high as `lift` (the
-    /// motion's own swing) or its speed asks, lower on a short step; and how flat the foot is held
-    /// (1 standing, easing to the motion's own turn in mid-swing).
+    /// stands, from one footfall to the next along an arc while it swings, as high as its speed asks
+    /// (lower on a short step); and how flat the foot is held (1 standing, easing to the motion's own
+    /// turn in mid-swing).
     pub(super) fn target(
         &self,
         f: usize,
         offset: f32,
         footfall: &dyn Fn(f32) -> Vec3,
-        lift: f32,
     ) -> (Vec3, f32) {
         let duty = self.duty[f];
         let p = self.phase[f] + offset;
@@ -139,7 +137,7 @@ impl Gait {
         let (from, to) = (fall(cycle), fall(cycle + 1.0));
         let phi = (within - duty) / (1.0 - duty);
         let stride = Vec3::new(to.x - from.x, 0.0, to.z - from.z).length();
-        let lift = lift.max(self.least_lift[f]).min(LIFT_PER_STRIDE * stride);
+        let lift = self.lift[f].min(LIFT_PER_STRIDE * stride);
         let arc = (std::f32::consts::PI * phi).sin();
         (
             from.lerp(to, smoothstep(phi)) + Vec3::Y * lift * arc,

@@ -9,11 +9,14 @@
 //! from how far it goes: a cycle in `gait::period` seconds (shorter as it goes faster, in leg lengths per
 //! second), each foot standing `gait::duty` of it, the legs taking turns (two alternate, four trot, six
 //! walk in tripods). A standing foot is held level where the body was halfway through its stance,
-//! beside it as at rest; a swinging one goes from one footfall to the next along an arc; thigh and
-//! shin turn so that the ankle gets there, the knee in the plane it bent in. Each part of the leg is
-//! rebuilt from the pivot it shares with its parent (so the joints stay closed), and what hangs off a
-//! part of the leg (a boot, a toe) moves with it. The network's legs are kept where the body stands,
-//! turns on the spot or leaves the ground, its upper body everywhere.
+//! beside it as at rest, pointing where the body heads (its facing filtered: the hips twist with
+//! each step); a swinging one goes from one footfall to the next along an arc as high as its speed
+//! asks (a walk's ankle rises 4 % of the height, a run's 15 %), kept on its side of the hips; thigh and shin turn so that the ankle gets there, the knee in the
+//! plane it bent in. Each part of the leg is rebuilt from the pivot it shares with its parent (so the
+//! joints stay closed), and what hangs off a part of the leg (a boot, a toe) moves with it — but a
+//! handle that carries no more than a trace of any vertex keeps the motion's own transform. The
+//! network's legs are kept where the body stands, turns on the spot or leaves the ground, its upper
+//! body everywhere.
 //!
 //! The legs are found on the rig, whatever the character: from each sole of [`Feet`] up the joints, a
 //! foot, a shin and a thigh (or a shin that carries the sole, and a thigh) hanging one below the
@@ -44,13 +47,9 @@ const PATH_SIGMA: f32 = 0.4;
 /// Hips this far above their median height (heights) are leaving the ground, and this far have left
 /// it.
 const AIRBORNE: [f32; 2] = [0.05, 0.12];
-/// A foot the motion lifts this far above its own swing (heights) starts to keep the motion's own
+/// A foot the motion lifts this far above where it stands (heights) starts to keep the motion's own
 /// path, and from this far keeps it whole.
 const GESTURE: [f32; 2] = [0.1, 0.2];
-/// A swing lifts the ankle as high as the motion's own feet swing where the body travels (their
-/// ankles' 90th less 10th percentile of height: real walks 2–6 % of the height, runs 7–33 %, the
-/// denoiser's alike), at least as high as its speed asks (`gait`), at most this share of the height.
-const MOST_LIFT: f32 = 0.35;
 /// A swinging foot keeps at least this share of its rest distance to the side of the hips: a
 /// straight line from one footfall to the next crosses the other leg in a turn.
 const KEEP_SIDE: f32 = 0.5;
@@ -172,10 +171,9 @@ impl Legs {
             let ankles: Vec<Vec3> = (0..n)
                 .map(|f| world[f][leg.foot].apply(leg.ankle))
                 .collect();
-            let lift = own_lift(&ankles, &travel).min(MOST_LIFT * self.height);
             let own: Vec<f32> = (ankles.iter())
                 .map(|a| {
-                    let lifted = (a.y - down - lift) / self.height;
+                    let lifted = (a.y - down) / self.height;
                     1.0 - smoothstep((lifted - GESTURE[0]) / (GESTURE[1] - GESTURE[0]))
                 })
                 .collect();
@@ -189,7 +187,7 @@ impl Legs {
                     continue;
                 }
                 let ankle = ankles[f];
-                let (mut target, flat) = gait.target(f, offset, &footfall, lift);
+                let (mut target, flat) = gait.target(f, offset, &footfall);
                 // Swinging, the foot keeps to its side of the hips, easing in and out with the arc.
                 let right = yaw_towards(heading[f]) * Vec3::X;
                 let short = side - sign * (target - hips[f]).dot(right);
@@ -347,21 +345,6 @@ impl Legs {
             at(r_foot, leg.ankle, ankle_new),
         ]
     }
-}
-
-/// How high an ankle swings where the body travels (weight in `travel` over ½): its 90th less 10th
-/// percentile of height there, or over the whole motion where it travels less than that.
-fn own_lift(ankles: &[Vec3], travel: &[f32]) -> f32 {
-    let mut heights: Vec<f32> = (ankles.iter().zip(travel))
-        .filter(|(_, t)| **t > 0.5)
-        .map(|(a, _)| a.y)
-        .collect();
-    if heights.len() < 5 {
-        heights = ankles.iter().map(|a| a.y).collect();
-    }
-    heights.sort_by(f32::total_cmp);
-    let k = heights.len();
-    heights[(k * 9 / 10).min(k - 1)] - heights[k / 10]
 }
 
 /// The feet's finishing passes: steps where `legs` are given (legs of handles in `fixed` kept), then
@@ -544,39 +527,22 @@ mod tests {
     }
 
     #[test]
-    fn the_steps_swing_as_high_as_the_motion_lifts_its_feet() {
-        // A run's shuffle: the feet glide with the body but rise in turn by `lift` (heights 1.0).
+    fn a_run_swings_its_feet_higher_than_a_walk() {
         let (rest, rig) = legged();
         let feet = Feet::new(&rest, &rig).expect("two feet");
         let legs = Legs::new(&rest, &rig, &feet).expect("two legs");
-        let lifted = |lift: f32| {
-            let mut m = moving(80, 1.2, 0.01, 0.0);
-            for f in 0..m.frame_count() {
-                let frame = m.frame(f);
-                let phase = f as f32 * std::f32::consts::TAU / 14.0;
-                for (side, shift) in [(0usize, 0.0f32), (1, std::f32::consts::PI)] {
-                    let up = Vec3::Y * lift * (phase + shift).sin().max(0.0);
-                    for h in (1..=3).map(|part| part + 3 * side) {
-                        let t = frame.local_translation[h] + up;
-                        m.set_local(f, h, t, frame.local_rotation[h]);
-                    }
-                }
-            }
-            m
+        let gait = |speed: f32| {
+            let stepped = legs.step(&moving(80, speed, 0.01, 0.0), &[]);
+            feet.gait(&rest, &rig, &stepped).expect("moving")
         };
-        let high = feet
-            .gait(&rest, &rig, &legs.step(&lifted(0.2), &[]))
-            .expect("moving");
-        let low = feet
-            .gait(&rest, &rig, &legs.step(&lifted(0.02), &[]))
-            .expect("moving");
+        // Legs of 0.45: 1.1 and 3.6 leg lengths a second.
+        let (walk, run) = (gait(0.5), gait(1.6));
         assert!(
-            high.stepping > 0.6 && low.stepping > 0.6,
-            "{high:?} {low:?}"
+            walk.stepping > 0.7 && run.stepping > 0.7,
+            "{walk:?} {run:?}"
         );
-        assert!(high.lift > 0.12, "the feet swing as high as they rose: {high:?}");
-        // At 2.7 leg lengths a second the speed asks for more than the motion's 0.02, not for 0.2.
-        assert!(low.lift > 0.03 && low.lift < 0.1, "{low:?}");
+        assert!(walk.lift < 0.05, "a walk's feet stay low: {walk:?}");
+        assert!(run.lift > 0.08, "a run's feet swing high: {run:?}");
     }
 
     #[test]
