@@ -303,8 +303,8 @@ impl Legs {
         for h in 0..k {
             // A handle that moves no vertex by more than a trace is left as the motion moves it:
             // what it would carry cannot be seen, and how the motion model moves it (as its training
-            // data's fits did) is part of the motion (moved with the legs, the evaluator reads a
-            // run as a walk: `docs/EVAL.md`, session 37).
+            // data's fits did) is part of the motion (moved with the legs, such handles made the
+            // evaluator take runs and walking turns for other motions: `docs/EVAL.md`, session 37).
             let most = (0..v)
                 .map(|i| rig.weights[i * k + h])
                 .fold(0.0f32, f32::max);

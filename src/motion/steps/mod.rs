@@ -11,12 +11,12 @@
 //! walk in tripods). A standing foot is held level where the body was halfway through its stance,
 //! beside it as at rest, pointing where the body heads (its facing filtered: the hips twist with
 //! each step); a swinging one goes from one footfall to the next along an arc as high as its speed
-//! asks (a walk's ankle rises 4 % of the height, a run's 15 %), kept on its side of the hips; thigh and shin turn so that the ankle gets there, the knee in the
-//! plane it bent in. Each part of the leg is rebuilt from the pivot it shares with its parent (so the
-//! joints stay closed), and what hangs off a part of the leg (a boot, a toe) moves with it — but a
-//! handle that carries no more than a trace of any vertex keeps the motion's own transform. The
-//! network's legs are kept where the body stands, turns on the spot or leaves the ground, its upper
-//! body everywhere.
+//! asks (a walk's ankle rises 4 % of the height, a run's 15 %), kept on its side of the hips; thigh
+//! and shin turn so that the ankle gets there, the knee in the plane it bent in. Each part of the leg
+//! is rebuilt from the pivot it shares with its parent (so the joints stay closed), and what hangs off
+//! a part of the leg (a boot, a toe) moves with it — but a handle that carries no more than a trace of
+//! any vertex keeps the motion's own transform. The network's legs are kept where the body stands,
+//! turns on the spot or leaves the ground, its upper body everywhere.
 //!
 //! The legs are found on the rig, whatever the character: from each sole of [`Feet`] up the joints, a
 //! foot, a shin and a thigh (or a shin that carries the sole, and a thigh) hanging one below the
@@ -57,9 +57,9 @@ const KEEP_SIDE: f32 = 0.5;
 const REACH: f32 = 0.995;
 /// Where the motion's own feet already take turns this well (`feet::Gait`'s stepping over
 /// [`OWN_STEPS_WINDOW`] around a frame: real walks 0.98, real runs 0.7–0.9 as no foot stands in
-/// their flight, the denoiser's shuffles 0.2–0.45) the steps
-/// start to give way to them, and from the second figure they keep their own legs and path: a real
-/// walk's style (a limp, a march, a tiptoe) is the motion's, not one gait's.
+/// their flight, the denoiser's shuffles 0.2–0.45) the steps start to give way to them, and from the
+/// second figure they keep their own legs and path: a real walk's style (a limp, a march, a tiptoe)
+/// is the motion's, not one gait's.
 const OWN_STEPS: [f32; 2] = [0.5, 0.65];
 /// σ (seconds) of the filter on where the body faces, as the feet are set down and held: the hips
 /// twist with each step (±30° in real walks, more in the denoiser's), the feet point where the body
