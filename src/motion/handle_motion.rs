@@ -186,6 +186,19 @@ impl HandleRig {
             .unwrap_or(0)
     }
 
+    /// Per handle, its largest weight on any vertex of the skin: a handle under a trace (say 0.05)
+    /// moves nothing that can be seen, however it turns.
+    pub fn largest_weights(&self) -> Vec<f32> {
+        let k = self.handle_count();
+        let mut most = vec![0.0f32; k];
+        for row in self.weights.chunks_exact(k.max(1)) {
+            for (m, w) in most.iter_mut().zip(row) {
+                *m = m.max(*w);
+            }
+        }
+        most
+    }
+
     /// Vertex `v`'s blended weights (see [`HandleRig::blend`]): the joints' and masses' source.
     pub fn blend_row(&self, v: usize) -> &[f32] {
         let k = self.handle_count();
@@ -561,6 +574,17 @@ impl HandleMotion {
 mod tests {
     use super::*;
     use glam::Quat;
+
+    #[test]
+    fn largest_weights_are_each_handles_most_on_any_vertex() {
+        let names = ["a", "b", "c"].map(String::from).to_vec();
+        let rig = HandleRig::skinned(
+            names,
+            vec![Vec3::ZERO; 3],
+            vec![1.0, 0.0, 0.0, 0.7, 0.29, 0.01, 0.2, 0.78, 0.02],
+        );
+        assert_eq!(rig.largest_weights(), vec![1.0, 0.78, 0.02]);
+    }
 
     #[test]
     fn a_rest_turn_turns_about_its_pivot_and_undoes() {

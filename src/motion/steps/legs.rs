@@ -299,16 +299,13 @@ impl Legs {
             }
         }
         let parts: Vec<usize> = legs.iter().flat_map(Leg::handles).collect();
-        let v = rest.len().min(rig.weights.len() / k.max(1));
+        let largest = rig.largest_weights();
         for h in 0..k {
             // A handle that moves no vertex by more than a trace is left as the motion moves it:
             // what it would carry cannot be seen, and how the motion model moves it (as its training
             // data's fits did) is part of the motion (moved with the legs, such handles made the
             // evaluator take runs and walking turns for other motions: `docs/EVAL.md`, session 37).
-            let most = (0..v)
-                .map(|i| rig.weights[i * k + h])
-                .fold(0.0f32, f32::max);
-            if most < NEGLIGIBLE && !parts.contains(&h) {
+            if largest[h] < NEGLIGIBLE && !parts.contains(&h) {
                 continue;
             }
             // The nearest leg part up the tree (a loop-free tree from handle 0: at most k steps), for

@@ -1,5 +1,8 @@
-//! The handles over the viewport: a dot each (root in red, kept ones ringed), a click to select one,
-//! Ctrl+click to keep or free it in a locked regeneration.
+//! The handles over the viewport: a dot each (root in red, kept ones ringed, those that move no
+//! vertex small and dim), a click to select one, Ctrl+click to keep or free it in a locked
+//! regeneration.
+
+use std::sync::Arc;
 
 use eframe::egui;
 
@@ -34,6 +37,16 @@ impl TapmoApp {
             .as_ref()
             .map(|k| k.handles(&rig))
             .unwrap_or_default();
+        // Handles that carry no more than a trace of any vertex float where the motion model puts
+        // them, often off the body: drawn small and dim, so that the rig reads as what moves.
+        let largest = match &self.rt.largest_weights {
+            Some((of, w)) if Arc::ptr_eq(of, &rig) => w.clone(),
+            _ => {
+                let w = rig.largest_weights();
+                self.rt.largest_weights = Some((rig.clone(), w.clone()));
+                w
+            }
+        };
         for (h, p) in on_screen.iter().enumerate() {
             let Some(p) = p else { continue };
             let selected = self.rt.selected_handle == Some(h);
@@ -41,12 +54,15 @@ impl TapmoApp {
                 // Kept handles: a ring in the lock colour.
                 painter.circle_stroke(*p, 6.5, egui::Stroke::new(2.0, KEPT_COLOR));
             }
-            let fill = if h == 0 {
-                egui::Color32::from_rgb(230, 30, 30)
+            let empty = h != 0 && largest.get(h).is_some_and(|w| *w < EMPTY);
+            let (fill, radius) = if h == 0 {
+                (egui::Color32::from_rgb(230, 30, 30), 6.0)
+            } else if empty {
+                (egui::Color32::from_gray(120), 2.5)
             } else {
-                egui::Color32::from_gray(235)
+                (egui::Color32::from_gray(235), 4.0)
             };
-            painter.circle_filled(*p, if h == 0 { 6.0 } else { 4.0 }, fill);
+            painter.circle_filled(*p, radius, fill);
             if selected {
                 painter.circle_stroke(*p, 9.0, egui::Stroke::new(2.0, egui::Color32::YELLOW));
             }
@@ -81,6 +97,9 @@ impl TapmoApp {
         }
     }
 }
+
+/// A handle whose weight is below this on every vertex moves nothing that can be seen.
+const EMPTY: f32 = 0.05;
 
 /// The ring around handles a locked regeneration keeps.
 const KEPT_COLOR: egui::Color32 = egui::Color32::from_rgb(255, 150, 40);

@@ -39,6 +39,9 @@ pub struct Runtime {
     pub time: f32,
     pub playing: bool,
     pub selected_handle: Option<usize>,
+    /// Each handle's largest weight on any vertex, for the rig it was read from (the viewport dims
+    /// handles that move nothing).
+    pub largest_weights: Option<(Arc<HandleRig>, Vec<f32>)>,
     pub status: String,
     pub error: Option<String>,
     pub version: u64,
