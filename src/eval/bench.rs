@@ -894,7 +894,9 @@ const NOTES: &str = "
 - Table 1 embeds motions and texts with the shipped evaluator (`assets/models/evaluator.bpk`); R-Precision
   ranks each motion's own caption among 32 captions of distinct takes; FID is against the real windows'
   embeddings (so 0 for the real motions by construction); Diversity over 300 pairs (closer to the real
-  value is better); MModality over 20 samples of each of a few captions, 10 pairs each.
+  value is better); MModality over 20 samples of each of a few captions, 10 pairs each. The evaluator
+  reads every handle, those that hold no vertex too: a pass that moves an empty handle moves these
+  figures without changing the mesh (`docs/EVAL.md`, session 37).
 - ARAP: Σ over the mesh's edges of (length at frame n − rest length)², averaged over frames and windows, on
   the normalised body (height 1). Seen = bodies with training windows (the template bodies and the
   Quaternius characters trained on), unseen = characters kept out of training. Handle-FID: Fréchet distance
