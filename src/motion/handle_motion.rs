@@ -186,8 +186,11 @@ impl HandleRig {
             .unwrap_or(0)
     }
 
-    /// Per handle, its largest weight on any vertex of the skin: a handle under a trace (say 0.05)
-    /// moves nothing that can be seen, however it turns.
+    /// A handle whose weight is below this on every vertex moves nothing that can be seen, however it
+    /// turns: the steps leave it as the motion moves it, the viewport draws it small and grey.
+    pub const TRACE: f32 = 0.05;
+
+    /// Per handle, its largest weight on any vertex of the skin (see [`HandleRig::TRACE`]).
     pub fn largest_weights(&self) -> Vec<f32> {
         let k = self.handle_count();
         let mut most = vec![0.0f32; k];

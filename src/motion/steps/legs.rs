@@ -13,8 +13,6 @@ const SHORTEST_BONE: f32 = 0.08;
 const SHORTEST_LEG: f32 = 0.15;
 /// A thigh or shin leans at most this far from hanging straight down at rest (radians).
 const MOST_LEAN: f32 = std::f32::consts::FRAC_PI_4;
-/// A handle whose weight is below this on every vertex hangs from no leg part: it moves nothing.
-const NEGLIGIBLE: f32 = 0.05;
 /// A foot's joint with the shin at least this high above the sole (heights)…
 const SOLE_TO_ANKLE: f32 = 0.02;
 /// …and at most this high (heights); a higher joint above the sole is a knee.
@@ -298,14 +296,14 @@ impl Legs {
                 follows[h] = Some((i, part));
             }
         }
-        let parts: Vec<usize> = legs.iter().flat_map(Leg::handles).collect();
         let largest = rig.largest_weights();
         for h in 0..k {
-            // A handle that moves no vertex by more than a trace is left as the motion moves it:
+            // A handle that moves no vertex by more than a trace (`HandleRig::TRACE`) hangs from no
+            // leg part (a leg's own parts keep theirs, set above) and is left as the motion moves it:
             // what it would carry cannot be seen, and how the motion model moves it (as its training
             // data's fits did) is part of the motion (moved with the legs, such handles made the
             // evaluator take runs and walking turns for other motions: `docs/EVAL.md`, session 37).
-            if largest[h] < NEGLIGIBLE && !parts.contains(&h) {
+            if largest[h] < HandleRig::TRACE {
                 continue;
             }
             // The nearest leg part up the tree (a loop-free tree from handle 0: at most k steps), for

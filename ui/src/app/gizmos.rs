@@ -8,6 +8,7 @@ use eframe::egui;
 
 use super::state::TapmoApp;
 use tapmo::diffusion::animate::Keep;
+use tapmo::motion::HandleRig;
 
 impl TapmoApp {
     /// A dot per handle over the viewport (root in red, the selected one ringed and labelled); a click
@@ -39,14 +40,12 @@ impl TapmoApp {
             .unwrap_or_default();
         // Handles that carry no more than a trace of any vertex float where the motion model puts
         // them, often off the body: drawn small and dim, so that the rig reads as what moves.
-        let largest = match &self.rt.largest_weights {
-            Some((of, w)) if Arc::ptr_eq(of, &rig) => w.clone(),
-            _ => {
-                let w = rig.largest_weights();
-                self.rt.largest_weights = Some((rig.clone(), w.clone()));
-                w
-            }
-        };
+        let cached =
+            (self.rt.largest_weights.as_ref()).is_some_and(|(of, _)| Arc::ptr_eq(of, &rig));
+        if !cached {
+            self.rt.largest_weights = Some((rig.clone(), rig.largest_weights()));
+        }
+        let largest = (self.rt.largest_weights.as_ref()).map_or(&[][..], |(_, w)| w.as_slice());
         for (h, p) in on_screen.iter().enumerate() {
             let Some(p) = p else { continue };
             let selected = self.rt.selected_handle == Some(h);
@@ -54,7 +53,7 @@ impl TapmoApp {
                 // Kept handles: a ring in the lock colour.
                 painter.circle_stroke(*p, 6.5, egui::Stroke::new(2.0, KEPT_COLOR));
             }
-            let empty = h != 0 && largest.get(h).is_some_and(|w| *w < EMPTY);
+            let empty = h != 0 && largest.get(h).is_some_and(|w| *w < HandleRig::TRACE);
             let (fill, radius) = if h == 0 {
                 (egui::Color32::from_rgb(230, 30, 30), 6.0)
             } else if empty {
@@ -97,9 +96,6 @@ impl TapmoApp {
         }
     }
 }
-
-/// A handle whose weight is below this on every vertex moves nothing that can be seen.
-const EMPTY: f32 = 0.05;
 
 /// The ring around handles a locked regeneration keeps.
 const KEPT_COLOR: egui::Color32 = egui::Color32::from_rgb(255, 150, 40);
