@@ -130,6 +130,17 @@ struct Job<'a> {
     mirror: bool,
 }
 
+/// A Quaternius character as its cache body was made from it: its welded rest mesh (the cache body's
+/// vertices, in the file's units) and its skeleton with the skin per welded vertex.
+pub fn quaternius_body_mesh(data: &Path, id: &str) -> Result<(Mesh, SkeletalRig)> {
+    let c = crate::mesh::load(&data.join("quaternius").join(id))?;
+    let rig = c
+        .rig
+        .as_ref()
+        .ok_or_else(|| Error::invalid(id, "no skeleton"))?;
+    Ok(welded(&c.mesh, rig))
+}
+
 fn welded(mesh: &Mesh, rig: &SkeletalRig) -> (Mesh, SkeletalRig) {
     let topo = Topology::build(mesh);
     let mut first = vec![usize::MAX; topo.vertex_count()];

@@ -401,6 +401,60 @@ struct CheckBody {
 /// carry the rigs they were built with): what `tapmo eval --prompts-only --limbs` measures.
 pub struct Rerig<'a> {
     pub predictor: &'a crate::handles::HandlePredictor,
+    /// The training data (`../shared/data`), where a Quaternius character's own file is read so that
+    /// its skeleton can give its parts (`SkinOptions::joint_parts`), as `tapmo animate` rigs that
+    /// file; `None`, or the file absent, rigs the cache's mesh alone.
+    pub data: Option<&'a std::path::Path>,
+}
+
+impl Rerig<'_> {
+    /// The character `entry` rigged again: `(rig in the cache's units, shape feature, how)`.
+    fn rig(
+        &self,
+        entry: &crate::data::cache::BodyEntry,
+        body: &crate::data::cache::BodyRig,
+    ) -> Result<(crate::motion::HandleRig, Vec<f32>, &'static str)> {
+        let own = (self.data)
+            .filter(|_| entry.source == "quaternius" && self.predictor.skin().joint_parts)
+            .and_then(|data| crate::data::build::quaternius_body_mesh(data, &entry.id).ok())
+            .filter(|(mesh, _)| mesh.positions.len() == body.rest.len());
+        if let Some((mesh, skeleton)) = own {
+            let p = (self.predictor).predict_character(
+                &mesh,
+                Some(&skeleton),
+                crate::handles::UpAxis::Y,
+            )?;
+            if p.limbs.from_joints > 0 {
+                // Into the cache's units, as its body was.
+                let norm = crate::mesh::Normalization::from_points(&mesh.positions);
+                let mut rig = p.rig;
+                rig.handles = norm.apply(&rig.handles);
+                for t in &mut rig.rest_turns {
+                    t.pivot = norm.normalized_from_world(t.pivot);
+                }
+                for j in &mut rig.skeleton_joints {
+                    j.pivot = norm.normalized_from_world(j.pivot);
+                }
+                return Ok((rig, p.shape_feature, "parts from its skeleton"));
+            }
+        }
+        let normals = crate::mesh::Mesh::compute_normals(&body.rest, &body.triangles);
+        let n = body.triangles.len();
+        let mesh = crate::mesh::Mesh {
+            positions: body.rest.clone(),
+            normals,
+            uvs: Vec::new(),
+            triangles: body.triangles.clone(),
+            groups: vec![crate::mesh::Group {
+                name: entry.id.clone(),
+                triangles: 0..n,
+                material: 0,
+            }],
+            materials: vec![crate::mesh::Material::default()],
+        };
+        let p = self.predictor.predict(&mesh, crate::handles::UpAxis::Y)?;
+        Ok((p.rig, p.shape_feature, "predicted"))
+    }
 }
 
 /// Runs every check: `prompts` captions per check, one seed each, on `characters` (cache body ids;
@@ -426,23 +480,10 @@ pub fn run(
         let (entry, mut rig) = cache.body(id)?;
         let mut shape = entry.shape_feature.clone();
         if let Some(r) = rerig {
-            let normals = crate::mesh::Mesh::compute_normals(&rig.rest, &rig.triangles);
-            let n = rig.triangles.len();
-            let mesh = crate::mesh::Mesh {
-                positions: rig.rest.clone(),
-                normals,
-                uvs: Vec::new(),
-                triangles: rig.triangles.clone(),
-                groups: vec![crate::mesh::Group {
-                    name: id.into(),
-                    triangles: 0..n,
-                    material: 0,
-                }],
-                materials: vec![crate::mesh::Material::default()],
-            };
-            let p = r.predictor.predict(&mesh, crate::handles::UpAxis::Y)?;
-            shape = p.shape_feature;
-            rig.rig = p.rig;
+            let (rerigged, feature, how) = r.rig(entry, &rig)?;
+            eprintln!("{id}: rigged again, {how}");
+            shape = feature;
+            rig.rig = rerigged;
         }
         // The sampler closes the joints of the rig the network knows; rest turns come after.
         let joints = rig.sampler_closing(&options.joints);

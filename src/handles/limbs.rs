@@ -32,7 +32,7 @@ pub(super) const MIN_LIMB: f32 = 0.1;
 pub(super) const MIN_LIMB_SHARE: f32 = 0.005;
 /// A body deeper (front to back) than this many heights lies along its length: a dinosaur's or a
 /// quadruped's, whatever pairs of branches it has.
-const MOST_DEPTH: f32 = 1.0;
+pub(super) const MOST_DEPTH: f32 = 1.0;
 /// A foot's tip is this close to the lowest vertex (heights).
 pub(super) const FOOT_HEIGHT: f32 = 0.1;
 /// Two limbs are a pair when they meet the body this close to the same distance from its middle
@@ -175,6 +175,11 @@ pub struct LimbReport {
     /// ([`TRUNK_GIVES`]). The skin smooths a limb over its own, shorter radius there
     /// (`SkinOptions::limb_smoothing`), so its joints stay where they were laid.
     pub inside: Vec<f32>,
+    /// How many of a rigged character's joints said which vertices are which limb
+    /// ([`super::joint_parts`]); 0 when the limbs were found along the surface.
+    pub from_joints: usize,
+    /// Why a rigged character's skeleton gave no parts, when it was asked to.
+    pub joints_not_named: Option<String>,
 }
 
 /// Which way the motion data's bodies' arms point at rest (left, right; normalised space, measured as
@@ -187,7 +192,7 @@ pub const ARM_REST: [Vec3; 2] = [
 ];
 
 /// Arms within this angle of the data's rest (radians) are not turned.
-const TURN_BELOW: f32 = 0.09;
+pub(super) const TURN_BELOW: f32 = 0.09;
 
 const TRUNK: u32 = u32::MAX;
 
@@ -452,11 +457,6 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
             rest.len()
         ));
     };
-    let paired = |a: &Branch, b: &Branch| {
-        let span = a.length().min(b.length());
-        let with_span = |x: &Branch| Branch { span, ..x.clone() };
-        (with_span(a), with_span(b))
-    };
     let (arm_l, arm_r) = paired(&rest[i], &rest[j]);
     let (leg_l, leg_r) = paired(leg_l, leg_r);
     let found = [
@@ -469,6 +469,13 @@ fn limbs_of(graph: &MeshGraph, distance: &[f32]) -> Result<Vec<(Limb, Branch)>, 
         return Err(why);
     }
     Ok(found.to_vec())
+}
+
+/// A pair of limbs laid over the shorter one's length: a sword in one hand is that arm's end.
+pub(super) fn paired(a: &Branch, b: &Branch) -> (Branch, Branch) {
+    let span = a.length().min(b.length());
+    let with_span = |x: &Branch| Branch { span, ..x.clone() };
+    (with_span(a), with_span(b))
 }
 
 /// Why limbs found on a graph of `vertex_count` vertices are not limbs, if any holds less than
@@ -498,7 +505,33 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 /// canonical slots, is left as it was. Then, on a body that is its own mirror image, left and right are
 /// made one ([`super::mirror`]).
 pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
-    let mut report = lay(graph, weights, k);
+    let distance = distance_from_middle(graph);
+    lay_limbs_found(graph, weights, k, &distance, |distance| {
+        match limbs_of(graph, distance) {
+            Ok(limbs) => Ok((limbs, false)),
+            // A body on four legs gets its legs laid.
+            Err(why) => match super::four_legs::legs(graph, distance) {
+                Ok(legs) => Ok((legs, true)),
+                Err(legs_why) if depth(graph) > MOST_DEPTH => {
+                    Err(format!("{why}; nor four legs: {legs_why}"))
+                }
+                Err(_) => Err(why),
+            },
+        }
+    })
+}
+
+/// [`lay_limbs`] with the limbs `find` finds, their branches measured by `distance` (per graph
+/// vertex, heights; the distance from the body's middle for limbs found along the surface): `(limbs,
+/// whether they are four legs)`, or why there are none.
+pub(super) fn lay_limbs_found(
+    graph: &MeshGraph,
+    weights: &mut [f32],
+    k: usize,
+    distance: &[f32],
+    find: impl FnOnce(&[f32]) -> Result<(Vec<(Limb, Branch)>, bool), String>,
+) -> LimbReport {
+    let mut report = lay(graph, weights, k, distance, find);
     // Made one across the middle between the feet, or where none were found, across the plane that
     // gives the most vertices an image: a sword in one hand moves the box's middle, not the body's.
     let laid = !report.limbs.is_empty();
@@ -523,7 +556,13 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
     report
 }
 
-fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
+fn lay(
+    graph: &MeshGraph,
+    weights: &mut [f32],
+    k: usize,
+    distance: &[f32],
+    find: impl FnOnce(&[f32]) -> Result<(Vec<(Limb, Branch)>, bool), String>,
+) -> LimbReport {
     let not_laid = |why: String| LimbReport {
         not_laid: Some(why),
         ..Default::default()
@@ -541,21 +580,20 @@ fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
             graph.vertex_count()
         ));
     }
-    let distance = distance_from_middle(graph);
-    let (limbs, four_legs) = match limbs_of(graph, &distance) {
-        Ok(limbs) => (limbs, false),
-        // A body on four legs gets its legs laid.
-        Err(why) => match super::four_legs::legs(graph, &distance) {
-            Ok(legs) => (legs, true),
-            Err(legs_why) if depth(graph) > MOST_DEPTH => {
-                return not_laid(format!("{why}; nor four legs: {legs_why}"));
-            }
-            Err(_) => return not_laid(why),
-        },
+    if distance.len() != graph.vertex_count() {
+        return not_laid(format!(
+            "{} distances for {} vertices",
+            distance.len(),
+            graph.vertex_count()
+        ));
+    }
+    let (limbs, four_legs) = match find(distance) {
+        Ok(found) => found,
+        Err(why) => return not_laid(why),
     };
     let mut moved = 0.0f64;
     if four_legs {
-        moved += slots_off_the_legs(graph, weights, k, &distance, &limbs);
+        moved += slots_off_the_legs(graph, weights, k, distance, &limbs);
     }
     let mut inside = vec![0.0f32; graph.vertex_count()];
     for (limb, branch) in &limbs {
@@ -624,8 +662,8 @@ fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
                 _ => return None,
             }
             .normalize();
-            let d = branch.direction(*limb, graph, &distance);
-            let pivot = branch.ring(graph, &distance, 0.0, 0.1)?;
+            let d = branch.direction(*limb, graph, distance);
+            let pivot = branch.ring(graph, distance, 0.0, 0.1)?;
             (d.angle_between(rest) > TURN_BELOW).then(|| {
                 let turn = glam::Mat3::from_quat(glam::Quat::from_rotation_arc(d, rest));
                 (*limb, turn, pivot)
@@ -640,11 +678,12 @@ fn lay(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
         four_legs,
         mirrored: 0.0,
         inside,
+        ..Default::default()
     }
 }
 
 /// Front to back, in heights.
-fn depth(graph: &MeshGraph) -> f32 {
+pub(super) fn depth(graph: &MeshGraph) -> f32 {
     let p = &graph.positions;
     let range = |f: fn(&Vec3) -> f32| {
         p.iter()

@@ -11,6 +11,7 @@ pub mod eval;
 pub mod four_legs;
 pub mod graph;
 pub mod intrinsic;
+pub mod joint_parts;
 pub mod limbs;
 pub mod mirror;
 pub mod model;
@@ -77,6 +78,11 @@ pub struct SkinOptions {
     /// arms to the motion data's rest (`HandleRig::rest_turns`). Off in [`SkinOptions::default`], the
     /// rig the motion data and the network's training see; on in [`SkinOptions::authoring`].
     pub limbs: bool,
+    /// With `limbs`, on a rigged character where no limbs are found along the surface (a body of
+    /// separate pieces, three-toed feet), lay them along the limbs its skeleton's joint names say
+    /// ([`joint_parts`], [`HandlePredictor::predict_character`]); off in [`SkinOptions::default`], on
+    /// in [`SkinOptions::authoring`].
+    pub joint_parts: bool,
 }
 
 impl Default for SkinOptions {
@@ -88,6 +94,7 @@ impl Default for SkinOptions {
             chains: true,
             own_skin: own_skin::OwnSkin::Segmented,
             limbs: false,
+            joint_parts: false,
         }
     }
 }
@@ -101,12 +108,13 @@ impl SkinOptions {
     pub fn authoring() -> Self {
         Self {
             limbs: true,
+            joint_parts: true,
             ..Self::default()
         }
     }
 
     /// The skin is the blend as predicted: no piece bound, no smoothing, no chains, not the
-    /// character's own, the limbs not laid.
+    /// character's own, the limbs not laid, no parts from its joints.
     pub const BLEND: Self = Self {
         rigid_pieces: 0.0,
         smoothing: 0.0,
@@ -114,6 +122,7 @@ impl SkinOptions {
         chains: false,
         own_skin: own_skin::OwnSkin::Never,
         limbs: false,
+        joint_parts: false,
     };
 
     /// How pieces are bound, `None` when binding is off.
@@ -317,11 +326,42 @@ impl HandlePredictor {
     /// `(V × K weights, shape feature, what was laid)`. The shape feature is the network's own.
     pub fn graph_weights(&self, graph: &MeshGraph) -> (Vec<f32>, Vec<f32>, limbs::LimbReport) {
         let (mut w, f) = self.run_graph(graph);
-        let report = if self.skin.limbs && w.iter().all(|x| x.is_finite()) {
-            limbs::lay_limbs(graph, &mut w, self.config.handles)
+        let report = self.laid_limbs(graph, &mut w);
+        (w, f, report)
+    }
+
+    fn laid_limbs(&self, graph: &MeshGraph, w: &mut [f32]) -> limbs::LimbReport {
+        if self.skin.limbs && w.iter().all(|x| x.is_finite()) {
+            limbs::lay_limbs(graph, w, self.config.handles)
         } else {
             limbs::LimbReport::default()
-        };
+        }
+    }
+
+    /// The network's weights with the limbs laid ([`HandlePredictor::graph_weights`]), or, where none
+    /// are found along the surface and [`SkinOptions::joint_parts`] says, along the limbs `own`'s
+    /// skeleton names ([`joint_parts`]); the report says why neither was laid.
+    fn joint_weights(
+        &self,
+        graph: &MeshGraph,
+        topo: &Topology,
+        norm: &Normalization,
+        rot: Mat3,
+        own: &SkeletalRig,
+    ) -> (Vec<f32>, Vec<f32>, limbs::LimbReport) {
+        let (network, f) = self.run_graph(graph);
+        let mut w = network.clone();
+        let mut report = self.laid_limbs(graph, &mut w);
+        if !self.skin.limbs || !report.limbs.is_empty() || !w.iter().all(|x| x.is_finite()) {
+            return (w, f, report);
+        }
+        let mut named = network;
+        let k = self.config.handles;
+        let from_joints = joint_parts::lay(graph, topo, norm, rot, own, &mut named, k);
+        if from_joints.not_laid.is_none() {
+            return (named, f, from_joints);
+        }
+        report.joints_not_named = from_joints.not_laid;
         (w, f, report)
     }
 
@@ -362,6 +402,17 @@ impl HandlePredictor {
 
     /// Handles, weights (the skin, with the blend it was made from) and shape feature for any mesh.
     pub fn predict(&self, mesh: &Mesh, up: UpAxis) -> Result<Prediction> {
+        self.predict_from(mesh, None, up)
+    }
+
+    /// [`HandlePredictor::predict`], the limbs found from `own`'s skeleton where none are found along
+    /// the surface and [`SkinOptions::joint_parts`] says.
+    fn predict_from(
+        &self,
+        mesh: &Mesh,
+        own: Option<&SkeletalRig>,
+        up: UpAxis,
+    ) -> Result<Prediction> {
         if mesh.vertex_count() == 0 {
             return Err(Error::invalid("rig", "the mesh has no vertices"));
         }
@@ -373,7 +424,11 @@ impl HandlePredictor {
         topo.normals.iter_mut().for_each(|n| *n = rot * *n);
         let norm = Normalization::from_points(&topo.positions);
         let graph = MeshGraph::build(&topo, &norm, MAX_PROXY_VERTICES, self.config.max_neighbors);
-        let (gw, shape_feature, limbs) = self.graph_weights(&graph);
+        let (gw, shape_feature, limbs) =
+            match own.filter(|_| self.skin.limbs && self.skin.joint_parts) {
+                Some(own) => self.joint_weights(&graph, &topo, &norm, rot, own),
+                None => self.graph_weights(&graph),
+            };
         if gw.len() != graph.vertex_count() * k || gw.iter().any(|x| !x.is_finite()) {
             return Err(Error::invalid(
                 "rig",
@@ -453,7 +508,7 @@ impl HandlePredictor {
         own: Option<&SkeletalRig>,
         up: UpAxis,
     ) -> Result<Prediction> {
-        let mut p = self.predict(mesh, up)?;
+        let mut p = self.predict_from(mesh, own, up)?;
         let Some(own) = own else { return Ok(p) };
         let rigid = own_skin::rigid_share(&own.skin);
         if !self.skin.own_skin.takes(rigid) {

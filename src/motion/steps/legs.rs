@@ -191,8 +191,10 @@ impl Legs {
             else {
                 continue;
             };
-            // A foot: its joint with the shin low, and a thigh a bone above the shin.
-            let foot = (joint.y - ground <= LONGEST_FOOT * height)
+            // A foot: its joint with the shin low, and a thigh a bone above the shin. Where the names
+            // say the carrier is a shin, it is none however low its knee (the Knight's short legs).
+            let is_foot = !named || leg_part(carrier).is_some_and(|(_, level)| level == 2);
+            let foot = (is_foot && joint.y - ground <= LONGEST_FOOT * height)
                 .then(|| upper(above, joint.y + bone, &carriers))
                 .flatten();
             match foot {
@@ -253,7 +255,9 @@ impl Legs {
                 .any(|h| parts.iter().filter(|p| *p == h).count() > 1)
                 || parts.contains(&l.body)
         };
-        if legs.len() < 2 {
+        // A body on four legs steps on all four or none: the Stegosaurus stepping on its hind legs
+        // alone dragged its front ones.
+        if legs.len() < 2 || (on_four && legs.len() < 4) {
             return Err(format!(
                 "{} of {} feet end a leg of a thigh and a shin hanging from the body",
                 legs.len(),

@@ -697,6 +697,28 @@ mod tests {
                 "hips → thigh.R → shin.R → foot.R"
             ]
         );
+        // Short legs under a tall body, each sole carried by its shin: the knee lies as low as an
+        // ankle would, but a shin is no foot (the Knight's legs laid from its skeleton).
+        let (mut tall, mut short) = (rest.clone(), rig.clone());
+        for y in [1.4, 1.8, 2.2] {
+            tall.push(Vec3::new(0.0, y, 0.0));
+            short
+                .weights
+                .extend((0..k).map(|h| if h == 0 { 1.0 } else { 0.0 }));
+        }
+        for v in 0..tall.len() {
+            for (foot, shin) in [(3, 2), (6, 5)] {
+                let w = short.weights[v * k + foot];
+                short.weights[v * k + foot] = 0.0;
+                short.weights[v * k + shin] += w;
+            }
+        }
+        let feet_short = Feet::new(&tall, &short).expect("two feet");
+        let legs = Legs::find(&tall, &short, &feet_short).expect("two legs");
+        assert_eq!(
+            legs.describe(&short.names),
+            ["hips → thigh.L → shin.L", "hips → thigh.R → shin.R"]
+        );
         // The same rig, its right sole carried by a "hand": no foot, so no legs.
         rig.names[6] = "hand.R".into();
         let why = Legs::find(&rest, &rig, &feet).expect_err("a hand is no foot");
@@ -746,6 +768,11 @@ mod tests {
         assert_eq!(of(1), of(10));
         assert_eq!(of(4), of(7));
         assert_ne!(of(1), of(4));
+        // A front foot that is no leg's part: it steps on all four or none, not on three.
+        let mut lame = rig.clone();
+        lame.names[3] = "head".into();
+        let why = Legs::find(&rest, &lame, &feet).expect_err("three legs");
+        assert!(why.contains("3 of 4"), "{why}");
         // The same rig without its twins: hands on the ground are no feet.
         rig.twins.clear();
         let legs = Legs::find(&rest, &rig, &feet).expect("the hind legs");

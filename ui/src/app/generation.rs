@@ -131,7 +131,9 @@ impl TapmoApp {
                 }
                 Event::Predicted(Ok(p)) => {
                     self.rt.status = format!("{} handles predicted", p.rig.handle_count());
-                    if p.limbs.four_legs {
+                    if p.limbs.from_joints > 0 {
+                        self.rt.status += "; arms and legs laid along the limbs its skeleton names";
+                    } else if p.limbs.four_legs {
                         self.rt.status += "; its four legs laid along its surface";
                     } else if !p.limbs.limbs.is_empty() {
                         self.rt.status +=

@@ -66,6 +66,13 @@ impl TapmoApp {
                             .changed();
                         ui.add_enabled_ui(self.rt.skeleton.is_some(), |ui| {
                             use tapmo::handles::own_skin::OwnSkin;
+                            again |= ui
+                                .checkbox(&mut self.skin.joint_parts, "Parts from its skeleton")
+                                .on_hover_text(
+                                    "Where its joints are named for a humanoid's parts (UpperArm.L, LowerLeg.R…), each gives its skin to that part's handle instead of the network's guess",
+                                )
+                                .on_disabled_hover_text("This character has no skeleton")
+                                .changed();
                             ui.label("The character's own skin")
                                 .on_disabled_hover_text("This character has no skin of its own");
                             for (choice, label, hover) in [

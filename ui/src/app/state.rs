@@ -179,8 +179,9 @@ impl Default for TapmoApp {
     }
 }
 
-/// The defaults the app writes its settings under: 1 since limbs are laid by default (session 31).
-pub const DEFAULTS_VERSION: u32 = 1;
+/// The defaults the app writes its settings under: 1 since limbs are laid by default (session 31), 2
+/// since a rigged humanoid's parts come from its skeleton (session 38).
+pub const DEFAULTS_VERSION: u32 = 2;
 
 impl TapmoApp {
     /// Saved settings brought to today's defaults where they only held an earlier default: settings
@@ -188,6 +189,9 @@ impl TapmoApp {
     pub fn migrate_defaults(&mut self) {
         if self.defaults_version < 1 {
             self.skin.limbs = tapmo::handles::SkinOptions::authoring().limbs;
+        }
+        if self.defaults_version < 2 {
+            self.skin.joint_parts = tapmo::handles::SkinOptions::authoring().joint_parts;
         }
         self.defaults_version = DEFAULTS_VERSION;
     }
@@ -237,6 +241,16 @@ mod tests {
                 .expect("settings");
         chosen.migrate_defaults();
         assert!(!chosen.skin.limbs, "an artist's own choice stays");
-        assert!(TapmoApp::default().skin.limbs);
+        assert!(
+            chosen.skin.joint_parts,
+            "a default newer than the settings is taken"
+        );
+        let mut chosen: TapmoApp = serde_json::from_str(
+            r#"{"skin": {"limbs": true, "joint_parts": false}, "defaults_version": 2}"#,
+        )
+        .expect("settings");
+        chosen.migrate_defaults();
+        assert!(!chosen.skin.joint_parts, "an artist's own choice stays");
+        assert!(TapmoApp::default().skin.limbs && TapmoApp::default().skin.joint_parts);
     }
 }

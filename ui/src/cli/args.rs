@@ -245,6 +245,11 @@ pub struct SkinArgs {
     /// (docs/EVAL.md, sessions 24 and 31).
     #[arg(long)]
     pub no_limbs: bool,
+    /// On a rigged character whose joints are named for a humanoid's parts (UpperArm.L, LowerLeg.R,
+    /// Hips…), keep the network's guess of its parts too: by default each joint gives its skin to its
+    /// part's handle, as an unrigged mesh's laid limbs would (docs/EVAL.md, session 38).
+    #[arg(long)]
+    pub predicted_parts: bool,
 }
 
 /// `--own-skin`: see [`tapmo::handles::own_skin::OwnSkin`].
@@ -277,6 +282,7 @@ impl SkinArgs {
                 chains: !self.no_chains,
                 own_skin: self.own_skin.into(),
                 limbs: !self.no_limbs,
+                joint_parts: !self.predicted_parts,
             })
             .map_err(|e| {
                 anyhow::anyhow!("--rigid-pieces / --skin-smoothing / --limb-smoothing: {e}")
@@ -295,6 +301,28 @@ pub fn skin_lines(pred: &tapmo::handles::Prediction) -> impl Iterator<Item = Str
     .flatten()
 }
 
+/// "; arms turned to the motion data's rest: …" for a log line.
+fn turns_line(report: &tapmo::handles::limbs::LimbReport) -> String {
+    let turns: Vec<String> = (report.arm_turns.iter())
+        .map(|(limb, turn, _)| {
+            let (axis, angle) = glam::Quat::from_mat3(turn).to_axis_angle();
+            format!(
+                "{limb:?} {:.0}° about [{:.2} {:.2} {:.2}]",
+                angle.to_degrees(),
+                axis.x,
+                axis.y,
+                axis.z
+            )
+        })
+        .collect();
+    let turns = if turns.is_empty() {
+        "none".to_string()
+    } else {
+        turns.join(", ")
+    };
+    format!("; arms turned to the motion data's rest: {turns}")
+}
+
 /// The limbs laid along a humanoid's surface, for a log line; `None` when none were.
 fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
     use tapmo::handles::limbs::Limb;
@@ -310,9 +338,15 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
         ),
         _ => "left and right left as they are (no mirror plane)".to_string(),
     };
+    let named = report
+        .joints_not_named
+        .as_ref()
+        .map_or(String::new(), |why| {
+            format!("no parts from its skeleton ({why}); ")
+        });
     if let Some(why) = &report.not_laid {
         return Some(format!(
-            "limbs not laid, the network's weights kept: {why}; {mirrored}"
+            "{named}limbs not laid, the network's weights kept: {why}; {mirrored}"
         ));
     }
     (!report.limbs.is_empty()).then(|| {
@@ -336,32 +370,26 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
                 )
             })
             .collect();
-        let turns: Vec<String> = report
-            .arm_turns
-            .iter()
-            .map(|(limb, turn, _)| {
-                let (axis, angle) = glam::Quat::from_mat3(turn).to_axis_angle();
-                format!(
-                    "{limb:?} {:.0}° about [{:.2} {:.2} {:.2}]",
-                    angle.to_degrees(),
-                    axis.x,
-                    axis.y,
-                    axis.z
-                )
-            })
-            .collect();
         if report.four_legs {
             return format!(
-                "four legs laid along the surface (the front legs on the arm slots, turning as the hind legs): {}; {mirrored}; {:.1} % of the weight moved",
+                "{named}four legs laid along the surface (the front legs on the arm slots, turning as the hind legs): {}; {mirrored}; {:.1} % of the weight moved",
                 limbs.join(", "),
                 report.moved * 100.0
             );
         }
+        let found = if report.from_joints > 0 {
+            format!(
+                "limbs found from its skeleton's names ({} joints) and laid",
+                report.from_joints
+            )
+        } else {
+            format!("{named}limbs laid along the surface")
+        };
         format!(
-            "limbs laid along the surface: {}; {mirrored}; {:.1} % of the weight moved; arms turned to the motion data's rest: {}",
+            "{found}: {}; {mirrored}; {:.1} % of the weight moved{}",
             limbs.join(", "),
             report.moved * 100.0,
-            if turns.is_empty() { "none".to_string() } else { turns.join(", ") }
+            turns_line(report)
         )
     })
 }

@@ -60,11 +60,19 @@ pub struct EvalArgs {
     /// Only the per-prompt checks, not Tables 1 and 2.
     #[arg(long)]
     pub prompts_only: bool,
-    /// Rig the per-prompt checks' characters again with their limbs laid along their surface and
-    /// their arms turned to the motion data's rest (`tapmo rig --limbs`), instead of the rigs their
-    /// cache was built with.
+    /// Rig the per-prompt checks' characters again as `tapmo rig` does (the skin the blend itself):
+    /// a rigged humanoid's parts from its skeleton's joint names when its file is under --data, else
+    /// its limbs laid along its surface, its arms turned to the motion data's rest — instead of the
+    /// rigs their cache was built with.
     #[arg(long)]
     pub limbs: bool,
+    /// With --limbs, lay every character's limbs along its surface, not from its skeleton's names
+    /// (what the predictor alone makes of it, as of an unrigged mesh).
+    #[arg(long)]
+    pub predicted_parts: bool,
+    /// The training data, where --limbs reads the Quaternius characters' own files (their skeletons).
+    #[arg(long, env = "TAPMO_DATA")]
+    pub data: Option<std::path::PathBuf>,
     /// The per-prompt checks' characters: cache body ids, comma-separated (the `bodies` of the
     /// cache's `index.json`; default: three humanoids kept out of training). A template body shows what the model does
     /// on bodies like those it trained on.
@@ -169,6 +177,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 tapmo::handles::HandlePredictor::load_default(&burn::prelude::Device::flex())?;
             p.set_skin(tapmo::handles::SkinOptions {
                 limbs: true,
+                joint_parts: !a.predicted_parts,
                 ..tapmo::handles::SkinOptions::BLEND
             })?;
             Some(p)
@@ -200,9 +209,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 "held-out phrasings no training caption uses",
             ),
         ] {
-            let rerig = rerig
-                .as_ref()
-                .map(|predictor| tapmo::eval::prompts::Rerig { predictor });
+            let rerig = rerig.as_ref().map(|predictor| tapmo::eval::prompts::Rerig {
+                predictor,
+                data: a.data.as_deref(),
+            });
             let rows = tapmo::eval::prompts::run(
                 &cache,
                 &characters,
