@@ -123,54 +123,75 @@ pub fn lay(
         });
         found.push((limb, branch.filter(|b| b.length() > 0.0)));
     }
-    let mut report = lay_limbs_found(graph, weights, k, &distance, |_| {
-        let missing: Vec<String> = (found.iter())
-            .filter(|(_, b)| b.is_none())
-            .map(|(l, _)| format!("{l:?}"))
-            .collect();
-        let [(_, Some(al)), (_, Some(ar)), (_, Some(ll)), (_, Some(lr))] = &found[..] else {
-            return Err(format!(
-                "its skeleton names no joints or skin of {}",
-                missing.join(", ")
-            ));
-        };
-        // A humanoid's: feet on the ground, hands off it (a dinosaur's named arms are front legs).
-        let lowest = (graph.positions.iter())
-            .map(|p| p.y)
-            .fold(f32::INFINITY, f32::min);
-        let tip_height = |b: &Branch| graph.positions[b.tip as usize].y - lowest;
-        let wrong: Vec<String> = [
-            ("ArmL", al, false),
-            ("ArmR", ar, false),
-            ("LegL", ll, true),
-            ("LegR", lr, true),
-        ]
-        .into_iter()
-        .filter(|&(_, b, leg)| (tip_height(b) <= FOOT_HEIGHT) != leg)
-        .map(|(name, b, _)| format!("{name} ends {:.2} h above the ground", tip_height(b)))
-        .collect();
-        if !wrong.is_empty() {
-            return Err(format!(
-                "not a humanoid's limbs (legs end within {FOOT_HEIGHT} h of the ground, arms above): {}",
-                wrong.join(", ")
-            ));
+    let limbs = match humanoid_pairs(graph, &found) {
+        Ok(limbs) => limbs,
+        Err(why) => return not_laid(why),
+    };
+    // What the artist bound to a hand or a foot (a sword, a boot) lies past the wrist or ankle
+    // wherever it reaches: a sword held across the body lies beside the shoulder, and laid by the
+    // way along the arm it was split over chest, arm and hand and stretched as they turned.
+    for (limb, branch) in &limbs {
+        let [_, wrist] = limb.joints();
+        let past = (wrist + 0.1).min(1.0) * branch.span + branch.root_distance;
+        let last = limb.slots()[2];
+        for &v in &branch.vertices {
+            if shares[v as usize][last] >= ON_LIMB {
+                distance[v as usize] = distance[v as usize].max(past);
+            }
         }
-        let (al, ar) = paired(al, ar);
-        let (ll, lr) = paired(ll, lr);
-        Ok((
-            vec![
-                (Limb::ArmL, al),
-                (Limb::ArmR, ar),
-                (Limb::LegL, ll),
-                (Limb::LegR, lr),
-            ],
-            false,
-        ))
-    });
+    }
+    let mut report = lay_limbs_found(graph, weights, k, &distance, true, |_| Ok((limbs, false)));
     if report.not_laid.is_none() {
         report.from_joints = slot_of_joint.iter().filter(|s| s.is_some()).count();
     }
     report
+}
+
+/// The four limbs `found` paired as a humanoid's (each pair laid over the shorter one's length), or
+/// why they are not: a limb missing, legs that do not end on the ground or arms that do.
+fn humanoid_pairs(
+    graph: &MeshGraph,
+    found: &[(Limb, Option<Branch>)],
+) -> Result<Vec<(Limb, Branch)>, String> {
+    let missing: Vec<String> = (found.iter())
+        .filter(|(_, b)| b.is_none())
+        .map(|(l, _)| format!("{l:?}"))
+        .collect();
+    let [(_, Some(al)), (_, Some(ar)), (_, Some(ll)), (_, Some(lr))] = found else {
+        return Err(format!(
+            "its skeleton names no joints or skin of {}",
+            missing.join(", ")
+        ));
+    };
+    // A humanoid's: feet on the ground, hands off it (a dinosaur's named arms are front legs).
+    let lowest = (graph.positions.iter())
+        .map(|p| p.y)
+        .fold(f32::INFINITY, f32::min);
+    let tip_height = |b: &Branch| graph.positions[b.tip as usize].y - lowest;
+    let wrong: Vec<String> = [
+        ("ArmL", al, false),
+        ("ArmR", ar, false),
+        ("LegL", ll, true),
+        ("LegR", lr, true),
+    ]
+    .into_iter()
+    .filter(|&(_, b, leg)| (tip_height(b) <= FOOT_HEIGHT) != leg)
+    .map(|(name, b, _)| format!("{name} ends {:.2} h above the ground", tip_height(b)))
+    .collect();
+    if !wrong.is_empty() {
+        return Err(format!(
+            "not a humanoid's limbs (legs end within {FOOT_HEIGHT} h of the ground, arms above): {}",
+            wrong.join(", ")
+        ));
+    }
+    let (al, ar) = paired(al, ar);
+    let (ll, lr) = paired(ll, lr);
+    Ok(vec![
+        (Limb::ArmL, al),
+        (Limb::ArmR, ar),
+        (Limb::LegL, ll),
+        (Limb::LegR, lr),
+    ])
 }
 
 /// How far along the polyline `line` (from its first point) the point of it nearest `p` lies.

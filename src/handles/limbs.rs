@@ -79,7 +79,7 @@ impl Limb {
     /// this module finds (`tapmo train handles --limb-profile --procedural 60 --template-bodies 16`:
     /// limbs found on 57 of its 68 humanoids). An arm's branch starts inside the chest and ends at the
     /// fingertips, so the elbow comes early.
-    fn joints(self) -> [f32; 2] {
+    pub(super) fn joints(self) -> [f32; 2] {
         match self {
             Limb::ArmL | Limb::ArmR => [0.24, 0.67],
             Limb::LegL | Limb::LegR => [0.23, 0.77],
@@ -506,7 +506,7 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 /// made one ([`super::mirror`]).
 pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport {
     let distance = distance_from_middle(graph);
-    lay_limbs_found(graph, weights, k, &distance, |distance| {
+    lay_limbs_found(graph, weights, k, &distance, false, |distance| {
         match limbs_of(graph, distance) {
             Ok(limbs) => Ok((limbs, false)),
             // A body on four legs gets its legs laid.
@@ -523,15 +523,18 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
 
 /// [`lay_limbs`] with the limbs `find` finds, their branches measured by `distance` (per graph
 /// vertex, heights; the distance from the body's middle for limbs found along the surface): `(limbs,
-/// whether they are four legs)`, or why there are none.
+/// whether they are four legs)`, or why there are none. `whole`: a humanoid's limbs take the free
+/// handles' weight on them too (limbs a skeleton names: a sword the network gave a free handle is
+/// the hand's), not only the limb and torso slots'.
 pub(super) fn lay_limbs_found(
     graph: &MeshGraph,
     weights: &mut [f32],
     k: usize,
     distance: &[f32],
+    whole: bool,
     find: impl FnOnce(&[f32]) -> Result<(Vec<(Limb, Branch)>, bool), String>,
 ) -> LimbReport {
-    let mut report = lay(graph, weights, k, distance, find);
+    let mut report = lay(graph, weights, k, distance, whole, find);
     // Made one across the middle between the feet, or where none were found, across the plane that
     // gives the most vertices an image: a sword in one hand moves the box's middle, not the body's.
     let laid = !report.limbs.is_empty();
@@ -561,6 +564,7 @@ fn lay(
     weights: &mut [f32],
     k: usize,
     distance: &[f32],
+    whole: bool,
     find: impl FnOnce(&[f32]) -> Result<(Vec<(Limb, Branch)>, bool), String>,
 ) -> LimbReport {
     let not_laid = |why: String| LimbReport {
@@ -625,6 +629,12 @@ fn lay(
                 for w in &mut row[TRUNK_SLOTS] {
                     mass += gives * *w;
                     *w *= 1.0 - gives;
+                }
+                if whole {
+                    for w in &mut row[*LIMB_SLOTS.end() + 1..] {
+                        mass += *w;
+                        *w = 0.0;
+                    }
                 }
             }
             // A humanoid's limb slots hold only what is laid on them (or the leg's own split).
