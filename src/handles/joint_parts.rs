@@ -416,9 +416,13 @@ mod tests {
         let norm = Normalization::from_points(&topo.positions);
         let graph = MeshGraph::build(&topo, &norm, super::super::graph::MAX_PROXY_VERTICES, 12);
         let (k, n) = (30, graph.vertex_count());
-        // The network put everything on the chest.
+        // The network put everything on the chest and a free handle (where it put the cyberpunk
+        // Character's sword).
         let mut w = vec![0.0f32; n * k];
-        (0..n).for_each(|g| w[g * k + 2] = 1.0);
+        (0..n).for_each(|g| {
+            w[g * k + 2] = 0.5;
+            w[g * k + 20] = 0.5;
+        });
         let report = lay(&graph, &topo, &norm, Mat3::IDENTITY, own, &mut w, k);
         assert!(report.not_laid.is_none(), "{report:?}");
         assert!(report.from_joints > 0 && report.limbs.len() == 4);
@@ -443,6 +447,7 @@ mod tests {
             for &g in &on {
                 let row = &w[g * k..(g + 1) * k];
                 assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-4);
+                assert_eq!(row[20], 0.0, "{limb:?}: vertex {g} keeps the free handle");
                 // Nothing on another limb (down the middle left and right are made one, so a leg's
                 // inner side may hold the other leg's slots too).
                 let other: f32 = (5..=16)
