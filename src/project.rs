@@ -49,13 +49,19 @@ impl Settings {
     }
 }
 
+/// Classifier-free guidance by default (the app, `tapmo animate`, the evaluations). 1.5 since session 38
+/// (`docs/EVAL.md`): against 2.5, FID 0.122 → 0.107, unseen ARAP 0.283 → 0.224, foot sliding 0.236 →
+/// 0.172 h/s, bodies that fell in the prompt checks 16 → 4, raised hands, runs and turns even; the
+/// evaluator's R-Precision 0.969 → 0.922 (real 1.000).
+pub const DEFAULT_GUIDANCE: f32 = 1.5;
+
 impl Default for Settings {
     fn default() -> Self {
         Self {
             prompt: "a person walks forward".into(),
             seconds: 4.0,
             steps: 50,
-            guidance: 2.5,
+            guidance: DEFAULT_GUIDANCE,
             seed: 1,
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
             fix_distortion: false,

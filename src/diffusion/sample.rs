@@ -101,7 +101,7 @@ impl Default for SampleOptions {
         Self {
             frames: 120,
             steps: 50,
-            guidance: 2.5,
+            guidance: crate::project::DEFAULT_GUIDANCE,
             seed: 1,
             sampler: Sampler::Ddim,
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,

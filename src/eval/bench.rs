@@ -56,7 +56,7 @@ impl Default for BenchOptions {
             split: Split::Test,
             repeats: 5,
             steps: 50,
-            guidance: 2.5,
+            guidance: crate::project::DEFAULT_GUIDANCE,
             mmodality_texts: 8,
             mmodality_samples: 20,
             limit: None,

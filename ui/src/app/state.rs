@@ -180,7 +180,7 @@ impl Default for TapmoApp {
 }
 
 /// The defaults the app writes its settings under: 1 since limbs are laid by default (session 31), 2
-/// since a rigged humanoid's parts come from its skeleton (session 38).
+/// since a rigged humanoid's limbs may come from its skeleton and guidance is 1.5 (session 38).
 pub const DEFAULTS_VERSION: u32 = 2;
 
 impl TapmoApp {
@@ -192,6 +192,10 @@ impl TapmoApp {
         }
         if self.defaults_version < 2 {
             self.skin.joint_parts = tapmo::handles::SkinOptions::authoring().joint_parts;
+            // 2.5 was everyone's default, not a choice.
+            if self.settings.guidance == 2.5 {
+                self.settings.guidance = tapmo::project::DEFAULT_GUIDANCE;
+            }
         }
         self.defaults_version = DEFAULTS_VERSION;
     }

@@ -35,7 +35,7 @@ pub struct AnimateArgs {
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
     /// Classifier-free guidance scale.
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = tapmo::project::DEFAULT_GUIDANCE)]
     pub guidance: f32,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

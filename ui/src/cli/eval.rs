@@ -21,7 +21,7 @@ pub struct EvalArgs {
     /// DDIM steps per sample.
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = tapmo::project::DEFAULT_GUIDANCE)]
     pub guidance: f32,
     /// The per-prompt checks' sampler (Tables 1–2 sample with DDIM).
     #[arg(long, value_enum, default_value_t = crate::cli::animate::SamplerArg::Ddim)]

@@ -55,7 +55,7 @@ pub enum Which {
     Rig,
     /// The viewport's frame with a 100k-vertex skinned mesh on this machine's wgpu adapter.
     Viewport,
-    /// The shipped diffusion model: a 6 s motion, DDIM 50 steps, guidance 2.5, and the first preview.
+    /// The shipped diffusion model: a 6 s motion, DDIM 50 steps, the default guidance, and the first preview.
     Sample,
     /// A 1M-vertex OBJ: load, rig (prediction and weight transfer), export of 120 frames, the peak
     /// memory (not part of `all`: it writes 72 MB and takes half a minute).
@@ -297,7 +297,7 @@ fn tempfile_dir() -> anyhow::Result<std::path::PathBuf> {
 }
 
 /// Sampling speed of the shipped model on the CPU: total time of a 6 s motion (120 frames, DDIM 50
-/// steps, guidance 2.5: 50 batched forward passes of two) and the time until the first streamed x̂₀.
+/// steps, the default guidance: 50 batched forward passes of two) and the time until the first streamed x̂₀.
 fn sample(repeats: usize) -> anyhow::Result<()> {
     use std::sync::atomic::AtomicBool;
     use tapmo::diffusion::sample::{Articulate, Condition, SampleOptions, sample};
@@ -324,7 +324,7 @@ fn sample(repeats: usize) -> anyhow::Result<()> {
         let options = SampleOptions {
             frames: 120,
             steps: 50,
-            guidance: 2.5,
+            guidance: tapmo::project::DEFAULT_GUIDANCE,
             articulate,
             ..Default::default()
         };
@@ -339,7 +339,8 @@ fn sample(repeats: usize) -> anyhow::Result<()> {
             firsts.push(first.unwrap_or_default());
         });
         outln!(
-            "sample: 6 s motion (120 frames) on Casual, DDIM 50 steps, guidance 2.5, d {} × {} layers, joints closed {articulate:?}: median {:.0} ms in total, first streamed preview after median {:.0} ms, {repeats} runs",
+            "sample: 6 s motion (120 frames) on Casual, DDIM 50 steps, guidance {}, d {} × {} layers, joints closed {articulate:?}: median {:.0} ms in total, first streamed preview after median {:.0} ms, {repeats} runs",
+            tapmo::project::DEFAULT_GUIDANCE,
             model.meta.config.d_model,
             model.meta.config.layers,
             ms(totals),
