@@ -416,7 +416,11 @@ impl Rerig<'_> {
     ) -> Result<(crate::motion::HandleRig, Vec<f32>, &'static str)> {
         let own = (self.data)
             .filter(|_| entry.source == "quaternius" && self.predictor.skin().joint_parts)
-            .and_then(|data| crate::data::build::quaternius_body_mesh(data, &entry.id).ok())
+            .and_then(|data| {
+                crate::data::build::quaternius_body_mesh(data, &entry.id)
+                    .inspect_err(|e| eprintln!("{}: its own file not read: {e}", entry.id))
+                    .ok()
+            })
             .filter(|(mesh, _)| mesh.positions.len() == body.rest.len());
         if let Some((mesh, skeleton)) = own {
             let p = (self.predictor).predict_character(

@@ -25,6 +25,9 @@ use crate::rig::semantics::{self, HIPS, SLOT_NAMES};
 /// A graph vertex is a limb's when at least this share of its skin is on that limb's joints.
 const ON_LIMB: f32 = 0.5;
 
+/// The four limbs' slots (upper arm L … foot R).
+const LIMB_SLOTS: std::ops::RangeInclusive<usize> = 5..=16;
+
 /// Lays the limb slots of `weights` (graph rows, `V × k`) along the limbs `own`'s skeleton names,
 /// where it names a humanoid's; `norm` and `rot` take its joints (mesh space) to the graph's space.
 /// The report says what was laid (with [`LimbReport::from_joints`] the joints that named the limbs),
@@ -46,19 +49,41 @@ pub fn lay(
     if long > super::limbs::MOST_DEPTH {
         return not_laid(format!("{long:.1} heights long front to back: not upright"));
     }
+    if let Err(e) = own.skeleton.validate("skeleton") {
+        return not_laid(e.to_string());
+    }
     let slot_of_joint = match slots_of_joints(own, topo.welded_from_vertex.len(), k) {
         Ok(s) => s,
         Err(why) => return not_laid(why),
     };
     let shares = slot_shares(graph, topo, own, &slot_of_joint);
+    let mut skinned = vec![false; own.skeleton.len()];
+    for v in 0..own.skin.vertex_count() {
+        (own.skin.influences(v))
+            .filter(|&(_, w)| w > 0.0)
+            .for_each(|(j, _)| skinned[j as usize] = true);
+    }
+    // Each graph vertex's limb: the one with the most of its skin, if that is at least half (a
+    // crotch vertex skinned half to each thigh goes to the first).
+    let limbs = [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR];
+    let limb_of: Vec<Option<Limb>> = (shares.iter())
+        .map(|row| {
+            let on = |l: &Limb| l.slots().iter().map(|&s| row[s]).sum::<f32>();
+            let (_, best) = (limbs.iter().enumerate())
+                .max_by(|(i, a), (j, b)| on(a).total_cmp(&on(b)).then(j.cmp(i)))?;
+            (on(best) >= ON_LIMB).then_some(*best)
+        })
+        .collect();
     let bind = own.skeleton.rest_world_from_joint();
     let joint_at = |j: usize| norm.normalized_from_world(rot * bind[j].w_axis.truncate());
     // A limb's joints, from its upper part's down the chain of joints of its slots that are no
     // clavicle, finger or toe: mech George's leg runs UpperLeg, MidLeg, LowerLeg, FootBack (its Foot,
     // hung from the root for its IK, is on no chain).
     let parents = &own.skeleton.parents;
+    // Skinned joints only: an IK target or pole named for a leg carries no vertex.
     let part = |j: usize, slots: &[usize; 3]| {
-        slot_of_joint[j].is_some_and(|s| slots.contains(&s))
+        skinned[j]
+            && slot_of_joint[j].is_some_and(|s| slots.contains(&s))
             && !semantics::borders_its_slot(&own.skeleton.names[j])
     };
     let below = |j: usize, above: usize| {
@@ -72,8 +97,17 @@ pub fn lay(
         let first = (0..own.skeleton.len())
             .find(|&j| slot_of_joint[j] == Some(slots[0]) && part(j, &slots));
         let mut chain: Vec<usize> = first.into_iter().collect();
+        // Down the branch that goes on furthest: a twist bone beside the elbow is a leaf.
+        let depth_below = |j: usize| {
+            (j + 1..own.skeleton.len())
+                .filter(|&d| part(d, &slots) && below(d, j))
+                .count()
+        };
         while let Some(&last) = chain.last() {
-            match (last + 1..own.skeleton.len()).find(|&j| part(j, &slots) && below(j, last)) {
+            let next = (last + 1..own.skeleton.len())
+                .filter(|&j| part(j, &slots) && below(j, last))
+                .max_by(|&a, &b| depth_below(a).cmp(&depth_below(b)).then(b.cmp(&a)));
+            match next {
                 Some(next) => chain.push(next),
                 None => break,
             }
@@ -85,10 +119,9 @@ pub fn lay(
     // reaches an arm across the gap to the sword in its hand.
     let mut distance = vec![0.0f32; graph.vertex_count()];
     let mut found: Vec<(Limb, Option<Branch>)> = Vec::new();
-    for limb in [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR] {
-        let on = |g: usize| limb.slots().iter().map(|&s| shares[g][s]).sum::<f32>() >= ON_LIMB;
+    for limb in limbs {
         let vertices: Vec<u32> = (0..graph.vertex_count())
-            .filter(|&g| on(g))
+            .filter(|&g| limb_of[g] == Some(limb))
             .map(|g| g as u32)
             .collect();
         let chain: Vec<Vec3> = chain_of(limb).into_iter().map(joint_at).collect();
@@ -142,7 +175,10 @@ pub fn lay(
     }
     let mut report = lay_limbs_found(graph, weights, k, &distance, true, |_| Ok((limbs, false)));
     if report.not_laid.is_none() {
-        report.from_joints = slot_of_joint.iter().filter(|s| s.is_some()).count();
+        let on_limbs = |j: usize| slot_of_joint[j].is_some_and(|s| LIMB_SLOTS.contains(&s));
+        report.from_joints = (0..own.skeleton.len())
+            .filter(|&j| skinned[j] && on_limbs(j))
+            .count();
     }
     report
 }

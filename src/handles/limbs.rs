@@ -523,7 +523,7 @@ pub fn lay_limbs(graph: &MeshGraph, weights: &mut [f32], k: usize) -> LimbReport
 
 /// [`lay_limbs`] with the limbs `find` finds, their branches measured by `distance` (per graph
 /// vertex, heights; the distance from the body's middle for limbs found along the surface): `(limbs,
-/// whether they are four legs)`, or why there are none. `whole`: a humanoid's limbs take the free
+/// whether they are four legs)`, or why there are none. `whole`: a humanoid's limbs take all the free
 /// handles' weight on them too (limbs a skeleton names: a sword the network gave a free handle is
 /// the hand's), not only the limb and torso slots'.
 pub(super) fn lay_limbs_found(
@@ -631,6 +631,8 @@ fn lay(
                     *w *= 1.0 - gives;
                 }
                 if whole {
+                    // All of it, even where the limb meets the body: given way as the torso's slots
+                    // are, the cyberpunk Character's sword hand came off its forearm in most frames.
                     for w in &mut row[*LIMB_SLOTS.end() + 1..] {
                         mass += *w;
                         *w = 0.0;

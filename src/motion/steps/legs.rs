@@ -192,7 +192,8 @@ impl Legs {
                 continue;
             };
             // A foot: its joint with the shin low, and a thigh a bone above the shin. Where the names
-            // say the carrier is a shin, it is none however low its knee (the Knight's short legs).
+            // (a skeleton's or the predictor's slots) say the carrier is a shin, it is none however
+            // low its knee: such a leg was dropped, now it steps on two parts (the Knight's short legs).
             let is_foot = !named || leg_part(carrier).is_some_and(|(_, level)| level == 2);
             let foot = (is_foot && joint.y - ground <= LONGEST_FOOT * height)
                 .then(|| upper(above, joint.y + bone, &carriers))

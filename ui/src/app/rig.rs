@@ -66,12 +66,20 @@ impl TapmoApp {
                             .changed();
                         ui.add_enabled_ui(self.rt.skeleton.is_some(), |ui| {
                             use tapmo::handles::own_skin::OwnSkin;
+                            let limbs = self.skin.limbs;
                             again |= ui
-                                .checkbox(&mut self.skin.joint_parts, "Parts from its skeleton")
-                                .on_hover_text(
-                                    "Where its joints are named for a humanoid's parts (UpperArm.L, LowerLeg.R…), each gives its skin to that part's handle instead of the network's guess",
+                                .add_enabled(
+                                    limbs,
+                                    egui::Checkbox::new(&mut self.skin.joint_parts, "Limbs from its skeleton"),
                                 )
-                                .on_disabled_hover_text("This character has no skeleton")
+                                .on_hover_text(
+                                    "Where no limbs are found on its surface (a body of separate pieces), lay them along those its joints' names say (UpperArm.L, LowerLeg.R…)",
+                                )
+                                .on_disabled_hover_text(if limbs {
+                                    "This character has no skeleton"
+                                } else {
+                                    "The limbs are not laid"
+                                })
                                 .changed();
                             ui.label("The character's own skin")
                                 .on_disabled_hover_text("This character has no skin of its own");

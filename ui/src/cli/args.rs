@@ -245,9 +245,10 @@ pub struct SkinArgs {
     /// (docs/EVAL.md, sessions 24 and 31).
     #[arg(long)]
     pub no_limbs: bool,
-    /// On a rigged character whose joints are named for a humanoid's parts (UpperArm.L, LowerLeg.R,
-    /// Hips…), keep the network's guess of its parts too: by default each joint gives its skin to its
-    /// part's handle, as an unrigged mesh's laid limbs would (docs/EVAL.md, session 38).
+    /// On a rigged humanoid whose surface shows no limbs (a body of separate pieces, three-toed feet),
+    /// keep the network's arm and leg handles: by default the limbs its joints' names say (UpperArm.L,
+    /// LowerLeg.R…) are laid as found ones are (docs/EVAL.md, session 38). Nothing to do with
+    /// --no-limbs.
     #[arg(long)]
     pub predicted_parts: bool,
 }

@@ -61,13 +61,13 @@ pub struct EvalArgs {
     #[arg(long)]
     pub prompts_only: bool,
     /// Rig the per-prompt checks' characters again as `tapmo rig` does (the skin the blend itself):
-    /// a rigged humanoid's parts from its skeleton's joint names when its file is under --data, else
-    /// its limbs laid along its surface, its arms turned to the motion data's rest — instead of the
-    /// rigs their cache was built with.
+    /// the limbs laid along those found on its surface, or, where none are and its file is under
+    /// --data, along those its skeleton's joint names say; the arms turned to the motion data's rest —
+    /// instead of the rigs their cache was built with.
     #[arg(long)]
     pub limbs: bool,
-    /// With --limbs, lay every character's limbs along its surface, not from its skeleton's names
-    /// (what the predictor alone makes of it, as of an unrigged mesh).
+    /// With --limbs, never take limbs from a skeleton's names (what the predictor alone makes of each
+    /// character, as of an unrigged mesh).
     #[arg(long)]
     pub predicted_parts: bool,
     /// The training data, where --limbs reads the Quaternius characters' own files (their skeletons).
