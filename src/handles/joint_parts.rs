@@ -17,16 +17,14 @@
 use glam::{Mat3, Vec3};
 
 use super::graph::MeshGraph;
-use super::limbs::{Branch, FOOT_HEIGHT, Limb, LimbReport, lay_limbs_found, paired};
+use super::limbs::{Branch, FOOT_HEIGHT, LIMB_SLOTS, Limb, LimbReport, lay_limbs_found, paired};
+use super::own_skin::{ancestors, limb_side};
 use crate::mesh::{Normalization, Topology};
 use crate::rig::SkeletalRig;
 use crate::rig::semantics::{self, HIPS, SLOT_NAMES};
 
 /// A graph vertex is a limb's when at least this share of its skin is on that limb's joints.
 const ON_LIMB: f32 = 0.5;
-
-/// The four limbs' slots (upper arm L … foot R).
-const LIMB_SLOTS: std::ops::RangeInclusive<usize> = 5..=16;
 
 /// Lays the limb slots of `weights` (graph rows, `V × k`) along the limbs `own`'s skeleton names,
 /// where it names a humanoid's; `norm` and `rot` take its joints (mesh space) to the graph's space.
@@ -57,12 +55,7 @@ pub fn lay(
         Err(why) => return not_laid(why),
     };
     let shares = slot_shares(graph, topo, own, &slot_of_joint);
-    let mut skinned = vec![false; own.skeleton.len()];
-    for v in 0..own.skin.vertex_count() {
-        (own.skin.influences(v))
-            .filter(|&(_, w)| w > 0.0)
-            .for_each(|(j, _)| skinned[j as usize] = true);
-    }
+    let skinned = skinned_joints(own);
     // Each graph vertex's limb: the one with the most of its skin, if that is at least half (a
     // crotch vertex skinned half to each thigh goes to the first).
     let limbs = [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR];
@@ -86,12 +79,7 @@ pub fn lay(
             && slot_of_joint[j].is_some_and(|s| slots.contains(&s))
             && !semantics::borders_its_slot(&own.skeleton.names[j])
     };
-    let below = |j: usize, above: usize| {
-        std::iter::successors(parents[j].filter(|&p| p < j), |&p| {
-            parents[p].filter(|&q| q < p)
-        })
-        .any(|p| p == above)
-    };
+    let below = |j: usize, above: usize| ancestors(parents, j).any(|p| p == above);
     let chain_of = |limb: Limb| {
         let slots = limb.slots();
         let first = (0..own.skeleton.len())
@@ -282,12 +270,7 @@ pub fn slots_of_joints(
         return Err("its joints' names do not name a head, a torso and a pair of limbs".into());
     };
     // Only joints that carry skin count towards the parts a body has.
-    let mut skinned = vec![false; n];
-    for v in 0..vertex_count {
-        skin.influences(v)
-            .filter(|&(_, w)| w > 0.0)
-            .for_each(|(j, _)| skinned[j as usize] = true);
-    }
+    let skinned = skinned_joints(own);
     let mut slot: Vec<Option<usize>> = vec![None; n];
     // Parents come before children in a loaded skeleton; a parent listed after is no parent.
     for j in 0..n {
@@ -327,6 +310,18 @@ pub fn slots_of_joints(
     Ok((0..n).map(|j| slot[j].or(Some(HIPS))).collect())
 }
 
+/// Per joint of `own`'s skeleton, whether its skin moves any vertex (its skin's joints checked
+/// against the skeleton first).
+fn skinned_joints(own: &SkeletalRig) -> Vec<bool> {
+    let mut skinned = vec![false; own.skeleton.len()];
+    for v in 0..own.skin.vertex_count() {
+        (own.skin.influences(v))
+            .filter(|&(_, w)| w > 0.0)
+            .for_each(|(j, _)| skinned[j as usize] = true);
+    }
+    skinned
+}
+
 /// A shoulder or clavicle joint: it borders the upper arm's slot from the torso.
 fn is_clavicle(name: &str) -> bool {
     let n = name.to_ascii_lowercase();
@@ -336,12 +331,7 @@ fn is_clavicle(name: &str) -> bool {
 /// `s` moved to the side of `up` when both are limb slots of opposite sides (a thumb named for the
 /// other hand); otherwise `s`.
 fn on_side_of(s: usize, up: usize) -> usize {
-    let side = |x: usize| match x {
-        5..=7 | 11..=13 => 1,
-        8..=10 | 14..=16 => 2,
-        _ => 0,
-    };
-    match (side(s), side(up)) {
+    match (limb_side(s), limb_side(up)) {
         (1, 2) => s + 3,
         (2, 1) => s - 3,
         _ => s,

@@ -88,7 +88,7 @@ impl Limb {
 }
 
 /// The first and last slot a limb takes weight from: the four limbs' (upper arm L … foot R).
-const LIMB_SLOTS: std::ops::RangeInclusive<usize> = 5..=16;
+pub(super) const LIMB_SLOTS: std::ops::RangeInclusive<usize> = 5..=16;
 /// The torso's slots (hips, spine, chest, neck, head).
 const TRUNK_SLOTS: std::ops::RangeInclusive<usize> = 0..=4;
 

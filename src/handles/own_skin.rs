@@ -180,14 +180,14 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
 
 /// The joints above `j` in `parents`, nearest first; a parent listed after its child ends the walk,
 /// so a malformed skeleton cannot loop.
-fn ancestors(parents: &[Option<usize>], j: usize) -> impl Iterator<Item = usize> + '_ {
+pub(super) fn ancestors(parents: &[Option<usize>], j: usize) -> impl Iterator<Item = usize> + '_ {
     std::iter::successors(parents[j].filter(|&p| p < j), |&p| {
         parents[p].filter(|&q| q < p)
     })
 }
 
 /// The side (1 left, 2 right) of a canonical limb slot, 0 for any other slot.
-fn limb_side(h: usize) -> u8 {
+pub(super) fn limb_side(h: usize) -> u8 {
     use super::limbs::Limb;
     let holds = |limbs: [Limb; 2]| limbs.iter().any(|l| l.slots().contains(&h));
     if holds([Limb::ArmL, Limb::LegL]) {
