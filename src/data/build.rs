@@ -15,6 +15,7 @@ use super::body::{BodyShape, Proportions, proportioned_body, retargeted_clip, te
 use super::cache::{BodyEntry, BodyRig, BuildInfo, CacheWriter, INDEX_VERSION, Index, Item, Split};
 use super::captions::{bandai_captions, character_kind, mirrored_caption, quaternius_caption};
 use super::clips::windows;
+use super::retarget::HumanoidRetarget;
 use crate::error::{Error, Result};
 use crate::handles::{HandlePredictor, UpAxis};
 use crate::mesh::{Character, Mesh, Normalization, Topology};
@@ -35,6 +36,10 @@ pub const CAPTIONS_PER_TAKE: usize = 6;
 pub const JOINT_WEIGHT: f32 = 0.0;
 /// `BuildOptions::varied_bodies` of `tapmo data build`.
 pub const VARIED_BODIES: usize = 64;
+/// `BuildOptions::procedural_humanoids` of `tapmo data build`.
+pub const PROCEDURAL_HUMANOIDS: usize = 0;
+/// Vertices a procedural humanoid of the motion data aims at (the template bodies have ≈ 5k).
+const PROCEDURAL_VERTICES: usize = 4000;
 
 #[derive(Clone, Debug)]
 pub struct BuildOptions {
@@ -47,6 +52,10 @@ pub struct BuildOptions {
     /// heavy ones: each training take plays once on the slim or heavy body and once, mirrored with its
     /// captions' sides swapped, on one of these. Validation and test takes stay on slim and heavy only.
     pub varied_bodies: usize,
+    /// Procedural humanoids (`crate::characters`, training seeds `0..n`: clothes, props, segmented
+    /// bodies, chibi heads, T- and relaxed rest poses) that share the varied bodies' plays, each take
+    /// retargeted onto the humanoid's own skeleton ([`HumanoidRetarget`]).
+    pub procedural_humanoids: usize,
     pub threads: usize,
     pub fit: FitOptions,
     /// Recorded in the index.
@@ -83,8 +92,11 @@ struct Body {
     rest: Vec<Vec3>,
     inverse_bind: Vec<glam::Mat4>,
     triangles: Vec<[u32; 3]>,
-    /// Per vertex, its mirror image's vertex (template bodies only).
+    /// Per vertex, its mirror image's vertex (symmetric template and procedural bodies only).
     mirror: Option<MirrorMap>,
+    /// How a Bandai take reaches a procedural humanoid's own skeleton (`None`: a template body, which
+    /// is built on the Bandai skeleton).
+    retarget: Option<HumanoidRetarget>,
 }
 
 /// A left–right symmetric body's vertex correspondence across its plane `x = plane` (normalised space).
@@ -211,10 +223,11 @@ fn make_body(
         skeleton,
         rest: mesh.positions,
         triangles: mesh.triangles,
-        mirror: (source == "template")
+        mirror: (source == "template" || source == "procedural")
             .then(|| mirror_map(&rest_n))
             .flatten(),
         rest_n,
+        retarget: None,
     })
 }
 
@@ -267,14 +280,25 @@ fn job_windows(job: &Job, body: &Body) -> Result<Vec<(usize, Clip)>> {
                 fps: job.clip.fps,
                 frames: job.clip.frames[r.clone()].to_vec(),
             };
-            let w = if job.retarget {
-                retargeted_clip(&body.skeleton.skeleton, &w)?
-            } else {
-                w
+            let w = match (job.retarget, &body.retarget) {
+                (true, Some(r)) => r.clip(&w)?,
+                (true, None) => retargeted_clip(&body.skeleton.skeleton, &w)?,
+                (false, _) => w,
             };
             Ok((r.start, w))
         })
         .collect()
+}
+
+/// The procedural humanoid of `seed` as the motion data has it.
+pub fn procedural_humanoid(seed: u64) -> Result<crate::characters::Procedural> {
+    crate::characters::generate(
+        seed,
+        &crate::characters::Options {
+            kind: Some(crate::characters::Kind::Humanoid),
+            vertices: Some(PROCEDURAL_VERTICES),
+        },
+    )
 }
 
 /// Builds the cache. `cancel` stops it between clips (nothing is written then).
@@ -337,7 +361,23 @@ pub fn build(
         let c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], &p)?;
         bodies.push(make_body(predictor, &p.id, "template", "person", &c)?);
     }
-    let varied = 2..2 + options.varied_bodies;
+    if options.procedural_humanoids > 0 {
+        progress(Progress::Stage(format!(
+            "{} procedural humanoids and their handles",
+            options.procedural_humanoids
+        )));
+    }
+    for seed in 0..options.procedural_humanoids as u64 {
+        let p = procedural_humanoid(seed)?;
+        let mut body = make_body(predictor, &p.name, "procedural", "person", &p.character)?;
+        body.retarget = Some(HumanoidRetarget::new(
+            &body.skeleton.skeleton,
+            &reference.skeleton,
+            &reference.clip.frames[0],
+        )?);
+        bodies.push(body);
+    }
+    let varied = 2..2 + options.varied_bodies + options.procedural_humanoids;
     // Quaternius: each character with its own clips.
     let quaternius_characters = if options.quaternius {
         progress(Progress::Stage(

@@ -1,5 +1,5 @@
 //! Datasets from the public sources in `../shared/data` (Motion data issue): the Bandai Namco archives,
-//! captions, clip normalisation and windows, template bodies, and the handle-motion cache built by
+//! captions, clip normalisation and windows, template bodies, takes retargeted onto procedural humanoids, and the handle-motion cache built by
 //! `tapmo data build`.
 
 pub mod bandai;
@@ -9,3 +9,4 @@ pub mod build;
 pub mod cache;
 pub mod captions;
 pub mod clips;
+pub mod retarget;

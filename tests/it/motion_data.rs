@@ -293,6 +293,7 @@ fn data_build_writes_a_cache_that_round_trips() {
         take_every: 1,
         quaternius: false,
         varied_bodies: 0,
+        procedural_humanoids: 0,
         threads: 2,
         fit: Default::default(),
         command: "test".into(),
@@ -360,21 +361,47 @@ fn data_build_writes_a_cache_that_round_trips() {
     // on a varied body; held-out takes stay on slim and heavy; as many windows as before.
     let varied = BuildOptions {
         varied_bodies: 2,
+        procedural_humanoids: 2,
         out: dir.path().join("cache-varied"),
         ..options
     };
     let report = build(&varied, &predictor, &|_| {}, &AtomicBool::new(false)).unwrap();
     let vx = &report.index;
-    assert_eq!(vx.bodies.len(), 4);
+    assert_eq!(vx.bodies.len(), 6);
     assert_eq!(vx.items.len(), ix.items.len());
     assert!(
         vx.items.iter().any(|i| i.id.contains("~mirrored")),
         "some take trains mirrored"
     );
+    let procedural: Vec<_> = vx
+        .bodies
+        .iter()
+        .filter(|b| b.source == "procedural")
+        .collect();
+    assert_eq!(procedural.len(), 2, "the procedural humanoids are bodies");
+    let vcache = Cache::open(&varied.out).unwrap();
+    for b in &procedural {
+        let (_, rig) = vcache.body(&b.id).unwrap();
+        assert_eq!(rig.rest.len(), b.vertices);
+    }
     for it in &vx.items {
         let mirrored = it.id.contains("~mirrored");
         let on_varied = it.body != "template-slim" && it.body != "template-heavy";
-        assert_eq!(mirrored, on_varied, "{}", it.id);
+        let on_procedural = it.body.starts_with("humanoid-");
+        // A procedural humanoid holding a prop in one hand is not its own mirror image: it plays plain.
+        assert!(
+            mirrored == on_varied || on_procedural && !mirrored,
+            "{}",
+            it.id
+        );
+        if on_procedural {
+            assert!(
+                it.fit_error_pct < 8.0,
+                "{}: fit error {} %",
+                it.id,
+                it.fit_error_pct
+            );
+        }
         if it.split != Split::Train {
             assert!(!mirrored, "{}: held-out takes are not mirrored", it.id);
         }

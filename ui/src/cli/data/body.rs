@@ -1,10 +1,12 @@
-//! `tapmo data body`: a template body's figures, a picture of its skin, or a GLB of it playing a take.
+//! `tapmo data body`: a template body's (or a procedural humanoid's) figures, a picture of its skin, a GLB
+//! of it playing a take, or a strip of pictures of the take on it.
 
 use anyhow::Context;
 use clap::ValueEnum;
 use std::path::PathBuf;
 
 use tapmo::data::body::{BodyShape, Proportions, proportioned_body};
+use tapmo::data::retarget::HumanoidRetarget;
 
 #[derive(clap::Args)]
 pub struct BodyArgs {
@@ -15,6 +17,10 @@ pub struct BodyArgs {
     /// A seeded body of varied proportions (as `tapmo data build --varied-bodies` makes) instead.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// The procedural humanoid of this seed instead (as `tapmo data build --procedural-humanoids`
+    /// makes it), the take retargeted onto its own skeleton.
+    #[arg(long, conflicts_with = "seed")]
+    pub humanoid: Option<u64>,
     /// The Bandai take the GLB plays.
     #[arg(long, default_value = "dataset-2_walk_normal_001")]
     pub take: String,
@@ -22,6 +28,9 @@ pub struct BodyArgs {
     pub out: Option<PathBuf>,
     #[arg(long)]
     pub png: Option<PathBuf>,
+    /// A strip of the take on the body through its own skin: six frames, front above, side below.
+    #[arg(long)]
+    pub sheet: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -42,19 +51,42 @@ impl From<ShapeArg> for BodyShape {
 /// Prints a template body's figures; with `png`, a picture coloured by its joints; with `out`, a GLB of the
 /// body playing `take` (skinned to handles made from its joints, like `tapmo bake`).
 pub fn run(a: BodyArgs) -> anyhow::Result<()> {
-    let shape = match a.seed {
-        Some(s) => Proportions::seeded(s),
-        None => BodyShape::from(a.shape).proportions(),
-    };
     let (take, out, png) = (a.take.as_str(), a.out.as_deref(), a.png.as_deref());
     let (takes, reference) = tapmo::data::bandai::takes_and_reference(&a.data)?;
     let find = |id: &str| takes.iter().find(|t| t.id == id);
-    let c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], &shape)?;
-    let rig = c.rig.as_ref().context("template body without a skeleton")?;
+    let (id, c, retarget) = match a.humanoid {
+        Some(seed) => {
+            let p = tapmo::data::build::procedural_humanoid(seed)?;
+            let rig = p
+                .character
+                .rig
+                .as_ref()
+                .context("procedural humanoid without a skeleton")?;
+            let r = HumanoidRetarget::new(
+                &rig.skeleton,
+                &reference.skeleton,
+                &reference.clip.frames[0],
+            )?;
+            (p.name, p.character, Some(r))
+        }
+        None => {
+            let shape = match a.seed {
+                Some(s) => Proportions::seeded(s),
+                None => BodyShape::from(a.shape).proportions(),
+            };
+            let c = proportioned_body(&reference.skeleton, &reference.clip.frames[0], &shape)?;
+            (shape.id, c, None)
+        }
+    };
+    let rig = c.rig.as_ref().context("body without a skeleton")?;
+    let on_body = |clip: &tapmo::rig::Clip| match &retarget {
+        Some(r) => r.clip(clip),
+        None => tapmo::data::body::retargeted_clip(&rig.skeleton, clip),
+    };
     let topo = tapmo::mesh::Topology::build(&c.mesh);
     outln!(
         "{}: {} vertices, {} triangles, {} components, height {:.3} m",
-        shape.id,
+        id,
         c.mesh.vertex_count(),
         c.mesh.triangles.len(),
         topo.component_count,
@@ -77,7 +109,7 @@ pub fn run(a: BodyArgs) -> anyhow::Result<()> {
     }
     if let Some(out) = out {
         let t = find(take).with_context(|| format!("no take '{take}' in the Bandai archives"))?;
-        let clip = tapmo::data::body::retargeted_clip(&rig.skeleton, &t.clip)?;
+        let clip = on_body(&t.clip)?;
         let rest = &c.mesh.positions;
         let (hrig, _) = tapmo::bake::handles_from_skin(rest, rig, 30);
         let posed = tapmo::bake::pose_clip(rest, rig, &clip);
@@ -92,5 +124,44 @@ pub fn run(a: BodyArgs) -> anyhow::Result<()> {
             100.0 * err
         );
     }
+    if let Some(sheet) = a.sheet.as_deref() {
+        let t = find(take).with_context(|| format!("no take '{take}' in the Bandai archives"))?;
+        let clip = on_body(&t.clip)?;
+        let posed = tapmo::bake::pose_clip(&c.mesh.positions, rig, &clip);
+        let img = strip(&posed, &c.mesh.triangles, 256);
+        img.save_png(sheet)?;
+        outln!(
+            "wrote {} ({take}, six of {} frames)",
+            sheet.display(),
+            posed.len()
+        );
+    }
     Ok(())
+}
+
+/// Six frames spread over `posed`, front views above side views, on one scale.
+fn strip(posed: &[Vec<glam::Vec3>], triangles: &[[u32; 3]], size: usize) -> tapmo::render::Image {
+    use tapmo::render::{View, render_centred};
+    let mut half = glam::Vec3::ZERO;
+    for p in posed {
+        if let Some(b) = tapmo::math::Aabb::from_points(p) {
+            half = half.max(b.size() * 0.55);
+        }
+    }
+    let colors = vec![[0.75, 0.78, 0.85]; posed.first().map_or(0, |p| p.len())];
+    let n = 6;
+    let mut img = tapmo::render::Image::new(size * n, size * 2, [40, 42, 48]);
+    for i in 0..n {
+        let Some(p) = posed.get(i * posed.len().saturating_sub(1) / (n - 1)) else {
+            continue;
+        };
+        for (row, view) in [View::Front, View::Side].into_iter().enumerate() {
+            img.blit(
+                &render_centred(p, triangles, &colors, view, size, half),
+                i * size,
+                row * size,
+            );
+        }
+    }
+    img
 }

@@ -46,6 +46,11 @@ pub struct BuildArgs {
     /// body and once mirrored (captions' sides swapped) on one of these. 0 = every take on both.
     #[arg(long, default_value_t = tapmo::data::build::VARIED_BODIES)]
     pub varied_bodies: usize,
+    /// Procedural humanoids (`tapmo data characters` humanoids of training seeds 0..n: clothes,
+    /// props, segmented bodies, chibi heads, T- and relaxed rest poses) sharing those plays with the
+    /// varied template bodies, each take retargeted onto the humanoid's own skeleton.
+    #[arg(long, default_value_t = tapmo::data::build::PROCEDURAL_HUMANOIDS)]
+    pub procedural_humanoids: usize,
     /// Rig the bodies as the app rigs a character: the limbs laid along the surface and left and right
     /// made one (`tapmo rig`'s default), so each window is fitted through crisp arm and leg handles
     /// instead of the network's own (the rig the shipped motion data was built with). The arms' turns
@@ -90,6 +95,7 @@ pub fn run(a: BuildArgs) -> anyhow::Result<()> {
         take_every: a.take_every,
         quaternius: !a.no_quaternius,
         varied_bodies: a.varied_bodies,
+        procedural_humanoids: a.procedural_humanoids,
         threads: a.threads,
         fit: tapmo::motion::FitOptions {
             refine_iterations: a.refine,
