@@ -36,7 +36,8 @@ pub const CAPTIONS_PER_TAKE: usize = 6;
 pub const JOINT_WEIGHT: f32 = 0.0;
 /// `BuildOptions::varied_bodies` of `tapmo data build`.
 pub const VARIED_BODIES: usize = 64;
-/// `BuildOptions::procedural_humanoids` of `tapmo data build`.
+/// `BuildOptions::procedural_humanoids` of `tapmo data build`: none in the shipped motion data (a
+/// denoiser fine-tuned on a cache with 128 tore and fell more: `docs/EVAL.md`, session 39).
 pub const PROCEDURAL_HUMANOIDS: usize = 0;
 /// Vertices a procedural humanoid of the motion data aims at (the template bodies have ≈ 5k).
 const PROCEDURAL_VERTICES: usize = 4000;
