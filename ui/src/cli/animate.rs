@@ -397,15 +397,26 @@ pub fn contact_sheet_coloured(
     colors: &[[f32; 3]],
     path: &Path,
 ) -> anyhow::Result<()> {
-    let n = motion.frame_count();
-    let picks: Vec<usize> = (0..8).map(|i| i * n.saturating_sub(1) / 7).collect();
-    let posed: Vec<Vec<glam::Vec3>> = picks
-        .iter()
-        .map(|&f| drive(&mesh.positions, rig, &motion.frame(f)))
+    let posed: Vec<Vec<glam::Vec3>> = sheet_frames(motion.frame_count())
+        .map(|f| drive(&mesh.positions, rig, &motion.frame(f)))
         .collect();
+    pose_sheet(&posed, &mesh.triangles, colors, path)
+}
+
+/// The eight frames of `n` a contact sheet shows, first to last.
+pub fn sheet_frames(n: usize) -> impl Iterator<Item = usize> {
+    (0..8).map(move |i| i * n.saturating_sub(1) / 7)
+}
+
+/// Poses side by side, front views above and the same from the side below (where the steps show).
+pub fn pose_sheet(
+    posed: &[Vec<glam::Vec3>],
+    triangles: &[[u32; 3]],
+    colors: &[[f32; 3]],
+    path: &Path,
+) -> anyhow::Result<()> {
     let size = 256;
-    // Eight frames from the front above, the same from the side below (where the steps show).
-    let mut sheet = tapmo::render::Image::new(size * 8, size * 2, [40, 42, 48]);
+    let mut sheet = tapmo::render::Image::new(size * posed.len(), size * 2, [40, 42, 48]);
     // Each frame is centred on itself, so the largest frame sets the scale, not the path.
     let half = (posed.iter())
         .filter_map(|p| tapmo::math::Aabb::from_points(p))
@@ -418,7 +429,7 @@ pub fn contact_sheet_coloured(
         .enumerate()
     {
         for (i, p) in posed.iter().enumerate() {
-            let img = tapmo::render::render_centred(p, &mesh.triangles, colors, view, size, half);
+            let img = tapmo::render::render_centred(p, triangles, colors, view, size, half);
             sheet.blit(&img, i * size, row * size);
         }
     }

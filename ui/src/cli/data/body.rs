@@ -1,5 +1,5 @@
 //! `tapmo data body`: a template body's (or a procedural humanoid's) figures, a picture of its skin, a GLB
-//! of it playing a take, or a strip of pictures of the take on it.
+//! of it playing a take, or a contact sheet of the take on it.
 
 use anyhow::Context;
 use clap::ValueEnum;
@@ -28,7 +28,8 @@ pub struct BodyArgs {
     pub out: Option<PathBuf>,
     #[arg(long)]
     pub png: Option<PathBuf>,
-    /// A strip of the take on the body through its own skin: six frames, front above, side below.
+    /// A contact sheet of the take on the body through its own skin (as `tapmo animate --preview`
+    /// draws one): eight frames, front above, side below.
     #[arg(long)]
     pub sheet: Option<PathBuf>,
 }
@@ -128,40 +129,13 @@ pub fn run(a: BodyArgs) -> anyhow::Result<()> {
         let t = find(take).with_context(|| format!("no take '{take}' in the Bandai archives"))?;
         let clip = on_body(&t.clip)?;
         let posed = tapmo::bake::pose_clip(&c.mesh.positions, rig, &clip);
-        let img = strip(&posed, &c.mesh.triangles, 256);
-        img.save_png(sheet)?;
-        outln!(
-            "wrote {} ({take}, six of {} frames)",
-            sheet.display(),
-            posed.len()
-        );
+        let n = posed.len();
+        let picks: Vec<Vec<glam::Vec3>> = crate::cli::animate::sheet_frames(n)
+            .map(|f| posed[f].clone())
+            .collect();
+        let colors = vec![crate::cli::animate::SHEET_GREY; c.mesh.vertex_count()];
+        crate::cli::animate::pose_sheet(&picks, &c.mesh.triangles, &colors, sheet)?;
+        outln!("wrote {} ({take}, eight of {n} frames)", sheet.display());
     }
     Ok(())
-}
-
-/// Six frames spread over `posed`, front views above side views, on one scale.
-fn strip(posed: &[Vec<glam::Vec3>], triangles: &[[u32; 3]], size: usize) -> tapmo::render::Image {
-    use tapmo::render::{View, render_centred};
-    let mut half = glam::Vec3::ZERO;
-    for p in posed {
-        if let Some(b) = tapmo::math::Aabb::from_points(p) {
-            half = half.max(b.size() * 0.55);
-        }
-    }
-    let colors = vec![[0.75, 0.78, 0.85]; posed.first().map_or(0, |p| p.len())];
-    let n = 6;
-    let mut img = tapmo::render::Image::new(size * n, size * 2, [40, 42, 48]);
-    for i in 0..n {
-        let Some(p) = posed.get(i * posed.len().saturating_sub(1) / (n - 1)) else {
-            continue;
-        };
-        for (row, view) in [View::Front, View::Side].into_iter().enumerate() {
-            img.blit(
-                &render_centred(p, triangles, &colors, view, size, half),
-                i * size,
-                row * size,
-            );
-        }
-    }
-    img
 }
