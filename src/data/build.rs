@@ -13,7 +13,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::bandai::{Take, archives, read_archive};
 use super::body::{BodyShape, Proportions, proportioned_body, retargeted_clip, template_body};
 use super::cache::{BodyEntry, BodyRig, BuildInfo, CacheWriter, INDEX_VERSION, Index, Item, Split};
-use super::captions::{bandai_captions, character_kind, mirrored_caption, quaternius_caption};
+use super::captions::{
+    Reach, bandai_captions, character_kind, content_of_take_id, mirrored_caption,
+    quaternius_caption,
+};
 use super::clips::windows;
 use super::retarget::HumanoidRetarget;
 use crate::error::{Error, Result};
@@ -396,7 +399,14 @@ pub fn build(
     let mut jobs: Vec<Job> = Vec::new();
     let mut skipped = Vec::new();
     for (source, t) in &takes {
-        let Some(captions) = bandai_captions(&t.content, &t.style, &t.id, CAPTIONS_PER_TAKE) else {
+        // A raise's captions are made again per window once its motion says how high the hands go.
+        let Some(captions) = bandai_captions(
+            &t.content,
+            &t.style,
+            &t.id,
+            CAPTIONS_PER_TAKE,
+            Reach::Unmeasured,
+        ) else {
             skipped.push(format!(
                 "{}: no phrasing for {}/{}",
                 t.id, t.content, t.style
@@ -522,9 +532,23 @@ pub fn build(
         )?;
     }
     let mut items = Vec::new();
+    let mut probes = super::reach::Probes::default();
     for (job, out) in jobs.iter().zip(results) {
         let split = split_of(job);
         for (start, m, e) in out.unwrap_or_default() {
+            let body = &bodies[job.body];
+            let reach = probes.reach(&job.take, job.mirror, &m, &body.entry.id, || {
+                Some(BodyRig {
+                    rest: body.rest_n.clone(),
+                    triangles: body.triangles.clone(),
+                    rig: body.rig.clone(),
+                })
+            });
+            let captions = match reach {
+                Reach::Unmeasured => None,
+                reach => bandai_window_captions(&job.take, job.mirror, reach),
+            }
+            .unwrap_or_else(|| job.captions.clone());
             let offset = writer.push_motion(&m);
             items.push(Item {
                 id: format!(
@@ -537,7 +561,7 @@ pub fn build(
                 source: job.source.to_string(),
                 body: bodies[job.body].entry.id.clone(),
                 split,
-                captions: job.captions.clone(),
+                captions,
                 start,
                 frames: m.frame_count(),
                 offset,
@@ -579,21 +603,29 @@ pub fn recaption(dir: &Path) -> Result<(usize, usize)> {
     let ipath = dir.join("index.json");
     let mut index: Index = serde_json::from_slice(&crate::error::read_file(&ipath)?)
         .map_err(|e| Error::format(&ipath, "index", e.to_string()))?;
+    let cache = super::cache::Cache::open(dir)?;
+    let mut probes = super::reach::Probes::default();
     let mut changed = 0;
     for item in index
         .items
         .iter_mut()
         .filter(|it| it.source.starts_with("bandai"))
     {
-        let Some(captions) = super::captions::captions_of_take_id(&item.take, CAPTIONS_PER_TAKE)
-        else {
+        let mirrored = item.id.contains("~mirrored");
+        let reach = match super::captions::raised_hands(content_of_take_id(&item.take)) {
+            Some(_) => probes.reach(
+                &item.take,
+                mirrored,
+                &cache.motion(item),
+                &item.body,
+                || cache.body(&item.body).ok().map(|(_, b)| b),
+            ),
+            None => Reach::Unmeasured,
+        };
+        let Some(captions) = bandai_window_captions(&item.take, mirrored, reach) else {
             continue;
         };
-        item.captions = if item.id.contains("~mirrored") {
-            captions.iter().map(|c| mirrored_caption(c)).collect()
-        } else {
-            captions
-        };
+        item.captions = captions;
         changed += 1;
     }
     let distinct: std::collections::HashSet<&String> =
@@ -603,6 +635,17 @@ pub fn recaption(dir: &Path) -> Result<(usize, usize)> {
         .map_err(|e| Error::format(&ipath, "index", e.to_string()))?;
     crate::error::write_atomic(&ipath, &json)?;
     Ok((changed, distinct))
+}
+
+/// A Bandai window's captions: its take's, phrased for how high its hands go, sides swapped where the
+/// window is the take's mirror image.
+fn bandai_window_captions(take: &str, mirrored: bool, reach: Reach) -> Option<Vec<String>> {
+    let captions = super::captions::captions_of_take_id(take, CAPTIONS_PER_TAKE, reach)?;
+    Some(if mirrored {
+        captions.iter().map(|c| mirrored_caption(c)).collect()
+    } else {
+        captions
+    })
 }
 
 /// Bandai takes split by take id. Quaternius characters of the handle predictor's validation packs are

@@ -2,6 +2,104 @@
 //! Quaternius clip names with the character's kind. Phrasing is varied but deterministic (seeded by the
 //! take id), so a dataset build is reproducible.
 
+/// How high a raise take's raised hands go, measured on its motion (`data::build`): a quarter to a third
+/// of the real raise clips never lift the hand past the top of the head (session 39), and captioned
+/// from their label alone they taught "raise the hand high" to stop at the face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reach {
+    /// Not measured (not a raise, or a body the measure cannot read): the label's phrasings.
+    Unmeasured,
+    /// Every raised hand passes the top of the head.
+    AboveHead,
+    /// Some raised hand stays below it.
+    BelowHead,
+}
+
+/// Phrasings of a raise that stays below the top of the head: none says high, up in the air or above.
+fn raise_below_head(content: &str) -> Option<&'static [&'static str]> {
+    Some(match content {
+        "raise-up-both-hands" => &[
+            "raises both hands",
+            "raises both arms",
+            "lifts both hands to the shoulders",
+            "raises both hands to head height",
+            "raises both arms forward",
+            "holds both hands up in front",
+            "brings both hands up to the face",
+            "raises both hands halfway",
+        ],
+        "raise-up-left-hand" => &[
+            "raises the left hand",
+            "raises the left arm",
+            "lifts the left hand to the shoulder",
+            "raises the left hand to head height",
+            "raises the left arm forward",
+            "holds the left hand up in front",
+            "brings the left hand up to the face",
+            "raises the left hand halfway",
+        ],
+        "raise-up-right-hand" => &[
+            "raises the right hand",
+            "raises the right arm",
+            "lifts the right hand to the shoulder",
+            "raises the right hand to head height",
+            "raises the right arm forward",
+            "holds the right hand up in front",
+            "brings the right hand up to the face",
+            "raises the right hand halfway",
+        ],
+        _ => return None,
+    })
+}
+
+/// Phrasings of a raise whose hands pass the top of the head: the label's, and two that say so.
+fn raise_above_head(content: &str) -> Option<&'static [&'static str]> {
+    Some(match content {
+        "raise-up-both-hands" => &[
+            "raises both hands",
+            "raises both hands above the head",
+            "lifts both hands above the head",
+            "puts both hands up",
+            "raises both hands high",
+            "lifts both arms into the air",
+            "holds both hands up high",
+            "reaches up with both hands",
+        ],
+        "raise-up-left-hand" => &[
+            "raises the left hand",
+            "raises the left hand above the head",
+            "lifts the left arm above the head",
+            "puts the left hand up",
+            "raises the left hand high",
+            "lifts the left arm into the air",
+            "holds the left hand up high",
+            "reaches up with the left hand",
+        ],
+        "raise-up-right-hand" => &[
+            "raises the right hand",
+            "raises the right hand above the head",
+            "lifts the right arm above the head",
+            "puts the right hand up",
+            "raises the right hand high",
+            "lifts the right arm into the air",
+            "holds the right hand up high",
+            "reaches up with the right hand",
+        ],
+        _ => return None,
+    })
+}
+
+/// Whether a content label is a raise whose captions depend on its [`Reach`], and which hands it
+/// raises (left, right), as the take's own sides (before any mirroring).
+pub fn raised_hands(content: &str) -> Option<[bool; 2]> {
+    match content {
+        "raise-up-both-hands" => Some([true, true]),
+        "raise-up-left-hand" => Some([true, false]),
+        "raise-up-right-hand" => Some([false, true]),
+        _ => None,
+    }
+}
+
 /// Phrasings of a content label as a predicate after a subject ("{s} walks forward").
 fn content_phrases(content: &str) -> Option<&'static [&'static str]> {
     Some(match content {
@@ -433,8 +531,14 @@ pub fn bandai_captions(
     style_label: &str,
     take_id: &str,
     count: usize,
+    reach: Reach,
 ) -> Option<Vec<String>> {
-    let phrases = content_phrases(content)?;
+    let phrases = match reach {
+        Reach::AboveHead => raise_above_head(content),
+        Reach::BelowHead => raise_below_head(content),
+        Reach::Unmeasured => None,
+    }
+    .or_else(|| content_phrases(content))?;
     let st = style(style_label)?;
     let mut seed = hash(take_id);
     let mut out: Vec<String> = Vec::new();
@@ -587,8 +691,18 @@ pub fn reword(caption: &str, seed: &mut u64) -> String {
             };
             if let Some((_, alts)) = REWORDINGS.iter().find(|(from, _)| *from == bare) {
                 let c = pick(seed, 2 * alts.len());
-                if c < alts.len() {
-                    out.push(format!("{}{tail}", alts[c]));
+                // "waves the left hand" → "gives a wave with the left hand", not "… a wave the …";
+                // "waves someone over" stays.
+                let next = words.get(i + len).filter(|_| tail.is_empty());
+                let noun = alts[c.min(alts.len() - 1)].ends_with(" a wave");
+                let with =
+                    noun && next.is_some_and(|w| ["the", "both", "its", "one", "a"].contains(w));
+                if c < alts.len() && !(noun && next == Some(&"someone")) {
+                    out.push(format!(
+                        "{}{}{tail}",
+                        alts[c],
+                        if with { " with" } else { "" }
+                    ));
                 } else {
                     out.push(phrase.clone());
                 }
@@ -612,10 +726,15 @@ pub fn reword(caption: &str, seed: &mut u64) -> String {
 
 /// The captions of a Bandai take from its id (`dataset-2_walk-turn-left_elderly_003`), as a build
 /// makes them; `None` for an id that is not a Bandai take or has no phrasing.
-pub fn captions_of_take_id(take_id: &str, count: usize) -> Option<Vec<String>> {
+pub fn captions_of_take_id(take_id: &str, count: usize, reach: Reach) -> Option<Vec<String>> {
     let mut parts = take_id.split('_');
     let (_, content, style) = (parts.next()?, parts.next()?, parts.next()?);
-    bandai_captions(content, style, take_id, count)
+    bandai_captions(content, style, take_id, count, reach)
+}
+
+/// The content label of a Bandai take id (`dataset-2_walk-turn-left_elderly_003` → `walk-turn-left`).
+pub fn content_of_take_id(take_id: &str) -> &str {
+    take_id.split('_').nth(1).unwrap_or("")
 }
 
 /// A caption of the mirror-image motion: "left" and "right" swap (as words and word stems: "leftward",
@@ -800,6 +919,7 @@ mod tests {
             "elderly",
             "dataset-2_walk-turn-left_elderly_003",
             6,
+            Reach::Unmeasured,
         )
         .unwrap();
         let b = bandai_captions(
@@ -807,6 +927,7 @@ mod tests {
             "elderly",
             "dataset-2_walk-turn-left_elderly_003",
             6,
+            Reach::Unmeasured,
         )
         .unwrap();
         assert_eq!(a, b);
@@ -817,10 +938,56 @@ mod tests {
             "elderly",
             "dataset-2_walk-turn-left_elderly_004",
             6,
+            Reach::Unmeasured,
         )
         .unwrap();
         assert_ne!(a, other, "another take gets other phrasings");
-        assert!(bandai_captions("fly", "normal", "x", 3).is_none());
+        assert!(bandai_captions("fly", "normal", "x", 3, Reach::Unmeasured).is_none());
+    }
+
+    #[test]
+    fn a_raise_below_the_head_is_never_captioned_high_and_one_above_it_may_say_so() {
+        let high = [
+            "high",
+            "above",
+            "over",
+            "air",
+            "sky",
+            "reaches up",
+            "overhead",
+        ];
+        for content in [
+            "raise-up-left-hand",
+            "raise-up-right-hand",
+            "raise-up-both-hands",
+        ] {
+            let (mut above_said, mut below) = (false, 0);
+            for k in 0..40 {
+                let id = format!("dataset-2_{content}_normal_{k:03}");
+                let low = bandai_captions(content, "normal", &id, 6, Reach::BelowHead).unwrap();
+                for c in &low {
+                    assert!(!high.iter().any(|h| c.contains(h)), "{c:?} of a low raise");
+                    below += 1;
+                }
+                let up = bandai_captions(content, "normal", &id, 6, Reach::AboveHead).unwrap();
+                above_said |= up.iter().any(|c| c.contains("above") || c.contains("over"));
+                // The side stays the label's.
+                let side = if content.contains("left") {
+                    "left"
+                } else {
+                    "right"
+                };
+                if !content.contains("both") {
+                    assert!(
+                        low.iter().chain(&up).all(|c| c.contains(side)),
+                        "{low:?} {up:?}"
+                    );
+                }
+            }
+            assert!(above_said && below > 0, "{content}");
+        }
+        assert_eq!(raised_hands("raise-up-left-hand"), Some([true, false]));
+        assert_eq!(raised_hands("walk"), None);
     }
 
     const CONTENTS: [&str; 24] = [
@@ -872,16 +1039,18 @@ mod tests {
             for st in styles {
                 for n in 0..60 {
                     let id = format!("dataset-2_{c}_{st}_{n:03}");
-                    for cap in bandai_captions(c, st, &id, 6).unwrap_or_default() {
-                        for cap in [cap.clone(), mirrored_caption(&cap)] {
-                            assert!(!held.contains(&cap.to_lowercase()), "{id}: {cap}");
-                            seen += 1;
+                    for reach in [Reach::Unmeasured, Reach::AboveHead, Reach::BelowHead] {
+                        for cap in bandai_captions(c, st, &id, 6, reach).unwrap_or_default() {
+                            for cap in [cap.clone(), mirrored_caption(&cap)] {
+                                assert!(!held.contains(&cap.to_lowercase()), "{id}: {cap}");
+                                seen += 1;
+                            }
                         }
                     }
                 }
             }
         }
-        assert!(seen > 50_000, "{seen}");
+        assert!(seen > 150_000, "{seen}");
     }
 
     #[test]
@@ -925,7 +1094,23 @@ mod tests {
         assert!(distinct.len() >= 6, "{distinct:?}");
         assert!(all.iter().all(|c| c.contains("left")), "{all:?}");
         assert_eq!(reword("a bright walk.", &mut seed), "a bright walk.");
-        let caps = captions_of_take_id("dataset-2_raise-up-left-hand_elderly_003", 6).unwrap();
+        // A verb reworded into a noun keeps its object: "gives a wave with both hands".
+        for _ in 0..20 {
+            let c = reword("a man waves someone over", &mut seed);
+            assert!(c.starts_with("a man waves ") && c.ends_with(" over"), "{c}");
+            let c = reword("someone waves both hands", &mut seed);
+            let verb = c.contains(" waves ") || c.contains(" gives a wave with ");
+            assert!(
+                verb && !c.contains("a wave both") && !c.contains("a wave its"),
+                "{c}"
+            );
+        }
+        let caps = captions_of_take_id(
+            "dataset-2_raise-up-left-hand_elderly_003",
+            6,
+            Reach::Unmeasured,
+        )
+        .unwrap();
         assert_eq!(caps.len(), 6);
         assert!(caps.iter().all(|c| c.contains("left")), "{caps:?}");
     }

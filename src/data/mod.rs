@@ -9,4 +9,6 @@ pub mod build;
 pub mod cache;
 pub mod captions;
 pub mod clips;
+#[cfg(feature = "ml")]
+pub mod reach;
 pub mod retarget;

@@ -81,6 +81,9 @@ pub struct SampleOptions {
     pub frames: usize,
     pub steps: usize,
     pub guidance: f32,
+    /// The noise levels (shares of the training steps, low to high) where [`SampleOptions::guidance`]
+    /// applies; elsewhere the conditional prediction alone (guidance 1) is used. `[0, 1]`: everywhere.
+    pub guidance_interval: [f32; 2],
     pub seed: u64,
     pub sampler: Sampler,
     /// σ in frames of the temporal filter applied to the result (`motion::smooth`; locked features are
@@ -102,6 +105,7 @@ impl Default for SampleOptions {
             frames: 120,
             steps: 50,
             guidance: crate::project::DEFAULT_GUIDANCE,
+            guidance_interval: [0.0, 1.0],
             seed: 1,
             sampler: Sampler::Ddim,
             smoothing: crate::motion::smooth::DEFAULT_SIGMA,
@@ -375,6 +379,13 @@ pub fn sample_raw(
             .try_to_vec()
             .map_err(|e| Error::invalid("generate", format!("{e:?}")))?;
         let prev = ts.get(step + 1).copied();
+        let level = t as f32 / TRAIN_STEPS as f32;
+        let [lo, hi] = options.guidance_interval;
+        let guidance = if (lo..=hi).contains(&level) {
+            options.guidance
+        } else {
+            1.0
+        };
         for (i, r) in requests.iter().enumerate() {
             let x = &mut xs[i];
             let c = &v[i * n * f..i * n * f + x.len()];
@@ -382,7 +393,7 @@ pub fn sample_raw(
             let mut x0: Vec<f32> = c
                 .iter()
                 .zip(u)
-                .map(|(c, u)| u + options.guidance * (c - u))
+                .map(|(c, u)| u + guidance * (c - u))
                 .collect();
             if let Some((base, mask, _)) = &locks[i] {
                 for (j, m) in mask.iter().enumerate() {

@@ -34,6 +34,8 @@ pub struct BenchOptions {
     pub repeats: usize,
     pub steps: usize,
     pub guidance: f32,
+    /// Where the guidance applies (`SampleOptions::guidance_interval`).
+    pub guidance_interval: [f32; 2],
     /// Texts for MModality, and samples per text.
     pub mmodality_texts: usize,
     pub mmodality_samples: usize,
@@ -57,6 +59,7 @@ impl Default for BenchOptions {
             repeats: 5,
             steps: 50,
             guidance: crate::project::DEFAULT_GUIDANCE,
+            guidance_interval: [0.0, 1.0],
             mmodality_texts: 8,
             mmodality_samples: 20,
             limit: None,
@@ -307,6 +310,15 @@ struct Job<'a> {
     joints: Option<&'a Articulation>,
 }
 
+/// " at noise levels LO–HI" where the guidance does not apply everywhere.
+pub fn guidance_interval_note([lo, hi]: [f32; 2]) -> String {
+    if lo <= 0.0 && hi >= 1.0 {
+        String::new()
+    } else {
+        format!(" at noise levels {lo}–{hi}")
+    }
+}
+
 fn run_jobs(
     model: &MotionDiffusion,
     jobs: &[Job],
@@ -317,6 +329,7 @@ fn run_jobs(
     let sample = SampleOptions {
         steps: options.steps,
         guidance: options.guidance,
+        guidance_interval: options.guidance_interval,
         sampler: Sampler::Ddim,
         smoothing: 0.0,
         // The final closing comes after the filter, in `generate_repeat`.
@@ -834,11 +847,12 @@ pub fn report(
     items: usize,
 ) -> String {
     let mut s = format!(
-        "Split `{}`, {items} windows, {} repeat(s), DDIM {} steps, guidance {}; mean ± 95 % interval over repeats.\n\n",
+        "Split `{}`, {items} windows, {} repeat(s), DDIM {} steps, guidance {}{}; mean ± 95 % interval over repeats.\n\n",
         options.split.name(),
         options.repeats,
         options.steps,
-        options.guidance
+        options.guidance,
+        guidance_interval_note(options.guidance_interval)
     );
     s += "### Table 1 — motion quality (evaluator space)\n\n";
     s += "| method | R-Prec top-1 ↑ | top-2 ↑ | top-3 ↑ | FID ↓ | MM-Dist ↓ | Diversity → | MModality ↑ |\n";

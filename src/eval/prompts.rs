@@ -339,7 +339,8 @@ fn fell_of(t: &[[Vec3; 6]]) -> bool {
     t.iter().any(|p| p[5].y < UPRIGHT_COS)
 }
 
-fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
+/// Whether a motion's [`figure`] passes its check (a run against the walks' median speed).
+pub fn passes(check: Check, value: f32, walk_speed: Option<f32>) -> bool {
     match check {
         Check::LeftHandUp | Check::RightHandUp => value > 0.0,
         Check::WalkForward => value >= 1.0,
@@ -569,8 +570,16 @@ pub fn run(
         let (mut real, mut closed) = (Vec::new(), Vec::new());
         let (mut real_pass, mut closed_pass) = (0, 0);
         let (mut real_fell, mut closed_fell) = (0, 0);
+        // A raise's captions say how high its hands go (`data::reach`): the prompts come from the
+        // clips that themselves pass.
+        let mut prompt_clips = Vec::new();
         for it in &clips {
             let (v, c, fv, fc) = real_and_closed(it)?;
+            if passes(check, v, real_walk)
+                || !matches!(check, Check::LeftHandUp | Check::RightHandUp)
+            {
+                prompt_clips.push(*it);
+            }
             real_pass += passes(check, v, real_walk) as usize;
             closed_pass += passes(check, c, closed_walk) as usize;
             real_fell += fv as usize;
@@ -592,7 +601,10 @@ pub fn run(
                 fell: closed_fell,
             },
         ];
-        let captions: BTreeSet<&str> = clips
+        if prompt_clips.is_empty() {
+            prompt_clips = clips.clone();
+        }
+        let captions: BTreeSet<&str> = prompt_clips
             .iter()
             .filter_map(|it| it.captions.first().map(String::as_str))
             .collect();
@@ -695,10 +707,11 @@ fn limit(l: Option<f32>) -> String {
 /// The table in Markdown, then the prompts used.
 pub fn report(rows: &[Row], characters: &[&str], options: &SampleOptions) -> String {
     let mut s = format!(
-        "{:?} {} steps, guidance {}, seeds {}…, joints closed {:?} (bend limit {}, shoulders {}, elbows {}, held {:?}); cells: passed / total (median figure: m above the head, m forward, m/s, degrees left; how many of them fell: the torso past 45° from upright in some frame).\n\n| check | real test clips | real clips, joints closed |",
+        "{:?} {} steps, guidance {}{}, seeds {}…, joints closed {:?} (bend limit {}, shoulders {}, elbows {}, held {:?}); cells: passed / total (median figure: m above the head, m forward, m/s, degrees left; how many of them fell: the torso past 45° from upright in some frame).\n\n| check | real test clips | real clips, joints closed |",
         options.sampler,
         options.steps,
         options.guidance,
+        crate::eval::bench::guidance_interval_note(options.guidance_interval),
         options.seed,
         options.articulate,
         limit(options.joints.limit),

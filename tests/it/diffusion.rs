@@ -97,6 +97,19 @@ fn training_lowers_the_loss_resumes_and_the_sampler_streams_seeded_locked_motion
     )
     .unwrap();
     assert_ne!(m1, m3);
+    // Guidance confined to noise levels no step reaches is no guidance (scale 1); over all of them it
+    // is the plain guided sample.
+    let at = |guidance, guidance_interval| {
+        let o = SampleOptions {
+            guidance,
+            guidance_interval,
+            ..opts.clone()
+        };
+        sample(&model, &cond, None, &o, &AtomicBool::new(false), |_| {}).unwrap()
+    };
+    assert_eq!(at(2.0, [1.0, 1.0]), at(1.0, [0.0, 1.0]));
+    assert_eq!(at(2.0, [0.0, 1.0]), m1);
+    assert_ne!(at(2.0, [0.5, 1.0]), m1);
     let ddpm = SampleOptions {
         sampler: Sampler::Ddpm,
         ..opts.clone()

@@ -443,7 +443,13 @@ fn the_real_dataset_1_archive_reads_with_every_take_captioned() {
             t.content,
             t.style
         );
-        let caps = tapmo::data::captions::bandai_captions(&t.content, &t.style, &t.id, 4);
+        let caps = tapmo::data::captions::bandai_captions(
+            &t.content,
+            &t.style,
+            &t.id,
+            4,
+            tapmo::data::captions::Reach::Unmeasured,
+        );
         assert!(caps.is_some_and(|c| c.len() == 4), "{}: no captions", t.id);
         assert_eq!(t.skeleton.len(), 22);
     }

@@ -34,9 +34,8 @@ pub struct AnimateArgs {
     /// Denoising steps.
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
-    /// Classifier-free guidance scale.
-    #[arg(long, default_value_t = tapmo::project::DEFAULT_GUIDANCE)]
-    pub guidance: f32,
+    #[command(flatten)]
+    pub guidance: crate::cli::args::GuidanceArgs,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long, value_enum, default_value_t = SamplerArg::Ddim)]
@@ -187,11 +186,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
         "--steps {}: expected 1 to 1000 denoising steps",
         a.steps
     );
-    anyhow::ensure!(
-        a.guidance.is_finite() && (0.0..=20.0).contains(&a.guidance),
-        "--guidance {}: expected 0 to 20",
-        a.guidance
-    );
+    let (guidance, guidance_interval) = a.guidance.options()?;
     anyhow::ensure!(
         a.smooth.is_finite() && (0.0..=20.0).contains(&a.smooth),
         "--smooth {}: expected 0 to 20 frames",
@@ -223,7 +218,8 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
     let options = SampleOptions {
         frames: 1,
         steps: a.steps,
-        guidance: a.guidance,
+        guidance,
+        guidance_interval,
         seed: a.seed,
         sampler: a.sampler.into(),
         smoothing: a.smooth,

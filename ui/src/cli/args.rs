@@ -65,6 +65,38 @@ impl ArticulateArg {
     }
 }
 
+/// Classifier-free guidance: the same flags on `animate`, `eval` and `tearing`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct GuidanceArgs {
+    /// Classifier-free guidance scale.
+    #[arg(long, default_value_t = tapmo::project::DEFAULT_GUIDANCE)]
+    pub guidance: f32,
+    /// The noise levels where the guidance applies, as shares of the diffusion's steps ("LOW,HIGH";
+    /// 1 is pure noise); elsewhere the text-conditioned prediction alone.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 1.0])]
+    pub guidance_interval: Vec<f32>,
+}
+
+impl GuidanceArgs {
+    /// The scale and interval, checked.
+    pub fn options(&self) -> anyhow::Result<(f32, [f32; 2])> {
+        let g = self.guidance;
+        anyhow::ensure!(
+            g.is_finite() && (0.0..=20.0).contains(&g),
+            "--guidance {g}: expected 0 to 20"
+        );
+        let [lo, hi] = match self.guidance_interval[..] {
+            [lo, hi] => [lo, hi],
+            _ => anyhow::bail!("--guidance-interval: expected two shares, LOW,HIGH"),
+        };
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&lo) && (0.0..=1.0).contains(&hi) && lo <= hi,
+            "--guidance-interval {lo},{hi}: expected shares of the diffusion's steps, 0 ≤ LOW ≤ HIGH ≤ 1"
+        );
+        Ok((g, [lo, hi]))
+    }
+}
+
 /// Whether planted feet are kept from sliding: the same flag on `animate`, `eval` and `tearing`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct FeetArgs {
@@ -427,4 +459,38 @@ fn pieces_line(report: &tapmo::handles::pieces::PieceReport) -> Option<String> {
             100.0 * report.rigid_vertex_share
         )
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::GuidanceArgs;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        guidance: GuidanceArgs,
+    }
+
+    fn options(args: &[&str]) -> anyhow::Result<(f32, [f32; 2])> {
+        let cli = Cli::try_parse_from(std::iter::once("tapmo").chain(args.iter().copied()))?;
+        cli.guidance.options()
+    }
+
+    #[test]
+    fn guidance_interval_is_two_shares_in_order() {
+        let default = options(&[]).unwrap();
+        assert_eq!(default, (tapmo::project::DEFAULT_GUIDANCE, [0.0, 1.0]));
+        let (g, interval) =
+            options(&["--guidance", "2.5", "--guidance-interval", "0.5,1"]).unwrap();
+        assert_eq!((g, interval), (2.5, [0.5, 1.0]));
+        for bad in ["0.6,0.2", "0.5", "0,1.5", "0,0.5,1"] {
+            let e = options(&["--guidance-interval", bad])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("--guidance-interval"), "{bad}: {e}");
+        }
+        let e = options(&["--guidance", "30"]).unwrap_err().to_string();
+        assert!(e.contains("--guidance 30"), "{e}");
+    }
 }

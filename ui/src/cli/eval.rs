@@ -21,8 +21,8 @@ pub struct EvalArgs {
     /// DDIM steps per sample.
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
-    #[arg(long, default_value_t = tapmo::project::DEFAULT_GUIDANCE)]
-    pub guidance: f32,
+    #[command(flatten)]
+    pub guidance: crate::cli::args::GuidanceArgs,
     /// The per-prompt checks' sampler (Tables 1–2 sample with DDIM).
     #[arg(long, value_enum, default_value_t = crate::cli::animate::SamplerArg::Ddim)]
     pub sampler: crate::cli::animate::SamplerArg,
@@ -105,11 +105,13 @@ impl From<SplitArg> for Split {
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    let (guidance, guidance_interval) = a.guidance.options()?;
     let bench = BenchOptions {
         split: a.split.into(),
         repeats: a.repeats.max(1),
         steps: a.steps,
-        guidance: a.guidance,
+        guidance,
+        guidance_interval,
         mmodality_texts: a.mmodality_texts,
         mmodality_samples: 20,
         limit: a.limit,
@@ -189,6 +191,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             articulate: bench.articulate,
             sampler: a.sampler.into(),
             smoothing: a.smoothing,
+            guidance_interval: bench.guidance_interval,
             ..tapmo::eval::prompts::default_options(bench.steps, bench.guidance, bench.seed)
         };
         use tapmo::eval::prompts::Phrasing;

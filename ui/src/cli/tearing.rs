@@ -61,6 +61,8 @@ pub struct TearingArgs {
     pub steps: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    #[command(flatten)]
+    pub guidance: crate::cli::args::GuidanceArgs,
     /// The ways of closing the joints to compare (the first is the one the contact sheets show).
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = [ArticulateArg::Auto, ArticulateArg::EveryStep, ArticulateArg::Final, ArticulateArg::Off])]
     pub articulate: Vec<ArticulateArg>,
@@ -315,6 +317,7 @@ fn mean(v: &[f32]) -> f32 {
 
 pub fn run(a: TearingArgs) -> anyhow::Result<()> {
     let files = collect(&a.paths)?;
+    let (guidance, guidance_interval) = a.guidance.options()?;
     anyhow::ensure!(
         a.seconds > 0.0 && a.seconds.is_finite(),
         "--seconds must be a positive number, not {}",
@@ -547,6 +550,8 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
                     let options = SampleOptions {
                         frames: 1,
                         steps: a.steps,
+                        guidance,
+                        guidance_interval,
                         seed: a.seed + p as u64,
                         articulate: *articulate,
                         joints: a.joints.options(),
