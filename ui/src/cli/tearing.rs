@@ -757,14 +757,21 @@ fn render(
     a: &TearingArgs,
 ) -> String {
     let options = a.joints.options();
+    // Checked when the run began.
+    let (guidance, interval) = a
+        .guidance
+        .options()
+        .unwrap_or((a.guidance.guidance, [0.0, 1.0]));
     let mut s = String::new();
     let _ = writeln!(
         s,
         "Torn edges (% of triangle edges beyond ×1.5 or ÷1.5 of rest length, mean over frames); \
-         generated: mean over {} prompts of {:.1} s, {} DDIM steps, seed {}+; bend limit {}{}{}; joints closed: {}.\n",
+         generated: mean over {} prompts of {:.1} s, {} DDIM steps, guidance {}{}, seed {}+; bend limit {}{}{}; joints closed: {}.\n",
         prompts.len(),
         a.seconds,
         a.steps,
+        guidance,
+        tapmo::eval::bench::guidance_interval_note(interval),
         a.seed,
         degrees(a.joints.joint_limit),
         [
