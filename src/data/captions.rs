@@ -52,7 +52,8 @@ fn raise_below_head(content: &str) -> Option<&'static [&'static str]> {
     })
 }
 
-/// Phrasings of a raise whose hands pass the top of the head: the label's, and two that say so.
+/// Phrasings of a raise whose hands pass the top of the head: the label's, and many that say so in
+/// other words (held-out prompts then meet more than one way of saying "high").
 fn raise_above_head(content: &str) -> Option<&'static [&'static str]> {
     Some(match content {
         "raise-up-both-hands" => &[
@@ -64,6 +65,12 @@ fn raise_above_head(content: &str) -> Option<&'static [&'static str]> {
             "lifts both arms into the air",
             "holds both hands up high",
             "reaches up with both hands",
+            "throws both arms up overhead",
+            "thrusts both hands upward",
+            "points both hands at the ceiling",
+            "lifts both arms all the way up",
+            "raises both hands up to full height",
+            "extends both arms upward above the head",
         ],
         "raise-up-left-hand" => &[
             "raises the left hand",
@@ -74,6 +81,12 @@ fn raise_above_head(content: &str) -> Option<&'static [&'static str]> {
             "lifts the left arm into the air",
             "holds the left hand up high",
             "reaches up with the left hand",
+            "throws the left arm up overhead",
+            "thrusts the left hand upward",
+            "points the left hand at the ceiling",
+            "lifts the left arm all the way up",
+            "raises the left hand up to full height",
+            "extends the left arm upward above the head",
         ],
         "raise-up-right-hand" => &[
             "raises the right hand",
@@ -84,6 +97,12 @@ fn raise_above_head(content: &str) -> Option<&'static [&'static str]> {
             "lifts the right arm into the air",
             "holds the right hand up high",
             "reaches up with the right hand",
+            "throws the right arm up overhead",
+            "thrusts the right hand upward",
+            "points the right hand at the ceiling",
+            "lifts the right arm all the way up",
+            "raises the right hand up to full height",
+            "extends the right arm upward above the head",
         ],
         _ => return None,
     })
