@@ -713,7 +713,7 @@ pub fn reword(caption: &str, seed: &mut u64) -> String {
                 // "waves the left hand" → "gives a wave with the left hand", not "… a wave the …";
                 // "waves someone over" stays.
                 let next = words.get(i + len).filter(|_| tail.is_empty());
-                let noun = alts[c.min(alts.len() - 1)].ends_with(" a wave");
+                let noun = c < alts.len() && alts[c].ends_with(" a wave");
                 let with =
                     noun && next.is_some_and(|w| ["the", "both", "its", "one", "a"].contains(w));
                 if c < alts.len() && !(noun && next == Some(&"someone")) {

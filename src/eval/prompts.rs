@@ -575,12 +575,11 @@ pub fn run(
         let mut prompt_clips = Vec::new();
         for it in &clips {
             let (v, c, fv, fc) = real_and_closed(it)?;
-            if passes(check, v, real_walk)
-                || !matches!(check, Check::LeftHandUp | Check::RightHandUp)
-            {
+            let pass = passes(check, v, real_walk);
+            if pass || !matches!(check, Check::LeftHandUp | Check::RightHandUp) {
                 prompt_clips.push(*it);
             }
-            real_pass += passes(check, v, real_walk) as usize;
+            real_pass += pass as usize;
             closed_pass += passes(check, c, closed_walk) as usize;
             real_fell += fv as usize;
             closed_fell += fc as usize;

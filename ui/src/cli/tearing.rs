@@ -742,7 +742,7 @@ pub fn run(a: TearingArgs) -> anyhow::Result<()> {
         }
     }
     anyhow::ensure!(!rows.is_empty(), "no mesh could be animated");
-    let table = render(&rows, &modes, &prompts, &a);
+    let table = render(&rows, &modes, &prompts, &a, (guidance, guidance_interval));
     if let Some(out) = &a.out {
         tapmo::error::write_atomic(out, table.as_bytes())?;
     }
@@ -755,13 +755,9 @@ fn render(
     modes: &[(String, Articulate, bool)],
     prompts: &[String],
     a: &TearingArgs,
+    (guidance, interval): (f32, [f32; 2]),
 ) -> String {
     let options = a.joints.options();
-    // Checked when the run began.
-    let (guidance, interval) = a
-        .guidance
-        .options()
-        .unwrap_or((a.guidance.guidance, [0.0, 1.0]));
     let mut s = String::new();
     let _ = writeln!(
         s,
