@@ -148,12 +148,16 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
         }
     }
     // A joint meets the nearest joint above it that has a handle (joints between without skin follow
-    // it rigidly) at its bind position.
+    // it rigidly) at its bind position; a limb hung beside the trunk from a joint without skin meets
+    // the trunk.
     let bind = skeleton.rest_world_from_joint();
     let mut skeleton_joints = Vec::new();
     for j in 0..joint_count {
         let Some(child) = handle_of[j] else { continue };
-        let Some(parent) = above(&handle_of, j).and_then(|p| handle_of[p]) else {
+        let parent = above(&handle_of, j)
+            .and_then(|p| handle_of[p])
+            .or_else(|| trunk_beside(&handle_of, &skeleton.parents, &mass, k, j));
+        let Some(parent) = parent else {
             continue;
         };
         if parent != child {
@@ -184,6 +188,39 @@ pub(super) fn ancestors(parents: &[Option<usize>], j: usize) -> impl Iterator<It
     std::iter::successors(parents[j].filter(|&p| p < j), |&p| {
         parents[p].filter(|&q| q < p)
     })
+}
+
+/// The trunk's handle for limb joint `j` that hangs with no skinned joint above it from the same joint
+/// as the trunk does: the Quaternius mechs hang their thighs and their torso side by side from an
+/// unskinned `Body`, so nothing joined their hips to the trunk and the steps found no legs on them
+/// (`docs/EVAL.md`, session 41). Only for a joint on a limb's first part (a thigh, an upper arm): a
+/// foot hung there is an IK control (the Knight's `Foot.L` beside its `Body`), no joint with the
+/// trunk. The heaviest such trunk joint.
+fn trunk_beside(
+    handle_of: &[Option<usize>],
+    parents: &[Option<usize>],
+    mass: &[f64],
+    k: usize,
+    j: usize,
+) -> Option<usize> {
+    use super::limbs::Limb;
+    let child = handle_of[j]?;
+    let hung_from = parents[j].filter(|&p| handle_of[p].is_none())?;
+    let first_part = [Limb::ArmL, Limb::ArmR, Limb::LegL, Limb::LegR]
+        .iter()
+        .any(|l| l.slots()[0] == child);
+    if !first_part || k <= Limb::LegR.slots()[2] {
+        return None;
+    }
+    if ancestors(parents, j).any(|p| handle_of[p].is_some()) {
+        return None;
+    }
+    let total = |t: usize| mass[t * k..(t + 1) * k].iter().sum::<f64>();
+    (0..handle_of.len())
+        .filter(|&t| t != j && parents[t] == Some(hung_from))
+        .filter(|&t| handle_of[t].is_some_and(|h| limb_side(h) == 0 && h != child))
+        .max_by(|&a, &b| total(a).total_cmp(&total(b)))
+        .and_then(|t| handle_of[t])
 }
 
 /// The side (1 left, 2 right) of a canonical limb slot, 0 for any other slot.
@@ -389,6 +426,50 @@ mod tests {
             joints,
             vec![(0, 11), (0, 14)],
             "both thighs hang on the hips"
+        );
+    }
+
+    #[test]
+    fn a_thigh_hung_beside_the_trunk_from_an_unskinned_joint_meets_the_trunk_an_ik_foot_does_not() {
+        // armature → body (no skin) → torso, thigh.L, foot.L (an IK control beside them, as the
+        // Knight's); armature → foot.R (as George's): one vertex per skinned joint.
+        let k = 18;
+        let skinned = [(2, 0), (3, 11), (4, 13), (5, 16)];
+        let mut weights = vec![0.0; skinned.len() * k];
+        for (v, (_, h)) in skinned.iter().enumerate() {
+            weights[v * k + h] = 1.0;
+        }
+        let names = (0..k).map(|h| format!("h{h}")).collect();
+        let mut rig = HandleRig::skinned(names, vec![Vec3::ZERO; k], weights);
+        let at = |y: f32| Transform {
+            translation: Vec3::new(0.0, y, 0.0),
+            ..Transform::IDENTITY
+        };
+        let skeleton = Skeleton {
+            names: ["armature", "body", "torso", "thigh.L", "foot.L", "foot.R"]
+                .map(String::from)
+                .to_vec(),
+            parents: vec![None, Some(0), Some(1), Some(1), Some(1), Some(0)],
+            rest_local: vec![at(0.0), at(1.0), at(0.1), at(-0.1), at(-0.9), at(0.1)],
+        };
+        let mut skin = SkinWeights::new();
+        for (j, _) in skinned {
+            skin.push([(j as u32, 1.0)], 0);
+        }
+        let own = SkeletalRig {
+            skeleton,
+            skin,
+            clips: Vec::new(),
+        };
+        onto_handles(&mut rig, &own).expect("same mesh");
+        assert_eq!(
+            rig.skeleton_joints,
+            vec![SkeletonJoint {
+                parent: 0,
+                child: 11,
+                pivot: Vec3::new(0.0, 0.9, 0.0)
+            }],
+            "the hip at the thigh's head; the feet hang from nothing"
         );
     }
 

@@ -695,6 +695,70 @@ fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
     assert_steps(&feet, &mesh.positions, &pred.rig, &stepped, &planted, 0.6);
 }
 
+/// The Quaternius mechs as the app rigs them (their own skin, `handles::own_skin`): George and Mike hang
+/// their thighs beside the torso from an unskinned `Body`, George's feet from the armature for their IK,
+/// and George's legs zigzag down to a lower leg its rig gives the foot; both legs of each are found
+/// for the steps, under the trunk, and George's walk then takes turns (skipped without the data).
+#[test]
+fn the_mechs_legs_hang_from_the_trunk_through_their_own_skeletons_and_step() {
+    let Some(data) = common::data_or_skip("the_mechs_legs_hang_from_the_trunk") else {
+        return;
+    };
+    let device = Device::flex();
+    let mut predictor =
+        HandlePredictor::load_default(&device).expect("the shipped predictor loads");
+    predictor
+        .set_skin(SkinOptions::authoring())
+        .expect("valid options");
+    let (model, encoder) = shipped_motion_networks(&device);
+    // George stands on a lower leg its rig gives the foot; Mike's shins carry its soles.
+    let legs_of = [
+        (
+            "George",
+            [
+                "h11.thigh.L → h12.shin.L → h13.foot.L",
+                "h14.thigh.R → h15.shin.R → h16.foot.R",
+            ],
+        ),
+        (
+            "Mike",
+            ["h11.thigh.L → h12.shin.L", "h14.thigh.R → h15.shin.R"],
+        ),
+    ];
+    for (name, sides) in legs_of {
+        let c = tapmo::mesh::load(&data.join(format!("quaternius/mech_pack/{name}.glb")))
+            .unwrap_or_else(|e| panic!("{name} loads: {e}"));
+        let pred = predictor
+            .predict_character(&c.mesh, c.rig.as_ref(), UpAxis::Y)
+            .expect("predicts");
+        assert!(
+            pred.own_skin.is_some_and(|o| o.used),
+            "{name}: its own skin"
+        );
+        let legs = tapmo::motion::steps::Legs::of_rig(&c.mesh.positions, &pred.rig)
+            .unwrap_or_else(|why| panic!("{name}: no legs: {why}"));
+        let described = legs.describe(&pred.rig.names);
+        assert_eq!(legs.count(), 2, "{name}: {described:?}");
+        for (leg, side) in described.iter().zip(sides) {
+            let trunk = ["h00.root → ", "h01.spine → "]
+                .iter()
+                .any(|t| leg.starts_with(t));
+            assert!(trunk && leg.ends_with(side), "{name}: {described:?}");
+        }
+        if name == "George" {
+            let options = tapmo::diffusion::sample::SampleOptions {
+                steps: 10,
+                ..Default::default()
+            };
+            let mesh = &c.mesh;
+            let planted = walk(&model, &encoder, &pred, mesh, &options, true, false);
+            let stepped = walk(&model, &encoder, &pred, mesh, &options, true, true);
+            let feet = tapmo::motion::feet::Feet::new(&mesh.positions, &pred.rig).expect("feet");
+            assert_steps(&feet, &mesh.positions, &pred.rig, &stepped, &planted, 0.6);
+        }
+    }
+}
+
 /// The feet of `stepped` take turns (stepping above `least`) and more than those of `planted`.
 fn assert_steps(
     feet: &tapmo::motion::feet::Feet,

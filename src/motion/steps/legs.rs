@@ -11,12 +11,19 @@ use crate::rig::semantics::slot_of;
 const SHORTEST_BONE: f32 = 0.08;
 /// Each leg at least this long, hip to ankle, as a share of the body's largest extent.
 const SHORTEST_LEG: f32 = 0.15;
-/// A thigh or shin leans at most this far from hanging straight down at rest (radians).
+/// A thigh or shin leans at most this far from hanging straight down at rest (radians)…
 const MOST_LEAN: f32 = std::f32::consts::FRAC_PI_4;
+/// …or this far where the character's own skeleton says where its legs bend: mech George's legs
+/// zigzag (thigh 53°, mid leg 71°), and an artist's joints are no plate or gun a sole's chain runs
+/// through.
+const MOST_LEAN_OWN_JOINTS: f32 = 80.0 * std::f32::consts::PI / 180.0;
 /// A foot's joint with the shin at least this high above the sole (heights)…
 const SOLE_TO_ANKLE: f32 = 0.02;
-/// …and at most this high (heights); a higher joint above the sole is a knee.
+/// …and at most this high (heights); a higher joint above the sole is a knee…
 const LONGEST_FOOT: f32 = 0.15;
+/// …save where the character's own skeleton says it is the foot's: a digitigrade mech stands on a
+/// lower leg that its rig gives the foot (George's ankle joint at 0.19 of its height).
+const LONGEST_FOOT_OWN_JOINTS: f32 = 0.3;
 
 /// Where handle `lower` hangs from handle `upper`: their pivot, and how much they share.
 struct Link {
@@ -120,6 +127,12 @@ impl Legs {
                 .collect();
             (links, tree)
         };
+        let own_joints = !rig.skeleton_joints.is_empty();
+        let (longest_foot, most_lean) = if own_joints {
+            (LONGEST_FOOT_OWN_JOINTS, MOST_LEAN_OWN_JOINTS)
+        } else {
+            (LONGEST_FOOT, MOST_LEAN)
+        };
         let carriers: Vec<usize> = (feet.soles().iter())
             .filter_map(|sole| Some(rig.dominant(*sole.first()? as usize)))
             .collect();
@@ -195,7 +208,7 @@ impl Legs {
             // (a skeleton's or the predictor's slots) say the carrier is a shin, it is none however
             // low its knee: such a leg was dropped, now it steps on two parts (the Knight's short legs).
             let is_foot = !named || leg_part(carrier).is_some_and(|(_, level)| level == 2);
-            let foot = (is_foot && joint.y - ground <= LONGEST_FOOT * height)
+            let foot = (is_foot && joint.y - ground <= longest_foot * height)
                 .then(|| upper(above, joint.y + bone, &carriers))
                 .flatten();
             match foot {
@@ -272,7 +285,7 @@ impl Legs {
         // Thigh and shin hang down at rest: a plate or a gun that a sole's chain runs through is no leg.
         let down = |a: Vec3, b: Vec3| (b - a).normalize_or_zero().dot(Vec3::NEG_Y);
         if let Some(l) =
-            (legs.iter()).find(|l| down(l.hip, l.knee).min(down(l.knee, l.ankle)) < MOST_LEAN.cos())
+            (legs.iter()).find(|l| down(l.hip, l.knee).min(down(l.knee, l.ankle)) < most_lean.cos())
         {
             return Err(format!(
                 "a leg leans {:.0}° from hanging down at rest (at most {:.0}°)",
@@ -281,7 +294,7 @@ impl Legs {
                     .clamp(-1.0, 1.0)
                     .acos()
                     .to_degrees(),
-                MOST_LEAN.to_degrees()
+                most_lean.to_degrees()
             ));
         }
         let extent = crate::math::Aabb::from_points(rest).map_or(0.0, |b| b.size().max_element());
