@@ -171,6 +171,32 @@ pub fn lay(
     report
 }
 
+/// The share of a limb's vertices by its joints that the surface's limb must hold for the surface's
+/// limbs to be kept. Measured in session 41 (`docs/EVAL.md`, `tapmo rig` prints it): where the
+/// surface finds a humanoid's limbs as its artist made them (18 of the Quaternius humanoids, the
+/// Knight, the template bodies) the least share over the four limbs is 0.66–0.87; where it does not
+/// it is 0.00–0.43 — mech Stan's legs found as their lower spikes (0.03), the modular Soldier's arms
+/// as its hands (0.00), the platformer Character's arms turned 247° (0.00), legs found only below a
+/// belt, a skirt or a dress (Swat 0.35, Witch 0.43, procedural humanoid 1,000,008 0.42).
+pub const SURFACE_COVERS: f32 = 0.5;
+
+/// The least share, over the limbs `joints` laid, of the graph vertices that the joints name for a
+/// limb that `surface`'s limb of the same name holds; `None` where either lacks a limb the other has.
+pub fn covered(surface: &LimbReport, joints: &LimbReport) -> Option<f32> {
+    let mut least: Option<f32> = None;
+    for (limb, by_joints) in &joints.limbs {
+        let (_, by_surface) = surface.limbs.iter().find(|(l, _)| l == limb)?;
+        let mut on_surface = by_surface.vertices.clone();
+        on_surface.sort_unstable();
+        let held = (by_joints.vertices.iter())
+            .filter(|v| on_surface.binary_search(v).is_ok())
+            .count();
+        let share = held as f32 / by_joints.vertices.len().max(1) as f32;
+        least = Some(least.map_or(share, |l| l.min(share)));
+    }
+    least
+}
+
 /// The four limbs `found` paired as a humanoid's (each pair laid over the shorter one's length), or
 /// why they are not: a limb missing, legs that do not end on the ground or arms that do.
 fn humanoid_pairs(

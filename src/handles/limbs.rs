@@ -180,6 +180,10 @@ pub struct LimbReport {
     pub from_joints: usize,
     /// Why a rigged character's skeleton gave no parts, when it was asked to.
     pub joints_not_named: Option<String>,
+    /// On a rigged character whose surface shows limbs, the least share over its four limbs of the
+    /// vertices its joints name for a limb that the surface's limb holds ([`super::joint_parts::covered`]);
+    /// below [`super::joint_parts::SURFACE_COVERS`] the joints' limbs were laid instead.
+    pub joints_covered: Option<f32>,
 }
 
 /// Which way the motion data's bodies' arms point at rest (left, right; normalised space, measured as

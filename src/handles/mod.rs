@@ -352,12 +352,25 @@ impl HandlePredictor {
         let (network, f) = self.run_graph(graph);
         let mut w = network.clone();
         let mut report = self.laid_limbs(graph, &mut w);
-        if !self.skin.limbs || !report.limbs.is_empty() || !w.iter().all(|x| x.is_finite()) {
+        if !self.skin.limbs || !w.iter().all(|x| x.is_finite()) {
             return (w, f, report);
         }
         let mut named = network;
         let k = self.config.handles;
-        let from_joints = joint_parts::lay(graph, topo, norm, rot, own, &mut named, k);
+        let mut from_joints = joint_parts::lay(graph, topo, norm, rot, own, &mut named, k);
+        if !report.limbs.is_empty() {
+            // The surface's limbs are kept unless they miss most of what the artist's joints say
+            // a limb is (mech Stan's legs found along the surface as their lower spikes alone).
+            let covered = (from_joints.not_laid.is_none())
+                .then(|| joint_parts::covered(&report, &from_joints))
+                .flatten();
+            report.joints_covered = covered;
+            if covered.is_none_or(|c| c >= joint_parts::SURFACE_COVERS) {
+                return (w, f, report);
+            }
+            from_joints.joints_covered = covered;
+            return (named, f, from_joints);
+        }
         if from_joints.not_laid.is_none() {
             return (named, f, from_joints);
         }

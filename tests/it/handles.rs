@@ -759,6 +759,74 @@ fn the_mechs_legs_hang_from_the_trunk_through_their_own_skeletons_and_step() {
     }
 }
 
+/// Where the surface finds a rigged humanoid's limbs as its skeleton names them they are kept (the
+/// bundled Casual); where they miss most of what the joints say a limb is, the joints' limbs are laid
+/// (mech Stan's legs, found along the surface as their lower spikes: each thigh then its own handle
+/// and both legs found for the steps; skipped without the data).
+#[test]
+fn surface_limbs_that_miss_the_skeletons_limbs_give_way_to_them() {
+    let device = Device::flex();
+    let mut predictor =
+        HandlePredictor::load_default(&device).expect("the shipped predictor loads");
+    predictor
+        .set_skin(SkinOptions::authoring())
+        .expect("valid options");
+    let predict = |c: &tapmo::mesh::Character| {
+        predictor
+            .predict_character(&c.mesh, c.rig.as_ref(), UpAxis::Y)
+            .expect("predicts")
+    };
+    let casual = predict(&common::bundled("Casual"));
+    assert_eq!(casual.limbs.from_joints, 0, "the surface's limbs kept");
+    let covered = casual
+        .limbs
+        .joints_covered
+        .expect("measured against its joints");
+    assert!(
+        covered >= tapmo::handles::joint_parts::SURFACE_COVERS,
+        "{covered}"
+    );
+    let Some(data) = common::data_or_skip("surface_limbs_that_miss_the_skeletons_limbs") else {
+        return;
+    };
+    let stan = tapmo::mesh::load(&data.join("quaternius/mech_pack/Stan.glb")).expect("Stan loads");
+    let pred = predict(&stan);
+    assert!(
+        pred.limbs.from_joints > 0,
+        "{:?}",
+        pred.limbs.joints_covered
+    );
+    assert!(pred.limbs.joints_covered.is_some_and(|c| c < 0.1));
+    let own = stan.rig.as_ref().expect("rigged");
+    let thigh = |name: &str| {
+        let j = own
+            .skeleton
+            .names
+            .iter()
+            .position(|n| n == name)
+            .expect(name);
+        let v = (0..stan.mesh.vertex_count())
+            .find(|&v| {
+                own.skin
+                    .influences(v)
+                    .any(|(i, w)| i as usize == j && w > 0.99)
+            })
+            .expect("a vertex on the thigh alone");
+        pred.rig.dominant(v)
+    };
+    assert_eq!(
+        [thigh("UpperLeg.L"), thigh("UpperLeg.R")],
+        [11, 14],
+        "each thigh on its own slot"
+    );
+    let legs = tapmo::motion::steps::Legs::of_rig(&stan.mesh.positions, &pred.rig);
+    assert!(
+        legs.as_ref().is_ok_and(|l| l.count() == 2),
+        "{:?}",
+        legs.err()
+    );
+}
+
 /// The feet of `stepped` take turns (stepping above `least`) and more than those of `planted`.
 fn assert_steps(
     feet: &tapmo::motion::feet::Feet,

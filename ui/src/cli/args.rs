@@ -410,13 +410,22 @@ fn limbs_line(report: &tapmo::handles::limbs::LimbReport) -> Option<String> {
                 report.moved * 100.0
             );
         }
-        let found = if report.from_joints > 0 {
-            format!(
+        let covered = |c: f32| format!("{:.0} %", c * 100.0);
+        let found = match (report.from_joints > 0, report.joints_covered) {
+            (true, Some(c)) => format!(
+                "limbs found from its skeleton's names ({} joints) and laid, not the surface's (they hold only {} of a limb its joints name)",
+                report.from_joints,
+                covered(c)
+            ),
+            (true, None) => format!(
                 "limbs found from its skeleton's names ({} joints) and laid",
                 report.from_joints
-            )
-        } else {
-            format!("{named}limbs laid along the surface")
+            ),
+            (false, Some(c)) => format!(
+                "{named}limbs laid along the surface (they hold at least {} of each limb its joints name)",
+                covered(c)
+            ),
+            (false, None) => format!("{named}limbs laid along the surface"),
         };
         format!(
             "{found}: {}; {mirrored}; {:.1} % of the weight moved{}",
