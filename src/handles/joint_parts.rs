@@ -207,41 +207,47 @@ fn humanoid_pairs(
         .filter(|(_, b)| b.is_none())
         .map(|(l, _)| format!("{l:?}"))
         .collect();
-    let [(_, Some(al)), (_, Some(ar)), (_, Some(ll)), (_, Some(lr))] = found else {
-        return Err(format!(
-            "its skeleton names no joints or skin of {}",
-            missing.join(", ")
-        ));
+    let (arms, ll, lr) = match found {
+        [(_, Some(al)), (_, Some(ar)), (_, Some(ll)), (_, Some(lr))] => (Some((al, ar)), ll, lr),
+        // No arms at all ([`slots_of_joints`] let only an armless walker through).
+        [(_, None), (_, None), (_, Some(ll)), (_, Some(lr))] => (None, ll, lr),
+        _ => {
+            return Err(format!(
+                "its skeleton names no joints or skin of {}",
+                missing.join(", ")
+            ));
+        }
     };
     // A humanoid's: feet on the ground, hands off it (a dinosaur's named arms are front legs).
     let lowest = (graph.positions.iter())
         .map(|p| p.y)
         .fold(f32::INFINITY, f32::min);
     let tip_height = |b: &Branch| graph.positions[b.tip as usize].y - lowest;
-    let wrong: Vec<String> = [
-        ("ArmL", al, false),
-        ("ArmR", ar, false),
-        ("LegL", ll, true),
-        ("LegR", lr, true),
-    ]
-    .into_iter()
-    .filter(|&(_, b, leg)| (tip_height(b) <= FOOT_HEIGHT) != leg)
-    .map(|(name, b, _)| format!("{name} ends {:.2} h above the ground", tip_height(b)))
-    .collect();
+    let mut limbs = vec![("LegL", ll, true), ("LegR", lr, true)];
+    if let Some((al, ar)) = arms {
+        limbs.extend([("ArmL", al, false), ("ArmR", ar, false)]);
+    }
+    let wrong: Vec<String> = limbs
+        .into_iter()
+        .filter(|&(_, b, leg)| (tip_height(b) <= FOOT_HEIGHT) != leg)
+        .map(|(name, b, _)| format!("{name} ends {:.2} h above the ground", tip_height(b)))
+        .collect();
     if !wrong.is_empty() {
         return Err(format!(
             "not a humanoid's limbs (legs end within {FOOT_HEIGHT} h of the ground, arms above): {}",
             wrong.join(", ")
         ));
     }
-    let (al, ar) = paired(al, ar);
     let (ll, lr) = paired(ll, lr);
-    Ok(vec![
-        (Limb::ArmL, al),
-        (Limb::ArmR, ar),
-        (Limb::LegL, ll),
-        (Limb::LegR, lr),
-    ])
+    let legs = [(Limb::LegL, ll), (Limb::LegR, lr)];
+    let Some((al, ar)) = arms else {
+        return Ok(legs.to_vec());
+    };
+    let (al, ar) = paired(al, ar);
+    Ok([(Limb::ArmL, al), (Limb::ArmR, ar)]
+        .into_iter()
+        .chain(legs)
+        .collect())
 }
 
 /// How far along the polyline `line` (from its first point) the point of it nearest `p` lies.
@@ -318,9 +324,18 @@ pub fn slots_of_joints(
         }
     }
     let pair = |l: usize, r: usize| has[l] && has[r];
+    // A walker with no arms at all (mech Leela: a head on two legs) has its legs laid alone; one
+    // with a leg chain more per side than a biped's is no walker (a quadruped named leg for leg).
+    let upper_legs = |s: usize| {
+        (0..n)
+            .filter(|&j| skinned[j] && slot[j] == Some(s))
+            .filter(|&j| skeleton.parents[j].is_none_or(|p| slot[p] != Some(s)))
+            .count()
+    };
+    let armless = !has[5..=10].iter().any(|&h| h) && upper_legs(11) <= 1 && upper_legs(14) <= 1;
     let missing: Vec<&str> = [
         ("a head", has[4]),
-        ("two upper arms", pair(5, 8)),
+        ("two upper arms", pair(5, 8) || armless),
         ("two legs", pair(11, 14) || pair(12, 15)),
     ]
     .iter()
@@ -432,14 +447,34 @@ mod tests {
         let slots = slots_of_joints(&own, 16, 30).expect("a humanoid's names");
         let expect = [0, 0, 2, 4, 2, 5, 6, 7, 8, 9, 10, 10, 11, 12, 14, 15];
         assert_eq!(slots, expect.map(Some).to_vec());
-        // Without arms it is no humanoid's.
+        // A walker with no arms at all has its legs (mech Leela); one arm, or a leg chain more per
+        // side than a biped's (a quadruped named leg for leg), is no humanoid's.
         let legs_only = rig(&[
             ("Hips", None),
             ("Head", Some(0)),
             ("UpperLeg.L", Some(0)),
             ("UpperLeg.R", Some(0)),
         ]);
-        let why = slots_of_joints(&legs_only, 4, 30).expect_err("no arms");
+        let slots = slots_of_joints(&legs_only, 4, 30).expect("a walker's names");
+        assert_eq!(slots, [0, 4, 11, 14].map(Some).to_vec());
+        let one_arm = rig(&[
+            ("Hips", None),
+            ("Head", Some(0)),
+            ("UpperArm.L", Some(0)),
+            ("UpperLeg.L", Some(0)),
+            ("UpperLeg.R", Some(0)),
+        ]);
+        let why = slots_of_joints(&one_arm, 5, 30).expect_err("one arm");
+        assert!(why.contains("upper arms"), "{why}");
+        let four_legs = rig(&[
+            ("Hips", None),
+            ("Head", Some(0)),
+            ("UpperLeg.L", Some(0)),
+            ("UpperLeg.R", Some(0)),
+            ("FrontUpperLeg.L", Some(0)),
+            ("FrontUpperLeg.R", Some(0)),
+        ]);
+        let why = slots_of_joints(&four_legs, 6, 30).expect_err("four legs");
         assert!(why.contains("upper arms"), "{why}");
         assert!(
             slots_of_joints(&own, 15, 30).is_err(),

@@ -358,6 +358,10 @@ impl HandlePredictor {
         let mut named = network;
         let k = self.config.handles;
         let mut from_joints = joint_parts::lay(graph, topo, norm, rot, own, &mut named, k);
+        // A body on four legs is no humanoid its joints could name better.
+        if report.four_legs {
+            return (w, f, report);
+        }
         if !report.limbs.is_empty() {
             // The surface's limbs are kept unless they miss most of what the artist's joints say
             // a limb is (mech Stan's legs found along the surface as their lower spikes alone).

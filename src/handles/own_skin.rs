@@ -131,6 +131,7 @@ pub fn onto_handles(rig: &mut HandleRig, own: &SkeletalRig) -> Option<OwnSkinRep
             handle_of[j] = handle_of[host];
         }
     }
+    sides_alike(&mut handle_of, &skeleton.names, &share);
     trunk_off_the_limbs(&mut handle_of, &skeleton.parents, k);
     let mut weights = vec![0.0f32; v_count * k];
     for v in 0..v_count {
@@ -221,6 +222,65 @@ fn trunk_beside(
         .filter(|&t| handle_of[t].is_some_and(|h| limb_side(h) == 0 && h != child))
         .max_by(|&a, &b| total(a).total_cmp(&total(b)))
         .and_then(|t| handle_of[t])
+}
+
+/// A joint and its mirror image by name (`LowerLeg.L`, `LowerLeg.R`) on limb slots of either side
+/// go to the same part of their limbs: the one that holds more of the two together. A limb laid at
+/// the motion data's shares of its length splits a joint that straddles a share by a hair, one side
+/// each way: mech Leela's right lower leg went to its foot's handle, its left to its shin's, and the
+/// left foot, on the ground under its shin, was no foot the steps could lift.
+fn sides_alike(
+    handle_of: &mut [Option<usize>],
+    names: &[String],
+    share: &impl Fn(usize, usize) -> f64,
+) {
+    use super::mirror::other_side;
+    let index: std::collections::HashMap<&str, usize> = (names.iter().enumerate())
+        .map(|(j, n)| (n.as_str(), j))
+        .collect();
+    for j in 0..names.len() {
+        let Some(m) = mirrored_name(&names[j]).and_then(|n| index.get(n.as_str()).copied()) else {
+            continue;
+        };
+        let (Some(a), Some(b)) = (handle_of[j], handle_of.get(m).copied().flatten()) else {
+            continue;
+        };
+        let sides = (limb_side(a), limb_side(b));
+        if m <= j || sides.0 == 0 || sides.1 == 0 || sides.0 == sides.1 || other_side(a) == b {
+            continue;
+        }
+        let together = |s: usize| share(j, s) + share(m, other_side(s));
+        let s = if together(a) >= together(other_side(b)) {
+            a
+        } else {
+            other_side(b)
+        };
+        handle_of[j] = Some(s);
+        handle_of[m] = Some(other_side(s));
+    }
+}
+
+/// `name` with its side swapped (`.L` ↔ `.R`, `_l` ↔ `_r`, `Left` ↔ `Right`), or `None` where it
+/// names none.
+fn mirrored_name(name: &str) -> Option<String> {
+    for (l, r) in [(".L", ".R"), ("_L", "_R"), (".l", ".r"), ("_l", "_r")] {
+        for (from, to) in [(l, r), (r, l)] {
+            if let Some(stem) = name.strip_suffix(from) {
+                return Some(format!("{stem}{to}"));
+            }
+        }
+    }
+    for (from, to) in [
+        ("Left", "Right"),
+        ("Right", "Left"),
+        ("left", "right"),
+        ("right", "left"),
+    ] {
+        if name.contains(from) {
+            return Some(name.replacen(from, to, 1));
+        }
+    }
+    None
 }
 
 /// The side (1 left, 2 right) of a canonical limb slot, 0 for any other slot.
@@ -471,6 +531,37 @@ mod tests {
             }],
             "the hip at the thigh's head; the feet hang from nothing"
         );
+    }
+
+    #[test]
+    fn mirrored_joints_go_to_the_same_part_of_their_limbs() {
+        // LowerLeg.L leans to the left shin (0.55), LowerLeg.R to the right foot (0.52): together
+        // they are more the shins' (0.55 + 0.48 against 0.45 + 0.52).
+        let k = 18;
+        let mut weights = vec![0.0; 2 * k];
+        (weights[12], weights[13]) = (0.55, 0.45);
+        (weights[k + 15], weights[k + 16]) = (0.48, 0.52);
+        let names = (0..k).map(|h| format!("h{h}")).collect();
+        let mut rig = HandleRig::skinned(names, vec![Vec3::ZERO; k], weights);
+        let skeleton = Skeleton {
+            names: ["LowerLeg.L", "LowerLeg.R"].map(String::from).to_vec(),
+            parents: vec![None, None],
+            rest_local: vec![Transform::IDENTITY; 2],
+        };
+        let mut skin = SkinWeights::new();
+        for j in 0..2u32 {
+            skin.push([(j, 1.0)], 0);
+        }
+        let own = SkeletalRig {
+            skeleton,
+            skin,
+            clips: Vec::new(),
+        };
+        onto_handles(&mut rig, &own).expect("same mesh");
+        assert_eq!([0, 1].map(|v| rig.dominant(v)), [12, 15]);
+        assert_eq!(mirrored_name("Hand_l").as_deref(), Some("Hand_r"));
+        assert_eq!(mirrored_name("RightArm").as_deref(), Some("LeftArm"));
+        assert_eq!(mirrored_name("Head"), None);
     }
 
     #[test]

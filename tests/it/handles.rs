@@ -695,9 +695,10 @@ fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
     assert_steps(&feet, &mesh.positions, &pred.rig, &stepped, &planted, 0.6);
 }
 
-/// The Quaternius mechs as the app rigs them (their own skin, `handles::own_skin`): George and Mike hang
-/// their thighs beside the torso from an unskinned `Body`, George's feet from the armature for their IK,
-/// and George's legs zigzag down to a lower leg its rig gives the foot; both legs of each are found
+/// The four Quaternius mechs as the app rigs them (their own skin, `handles::own_skin`): each hangs its
+/// thighs beside the torso from an unskinned `Body` and its feet from the armature for their IK;
+/// George's and Leela's legs zigzag down to a lower leg or a foot plate, Leela has no arms, and a
+/// straddling joint went one way on one side and the other on the other; both legs of each are found
 /// for the steps, under the trunk, and George's walk then takes turns (skipped without the data).
 #[test]
 fn the_mechs_legs_hang_from_the_trunk_through_their_own_skeletons_and_step() {
@@ -711,8 +712,20 @@ fn the_mechs_legs_hang_from_the_trunk_through_their_own_skeletons_and_step() {
         .set_skin(SkinOptions::authoring())
         .expect("valid options");
     let (model, encoder) = shipped_motion_networks(&device);
-    // George stands on a lower leg its rig gives the foot; Mike's shins carry its soles.
+    // George stands on a lower leg its rig gives the foot; Mike's and Stan's shins carry their
+    // soles; Leela, a head on two legs, has no arms.
     let legs_of = [
+        (
+            "Leela",
+            [
+                "h11.thigh.L → h12.shin.L → h13.foot.L",
+                "h14.thigh.R → h15.shin.R → h16.foot.R",
+            ],
+        ),
+        (
+            "Stan",
+            ["h11.thigh.L → h12.shin.L", "h14.thigh.R → h15.shin.R"],
+        ),
         (
             "George",
             [

@@ -17,7 +17,9 @@ const MOST_LEAN: f32 = std::f32::consts::FRAC_PI_4;
 /// zigzag (thigh 53°, mid leg 71°), and an artist's joints are no plate or gun a sole's chain runs
 /// through.
 const MOST_LEAN_OWN_JOINTS: f32 = 80.0 * std::f32::consts::PI / 180.0;
-/// A foot's joint with the shin at least this high above the sole (heights)…
+/// A foot's joint with the shin at least this high above the sole (heights), save where the
+/// character's own skeleton places it (mech Leela's foot plates hang from the shins 0.015 above
+/// their soles)…
 const SOLE_TO_ANKLE: f32 = 0.02;
 /// …and at most this high (heights); a higher joint above the sole is a knee…
 const LONGEST_FOOT: f32 = 0.15;
@@ -128,10 +130,10 @@ impl Legs {
             (links, tree)
         };
         let own_joints = !rig.skeleton_joints.is_empty();
-        let (longest_foot, most_lean) = if own_joints {
-            (LONGEST_FOOT_OWN_JOINTS, MOST_LEAN_OWN_JOINTS)
+        let (sole_to_ankle, longest_foot, most_lean) = if own_joints {
+            (0.0, LONGEST_FOOT_OWN_JOINTS, MOST_LEAN_OWN_JOINTS)
         } else {
-            (LONGEST_FOOT, MOST_LEAN)
+            (SOLE_TO_ANKLE, LONGEST_FOOT, MOST_LEAN)
         };
         let carriers: Vec<usize> = (feet.soles().iter())
             .filter_map(|sole| Some(rig.dominant(*sole.first()? as usize)))
@@ -195,7 +197,7 @@ impl Legs {
             // A humanoid's sole may be shared by its foot and its shin: then the shin is the part above
             // the foot. (A quadruped's hind legs step as they did on the shins that carry them.)
             let others: Vec<usize> = carriers.iter().copied().filter(|&c| c != carrier).collect();
-            let below = centre.y + SOLE_TO_ANKLE * height;
+            let below = centre.y + sole_to_ankle * height;
             let Some((above, joint)) = (upper(carrier, below, &[]))
                 .filter(|(above, _)| {
                     !others.contains(above) || (named && !on_four && leg_part(*above).is_some())
