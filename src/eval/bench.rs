@@ -129,7 +129,7 @@ impl Method {
             Method::RealClosed => "Real motions, joints closed",
             Method::RealStepped => "Real motions, feet stepped and planted",
             Method::Shuffled => "Real, shuffled texts",
-            Method::Ours => "Ours (shipped)",
+            Method::Ours => "Ours",
             Method::FreeFeet => "Ours, feet left sliding",
             Method::NoSteps => "Ours, planted feet without steps",
             Method::OpenJoints => "Ours, joints left open",
@@ -928,7 +928,8 @@ const NOTES: &str = "
   default before). MDM-like and Copy are left open.
 - Ours, MDM-like and Copy carry the default temporal filter (Gaussian, σ = 1 frame, `motion::smooth`) as
   the app and `tapmo animate` apply it; \"without temporal filter\" is the same samples raw.
-- Ours is the shipped model as the app and `tapmo animate` run it by default (the δ head off); \"Ours + δ
+- Ours is the denoiser named above the tables (the shipped one unless `--weights` says) as the app and
+  `tapmo animate` run it by default (the δ head off); \"Ours + δ
   head\" is the same samples with the head's adaptation added (local handle translations, fine-tuned on ARAP
   pseudo-labels; equal to ours when the head is untrained). Ours + ARAP refinement optimises δ on each
   character's own mesh after sampling (`motion::adapt`: Gauss–Newton per frame over ≤ 6000 edges, edge

@@ -128,12 +128,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let device = burn::prelude::Device::flex();
     let t0 = Instant::now();
     let cache = Cache::open(&a.cache)?;
-    let model = tapmo::diffusion::MotionDiffusion::load(
-        &a.weights
-            .clone()
-            .unwrap_or_else(tapmo::diffusion::default_weights),
-        &device,
-    )?;
+    let weights = (a.weights.clone()).unwrap_or_else(tapmo::diffusion::default_weights);
+    let model = tapmo::diffusion::MotionDiffusion::load(&weights, &device)?;
     let encoder = MiniLm::load_default(&device)?;
     let mut md = String::new();
     if !a.prompts_only {
@@ -169,6 +165,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 bar.set_position(done as u64);
             })?;
         bar.finish();
+        // "Ours" is the denoiser this run loaded, the shipped one or `--weights`.
+        md += &format!("\"Ours\": `{}`.\n\n", weights.display());
         md += &report(&scores, &bench, data.len());
     }
     if a.prompts > 0 {
