@@ -352,16 +352,13 @@ impl HandlePredictor {
         let (network, f) = self.run_graph(graph);
         let mut w = network.clone();
         let mut report = self.laid_limbs(graph, &mut w);
-        if !self.skin.limbs || !w.iter().all(|x| x.is_finite()) {
+        // A body on four legs is no humanoid its joints could name better.
+        if !self.skin.limbs || report.four_legs || !w.iter().all(|x| x.is_finite()) {
             return (w, f, report);
         }
         let mut named = network;
         let k = self.config.handles;
         let mut from_joints = joint_parts::lay(graph, topo, norm, rot, own, &mut named, k);
-        // A body on four legs is no humanoid its joints could name better.
-        if report.four_legs {
-            return (w, f, report);
-        }
         if !report.limbs.is_empty() {
             // The surface's limbs are kept unless they miss most of what the artist's joints say
             // a limb is (mech Stan's legs found along the surface as their lower spikes alone).
