@@ -27,7 +27,7 @@ fn main() -> anyhow::Result<()> {
         .init();
     let args = cli::Args::parse();
     match args.command {
-        None => app::run(),
+        None => app::run(args.open),
         Some(cmd) => cli::run(cmd),
     }
 }

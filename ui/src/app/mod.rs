@@ -35,8 +35,17 @@ use state::{FrameSample, Script, TapmoApp, default_character};
 use viewport::viewport_ui;
 use worker::{ModelPaths, Worker};
 
-pub fn run() -> anyhow::Result<()> {
-    run_with(None, None, None)
+/// The app, opening `open` (a character or a project) if given, else the last character it had open.
+pub fn run(open: Option<PathBuf>) -> anyhow::Result<()> {
+    // Refused before a window opens: a typo on the command line is no empty app.
+    if let Some(path) = &open {
+        anyhow::ensure!(
+            path.is_file(),
+            "{}: no such file (expected a character .obj, .gltf, .glb or a project .tapmo)",
+            path.display()
+        );
+    }
+    run_app(None, None, None, open)
 }
 
 /// Opens the app; `bench_ui` (a number of generations, at least 2) makes it generate, print the UI
@@ -47,6 +56,15 @@ pub fn run_with(
     bench_ui: Option<usize>,
     shots: Option<PathBuf>,
     autosave_every: Option<std::time::Duration>,
+) -> anyhow::Result<()> {
+    run_app(bench_ui, shots, autosave_every, None)
+}
+
+fn run_app(
+    bench_ui: Option<usize>,
+    shots: Option<PathBuf>,
+    autosave_every: Option<std::time::Duration>,
+    open: Option<PathBuf>,
 ) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
@@ -71,7 +89,7 @@ pub fn run_with(
             // A benchmark or the scripted session starts from the defaults, not the user's last
             // session (a preference saved long ago changed what the screenshots show), and saves none.
             let scripted = bench_ui.is_some() || shots.is_some();
-            let mut app = TapmoApp::new(cc, models, !scripted);
+            let mut app = TapmoApp::new(cc, models, !scripted, open);
             app.session.bench_ui = bench_ui.is_some();
             if scripted {
                 app.session.autosave_every = autosave_every;
@@ -85,11 +103,23 @@ pub fn run_with(
     .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
 }
 
+/// What the app opens at start: the file named on the command line, else the last character it had
+/// open (if it is still there), else the bundled one.
+fn start_file(open: Option<PathBuf>, recent: &[PathBuf]) -> PathBuf {
+    open.or_else(|| recent.first().cloned().filter(|p| p.exists()))
+        .unwrap_or_else(default_character)
+}
+
 impl TapmoApp {
     /// The app in its window: the saved preferences back (with `preferences`), the viewport's renderer
-    /// installed, the worker started on the best device for the networks, the last character (or the
-    /// bundled one) opening.
-    pub fn new(cc: &eframe::CreationContext<'_>, models: ModelPaths, preferences: bool) -> Self {
+    /// installed, the worker started on the best device for the networks, `open` (the file named on
+    /// the command line) or else the last character (or the bundled one) opening.
+    pub fn new(
+        cc: &eframe::CreationContext<'_>,
+        models: ModelPaths,
+        preferences: bool,
+        open: Option<PathBuf>,
+    ) -> Self {
         let mut app: TapmoApp = cc
             .storage
             .filter(|_| preferences)
@@ -115,12 +145,7 @@ impl TapmoApp {
         app.session.worker = Some(Worker::spawn(models, app.session.inference, move || {
             ctx.request_repaint()
         }));
-        let start = app
-            .recent
-            .first()
-            .cloned()
-            .filter(|p| p.exists())
-            .unwrap_or_else(default_character);
+        let start = start_file(open, &app.recent);
         app.open(start);
         app
     }

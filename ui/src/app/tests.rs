@@ -55,6 +55,17 @@ fn step_until(
 }
 
 #[test]
+fn a_file_named_on_the_command_line_that_is_not_there_is_refused_before_a_window_opens() {
+    let e = super::run(Some("no/such/character.glb".into()))
+        .expect_err("a missing file")
+        .to_string();
+    assert!(
+        e.contains("no/such/character.glb") && e.contains("no such file"),
+        "{e}"
+    );
+}
+
+#[test]
 fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     let dir = tempfile::tempdir().expect("tempdir");
     let paths = ModelPaths {
@@ -65,7 +76,7 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     let mut h = Harness::builder()
         .with_size(eframe::egui::vec2(1280.0, 800.0))
         .wgpu()
-        .build_eframe(|cc| TapmoApp::new(cc, paths, false));
+        .build_eframe(|cc| TapmoApp::new(cc, paths, false, None));
     step_until(&mut h, "the bundled character and its rig", 120, |a| {
         a.rt.rig.is_some()
     });
@@ -360,13 +371,22 @@ fn open_prompt_generate_lock_regenerate_export_and_snapshot() {
     h.state_mut().save_project(&project);
     h.step();
     assert!(project.is_file(), "{:?}", h.state().rt.error);
+    // This one starts on a file named as on the command line (`tapmo FILE`), not the last one open.
+    let knight = tapmo::assets::assets_dir().join("characters/KnightCharacter.glb");
     let mut h2 = Harness::builder()
         .with_size(eframe::egui::vec2(1280.0, 800.0))
         .wgpu()
-        .build_eframe(|cc| TapmoApp::new(cc, paths2, false));
+        .build_eframe(|cc| TapmoApp::new(cc, paths2, false, Some(knight)));
     step_until(&mut h2, "the second app's character", 120, |a| {
         a.rt.rig.is_some()
     });
+    assert!(
+        h2.state()
+            .rt
+            .mesh_path
+            .as_ref()
+            .is_some_and(|p| p.ends_with("KnightCharacter.glb"))
+    );
     h2.state_mut().project_field = project.display().to_string();
     h2.get_by_label("Open project").click();
     step_until(&mut h2, "the project's takes", 120, |a| {

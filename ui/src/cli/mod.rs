@@ -21,11 +21,16 @@ mod train;
 #[command(
     name = "tapmo",
     version,
-    about = "Animate rigless 3D characters from text. With no subcommand, opens the app."
+    about = "Animate rigless 3D characters from text. With no subcommand, opens the app.",
+    args_conflicts_with_subcommands = true
 )]
 pub struct Args {
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// A character (.obj, .gltf, .glb) or a project (.tapmo) for the app to open, instead of the
+    /// last one it had open
+    #[arg(value_name = "FILE")]
+    pub open: Option<std::path::PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -68,5 +73,20 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Eval(a) => eval::run(a),
         Command::Tearing(a) => tearing::run(a),
         Command::Bench(a) => bench::run(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_alone_opens_the_app_on_it_and_a_subcommand_takes_its_own_arguments() {
+        let app = Args::try_parse_from(["tapmo", "horse.glb"]).expect("a file to open");
+        assert!(app.command.is_none());
+        assert_eq!(app.open.as_deref(), Some(std::path::Path::new("horse.glb")));
+        let rig = Args::try_parse_from(["tapmo", "rig", "horse.glb"]).expect("the rig command");
+        assert!(matches!(rig.command, Some(Command::Rig(_))) && rig.open.is_none());
+        assert!(Args::try_parse_from(["tapmo", "a.glb", "b.glb"]).is_err());
     }
 }
