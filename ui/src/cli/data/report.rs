@@ -14,7 +14,70 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
     let cache = Cache::open(&a.cache)?;
     outln!("{}", report_markdown(&cache).trim_end());
     outln!("{}", bends_markdown(&cache)?.trim_end());
+    outln!("{}", facing_markdown(&cache)?.trim_end());
     Ok(())
+}
+
+/// Over the frames of `m`: how far the global transform's facing turns (degrees, summed), how far
+/// the torso's handles' facing does, and the frame pairs.
+fn facing_turns(
+    m: &tapmo::motion::HandleMotion,
+    rig: &tapmo::motion::HandleRig,
+) -> (f64, f64, usize) {
+    use glam::{Mat3, Vec2, Vec3};
+    let facing = |m: Mat3| {
+        let z = m * Vec3::Z;
+        Vec2::new(z.x, z.z).normalize_or_zero()
+    };
+    let yaw = |f: Vec2| f.x.atan2(f.y);
+    let turn = |a: f32, b: f32| {
+        let d = (a - b).rem_euclid(std::f32::consts::TAU);
+        d.min(std::f32::consts::TAU - d).to_degrees() as f64
+    };
+    let masses = tapmo::motion::canonical::handle_masses(rig);
+    let (mut whole, mut torso, mut pairs) = (0.0, 0.0, 0);
+    let mut last: Option<(f32, f32)> = None;
+    for f in 0..m.frame_count() {
+        let frame = m.frame(f);
+        let world = frame.world_rigids(&rig.handles);
+        let faced: Vec2 = (0..3.min(world.len()))
+            .map(|h| masses[h] * facing(world[h].rotation))
+            .sum();
+        let now = (yaw(facing(frame.root_rotation)), yaw(faced));
+        if let Some(before) = last {
+            whole += turn(now.0, before.0);
+            torso += turn(now.1, before.1);
+            pairs += 1;
+        }
+        last = Some(now);
+    }
+    (whole, torso, pairs)
+}
+
+/// How much the global transform's facing turns from frame to frame on the training walks: the cache's
+/// canonical split (the best rigid fit of every handle, by mass) against the torso's own facing (the
+/// mean, by mass, of the hips', spine's and chest's handles' turns: their centres lie on one vertical
+/// line, which leaves a fit of the centres alone no facing) — whether a torso-based global would be
+/// the smoother to learn (`docs/EVAL.md`, session 41).
+pub fn facing_markdown(cache: &Cache) -> anyhow::Result<String> {
+    let (mut whole, mut torso, mut frames) = (0.0f64, 0.0f64, 0usize);
+    let mut rigs = BTreeMap::new();
+    for it in cache.items(Split::Train) {
+        if it.take.split('_').nth(1) != Some("walk") {
+            continue;
+        }
+        if !rigs.contains_key(&it.body) {
+            rigs.insert(it.body.clone(), cache.body(&it.body)?.1.rig);
+        }
+        let (w, t, n) = facing_turns(&cache.motion(it), &rigs[&it.body]);
+        (whole, torso, frames) = (whole + w, torso + t, frames + n);
+    }
+    let per = |x: f64| x / frames.max(1) as f64;
+    Ok(format!(
+        "\nfacing of the global transform on the training walks ({frames} frame pairs): it turns a mean {:.2}° per frame as split (every handle by mass), {:.2}° as the torso's handles face\n",
+        per(whole),
+        per(torso)
+    ))
 }
 
 /// How far the training motions bend each joint of their bodies' rigs (`Articulation::weighted_bends`),
@@ -153,4 +216,33 @@ pub fn report_markdown(cache: &Cache) -> String {
         let _ = writeln!(s, "- {} — \"{}\"", it.take, it.captions.join("\" / \""));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Mat3, Vec3};
+    use tapmo::motion::{HandleFrame, HandleMotion, HandleRig};
+
+    #[test]
+    fn a_global_that_swings_while_the_torso_faces_ahead_turns_and_the_torso_does_not() {
+        let rest: Vec<Vec3> = (0..100)
+            .map(|i| Vec3::new(0.0, i as f32 / 100.0, 0.0))
+            .collect();
+        let rig = HandleRig::banded(&rest, 5, 6.0);
+        let mut m = HandleMotion::new(5, 20.0);
+        for f in 0..4 {
+            let swing = if f % 2 == 0 { 0.2 } else { -0.2 };
+            let mut frame = HandleFrame::rest(5);
+            frame.root_rotation = Mat3::from_rotation_y(swing);
+            for h in 0..3 {
+                frame.local_rotation[h] = Mat3::from_rotation_y(-swing);
+            }
+            m.push_frame(&frame);
+        }
+        let (whole, torso, pairs) = facing_turns(&m, &rig);
+        assert_eq!(pairs, 3);
+        assert!((whole / 3.0 - 0.4f64.to_degrees()).abs() < 0.1, "{whole}");
+        assert!(torso < 1e-3, "{torso}");
+    }
 }
