@@ -396,6 +396,9 @@ struct CheckBody {
     joints: crate::motion::Articulation,
     /// The closing after its rest turns, where it has some.
     closing: Option<crate::motion::Articulation>,
+    /// On a rig that carries its character's own skin, the closing at its skeleton's joints last, as
+    /// `generate_on_mesh` closes it.
+    at_skeleton: Option<crate::motion::Articulation>,
 }
 
 /// The checks' characters rigged again by this predictor, with its skin options (the cache's bodies
@@ -495,11 +498,14 @@ pub fn run(
         let network = crate::handles::chains::folded(&rig.rig);
         let closing = (!rig.rig.rest_turns.is_empty())
             .then(|| crate::diffusion::animate::turn_closing(&rig.rest, &network, &options.joints));
+        let at_skeleton =
+            crate::motion::Articulation::at_skeleton(&rig.rest, &rig.rig, &options.joints);
         bodies.push(CheckBody {
             shape,
             probe: Probe::new(&rig)?,
             joints,
             closing,
+            at_skeleton,
         });
     }
     let mut rows = Vec::new();
@@ -626,6 +632,7 @@ pub fn run(
                 probe: rig,
                 joints,
                 closing,
+                at_skeleton,
             } = body;
             let turned = &rig.body_rig;
             let requests: Vec<Request> = feats
@@ -650,6 +657,11 @@ pub fn run(
                         closing.as_ref(),
                         None,
                     );
+                }
+            }
+            if let Some(a) = at_skeleton {
+                for m in &mut motions {
+                    *m = a.project(m, None);
                 }
             }
             if plant_feet {

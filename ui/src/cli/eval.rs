@@ -70,6 +70,11 @@ pub struct EvalArgs {
     /// character, as of an unrigged mesh).
     #[arg(long)]
     pub predicted_parts: bool,
+    /// With --limbs, skin the checks' characters as the app does (a rigged character made of rigid
+    /// parts on its own skin, the motion then closed at its skeleton's joints; separate pieces bound;
+    /// the blend smoothed; no chains) instead of with the predicted blend, as the cache's bodies are
+    #[arg(long, requires = "limbs")]
+    pub app_skin: bool,
     /// The training data, where --limbs reads the Quaternius characters' own files (their skeletons).
     #[arg(long, env = "TAPMO_DATA")]
     pub data: Option<std::path::PathBuf>,
@@ -175,10 +180,18 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         let rerig = if a.limbs {
             let mut p =
                 tapmo::handles::HandlePredictor::load_default(&burn::prelude::Device::flex())?;
+            let skin = if a.app_skin {
+                tapmo::handles::SkinOptions {
+                    chains: false,
+                    ..tapmo::handles::SkinOptions::authoring()
+                }
+            } else {
+                tapmo::handles::SkinOptions::BLEND
+            };
             p.set_skin(tapmo::handles::SkinOptions {
                 limbs: true,
                 joint_parts: !a.predicted_parts,
-                ..tapmo::handles::SkinOptions::BLEND
+                ..skin
             })?;
             Some(p)
         } else {
