@@ -366,6 +366,9 @@ pub struct Row {
     pub check: Check,
     pub prompts: Vec<String>,
     pub columns: Vec<Cell>,
+    /// The generated motions that did not pass: `(character, prompt, figure)`, indices into the
+    /// characters and `prompts`.
+    pub failed: Vec<(usize, usize, f32)>,
 }
 
 fn median(v: &mut [f32]) -> f32 {
@@ -526,6 +529,7 @@ pub fn run(
             rows.push(Row {
                 check,
                 prompts: Vec::new(),
+                failed: Vec::new(),
                 columns: vec![
                     Cell {
                         passed: 0,
@@ -626,6 +630,7 @@ pub fn run(
         let frames =
             ((check.seconds() * crate::rig::FPS) as usize).min(model.meta.config.max_frames);
         let mut speeds_now = Vec::new();
+        let mut failed = Vec::new();
         for (c, body) in bodies.iter().enumerate() {
             let CheckBody {
                 shape,
@@ -673,17 +678,21 @@ pub fn run(
             let mut values: Vec<f32> = (tracks.iter().zip(&motions))
                 .map(|(t, m)| figure_of(check, t, m, rig))
                 .collect();
-            let pass = values
-                .iter()
-                .enumerate()
-                .filter(|(k, v)| {
+            let passed: Vec<bool> = (values.iter().enumerate())
+                .map(|(k, v)| {
                     let walk = walk_speeds
                         .get(c)
-                        .and_then(|w| w.get(*k % w.len().max(1)))
+                        .and_then(|w| w.get(k % w.len().max(1)))
                         .copied();
-                    passes(check, **v, walk)
+                    passes(check, *v, walk)
                 })
-                .count();
+                .collect();
+            let pass = passed.iter().filter(|&&p| p).count();
+            failed.extend(
+                (passed.iter().zip(&values).enumerate())
+                    .filter(|(_, (p, _))| !**p)
+                    .map(|(k, (_, v))| (c, k, *v)),
+            );
             if check == Check::WalkForward {
                 speeds_now.push(
                     (tracks.iter().zip(&motions))
@@ -705,6 +714,7 @@ pub fn run(
             check,
             prompts,
             columns,
+            failed,
         });
     }
     Ok(rows)
@@ -765,6 +775,19 @@ pub fn report(rows: &[Row], characters: &[&str], options: &SampleOptions) -> Str
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+    }
+    s += "\nDid not pass (character: prompt, figure):\n";
+    for r in rows.iter().filter(|r| !r.failed.is_empty()) {
+        let each: Vec<String> = (r.failed.iter())
+            .map(|&(c, k, v)| {
+                let who = characters
+                    .get(c)
+                    .map_or("?", |c| c.trim_end_matches(".glb"));
+                let prompt = r.prompts.get(k).map_or("?", String::as_str);
+                format!("{who}: \"{prompt}\" ({v:.2})")
+            })
+            .collect();
+        s += &format!("- {}: {}\n", r.check.label(), each.join("; "));
     }
     s
 }
@@ -864,5 +887,30 @@ mod tests {
         // Of these, only the tumble fell.
         assert!(fell(&tumbled, &probe));
         assert!(!fell(&leaning, &probe) && !fell(&raised, &probe) && !fell(&at_rest, &probe));
+    }
+
+    #[test]
+    fn the_report_names_each_motion_that_did_not_pass() {
+        let cell = Cell {
+            passed: 1,
+            total: 2,
+            median: 1.5,
+            fell: 0,
+        };
+        let rows = [Row {
+            check: Check::RunFaster,
+            prompts: vec!["a man runs".into(), "someone rushes ahead".into()],
+            columns: vec![cell; 3],
+            failed: vec![(0, 1, 1.12)],
+        }];
+        let s = report(
+            &rows,
+            &["mech_pack/George.glb"],
+            &default_options(10, 1.5, 1),
+        );
+        assert!(
+            s.contains("- run: mech_pack/George: \"someone rushes ahead\" (1.12)"),
+            "{s}"
+        );
     }
 }
