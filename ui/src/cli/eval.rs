@@ -176,7 +176,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     }
     if a.prompts > 0 {
         // `--limbs`: the characters rigged again with their limbs laid, as the cache's bodies were
-        // rigged without (no chains, no pieces bound, the blend as the skin, as the cache's).
+        // rigged without (no chains, no pieces bound, the blend as the skin, as the cache's); with
+        // `--app-skin`, skinned as the app skins them.
         let rerig = if a.limbs {
             let mut p =
                 tapmo::handles::HandlePredictor::load_default(&burn::prelude::Device::flex())?;
