@@ -371,6 +371,19 @@ mod tests {
         )
     }
 
+    /// `skeleton` with a skin of one vertex per joint, each on that joint alone.
+    fn one_vertex_each(skeleton: Skeleton) -> SkeletalRig {
+        let mut skin = SkinWeights::new();
+        for j in 0..skeleton.len() as u32 {
+            skin.push([(j, 1.0)], 0);
+        }
+        SkeletalRig {
+            skeleton,
+            skin,
+            clips: Vec::new(),
+        }
+    }
+
     #[test]
     fn each_joint_goes_whole_to_the_handle_holding_most_of_it_and_meets_its_parent_at_its_head() {
         let (mut rig, own) = setup();
@@ -460,20 +473,11 @@ mod tests {
         weights[0] = 0.2;
         let names = (0..k).map(|h| format!("h{h}")).collect();
         let mut rig = HandleRig::skinned(names, vec![Vec3::ZERO; k], weights);
-        let skeleton = Skeleton {
+        let own = one_vertex_each(Skeleton {
             names: ["pelvis", "thigh.L", "thigh.R"].map(String::from).to_vec(),
             parents: vec![None, Some(0), Some(0)],
             rest_local: vec![Transform::IDENTITY; 3],
-        };
-        let mut skin = SkinWeights::new();
-        for j in 0..3u32 {
-            skin.push([(j, 1.0)], 0);
-        }
-        let own = SkeletalRig {
-            skeleton,
-            skin,
-            clips: Vec::new(),
-        };
+        });
         onto_handles(&mut rig, &own).expect("same mesh");
         assert_eq!([0, 1, 2].map(|v| rig.dominant(v)), [0, 11, 14]);
         let mut joints: Vec<_> = rig
@@ -543,20 +547,11 @@ mod tests {
         (weights[k + 15], weights[k + 16]) = (0.48, 0.52);
         let names = (0..k).map(|h| format!("h{h}")).collect();
         let mut rig = HandleRig::skinned(names, vec![Vec3::ZERO; k], weights);
-        let skeleton = Skeleton {
+        let own = one_vertex_each(Skeleton {
             names: ["LowerLeg.L", "LowerLeg.R"].map(String::from).to_vec(),
             parents: vec![None, None],
             rest_local: vec![Transform::IDENTITY; 2],
-        };
-        let mut skin = SkinWeights::new();
-        for j in 0..2u32 {
-            skin.push([(j, 1.0)], 0);
-        }
-        let own = SkeletalRig {
-            skeleton,
-            skin,
-            clips: Vec::new(),
-        };
+        });
         onto_handles(&mut rig, &own).expect("same mesh");
         assert_eq!([0, 1].map(|v| rig.dominant(v)), [12, 15]);
         assert_eq!(mirrored_name("Hand_l").as_deref(), Some("Hand_r"));

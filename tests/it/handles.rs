@@ -670,11 +670,7 @@ fn the_default_generation_plants_the_casuals_feet_on_the_ground_moving_only_its_
 fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
     let device = Device::flex();
     let (model, encoder) = shipped_motion_networks(&device);
-    let mut predictor =
-        HandlePredictor::load_default(&device).expect("the shipped predictor loads");
-    predictor
-        .set_skin(SkinOptions::authoring())
-        .expect("valid options");
+    let predictor = authoring_predictor(&device);
     let mesh = common::bundled("Horse").mesh;
     let pred = predictor.predict(&mesh, UpAxis::Y).expect("predicts");
     assert!(
@@ -695,6 +691,15 @@ fn the_horse_stands_on_four_legs_of_its_own_and_its_walk_steps() {
     assert_steps(&feet, &mesh.positions, &pred.rig, &stepped, &planted, 0.6);
 }
 
+/// The shipped predictor with the skin the app makes (`SkinOptions::authoring`).
+fn authoring_predictor(device: &Device) -> HandlePredictor {
+    let mut predictor = HandlePredictor::load_default(device).expect("the shipped predictor loads");
+    predictor
+        .set_skin(SkinOptions::authoring())
+        .expect("valid options");
+    predictor
+}
+
 /// The four Quaternius mechs as the app rigs them (their own skin, `handles::own_skin`): each hangs its
 /// thighs beside the torso from an unskinned `Body` and its feet from the armature for their IK;
 /// George's and Leela's legs zigzag down to a lower leg or a foot plate, Leela has no arms, and a
@@ -706,11 +711,7 @@ fn the_mechs_legs_hang_from_the_trunk_through_their_own_skeletons_and_step() {
         return;
     };
     let device = Device::flex();
-    let mut predictor =
-        HandlePredictor::load_default(&device).expect("the shipped predictor loads");
-    predictor
-        .set_skin(SkinOptions::authoring())
-        .expect("valid options");
+    let predictor = authoring_predictor(&device);
     let (model, encoder) = shipped_motion_networks(&device);
     // George stands on a lower leg its rig gives the foot; Mike's and Stan's shins carry their
     // soles; Leela, a head on two legs, has no arms.
@@ -779,11 +780,7 @@ fn the_mechs_legs_hang_from_the_trunk_through_their_own_skeletons_and_step() {
 #[test]
 fn surface_limbs_that_miss_the_skeletons_limbs_give_way_to_them() {
     let device = Device::flex();
-    let mut predictor =
-        HandlePredictor::load_default(&device).expect("the shipped predictor loads");
-    predictor
-        .set_skin(SkinOptions::authoring())
-        .expect("valid options");
+    let predictor = authoring_predictor(&device);
     let predict = |c: &tapmo::mesh::Character| {
         predictor
             .predict_character(&c.mesh, c.rig.as_ref(), UpAxis::Y)
