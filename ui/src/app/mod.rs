@@ -45,22 +45,14 @@ pub fn run(open: Option<PathBuf>) -> anyhow::Result<()> {
             path.display()
         );
     }
-    run_app(None, None, None, open)
+    run_with(None, None, None, open)
 }
 
 /// Opens the app; `bench_ui` (a number of generations, at least 2) makes it generate, print the UI
 /// frame figures and the resident memory, and close; `shots` runs the scripted session of `demo.rs`
 /// instead, saving screenshots there. Either autosaves every `autosave_every` (`None`: never); the
-/// app itself (both `None`) autosaves as the user's app does.
+/// app itself (both `None`) autosaves as the user's app does. `open`: the file to open first.
 pub fn run_with(
-    bench_ui: Option<usize>,
-    shots: Option<PathBuf>,
-    autosave_every: Option<std::time::Duration>,
-) -> anyhow::Result<()> {
-    run_app(bench_ui, shots, autosave_every, None)
-}
-
-fn run_app(
     bench_ui: Option<usize>,
     shots: Option<PathBuf>,
     autosave_every: Option<std::time::Duration>,

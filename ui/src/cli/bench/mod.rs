@@ -173,7 +173,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         if let Some(dir) = &shots {
             std::fs::create_dir_all(dir)?;
         }
-        return crate::app::run_with(Some(generations as usize), shots, autosave_every);
+        return crate::app::run_with(Some(generations as usize), shots, autosave_every, None);
     }
     if matches!(which, Which::All | Which::Sample) {
         sample(repeats)?;
