@@ -14,8 +14,7 @@ use super::bandai::{Take, archives, read_archive};
 use super::body::{BodyShape, Proportions, proportioned_body, retargeted_clip, template_body};
 use super::cache::{BodyEntry, BodyRig, BuildInfo, CacheWriter, INDEX_VERSION, Index, Item, Split};
 use super::captions::{
-    Reach, bandai_captions, character_kind, content_of_take_id, mirrored_caption,
-    quaternius_caption,
+    Reach, bandai_captions, character_kind, mirrored_caption, quaternius_caption,
 };
 use super::clips::windows;
 use super::retarget::HumanoidRetarget;
@@ -537,13 +536,19 @@ pub fn build(
         let split = split_of(job);
         for (start, m, e) in out.unwrap_or_default() {
             let body = &bodies[job.body];
-            let reach = probes.reach(&job.take, job.mirror, &m, &body.entry.id, || {
-                Some(BodyRig {
-                    rest: body.rest_n.clone(),
-                    triangles: body.triangles.clone(),
-                    rig: body.rig.clone(),
-                })
-            });
+            let reach = probes.reach(
+                &job.take,
+                job.mirror,
+                || &m,
+                &body.entry.id,
+                || {
+                    Some(BodyRig {
+                        rest: body.rest_n.clone(),
+                        triangles: body.triangles.clone(),
+                        rig: body.rig.clone(),
+                    })
+                },
+            );
             let captions = match reach {
                 Reach::Unmeasured => None,
                 reach => bandai_window_captions(&job.take, job.mirror, reach),
@@ -612,16 +617,13 @@ pub fn recaption(dir: &Path) -> Result<(usize, usize)> {
         .filter(|it| it.source.starts_with("bandai"))
     {
         let mirrored = item.id.contains("~mirrored");
-        let reach = match super::captions::raised_hands(content_of_take_id(&item.take)) {
-            Some(_) => probes.reach(
-                &item.take,
-                mirrored,
-                &cache.motion(item),
-                &item.body,
-                || cache.body(&item.body).ok().map(|(_, b)| b),
-            ),
-            None => Reach::Unmeasured,
-        };
+        let reach = probes.reach(
+            &item.take,
+            mirrored,
+            || cache.motion(item),
+            &item.body,
+            || cache.body(&item.body).ok().map(|(_, b)| b),
+        );
         let Some(captions) = bandai_window_captions(&item.take, mirrored, reach) else {
             continue;
         };

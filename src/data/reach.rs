@@ -16,12 +16,13 @@ pub struct Probes(HashMap<String, Option<Probe>>);
 
 impl Probes {
     /// The reach of a window of `take_id` (its motion on the body `body_id`, mirrored or not): which
-    /// hands the take raises is in its label; a mirrored window raises the other one.
-    pub fn reach(
+    /// hands the take raises is in its label; a mirrored window raises the other one. The motion and
+    /// the body are read only for a raise.
+    pub fn reach<M: std::borrow::Borrow<HandleMotion>>(
         &mut self,
         take_id: &str,
         mirrored: bool,
-        motion: &HandleMotion,
+        motion: impl FnOnce() -> M,
         body_id: &str,
         body: impl FnOnce() -> Option<BodyRig>,
     ) -> Reach {
@@ -40,10 +41,11 @@ impl Probes {
         } else {
             [left, right]
         };
+        let motion = motion();
         let above = [(left, Check::LeftHandUp), (right, Check::RightHandUp)]
             .into_iter()
             .filter(|(raised, _)| *raised)
-            .all(|(_, check)| passes(check, figure(check, motion, probe), None));
+            .all(|(_, check)| passes(check, figure(check, motion.borrow(), probe), None));
         if above {
             Reach::AboveHead
         } else {
